@@ -1,0 +1,189 @@
+"""Floating-base equations of motion, eq. (1)-(2) of the paper.
+
+All matrices and vectors are in the **mixed** base-velocity convention of
+:mod:`reactionless.model.robot`: ``nu = [W_v_B, W_omega_B, qd]`` (spatial) or
+``[vx, vy, omega_z, qd]`` (planar). Base generalized forces are the force and moment at
+the base-frame origin, in the inertial frame. Pinocchio computes everything in its own
+body-local free-flyer coordinates; this module converts at the boundary.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+
+from reactionless.dynamics.kinematics import _LWA
+from reactionless.math import as_vector
+from reactionless.model.robot import SPATIAL, FloatingBaseModel, State
+
+
+@dataclass(frozen=True)
+class EquationsOfMotion:
+    """Blocks of eq. (1): ``[[H_b, H_bm], [H_bm^T, H_m]] [xdd_b; qdd] + [c_b; c_m] = ...``.
+
+    Attributes
+    ----------
+    H_b : ndarray (nb, nb)
+        Base inertia (eq. 2), kg and kg m (mixed convention).
+    H_bm : ndarray (nb, n)
+        Coupling inertia; its rows are ``[J_T; H_wm]`` of eq. (2).
+    H_m : ndarray (n, n)
+        Manipulator inertia.
+    c_b : ndarray (nb,)
+        Base velocity-dependent terms, N and N m, inertial frame.
+    c_m : ndarray (n,)
+        Joint velocity-dependent terms, N m.
+    """
+
+    H_b: np.ndarray
+    H_bm: np.ndarray
+    H_m: np.ndarray
+    c_b: np.ndarray
+    c_m: np.ndarray
+
+    @property
+    def mass_matrix(self) -> np.ndarray:
+        """The full generalized inertia matrix (nb + n, nb + n)."""
+        return np.block([[self.H_b, self.H_bm], [self.H_bm.T, self.H_m]])
+
+    @property
+    def bias(self) -> np.ndarray:
+        """The full bias vector ``[c_b; c_m]`` (nb + n,)."""
+        return np.concatenate([self.c_b, self.c_m])
+
+
+def _base_velocity_derivative_term(model: FloatingBaseModel, state: State) -> np.ndarray:
+    """``Tdot @ v_pin`` (nv,): the part of the mixed acceleration due to the moving frame.
+
+    For a spatial base, ``d/dt (R v_local) = R vdot_local + omega x v`` (inertial frame);
+    the angular part and the joints have none. Zero for a planar base.
+    """
+    out = np.zeros(model.nb + model.n)
+    if model.kind == SPATIAL:
+        out[:3] = np.cross(state.base_angular_velocity, state.base_linear_velocity)
+    return out
+
+
+def equations_of_motion(model: FloatingBaseModel, state: State, *, data=None) -> EquationsOfMotion:
+    """The blocks of eq. (1) at ``state`` (mixed base-velocity convention).
+
+    Parameters
+    ----------
+    model : FloatingBaseModel
+    state : State
+    data : pinocchio.Data, optional
+        Work space from ``model.create_data()``.
+    """
+    data = data or model.create_data()
+    pm = model.pin_model
+    qp, vp = model.to_pinocchio(state)
+    M_l = pin.crba(pm, data, qp).copy()
+    M_l = np.triu(M_l) + np.triu(M_l, 1).T
+    c_l = pin.nonLinearEffects(pm, data, qp, vp).copy()
+    T = model.velocity_map(qp)
+    M = T @ M_l @ T.T
+    c = T @ c_l - M @ _base_velocity_derivative_term(model, state)
+    nb = model.nb
+    return EquationsOfMotion(
+        H_b=M[:nb, :nb], H_bm=M[:nb, nb:], H_m=M[nb:, nb:], c_b=c[:nb], c_m=c[nb:]
+    )
+
+
+def generalized_forces(
+    model: FloatingBaseModel,
+    state: State,
+    tau,
+    *,
+    base_wrench=None,
+    ee_wrench=None,
+    data=None,
+) -> np.ndarray:
+    """Right-hand side of eq. (1) in Pinocchio's coordinates: ``[F_b; tau] + J^T F_h``.
+
+    Parameters
+    ----------
+    tau : array_like (n,)
+        Joint torques, N m (forces, N, for prismatic joints).
+    base_wrench : array_like (nb,), optional
+        ``F_b``: force and moment at the base-frame origin, inertial frame; (6,) spatial
+        ``[f; n]``, (3,) planar ``[fx, fy, nz]``.
+    ee_wrench : array_like (6,), optional
+        ``F_h``: force and moment applied at the end-effector point, inertial frame.
+
+    Returns
+    -------
+    ndarray (nv,)
+        Generalized forces for Pinocchio's ``aba`` (body-local base coordinates).
+    """
+    qp, _ = model.to_pinocchio(state)
+    f = np.zeros(model.pin_model.nv)
+    f[model.nb :] = as_vector(tau, model.n, "tau")
+    if base_wrench is not None:
+        f[: model.nb] = as_vector(base_wrench, model.nb, "base_wrench")
+    T = model.velocity_map(qp)
+    f = T.T @ f
+    if ee_wrench is not None:
+        data = data or model.create_data()
+        J = pin.computeFrameJacobian(model.pin_model, data, qp, model.ee_frame_id, _LWA)
+        f = f + J.T @ as_vector(ee_wrench, 6, "ee_wrench")
+    return f
+
+
+def forward_dynamics(
+    model: FloatingBaseModel,
+    state: State,
+    tau,
+    *,
+    base_wrench=None,
+    ee_wrench=None,
+    data=None,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Solve eq. (1) for the accelerations (Pinocchio's ABA).
+
+    Parameters are as in :func:`generalized_forces`.
+
+    Returns
+    -------
+    base_acceleration : ndarray (nb,)
+        Time derivative of the mixed base twist, m/s^2 and rad/s^2, inertial frame.
+    qdd : ndarray (n,)
+        Joint accelerations, rad/s^2.
+    """
+    data = data or model.create_data()
+    qp, vp = model.to_pinocchio(state)
+    f = generalized_forces(
+        model, state, tau, base_wrench=base_wrench, ee_wrench=ee_wrench, data=data
+    )
+    a_l = pin.aba(model.pin_model, data, qp, vp, f)
+    a = model.velocity_map(qp) @ a_l + _base_velocity_derivative_term(model, state)
+    return a[: model.nb].copy(), a[model.nb :].copy()
+
+
+def free_base_inverse_dynamics(
+    model: FloatingBaseModel, state: State, qdd, *, data=None
+) -> tuple[np.ndarray, np.ndarray]:
+    """Inverse dynamics with a free base: joint accelerations given, base wrench zero.
+
+    From the base rows of eq. (1) with ``F_b = 0``,
+    ``xdd_b = -H_b^{-1} (H_bm qdd + c_b)``; then ``tau = H_bm^T xdd_b + H_m qdd + c_m``.
+    This is ReDySim's floating-base inverse dynamics.
+
+    Parameters
+    ----------
+    qdd : array_like (n,)
+        Prescribed joint accelerations, rad/s^2.
+
+    Returns
+    -------
+    base_acceleration : ndarray (nb,)
+        Mixed base acceleration, inertial frame.
+    tau : ndarray (n,)
+        Joint torques that realise ``qdd``, N m.
+    """
+    qdd = as_vector(qdd, model.n, "qdd")
+    eom = equations_of_motion(model, state, data=data)
+    a_b = -np.linalg.solve(eom.H_b, eom.H_bm @ qdd + eom.c_b)
+    tau = eom.H_bm.T @ a_b + eom.H_m @ qdd + eom.c_m
+    return a_b, tau

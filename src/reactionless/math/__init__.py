@@ -1,0 +1,21 @@
+"""Small math helpers: rotations, quaternions, skew matrices (no robot knowledge)."""
+
+from reactionless.math.rotations import (
+    quat_from_yaw,
+    quat_multiply,
+    quat_to_matrix,
+    rotation_angle,
+    skew,
+    yaw_from_matrix,
+)
+from reactionless.math.arrays import as_vector
+
+__all__ = [
+    "as_vector",
+    "quat_from_yaw",
+    "quat_multiply",
+    "quat_to_matrix",
+    "rotation_angle",
+    "skew",
+    "yaw_from_matrix",
+]

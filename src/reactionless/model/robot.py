@@ -1,0 +1,352 @@
+"""A robot arm on a free-floating base, built on Pinocchio.
+
+Conventions (used across the whole API)
+---------------------------------------
+* Inertial frame ``W``; base frame ``B`` attached to the base link's URDF frame (for the
+  built-in robots, at the base centre of mass).
+* Configuration: base position ``W_p_B`` (3,) m, base attitude ``W_quat_B`` (4,) scalar
+  last, joint coordinates ``q`` (n,) rad or m.
+* **Base velocity is "mixed"**: the linear velocity of the base-frame origin and the
+  angular velocity of the base, both expressed in the inertial frame. This is the
+  convention of the paper's eq. (1)-(2) (and of SpaceDyn). The generalized velocity is
+  ``nu = [W_v_B, W_omega_B, qd]`` for a spatial model (6 + n) and
+  ``nu = [vx, vy, omega_z, qd]`` for a planar one (3 + n).
+* Pinocchio's own free-flyer velocity is body-local; conversion happens only inside this
+  module (:meth:`FloatingBaseModel.to_pinocchio`, :meth:`FloatingBaseModel.velocity_map`).
+* A planar model moves in the inertial x-y plane: its base is a Pinocchio composite joint
+  (translate x, translate y, rotate z), whose velocity is already in the mixed convention.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from functools import cached_property
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+
+from reactionless.errors import ModelError
+from reactionless.math import as_vector, quat_from_yaw, quat_to_matrix
+from reactionless.model.urdf import prepare_urdf
+
+PLANAR = "planar"
+SPATIAL = "spatial"
+
+
+@dataclass(frozen=True)
+class State:
+    """The state of a floating-base robot, in the mixed base-velocity convention.
+
+    Attributes
+    ----------
+    base_position : ndarray (3,)
+        ``W_p_B``, base-frame origin in the inertial frame, m.
+    base_quaternion : ndarray (4,)
+        ``W_quat_B``, base attitude, scalar last ``(qx, qy, qz, qw)``.
+    q : ndarray (n,)
+        Joint coordinates, rad (revolute) or m (prismatic).
+    base_linear_velocity : ndarray (3,)
+        ``W_v_B``, velocity of the base-frame origin in the inertial frame, m/s.
+    base_angular_velocity : ndarray (3,)
+        ``W_omega_B``, base angular velocity in the inertial frame, rad/s.
+    qd : ndarray (n,)
+        Joint rates, rad/s or m/s.
+    """
+
+    base_position: np.ndarray
+    base_quaternion: np.ndarray
+    q: np.ndarray
+    base_linear_velocity: np.ndarray
+    base_angular_velocity: np.ndarray
+    qd: np.ndarray
+
+    @property
+    def base_rotation(self) -> np.ndarray:
+        """``W_R_B`` (3, 3), the base attitude as a rotation matrix."""
+        return quat_to_matrix(self.base_quaternion)
+
+    def replace(self, **changes) -> State:
+        """Return a copy with some fields replaced."""
+        fields = {
+            "base_position": self.base_position,
+            "base_quaternion": self.base_quaternion,
+            "q": self.q,
+            "base_linear_velocity": self.base_linear_velocity,
+            "base_angular_velocity": self.base_angular_velocity,
+            "qd": self.qd,
+        }
+        fields.update(changes)
+        return State(**fields)
+
+
+@dataclass(frozen=True, eq=False)
+class FloatingBaseModel:
+    """An n-joint arm on a free-floating base (immutable; share it freely).
+
+    Build one with :meth:`from_urdf` or :func:`reactionless.model.builtin_model`. The
+    Pinocchio model inside is treated as read-only; algorithms take a ``data`` object from
+    :meth:`create_data` (one per thread).
+
+    Attributes
+    ----------
+    name : str
+        Model name (built-in name or URDF file name).
+    kind : str
+        ``"planar"`` (base moves in x, y, yaw) or ``"spatial"`` (6-DOF base).
+    pin_model : pinocchio.Model
+        The Pinocchio model, with zero gravity.
+    ee_frame : str
+        Name of the end-effector frame.
+    base_link : str
+        Name of the base (satellite) link.
+    urdf : str
+        The URDF text the model was built from (after pre-processing).
+    """
+
+    name: str
+    kind: str
+    pin_model: pin.Model = field(repr=False)
+    ee_frame: str
+    base_link: str
+    urdf: str = field(repr=False)
+    source: str = ""
+
+    # ------------------------------------------------------------------ construction
+    @classmethod
+    def from_urdf(
+        cls,
+        path_or_text: str | Path,
+        *,
+        kind: str = SPATIAL,
+        base_link: str | None = None,
+        end_effector: str | None = None,
+        name: str | None = None,
+    ) -> FloatingBaseModel:
+        """Build a model from a URDF file (or URDF text) on a free-floating base.
+
+        Parameters
+        ----------
+        path_or_text : str or Path
+            A URDF file path, or the URDF XML itself (a string starting with ``<``).
+        kind : {"spatial", "planar"}
+            ``"spatial"`` gives the base 6 DOF; ``"planar"`` restricts it to x, y and yaw
+            (the arm's joints should then rotate about z).
+        base_link : str, optional
+            The satellite link; defaults to the URDF root.
+        end_effector : str, optional
+            A link or frame name; defaults to the last link of the longest chain.
+        name : str, optional
+            Model name used in results; defaults to the file name.
+
+        Raises
+        ------
+        ModelError
+            If the file is missing or malformed, or a named link/frame does not exist.
+        """
+        text, source = _read_urdf(path_or_text)
+        if kind not in (PLANAR, SPATIAL):
+            raise ModelError(f"model kind must be 'planar' or 'spatial', not '{kind}'")
+        prepared = prepare_urdf(text, base_link=base_link, source=source)
+        if kind == PLANAR:
+            root_joint = pin.JointModelComposite()
+            root_joint.addJoint(pin.JointModelPX())
+            root_joint.addJoint(pin.JointModelPY())
+            root_joint.addJoint(pin.JointModelRZ())
+        else:
+            root_joint = pin.JointModelFreeFlyer()
+        try:
+            pmodel = pin.buildModelFromXML(prepared.xml, root_joint)
+        except (RuntimeError, ValueError) as exc:
+            raise ModelError(f"{source}: Pinocchio cannot build the model ({exc})") from None
+        pmodel.gravity.linear[:] = 0.0
+        ee = end_effector or prepared.leaf_link
+        if not pmodel.existFrame(ee):
+            frames = sorted({f.name for f in pmodel.frames if f.name != "universe"})
+            raise ModelError(f"{source}: end-effector '{ee}' not found; frames are {frames}")
+        model = cls(
+            name=name or source,
+            kind=kind,
+            pin_model=pmodel,
+            ee_frame=ee,
+            base_link=prepared.base_link,
+            urdf=prepared.xml,
+            source=source,
+        )
+        if model.n == 0:
+            raise ModelError(f"{source}: the arm has no movable joint")
+        return model
+
+    def create_data(self) -> pin.Data:
+        """A fresh Pinocchio data object for this model (one per thread)."""
+        return self.pin_model.createData()
+
+    # ------------------------------------------------------------------ sizes
+    @cached_property
+    def nb(self) -> int:
+        """Number of base velocity coordinates: 3 (planar) or 6 (spatial)."""
+        return 3 if self.kind == PLANAR else 6
+
+    @cached_property
+    def nq_base(self) -> int:
+        """Number of Pinocchio configuration entries of the base: 3 (planar) or 7."""
+        return 3 if self.kind == PLANAR else 7
+
+    @cached_property
+    def n(self) -> int:
+        """Number of arm joints (degrees of freedom of the manipulator)."""
+        return self.pin_model.nv - self.nb
+
+    @cached_property
+    def m(self) -> int:
+        """Number of reactionless constraints of eq. (3): 1 (planar) or 3 (spatial)."""
+        return 1 if self.kind == PLANAR else 3
+
+    @property
+    def degree_of_redundancy(self) -> int:
+        """DOR = n - m of the reaction null space (Sec. III-A)."""
+        return self.n - self.m
+
+    @cached_property
+    def joint_names(self) -> tuple[str, ...]:
+        """Names of the arm joints, in coordinate order."""
+        return tuple(self.pin_model.names[2:])
+
+    @cached_property
+    def ee_frame_id(self) -> int:
+        """Pinocchio id of the end-effector frame."""
+        return self.pin_model.getFrameId(self.ee_frame)
+
+    @cached_property
+    def total_mass(self) -> float:
+        """Mass of the whole system, kg."""
+        return float(sum(inertia.mass for inertia in self.pin_model.inertias))
+
+    @cached_property
+    def angular_rows(self) -> np.ndarray:
+        """Indices (m,) of the constrained angular-momentum components in a 6-vector."""
+        return np.array([5]) if self.kind == PLANAR else np.array([3, 4, 5])
+
+    # ------------------------------------------------------------------ states
+    def state(
+        self,
+        q,
+        *,
+        qd=None,
+        base_position=None,
+        base_quaternion=None,
+        base_yaw: float | None = None,
+        base_linear_velocity=None,
+        base_angular_velocity=None,
+    ) -> State:
+        """Build a checked :class:`State`; the base defaults to rest at the origin.
+
+        Parameters
+        ----------
+        q : array_like (n,)
+            Joint coordinates, rad.
+        qd : array_like (n,), optional
+            Joint rates, rad/s (default zero).
+        base_position : array_like (3,), optional
+            ``W_p_B``, m (default origin).
+        base_quaternion : array_like (4,), optional
+            ``W_quat_B`` scalar last (default identity). Exclusive with ``base_yaw``.
+        base_yaw : float, optional
+            Base yaw about inertial z, rad.
+        base_linear_velocity, base_angular_velocity : array_like (3,), optional
+            Mixed base twist, m/s and rad/s, inertial frame (default zero).
+
+        Raises
+        ------
+        ShapeError
+            On a wrong size or a NaN.
+        """
+        n = self.n
+        q = as_vector(q, n, "q")
+        qd = np.zeros(n) if qd is None else as_vector(qd, n, "qd")
+        p = np.zeros(3) if base_position is None else as_vector(base_position, 3, "base_position")
+        if base_quaternion is not None and base_yaw is not None:
+            raise ModelError("give base_quaternion or base_yaw, not both")
+        if base_quaternion is not None:
+            quat = as_vector(base_quaternion, 4, "base_quaternion")
+            norm = np.linalg.norm(quat)
+            if norm < 1e-12:
+                raise ModelError("base_quaternion has zero norm")
+            quat = quat / norm
+        else:
+            yaw = 0.0 if base_yaw is None else float(as_vector(base_yaw, 1, "base_yaw")[0])
+            quat = quat_from_yaw(yaw)
+        v = np.zeros(3) if base_linear_velocity is None else as_vector(
+            base_linear_velocity, 3, "base_linear_velocity"
+        )
+        w = np.zeros(3) if base_angular_velocity is None else as_vector(
+            base_angular_velocity, 3, "base_angular_velocity"
+        )
+        if self.kind == PLANAR:
+            if abs(p[2]) > 0 or abs(v[2]) > 0 or abs(w[0]) > 0 or abs(w[1]) > 0:
+                raise ModelError("a planar model's base moves in x, y and yaw only")
+            if abs(quat[0]) > 1e-12 or abs(quat[1]) > 1e-12:
+                raise ModelError("a planar model's base attitude must be a yaw rotation")
+        return State(p, quat, q, v, w, qd)
+
+    def to_pinocchio(self, state: State) -> tuple[np.ndarray, np.ndarray]:
+        """Pinocchio configuration (nq,) and velocity (nv,) of a :class:`State`."""
+        if self.kind == PLANAR:
+            yaw = 2.0 * np.arctan2(state.base_quaternion[2], state.base_quaternion[3])
+            qp = np.concatenate([state.base_position[:2], [yaw], state.q])
+            vp = np.concatenate(
+                [state.base_linear_velocity[:2], state.base_angular_velocity[2:], state.qd]
+            )
+            return qp, vp
+        R = state.base_rotation
+        qp = np.concatenate([state.base_position, state.base_quaternion, state.q])
+        vp = np.concatenate(
+            [R.T @ state.base_linear_velocity, R.T @ state.base_angular_velocity, state.qd]
+        )
+        return qp, vp
+
+    def from_pinocchio(self, qp: np.ndarray, vp: np.ndarray) -> State:
+        """Inverse of :meth:`to_pinocchio`; a spatial quaternion is normalised."""
+        nqb, nb = self.nq_base, self.nb
+        if self.kind == PLANAR:
+            p = np.array([qp[0], qp[1], 0.0])
+            quat = quat_from_yaw(qp[2])
+            v = np.array([vp[0], vp[1], 0.0])
+            w = np.array([0.0, 0.0, vp[2]])
+        else:
+            p = np.array(qp[:3])
+            quat = np.array(qp[3:7]) / np.linalg.norm(qp[3:7])
+            R = quat_to_matrix(quat)
+            v = R @ vp[:3]
+            w = R @ vp[3:6]
+        return State(p, quat, np.array(qp[nqb:]), v, w, np.array(vp[nb:]))
+
+    def velocity_map(self, qp: np.ndarray) -> np.ndarray:
+        """Matrix ``T`` (nv, nv) with ``nu_mixed = T @ v_pinocchio`` at configuration ``qp``.
+
+        ``T`` is orthogonal (identity for a planar model, ``blockdiag(R, R, I)`` for a
+        spatial one), so ``v_pinocchio = T.T @ nu_mixed`` and generalized forces map the
+        same way: ``f_mixed = T @ f_pinocchio``.
+        """
+        T = np.eye(self.pin_model.nv)
+        if self.kind == SPATIAL:
+            R = quat_to_matrix(qp[3:7])
+            T[:3, :3] = R
+            T[3:6, 3:6] = R
+        return T
+
+    def neutral_state(self) -> State:
+        """The state with all joints at zero and the base at rest at the origin."""
+        return self.state(np.zeros(self.n))
+
+
+def _read_urdf(path_or_text: str | Path) -> tuple[str, str]:
+    if isinstance(path_or_text, str) and path_or_text.lstrip().startswith("<"):
+        return path_or_text, "URDF text"
+    path = Path(path_or_text)
+    if not path.is_file():
+        raise ModelError(f"{path}: URDF file not found")
+    try:
+        return path.read_text(), path.name
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ModelError(f"{path}: cannot read ({exc})") from None

@@ -1,0 +1,22 @@
+"""Planning and control strategies (Sec. III-IV of the paper), behind one registry."""
+
+from reactionless.planning import joint_trajectory  # noqa: F401  (registers the strategy)
+from reactionless.planning.base import (
+    STRATEGIES,
+    RunContext,
+    Strategy,
+    StrategyParams,
+    parse_params,
+    register,
+    run_strategy,
+)
+
+__all__ = [
+    "STRATEGIES",
+    "RunContext",
+    "Strategy",
+    "StrategyParams",
+    "parse_params",
+    "register",
+    "run_strategy",
+]

@@ -1,0 +1,63 @@
+"""Strategy ``joint-trajectory``: a joint profile tracked by PD (14) or prescribed exactly.
+
+This is the motion of ReDySim's examples: ``q(t)`` from the initial joints to ``q_final``
+along a ``cycloidal`` (or ``quintic``) profile over ``duration`` seconds, then held.
+With ``tracking = "prescribed"`` the joints follow the profile exactly and the base floats
+(inverse dynamics gives the torques); with ``"pd"`` the PD law tracks it in forward
+dynamics.
+"""
+
+from __future__ import annotations
+
+from typing import Literal
+
+import numpy as np
+import pydantic
+
+from reactionless.control import PDController, PointToPoint
+from reactionless.math import as_vector
+from reactionless.planning.base import RunContext, StrategyParams, register
+from reactionless.simulation import simulate
+
+
+class JointTrajectoryParams(StrategyParams):
+    """Parameters of ``joint-trajectory``.
+
+    Attributes
+    ----------
+    q_final : list of float
+        Final joint angles (n,), rad.
+    duration : float
+        Profile duration, s (> 0).
+    profile : {"cycloidal", "quintic"}
+    tracking : {"pd", "prescribed"}
+    """
+
+    q_final: list[float]
+    duration: float = pydantic.Field(gt=0)
+    profile: Literal["cycloidal", "quintic"] = "cycloidal"
+    tracking: Literal["pd", "prescribed"] = "pd"
+
+
+@register("joint-trajectory", JointTrajectoryParams, "a cycloidal/quintic joint profile, PD-tracked or prescribed")
+def run_joint_trajectory(model, initial, params: JointTrajectoryParams, ctx: RunContext):
+    """Run ``joint-trajectory`` (see module docstring)."""
+    q_final = as_vector(params.q_final, model.n, "strategy.q_final")
+    profile = PointToPoint(np.array(initial.q), q_final, params.duration, params.profile)
+    duration = ctx.duration or params.duration
+    common = dict(duration=duration, integrator=ctx.integrator, output_dt=ctx.output_dt)
+    if params.tracking == "prescribed":
+        result = simulate(model, initial, prescribed=profile, **common)
+        result.settings["control"] = {"law": "prescribed"}
+    else:
+
+        def reference(t):
+            q, qd, _ = profile(t)
+            return q, qd
+
+        result = simulate(
+            model, initial, controller=PDController(reference, ctx.kp, ctx.kd), **common
+        )
+    q_ref = np.array([profile(t)[0] for t in result.t])
+    result.series["q_ref"] = q_ref
+    return result

@@ -1,0 +1,29 @@
+"""Simulation: ODE right-hand sides, integrators, runs and their results."""
+
+from reactionless.simulation.integrators import (
+    DEFAULT_ATOL,
+    DEFAULT_INTEGRATOR,
+    DEFAULT_RTOL,
+    INTEGRATORS,
+    IntegratorSettings,
+    integrate,
+)
+from reactionless.simulation.result import SimulationResult, provenance
+from reactionless.simulation.simulate import DEFAULT_OUTPUT_DT, output_times, simulate
+from reactionless.simulation.system import ForwardSystem, PrescribedSystem
+
+__all__ = [
+    "DEFAULT_ATOL",
+    "DEFAULT_INTEGRATOR",
+    "DEFAULT_OUTPUT_DT",
+    "DEFAULT_RTOL",
+    "INTEGRATORS",
+    "ForwardSystem",
+    "IntegratorSettings",
+    "PrescribedSystem",
+    "SimulationResult",
+    "integrate",
+    "output_times",
+    "provenance",
+    "simulate",
+]

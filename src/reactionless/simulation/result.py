@@ -1,0 +1,324 @@
+"""The result of a run: sampled time series, how it ended, what produced it, its metrics."""
+
+from __future__ import annotations
+
+import json
+import platform
+from dataclasses import dataclass, field, replace
+from functools import cached_property
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+
+from reactionless.dynamics.kinematics import task_rows
+from reactionless.math import quat_to_matrix, yaw_from_matrix
+from reactionless.metrics import attitude_change, max_jump, max_norm, momentum_drift
+from reactionless.model.robot import FloatingBaseModel, State
+
+#: Series stored per sample, with their per-sample shape ("n" = number of joints).
+SERIES = {
+    "base_position": 3,
+    "base_quaternion": 4,
+    "base_linear_velocity": 3,
+    "base_angular_velocity": 3,
+    "q": "n",
+    "qd": "n",
+    "tau": "n",
+    "ee_position": 3,
+    "linear_momentum": 3,
+    "angular_momentum": 3,
+    "coupling_momentum": 3,
+    "joint_linear_momentum": 3,
+}
+
+
+def provenance() -> dict:
+    """Versions of the software that produced a result."""
+    from reactionless import __version__
+
+    out = {"reactionless": __version__, "pinocchio": pin.__version__, "numpy": np.__version__}
+    try:
+        import scipy
+
+        out["scipy"] = scipy.__version__
+    except ImportError:  # pragma: no cover - scipy is a dependency
+        pass
+    out["python"] = platform.python_version()
+    return out
+
+
+@dataclass
+class SimulationResult:
+    """Sampled time series of a run (all in SI units, inertial frame, mixed base velocity).
+
+    Attributes
+    ----------
+    model : FloatingBaseModel
+    t : ndarray (N,)
+        Sample times, s.
+    base_position, base_linear_velocity, base_angular_velocity : ndarray (N, 3)
+        ``W_p_B`` m, ``W_v_B`` m/s, ``W_omega_B`` rad/s.
+    base_quaternion : ndarray (N, 4)
+        ``W_quat_B``, scalar last.
+    q, qd, tau : ndarray (N, n)
+        Joint angles rad, rates rad/s, torques N m.
+    ee_position : ndarray (N, 3)
+        End-effector point, m.
+    linear_momentum, angular_momentum : ndarray (N, 3)
+        ``P`` kg m/s and ``L_G`` (about the system CoM) kg m^2/s.
+    coupling_momentum : ndarray (N, 3)
+        ``H~bm qd`` of eq. (3) padded to 3 components (z only for planar), kg m^2/s: the
+        angular momentum the arm's motion would push into the base.
+    joint_linear_momentum : ndarray (N, 3)
+        The joints' share of the linear momentum, ``J_T qd``, kg m/s (a scale for drift).
+    status : str
+        How the run ended (``completed``, ``captured``, ``singular``, ``stalled``, ``failed``,
+        ...).
+    message : str
+        A sentence on how it ended.
+    settings : dict
+        What produced it: model, strategy, parameters, integrator, tolerances.
+    series : dict of str -> ndarray (N, ...)
+        Strategy-specific series (singularity index, active primitive, reference angles).
+    info : dict
+        Strategy-specific scalars (capture time, switches, ...), merged into the metrics.
+    wall_time_s : float
+        Wall-clock time of the simulation, s.
+    n_rhs : int
+        Right-hand-side evaluations.
+    """
+
+    model: FloatingBaseModel
+    t: np.ndarray
+    base_position: np.ndarray
+    base_quaternion: np.ndarray
+    base_linear_velocity: np.ndarray
+    base_angular_velocity: np.ndarray
+    q: np.ndarray
+    qd: np.ndarray
+    tau: np.ndarray
+    ee_position: np.ndarray
+    linear_momentum: np.ndarray
+    angular_momentum: np.ndarray
+    coupling_momentum: np.ndarray
+    joint_linear_momentum: np.ndarray
+    status: str = "completed"
+    message: str = ""
+    settings: dict = field(default_factory=dict)
+    series: dict = field(default_factory=dict)
+    info: dict = field(default_factory=dict)
+    wall_time_s: float = 0.0
+    n_rhs: int = 0
+
+    # ------------------------------------------------------------------ construction
+    @classmethod
+    def from_samples(
+        cls, model: FloatingBaseModel, t: np.ndarray, states: list[State], tau: np.ndarray, **kw
+    ) -> SimulationResult:
+        """Record derived quantities (end-effector, momentum) for each sampled state."""
+        data = model.create_data()
+        pm = model.pin_model
+        N, nb = len(states), model.nb
+        arrays = {name: np.zeros((N, 3 if size == 3 else size)) for name, size in SERIES.items()
+                  if size != "n"}
+        arrays["base_quaternion"] = np.zeros((N, 4))
+        rows = model.angular_rows
+        for k, s in enumerate(states):
+            qp, vp = model.to_pinocchio(s)
+            pin.forwardKinematics(pm, data, qp, vp)
+            pin.updateFramePlacements(pm, data)
+            Ag = pin.computeCentroidalMap(pm, data, qp) @ model.velocity_map(qp).T
+            h = Ag @ np.concatenate([_base_twist(model, s), s.qd])
+            arrays["base_position"][k] = s.base_position
+            arrays["base_quaternion"][k] = s.base_quaternion
+            arrays["base_linear_velocity"][k] = s.base_linear_velocity
+            arrays["base_angular_velocity"][k] = s.base_angular_velocity
+            arrays["ee_position"][k] = data.oMf[model.ee_frame_id].translation
+            arrays["linear_momentum"][k] = h[:3]
+            arrays["angular_momentum"][k] = h[3:]
+            coupling = np.zeros(3)
+            coupling[rows - 3] = Ag[rows, nb:] @ s.qd
+            arrays["coupling_momentum"][k] = coupling
+            arrays["joint_linear_momentum"][k] = Ag[:3, nb:] @ s.qd
+        return cls(
+            model=model,
+            t=np.asarray(t, dtype=float),
+            q=np.array([s.q for s in states]).reshape(N, model.n),
+            qd=np.array([s.qd for s in states]).reshape(N, model.n),
+            tau=np.asarray(tau, dtype=float).reshape(N, model.n),
+            **arrays,
+            **kw,
+        )
+
+    @classmethod
+    def concatenate(cls, parts: list[SimulationResult], **overrides) -> SimulationResult:
+        """Join consecutive runs (a later part's first sample, equal to the previous
+        part's last, is dropped). Series present in every part are joined too."""
+        first = parts[0]
+        out = {}
+        for name in ("t", *SERIES):
+            chunks = [getattr(first, name)] + [getattr(p, name)[1:] for p in parts[1:]]
+            out[name] = np.concatenate(chunks)
+        series = {}
+        for key in first.series:
+            if all(key in p.series for p in parts):
+                chunks = [first.series[key]] + [p.series[key][1:] for p in parts[1:]]
+                series[key] = np.concatenate(chunks)
+        kw = dict(
+            model=first.model,
+            status=parts[-1].status,
+            message=parts[-1].message,
+            settings=dict(first.settings),
+            series=series,
+            info={},
+            wall_time_s=sum(p.wall_time_s for p in parts),
+            n_rhs=sum(p.n_rhs for p in parts),
+        )
+        kw.update(overrides)
+        return cls(**out, **kw)
+
+    def with_(self, **changes) -> SimulationResult:
+        """A copy with some attributes replaced (metrics recomputed)."""
+        return replace(self, **changes)
+
+    # ------------------------------------------------------------------ views
+    def __len__(self) -> int:
+        return len(self.t)
+
+    def __iter__(self):
+        """Unpack as ``t, q = result`` (time and joint angles)."""
+        return iter((self.t, self.q))
+
+    def state(self, k: int) -> State:
+        """The :class:`State` of sample ``k``."""
+        return State(
+            self.base_position[k].copy(),
+            self.base_quaternion[k].copy(),
+            self.q[k].copy(),
+            self.base_linear_velocity[k].copy(),
+            self.base_angular_velocity[k].copy(),
+            self.qd[k].copy(),
+        )
+
+    @property
+    def final_state(self) -> State:
+        """The last sampled :class:`State`."""
+        return self.state(len(self.t) - 1)
+
+    @cached_property
+    def base_yaw(self) -> np.ndarray:
+        """Base yaw (N,), rad, unwrapped (Z-Y-X decomposition for a spatial base)."""
+        yaw = [yaw_from_matrix(quat_to_matrix(qk)) for qk in self.base_quaternion]
+        return np.unwrap(np.array(yaw))
+
+    @cached_property
+    def metrics(self) -> dict:
+        """Scalar metrics of the run (JSON-ready), including the strategy's ``info``."""
+        P_scale = max(max_norm(self.joint_linear_momentum), np.linalg.norm(self.linear_momentum[0]))
+        L_scale = max(max_norm(self.coupling_momentum), np.linalg.norm(self.angular_momentum[0]))
+        w = self.base_angular_velocity
+        out = {
+            "status": self.status,
+            "message": self.message,
+            "model": self.model.name,
+            "duration_s": float(self.t[-1] - self.t[0]) if len(self.t) else 0.0,
+            "samples": int(len(self.t)),
+            "base_attitude_change_rad": attitude_change(self.base_quaternion),
+            "max_base_angular_velocity_rad_s": max_norm(w),
+            "max_base_angular_velocity_change_rad_s": float(
+                max_norm(w - w[0]) if len(w) else 0.0
+            ),
+            "max_base_displacement_m": max_norm(self.base_position - self.base_position[0]),
+            "max_abs_torque_nm": float(np.max(np.abs(self.tau))) if self.tau.size else 0.0,
+            "max_torque_jump_nm": max_jump(self.tau),
+            "peak_coupling_momentum_nms": max_norm(self.coupling_momentum),
+            "momentum_drift_rel": momentum_drift(
+                self.linear_momentum, self.angular_momentum, P_scale, L_scale
+            ),
+            "final_ee_position_m": self.ee_position[-1].tolist(),
+            "sim_wall_time_s": float(self.wall_time_s),
+            "rhs_evaluations": int(self.n_rhs),
+        }
+        out.update(self.info)
+        return _jsonable(out)
+
+    def to_pandas(self):
+        """A :class:`pandas.DataFrame` with the columns of ``trajectory.csv``."""
+        import pandas as pd
+
+        return pd.DataFrame(self.columns())
+
+    def columns(self) -> dict[str, np.ndarray]:
+        """The CSV columns, in order: names as documented for ``trajectory.csv``."""
+        n = self.model.n
+        cols: dict[str, np.ndarray] = {"t": self.t}
+        for i, ax in enumerate("xyz"):
+            cols[f"base_{ax}"] = self.base_position[:, i]
+        for i, ax in enumerate(("qx", "qy", "qz", "qw")):
+            cols[f"base_{ax}"] = self.base_quaternion[:, i]
+        cols["base_yaw"] = self.base_yaw
+        for i, ax in enumerate("xyz"):
+            cols[f"base_w{ax}"] = self.base_angular_velocity[:, i]
+        for i, ax in enumerate("xyz"):
+            cols[f"base_v{ax}"] = self.base_linear_velocity[:, i]
+        for name, arr in (("q", self.q), ("qd", self.qd), ("tau", self.tau)):
+            for j in range(n):
+                cols[f"{name}{j + 1}"] = arr[:, j]
+        for i, ax in enumerate("xyz"):
+            cols[f"ee_{ax}"] = self.ee_position[:, i]
+        for i, ax in enumerate("xyz"):
+            cols[f"L{ax}"] = self.angular_momentum[:, i]
+        for i, ax in enumerate("xyz"):
+            cols[f"P{ax}"] = self.linear_momentum[:, i]
+        for key, arr in self.series.items():
+            arr = np.asarray(arr)
+            if arr.ndim == 1:
+                cols[key] = arr
+            else:
+                for j in range(arr.shape[1]):
+                    cols[f"{key}{j + 1}"] = arr[:, j]
+        return cols
+
+    def to_csv(self, path: str | Path) -> None:
+        """Write ``trajectory.csv`` (one row per sample, SI units, radians)."""
+        self.to_pandas().to_csv(path, index=False, float_format="%.12g")
+
+    def metrics_document(self) -> dict:
+        """The content of ``metrics.json``: metrics, settings and versions."""
+        doc = dict(self.metrics)
+        doc["settings"] = _jsonable(self.settings)
+        doc["versions"] = provenance()
+        return doc
+
+    def to_json(self, path: str | Path) -> None:
+        """Write ``metrics.json``."""
+        Path(path).write_text(json.dumps(self.metrics_document(), indent=2, allow_nan=False))
+
+    def plot(self, kind: str = "overview", **kw):
+        """Plot the run with matplotlib (see :mod:`reactionless.plots`); returns the figure."""
+        from reactionless.plots import plot_result
+
+        return plot_result(self, kind, **kw)
+
+
+def _base_twist(model: FloatingBaseModel, s: State) -> np.ndarray:
+    twist = np.concatenate([s.base_linear_velocity, s.base_angular_velocity])
+    return twist[task_rows(model)]
+
+
+def _jsonable(obj):
+    """Convert numpy scalars/arrays to plain JSON types; non-finite floats become None."""
+    if isinstance(obj, dict):
+        return {str(k): _jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, list | tuple):
+        return [_jsonable(v) for v in obj]
+    if isinstance(obj, np.ndarray):
+        return _jsonable(obj.tolist())
+    if isinstance(obj, np.bool_ | bool):
+        return bool(obj)
+    if isinstance(obj, np.integer):
+        return int(obj)
+    if isinstance(obj, float | np.floating):
+        return float(obj) if np.isfinite(obj) else None
+    return obj
