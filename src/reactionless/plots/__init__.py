@@ -1,0 +1,1 @@
+"""plots layer (see the package docstring)."""

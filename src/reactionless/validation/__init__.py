@@ -1,0 +1,1 @@
+"""validation layer (see the package docstring)."""
