@@ -214,8 +214,8 @@ def test_primitive_levels_codes_and_labels():
     levels, labels = primitive_levels(np.array([1, -1, 2, 2, -3]))
     assert labels == ["P+1", "P-1", "P+2", "P-3"]
     np.testing.assert_array_equal(levels, [0, 1, 2, 2, 3])
-    levels, labels = primitive_levels(np.array([np.nan, 2.0, 1.0]))
-    assert labels == ["P1", "P2"] and np.isnan(levels[0])
+    levels, labels = primitive_levels(np.array([np.nan, 2.0, 0.0, -1.0]))
+    assert labels == ["P-1", "P+2"] and np.isnan(levels[[0, 2]]).all()
     levels, labels = primitive_levels(np.array(["P+2", "none", "P-1"], dtype=object))
     assert labels == ["P+2", "P-1"] and np.isnan(levels[1])
 

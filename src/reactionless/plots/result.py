@@ -253,17 +253,15 @@ def draw_singularity_index(
 def primitive_levels(codes: np.ndarray) -> tuple[np.ndarray, list[str]]:
     """Map primitive codes (N,) to plot levels (N,) (NaN where none ran) and labels.
 
-    Integer codes ``+/-i`` are labelled ``P+i`` / ``P-i`` (sorted P+1, P-1, P+2, ...);
-    strings are used as they are; NaN, None, ``""`` and ``"none"`` mean no primitive.
+    Integer codes ``sign * number`` (:attr:`Primitive.code`) are labelled ``P+i`` / ``P-i``
+    (sorted P+1, P-1, P+2, ...); strings are used as they are. Code 0, NaN, None, ``""``
+    and ``"none"`` mean that no primitive ran.
     """
     codes = np.asarray(codes)
-    n = len(codes)
-    if codes.dtype.kind in "iub":
-        valid = np.ones(n, dtype=bool)
-        keys = [int(c) for c in codes]
-    elif codes.dtype.kind == "f":
-        valid = np.isfinite(codes)
-        keys = [int(round(c)) if ok else None for c, ok in zip(codes, valid, strict=True)]
+    if codes.dtype.kind in "iubf":
+        values = codes.astype(float)
+        valid = np.isfinite(values) & (values != 0)
+        keys = [int(round(c)) if ok else None for c, ok in zip(values, valid, strict=True)]
     else:
         keys = [None if c is None or str(c).strip().lower() in ("", "none", "nan") else str(c)
                 for c in codes.tolist()]
@@ -271,8 +269,7 @@ def primitive_levels(codes: np.ndarray) -> tuple[np.ndarray, list[str]]:
     present = {k for k, ok in zip(keys, valid, strict=True) if ok}
     if present and all(isinstance(k, int) for k in present):
         ordered = sorted(present, key=lambda k: (abs(k), -k))
-        signed = any(k < 0 for k in present)
-        labels = [f"P{k:+d}" if signed else f"P{k}" for k in ordered]
+        labels = [f"P{k:+d}" for k in ordered]
     else:
         ordered = sorted(present, key=str)
         labels = [str(k) for k in ordered]
