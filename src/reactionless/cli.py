@@ -1,6 +1,275 @@
-"""Command-line interface (placeholder; filled in by the CLI work)."""
+"""The ``reactionless`` command line.
+
+Commands
+--------
+``reactionless run SCENARIO --out DIR [--quiet] [--verbose]``
+    Run one scenario file and write ``trajectory.csv``, ``metrics.json`` and
+    ``scenario.resolved.toml`` into DIR.
+``reactionless models [--json]``
+    List the built-in robot models.
+
+Exit codes: 0 success; 1 the run finished with status ``failed`` (its outputs are still
+written); 2 bad input (usage, scenario, model, output directory), reported as one line
+``reactionless: error: ...`` on stderr, with nothing written.
+
+Adding a command is one decorated function: ``@command(name, help, *arguments)`` where
+each argument is :func:`arg` with :meth:`argparse.ArgumentParser.add_argument`'s
+parameters; the function takes the parsed namespace and returns the exit code.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+from dataclasses import dataclass
+from pathlib import Path
+
+from reactionless import __version__
+from reactionless.errors import ReactionlessError
+from reactionless.model import BUILTIN_MODELS, builtin_model
+from reactionless.scenario import Scenario, check_output_dir, write_run
+
+PROG = "reactionless"
+EXIT_OK = 0
+EXIT_RUN_FAILED = 1
+EXIT_BAD_INPUT = 2
 
 
-def main(argv=None) -> int:
-    """Entry point of the ``reactionless`` command."""
-    return 0
+# ---------------------------------------------------------------------- command registry
+@dataclass(frozen=True)
+class Arg:
+    """One ``add_argument`` call: positional flags and keyword options."""
+
+    flags: tuple[str, ...]
+    options: dict
+
+
+def arg(*flags: str, **options) -> Arg:
+    """Describe an argument of a command (same parameters as ``add_argument``)."""
+    return Arg(flags, options)
+
+
+@dataclass(frozen=True)
+class Command:
+    """A registered sub-command."""
+
+    name: str
+    help: str
+    arguments: tuple[Arg, ...]
+    handler: Callable[[argparse.Namespace], int]
+
+
+COMMANDS: dict[str, Command] = {}
+
+
+def command(name: str, help: str, *arguments: Arg):
+    """Register the decorated function ``fn(args) -> int`` as the sub-command ``name``."""
+
+    def deco(fn: Callable[[argparse.Namespace], int]):
+        COMMANDS[name] = Command(name, help, arguments, fn)
+        return fn
+
+    return deco
+
+
+#: Shared output options: progress bar and summary off, or planner decisions on.
+QUIET = arg("-q", "--quiet", action="store_true", help="no progress bar and no summary line")
+VERBOSE = arg(
+    "-v", "--verbose", action="store_true", help="log the planner's decisions to stderr"
+)
+
+
+class UsageError(Exception):
+    """A command line argparse rejects."""
+
+
+class _Parser(argparse.ArgumentParser):
+    """An ArgumentParser whose errors are exceptions, reported as one line by :func:`main`."""
+
+    def error(self, message: str):
+        """Raise :class:`UsageError` instead of printing usage and exiting."""
+        raise UsageError(f"{message} (see '{self.prog} --help')")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """Build the argument parser with every registered command."""
+    parser = _Parser(
+        prog=PROG,
+        description="Plan and simulate reactionless motions of robot arms on free-floating "
+        "satellites.",
+        epilog="exit codes: 0 success, 1 run failed (outputs written), 2 bad input",
+    )
+    parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
+    sub = parser.add_subparsers(
+        dest="command", metavar="COMMAND", required=True, parser_class=_Parser
+    )
+    for cmd in COMMANDS.values():
+        p = sub.add_parser(cmd.name, help=cmd.help, description=cmd.help)
+        for a in cmd.arguments:
+            p.add_argument(*a.flags, **a.options)
+        p.set_defaults(handler=cmd.handler)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the ``reactionless`` command with ``argv`` (default ``sys.argv[1:]``).
+
+    Returns
+    -------
+    int
+        The exit code (0, 1 or 2; see the module docstring).
+    """
+    parser = build_parser()
+    try:
+        args = parser.parse_args(argv)
+    except UsageError as exc:
+        return _fail(str(exc))
+    except SystemExit as exc:  # --help and --version
+        return exc.code if isinstance(exc.code, int) else EXIT_OK
+    try:
+        return args.handler(args)
+    except ReactionlessError as exc:
+        return _fail(str(exc))
+    except BrokenPipeError:  # stdout closed early, as by `reactionless models | head -1`
+        _silence_stdout()
+        return EXIT_OK
+    except OSError as exc:
+        return _fail(_describe_os_error(exc))
+    except KeyboardInterrupt:
+        _fail("interrupted")
+        return 130
+
+
+def _fail(message: str) -> int:
+    one_line = " ".join(part.strip() for part in str(message).splitlines() if part.strip())
+    print(f"{PROG}: error: {one_line}", file=sys.stderr)
+    return EXIT_BAD_INPUT
+
+
+def _silence_stdout() -> None:
+    """Point stdout at /dev/null so that the interpreter's final flush does not fail."""
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+    except (OSError, ValueError, AttributeError):
+        pass
+
+
+def _describe_os_error(exc: OSError) -> str:
+    if exc.filename is not None:
+        return f"{exc.filename}: {exc.strerror or exc}"
+    return str(exc)
+
+
+# ---------------------------------------------------------------------- terminal helpers
+def _stderr_is_terminal() -> bool:
+    try:
+        return sys.stderr.isatty()
+    except (AttributeError, ValueError):
+        return False
+
+
+@contextmanager
+def _progress_bar(enabled: bool, desc: str) -> Iterator[Callable[[float, str], None] | None]:
+    """Show a tqdm bar on stderr, fed by the yielded ``progress(fraction, message)``.
+
+    Yields None (no hook at all) when ``enabled`` is false.
+    """
+    if not enabled:
+        yield None
+        return
+    from tqdm import tqdm
+
+    with tqdm(
+        total=1000,
+        desc=desc,
+        file=sys.stderr,
+        leave=False,
+        bar_format="{desc} {percentage:3.0f}%|{bar}| {elapsed}<{remaining}{postfix}",
+    ) as bar:
+
+        def progress(fraction: float, message: str = "") -> None:
+            target = int(round(1000 * fraction))
+            if target > bar.n:
+                bar.update(target - bar.n)
+            if message:
+                bar.set_postfix_str(message, refresh=True)
+
+        yield progress
+
+
+def _stderr_log(message: str) -> None:
+    from tqdm import tqdm
+
+    tqdm.write(f"{PROG}: {message}", file=sys.stderr)
+
+
+# ---------------------------------------------------------------------- commands
+@command(
+    "run",
+    "run one scenario file and write trajectory.csv, metrics.json and "
+    "scenario.resolved.toml",
+    arg("scenario", type=Path, metavar="SCENARIO", help="scenario file (TOML)"),
+    arg(
+        "--out",
+        type=Path,
+        required=True,
+        metavar="DIR",
+        help="output directory (created; an earlier run's directory is replaced)",
+    ),
+    QUIET,
+    VERBOSE,
+)
+def cmd_run(args: argparse.Namespace) -> int:
+    """``reactionless run``: validate everything, run, then write the outputs atomically."""
+    scenario = Scenario.from_toml(args.scenario)
+    check_output_dir(args.out)  # refuse a bad --out before a long run, not after
+    log = _stderr_log if args.verbose else None
+    show_bar = not args.quiet and _stderr_is_terminal()
+    with _progress_bar(show_bar, scenario.kind) as progress:
+        result = scenario.run(progress=progress, log=log)
+    out = write_run(result, scenario, args.out)
+    if not args.quiet:
+        simulated = float(result.t[-1] - result.t[0]) if len(result.t) else 0.0
+        print(
+            f"{result.status}: {simulated:.6g} s simulated in {result.wall_time_s:.3g} s "
+            f"wall time; outputs in {out}"
+        )
+    return EXIT_RUN_FAILED if result.status == "failed" else EXIT_OK
+
+
+@command(
+    "models",
+    "list the built-in robot models",
+    arg("--json", action="store_true", help="print JSON instead of a table"),
+)
+def cmd_models(args: argparse.Namespace) -> int:
+    """``reactionless models``: name, kind, n, m, DOR and description of each built-in."""
+    rows = []
+    for name in sorted(BUILTIN_MODELS):
+        entry, model = BUILTIN_MODELS[name], builtin_model(name)
+        rows.append(
+            {
+                "name": name,
+                "kind": model.kind,
+                "n": model.n,
+                "m": model.m,
+                "dor": model.degree_of_redundancy,
+                "description": entry.description,
+            }
+        )
+    if args.json:
+        print(json.dumps(rows, indent=2))
+        return EXIT_OK
+    headers = {"name": "NAME", "kind": "KIND", "n": "N", "m": "M", "dor": "DOR",
+               "description": "DESCRIPTION"}
+    table = [headers] + [{k: str(v) for k, v in row.items()} for row in rows]
+    widths = {k: max(len(r[k]) for r in table) for k in headers}
+    for r in table:
+        cells = [r[k].ljust(widths[k]) if k != "description" else r[k] for k in headers]
+        print("  ".join(cells).rstrip())
+    return EXIT_OK

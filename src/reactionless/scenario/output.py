@@ -1,0 +1,175 @@
+"""Writing a run's outputs into a directory, all or nothing.
+
+A run directory holds three files:
+
+``trajectory.csv``
+    One row per sample (:meth:`SimulationResult.to_csv`).
+``metrics.json``
+    Metrics, settings and versions (:meth:`SimulationResult.to_json`).
+``scenario.resolved.toml``
+    The scenario with every default filled in (:meth:`Scenario.to_toml`); running it
+    repeats the run.
+
+Directories are written atomically: the files go into a hidden sibling directory that is
+renamed into place only when everything has been written, so a failure leaves no partial
+directory behind. :func:`atomic_directory` is the building block, usable for a directory
+of run sub-directories too (each :func:`write_run` inside it is atomic as well).
+"""
+
+from __future__ import annotations
+
+import os
+import secrets
+import shutil
+from collections.abc import Iterator
+from contextlib import contextmanager
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+from reactionless.errors import ReactionlessError
+
+if TYPE_CHECKING:
+    from reactionless.scenario.scenario import Scenario
+    from reactionless.simulation import SimulationResult
+
+TRAJECTORY_FILE = "trajectory.csv"
+METRICS_FILE = "metrics.json"
+RESOLVED_FILE = "scenario.resolved.toml"
+RUN_FILES = (TRAJECTORY_FILE, METRICS_FILE, RESOLVED_FILE)
+
+
+class OutputError(ReactionlessError):
+    """An output directory cannot be written (for instance it holds unrelated files)."""
+
+
+def check_output_dir(out_dir: str | Path, *, marker: str = METRICS_FILE) -> Path:
+    """Check, before any work, that ``out_dir`` can receive outputs; return it absolute.
+
+    A directory may be replaced only if it is empty or holds ``marker`` (that is, it is
+    an earlier output of the same kind); anything else is refused rather than deleted.
+
+    Raises
+    ------
+    OutputError
+        If ``out_dir`` is a file, the file-system root, or a directory of other content.
+    """
+    out = Path(os.path.abspath(out_dir))
+    if not out.name:
+        raise OutputError(f"{out_dir}: cannot write outputs into the root directory")
+    if out.is_symlink():
+        raise OutputError(f"{out_dir}: is a symbolic link; give the directory itself")
+    if out.exists() and not out.is_dir():
+        raise OutputError(f"{out_dir}: exists and is not a directory")
+    if out.is_dir() and any(out.iterdir()) and not (out / marker).is_file():
+        raise OutputError(
+            f"{out_dir}: exists and is not an earlier output (no {marker}); "
+            "choose another --out or remove it"
+        )
+    return out
+
+
+@contextmanager
+def atomic_directory(out_dir: str | Path, *, marker: str = METRICS_FILE) -> Iterator[Path]:
+    """Yield a temporary directory that becomes ``out_dir`` when the block succeeds.
+
+    The temporary directory is a hidden sibling of ``out_dir`` (same file system, so the
+    final rename is atomic). If the block raises, it is removed, together with any parent
+    folders created for it, and ``out_dir`` is left as it was. An earlier output at
+    ``out_dir`` (see :func:`check_output_dir`) is replaced.
+
+    Parameters
+    ----------
+    out_dir : str or Path
+        The directory to create or replace.
+    marker : str
+        The file that identifies a replaceable earlier output.
+
+    Raises
+    ------
+    OutputError
+        If ``out_dir`` may not be replaced.
+    """
+    out = check_output_dir(out_dir, marker=marker)
+    created: list[Path] = []
+    tmp = None
+    try:
+        _make_parents(out.parent, created)
+        tmp = _fresh_sibling(out, "tmp")
+        yield tmp
+        check_output_dir(out_dir, marker=marker)
+        _move_into_place(tmp, out)
+    except BaseException:
+        if tmp is not None:
+            shutil.rmtree(tmp, ignore_errors=True)
+        for folder in reversed(created):
+            try:
+                folder.rmdir()
+            except OSError:
+                break
+        raise
+
+
+def write_run(result: SimulationResult, scenario: Scenario, out_dir: str | Path) -> Path:
+    """Write ``trajectory.csv``, ``metrics.json`` and ``scenario.resolved.toml`` atomically.
+
+    Parameters
+    ----------
+    result : SimulationResult
+        The run.
+    scenario : Scenario
+        The scenario that produced it (anything with a ``to_toml()`` method).
+    out_dir : str or Path
+        Target directory; created (with its parents), or replaced if it holds an earlier
+        run.
+
+    Returns
+    -------
+    Path
+        ``out_dir``, absolute.
+    """
+    with atomic_directory(out_dir) as tmp:
+        (tmp / RESOLVED_FILE).write_text(scenario.to_toml())
+        result.to_json(tmp / METRICS_FILE)
+        result.to_csv(tmp / TRAJECTORY_FILE)
+    return Path(os.path.abspath(out_dir))
+
+
+# ---------------------------------------------------------------------- helpers
+def _make_parents(folder: Path, created: list[Path]) -> None:
+    """Create ``folder`` and its missing parents, appending each one made to ``created``."""
+    missing = []
+    while not folder.exists():
+        missing.append(folder)
+        folder = folder.parent
+    for path in reversed(missing):
+        try:
+            path.mkdir()
+        except FileExistsError:
+            continue
+        created.append(path)
+
+
+def _fresh_sibling(out: Path, tag: str) -> Path:
+    """Create and return a new hidden directory next to ``out``."""
+    while True:
+        path = out.with_name(f".{out.name}.{tag}-{secrets.token_hex(4)}")
+        try:
+            path.mkdir()
+        except FileExistsError:
+            continue
+        return path
+
+
+def _move_into_place(tmp: Path, out: Path) -> None:
+    """Rename ``tmp`` to ``out``, replacing an existing ``out`` directory."""
+    if not out.exists():
+        os.rename(tmp, out)
+        return
+    old = out.with_name(f".{out.name}.old-{secrets.token_hex(4)}")
+    os.rename(out, old)
+    try:
+        os.rename(tmp, out)
+    except BaseException:
+        os.rename(old, out)
+        raise
+    shutil.rmtree(old, ignore_errors=True)

@@ -1,0 +1,227 @@
+"""The scenario file format: one pydantic schema per TOML section.
+
+A scenario file has five tables::
+
+    [model]       builtin = NAME, or urdf = PATH (+ kind, base_link, end_effector)
+    [initial]     q (required), qd, base_position, base_yaw | base_quaternion,
+                  base_linear_velocity, base_angular_velocity
+    [strategy]    kind = NAME and that strategy's own parameters
+    [control]     kp, kd (optional; defaults 49 and 14, eq. 14)
+    [simulation]  duration, output_dt, integrator, rtol, atol, step, max_step (optional)
+
+Values are checked strictly (a number must be a TOML number, not a string or a boolean)
+and unknown keys are errors. The ``[strategy]`` table is validated by the registered
+strategy's own schema (:func:`reactionless.planning.parse_params`), so this module knows
+nothing about any particular strategy. Sizes that depend on the robot (``initial.q`` has
+``n`` entries) are checked once the model is loaded, in :mod:`reactionless.scenario.scenario`.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Annotated, Any, Literal
+
+import numpy as np
+import pydantic
+
+from reactionless.control import DEFAULT_KD, DEFAULT_KP
+from reactionless.errors import ScenarioError
+from reactionless.simulation import (
+    DEFAULT_ATOL,
+    DEFAULT_INTEGRATOR,
+    DEFAULT_OUTPUT_DT,
+    DEFAULT_RTOL,
+    INTEGRATORS,
+)
+from reactionless.simulation.integrators import DEFAULT_RK4_STEP
+
+#: Fields where an infinite value is meaningful (an unbounded adaptive step).
+INFINITY_ALLOWED = {("simulation", "max_step")}
+
+Positive = Annotated[float, pydantic.Field(gt=0, allow_inf_nan=False)]
+NonNegative = Annotated[float, pydantic.Field(ge=0, allow_inf_nan=False)]
+Finite = Annotated[float, pydantic.Field(allow_inf_nan=False)]
+
+
+class Section(pydantic.BaseModel):
+    """A table of the scenario file: strict types, no unknown keys, immutable."""
+
+    model_config = pydantic.ConfigDict(extra="forbid", strict=True, frozen=True)
+
+
+class ModelSection(Section):
+    """``[model]``: a built-in robot or a URDF file.
+
+    Attributes
+    ----------
+    builtin : str, optional
+        A name of :data:`reactionless.model.BUILTIN_MODELS`; exclusive with ``urdf``.
+    urdf : str, optional
+        URDF file path; a relative path is taken from the scenario file's folder.
+    kind : {"spatial", "planar"}, optional
+        Base mobility of a URDF model (default ``"spatial"``).
+    base_link : str, optional
+        The satellite link of a URDF model (default: the URDF root).
+    end_effector : str, optional
+        End-effector link or frame of a URDF model (default: the last link of the longest
+        chain).
+    """
+
+    builtin: str | None = None
+    urdf: str | None = None
+    kind: Literal["planar", "spatial"] | None = None
+    base_link: str | None = None
+    end_effector: str | None = None
+
+
+class InitialSection(Section):
+    """``[initial]``: the start state (the base defaults to rest at the origin).
+
+    Attributes
+    ----------
+    q : list of float (n,)
+        Joint coordinates, rad.
+    qd : list of float (n,), optional
+        Joint rates, rad/s (default zero).
+    base_position : list of float (3,), optional
+        ``W_p_B``, m (default origin).
+    base_yaw : float, optional
+        Base yaw about the inertial z axis, rad; exclusive with ``base_quaternion``.
+    base_quaternion : list of float (4,), optional
+        ``W_quat_B``, scalar last ``(qx, qy, qz, qw)``.
+    base_linear_velocity, base_angular_velocity : list of float (3,), optional
+        Mixed base twist in the inertial frame, m/s and rad/s (default zero).
+    """
+
+    q: list[Finite]
+    qd: list[Finite] | None = None
+    base_position: list[Finite] | None = None
+    base_yaw: Finite | None = None
+    base_quaternion: list[Finite] | None = None
+    base_linear_velocity: list[Finite] | None = None
+    base_angular_velocity: list[Finite] | None = None
+
+
+class ControlSection(Section):
+    """``[control]``: PD gains of eq. (14).
+
+    Attributes
+    ----------
+    kp : float
+        Proportional gain, N m/rad (default 49).
+    kd : float
+        Derivative gain, N m s/rad (default 14).
+    """
+
+    kp: NonNegative = DEFAULT_KP
+    kd: NonNegative = DEFAULT_KD
+
+
+class SimulationSection(Section):
+    """``[simulation]``: time span, sampling and integrator.
+
+    Attributes
+    ----------
+    duration : float, optional
+        Simulated time, s; absent means the strategy's own duration.
+    output_dt : float
+        Sampling interval of ``trajectory.csv``, s.
+    integrator : {"dop853", "rk45", "rk4"}
+    rtol, atol : float
+        Tolerances of the adaptive integrators.
+    step : float
+        Step of ``rk4``, s.
+    max_step : float
+        Largest adaptive step, s (``inf``: unbounded).
+    """
+
+    duration: Positive | None = None
+    output_dt: Positive = DEFAULT_OUTPUT_DT
+    integrator: Literal[INTEGRATORS] = DEFAULT_INTEGRATOR  # type: ignore[valid-type]
+    rtol: Positive = DEFAULT_RTOL
+    atol: Positive = DEFAULT_ATOL
+    step: Positive = DEFAULT_RK4_STEP
+    max_step: Annotated[float, pydantic.Field(gt=0)] = math.inf
+
+
+class ScenarioFile(Section):
+    """The whole file; ``strategy`` stays a raw table until its kind is known."""
+
+    model: ModelSection
+    initial: InitialSection
+    strategy: dict[str, Any]
+    control: ControlSection = ControlSection()
+    simulation: SimulationSection = SimulationSection()
+
+
+# ---------------------------------------------------------------------- helpers
+def field_path(loc) -> str:
+    """Format a location: ``("initial", "q", 1)`` -> ``"initial.q[1]"``."""
+    out = ""
+    for part in loc:
+        if isinstance(part, int):
+            out += f"[{part}]"
+        else:
+            out += f".{part}" if out else str(part)
+    return out
+
+
+def normalize(value, loc: tuple = ()):
+    """Plain Python copy of ``value`` (tuples and arrays become lists); rejects NaN and inf.
+
+    Parameters
+    ----------
+    value : object
+        A scenario table or value, as read from TOML or given to ``Scenario.from_dict``.
+    loc : tuple
+        Location of ``value`` in the file, for error messages.
+
+    Raises
+    ------
+    ScenarioError
+        On a NaN anywhere, or an infinity outside :data:`INFINITY_ALLOWED`; the message
+        names the field (without the file, which the caller prepends).
+    """
+    if isinstance(value, dict):
+        return {key: normalize(item, (*loc, key)) for key, item in value.items()}
+    if isinstance(value, list | tuple | np.ndarray):
+        return [normalize(item, (*loc, k)) for k, item in enumerate(value)]
+    if isinstance(value, np.generic):
+        value = value.item()
+    if isinstance(value, float) and not math.isfinite(value):
+        if math.isnan(value) or loc not in INFINITY_ALLOWED:
+            raise ScenarioError(
+                f"{field_path(loc)}: {value} is not allowed (numbers must be finite)"
+            )
+    return value
+
+
+def describe_validation_error(exc: pydantic.ValidationError, schema: type[pydantic.BaseModel],
+                              prefix: tuple = ()) -> str:
+    """One line naming the field of the first error in ``exc`` and what is wrong with it."""
+    err = exc.errors()[0]
+    loc = (*prefix, *err["loc"])
+    where = field_path(loc) or "scenario"
+    kind = err["type"]
+    if kind == "missing":
+        what = f"missing section [{loc[-1]}]" if len(loc) == 1 else "missing required key"
+    elif kind == "extra_forbidden":
+        allowed = _allowed_keys(schema, tuple(err["loc"][:-1]))
+        what = "unknown key" + (f" (allowed: {', '.join(allowed)})" if allowed else "")
+    else:
+        what = err["msg"][:1].lower() + err["msg"][1:]
+        value = err.get("input")
+        if isinstance(value, str | int | float | bool):
+            what += f", got {value!r}"
+    return f"{where}: {what}"
+
+
+def _allowed_keys(schema: type[pydantic.BaseModel], loc: tuple) -> list[str] | None:
+    cls = schema
+    for part in loc:
+        field = cls.model_fields.get(part) if isinstance(part, str) else None
+        annotation = field.annotation if field is not None else None
+        if not (isinstance(annotation, type) and issubclass(annotation, pydantic.BaseModel)):
+            return None
+        cls = annotation
+    return list(cls.model_fields)
