@@ -14,7 +14,7 @@ import pytest
 
 from reactionless import FloatingBaseModel, builtin_model
 from reactionless.control import PDController
-from reactionless.dynamics import equations_of_motion, forward_dynamics
+from reactionless.dynamics import center_of_mass, equations_of_motion, forward_dynamics
 from reactionless.simulation import IntegratorSettings, simulate
 from reactionless.validation import (
     MujocoOracle,
@@ -23,6 +23,7 @@ from reactionless.validation import (
     assert_relative,
     random_state,
 )
+from reactionless.validation.mujoco import mujoco_body_name
 
 DATA = Path(__file__).parent / "data"
 RTOL = 1e-9
@@ -115,9 +116,16 @@ def test_state_round_trips_through_mujoco(robot):
 
 def test_mujoco_sees_the_same_bodies(robot):
     model, oracle = robot
-    assert oracle.mj_model.body_mass.sum() == pytest.approx(model.total_mass, rel=1e-14)
-    assert oracle.mj_model.nv == model.nb + model.n
-    assert oracle.mj_model.nu == 0  # the oracle's model has no actuators
+    mjm = oracle.mj_model
+    assert mjm.body_mass.sum() == pytest.approx(model.total_mass, rel=1e-14)
+    assert mjm.nv == model.nb + model.n
+    assert mjm.nu == 0  # the oracle's model has no actuators
+    base = oracle.mujoco.mj_name2id(mjm, oracle.mujoco.mjtObj.mjOBJ_BODY,
+                                    mujoco_body_name(model.base_link))
+    for s in states(model, 7)[:2]:
+        oracle.evaluate(s)  # runs mj_forward on the oracle's data
+        np.testing.assert_allclose(oracle.mj_data.subtree_com[base], center_of_mass(model, s),
+                                   atol=1e-12)
 
 
 @pytest.mark.parametrize("name", ["paper-planar3", "satellite-7dof"])

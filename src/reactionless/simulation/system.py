@@ -109,9 +109,9 @@ class ForwardSystem:
         out = np.empty(nq + self.nv)
         out[nq:] = a
         if self.spatial:
-            # The base attitude from the (normalised) quaternion itself: Pinocchio's ``aba``
-            # (LOCAL convention) does not update ``data.oMi``, which would be stale here.
-            R = quat_to_matrix(qp[3:7])
+            # The base attitude from the (normalised, scalar-last) quaternion itself:
+            # Pinocchio's ``aba`` (LOCAL convention) does not update ``data.oMi``.
+            R = pin.Quaternion(qp[3:7]).matrix()
             out[:3] = R @ vp[:3]
             out[3:7] = quaternion_rate(qp[3:7], vp[3:6])
             out[7:nq] = vp[6:]

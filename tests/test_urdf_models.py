@@ -1,0 +1,222 @@
+"""URDF robots: base and end-effector selection, joint types, inertias, planar vs spatial."""
+
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from reactionless import FloatingBaseModel, ModelError, builtin_model
+from reactionless.dynamics import (
+    center_of_mass,
+    coupling_inertia,
+    end_effector_pose,
+    end_effector_position,
+    equations_of_motion,
+    forward_dynamics,
+)
+from reactionless.model import planar_chain_urdf
+from reactionless.validation import assert_relative
+
+DATA = Path(__file__).parent / "data"
+BRANCHED = DATA / "branched_satellite.urdf"
+ARM7 = DATA / "arm7_satellite.urdf"
+
+#: Link masses of branched_satellite.urdf (kg); `world`, `a_tool` have none.
+BRANCHED_MASSES = {
+    "satellite": 350.0, "solar_panel": 20.0,
+    "a_link1": 6.0, "a_link2": 5.0, "a_link3": 4.0, "a_link4": 2.0,
+    "b_link1": 4.0, "b_link2": 3.0, "b_camera": 1.5, "antenna": 2.0,
+}
+
+
+def rpy_matrix(roll, pitch, yaw):
+    """URDF rpy: fixed-axis X, then Y, then Z: R = Rz(yaw) Ry(pitch) Rx(roll)."""
+    cr, sr, cp, sp, cy, sy = (np.cos(roll), np.sin(roll), np.cos(pitch), np.sin(pitch),
+                              np.cos(yaw), np.sin(yaw))
+    Rx = np.array([[1, 0, 0], [0, cr, -sr], [0, sr, cr]])
+    Ry = np.array([[cp, 0, sp], [0, 1, 0], [-sp, 0, cp]])
+    Rz = np.array([[cy, -sy, 0], [sy, cy, 0], [0, 0, 1]])
+    return Rz @ Ry @ Rx
+
+
+@pytest.fixture(scope="module")
+def branched():
+    return FloatingBaseModel.from_urdf(BRANCHED, base_link="satellite")
+
+
+# ---------------------------------------------------------------------- base link
+def test_base_link_chosen_by_name(branched):
+    assert branched.base_link == "satellite"
+    assert branched.kind == "spatial" and branched.nb == 6
+    assert branched.n == 7
+    assert set(branched.joint_names) == {
+        "a_joint1", "a_joint2", "a_joint3", "a_joint4", "b_joint1", "b_joint2", "c_antenna"
+    }
+    frames = {f.name for f in branched.pin_model.frames}
+    assert "world" not in frames and "world_to_satellite" not in frames
+
+
+def test_default_base_is_the_root_link():
+    model = FloatingBaseModel.from_urdf(BRANCHED)
+    assert model.base_link == "world"
+    assert model.n == 7
+    assert model.total_mass == pytest.approx(sum(BRANCHED_MASSES.values()), rel=1e-14)
+
+
+def test_same_robot_whichever_link_carries_the_base(branched):
+    """Rooted at `world` with its pose chosen so that the satellite sits where it sits in
+    the satellite-rooted model, the two models are the same robot."""
+    rooted_at_world = FloatingBaseModel.from_urdf(BRANCHED)
+    R_ws = rpy_matrix(0.1, -0.2, 0.3)  # joint world_to_satellite
+    p_ws = np.array([1.0, -2.0, 0.5])
+    R_sat = rpy_matrix(0.4, 0.2, -0.7)
+    p_sat = np.array([0.3, 0.1, -0.2])
+    R_w, p_w = R_sat @ R_ws.T, p_sat - R_sat @ R_ws.T @ p_ws  # X_world = X_sat X_ws^-1
+    q = np.linspace(-1.0, 1.2, 7)
+    qd = np.linspace(0.5, -0.3, 7)
+    a = branched.state(q, qd=qd, base_position=p_sat,
+                       base_quaternion=pin.Quaternion(R_sat).coeffs())
+    b = rooted_at_world.state(q, qd=qd, base_position=p_w,
+                              base_quaternion=pin.Quaternion(R_w).coeffs())
+    pa, Ra = end_effector_pose(branched, a)
+    pb, Rb = end_effector_pose(rooted_at_world, b)
+    np.testing.assert_allclose(pa, pb, atol=1e-12)
+    np.testing.assert_allclose(Ra, Rb, atol=1e-12)
+    np.testing.assert_allclose(center_of_mass(branched, a), center_of_mass(rooted_at_world, b),
+                               atol=1e-12)
+    # the joint-space inertia and the reactionless constraint do not depend on the base frame
+    assert_relative(equations_of_motion(branched, a).H_m,
+                    equations_of_motion(rooted_at_world, b).H_m, 1e-12, "H_m")
+    assert_relative(coupling_inertia(branched, a), coupling_inertia(rooted_at_world, b),
+                    1e-12, "H~bm")
+
+
+def test_base_link_deep_in_the_tree_keeps_its_subtree_only():
+    model = FloatingBaseModel.from_urdf(BRANCHED, base_link="a_link2")
+    assert model.joint_names == ("a_joint3", "a_joint4")
+    assert model.total_mass == pytest.approx(5.0 + 4.0 + 2.0, rel=1e-14)
+    assert model.ee_frame == "a_tool"
+
+
+def test_unknown_base_link_is_a_model_error():
+    with pytest.raises(ModelError, match="base link 'bus' not found"):
+        FloatingBaseModel.from_urdf(BRANCHED, base_link="bus")
+
+
+# ---------------------------------------------------------------------- end-effector
+def test_default_end_effector_is_the_last_link_of_the_longest_chain(branched):
+    assert branched.ee_frame == "a_tool"  # the fixed tool frame at arm A's tip
+    assert FloatingBaseModel.from_urdf(ARM7).ee_frame == "tool"
+    chain = FloatingBaseModel.from_urdf(planar_chain_urdf(3), kind="planar")
+    assert chain.ee_frame == "ee"
+    # the tip of link 3, at q = 0: mount 0.5 m plus three 1 m links along x
+    np.testing.assert_allclose(end_effector_position(chain, chain.state(np.zeros(3))),
+                               [3.5, 0.0, 0.0], atol=1e-14)
+
+
+def test_end_effector_chosen_by_name(branched):
+    model = FloatingBaseModel.from_urdf(BRANCHED, base_link="satellite", end_effector="b_camera")
+    assert model.ee_frame == "b_camera"
+    s = model.state(np.zeros(7))
+    assert not np.allclose(end_effector_position(model, s), end_effector_position(branched, s))
+    with pytest.raises(ModelError, match="end-effector 'gripper' not found"):
+        FloatingBaseModel.from_urdf(BRANCHED, end_effector="gripper")
+
+
+# ---------------------------------------------------------------------- joints
+def test_continuous_joint_is_one_unbounded_coordinate(branched):
+    pm = branched.pin_model
+    assert pm.nq == 7 + 7 and pm.nv == 6 + 7  # one coordinate per arm joint
+    for name in ("a_joint3", "c_antenna"):
+        joint = pm.joints[pm.getJointId(name)]
+        assert joint.nq == 1 and joint.nv == 1
+    # no limits: a full turn is the same pose, and many turns are allowed
+    k = branched.joint_names.index("a_joint3")
+    q = np.linspace(0.2, 0.8, 7)
+    for turns in (1, 15):
+        q2 = q.copy()
+        q2[k] += 2 * np.pi * turns
+        pa, Ra = end_effector_pose(branched, branched.state(q))
+        pb, Rb = end_effector_pose(branched, branched.state(q2))
+        np.testing.assert_allclose(pa, pb, atol=1e-12)
+        np.testing.assert_allclose(Ra, Rb, atol=1e-12)
+
+
+def test_fixed_links_carry_their_mass(branched):
+    assert branched.total_mass == pytest.approx(sum(BRANCHED_MASSES.values()), rel=1e-14)
+    frames = {f.name for f in branched.pin_model.frames}
+    assert {"solar_panel", "b_camera", "a_tool"} <= frames
+    # The panel is fixed to the base: it is in the base body's inertia (about the base
+    # origin, in the base frame), as satellite + panel computed here by hand.
+    R_panel = rpy_matrix(0.0, 0.0, 0.2)
+    p_panel_com = np.array([0.0, 0.8, 0.0]) + R_panel @ np.array([0.0, 0.6, 0.0])
+    p_sat_com = np.array([0.02, -0.01, 0.03])
+    base = branched.pin_model.inertias[1]
+    assert base.mass == pytest.approx(370.0, rel=1e-14)
+    np.testing.assert_allclose(base.lever, (350.0 * p_sat_com + 20.0 * p_panel_com) / 370.0,
+                               atol=1e-14)
+
+
+def test_inertial_origin_rotation_is_applied(branched):
+    """a_link1: inertia given in a frame rotated by rpy = (0.1, -0.2, 0.3) at xyz."""
+    inertia = branched.pin_model.inertias[branched.pin_model.getJointId("a_joint1")]
+    I_urdf = np.array([[0.060, 0.002, -0.001], [0.002, 0.055, 0.003], [-0.001, 0.003, 0.020]])
+    R = rpy_matrix(0.1, -0.2, 0.3)
+    assert inertia.mass == pytest.approx(6.0)
+    np.testing.assert_allclose(inertia.lever, [0.0, 0.01, 0.15], atol=1e-15)
+    np.testing.assert_allclose(inertia.inertia, R @ I_urdf @ R.T, atol=1e-15)
+
+
+@pytest.mark.parametrize(
+    "joint, message",
+    [('type="floating"', "type 'floating'"), ('type="planar"', "type 'planar'")],
+)
+def test_unsupported_joint_types_are_model_errors(joint, message):
+    text = BRANCHED.read_text().replace('name="c_antenna" type="continuous"',
+                                        f'name="c_antenna" {joint}')
+    with pytest.raises(ModelError, match=message):
+        FloatingBaseModel.from_urdf(text)
+
+
+def test_file_and_text_give_the_same_model(branched):
+    from_text = FloatingBaseModel.from_urdf(BRANCHED.read_text(), base_link="satellite")
+    s = branched.state(np.linspace(-0.5, 0.5, 7), qd=np.ones(7))
+    np.testing.assert_array_equal(equations_of_motion(branched, s).mass_matrix,
+                                  equations_of_motion(from_text, s).mass_matrix)
+
+
+# ---------------------------------------------------------------------- planar vs spatial
+def test_planar_and_spatial_models_of_the_paper_robot_agree():
+    planar = builtin_model("paper-planar3")
+    spatial = FloatingBaseModel.from_urdf(planar_chain_urdf(3), kind="spatial")
+    assert (planar.nb, planar.m, planar.degree_of_redundancy) == (3, 1, 2)
+    assert (spatial.nb, spatial.m, spatial.degree_of_redundancy) == (6, 3, 0)
+    rows = np.r_[0, 1, 5, 6:9]  # x, y, yaw and the joints of the spatial coordinates
+    rng = np.random.default_rng(21)
+    for _ in range(4):
+        kw = dict(qd=rng.standard_normal(3), base_position=[*rng.standard_normal(2), 0.0],
+                  base_yaw=rng.uniform(-np.pi, np.pi),
+                  base_linear_velocity=[*rng.standard_normal(2), 0.0],
+                  base_angular_velocity=[0.0, 0.0, rng.standard_normal()])
+        q = rng.uniform(-np.pi, np.pi, 3)
+        sp, ss = planar.state(q, **kw), spatial.state(q, **kw)
+        ep, es = equations_of_motion(planar, sp), equations_of_motion(spatial, ss)
+        assert_relative(ep.mass_matrix, es.mass_matrix[np.ix_(rows, rows)], 1e-13, "M")
+        assert_relative(ep.bias, es.bias[rows], 1e-13, "bias")
+        tau = rng.standard_normal(3)
+        a_p, qdd_p = forward_dynamics(planar, sp, tau)
+        a_s, qdd_s = forward_dynamics(spatial, ss, tau)
+        assert_relative(qdd_p, qdd_s, 1e-12, "qdd")
+        assert_relative(a_p, a_s[[0, 1, 5]], 1e-12, "base acceleration")
+        np.testing.assert_allclose(a_s[[2, 3, 4]], 0.0, atol=1e-12)  # stays in the plane
+        assert_relative(coupling_inertia(planar, sp), coupling_inertia(spatial, ss)[2:3],
+                        1e-12, "H~bm z row")
+
+
+def test_planar_model_rejects_out_of_plane_states():
+    planar = builtin_model("paper-planar3")
+    with pytest.raises(ModelError, match="x, y and yaw only"):
+        planar.state(np.zeros(3), base_angular_velocity=[0.1, 0.0, 0.0])
+    with pytest.raises(ModelError, match="yaw rotation"):
+        planar.state(np.zeros(3), base_quaternion=[1.0, 0.0, 0.0, 0.0])
