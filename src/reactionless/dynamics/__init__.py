@@ -48,4 +48,5 @@ __all__ = [
     "reaction_null_space",
     "singularity_index",
     "task_coupling",
+    "task_rows",
 ]

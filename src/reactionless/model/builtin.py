@@ -1,5 +1,6 @@
-"""Built-in robots, generated as URDF text so that they load through the same path as a
-user's URDF (and can be handed to MuJoCo unchanged).
+"""Built-in robots, generated as URDF text.
+
+They load through the same path as a user's URDF (and can be handed to MuJoCo unchanged).
 
 ``paper-planar3``
     The paper's 3-link planar arm on a 500 kg satellite (parameters from the ReDySim

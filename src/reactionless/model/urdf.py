@@ -109,7 +109,9 @@ def prepare_urdf(text: str, *, base_link: str | None = None, source: str = "URDF
                     f"are {sorted(_ALLOWED_JOINTS)}"
                 )
             if j.find("mimic") is not None:
-                raise ModelError(f"{source}: joint '{j.get('name')}' is a mimic joint (unsupported)")
+                raise ModelError(
+                    f"{source}: joint '{j.get('name')}' is a mimic joint (unsupported)"
+                )
             kept_joints.append(j)
             child = j.find("child").get("link")
             depth[child] = depth[name] + (0 if jtype == "fixed" else 1)

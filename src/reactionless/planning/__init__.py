@@ -1,6 +1,6 @@
 """Planning and control strategies (Sec. III-IV of the paper), behind one registry."""
 
-from reactionless.planning import joint_trajectory  # noqa: F401  (registers the strategy)
+from reactionless.planning import hdc, hybrid, joint_trajectory, task_space  # noqa: F401
 from reactionless.planning.base import (
     STRATEGIES,
     RunContext,

@@ -1,5 +1,7 @@
-"""The strategy registry: every ``strategy.kind`` of a scenario file maps to a parameter
-schema (pydantic) and a function that plans and simulates one run.
+"""The strategy registry.
+
+Every ``strategy.kind`` of a scenario file maps to a parameter schema (pydantic) and a
+function that plans and simulates one run.
 
 A strategy function has the signature ``run(model, initial, params, ctx) -> SimulationResult``
 where ``params`` is an instance of its schema and ``ctx`` a :class:`RunContext`.

@@ -39,7 +39,11 @@ class JointTrajectoryParams(StrategyParams):
     tracking: Literal["pd", "prescribed"] = "pd"
 
 
-@register("joint-trajectory", JointTrajectoryParams, "a cycloidal/quintic joint profile, PD-tracked or prescribed")
+@register(
+    "joint-trajectory",
+    JointTrajectoryParams,
+    "a cycloidal/quintic joint profile, PD-tracked or prescribed",
+)
 def run_joint_trajectory(model, initial, params: JointTrajectoryParams, ctx: RunContext):
     """Run ``joint-trajectory`` (see module docstring)."""
     q_final = as_vector(params.q_final, model.n, "strategy.q_final")

@@ -153,8 +153,11 @@ class SimulationResult:
 
     @classmethod
     def concatenate(cls, parts: list[SimulationResult], **overrides) -> SimulationResult:
-        """Join consecutive runs (a later part's first sample, equal to the previous
-        part's last, is dropped). Series present in every part are joined too."""
+        """Join consecutive runs into one.
+
+        A later part's first sample, equal to the previous part's last, is dropped. Series
+        present in every part are joined too.
+        """
         first = parts[0]
         out = {}
         for name in ("t", *SERIES):
@@ -177,6 +180,14 @@ class SimulationResult:
         )
         kw.update(overrides)
         return cls(**out, **kw)
+
+    def head(self, k: int) -> SimulationResult:
+        """The run up to and including sample ``k`` (series sliced alike)."""
+        sl = slice(0, k + 1)
+        arrays = {name: getattr(self, name)[sl] for name in ("t", *SERIES)}
+        series = {key: np.asarray(val)[sl] for key, val in self.series.items()}
+        return replace(self, **arrays, series=series, info=dict(self.info),
+                       settings=dict(self.settings))
 
     def with_(self, **changes) -> SimulationResult:
         """A copy with some attributes replaced (metrics recomputed)."""

@@ -1,0 +1,78 @@
+"""Pieces shared by the strategies.
+
+Task-space partitioning, the singularity index along a run, and the finishing touches
+every result gets.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from reactionless.dynamics.reactionless import singularity_index
+from reactionless.model.robot import PLANAR, FloatingBaseModel
+from reactionless.planning.kinematics import KinematicTerms, ZeroMomentumKinematics
+from reactionless.planning.targets import target_metrics
+from reactionless.simulation import SimulationResult
+
+
+def dependent_rows(model: FloatingBaseModel) -> np.ndarray:
+    """Dependent end-effector velocity components of eq. (15): the angular velocity."""
+    return np.array([2]) if model.kind == PLANAR else np.array([3, 4, 5])
+
+
+def independent_rows(model: FloatingBaseModel) -> np.ndarray:
+    """Independent components of eq. (15): the linear velocity (vx, vy[, vz])."""
+    return np.array([0, 1]) if model.kind == PLANAR else np.array([0, 1, 2])
+
+
+def task_coupling_of(terms: KinematicTerms) -> np.ndarray | None:
+    """``H~bh = H~bm J_g^{-1}`` (pseudo-inverse if not square); None if ``J_g`` is singular."""
+    Jg = terms.Jg
+    if Jg.shape[0] == Jg.shape[1]:
+        try:
+            return np.linalg.solve(Jg.T, terms.Hbm.T).T
+        except np.linalg.LinAlgError:
+            return None
+    return terms.Hbm @ np.linalg.pinv(Jg)
+
+
+def singularity_of(model: FloatingBaseModel, terms: KinematicTerms) -> float:
+    """Singularity index ``S`` of eq. (18) at ``terms`` (0 where ``J_g`` is singular)."""
+    Hbh = task_coupling_of(terms)
+    if Hbh is None or not np.all(np.isfinite(Hbh)):
+        return 0.0
+    return singularity_index(Hbh[:, dependent_rows(model)])
+
+
+def singularity_series(model: FloatingBaseModel, result: SimulationResult) -> np.ndarray:
+    """``S`` (N,) of eq. (18) at every sampled state of a run."""
+    kin = ZeroMomentumKinematics(model, result.state(0))
+    return np.array(
+        [singularity_of(model, kin.terms(kin.initial_vector(result.state(k))))
+         for k in range(len(result.t))]
+    )
+
+
+def finish(
+    result: SimulationResult,
+    *,
+    target: np.ndarray | None,
+    tolerance: float,
+    info: dict,
+    status: str | None = None,
+    message: str | None = None,
+) -> SimulationResult:
+    """Add the singularity series, target metrics and strategy info to a run's result."""
+    S = singularity_series(result.model, result)
+    result.series["singularity_index"] = S
+    result.info.update(info)
+    result.info["min_singularity_index"] = float(S.min())
+    result.info.setdefault("singular_time_s", None)
+    if target is not None:
+        result.info.update(target_metrics(result, target, tolerance))
+    if status is not None:
+        result.status = status
+    if message is not None:
+        result.message = message
+    result.__dict__.pop("metrics", None)
+    return result

@@ -1,0 +1,310 @@
+"""Strategy ``hdc``: holonomic distribution control with Algorithm 1 (Sec. III-B).
+
+At each planning step (Algorithm 1, steps 2-5) every primitive is evolved in full
+dynamics over the window ``dt``: its desired joint motion is the kinematic integral of
+the primitive's rates from the current joint angles, tracked by the PD law (14) from the
+current state. For each primitive the time ``t*`` in the window at which the end-effector
+is closest to the goal is found, and the primitive with the smallest such distance is
+chosen; the next step starts from that primitive's state at ``t*`` (NOTES.md). The run
+stops when the end-effector is within the capture tolerance (``captured``), when no
+primitive brings it closer by at least ``min_progress`` (``stalled``: the limitation the
+paper names), or at the time limit (``timeout``).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+import pydantic
+
+from reactionless.control import PDController
+from reactionless.model.robot import FloatingBaseModel, State
+from reactionless.planning.base import RunContext, StrategyParams, register
+from reactionless.planning.common import finish, singularity_series
+from reactionless.planning.kinematics import ZeroMomentumKinematics
+from reactionless.planning.primitives import Primitive, primitive_rates, primitives
+from reactionless.planning.reference import integrate_reference
+from reactionless.planning.targets import (
+    DEFAULT_CAPTURE_TOLERANCE,
+    capture_condition,
+    check_reachable,
+    ee_distance,
+    target_vector,
+)
+from reactionless.simulation import SimulationResult, simulate
+
+DEFAULT_PRIMITIVE_SPEED = 0.1  # rad/s, |zeta_dot| of eq. (13)
+DEFAULT_WINDOW = 5.0  # s, the paper's dt
+
+
+class HdcParams(StrategyParams):
+    """Parameters of ``hdc``.
+
+    Attributes
+    ----------
+    target : list of float
+        Goal point of the end-effector, m, inertial frame ([x, y] for a planar model).
+    window : float
+        Planning window ``dt`` of Algorithm 1, s (paper: 5 s).
+    primitive_speed : float
+        ``|zeta_dot|`` of eq. (13): joint-space speed of the actuated joints, rad/s.
+    capture_tolerance : float
+        Capture radius around the target, m.
+    max_time : float
+        Time limit, s.
+    min_progress : float
+        A step must bring the end-effector this much closer, m, or the plan has stalled.
+    """
+
+    target: list[float]
+    window: float = pydantic.Field(DEFAULT_WINDOW, gt=0)
+    primitive_speed: float = pydantic.Field(DEFAULT_PRIMITIVE_SPEED, gt=0)
+    capture_tolerance: float = pydantic.Field(DEFAULT_CAPTURE_TOLERANCE, gt=0)
+    max_time: float = pydantic.Field(60.0, gt=0)
+    min_progress: float = pydantic.Field(1e-3, ge=0)
+
+
+@dataclass
+class Candidate:
+    """One primitive evolved over a window.
+
+    ``usable`` is the last sample the planner may stop at (a screen can cut a window short);
+    ``best_index`` is Algorithm 1's ``t*`` within ``[0, usable]``.
+    """
+
+    primitive: Primitive
+    result: SimulationResult
+    distance: np.ndarray
+    q_ref: np.ndarray
+    usable: int = -1
+    best_index: int = 0
+    screened: bool = False
+
+    def __post_init__(self):
+        if self.usable < 0:
+            self.usable = len(self.distance) - 1
+        self.settle_best()
+
+    def settle_best(self) -> None:
+        """``t*``: the capture sample, else the closest sample within the usable part."""
+        if self.result.status == "captured" and self.usable == len(self.distance) - 1:
+            self.best_index = self.usable
+        else:
+            self.best_index = int(np.argmin(self.distance[: self.usable + 1]))
+
+    @property
+    def best_distance(self) -> float:
+        """Distance to the goal at ``t*``, m."""
+        return float(self.distance[self.best_index])
+
+
+@dataclass(frozen=True)
+class Screen:
+    """Extra rules for choosing among candidates (used by the hybrid's first stage).
+
+    Attributes
+    ----------
+    s_floor : float
+        A candidate's window is cut where its singularity index (18) first falls below
+        this (0: no cut).
+    accept : callable or None
+        ``accept(state, t) -> bool``; states it accepts rank before all others. Each
+        candidate is checked at its ``t*`` and every ``every`` seconds along its window.
+    every : float
+        Spacing of the checks, s.
+    """
+
+    s_floor: float = 0.0
+    accept: Callable[[State, float], bool] | None = None
+    every: float = 1.0
+
+
+def evolve_primitive(
+    model: FloatingBaseModel,
+    state: State,
+    t0: float,
+    t1: float,
+    primitive: Primitive,
+    *,
+    target: np.ndarray,
+    speed: float,
+    tolerance: float,
+    ctx: RunContext,
+) -> Candidate:
+    """Algorithm 1, steps 3-5 for one primitive: evolve it from ``state`` over [t0, t1]."""
+    kin = ZeroMomentumKinematics(model, state)
+
+    def law(t, y, terms):
+        return primitive_rates(terms.Hbm, primitive, speed)
+
+    ref = integrate_reference(kin, kin.initial_vector(state), law, t0, t1, knot_dt=ctx.output_dt)
+    result = simulate(
+        model,
+        state,
+        duration=t1 - t0,
+        t0=t0,
+        controller=PDController(ref.joint, ctx.kp, ctx.kd),
+        integrator=ctx.integrator,
+        output_dt=ctx.output_dt,
+        stop_conditions=[capture_condition(model, target, tolerance)],
+        stop_statuses=["captured"],
+    )
+    return Candidate(primitive, result, ee_distance(result, target), ref.joint_angles(result.t))
+
+
+@dataclass
+class HdcOutcome:
+    """What Algorithm 1 produced: the stitched run, its status, and the decisions taken."""
+
+    result: SimulationResult | None
+    status: str
+    decisions: list[dict]
+
+
+def hdc_search(
+    model: FloatingBaseModel,
+    initial: State,
+    target: np.ndarray,
+    *,
+    t0: float,
+    t_limit: float,
+    window: float,
+    speed: float,
+    tolerance: float,
+    min_progress: float,
+    ctx: RunContext,
+    progress_span: tuple[float, float] = (0.0, 1.0),
+    screen: Screen | None = None,
+) -> HdcOutcome:
+    """Run Algorithm 1 from ``initial`` at ``t0`` until capture, stall or ``t_limit``.
+
+    With a :class:`Screen` the choice of step 5 follows its extra rules; without one it is
+    the paper's: the primitive whose ``t*`` is closest to the goal.
+    """
+    prims = primitives(model.n, model.m)
+    state, t = initial, t0
+    d_now = float(np.linalg.norm(_ee(model, state) - target))
+    parts: list[SimulationResult] = []
+    decisions: list[dict] = []
+    status = "timeout"
+    lo, hi = progress_span
+    while t < t_limit - 1e-9:
+        t_end = min(t + window, t_limit)
+        cands = [
+            evolve_primitive(model, state, t, t_end, p, target=target, speed=speed,
+                             tolerance=tolerance, ctx=ctx)
+            for p in prims
+        ]
+        best = choose(cands, screen)
+        no_progress = best.best_distance > d_now - min_progress and not best.screened
+        if no_progress or best.best_index == 0:
+            if t_end < t + window - 1e-9:  # a window cut short by the time limit
+                break
+            status = "stalled"
+            ctx.say(f"t = {t:.2f} s: no primitive brings the end-effector closer than "
+                    f"{d_now:.4f} m; HDC stalls")
+            break
+        part = best.result.head(best.best_index)
+        part.series["primitive"] = np.full(len(part.t), best.primitive.code)
+        part.series["q_ref"] = best.q_ref[: best.best_index + 1]
+        parts.append(part)
+        decisions.append({
+            "t_start_s": t, "primitive": best.primitive.label,
+            "t_best_s": float(part.t[-1]), "distance_m": best.best_distance,
+            **({"screened": best.screened} if screen is not None else {}),
+        })
+        ctx.say(f"t = {t:.2f} s: {best.primitive.label} chosen, distance "
+                f"{best.best_distance:.4f} m at t* = {part.t[-1]:.2f} s")
+        state, t, d_now = part.final_state, float(part.t[-1]), best.best_distance
+        ctx.report(lo + (hi - lo) * (t - t0) / (t_limit - t0), f"HDC t={t:.1f}s d={d_now:.3f}m")
+        if best.result.status == "captured" and best.best_index == len(best.result.t) - 1:
+            status = "captured"
+            break
+    result = SimulationResult.concatenate(parts) if parts else None
+    return HdcOutcome(result, status, decisions)
+
+
+def choose(cands: list[Candidate], screen: Screen | None = None) -> Candidate:
+    """Algorithm 1, step 5: the candidate whose ``t*`` is closest to the goal.
+
+    With a ``screen``: windows are first cut where ``S`` falls below ``screen.s_floor``;
+    then, if ``screen.accept`` is set, the closest *accepted* state wins (its time becomes
+    that candidate's ``t*``); without an accepted state the plain rule applies.
+    """
+    if screen is not None and screen.s_floor > 0:
+        for cand in cands:
+            S = singularity_series(cand.result.model, cand.result)
+            low = np.nonzero(S < screen.s_floor)[0]
+            if len(low):
+                cand.usable = max(int(low[0]) - 1, 0)
+                cand.settle_best()
+    ranked = sorted(cands, key=lambda c: c.best_distance)
+    if screen is None or screen.accept is None:
+        return ranked[0]
+    best: tuple[float, int, Candidate] | None = None
+    for cand in ranked:
+        res = cand.result
+        dt = res.t[1] - res.t[0] if len(res.t) > 1 else 1.0
+        stride = max(int(round(screen.every / dt)), 1)
+        checks = {cand.best_index, *range(stride, cand.usable + 1, stride), cand.usable} - {0}
+        for k in sorted(checks, key=lambda k: cand.distance[k]):
+            if best is not None and cand.distance[k] >= best[0]:
+                break
+            if screen.accept(res.state(k), float(res.t[k])):
+                best = (float(cand.distance[k]), k, cand)
+                break
+    if best is None:
+        return ranked[0]
+    _, k, cand = best
+    cand.best_index, cand.screened = k, True
+    return cand
+
+
+def switches(decisions: list[dict]) -> int:
+    """Number of changes of primitive between consecutive planning steps."""
+    labels = [d["primitive"] for d in decisions]
+    return sum(1 for a, b in zip(labels[:-1], labels[1:], strict=True) if a != b)
+
+
+def _ee(model, state):
+    from reactionless.dynamics import end_effector_position
+
+    return end_effector_position(model, state)
+
+
+@register("hdc", HdcParams, "holonomic distribution control with Algorithm 1 (Sec. III-B)")
+def run_hdc(model, initial, params: HdcParams, ctx: RunContext):
+    """Run ``hdc`` (see module docstring)."""
+    target = target_vector(model, params.target)
+    check_reachable(model, initial, target)
+    t_limit = ctx.duration or params.max_time
+    out = hdc_search(model, initial, target, t0=0.0, t_limit=t_limit, window=params.window,
+                     speed=params.primitive_speed, tolerance=params.capture_tolerance,
+                     min_progress=params.min_progress, ctx=ctx)
+    result = out.result
+    if result is None:  # stalled at once: record the initial state only
+        result = _rest_result(model, initial, ctx)
+        result.series["primitive"] = np.zeros(1)
+        result.series["q_ref"] = initial.q[None, :]
+    return finish(
+        result,
+        target=target,
+        tolerance=params.capture_tolerance,
+        status=out.status,
+        message=f"HDC {out.status} after {len(out.decisions)} planning steps",
+        info={
+            "primitive_switches": switches(out.decisions),
+            "planning_steps": len(out.decisions),
+            "primitive_sequence": out.decisions,
+            "primitive_speed_rad_s": params.primitive_speed,
+            "window_s": params.window,
+        },
+    )
+
+
+def _rest_result(model, state, ctx):
+    from reactionless.simulation.result import SimulationResult as R
+
+    return R.from_samples(model, np.array([0.0]), [state], np.zeros((1, model.n)))

@@ -1,0 +1,101 @@
+"""Strategy ``hybrid``: HDC to get close, then task-space control to capture (Sec. IV).
+
+Stage 1 runs Algorithm 1 (:mod:`reactionless.planning.hdc`) for ``hdc_duration`` seconds
+(or until it captures or stalls); stage 2 plans a task-space motion (eq. 15-17) from the
+end-effector's position at the switch to the target over ``task_space_duration`` seconds,
+with the same singularity watch. The paper uses 10 s + 10 s.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pydantic
+
+from reactionless.planning.base import RunContext, StrategyParams, register
+from reactionless.planning.common import finish
+from reactionless.planning.hdc import (
+    DEFAULT_PRIMITIVE_SPEED,
+    DEFAULT_WINDOW,
+    Screen,
+    hdc_search,
+    switches,
+)
+from reactionless.planning.targets import DEFAULT_CAPTURE_TOLERANCE, check_reachable, target_vector
+from reactionless.planning.task_space import (
+    DEFAULT_POSITION_GAIN,
+    DEFAULT_SINGULARITY_THRESHOLD,
+    task_space_plan,
+    task_space_stage,
+)
+from reactionless.simulation import SimulationResult
+
+
+class HybridParams(StrategyParams):
+    """Parameters of ``hybrid`` (see :class:`HdcParams` and :class:`TaskSpaceParams`)."""
+
+    target: list[float]
+    hdc_duration: float = pydantic.Field(10.0, gt=0)
+    task_space_duration: float = pydantic.Field(10.0, gt=0)
+    settle_time: float = pydantic.Field(5.0, ge=0)
+    window: float = pydantic.Field(DEFAULT_WINDOW, gt=0)
+    primitive_speed: float = pydantic.Field(DEFAULT_PRIMITIVE_SPEED, gt=0)
+    capture_tolerance: float = pydantic.Field(DEFAULT_CAPTURE_TOLERANCE, gt=0)
+    min_progress: float = pydantic.Field(1e-3, ge=0)
+    singularity_threshold: float = pydantic.Field(DEFAULT_SINGULARITY_THRESHOLD, ge=0)
+    position_gain: float = pydantic.Field(DEFAULT_POSITION_GAIN, ge=0)
+    screen_singular: bool = True
+    smooth_transition: bool = True
+
+
+@register("hybrid", HybridParams, "HDC to get close, then task-space control (Sec. IV)")
+def run_hybrid(model, initial, params: HybridParams, ctx: RunContext):
+    """Run ``hybrid`` (see module docstring)."""
+    target = target_vector(model, params.target)
+    check_reachable(model, initial, target)
+    tol = params.capture_tolerance
+
+    def accept(state, t):
+        """Tell whether the task-space stage from ``state`` is free of singularities."""
+        ref = task_space_plan(model, state, target, t0=t, T=params.task_space_duration,
+                              settle=0.0, threshold=params.singularity_threshold,
+                              gain=params.position_gain, knot_dt=0.5, rtol=1e-7,
+                              continue_motion=params.smooth_transition)
+        return ref.status == "completed"
+
+    stage1 = hdc_search(
+        model, initial, target, t0=0.0, t_limit=params.hdc_duration, window=params.window,
+        speed=params.primitive_speed, tolerance=tol, min_progress=params.min_progress, ctx=ctx,
+        progress_span=(0.0, 0.8),
+        screen=Screen(s_floor=params.singularity_threshold, accept=accept)
+        if params.screen_singular else None,
+    )
+    info = {
+        "primitive_switches": switches(stage1.decisions),
+        "planning_steps": len(stage1.decisions),
+        "primitive_sequence": stage1.decisions,
+        "primitive_speed_rad_s": params.primitive_speed,
+        "window_s": params.window,
+        "hdc_stage_status": stage1.status,
+    }
+    parts: list[SimulationResult] = []
+    state, t_switch = initial, 0.0
+    if stage1.result is not None:
+        parts.append(stage1.result)
+        state, t_switch = stage1.result.final_state, float(stage1.result.t[-1])
+    info["stage_switch_time_s"] = t_switch
+    ctx.say(f"t = {t_switch:.2f} s: switching to task-space control ({stage1.status})")
+    if stage1.status == "captured":
+        result = stage1.result
+    else:
+        stage2, info2 = task_space_stage(
+            model, state, target, t0=t_switch, T=params.task_space_duration,
+            settle=params.settle_time, tolerance=tol, threshold=params.singularity_threshold,
+            gain=params.position_gain, ctx=ctx, continue_motion=params.smooth_transition,
+        )
+        info.update(info2)
+        stage2.series["primitive"] = np.zeros(len(stage2.t))
+        parts.append(stage2)
+        result = SimulationResult.concatenate(parts) if len(parts) > 1 else stage2
+        result.status, result.message = stage2.status, stage2.message
+    ctx.report(1.0, "hybrid done")
+    return finish(result, target=target, tolerance=tol, info=info)

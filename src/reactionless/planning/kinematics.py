@@ -1,0 +1,129 @@
+"""Zero-momentum kinematics: the motion the planners reason about.
+
+The paper's planners work on joint rates under momentum conservation with the system
+starting at rest: the total momentum stays zero, the system CoM stays where it was, and
+the base twist follows from the joint rates (``nu_b = B qd``, see
+:func:`reactionless.dynamics.momentum_base_map`). A planner's reference state is therefore
+only the joint angles and the base attitude; the end-effector position follows from the
+fixed CoM, ``W_p_E = W_p_G(0) + (W_p_E - W_p_G)(q, attitude)``.
+
+:class:`ZeroMomentumKinematics` evaluates, at one reference configuration, every quantity
+a planner needs with one pass of Pinocchio: ``H~bm`` (3), ``J_g`` (4), the base map ``B``,
+and the end-effector position.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+
+from reactionless.dynamics.kinematics import _LWA, task_rows
+from reactionless.dynamics.kinematics import center_of_mass as _com
+from reactionless.math import quat_to_matrix
+from reactionless.model.robot import PLANAR, FloatingBaseModel, State
+from reactionless.simulation.system import quaternion_rate
+
+
+@dataclass(frozen=True)
+class KinematicTerms:
+    """Planner quantities at one configuration (inertial frame, zero total momentum).
+
+    Attributes
+    ----------
+    Hbm : ndarray (m, n)
+        ``H~bm`` of eq. (3), kg m^2.
+    Jg : ndarray (k, n)
+        Generalized Jacobian of eq. (4); rows ``[vx, vy, omega_z]`` (planar) or
+        ``[v; omega]`` (spatial).
+    B : ndarray (nb, n)
+        Mixed base twist per unit joint rate.
+    ee : ndarray (3,)
+        End-effector position with the CoM held at its initial place, m.
+    """
+
+    Hbm: np.ndarray
+    Jg: np.ndarray
+    B: np.ndarray
+    ee: np.ndarray
+
+
+class ZeroMomentumKinematics:
+    """Evaluate :class:`KinematicTerms` along a planner's reference.
+
+    The reference vector is ``y = [attitude, q]``: the base yaw (1,) for a planar model or
+    the base quaternion (4,) scalar last for a spatial one, then the joint angles (n,).
+
+    Parameters
+    ----------
+    model : FloatingBaseModel
+    initial : State
+        The state the motion starts from; its CoM is held fixed.
+    """
+
+    def __init__(self, model: FloatingBaseModel, initial: State):
+        self.model = model
+        self.pm = model.pin_model
+        self.data = model.create_data()
+        self.planar = model.kind == PLANAR
+        self.na = 1 if self.planar else 4
+        self.com0 = _com(model, initial)
+        self.rows = task_rows(model)
+        self.ang = model.angular_rows
+        self._qp = np.zeros(self.pm.nq)
+        if not self.planar:
+            self._qp[6] = 1.0
+
+    def initial_vector(self, state: State) -> np.ndarray:
+        """Reference vector ``[attitude, q]`` of a state."""
+        if self.planar:
+            att = [2.0 * np.arctan2(state.base_quaternion[2], state.base_quaternion[3])]
+        else:
+            att = state.base_quaternion
+        return np.concatenate([att, state.q])
+
+    def terms(self, y: np.ndarray) -> KinematicTerms:
+        """All planner quantities at reference vector ``y``."""
+        model, pm, data = self.model, self.pm, self.data
+        nb, na = model.nb, self.na
+        qp = self._qp
+        if self.planar:
+            qp[2] = y[0]
+            R = None
+        else:
+            quat = y[:4] / np.linalg.norm(y[:4])
+            qp[3:7] = quat
+            R = quat_to_matrix(quat)
+        qp[model.nq_base :] = y[na:]
+        Ag = pin.computeCentroidalMap(pm, data, qp)
+        pin.computeJointJacobians(pm, data, qp)
+        pin.updateFramePlacements(pm, data)
+        J = pin.getFrameJacobian(pm, data, model.ee_frame_id, _LWA)
+        if R is not None:  # body-local base columns -> mixed (inertial) columns
+            Ag = Ag.copy()
+            J = J.copy()
+            for M in (Ag, J):
+                M[:, :3] = M[:, :3] @ R.T
+                M[:, 3:6] = M[:, 3:6] @ R.T
+        Ag_r = Ag[self.rows]
+        B = -np.linalg.solve(Ag_r[:, :nb], Ag_r[:, nb:])
+        Jr = J[self.rows]
+        Jg = Jr[:, nb:] + Jr[:, :nb] @ B
+        ee = self.com0 + data.oMf[model.ee_frame_id].translation - data.com[0]
+        return KinematicTerms(Hbm=Ag[self.ang, nb:], Jg=Jg, B=B, ee=ee)
+
+    def attitude_rate(self, y: np.ndarray, base_omega: np.ndarray) -> np.ndarray:
+        """Derivative of the attitude part of ``y`` for an inertial base angular velocity.
+
+        ``base_omega`` is (1,) ``omega_z`` for a planar model, (3,) for a spatial one.
+        """
+        if self.planar:
+            return np.asarray(base_omega[-1:], dtype=float)
+        quat = y[:4] / np.linalg.norm(y[:4])
+        return quaternion_rate(quat, quat_to_matrix(quat).T @ base_omega)
+
+    def rate(self, y: np.ndarray, qd: np.ndarray, terms: KinematicTerms) -> np.ndarray:
+        """``ydot`` for joint rates ``qd`` (n,): attitude rate from ``B``, then ``qd``."""
+        omega = (terms.B @ qd)[-1:] if self.planar else (terms.B @ qd)[3:6]
+        return np.concatenate([self.attitude_rate(y, omega), qd])

@@ -1,0 +1,83 @@
+"""Primitives of holonomic distribution control (Sec. III-B, eq. 12-13).
+
+A primitive actuates ``m + 1`` joints and servo-locks the others. The reactionless
+constraint restricted to the actuated columns, ``H~bm^a qd^a = 0`` with ``H~bm^a`` of shape
+(m, m + 1), has a one-dimensional null space; the primitive moves along its unit vector,
+with a sign. There are ``C(n, m + 1)`` joint subsets and two signs each: 6 primitives for
+the planar 3-link robot (n = 3, m = 1), 70 for a 7-DOF spatial arm (n = 7, m = 3).
+
+The null direction is the generalized cross product of the rows of ``H~bm^a``: entry ``i``
+is ``(-1)^i det(H~bm^a without column i)``. It is a smooth function of the configuration
+(no sign flips as long as ``H~bm^a`` keeps full rank), which gives each sign a consistent
+meaning along a path. Moving along it equals eq. (13) with ``zeta_dot`` chosen along the
+null direction: ``(E - H^+ H) zeta_dot = zeta_dot``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from itertools import combinations
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class Primitive:
+    """One primitive: actuated joints (0-based), subset number (1-based) and sign (+1/-1)."""
+
+    number: int
+    sign: int
+    joints: tuple[int, ...]
+
+    @property
+    def label(self) -> str:
+        """Paper-style label, e.g. ``"P+1"`` (joints 1 and 2, positive sign)."""
+        return f"P{'+' if self.sign > 0 else '-'}{self.number}"
+
+    @property
+    def code(self) -> int:
+        """Signed subset number, ``sign * number`` (for plotting which primitive ran)."""
+        return self.sign * self.number
+
+
+def primitives(n: int, m: int) -> list[Primitive]:
+    """All primitives for ``n`` joints and ``m`` constraints: ``2 C(n, m + 1)`` of them.
+
+    Subsets are numbered in lexicographic order, so for n = 3, m = 1: P1 = joints (1, 2),
+    P2 = (1, 3), P3 = (2, 3), as in the paper. Order: P+1, P-1, P+2, P-2, ...
+    """
+    if not 0 < m < n:
+        raise ValueError(f"primitives need 0 < m < n, got n = {n}, m = {m}")
+    out = []
+    for k, joints in enumerate(combinations(range(n), m + 1), start=1):
+        out.append(Primitive(k, +1, joints))
+        out.append(Primitive(k, -1, joints))
+    return out
+
+
+def null_direction(Ha: np.ndarray) -> np.ndarray:
+    """Generalized cross product (m + 1,) of the rows of ``Ha`` (m, m + 1); ``Ha @ c == 0``."""
+    m1 = Ha.shape[1]
+    c = np.empty(m1)
+    for i in range(m1):
+        minor = np.delete(Ha, i, axis=1)
+        c[i] = (-1) ** i * (np.linalg.det(minor) if minor.size else 1.0)
+    return c
+
+
+def primitive_rates(Hbm: np.ndarray, primitive: Primitive, speed: float,
+                    *, degenerate: float = 1e-9) -> np.ndarray:
+    """Joint rates (n,) rad/s of ``primitive`` at a configuration with ``H~bm`` (m, n).
+
+    The actuated joints move with ``speed`` (the norm of ``zeta_dot``, rad/s) along the
+    signed unit null direction; locked joints have zero rate. Where the null direction
+    degenerates (norm below ``degenerate``, ``H~bm^a`` loses rank) the primitive is
+    unavailable and the rates are zero.
+    """
+    idx = list(primitive.joints)
+    c = null_direction(Hbm[:, idx])
+    norm = float(np.linalg.norm(c))
+    qd = np.zeros(Hbm.shape[1])
+    if norm > degenerate:
+        qd[idx] = primitive.sign * speed * c / norm
+    return qd

@@ -1,0 +1,288 @@
+"""Strategies ``task-space`` (Sec. III-C, eq. 15-18) and ``gjm`` (the conventional baseline).
+
+``task-space``: the end-effector's linear velocity ``v`` is independent and follows the
+quintic (17) from the current end-effector position to the target in ``T`` seconds (plus a
+small position feedback ``position_gain`` that removes integration drift); its angular
+velocity ``omega`` is dependent, ``omega = -H~bh^d^{-1} H~bh^i v`` (16), so the motion is
+reactionless; joint rates follow from ``qd = J_g^{-1} [v; omega]`` (4), tracked by PD (14).
+The singularity index ``S`` (18) is watched along the plan: when it falls below
+``singularity_threshold`` the run stops cleanly with status ``singular`` and its time.
+
+``gjm``: resolved motion rate control with the Generalized Jacobian,
+``qd = J_g,v^+ v`` with ``J_g,v`` the linear-velocity rows of ``J_g``; no reactionless
+constraint, so the base turns.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pydantic
+
+from reactionless.control import PDController, quintic_velocity
+from reactionless.model.robot import FloatingBaseModel, State
+from reactionless.planning.base import RunContext, StrategyParams, register
+from reactionless.planning.common import (
+    dependent_rows,
+    finish,
+    independent_rows,
+    singularity_of,
+    task_coupling_of,
+)
+from reactionless.planning.kinematics import KinematicTerms, ZeroMomentumKinematics
+from reactionless.planning.reference import REFERENCE_RTOL, integrate_reference
+from reactionless.planning.targets import (
+    DEFAULT_CAPTURE_TOLERANCE,
+    capture_condition,
+    check_reachable,
+    target_vector,
+)
+from reactionless.simulation import SimulationResult, simulate
+
+DEFAULT_SINGULARITY_THRESHOLD = 0.5  # kg m^2 (S of eq. 18 for the planar robot)
+DEFAULT_POSITION_GAIN = 1.0  # 1/s
+DEFAULT_MAX_JOINT_RATE = 2.0  # rad/s
+
+
+class TaskSpaceParams(StrategyParams):
+    """Parameters of ``task-space``.
+
+    Attributes
+    ----------
+    target : list of float
+        End-effector goal, m, inertial frame ([x, y] for a planar model).
+    duration : float
+        ``T`` of the quintic (17), s (paper: 30 s).
+    settle_time : float
+        Extra time after ``T`` for PD to settle onto the target, s.
+    capture_tolerance : float
+        Capture radius, m.
+    singularity_threshold : float
+        Stop with status ``singular`` when ``S`` (18) falls below this.
+    position_gain : float
+        Feedback gain on the planned end-effector position, 1/s (0: pure eq. 17).
+    max_joint_rate : float
+        Stop with status ``singular`` when a planned joint rate exceeds this, rad/s.
+    """
+
+    target: list[float]
+    duration: float = pydantic.Field(30.0, gt=0)
+    settle_time: float = pydantic.Field(5.0, ge=0)
+    capture_tolerance: float = pydantic.Field(DEFAULT_CAPTURE_TOLERANCE, gt=0)
+    singularity_threshold: float = pydantic.Field(DEFAULT_SINGULARITY_THRESHOLD, ge=0)
+    position_gain: float = pydantic.Field(DEFAULT_POSITION_GAIN, ge=0)
+    max_joint_rate: float = pydantic.Field(DEFAULT_MAX_JOINT_RATE, gt=0)
+
+
+class GjmParams(StrategyParams):
+    """Parameters of ``gjm`` (same meaning as for ``task-space``)."""
+
+    target: list[float]
+    duration: float = pydantic.Field(20.0, gt=0)
+    settle_time: float = pydantic.Field(5.0, ge=0)
+    capture_tolerance: float = pydantic.Field(DEFAULT_CAPTURE_TOLERANCE, gt=0)
+    position_gain: float = pydantic.Field(DEFAULT_POSITION_GAIN, ge=0)
+
+
+@dataclass(frozen=True)
+class QuinticPlan:
+    """The quintic (17) from ``start`` to ``goal`` (3,) m, starting at ``t0`` for ``T`` s.
+
+    ``v_start`` (3,) m/s is the initial velocity ``xdot_I`` (zero by default); the final
+    velocity is zero.
+    """
+
+    start: np.ndarray
+    goal: np.ndarray
+    t0: float
+    T: float
+    rows: np.ndarray
+    v_start: np.ndarray | float = 0.0
+
+    def desired_velocity(self, t: float, ee: np.ndarray, gain: float) -> np.ndarray:
+        """Planned velocity plus position feedback, restricted to the moving rows."""
+        pos, vel = quintic_velocity(t - self.t0, self.T, self.start, self.goal, self.v_start)
+        return (vel + gain * (pos - ee))[self.rows]
+
+
+def task_space_rates(model: FloatingBaseModel, terms: KinematicTerms, v: np.ndarray):
+    """Eq. (16) and (4): joint rates (n,) and ``S`` for independent velocity ``v``.
+
+    Returns ``(qd, S)``; ``qd`` is zero when ``S`` vanishes (the caller stops before).
+    """
+    Hbh = task_coupling_of(terms)
+    S = singularity_of(model, terms)
+    dep, ind = dependent_rows(model), independent_rows(model)
+    xh = np.zeros(terms.Jg.shape[0])
+    if Hbh is None or S <= 1e-300:
+        return np.zeros(terms.Jg.shape[1]), 0.0
+    xh[ind] = v
+    xh[dep] = -np.linalg.solve(Hbh[:, dep], Hbh[:, ind] @ v)
+    if terms.Jg.shape[0] == terms.Jg.shape[1]:
+        qd = np.linalg.solve(terms.Jg, xh)
+    else:
+        qd = np.linalg.pinv(terms.Jg) @ xh
+    return qd, S
+
+
+def track(
+    model: FloatingBaseModel,
+    initial: State,
+    ref,
+    *,
+    t0: float,
+    duration: float,
+    ctx: RunContext,
+    target: np.ndarray,
+    tolerance: float,
+) -> SimulationResult:
+    """PD-track a reference from ``initial`` at ``t0`` (stop at capture or at its end)."""
+    result = simulate(
+        model,
+        initial,
+        duration=duration,
+        t0=t0,
+        controller=PDController(ref.joint, ctx.kp, ctx.kd),
+        integrator=ctx.integrator,
+        output_dt=ctx.output_dt,
+        stop_conditions=[capture_condition(model, target, tolerance)],
+        stop_statuses=["captured"],
+    )
+    result.series["q_ref"] = ref.joint_angles(result.t)
+    return result
+
+
+def task_space_plan(
+    model: FloatingBaseModel,
+    initial: State,
+    target: np.ndarray,
+    *,
+    t0: float,
+    T: float,
+    settle: float,
+    threshold: float,
+    gain: float,
+    knot_dt: float,
+    max_joint_rate: float = DEFAULT_MAX_JOINT_RATE,
+    rtol: float = REFERENCE_RTOL,
+    continue_motion: bool = False,
+):
+    """The kinematic task-space reference (eq. 15-17) from ``initial`` at ``t0``.
+
+    Ends with status ``"singular"`` where ``S`` falls below ``threshold`` or where a
+    planned joint rate exceeds ``max_joint_rate`` (rad/s): near ``S = 0`` the rates grow
+    without bound, and the second watch keeps the plan from grinding towards it.
+
+    With ``continue_motion`` the quintic starts with the end-effector velocity that the
+    current joint rates give (``xdot_I = J_g qd``), so a stage that follows another one
+    continues its motion instead of restarting from rest (the hybrid's smooth transition).
+    """
+    kin = ZeroMomentumKinematics(model, initial)
+    y0 = kin.initial_vector(initial)
+    terms0 = kin.terms(y0)
+    v_start = 0.0
+    if continue_motion:
+        v_start = np.zeros(3)
+        rows = independent_rows(model)
+        v_start[: len(rows)] = (terms0.Jg @ initial.qd)[rows]
+    plan = QuinticPlan(terms0.ee, target, t0, T, independent_rows(model), v_start)
+
+    def law(t, y, terms):
+        return task_space_rates(model, terms, plan.desired_velocity(t, terms.ee, gain))[0]
+
+    def singular(t, y, terms):
+        return singularity_of(model, terms) - threshold
+
+    def too_fast(t, y, terms):
+        return max_joint_rate - float(np.max(np.abs(law(t, y, terms))))
+
+    events = [(too_fast, "singular", f"a planned joint rate exceeds {max_joint_rate} rad/s")]
+    if threshold > 0:
+        events.insert(0, (singular, "singular", f"singularity index S below {threshold}"))
+    ref = integrate_reference(kin, y0, law, t0, t0 + T + settle, knot_dt=knot_dt,
+                              events=events, rtol=rtol, atol=rtol)
+    if ref.status == "failed":  # the plan ran into S = 0 faster than the event could see
+        ref.status = "singular"
+    return ref
+
+
+def task_space_stage(
+    model: FloatingBaseModel,
+    initial: State,
+    target: np.ndarray,
+    *,
+    t0: float,
+    T: float,
+    settle: float,
+    tolerance: float,
+    threshold: float,
+    gain: float,
+    ctx: RunContext,
+    max_joint_rate: float = DEFAULT_MAX_JOINT_RATE,
+    continue_motion: bool = False,
+) -> tuple[SimulationResult, dict]:
+    """Plan (eq. 15-17) and PD-track a task-space motion from ``initial`` at ``t0``."""
+    ref = task_space_plan(model, initial, target, t0=t0, T=T, settle=settle,
+                          threshold=threshold, gain=gain, knot_dt=ctx.output_dt,
+                          max_joint_rate=max_joint_rate, continue_motion=continue_motion)
+    duration = ref.t_end - t0
+    if duration <= 0:
+        result = simulate(model, initial, duration=ctx.output_dt, t0=t0,
+                          controller=PDController(ref.joint, ctx.kp, ctx.kd),
+                          integrator=ctx.integrator, output_dt=ctx.output_dt).head(0)
+        result.series["q_ref"] = initial.q[None, :]
+    else:
+        result = track(model, initial, ref, t0=t0, duration=duration, ctx=ctx, target=target,
+                       tolerance=tolerance)
+    info = {"singularity_threshold": threshold, "position_gain_1_s": gain,
+            "task_space_duration_s": T, "settle_time_s": settle,
+            "max_joint_rate_rad_s": max_joint_rate}
+    if ref.status == "singular" and result.status != "captured":
+        result.status = "singular"
+        result.message = f"singular: {ref.message}"
+        info["singular_time_s"] = float(ref.t_end)
+    elif result.status != "captured":
+        result.status = "timeout"
+        result.message = f"not within {tolerance} m of the target by t = {result.t[-1]:.2f} s"
+    else:
+        result.message = f"captured at t = {result.t[-1]:.3f} s"
+    return result, info
+
+
+@register("task-space", TaskSpaceParams, "reactionless task-level control, eq. (15)-(18)")
+def run_task_space(model, initial, params: TaskSpaceParams, ctx: RunContext):
+    """Run ``task-space`` (see module docstring)."""
+    target = target_vector(model, params.target)
+    check_reachable(model, initial, target)
+    result, info = task_space_stage(
+        model, initial, target, t0=0.0, T=params.duration, settle=params.settle_time,
+        tolerance=params.capture_tolerance, threshold=params.singularity_threshold,
+        gain=params.position_gain, ctx=ctx, max_joint_rate=params.max_joint_rate,
+    )
+    return finish(result, target=target, tolerance=params.capture_tolerance, info=info)
+
+
+@register("gjm", GjmParams, "resolved motion rate control with the Generalized Jacobian")
+def run_gjm(model, initial, params: GjmParams, ctx: RunContext):
+    """Run ``gjm`` (see module docstring)."""
+    target = target_vector(model, params.target)
+    check_reachable(model, initial, target)
+    kin = ZeroMomentumKinematics(model, initial)
+    y0 = kin.initial_vector(initial)
+    rows = independent_rows(model)
+    plan = QuinticPlan(kin.terms(y0).ee, target, 0.0, params.duration, rows)
+
+    def law(t, y, terms):
+        v = plan.desired_velocity(t, terms.ee, params.position_gain)
+        return np.linalg.pinv(terms.Jg[rows]) @ v
+
+    T = params.duration + params.settle_time
+    ref = integrate_reference(kin, y0, law, 0.0, T, knot_dt=ctx.output_dt)
+    result = track(model, initial, ref, t0=0.0, duration=T, ctx=ctx, target=target,
+                   tolerance=params.capture_tolerance)
+    if result.status != "captured":
+        result.status = "timeout"
+    return finish(result, target=target, tolerance=params.capture_tolerance,
+                  info={"position_gain_1_s": params.position_gain,
+                        "task_space_duration_s": params.duration})
