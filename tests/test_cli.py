@@ -101,6 +101,7 @@ def test_resolved_scenario_reruns_to_identical_metrics(tmp_path, capsys):
     b = json.loads((second / "metrics.json").read_text())
     for doc in (a, b):
         doc.pop("sim_wall_time_s")
+        doc.pop("wall_time_s")
         doc["settings"].pop("scenario_source")
     assert a == b
     assert (first / "trajectory.csv").read_text() == (second / "trajectory.csv").read_text()

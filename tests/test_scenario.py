@@ -322,8 +322,8 @@ def test_resolved_scenario_repeats_the_run_exactly(tmp_path, short_run):
     again = Scenario.from_toml(out / RESOLVED_FILE)
     assert again.resolved() == s.resolved()
     second = again.run()
-    first_metrics = dict(result.metrics, sim_wall_time_s=None)
-    assert dict(second.metrics, sim_wall_time_s=None) == first_metrics
+    first_metrics = dict(result.metrics, sim_wall_time_s=None, wall_time_s=None)
+    assert dict(second.metrics, sim_wall_time_s=None, wall_time_s=None) == first_metrics
     np.testing.assert_array_equal(second.q, result.q)
     np.testing.assert_array_equal(second.tau, result.tau)
 

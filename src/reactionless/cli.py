@@ -7,6 +7,9 @@ Commands
     ``scenario.resolved.toml`` into DIR.
 ``reactionless models [--json]``
     List the built-in robot models.
+``reactionless paper --out DIR [--no-figures] [--primitive-speed RAD_S]``
+    Reproduce the paper's experiments: one sub-directory per strategy, the figures,
+    ``metrics.json`` with the claims checked, and ``summary.md``.
 
 Exit codes: 0 success; 1 the run finished with status ``failed`` (its outputs are still
 written); 2 bad input (usage, scenario, model, output directory), reported as one line
@@ -272,4 +275,55 @@ def cmd_models(args: argparse.Namespace) -> int:
     for r in table:
         cells = [r[k].ljust(widths[k]) if k != "description" else r[k] for k in headers]
         print("  ".join(cells).rstrip())
+    return EXIT_OK
+
+
+@command(
+    "paper",
+    "reproduce the paper's experiments (HDC, task-space, hybrid) and the GJM baseline, "
+    "with figures, metrics, claims and a summary",
+    arg(
+        "--out",
+        type=Path,
+        required=True,
+        metavar="DIR",
+        help="output directory (created; an earlier paper output is replaced)",
+    ),
+    arg("--no-figures", action="store_true", help="skip the PNG figures"),
+    arg(
+        "--primitive-speed",
+        type=float,
+        metavar="RAD_S",
+        help="HDC primitive speed |zeta_dot| in rad/s (default 0.4)",
+    ),
+    QUIET,
+    VERBOSE,
+)
+def cmd_paper(args: argparse.Namespace) -> int:
+    """``reactionless paper``: run the four strategies and write the comparison."""
+    from reactionless.experiments import run_paper
+
+    check_output_dir(args.out)
+    overrides = {}
+    if args.primitive_speed is not None:
+        if not args.primitive_speed > 0:
+            raise ReactionlessError(
+                f"--primitive-speed must be positive, got {args.primitive_speed}"
+            )
+        overrides["primitive_speed"] = args.primitive_speed
+    log = _stderr_log if args.verbose else None
+    show_bar = not args.quiet and _stderr_is_terminal()
+    with _progress_bar(show_bar, "paper") as progress:
+        run = run_paper(
+            args.out, overrides=overrides, figures=not args.no_figures,
+            progress=progress, log=log,
+        )
+    if not args.quiet:
+        held = [key for key, c in run.claims.items() if c["holds"]]
+        print(
+            f"paper: {len(run.results)} runs in {run.wall_time_s:.1f} s; claims holding: "
+            f"{len(held)}/{len(run.claims)}; outputs in {Path(args.out).resolve()}"
+        )
+        for key, result in run.results.items():
+            print(f"  {key:<11} {result.status:<9} {result.message}")
     return EXIT_OK

@@ -1,5 +1,6 @@
 """Small math helpers: rotations, quaternions, skew matrices (no robot knowledge)."""
 
+from reactionless.math.arrays import as_vector
 from reactionless.math.rotations import (
     quat_from_yaw,
     quat_multiply,
@@ -8,7 +9,6 @@ from reactionless.math.rotations import (
     skew,
     yaw_from_matrix,
 )
-from reactionless.math.arrays import as_vector
 
 __all__ = [
     "as_vector",

@@ -1,6 +1,12 @@
 """Planning and control strategies (Sec. III-IV of the paper), behind one registry."""
 
-from reactionless.planning import hdc, hybrid, joint_trajectory, task_space  # noqa: F401
+from reactionless.planning import (  # noqa: F401  (each module registers its strategy)
+    hdc,
+    hybrid,
+    joint_space,
+    joint_trajectory,
+    task_space,
+)
 from reactionless.planning.base import (
     STRATEGIES,
     RunContext,

@@ -9,6 +9,7 @@ where ``params`` is an instance of its schema and ``ctx`` a :class:`RunContext`.
 
 from __future__ import annotations
 
+import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
@@ -145,7 +146,10 @@ def run_strategy(
     elif kind not in STRATEGIES:
         raise ScenarioError(f"unknown strategy '{kind}'")
     ctx = ctx or RunContext()
+    start = time.perf_counter()
     result = STRATEGIES[kind].run(model, initial, params, ctx)
+    result.info["wall_time_s"] = time.perf_counter() - start
+    result.__dict__.pop("metrics", None)
     result.settings.setdefault("strategy", {"kind": kind, **params.model_dump()})
     for key, value in ctx.describe().items():
         result.settings.setdefault(key, value)

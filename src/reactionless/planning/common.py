@@ -14,6 +14,21 @@ from reactionless.planning.kinematics import KinematicTerms, ZeroMomentumKinemat
 from reactionless.planning.targets import target_metrics
 from reactionless.simulation import SimulationResult
 
+DEFAULT_MAX_JOINT_RATE = 2.0  # rad/s
+
+
+def rate_limit_event(law, limit: float) -> tuple:
+    """A reference stop event: a planned joint rate exceeds ``limit`` (rad/s).
+
+    Near a singular configuration the planned rates grow without bound; stopping at a
+    bound reports the singularity (status ``singular``) before torques run away.
+    """
+
+    def too_fast(t, y, terms):
+        return limit - float(np.max(np.abs(law(t, y, terms))))
+
+    return (too_fast, "singular", f"a planned joint rate exceeds {limit} rad/s")
+
 
 def dependent_rows(model: FloatingBaseModel) -> np.ndarray:
     """Dependent end-effector velocity components of eq. (15): the angular velocity."""

@@ -12,7 +12,7 @@ import numpy as np
 import pydantic
 
 from reactionless.planning.base import RunContext, StrategyParams, register
-from reactionless.planning.common import finish
+from reactionless.planning.common import DEFAULT_MAX_JOINT_RATE, finish
 from reactionless.planning.hdc import (
     DEFAULT_PRIMITIVE_SPEED,
     DEFAULT_WINDOW,
@@ -43,6 +43,7 @@ class HybridParams(StrategyParams):
     min_progress: float = pydantic.Field(1e-3, ge=0)
     singularity_threshold: float = pydantic.Field(DEFAULT_SINGULARITY_THRESHOLD, ge=0)
     position_gain: float = pydantic.Field(DEFAULT_POSITION_GAIN, ge=0)
+    max_joint_rate: float = pydantic.Field(DEFAULT_MAX_JOINT_RATE, gt=0)
     screen_singular: bool = True
     smooth_transition: bool = True
 
@@ -59,7 +60,8 @@ def run_hybrid(model, initial, params: HybridParams, ctx: RunContext):
         ref = task_space_plan(model, state, target, t0=t, T=params.task_space_duration,
                               settle=0.0, threshold=params.singularity_threshold,
                               gain=params.position_gain, knot_dt=0.5, rtol=1e-7,
-                              continue_motion=params.smooth_transition)
+                              continue_motion=params.smooth_transition,
+                              max_joint_rate=params.max_joint_rate)
         return ref.status == "completed"
 
     stage1 = hdc_search(
@@ -91,6 +93,7 @@ def run_hybrid(model, initial, params: HybridParams, ctx: RunContext):
             model, state, target, t0=t_switch, T=params.task_space_duration,
             settle=params.settle_time, tolerance=tol, threshold=params.singularity_threshold,
             gain=params.position_gain, ctx=ctx, continue_motion=params.smooth_transition,
+            max_joint_rate=params.max_joint_rate,
         )
         info.update(info2)
         stage2.series["primitive"] = np.zeros(len(stage2.t))

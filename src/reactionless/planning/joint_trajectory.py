@@ -49,7 +49,8 @@ def run_joint_trajectory(model, initial, params: JointTrajectoryParams, ctx: Run
     q_final = as_vector(params.q_final, model.n, "strategy.q_final")
     profile = PointToPoint(np.array(initial.q), q_final, params.duration, params.profile)
     duration = ctx.duration or params.duration
-    common = dict(duration=duration, integrator=ctx.integrator, output_dt=ctx.output_dt)
+    common = dict(duration=duration, integrator=ctx.integrator, output_dt=ctx.output_dt,
+                  breakpoints=[params.duration])
     if params.tracking == "prescribed":
         result = simulate(model, initial, prescribed=profile, **common)
         result.settings["control"] = {"law": "prescribed"}

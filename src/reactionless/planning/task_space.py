@@ -24,9 +24,11 @@ from reactionless.control import PDController, quintic_velocity
 from reactionless.model.robot import FloatingBaseModel, State
 from reactionless.planning.base import RunContext, StrategyParams, register
 from reactionless.planning.common import (
+    DEFAULT_MAX_JOINT_RATE,
     dependent_rows,
     finish,
     independent_rows,
+    rate_limit_event,
     singularity_of,
     task_coupling_of,
 )
@@ -42,7 +44,6 @@ from reactionless.simulation import SimulationResult, simulate
 
 DEFAULT_SINGULARITY_THRESHOLD = 0.5  # kg m^2 (S of eq. 18 for the planar robot)
 DEFAULT_POSITION_GAIN = 1.0  # 1/s
-DEFAULT_MAX_JOINT_RATE = 2.0  # rad/s
 
 
 class TaskSpaceParams(StrategyParams):
@@ -194,10 +195,7 @@ def task_space_plan(
     def singular(t, y, terms):
         return singularity_of(model, terms) - threshold
 
-    def too_fast(t, y, terms):
-        return max_joint_rate - float(np.max(np.abs(law(t, y, terms))))
-
-    events = [(too_fast, "singular", f"a planned joint rate exceeds {max_joint_rate} rad/s")]
+    events = [rate_limit_event(law, max_joint_rate)]
     if threshold > 0:
         events.insert(0, (singular, "singular", f"singularity index S below {threshold}"))
     ref = integrate_reference(kin, y0, law, t0, t0 + T + settle, knot_dt=knot_dt,
@@ -283,6 +281,9 @@ def run_gjm(model, initial, params: GjmParams, ctx: RunContext):
                    tolerance=params.capture_tolerance)
     if result.status != "captured":
         result.status = "timeout"
+        result.message = f"not within {params.capture_tolerance} m of the target by t = {T} s"
+    else:
+        result.message = f"captured at t = {result.t[-1]:.3f} s"
     return finish(result, target=target, tolerance=params.capture_tolerance,
                   info={"position_gain_1_s": params.position_gain,
                         "task_space_duration_s": params.duration})

@@ -87,6 +87,7 @@ def integrate(
     *,
     events: Sequence[Event] = (),
     project: Callable[[np.ndarray], np.ndarray] | None = None,
+    breakpoints: Sequence[float] = (),
 ) -> Trajectory:
     """Integrate ``y' = rhs(t, y)`` from ``t_out[0]`` and sample at ``t_out`` (s).
 
@@ -105,6 +106,9 @@ def integrate(
     project : callable, optional
         Applied to the state after each fixed step (for instance to renormalise a
         quaternion); adaptive methods apply it only to their output samples.
+    breakpoints : sequence of float
+        Times (s) where the right-hand side is not smooth (a reference profile ends, a
+        stage changes); integration restarts there instead of stepping across.
 
     Returns
     -------
@@ -117,12 +121,36 @@ def integrate(
         counter[0] += 1
         return rhs(t, y)
 
-    if settings.method == "rk4":
-        traj = _rk4(counted, y0, t_out, settings.step, events, project)
-    else:
-        traj = _scipy(counted, y0, t_out, settings, events)
+    def piece(y_start, times):
+        if settings.method == "rk4":
+            return _rk4(counted, y_start, times, settings.step, events, project)
+        traj = _scipy(counted, y_start, times, settings, events)
         if project is not None:
             traj.y = np.array([project(row) for row in traj.y]).reshape(traj.y.shape)
+        return traj
+
+    cuts = sorted(b for b in breakpoints if t_out[0] < b < t_out[-1])
+    if not cuts:
+        traj = piece(y0, t_out)
+        traj.n_rhs = counter[0]
+        return traj
+    ts, ys, y_start, traj = [], [], y0, None
+    edges = [t_out[0], *cuts, t_out[-1]]
+    for a, b in zip(edges[:-1], edges[1:], strict=True):
+        inner = t_out[(t_out > a) & (t_out < b)]
+        times = np.concatenate([[a], inner, [b]])
+        traj = piece(y_start, times)
+        keep = np.isin(traj.t, t_out) | (traj.status == "event") & (traj.t == traj.t[-1])
+        if not ts:
+            keep[0] = True
+        else:
+            keep[0] = False
+        ts.append(traj.t[keep])
+        ys.append(traj.y[keep])
+        if traj.status != "completed":
+            break
+        y_start = traj.y[-1]
+    traj.t, traj.y = np.concatenate(ts), np.concatenate(ys)
     traj.n_rhs = counter[0]
     return traj
 

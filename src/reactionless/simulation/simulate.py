@@ -48,6 +48,7 @@ def simulate(
     ee_wrench=None,
     stop_conditions: Sequence[StopCondition] = (),
     stop_statuses: Sequence[str] = (),
+    breakpoints: Sequence[float] = (),
     settings: dict | None = None,
 ) -> SimulationResult:
     """Simulate the floating-base robot from ``initial`` for ``duration`` seconds.
@@ -80,6 +81,9 @@ def simulate(
         ``(t, state) -> float``; the run ends where one changes sign.
     stop_statuses : sequence of str
         The status to report for each stop condition (default ``"stopped"``).
+    breakpoints : sequence of float
+        Times where the controller or motion is not smooth (for example where a profile
+        ends); the integrator restarts there for accuracy.
     settings : dict, optional
         Provenance merged into ``result.settings``.
 
@@ -123,7 +127,8 @@ def simulate(
 
     events = [lambda t, y, c=c: c(t, state_at(t, y)) for c in stop_conditions]
     start_clock = time.perf_counter()
-    traj = integrate(system, y0, t_out, integrator, events=events, project=system.project)
+    traj = integrate(system, y0, t_out, integrator, events=events, project=system.project,
+                     breakpoints=breakpoints)
     wall = time.perf_counter() - start_clock
 
     states, taus = [], []
