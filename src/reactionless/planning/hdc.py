@@ -35,7 +35,7 @@ from reactionless.planning.targets import (
 )
 from reactionless.simulation import SimulationResult, simulate
 
-DEFAULT_PRIMITIVE_SPEED = 0.1  # rad/s, |zeta_dot| of eq. (13)
+DEFAULT_PRIMITIVE_SPEED = 0.4  # rad/s, |zeta_dot| of eq. (13)
 DEFAULT_WINDOW = 5.0  # s, the paper's dt
 
 

@@ -42,7 +42,7 @@ from reactionless.planning.targets import (
 )
 from reactionless.simulation import SimulationResult, simulate
 
-DEFAULT_SINGULARITY_THRESHOLD = 0.5  # kg m^2 (S of eq. 18 for the planar robot)
+DEFAULT_SINGULARITY_THRESHOLD = 5.0  # kg m^2 (S of eq. 18 for the planar robot)
 DEFAULT_POSITION_GAIN = 1.0  # 1/s
 
 
