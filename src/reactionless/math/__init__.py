@@ -1,6 +1,7 @@
 """Small math helpers: rotations, quaternions, skew matrices (no robot knowledge)."""
 
 from reactionless.math.arrays import as_vector
+from reactionless.math.interpolation import cubic_hermite
 from reactionless.math.rotations import (
     quat_from_yaw,
     quat_multiply,
@@ -12,6 +13,7 @@ from reactionless.math.rotations import (
 
 __all__ = [
     "as_vector",
+    "cubic_hermite",
     "quat_from_yaw",
     "quat_multiply",
     "quat_to_matrix",

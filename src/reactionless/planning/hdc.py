@@ -20,6 +20,7 @@ import numpy as np
 import pydantic
 
 from reactionless.control import PDController
+from reactionless.dynamics import end_effector_position
 from reactionless.model.robot import FloatingBaseModel, State
 from reactionless.planning.base import RunContext, StrategyParams, register
 from reactionless.planning.common import finish, singularity_series
@@ -185,7 +186,7 @@ def hdc_search(
     """
     prims = primitives(model.n, model.m)
     state, t = initial, t0
-    d_now = float(np.linalg.norm(_ee(model, state) - target))
+    d_now = float(np.linalg.norm(end_effector_position(model, state) - target))
     parts: list[SimulationResult] = []
     decisions: list[dict] = []
     status = "timeout"
@@ -268,12 +269,6 @@ def switches(decisions: list[dict]) -> int:
     return sum(1 for a, b in zip(labels[:-1], labels[1:], strict=True) if a != b)
 
 
-def _ee(model, state):
-    from reactionless.dynamics import end_effector_position
-
-    return end_effector_position(model, state)
-
-
 @register("hdc", HdcParams, "holonomic distribution control with Algorithm 1 (Sec. III-B)")
 def run_hdc(model, initial, params: HdcParams, ctx: RunContext):
     """Run ``hdc`` (see module docstring)."""
@@ -305,6 +300,4 @@ def run_hdc(model, initial, params: HdcParams, ctx: RunContext):
 
 
 def _rest_result(model, state, ctx):
-    from reactionless.simulation.result import SimulationResult as R
-
-    return R.from_samples(model, np.array([0.0]), [state], np.zeros((1, model.n)))
+    return SimulationResult.from_samples(model, np.array([0.0]), [state], np.zeros((1, model.n)))

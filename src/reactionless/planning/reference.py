@@ -4,19 +4,19 @@ A *law* maps ``(t, y, terms)`` to joint rates ``qd_d`` (n,), where ``y = [attitu
 is the reference vector of :class:`~reactionless.planning.kinematics.ZeroMomentumKinematics`
 and ``terms`` its :class:`KinematicTerms` at ``y``. The reference is integrated with scipy's
 DOP853 and stored as a C1 cubic Hermite spline through knots every ``knot_dt`` seconds
-(positions and the law's rates at the knots), so tracking costs one spline evaluation per
+(positions and the law's rates at the knots), so tracking costs one cubic evaluation per
 right-hand side.
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 from scipy.integrate import solve_ivp
-from scipy.interpolate import CubicHermiteSpline
 
+from reactionless.math import cubic_hermite
 from reactionless.planning.kinematics import KinematicTerms, ZeroMomentumKinematics
 
 Law = Callable[[float, np.ndarray, KinematicTerms], np.ndarray]
@@ -45,12 +45,6 @@ class Reference:
     yd: np.ndarray
     status: str = "completed"
     message: str = ""
-    _spline: CubicHermiteSpline | None = field(default=None, repr=False)
-
-    def __post_init__(self):
-        if len(self.t) >= 2:
-            self._spline = CubicHermiteSpline(self.t, self.y, self.yd, axis=0)
-            self._dspline = self._spline.derivative()
 
     @property
     def t_end(self) -> float:
@@ -59,12 +53,15 @@ class Reference:
 
     def joint(self, t: float) -> tuple[np.ndarray, np.ndarray]:
         """``(q_d, qd_d)`` at time ``t`` (s); held (zero rate) outside the knots."""
-        na = self.kin.na
-        if self._spline is None or t >= self.t[-1]:
+        na, knots = self.kin.na, self.t
+        if t >= knots[-1]:
             return self.y[-1, na:].copy(), np.zeros(self.y.shape[1] - na)
-        if t <= self.t[0]:
+        if t <= knots[0]:
             return self.y[0, na:].copy(), self.yd[0, na:].copy()
-        return self._spline(t)[na:], self._dspline(t)[na:]
+        k = int(np.searchsorted(knots, t, side="right")) - 1
+        y, yd = self.y, self.yd
+        return cubic_hermite(knots[k], y[k, na:], yd[k, na:], knots[k + 1], y[k + 1, na:],
+                             yd[k + 1, na:], t)
 
     def joint_angles(self, times: np.ndarray) -> np.ndarray:
         """Reference joint angles (len(times), n) at many times."""

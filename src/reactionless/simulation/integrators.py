@@ -13,6 +13,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.integrate import solve_ivp
 
+from reactionless.math import cubic_hermite
+
 #: Integrator names accepted everywhere (scenario files, API). "rk4" is fixed-step;
 #: the others are scipy's adaptive Runge-Kutta methods with error control.
 INTEGRATORS = ("dop853", "rk45", "rk4")
@@ -220,7 +222,7 @@ def _rk4(rhs, y0, t_out, h, events, project) -> Trajectory:
                 ys.append(y_new.copy())
             else:
                 f_new = rhs(t_new, y_new) if f_new is None else f_new
-                ys.append(_hermite(t, y, k1, t_new, y_new, f_new, t_out[k_out]))
+                ys.append(cubic_hermite(t, y, k1, t_new, y_new, f_new, t_out[k_out])[0])
             ts.append(t_out[k_out])
             k_out += 1
         for i, ev in enumerate(events):
@@ -240,13 +242,3 @@ def _rk4(rhs, y0, t_out, h, events, project) -> Trajectory:
             values[i] = v
         t, y = t_new, y_new
     return Trajectory(np.array(ts), np.array(ys), "completed", "reached the final time", 0)
-
-
-def _hermite(t0, y0, f0, t1, y1, f1, t):
-    h = t1 - t0
-    s = (t - t0) / h
-    h00 = 2 * s**3 - 3 * s**2 + 1
-    h10 = s**3 - 2 * s**2 + s
-    h01 = -2 * s**3 + 3 * s**2
-    h11 = s**3 - s**2
-    return h00 * y0 + h10 * h * f0 + h01 * y1 + h11 * h * f1
