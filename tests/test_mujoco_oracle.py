@@ -171,8 +171,9 @@ def test_pd_with_reference_samples_it_per_step():
 def test_diverging_mujoco_run_is_reported(tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)  # MuJoCo writes MUJOCO_LOG.TXT on its warning
     model = builtin_model("satellite-7dof")
-    # kd / I of the last joint is about 1e4 1/s: RK4 at 1 ms is unstable
-    oracle = MujocoOracle(model, timestep=1e-3, pd_gains=PDGains(49.0, 14.0))
+    # the paper's uniform gains on the 0.016 kg m^2 wrist: kd / I is about 850 1/s, and RK4
+    # at 10 ms (stable only up to about 280 1/s) diverges
+    oracle = MujocoOracle(model, timestep=1e-2, pd_gains=PDGains(49.0, 14.0))
     s0 = model.neutral_state()
     with pytest.raises(Exception, match="diverged"):
         oracle.simulate_pd(s0, duration=0.05, q_goal=np.full(7, 0.5))

@@ -3,6 +3,7 @@
 from reactionless.model.builtin import (
     BUILTIN_MODELS,
     builtin_model,
+    default_gains,
     planar_chain_urdf,
     satellite_7dof_urdf,
 )
@@ -15,6 +16,7 @@ __all__ = [
     "FloatingBaseModel",
     "State",
     "builtin_model",
+    "default_gains",
     "planar_chain_urdf",
     "satellite_7dof_urdf",
 ]

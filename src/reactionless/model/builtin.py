@@ -18,6 +18,9 @@ from __future__ import annotations
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
+import numpy as np
+import pinocchio as pin
+
 from reactionless.errors import ModelError
 from reactionless.model.robot import PLANAR, SPATIAL, FloatingBaseModel
 
@@ -77,41 +80,71 @@ def planar_chain_urdf(
     return "".join(parts)
 
 
+#: Segments of ``satellite-7dof``: (joint axis, length to the next joint along the link's
+#: z axis m, link mass kg (structure and the next joint's motor), link radius m).
+SATELLITE_7DOF_SEGMENTS = (
+    ("z", 0.30, 6.0, 0.09),  # shoulder roll, carries the shoulder pitch motor
+    ("y", 0.50, 7.0, 0.08),  # shoulder pitch: upper-arm boom, first half
+    ("z", 0.50, 7.0, 0.08),  # upper-arm roll: upper-arm boom, second half, elbow motor
+    ("y", 0.50, 6.0, 0.07),  # elbow pitch: forearm boom, first half
+    ("z", 0.50, 6.0, 0.07),  # forearm roll: forearm boom, second half, wrist motors
+    ("y", 0.15, 3.0, 0.06),  # wrist pitch
+    ("z", 0.15, 2.0, 0.06),  # wrist roll: flange
+)
+#: The capture tool on the wrist flange: mass kg, CoM beyond joint 7 m, radius m.
+SATELLITE_7DOF_TOOL = (4.0, 0.10, 0.08)
+#: Base of ``satellite-7dof``: mass kg and edge m of a uniform cube.
+SATELLITE_7DOF_BASE = (400.0, 1.2)
+#: The configuration the per-joint PD gains are scaled at (rad): an elbow-bent pose.
+SATELLITE_7DOF_HOME = (0.0, 0.6, 0.0, 1.2, 0.0, 0.6, 0.0)
+
+
+def _cylinder(mass: float, length: float, radius: float) -> tuple[float, float, float]:
+    """Inertia (Ixx, Iyy, Izz) kg m^2 of a solid cylinder along z about its CoM."""
+    side = mass * (3.0 * radius**2 + length**2) / 12.0
+    return (side, side, 0.5 * mass * radius**2)
+
+
 def satellite_7dof_urdf() -> str:
-    """URDF of ``satellite-7dof``: a 7-DOF S-R-S arm on a 400 kg, 1.2 m cube satellite.
+    """URDF of ``satellite-7dof``: a 7-DOF S-R-S arm (41 kg) on a 400 kg, 1.2 m cube satellite.
 
     Geometry (m): the arm is mounted on the base's +x face, 0.6 m from the base CoM, its
-    first axis along base x. Segment lengths: shoulder 0.3, upper arm 2 x 0.5, forearm
-    2 x 0.5, wrist 0.2 to the tool point ``ee``. Axes alternate roll-pitch (z-y-z-y-z-y-z in
-    the arm's frames). Link masses 8, 8, 6, 6, 4, 3, 2 kg (37 kg), slender-rod inertias.
-    Base inertia 96 kg m^2 on each axis (a uniform 1.2 m cube of 400 kg).
+    first axis along base x. Joint axes alternate roll-pitch (z-y-z-y-z-y-z in the arm's
+    frames); segment lengths 0.3 (shoulder), 2 x 0.5 (upper arm), 2 x 0.5 (forearm),
+    0.15 + 0.15 (wrist), then the tool point ``ee`` 0.15 beyond joint 7 (reach 2.45 m
+    from joint 1). Masses (kg): links 6, 7, 7, 6, 6, 3, 2 (each link's structure and the
+    motor of the next joint) and a 4 kg capture tool (CoM 0.1 m beyond joint 7), 41 kg in
+    all. Every body is a solid cylinder along its link (radii 0.09 ... 0.06 m), so its
+    inertia is ``m (3 r^2 + L^2) / 12`` across and ``m r^2 / 2`` along the link: joint 7
+    turns about 0.016 kg m^2, joint 2 about 52 kg m^2 at the home pose (see
+    :data:`SATELLITE_7DOF_SEGMENTS`). Base inertia 96 kg m^2 on each axis (a uniform 1.2 m
+    cube of 400 kg). With inertias this far apart no single pair of PD gains suits every
+    joint: :func:`default_gains` scales the paper's 7 rad/s, critically damped law to each
+    joint.
     """
-    segments = [
-        # (axis, length to next joint along the link's z, mass)
-        ("z", 0.3, 8.0),
-        ("y", 0.5, 8.0),
-        ("z", 0.5, 6.0),
-        ("y", 0.5, 6.0),
-        ("z", 0.5, 4.0),
-        ("y", 0.1, 3.0),
-        ("z", 0.1, 2.0),
-    ]
+    segments = SATELLITE_7DOF_SEGMENTS
+    base_mass, edge = SATELLITE_7DOF_BASE
+    i_base = base_mass * edge**2 / 6.0
     parts = ['<robot name="satellite-7dof">']
-    parts.append(f'<link name="base">{_inertial(400.0, (0, 0, 0), (96.0, 96.0, 96.0))}</link>')
+    parts.append(f'<link name="base">{_inertial(base_mass, (0, 0, 0), (i_base,) * 3)}</link>')
     parent = "base"
-    for k, (ax, length, mass) in enumerate(segments, start=1):
+    for k, (ax, length, mass, radius) in enumerate(segments, start=1):
         axis = (0, 0, 1) if ax == "z" else (0, 1, 0)
         if k == 1:
-            xyz, rpy = (0.6, 0, 0), (0, 1.5707963267948966, 0)
+            xyz, rpy = (edge / 2, 0, 0), (0, 1.5707963267948966, 0)
         else:
             xyz, rpy = (0, 0, segments[k - 2][1]), (0, 0, 0)
         parts.append(_joint(f"joint{k}", "revolute", parent, f"link{k}", xyz, rpy, axis))
-        i_rod = mass * length**2 / 12.0 + 1e-3
-        parts.append(
-            f'<link name="link{k}">'
-            f"{_inertial(mass, (0, 0, length / 2), (i_rod, i_rod, 0.01 * mass * 0.05**2 + 1e-3))}"
-            "</link>"
-        )
+        com, inertia = (0, 0, length / 2), _cylinder(mass, length, radius)
+        if k == len(segments):  # the flange and the tool are one rigid body
+            t_mass, t_com, t_radius = SATELLITE_7DOF_TOOL
+            total = mass + t_mass
+            z = (mass * length / 2 + t_mass * t_com) / total
+            t_in = _cylinder(t_mass, 0.1, t_radius)  # a 0.1 m long tool body
+            across = (inertia[0] + mass * (length / 2 - z) ** 2
+                      + t_in[0] + t_mass * (t_com - z) ** 2)
+            com, mass, inertia = (0, 0, z), total, (across, across, inertia[2] + t_in[2])
+        parts.append(f'<link name="link{k}">{_inertial(mass, com, inertia)}</link>')
         parent = f"link{k}"
     parts.append(_joint("ee_joint", "fixed", parent, "ee", (0, 0, segments[-1][1])))
     parts.append('<link name="ee"/></robot>')
@@ -126,6 +159,8 @@ class BuiltinEntry:
     kind: str
     description: str
     urdf: Callable[[], str]
+    #: Joint angles (rad) at which per-joint PD gains are scaled; None: the paper's gains.
+    gain_pose: tuple[float, ...] | None = None
 
 
 BUILTIN_MODELS: dict[str, BuiltinEntry] = {
@@ -138,8 +173,9 @@ BUILTIN_MODELS: dict[str, BuiltinEntry] = {
     "satellite-7dof": BuiltinEntry(
         "satellite-7dof",
         SPATIAL,
-        "a 7-DOF redundant arm (37 kg, 2.4 m reach) on a 400 kg satellite",
+        "a 7-DOF redundant arm (41 kg, 2.45 m reach) on a 400 kg satellite",
         satellite_7dof_urdf,
+        gain_pose=SATELLITE_7DOF_HOME,
     ),
 }
 
@@ -164,3 +200,32 @@ def builtin_model(name: str) -> FloatingBaseModel:
             entry.urdf(), kind=entry.kind, end_effector="ee", name=name
         )
     return _CACHE[name]
+
+
+#: The paper's PD gains of eq. (14), N m/rad and N m s/rad.
+PAPER_KP, PAPER_KD = 49.0, 14.0
+
+
+def default_gains(name: str) -> tuple[float | list[float], float | list[float]]:
+    """Default PD gains ``(kp, kd)`` of eq. (14) for the built-in model ``name``.
+
+    The paper's ``Kp = 49``, ``Kd = 14`` for the paper robot. For a model registered with a
+    ``gain_pose`` (``satellite-7dof``) the same law, a 7 rad/s critically damped loop, is
+    scaled to each joint: ``kp_i = 49 I_i``, ``kd_i = 14 I_i`` with ``I_i`` the diagonal of
+    the joint-space inertia ``H_m`` at that pose (kg m^2), rounded to 3 significant digits.
+    Uniform gains of 49 / 14 on that arm's 0.016 kg m^2 wrist would give ``Kd / I`` near
+    1e3 1/s, which no explicit integrator follows at a useful step.
+
+    Raises
+    ------
+    ModelError
+        If ``name`` is not a built-in model.
+    """
+    model = builtin_model(name)
+    pose = BUILTIN_MODELS[name].gain_pose
+    if pose is None:
+        return PAPER_KP, PAPER_KD
+    qp = np.concatenate([pin.neutral(model.pin_model)[: model.nq_base], pose])
+    inertia = np.diag(pin.crba(model.pin_model, model.create_data(), qp))[model.nb :]
+    inertia = np.array([float(f"{x:.3g}") for x in inertia])
+    return (PAPER_KP * inertia).round(6).tolist(), (PAPER_KD * inertia).round(6).tolist()
