@@ -17,6 +17,7 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.patches import Circle
 
+from reactionless.model import FloatingBaseModel, State
 from reactionless.plots._common import (
     SINGULAR_TIME_KEYS,
     TARGET_STYLE,
@@ -48,9 +49,17 @@ def arm_polyline(result: SimulationResult, k: int) -> np.ndarray:
     Segments run from each joint to its parent (the base-frame origin first, the
     end-effector last), separated by NaN rows.
     """
-    model = result.model
-    pm, data = model.pin_model, model.create_data()
-    qp, _ = model.to_pinocchio(result.state(k))
+    return arm_points(result.model, result.state(k))
+
+
+def arm_points(model: FloatingBaseModel, state: State, *, data=None) -> np.ndarray:
+    """Return points (M, 3) m, inertial frame, that draw the arm at ``state``.
+
+    As :func:`arm_polyline`; ``data`` (a Pinocchio data object of ``model``) can be reused
+    across calls.
+    """
+    pm, data = model.pin_model, data or model.create_data()
+    qp, _ = model.to_pinocchio(state)
     pin.framesForwardKinematics(pm, data, qp)
     nan = np.full(3, np.nan)
     points: list[np.ndarray] = []
@@ -245,7 +254,14 @@ def draw_singularity_index(
             ax.plot(ts, np.interp(ts, result.t[finite], s[finite]), "x", color=ALERT_COLOR,
                     ms=9, mew=2, label="_singular", clip_on=False, zorder=5)
     mark_stages(ax, result)
-    if np.isfinite(s).any() and np.nanmin(s) >= 0:
+    finite = s[np.isfinite(s)]
+    if finite.size and finite.min() >= 0:
+        # S spans decades (it passes through infinity where J_g is singular): a symmetric
+        # log axis, linear below the threshold (or the smallest value), keeps S -> 0 visible.
+        positive = finite[finite > 0]
+        lin = thr if thr else (float(positive.min()) if positive.size else 1.0)
+        if finite.max() > 20 * max(lin, 1e-12):
+            ax.set_yscale("symlog", linthresh=lin)
         ax.set_ylim(bottom=0.0)
     finish_time_axes(ax, "singularity index $S$, eq. (18)")
 
