@@ -7,6 +7,11 @@ Commands
     ``scenario.resolved.toml`` into DIR.
 ``reactionless models [--json]``
     List the built-in robot models.
+``reactionless inspect MODEL [--q Q1,Q2,...] [--json]``
+    Describe a robot model (masses, DOF, constraints, primitives, reach) and evaluate
+    ``H~bm``, the reaction null space, ``J_g``, ``H~bh`` and ``S`` at a configuration.
+``reactionless animate DIR [--vs OTHER_DIR] [--format auto|gif|mp4]``
+    Render a run directory as ``DIR/animation.gif`` (and ``.mp4`` with ffmpeg).
 ``reactionless paper --out DIR [--no-figures] [--primitive-speed RAD_S]``
     Reproduce the paper's experiments: one sub-directory per strategy, the figures,
     ``metrics.json`` with the claims checked, and ``summary.md``.
@@ -224,6 +229,11 @@ def _stderr_log(message: str) -> None:
         metavar="DIR",
         help="output directory (created; an earlier run's directory is replaced)",
     ),
+    arg(
+        "--animate",
+        action="store_true",
+        help="also write DIR/animation.gif (see 'reactionless animate')",
+    ),
     QUIET,
     VERBOSE,
 )
@@ -242,6 +252,8 @@ def cmd_run(args: argparse.Namespace) -> int:
             f"{result.status}: {simulated:.6g} s simulated in {result.wall_time_s:.3g} s "
             f"wall time; outputs in {out}"
         )
+    if args.animate:
+        _animate(out, quiet=args.quiet)
     return EXIT_RUN_FAILED if result.status == "failed" else EXIT_OK
 
 
@@ -327,3 +339,123 @@ def cmd_paper(args: argparse.Namespace) -> int:
         for key, result in run.results.items():
             print(f"  {key:<11} {result.status:<9} {result.message}")
     return EXIT_OK
+
+
+# ---------------------------------------------------------------------- inspect, animate
+def _numbers(text: str) -> list[float]:
+    """Parse ``"1,2.5,-3"`` (an argparse ``type``)."""
+    try:
+        return [float(part) for part in text.split(",") if part.strip()]
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"expected numbers separated by commas, got '{text}'"
+        ) from None
+
+
+@command(
+    "inspect",
+    "describe a robot model: masses, DOF n, constraints m, redundancy, HDC primitives, "
+    "reach, and H~bm, the reaction null space, J_g, H~bh and S at a configuration",
+    arg("model", metavar="MODEL", help="a built-in model name or a URDF file"),
+    arg(
+        "--q",
+        type=_numbers,
+        nargs="+",
+        metavar="Q",
+        help="joint angles, rad, separated by commas or spaces (default: zeros, the paper's "
+        "start [-1.3, 2.9, 2.6] for paper-planar3); write --q=-1.3,2.9,2.6 when a "
+        "comma list starts with a minus sign",
+    ),
+    arg("--kind", choices=("planar", "spatial"), help="URDF only: base motion (default spatial)"),
+    arg("--base-link", metavar="LINK", help="URDF only: the satellite link (default the root)"),
+    arg(
+        "--end-effector",
+        metavar="FRAME",
+        help="URDF only: end-effector link or frame (default the last link of the longest chain)",
+    ),
+    arg("--json", action="store_true", help="print one JSON document instead of text"),
+)
+def cmd_inspect(args: argparse.Namespace) -> int:
+    """``reactionless inspect``: :func:`reactionless.inspection.inspect_model`, printed."""
+    from reactionless.inspection import inspect_model, resolve_model
+
+    model = resolve_model(
+        args.model, kind=args.kind, base_link=args.base_link, end_effector=args.end_effector
+    )
+    q = None if args.q is None else [x for group in args.q for x in group]
+    summary = inspect_model(model, q)
+    print(json.dumps(summary.to_dict(), indent=2) if args.json else summary.to_text())
+    return EXIT_OK
+
+
+@command(
+    "animate",
+    "render a run directory as DIR/animation.gif (and DIR/animation.mp4 when ffmpeg is on "
+    "PATH): satellite, arm, end-effector trail, target and a readout of time, base attitude "
+    "and base angular velocity",
+    arg("run_dir", type=Path, metavar="DIR", help="a run directory ('reactionless run --out')"),
+    arg(
+        "--vs",
+        type=Path,
+        metavar="OTHER_DIR",
+        help="a second run, drawn beside the first on the same time axis, into "
+        "DIR/animation-vs-OTHER.gif",
+    ),
+    arg(
+        "--format",
+        choices=("auto", "gif", "mp4"),
+        default="auto",
+        help="auto (default): a GIF, and an MP4 too when ffmpeg is on PATH; mp4 needs ffmpeg",
+    ),
+    # Defaults are those of reactionless.plots.animation (not imported here: no matplotlib
+    # at start-up).
+    arg("--fps", type=float, metavar="F", help="frames per second of playback (default 15)"),
+    arg(
+        "--speed",
+        type=float,
+        metavar="X",
+        help="simulated seconds per second of playback (default 1: real time)",
+    ),
+    arg(
+        "--max-frames",
+        type=int,
+        metavar="N",
+        help="at most N frames; a longer run plays at a lower frame rate (default 301)",
+    ),
+    arg(
+        "--base-size",
+        type=float,
+        metavar="M",
+        help="side of the drawn satellite, m (default twice the distance from the base CoM "
+        "to the arm mount: 1 m for paper-planar3)",
+    ),
+    QUIET,
+)
+def cmd_animate(args: argparse.Namespace) -> int:
+    """``reactionless animate``: :func:`reactionless.scenario.animate_runs`."""
+    _animate(
+        args.run_dir,
+        vs=args.vs,
+        formats=args.format,
+        fps=args.fps,
+        speed=args.speed,
+        max_frames=args.max_frames,
+        base_size=args.base_size,
+        quiet=args.quiet,
+    )
+    return EXIT_OK
+
+
+def _animate(run_dir: Path, *, quiet: bool, **options) -> None:
+    """Render ``run_dir`` with a progress bar; print what was written unless ``quiet``."""
+    from reactionless.scenario import animate_runs
+
+    with _progress_bar(not quiet and _stderr_is_terminal(), "animate") as progress:
+        done = animate_runs(run_dir, progress=progress, **options)
+    if quiet:
+        return
+    for warning in done.warnings:
+        print(f"{PROG}: warning: {warning}", file=sys.stderr)
+    for path in done.files:
+        size = path.stat().st_size / 1e6
+        print(f"animation: {path} ({done.frames} frames, {done.playback_s:.3g} s, {size:.2g} MB)")

@@ -6,6 +6,7 @@
 * :func:`compare_results` puts several strategies side by side.
 * :func:`paper_figures` writes the paper's figures 2-13 and a comparison figure.
 * :func:`save_figure` writes a PNG and closes the figure.
+* :func:`save_animation` renders one run, or several side by side, into a GIF / MP4.
 
 Figures are plain :class:`matplotlib.figure.Figure` objects, not registered with pyplot:
 this works headless (saving goes through Agg) and leaves a notebook's backend alone. Pass
@@ -18,6 +19,7 @@ singularity threshold and singular time, and the hybrid stage change
 """
 
 from reactionless.plots._common import DEFAULT_DPI, PlotError, save_figure
+from reactionless.plots.animation import SavedAnimation, frame_count, save_animation
 from reactionless.plots.compare import attitude_change_series, compare_results
 from reactionless.plots.paper import COMPARISON_FILENAME, PAPER_FIGURES, paper_figures
 from reactionless.plots.result import KINDS, plot_result, primitive_levels
@@ -28,10 +30,13 @@ __all__ = [
     "KINDS",
     "PAPER_FIGURES",
     "PlotError",
+    "SavedAnimation",
     "attitude_change_series",
     "compare_results",
+    "frame_count",
     "paper_figures",
     "plot_result",
     "primitive_levels",
+    "save_animation",
     "save_figure",
 ]

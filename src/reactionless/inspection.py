@@ -1,0 +1,491 @@
+"""What a robot model is, and what the reactionless quantities are at one configuration.
+
+:func:`inspect_model` gathers, for a :class:`~reactionless.model.FloatingBaseModel`:
+
+* the mass, centre of mass and inertia of the base and of every moving body;
+* the sizes of Sec. III-A: DOF ``n``, reactionless constraints ``m`` and the degree of
+  redundancy ``n - m``;
+* the primitives of holonomic distribution control (Sec. III-B), with the direction each
+  one moves the joints in at the configuration;
+* the reach of the arm (the sum of the segment lengths from the first joint to the
+  end-effector);
+* at one configuration, with the base at rest at the origin: ``H~bm`` (eq. 3), an
+  orthonormal basis of the reaction null space (eq. 8), the Generalized Jacobian ``J_g``
+  (eq. 4), ``H~bh`` (eq. 5) and the singularity index ``S`` (eq. 18).
+
+The result, :class:`ModelSummary`, prints as text (:meth:`ModelSummary.to_text`) or as a
+JSON-ready dict (:meth:`ModelSummary.to_dict`); ``reactionless inspect`` shows either.
+:func:`resolve_model` turns what a user types (a built-in name or a URDF path) into a
+model.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+
+from reactionless.dynamics import (
+    coupling_inertia,
+    end_effector_position,
+    generalized_jacobian,
+    reaction_null_space,
+    task_coupling,
+)
+from reactionless.errors import ModelError
+from reactionless.model import BUILTIN_MODELS, FloatingBaseModel, State, builtin_model
+from reactionless.planning.common import singularity_of
+from reactionless.planning.kinematics import ZeroMomentumKinematics
+from reactionless.planning.primitives import primitive_rates, primitives
+
+#: Configurations shown by default, rad: the paper's start for its planar robot.
+DEFAULT_CONFIGURATIONS: dict[str, tuple[float, ...]] = {
+    "paper-planar3": (-1.3, 2.9, 2.6),
+}
+
+#: Names of the rows of ``x_h`` (the end-effector twist of eq. 4), planar and spatial.
+TASK_ROW_NAMES = {
+    "planar": ("v_x", "v_y", "omega_z"),
+    "spatial": ("v_x", "v_y", "v_z", "omega_x", "omega_y", "omega_z"),
+}
+
+
+# ---------------------------------------------------------------------- model look-up
+def resolve_model(
+    spec: str | Path,
+    *,
+    kind: str | None = None,
+    base_link: str | None = None,
+    end_effector: str | None = None,
+) -> FloatingBaseModel:
+    """Return the model a user names: a built-in model name or a URDF file path.
+
+    Parameters
+    ----------
+    spec : str or Path
+        A key of :data:`reactionless.model.BUILTIN_MODELS`, or the path of a URDF file.
+    kind : {"planar", "spatial"}, optional
+        For a URDF: how the base moves (default ``"spatial"``).
+    base_link, end_effector : str, optional
+        For a URDF: the satellite link and the end-effector link or frame (defaults: the
+        URDF root, the last link of the longest chain).
+
+    Raises
+    ------
+    ModelError
+        If ``spec`` is neither a built-in name nor an existing file, if the URDF cannot be
+        built, or if URDF-only options are given with a built-in model.
+    """
+    text = str(spec)
+    if text in BUILTIN_MODELS:
+        for option, value in (("kind", kind), ("base-link", base_link),
+                              ("end-effector", end_effector)):
+            if value is not None:
+                raise ModelError(
+                    f"--{option} is for a URDF model; the built-in model '{text}' fixes it"
+                )
+        return builtin_model(text)
+    path = Path(text).expanduser()
+    if not path.is_file():
+        names = ", ".join(sorted(BUILTIN_MODELS))
+        what = "is a directory" if path.is_dir() else "is neither a built-in model nor a file"
+        raise ModelError(f"{text}: {what}; give a URDF file or one of: {names}")
+    return FloatingBaseModel.from_urdf(
+        path, kind=kind or "spatial", base_link=base_link, end_effector=end_effector
+    )
+
+
+def default_configuration(model: FloatingBaseModel) -> np.ndarray:
+    """Joint angles (n,) rad shown when none are given: the paper's start, else zeros."""
+    q = DEFAULT_CONFIGURATIONS.get(model.name)
+    if q is not None and len(q) == model.n:
+        return np.array(q, dtype=float)
+    return np.zeros(model.n)
+
+
+# ---------------------------------------------------------------------- summary types
+@dataclass(frozen=True)
+class BodyInertia:
+    """Mass properties of one rigid body, as Pinocchio holds them after merging fixed links.
+
+    Attributes
+    ----------
+    link : str
+        Name of the body's (first) URDF link.
+    joint : str
+        The joint that moves it (``root_joint`` for the base).
+    mass : float
+        kg.
+    com : ndarray (3,)
+        Centre of mass in the joint's frame, m.
+    inertia : ndarray (3, 3)
+        Rotational inertia about the centre of mass, in the joint's frame, kg m^2.
+    """
+
+    link: str
+    joint: str
+    mass: float
+    com: np.ndarray
+    inertia: np.ndarray
+
+
+@dataclass(frozen=True)
+class PrimitiveSummary:
+    """One HDC primitive and the joint-rate direction it has at the configuration.
+
+    Attributes
+    ----------
+    label : str
+        Paper-style label, e.g. ``"P+1"``.
+    joints : tuple of int
+        Actuated joints, 1-based.
+    joint_names : tuple of str
+        Their names.
+    direction : ndarray (n,)
+        Joint rates at unit speed (rad/s per rad/s of ``zeta_dot``); zero when the
+        primitive is unavailable at the configuration.
+    """
+
+    label: str
+    joints: tuple[int, ...]
+    joint_names: tuple[str, ...]
+    direction: np.ndarray
+
+    @property
+    def available(self) -> bool:
+        """Whether the primitive can move at the configuration (its ``H~bm^a`` has full rank)."""
+        return bool(np.any(self.direction != 0.0))
+
+
+@dataclass(frozen=True)
+class ModelSummary:
+    """Everything :func:`inspect_model` reports (SI units, inertial frame).
+
+    Attributes
+    ----------
+    name, kind, source, base_link, ee_frame : str
+        As on :class:`~reactionless.model.FloatingBaseModel`.
+    joint_names : tuple of str
+        Arm joints, in coordinate order.
+    n, m, degree_of_redundancy : int
+        DOF, reactionless constraints (eq. 3) and ``n - m``.
+    total_mass : float
+        kg.
+    base : BodyInertia
+        The satellite.
+    links : tuple of BodyInertia
+        Every body moved by an arm joint, in joint order.
+    primitives : tuple of PrimitiveSummary
+        ``2 C(n, m + 1)`` primitives; empty when ``n <= m``.
+    reach : float
+        Sum of the segment lengths from the first joint to the end-effector, m.
+    q : ndarray (n,)
+        The configuration of the quantities below, rad; base at rest at the origin.
+    ee_position : ndarray (3,)
+        End-effector position at ``q``, m.
+    task_rows : tuple of str
+        Names of the rows of ``J_g`` and the columns of ``H~bh``.
+    Hbm : ndarray (m, n)
+        ``H~bm`` of eq. (3), kg m^2.
+    null_space : ndarray (n, n - m)
+        Orthonormal basis of the reaction null space (the ``g_j`` of eq. 8).
+    Jg : ndarray (k, n)
+        Generalized Jacobian of eq. (4).
+    Hbh : ndarray (m, k) or None
+        ``H~bh`` of eq. (5); None where ``J_g`` is singular.
+    singularity_index : float
+        ``S`` of eq. (18) (0 where ``J_g`` is singular).
+    """
+
+    name: str
+    kind: str
+    source: str
+    base_link: str
+    ee_frame: str
+    joint_names: tuple[str, ...]
+    n: int
+    m: int
+    degree_of_redundancy: int
+    total_mass: float
+    base: BodyInertia
+    links: tuple[BodyInertia, ...]
+    primitives: tuple[PrimitiveSummary, ...]
+    reach: float
+    q: np.ndarray
+    ee_position: np.ndarray
+    task_rows: tuple[str, ...]
+    Hbm: np.ndarray
+    null_space: np.ndarray
+    Jg: np.ndarray
+    Hbh: np.ndarray | None
+    singularity_index: float
+
+    # ------------------------------------------------------------------ views
+    def to_dict(self) -> dict:
+        """A JSON-ready dict: arrays as (nested) lists, non-finite numbers as None."""
+
+        def body(b: BodyInertia) -> dict:
+            return {"link": b.link, "joint": b.joint, "mass_kg": b.mass,
+                    "com_m": b.com, "inertia_kgm2": b.inertia}
+
+        out = {
+            "name": self.name,
+            "kind": self.kind,
+            "source": self.source,
+            "base_link": self.base_link,
+            "end_effector": self.ee_frame,
+            "joint_names": list(self.joint_names),
+            "n": self.n,
+            "m": self.m,
+            "degree_of_redundancy": self.degree_of_redundancy,
+            "total_mass_kg": self.total_mass,
+            "base": body(self.base),
+            "links": [body(b) for b in self.links],
+            "primitives": [
+                {"label": p.label, "joints": list(p.joints), "joint_names": list(p.joint_names),
+                 "available": p.available, "direction": p.direction}
+                for p in self.primitives
+            ],
+            "reach_m": self.reach,
+            "configuration": {
+                "q_rad": self.q,
+                "base": "at rest at the origin",
+                "ee_position_m": self.ee_position,
+                "task_rows": list(self.task_rows),
+                "Hbm": self.Hbm,
+                "reaction_null_space": self.null_space,
+                "Jg": self.Jg,
+                "Hbh": self.Hbh,
+                "singularity_index": self.singularity_index,
+            },
+        }
+        return _jsonable(out)
+
+    def to_text(self) -> str:
+        """A readable multi-line report (what ``reactionless inspect`` prints)."""
+        lines = [
+            f"model {self.name} ({self.kind}), from {self.source}",
+            f"  base link {self.base_link}, end-effector {self.ee_frame}",
+            f"  joints {', '.join(self.joint_names)}",
+            f"DOF n = {self.n}, reactionless constraints m = {self.m}, "
+            f"degree of redundancy n - m = {self.degree_of_redundancy}",
+            f"reach {_num(self.reach)} m (segment lengths from the first joint to the "
+            "end-effector)",
+            f"total mass {_num(self.total_mass)} kg",
+            "",
+            "bodies: mass kg, CoM m and inertia about the CoM kg m^2 (in the joint frame)",
+        ]
+        width = max(len(b.link) for b in (self.base, *self.links))
+        for b in (self.base, *self.links):
+            products = b.inertia[[0, 0, 1], [1, 2, 2]]
+            line = (
+                f"  {b.link:<{width}}  mass {_num(b.mass):>8}  com {_vec(b.com)}  "
+                f"Ixx Iyy Izz {_vec(np.diag(b.inertia))}"
+            )
+            if np.any(np.abs(products) > 1e-12):
+                line += f"  Ixy Ixz Iyz {_vec(products)}"
+            lines.append(line)
+        lines.append("")
+        if self.primitives:
+            lines.append(
+                f"HDC primitives ({len(self.primitives)}): each actuates m + 1 = {self.m + 1} "
+                "joints and locks the others; direction = joint rates at unit speed at q"
+            )
+            for p in self.primitives:
+                joints = ", ".join(str(j) for j in p.joints)
+                state = _vec(p.direction) if p.available else "unavailable (H~bm^a rank-deficient)"
+                lines.append(f"  {p.label:<5} joints {joints:<{3 * (self.m + 1)}} {state}")
+        else:
+            lines.append("HDC primitives: none (they need n > m)")
+        lines += [
+            "",
+            f"at q = {_vec(self.q)} rad, base at rest at the origin",
+            f"  end-effector {_vec(self.ee_position)} m",
+            f"  H~bm ({_shape(self.Hbm)}) kg m^2, eq. (3):",
+            _matrix(self.Hbm),
+            f"  reaction null space basis ({_shape(self.null_space)}), columns g_j of eq. (8):",
+            _matrix(self.null_space),
+            f"  J_g ({_shape(self.Jg)}), rows {', '.join(self.task_rows)}, eq. (4):",
+            _matrix(self.Jg),
+        ]
+        if self.Hbh is None:
+            lines.append("  H~bh: undefined (J_g is singular)")
+        else:
+            lines += [
+                f"  H~bh ({_shape(self.Hbh)}), columns {', '.join(self.task_rows)}, eq. (5):",
+                _matrix(self.Hbh),
+            ]
+        lines.append(f"  singularity index S = {_num(self.singularity_index)}, eq. (18)")
+        return "\n".join(lines)
+
+
+# ---------------------------------------------------------------------- computation
+def inspect_model(model: FloatingBaseModel, q=None) -> ModelSummary:
+    """Summarize ``model`` and evaluate the reactionless quantities at ``q``.
+
+    Parameters
+    ----------
+    model : FloatingBaseModel
+        The robot.
+    q : array_like (n,), optional
+        Joint angles, rad (default :func:`default_configuration`). The base is at rest at
+        the origin with identity attitude.
+
+    Returns
+    -------
+    ModelSummary
+
+    Raises
+    ------
+    ShapeError
+        If ``q`` has the wrong size or is not finite.
+    """
+    q = default_configuration(model) if q is None else q
+    state = model.state(q)
+    data = model.create_data()
+    base, links = _bodies(model)
+
+    Hbm = coupling_inertia(model, state, data=data)
+    Jg = generalized_jacobian(model, state, data=data)
+    try:
+        Hbh = task_coupling(model, state, data=data)
+        if not np.all(np.isfinite(Hbh)):
+            Hbh = None
+    except np.linalg.LinAlgError:
+        Hbh = None
+    kin = ZeroMomentumKinematics(model, state)
+    S = singularity_of(model, kin.terms(kin.initial_vector(state)))
+
+    summaries = []
+    if model.n > model.m:
+        for prim in primitives(model.n, model.m):
+            summaries.append(
+                PrimitiveSummary(
+                    label=prim.label,
+                    joints=tuple(j + 1 for j in prim.joints),
+                    joint_names=tuple(model.joint_names[j] for j in prim.joints),
+                    direction=primitive_rates(Hbm, prim, 1.0),
+                )
+            )
+    builtin = model.name in BUILTIN_MODELS and model.source == "URDF text"
+    return ModelSummary(
+        name=model.name,
+        kind=model.kind,
+        source="built-in" if builtin else model.source,
+        base_link=model.base_link,
+        ee_frame=model.ee_frame,
+        joint_names=model.joint_names,
+        n=model.n,
+        m=model.m,
+        degree_of_redundancy=model.degree_of_redundancy,
+        total_mass=model.total_mass,
+        base=base,
+        links=links,
+        primitives=tuple(summaries),
+        reach=arm_reach(model, state),
+        q=np.array(state.q),
+        ee_position=end_effector_position(model, state, data=data),
+        task_rows=TASK_ROW_NAMES[model.kind],
+        Hbm=Hbm,
+        null_space=reaction_null_space(model, state, data=data),
+        Jg=Jg,
+        Hbh=Hbh,
+        singularity_index=float(S),
+    )
+
+
+def arm_reach(model: FloatingBaseModel, state: State | None = None) -> float:
+    """Sum of the segment lengths (m) from the first joint to the end-effector.
+
+    The segments join consecutive joint origins along the chain that carries the
+    end-effector, then the last joint to the end-effector frame. For revolute joints this
+    does not depend on the configuration; with prismatic joints it is the reach at
+    ``state`` (default: the neutral state).
+    """
+    state = state or model.neutral_state()
+    pm, data = model.pin_model, model.create_data()
+    qp, _ = model.to_pinocchio(state)
+    pin.framesForwardKinematics(pm, data, qp)
+    chain = []
+    joint = pm.frames[model.ee_frame_id].parentJoint
+    while joint > 1:  # joint 1 is the base
+        chain.append(joint)
+        joint = pm.parents[joint]
+    if not chain:
+        return 0.0
+    points = [data.oMi[j].translation for j in reversed(chain)]
+    points.append(data.oMf[model.ee_frame_id].translation)
+    return float(sum(np.linalg.norm(b - a) for a, b in zip(points[:-1], points[1:], strict=True)))
+
+
+def _bodies(model: FloatingBaseModel) -> tuple[BodyInertia, tuple[BodyInertia, ...]]:
+    """The base and the bodies moved by each arm joint, with their link names."""
+    pm = model.pin_model
+    link_of: dict[int, str] = {}
+    for frame in pm.frames:
+        if frame.type == pin.FrameType.BODY and frame.parentJoint not in link_of:
+            link_of[frame.parentJoint] = frame.name
+    bodies = []
+    for j in range(1, pm.njoints):
+        inertia = pm.inertias[j]
+        bodies.append(
+            BodyInertia(
+                link=model.base_link if j == 1 else link_of.get(j, pm.names[j]),
+                joint=pm.names[j],
+                mass=float(inertia.mass),
+                com=np.array(inertia.lever),
+                inertia=np.array(inertia.inertia),
+            )
+        )
+    return bodies[0], tuple(bodies[1:])
+
+
+# ---------------------------------------------------------------------- formatting
+def _num(x: float) -> str:
+    return f"{x:.6g}"
+
+
+def _vec(v) -> str:
+    return "[" + ", ".join(f"{float(x):.4g}" for x in np.ravel(v)) + "]"
+
+
+def _shape(a: np.ndarray) -> str:
+    return " x ".join(str(s) for s in a.shape)
+
+
+def _matrix(a: np.ndarray, indent: str = "    ") -> str:
+    a = np.where(np.abs(a) < 1e-12, 0.0, a)
+    text = np.array2string(a, precision=5, suppress_small=False, max_line_width=120,
+                           floatmode="maxprec")
+    return "\n".join(indent + line for line in text.splitlines())
+
+
+def _jsonable(obj):
+    if isinstance(obj, dict):
+        return {str(k): _jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, list | tuple):
+        return [_jsonable(v) for v in obj]
+    if isinstance(obj, np.ndarray):
+        return _jsonable(obj.tolist())
+    if isinstance(obj, bool | np.bool_):
+        return bool(obj)
+    if isinstance(obj, int | np.integer):
+        return int(obj)
+    if isinstance(obj, float | np.floating):
+        return float(obj) if np.isfinite(obj) else None
+    return obj
+
+
+__all__ = [
+    "DEFAULT_CONFIGURATIONS",
+    "TASK_ROW_NAMES",
+    "BodyInertia",
+    "ModelSummary",
+    "PrimitiveSummary",
+    "arm_reach",
+    "default_configuration",
+    "inspect_model",
+    "resolve_model",
+]
