@@ -15,6 +15,10 @@ Commands
 ``reactionless paper --out DIR [--no-figures] [--primitive-speed RAD_S]``
     Reproduce the paper's experiments: one sub-directory per strategy, the figures,
     ``metrics.json`` with the claims checked, and ``summary.md``.
+``reactionless report DIR``
+    Write ``DIR/report.html`` for a run directory or a paper output: one self-contained
+    page (scenario, provenance, metrics, figures, animation; the paper's claims). ``run``
+    and ``paper`` take ``--report`` to write it straight after.
 
 Exit codes: 0 success; 1 the run finished with status ``failed`` (its outputs are still
 written); 2 bad input (usage, scenario, model, output directory), reported as one line
@@ -234,6 +238,11 @@ def _stderr_log(message: str) -> None:
         action="store_true",
         help="also write DIR/animation.gif (see 'reactionless animate')",
     ),
+    arg(
+        "--report",
+        action="store_true",
+        help="also write DIR/report.html (see 'reactionless report')",
+    ),
     QUIET,
     VERBOSE,
 )
@@ -254,6 +263,8 @@ def cmd_run(args: argparse.Namespace) -> int:
         )
     if args.animate:
         _animate(out, quiet=args.quiet)
+    if args.report:
+        _report(out, quiet=args.quiet)
     return EXIT_RUN_FAILED if result.status == "failed" else EXIT_OK
 
 
@@ -308,6 +319,11 @@ def cmd_models(args: argparse.Namespace) -> int:
         metavar="RAD_S",
         help="HDC primitive speed |zeta_dot| in rad/s (default 0.4)",
     ),
+    arg(
+        "--report",
+        action="store_true",
+        help="also write DIR/report.html (see 'reactionless report')",
+    ),
     QUIET,
     VERBOSE,
 )
@@ -338,6 +354,8 @@ def cmd_paper(args: argparse.Namespace) -> int:
         )
         for key, result in run.results.items():
             print(f"  {key:<11} {result.status:<9} {result.message}")
+    if args.report:
+        _report(args.out, quiet=args.quiet)
     return EXIT_OK
 
 
@@ -459,3 +477,27 @@ def _animate(run_dir: Path, *, quiet: bool, **options) -> None:
     for path in done.files:
         size = path.stat().st_size / 1e6
         print(f"animation: {path} ({done.frames} frames, {done.playback_s:.3g} s, {size:.2g} MB)")
+
+
+# ---------------------------------------------------------------------- report
+@command(
+    "report",
+    "write DIR/report.html: one self-contained page (no network, no JavaScript) with the "
+    "scenario, provenance, metrics, figures and animation of a run directory, or the "
+    "claims, summary and figures of a paper output",
+    arg("directory", type=Path, metavar="DIR", help="a 'reactionless run' or 'paper' output"),
+    QUIET,
+)
+def cmd_report(args: argparse.Namespace) -> int:
+    """``reactionless report``: :func:`reactionless.report.write_report`."""
+    _report(args.directory, quiet=args.quiet)
+    return EXIT_OK
+
+
+def _report(directory: Path, *, quiet: bool) -> None:
+    """Write ``directory/report.html``; print its path unless ``quiet``."""
+    from reactionless.report import write_report
+
+    path = write_report(directory)
+    if not quiet:
+        print(f"report: {path} ({path.stat().st_size / 1e6:.2g} MB)")
