@@ -1,0 +1,167 @@
+"""``reactionless inspect``: model summary numbers, JSON, and one-line errors."""
+
+import json
+
+import numpy as np
+import pytest
+
+from reactionless.cli import main
+from reactionless.dynamics import coupling_inertia, generalized_jacobian
+from reactionless.inspection import default_configuration, inspect_model, resolve_model
+from reactionless.model import builtin_model, planar_chain_urdf
+from reactionless.planning.common import singularity_of
+from reactionless.planning.kinematics import ZeroMomentumKinematics
+
+PAPER_START = [-1.3, 2.9, 2.6]
+
+
+def run_cli(capsys, *argv):
+    code = main([str(a) for a in argv])
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+@pytest.fixture(scope="module")
+def paper():
+    return builtin_model("paper-planar3")
+
+
+# ---------------------------------------------------------------------- library
+def test_paper_robot_sizes_and_primitives(paper):
+    s = inspect_model(paper)
+    assert (s.n, s.m, s.degree_of_redundancy) == (3, 1, 2)
+    assert [p.label for p in s.primitives] == ["P+1", "P-1", "P+2", "P-2", "P+3", "P-3"]
+    assert [p.joints for p in s.primitives] == [(1, 2), (1, 2), (1, 3), (1, 3), (2, 3), (2, 3)]
+    assert all(p.available for p in s.primitives)
+    assert s.reach == pytest.approx(3.0)
+    assert s.total_mass == pytest.approx(530.0)
+    assert s.base.mass == pytest.approx(500.0)
+    assert s.base.inertia[2, 2] == pytest.approx(83.61)
+    assert [b.mass for b in s.links] == pytest.approx([10.0, 10.0, 10.0])
+    assert [b.inertia[2, 2] for b in s.links] == pytest.approx([1.05] * 3)
+
+
+def test_default_configuration_is_the_paper_start(paper):
+    np.testing.assert_array_equal(default_configuration(paper), PAPER_START)
+    s = inspect_model(paper)
+    np.testing.assert_array_equal(s.q, PAPER_START)
+    # NOTES.md: the end-effector starts at about (0.248, -0.836) m
+    np.testing.assert_allclose(s.ee_position[:2], [0.248, -0.836], atol=1e-3)
+
+
+@pytest.mark.parametrize("q", [PAPER_START, [0.3803, -0.6198, 1.2867], [0.1, 0.2, -0.4]])
+def test_quantities_match_the_dynamics_and_planning_functions(paper, q):
+    s = inspect_model(paper, q)
+    state = paper.state(q)
+    np.testing.assert_allclose(s.Jg, generalized_jacobian(paper, state), rtol=1e-12, atol=1e-12)
+    Hbm = coupling_inertia(paper, state)
+    np.testing.assert_allclose(s.Hbm, Hbm, rtol=1e-12, atol=1e-12)
+    kin = ZeroMomentumKinematics(paper, state)
+    assert s.singularity_index == pytest.approx(
+        singularity_of(paper, kin.terms(kin.initial_vector(state))), rel=1e-12
+    )
+    # the null-space basis is orthonormal and annihilated by H~bm (eq. 3, 8)
+    assert s.null_space.shape == (3, 2)
+    np.testing.assert_allclose(Hbm @ s.null_space, 0.0, atol=1e-10)
+    np.testing.assert_allclose(s.null_space.T @ s.null_space, np.eye(2), atol=1e-12)
+    # H~bh J_g = H~bm (eq. 5), and every primitive direction is reactionless
+    np.testing.assert_allclose(s.Hbh @ s.Jg, Hbm, atol=1e-9)
+    for p in s.primitives:
+        assert np.max(np.abs(Hbm @ p.direction)) < 1e-10
+        assert np.linalg.norm(p.direction) == pytest.approx(1.0)
+
+
+def test_spatial_model_has_three_constraints():
+    s = inspect_model(builtin_model("satellite-7dof"))
+    assert (s.n, s.m, s.degree_of_redundancy) == (7, 3, 4)
+    assert len(s.primitives) == 70
+    assert s.Jg.shape == (6, 7)
+    assert s.null_space.shape[0] == 7
+    assert s.task_rows[-1] == "omega_z"
+
+
+def test_urdf_model_with_options(tmp_path):
+    path = tmp_path / "chain.urdf"
+    path.write_text(planar_chain_urdf(4, link_length=0.5))
+    model = resolve_model(path, kind="planar", end_effector="ee")
+    s = inspect_model(model)
+    assert (s.n, s.m, s.degree_of_redundancy) == (4, 1, 3)
+    assert len(s.primitives) == 12
+    assert s.reach == pytest.approx(2.0)
+    np.testing.assert_array_equal(s.q, np.zeros(4))
+
+
+# ---------------------------------------------------------------------- command
+def test_cli_text_report(capsys):
+    code, out, err = run_cli(capsys, "inspect", "paper-planar3")
+    assert code == 0, err
+    assert err == ""
+    assert "reactionless constraints m = 1" in out
+    assert "degree of redundancy n - m = 2" in out
+    assert "HDC primitives (6)" in out
+    for label in ("P+1", "P-1", "P+2", "P-2", "P+3", "P-3"):
+        assert label in out
+    assert "singularity index S" in out and "J_g" in out and "H~bh" in out
+
+
+def test_cli_json_parses_with_lists(capsys, paper):
+    code, out, err = run_cli(capsys, "inspect", "paper-planar3", "--json")
+    assert code == 0, err
+    doc = json.loads(out)
+    assert (doc["n"], doc["m"], doc["degree_of_redundancy"]) == (3, 1, 2)
+    assert len(doc["primitives"]) == 6
+    assert doc["primitives"][0]["joints"] == [1, 2]
+    conf = doc["configuration"]
+    assert conf["q_rad"] == PAPER_START
+    np.testing.assert_allclose(conf["Jg"], generalized_jacobian(paper, paper.state(PAPER_START)))
+    assert isinstance(conf["reaction_null_space"], list)
+    assert doc["reach_m"] == pytest.approx(3.0)
+
+
+@pytest.mark.parametrize(
+    "q_args", [["--q", "0.1", "0.2", "-0.4"], ["--q", "0.1,0.2,-0.4"], ["--q=0.1,0.2,-0.4"]]
+)
+def test_cli_q_forms(capsys, paper, q_args):
+    code, out, err = run_cli(capsys, "inspect", "paper-planar3", "--json", *q_args)
+    assert code == 0, err
+    doc = json.loads(out)
+    assert doc["configuration"]["q_rad"] == [0.1, 0.2, -0.4]
+    kin = ZeroMomentumKinematics(paper, paper.state([0.1, 0.2, -0.4]))
+    S = singularity_of(paper, kin.terms(kin.initial_vector(paper.state([0.1, 0.2, -0.4]))))
+    assert doc["configuration"]["singularity_index"] == pytest.approx(S)
+
+
+def test_cli_urdf_path(capsys, tmp_path):
+    path = tmp_path / "chain.urdf"
+    path.write_text(planar_chain_urdf(3))
+    code, out, err = run_cli(capsys, "inspect", path, "--kind", "planar", "--json")
+    assert code == 0, err
+    assert json.loads(out)["m"] == 1
+
+
+@pytest.mark.parametrize(
+    "argv, fragment",
+    [
+        (["no-such-model"], "no-such-model"),
+        (["paper-planar3", "--q", "1,2"], "expected 3"),
+        (["paper-planar3", "--q", "a,b,c"], "--q"),
+        (["paper-planar3", "--kind", "planar"], "--kind is for a URDF model"),
+        (["paper-planar3", "--end-effector", "ee"], "--end-effector"),
+        (["BROKEN_URDF"], "broken.urdf"),
+        (["GOOD_URDF", "--end-effector", "nope"], "nope"),
+    ],
+)
+def test_cli_bad_input_is_one_line(capsys, tmp_path, argv, fragment):
+    broken = tmp_path / "broken.urdf"
+    broken.write_text("<robot name='x'><link name='a'></robot")
+    good = tmp_path / "good.urdf"
+    good.write_text(planar_chain_urdf(3))
+    names = {"BROKEN_URDF": str(broken), "GOOD_URDF": str(good)}
+    argv = [names.get(a, a) for a in argv]
+    fragment = names.get(fragment, fragment)
+    code, out, err = run_cli(capsys, "inspect", *argv)
+    assert code == 2
+    assert out == ""
+    assert err.startswith("reactionless: error: ")
+    assert err.count("\n") == 1
+    assert fragment in err
