@@ -187,6 +187,8 @@ def hdc_search(
     prims = primitives(model.n, model.m)
     state, t = initial, t0
     d_now = float(np.linalg.norm(end_effector_position(model, state) - target))
+    if d_now <= tolerance:  # step 6 holds already: no step to take
+        return HdcOutcome(None, "captured", [])
     parts: list[SimulationResult] = []
     decisions: list[dict] = []
     status = "timeout"

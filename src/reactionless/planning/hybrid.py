@@ -86,7 +86,7 @@ def run_hybrid(model, initial, params: HybridParams, ctx: RunContext):
         state, t_switch = stage1.result.final_state, float(stage1.result.t[-1])
     info["stage_switch_time_s"] = t_switch
     ctx.say(f"t = {t_switch:.2f} s: switching to task-space control ({stage1.status})")
-    if stage1.status == "captured":
+    if stage1.status == "captured" and stage1.result is not None:
         result = stage1.result
     else:
         stage2, info2 = task_space_stage(

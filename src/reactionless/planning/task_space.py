@@ -138,18 +138,27 @@ def track(
     target: np.ndarray,
     tolerance: float,
 ) -> SimulationResult:
-    """PD-track a reference from ``initial`` at ``t0`` (stop at capture or at its end)."""
+    """PD-track a reference from ``initial`` at ``t0`` (stop at capture or at its end).
+
+    A target within ``tolerance`` at the start is captured there: the stop condition only
+    sees the end-effector cross the tolerance sphere (inwards or, from inside, outwards).
+    """
+    capture = capture_condition(model, target, tolerance)
+    inside = capture(t0, initial) <= 0.0
     result = simulate(
         model,
         initial,
-        duration=duration,
+        duration=ctx.output_dt if inside else duration,
         t0=t0,
         controller=PDController(ref.joint, ctx.kp, ctx.kd),
         integrator=ctx.integrator,
         output_dt=ctx.output_dt,
-        stop_conditions=[capture_condition(model, target, tolerance)],
+        stop_conditions=[capture],
         stop_statuses=["captured"],
     )
+    if inside:
+        result = result.head(0)
+        result.status, result.message = "captured", f"captured at t = {t0:.3f} s"
     result.series["q_ref"] = ref.joint_angles(result.t)
     return result
 
