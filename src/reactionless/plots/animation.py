@@ -412,8 +412,12 @@ class _Renderer:
         for p in self.panels:
             p.set_limits(lo, hi)
         self.fig.set_size_inches(self._panel_width() * len(results), height)
-        self.fig.subplots_adjust(left=0.1 / len(results), right=1 - 0.03 / len(results),
-                                 bottom=0.1, top=0.92, wspace=0.18)
+        # margins in inches, so that labels fit whatever the width
+        n, total = len(results), self.fig.get_figwidth()
+        left, right, gap = 0.75, 0.2, 0.9
+        axes_width = max((total - left - right - (n - 1) * gap) / n, 0.5)
+        self.fig.subplots_adjust(left=left / total, right=1 - right / total, bottom=0.1,
+                                 top=0.92, wspace=gap / axes_width)
 
         self._background = None
 
