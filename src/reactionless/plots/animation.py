@@ -59,7 +59,7 @@ DEFAULT_FPS = 15.0
 DEFAULT_SPEED = 1.0
 #: Default cap on the number of frames (a 20 s run at 15 fps just fits).
 DEFAULT_MAX_FRAMES = 301
-#: Default resolution, dots per inch (frames are 6 x 5 inches per run).
+#: Default resolution, dots per inch (a panel is 5 inches high).
 DEFAULT_DPI = 80
 #: How long the last frame is held, s.
 DEFAULT_HOLD = 1.0
@@ -484,7 +484,8 @@ def save_animation(
     base_size : float, optional
         Side of the drawn satellite, m (default :func:`default_base_size`).
     dpi : int
-        Resolution; a panel is 6 x 5 inches.
+        Resolution; a panel is 5 inches high, 6 wide in 3-D (a planar panel's width
+        follows the drawing's aspect, 3.8 to 9 inches).
     hold : float
         Extra display time of the last frame, s.
     progress : callable, optional
