@@ -93,6 +93,11 @@ SATELLITE_7DOF_SEGMENTS = (
 )
 #: The capture tool on the wrist flange: mass kg, CoM beyond joint 7 m, radius m.
 SATELLITE_7DOF_TOOL = (4.0, 0.10, 0.08)
+#: The tool point ``ee`` in the flange (link 7) frame, m: 0.15 m out and 0.1 m off the wrist
+#: roll axis (a side-mounted capture probe). Off the axis, the arm's one redundant degree
+#: of freedom (7 joints - 3 reactionless constraints - 3 position coordinates) reshapes
+#: the arm; on the axis it would only spin the wrist roll.
+SATELLITE_7DOF_TOOL_POINT = (0.1, 0.0, 0.15)
 #: Base of ``satellite-7dof``: mass kg and edge m of a uniform cube.
 SATELLITE_7DOF_BASE = (400.0, 1.2)
 #: The configuration the per-joint PD gains are scaled at (rad): an elbow-bent pose.
@@ -146,7 +151,7 @@ def satellite_7dof_urdf() -> str:
             com, mass, inertia = (0, 0, z), total, (across, across, inertia[2] + t_in[2])
         parts.append(f'<link name="link{k}">{_inertial(mass, com, inertia)}</link>')
         parent = f"link{k}"
-    parts.append(_joint("ee_joint", "fixed", parent, "ee", (0, 0, segments[-1][1])))
+    parts.append(_joint("ee_joint", "fixed", parent, "ee", SATELLITE_7DOF_TOOL_POINT))
     parts.append('<link name="ee"/></robot>')
     return "".join(parts)
 

@@ -38,6 +38,9 @@ from reactionless.simulation import SimulationResult, simulate
 
 DEFAULT_PRIMITIVE_SPEED = 0.4  # rad/s, |zeta_dot| of eq. (13)
 DEFAULT_WINDOW = 5.0  # s, the paper's dt
+DEFAULT_PRESELECT = 6  # primitives confirmed in full dynamics per planning step
+PREDICTOR_KNOT_DT = 0.25  # s, spacing of the predictor's distance samples
+PREDICTOR_RTOL = 1e-7
 
 
 class HdcParams(StrategyParams):
@@ -57,6 +60,10 @@ class HdcParams(StrategyParams):
         Time limit, s.
     min_progress : float
         A step must bring the end-effector this much closer, m, or the plan has stalled.
+    preselect : int
+        With more primitives than this (a spatial arm has 70), a kinematic predictor
+        ranks them and only this many best are evolved in full dynamics (see
+        :func:`preselect_primitives`); the planar robot's 6 are all evolved.
     """
 
     target: list[float]
@@ -65,6 +72,7 @@ class HdcParams(StrategyParams):
     capture_tolerance: float = pydantic.Field(DEFAULT_CAPTURE_TOLERANCE, gt=0)
     max_time: float = pydantic.Field(60.0, gt=0)
     min_progress: float = pydantic.Field(1e-3, ge=0)
+    preselect: int = pydantic.Field(DEFAULT_PRESELECT, ge=1)
 
 
 @dataclass
@@ -155,6 +163,42 @@ def evolve_primitive(
     return Candidate(primitive, result, ee_distance(result, target), ref.joint_angles(result.t))
 
 
+def preselect_primitives(
+    model: FloatingBaseModel,
+    state: State,
+    t0: float,
+    t1: float,
+    prims: list[Primitive],
+    *,
+    target: np.ndarray,
+    speed: float,
+    keep: int,
+) -> list[Primitive]:
+    """The ``keep`` primitives a kinematic predictor ranks best for the window [t0, t1].
+
+    The predictor is the zero-momentum reference alone (no dynamics, no PD): each
+    primitive's rates are integrated from ``state`` (DOP853, rtol 1e-7) and the
+    end-effector's distance to ``target`` (3,) m is taken every 0.25 s along it; primitives
+    are ranked by their closest approach. The PD-tracked motion stays close to its
+    reference, so the full-dynamics choice among the kept ones is in practice the one
+    over all primitives, at a fraction of the cost (README, "Spatial arms").
+    """
+    kin = ZeroMomentumKinematics(model, state)
+    y0 = kin.initial_vector(state)
+    scores = []
+    for p in prims:
+
+        def law(t, y, terms, p=p):
+            return primitive_rates(terms.Hbm, p, speed)
+
+        ref = integrate_reference(kin, y0, law, t0, t1, knot_dt=PREDICTOR_KNOT_DT,
+                                  rtol=PREDICTOR_RTOL, atol=PREDICTOR_RTOL)
+        d = min(float(np.linalg.norm(kin.terms(y).ee - target)) for y in ref.y[1:])
+        scores.append(d)
+    order = np.argsort(scores, kind="stable")[:keep]
+    return [prims[k] for k in sorted(order)]
+
+
 @dataclass
 class HdcOutcome:
     """What Algorithm 1 produced: the stitched run, its status, and the decisions taken."""
@@ -178,11 +222,14 @@ def hdc_search(
     ctx: RunContext,
     progress_span: tuple[float, float] = (0.0, 1.0),
     screen: Screen | None = None,
+    preselect: int | None = DEFAULT_PRESELECT,
 ) -> HdcOutcome:
     """Run Algorithm 1 from ``initial`` at ``t0`` until capture, stall or ``t_limit``.
 
     With a :class:`Screen` the choice of step 5 follows its extra rules; without one it is
-    the paper's: the primitive whose ``t*`` is closest to the goal.
+    the paper's: the primitive whose ``t*`` is closest to the goal. With more primitives
+    than ``preselect`` only the ones :func:`preselect_primitives` keeps are evolved in
+    full dynamics (None: all of them).
     """
     prims = primitives(model.n, model.m)
     state, t = initial, t0
@@ -195,10 +242,14 @@ def hdc_search(
     lo, hi = progress_span
     while t < t_limit - 1e-9:
         t_end = min(t + window, t_limit)
+        pool = prims
+        if preselect is not None and len(prims) > preselect:
+            pool = preselect_primitives(model, state, t, t_end, prims, target=target,
+                                        speed=speed, keep=preselect)
         cands = [
             evolve_primitive(model, state, t, t_end, p, target=target, speed=speed,
                              tolerance=tolerance, ctx=ctx)
-            for p in prims
+            for p in pool
         ]
         best = choose(cands, screen)
         no_progress = best.best_distance > d_now - min_progress and not best.screened
@@ -279,7 +330,7 @@ def run_hdc(model, initial, params: HdcParams, ctx: RunContext):
     t_limit = ctx.duration or params.max_time
     out = hdc_search(model, initial, target, t0=0.0, t_limit=t_limit, window=params.window,
                      speed=params.primitive_speed, tolerance=params.capture_tolerance,
-                     min_progress=params.min_progress, ctx=ctx)
+                     min_progress=params.min_progress, ctx=ctx, preselect=params.preselect)
     result = out.result
     if result is None:  # stalled at once: record the initial state only
         result = _rest_result(model, initial, ctx)

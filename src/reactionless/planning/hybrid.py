@@ -14,6 +14,7 @@ import pydantic
 from reactionless.planning.base import RunContext, StrategyParams, register
 from reactionless.planning.common import DEFAULT_MAX_JOINT_RATE, finish
 from reactionless.planning.hdc import (
+    DEFAULT_PRESELECT,
     DEFAULT_PRIMITIVE_SPEED,
     DEFAULT_WINDOW,
     Screen,
@@ -41,6 +42,7 @@ class HybridParams(StrategyParams):
     primitive_speed: float = pydantic.Field(DEFAULT_PRIMITIVE_SPEED, gt=0)
     capture_tolerance: float = pydantic.Field(DEFAULT_CAPTURE_TOLERANCE, gt=0)
     min_progress: float = pydantic.Field(1e-3, ge=0)
+    preselect: int = pydantic.Field(DEFAULT_PRESELECT, ge=1)
     singularity_threshold: float = pydantic.Field(DEFAULT_SINGULARITY_THRESHOLD, ge=0)
     position_gain: float = pydantic.Field(DEFAULT_POSITION_GAIN, ge=0)
     max_joint_rate: float = pydantic.Field(DEFAULT_MAX_JOINT_RATE, gt=0)
@@ -70,6 +72,7 @@ def run_hybrid(model, initial, params: HybridParams, ctx: RunContext):
         progress_span=(0.0, 0.8),
         screen=Screen(s_floor=params.singularity_threshold, accept=accept)
         if params.screen_singular else None,
+        preselect=params.preselect,
     )
     info = {
         "primitive_switches": switches(stage1.decisions),
