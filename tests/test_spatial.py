@@ -146,3 +146,34 @@ def test_predictor_keeps_the_primitive_full_dynamics_would_choose(arm):
                              ctx=ctx) for p in prims]
     best = min(full, key=lambda c: c.best_distance)
     assert best.primitive in kept
+
+
+# ---------------------------------------------------------------------- the documented pair
+#: A documented start/target pair on satellite-7dof (README, "Spatial arms"): base at rest at
+#: the origin, target 0.32 m from the start's tool point.
+PAIR_Q0 = [0.3, 0.7, -0.4, 1.3, 0.5, 0.8, 0.2]  # rad
+PAIR_TARGET = [1.194, 0.163, -1.328]  # m, inertial frame
+
+
+@pytest.fixture(scope="module")
+def pair_runs(arm):
+    from reactionless.planning import RunContext, run_strategy
+
+    kp, kd = map(np.array, default_gains("satellite-7dof"))
+    ctx = RunContext(kp=kp, kd=kd, output_dt=0.05)
+    s0 = arm.state(PAIR_Q0)
+    common = {"target": PAIR_TARGET, "capture_tolerance": 0.01}
+    gjm = run_strategy(arm, s0, "gjm", {**common, "duration": 20.0}, ctx)
+    hybrid = run_strategy(arm, s0, "hybrid", {
+        **common, "hdc_duration": 15.0, "task_space_duration": 10.0,
+        "singularity_threshold": 10.0, "primitive_speed": 0.2, "preselect": 6}, ctx)
+    return gjm, hybrid
+
+
+def test_hybrid_captures_with_100x_less_base_rotation_than_gjm(pair_runs):
+    gjm, hybrid = pair_runs
+    assert gjm.status == "captured" and hybrid.status == "captured"
+    assert hybrid.metrics["final_position_error_m"] <= 0.01 * (1 + 1e-9)
+    ratio = gjm.metrics["base_attitude_change_rad"] / hybrid.metrics["base_attitude_change_rad"]
+    assert ratio >= 100.0
+    assert hybrid.metrics["min_singularity_index"] >= 10.0
