@@ -35,6 +35,7 @@ from reactionless.dynamics import (
     task_coupling,
 )
 from reactionless.errors import ModelError
+from reactionless.math import jsonable
 from reactionless.model import BUILTIN_MODELS, FloatingBaseModel, State, builtin_model
 from reactionless.planning.common import singularity_of
 from reactionless.planning.kinematics import ZeroMomentumKinematics
@@ -261,7 +262,7 @@ class ModelSummary:
                 "singularity_index": self.singularity_index,
             },
         }
-        return _jsonable(out)
+        return jsonable(out)
 
     def to_text(self) -> str:
         """A readable multi-line report (what ``reactionless inspect`` prints)."""
@@ -460,22 +461,6 @@ def _matrix(a: np.ndarray, indent: str = "    ") -> str:
     text = np.array2string(a, precision=5, suppress_small=False, max_line_width=120,
                            floatmode="maxprec")
     return "\n".join(indent + line for line in text.splitlines())
-
-
-def _jsonable(obj):
-    if isinstance(obj, dict):
-        return {str(k): _jsonable(v) for k, v in obj.items()}
-    if isinstance(obj, list | tuple):
-        return [_jsonable(v) for v in obj]
-    if isinstance(obj, np.ndarray):
-        return _jsonable(obj.tolist())
-    if isinstance(obj, bool | np.bool_):
-        return bool(obj)
-    if isinstance(obj, int | np.integer):
-        return int(obj)
-    if isinstance(obj, float | np.floating):
-        return float(obj) if np.isfinite(obj) else None
-    return obj
 
 
 __all__ = [

@@ -22,6 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
+from reactionless.math import jsonable
 from reactionless.plots import paper_figures
 from reactionless.scenario import Scenario, atomic_directory, write_run
 from reactionless.simulation import SimulationResult, provenance
@@ -164,7 +165,7 @@ def run_paper(
         }
         document["wall_time_s"] = wall
         document["versions"] = provenance()
-        (tmp / "metrics.json").write_text(json.dumps(_clean(document), indent=2, allow_nan=False))
+        (tmp / "metrics.json").write_text(json.dumps(jsonable(document), indent=2, allow_nan=False))
         (tmp / "summary.md").write_text(summary_markdown(results, claims, wall))
     if progress is not None:
         progress(1.0, "done")
@@ -332,9 +333,3 @@ def _short(v):
     if isinstance(v, float):
         return f"{v:.4g}"
     return str(v)
-
-
-def _clean(obj):
-    from reactionless.simulation.result import _jsonable
-
-    return _jsonable(obj)

@@ -1,6 +1,6 @@
 """Small math helpers: rotations, quaternions, skew matrices (no robot knowledge)."""
 
-from reactionless.math.arrays import as_vector
+from reactionless.math.arrays import as_vector, jsonable
 from reactionless.math.interpolation import cubic_hermite
 from reactionless.math.rotations import (
     quat_from_yaw,
@@ -14,6 +14,7 @@ from reactionless.math.rotations import (
 __all__ = [
     "as_vector",
     "cubic_hermite",
+    "jsonable",
     "quat_from_yaw",
     "quat_multiply",
     "quat_to_matrix",

@@ -35,3 +35,23 @@ def as_vector(value, size: int, name: str) -> np.ndarray:
     if not np.all(np.isfinite(arr)):
         raise ShapeError(f"{name}: contains NaN or infinite values: {arr.tolist()}")
     return arr
+
+
+def jsonable(obj):
+    """Convert numpy scalars and arrays (nested in dicts, lists, tuples) to JSON types.
+
+    Non-finite floats become None, so that the JSON is strict (``allow_nan=False``).
+    """
+    if isinstance(obj, dict):
+        return {str(k): jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, list | tuple):
+        return [jsonable(v) for v in obj]
+    if isinstance(obj, np.ndarray):
+        return jsonable(obj.tolist())
+    if isinstance(obj, bool | np.bool_):
+        return bool(obj)
+    if isinstance(obj, int | np.integer):
+        return int(obj)
+    if isinstance(obj, float | np.floating):
+        return float(obj) if np.isfinite(obj) else None
+    return obj

@@ -12,7 +12,7 @@ import numpy as np
 import pinocchio as pin
 
 from reactionless.dynamics.kinematics import task_rows
-from reactionless.math import quat_to_matrix, yaw_from_matrix
+from reactionless.math import jsonable, quat_to_matrix, yaw_from_matrix
 from reactionless.metrics import attitude_change, max_jump, max_norm, momentum_drift
 from reactionless.model.robot import FloatingBaseModel, State
 
@@ -252,7 +252,7 @@ class SimulationResult:
             "rhs_evaluations": int(self.n_rhs),
         }
         out.update(self.info)
-        return _jsonable(out)
+        return jsonable(out)
 
     def to_pandas(self):
         """A :class:`pandas.DataFrame` with the columns of ``trajectory.csv``."""
@@ -298,7 +298,7 @@ class SimulationResult:
     def metrics_document(self) -> dict:
         """The content of ``metrics.json``: metrics, settings and versions."""
         doc = dict(self.metrics)
-        doc["settings"] = _jsonable(self.settings)
+        doc["settings"] = jsonable(self.settings)
         doc["versions"] = provenance()
         return doc
 
@@ -316,20 +316,3 @@ class SimulationResult:
 def _base_twist(model: FloatingBaseModel, s: State) -> np.ndarray:
     twist = np.concatenate([s.base_linear_velocity, s.base_angular_velocity])
     return twist[task_rows(model)]
-
-
-def _jsonable(obj):
-    """Convert numpy scalars/arrays to plain JSON types; non-finite floats become None."""
-    if isinstance(obj, dict):
-        return {str(k): _jsonable(v) for k, v in obj.items()}
-    if isinstance(obj, list | tuple):
-        return [_jsonable(v) for v in obj]
-    if isinstance(obj, np.ndarray):
-        return _jsonable(obj.tolist())
-    if isinstance(obj, np.bool_ | bool):
-        return bool(obj)
-    if isinstance(obj, np.integer):
-        return int(obj)
-    if isinstance(obj, float | np.floating):
-        return float(obj) if np.isfinite(obj) else None
-    return obj

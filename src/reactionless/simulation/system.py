@@ -36,6 +36,13 @@ def quaternion_rate(quat: np.ndarray, omega_local: np.ndarray) -> np.ndarray:
     )
 
 
+def renormalised(y: np.ndarray) -> np.ndarray:
+    """A copy of an ODE vector whose base quaternion (entries 3:7) has unit norm."""
+    y = y.copy()
+    y[3:7] /= np.linalg.norm(y[3:7])
+    return y
+
+
 class ForwardSystem:
     """Closed-loop dynamics ``y' = f(t, y)`` for a controller and constant external wrenches.
 
@@ -123,10 +130,7 @@ class ForwardSystem:
 
     def project(self, y: np.ndarray) -> np.ndarray:
         """Renormalise the base quaternion of an ODE vector (spatial models)."""
-        if self.spatial:
-            y = y.copy()
-            y[3:7] /= np.linalg.norm(y[3:7])
-        return y
+        return renormalised(y) if self.spatial else y
 
 
 class PrescribedSystem:
@@ -182,8 +186,5 @@ class PrescribedSystem:
         return out
 
     def project(self, y: np.ndarray) -> np.ndarray:
-        """Renormalise the base quaternion (spatial models)."""
-        if self.spatial:
-            y = y.copy()
-            y[3:7] /= np.linalg.norm(y[3:7])
-        return y
+        """Renormalise the base quaternion of an ODE vector (spatial models)."""
+        return renormalised(y) if self.spatial else y
