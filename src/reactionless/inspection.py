@@ -37,6 +37,7 @@ from reactionless.dynamics import (
 from reactionless.errors import ModelError
 from reactionless.math import jsonable
 from reactionless.model import BUILTIN_MODELS, FloatingBaseModel, State, builtin_model
+from reactionless.model.builtin import SATELLITE_7DOF_HOME
 from reactionless.planning.common import singularity_of
 from reactionless.planning.kinematics import ZeroMomentumKinematics
 from reactionless.planning.primitives import primitive_rates, primitives
@@ -44,6 +45,7 @@ from reactionless.planning.primitives import primitive_rates, primitives
 #: Configurations shown by default, rad: the paper's start for its planar robot.
 DEFAULT_CONFIGURATIONS: dict[str, tuple[float, ...]] = {
     "paper-planar3": (-1.3, 2.9, 2.6),
+    "satellite-7dof": SATELLITE_7DOF_HOME,
 }
 
 #: Names of the rows of ``x_h`` (the end-effector twist of eq. 4), planar and spatial.
