@@ -7,6 +7,7 @@ who wants a pyplot-managed window passes ``fig=plt.figure()`` (or ``ax=``) inste
 
 from __future__ import annotations
 
+import io
 import sys
 from collections.abc import Iterable, Sequence
 from pathlib import Path
@@ -47,9 +48,27 @@ class PlotError(ReactionlessError, ValueError):
 
 
 # ---------------------------------------------------------------------- figures
+class ResultFigure(Figure):
+    """A :class:`~matplotlib.figure.Figure` that shows itself in Jupyter and IPython.
+
+    Figures here are not registered with pyplot, so a notebook's inline backend never sees
+    them; ``_repr_png_`` lets ``result.plot("path")`` as the last line of a cell display the
+    figure all the same, whether or not pyplot (or ``%matplotlib inline``) was ever used.
+    """
+
+    def _repr_png_(self) -> bytes:
+        """The figure as PNG bytes (IPython's rich display protocol)."""
+        buffer = io.BytesIO()
+        self.savefig(buffer, format="png", dpi=DEFAULT_DPI, bbox_inches="tight")
+        return buffer.getvalue()
+
+
 def new_figure(figsize: tuple[float, float]) -> Figure:
-    """Make an unmanaged figure (no pyplot) with constrained layout; ``figsize`` in inches."""
-    return Figure(figsize=figsize, layout="constrained")
+    """Make an unmanaged figure (no pyplot) with constrained layout; ``figsize`` in inches.
+
+    It is a :class:`ResultFigure`: a notebook displays it as a PNG.
+    """
+    return ResultFigure(figsize=figsize, layout="constrained")
 
 
 def root_figure(ax: Axes) -> Figure:
