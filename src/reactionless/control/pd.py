@@ -13,6 +13,46 @@ JointReference = Callable[[float], tuple[np.ndarray, np.ndarray]]
 DEFAULT_KP = 49.0
 DEFAULT_KD = 14.0
 
+#: A PD gain: one number for every joint, or one per joint (n,).
+Gain = float | np.ndarray
+
+
+def as_gain(value, name: str = "gain") -> Gain:
+    """Return ``value`` as a float, or as a read-only float array (n,) for per-joint gains.
+
+    A scalar stays a Python float, so the uniform-gain law computes exactly what it did
+    before per-joint gains existed; a sequence becomes a 1-D array that broadcasts against
+    the joint vectors.
+
+    Raises
+    ------
+    ValueError
+        If ``value`` is not a number or a 1-D sequence of numbers, or has an entry that is
+        not finite and positive; the message starts with ``name``.
+    """
+    arr = np.asarray(value, dtype=float)
+    if arr.ndim > 1 or arr.size == 0:
+        raise ValueError(f"{name}: expected a number or a list of numbers, one per joint")
+    if not (np.all(np.isfinite(arr)) and np.all(arr > 0)):
+        raise ValueError(f"{name}: every gain must be positive and finite, got {arr.tolist()}")
+    if arr.ndim == 0:
+        return float(arr)
+    arr = arr.copy()
+    arr.flags.writeable = False
+    return arr
+
+
+def gain_size_error(gain: Gain, n: int) -> str | None:
+    """Describe why ``gain`` does not fit ``n`` joints, or return None if it does."""
+    if isinstance(gain, np.ndarray) and gain.shape != (n,):
+        return f"expected one number or {n} numbers (one per joint), got {gain.size}"
+    return None
+
+
+def describe_gain(gain: Gain) -> float | list[float]:
+    """A gain as plain JSON/TOML data: a float, or a list of floats."""
+    return gain.tolist() if isinstance(gain, np.ndarray) else float(gain)
+
 
 @dataclass(frozen=True)
 class PDController:
@@ -25,15 +65,19 @@ class PDController:
     ----------
     reference : callable
         ``t -> (q_d, qd_d)``.
-    kp : float
-        Proportional gain, N m / rad.
-    kd : float
-        Derivative gain, N m s / rad.
+    kp : float or ndarray (n,)
+        Proportional gain, N m / rad: one for every joint or one per joint.
+    kd : float or ndarray (n,)
+        Derivative gain, N m s / rad: one for every joint or one per joint.
     """
 
     reference: JointReference
-    kp: float = DEFAULT_KP
-    kd: float = DEFAULT_KD
+    kp: Gain = DEFAULT_KP
+    kd: Gain = DEFAULT_KD
+
+    def __post_init__(self):
+        object.__setattr__(self, "kp", as_gain(self.kp, "kp"))
+        object.__setattr__(self, "kd", as_gain(self.kd, "kd"))
 
     def __call__(self, t: float, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
         """Joint torques (n,) N m at time ``t`` (s)."""

@@ -15,7 +15,14 @@ from dataclasses import dataclass, field
 
 import pydantic
 
-from reactionless.control import DEFAULT_KD, DEFAULT_KP
+from reactionless.control import (
+    DEFAULT_KD,
+    DEFAULT_KP,
+    Gain,
+    as_gain,
+    describe_gain,
+    gain_size_error,
+)
 from reactionless.errors import ScenarioError
 from reactionless.model.robot import FloatingBaseModel, State
 from reactionless.simulation import DEFAULT_OUTPUT_DT, IntegratorSettings, SimulationResult
@@ -33,8 +40,9 @@ class RunContext:
 
     Attributes
     ----------
-    kp, kd : float
-        PD gains of eq. (14), N m/rad and N m s/rad.
+    kp, kd : float or ndarray (n,)
+        PD gains of eq. (14), N m/rad and N m s/rad: one number for every joint or one per
+        joint (a sequence becomes a read-only array; :func:`run_strategy` checks its size).
     duration : float or None
         Simulated time limit, s (None: the strategy's own).
     output_dt : float
@@ -46,13 +54,20 @@ class RunContext:
         ``log(message)`` for the planner's decisions (``--verbose``).
     """
 
-    kp: float = DEFAULT_KP
-    kd: float = DEFAULT_KD
+    kp: Gain = DEFAULT_KP
+    kd: Gain = DEFAULT_KD
     duration: float | None = None
     output_dt: float = DEFAULT_OUTPUT_DT
     integrator: IntegratorSettings = field(default_factory=IntegratorSettings)
     progress: Callable[[float, str], None] | None = None
     log: Callable[[str], None] | None = None
+
+    def __post_init__(self):
+        try:
+            object.__setattr__(self, "kp", as_gain(self.kp, "kp"))
+            object.__setattr__(self, "kd", as_gain(self.kd, "kd"))
+        except ValueError as exc:
+            raise ScenarioError(str(exc)) from None
 
     def report(self, fraction: float, message: str = "") -> None:
         """Forward progress, if anyone listens."""
@@ -67,7 +82,8 @@ class RunContext:
     def describe(self) -> dict:
         """Provenance of the shared settings."""
         return {
-            "control": {"law": "pd", "kp": self.kp, "kd": self.kd},
+            "control": {"law": "pd", "kp": describe_gain(self.kp),
+                        "kd": describe_gain(self.kd)},
             "integrator": self.integrator.describe(),
             "output_dt_s": self.output_dt,
         }
@@ -146,6 +162,10 @@ def run_strategy(
     elif kind not in STRATEGIES:
         raise ScenarioError(f"unknown strategy '{kind}'")
     ctx = ctx or RunContext()
+    for name in ("kp", "kd"):
+        problem = gain_size_error(getattr(ctx, name), model.n)
+        if problem is not None:
+            raise ScenarioError(f"control.{name}: {problem}")
     start = time.perf_counter()
     result = STRATEGIES[kind].run(model, initial, params, ctx)
     result.info["wall_time_s"] = time.perf_counter() - start

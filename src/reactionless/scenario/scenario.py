@@ -22,8 +22,16 @@ from pathlib import Path
 import pydantic
 import tomli_w
 
+from reactionless.control import DEFAULT_KD, DEFAULT_KP
 from reactionless.errors import ModelError, ReactionlessError, ScenarioError
-from reactionless.model import BUILTIN_MODELS, SPATIAL, FloatingBaseModel, State, builtin_model
+from reactionless.model import (
+    BUILTIN_MODELS,
+    SPATIAL,
+    FloatingBaseModel,
+    State,
+    builtin_model,
+    default_gains,
+)
 from reactionless.planning import (
     STRATEGIES,
     RunContext,
@@ -71,7 +79,7 @@ class Scenario:
     params : StrategyParams
         The strategy's validated parameters.
     control : ControlSection
-        PD gains.
+        PD gains, resolved: every gain is set (the model's default where the file has none).
     simulation : SimulationSection
         Duration, sampling, integrator.
     """
@@ -167,11 +175,12 @@ class Scenario:
             IntegratorSettings(**_integrator_kwargs(parsed.simulation))
         except ValueError as exc:
             raise ScenarioError(f"{source}: simulation: {exc}") from None
+        control = _control(parsed.control, parsed.model, model, source)
         resolved = {
             "model": model_table,
             "initial": initial_table,
             "strategy": strategy_table,
-            "control": parsed.control.model_dump(),
+            "control": control.model_dump(),
             "simulation": {
                 k: v for k, v in parsed.simulation.model_dump().items() if v is not None
             },
@@ -182,7 +191,7 @@ class Scenario:
             initial=initial,
             kind=kind,
             params=params,
-            control=parsed.control,
+            control=control,
             simulation=parsed.simulation,
             _resolved=resolved,
         )
@@ -237,7 +246,7 @@ class Scenario:
     ) -> RunContext:
         """Build the :class:`RunContext` of this scenario, with optional hooks."""
         return RunContext(
-            kp=self.control.kp,
+            kp=self.control.kp,  # a list becomes a per-joint array
             kd=self.control.kd,
             duration=self.simulation.duration,
             output_dt=self.simulation.output_dt,
@@ -386,6 +395,28 @@ def _link_names(path: Path) -> list[str] | None:
     except (ET.ParseError, OSError):
         return None
     return [el.get("name") for el in root.findall("link")]
+
+
+def _control(spec: ControlSection, model_spec: ModelSection, model: FloatingBaseModel,
+             source: str) -> ControlSection:
+    """``[control]`` with every gain set, each checked against the model's ``n``.
+
+    A gain left out takes :func:`reactionless.model.default_gains` of a built-in model, or
+    the paper's 49 / 14 for a URDF model.
+    """
+    if model_spec.builtin is not None:
+        kp0, kd0 = default_gains(model_spec.builtin)
+    else:
+        kp0, kd0 = DEFAULT_KP, DEFAULT_KD
+    gains = {"kp": spec.kp if spec.kp is not None else kp0,
+             "kd": spec.kd if spec.kd is not None else kd0}
+    for name, value in gains.items():
+        if isinstance(value, list) and len(value) != model.n:
+            raise ScenarioError(
+                f"{source}: control.{name}: expected one number or {model.n} numbers (one per "
+                f"joint of '{model.name}'), got {len(value)}"
+            )
+    return ControlSection.model_validate(gains)
 
 
 def _initial_state(model: FloatingBaseModel, spec: InitialSection, source: str):

@@ -6,7 +6,8 @@ A scenario file has five tables::
     [initial]     q (required), qd, base_position, base_yaw | base_quaternion,
                   base_linear_velocity, base_angular_velocity
     [strategy]    kind = NAME and that strategy's own parameters
-    [control]     kp, kd (optional; defaults 49 and 14, eq. 14)
+    [control]     kp, kd: a number or one per joint (optional; defaults: the built-in
+                  model's own gains, else 49 and 14, eq. 14)
     [simulation]  duration, output_dt, integrator, rtol, atol, step, max_step (optional)
 
 Values are checked strictly (a number must be a TOML number, not a string or a boolean)
@@ -23,8 +24,8 @@ from typing import Annotated, Any, Literal
 
 import numpy as np
 import pydantic
+from pydantic_core import PydanticCustomError
 
-from reactionless.control import DEFAULT_KD, DEFAULT_KP
 from reactionless.errors import ScenarioError
 from reactionless.simulation import (
     DEFAULT_ATOL,
@@ -102,19 +103,63 @@ class InitialSection(Section):
     base_angular_velocity: list[Finite] | None = None
 
 
+def _gain(value):
+    """Check a PD gain: one positive number, or a list of positive numbers (one per joint).
+
+    The list's size is checked against the model later. Integers become floats, so the
+    resolved scenario writes ``49.0`` for ``49``.
+    """
+    if value is None:
+        return None
+
+    def number(x) -> bool:
+        return isinstance(x, int | float) and not isinstance(x, bool)
+
+    if number(value):
+        if not value > 0:
+            raise PydanticCustomError("gain", "input should be greater than 0")
+        return float(value)
+    if not isinstance(value, list):
+        raise PydanticCustomError(
+            "gain", "input should be a valid number or a list of numbers (one per joint)"
+        )
+    if not value:
+        raise PydanticCustomError("gain", "expected a number or a list of numbers, got []")
+    for k, x in enumerate(value):
+        if not number(x):
+            raise PydanticCustomError(
+                "gain", "entry [{k}] should be a valid number, got {x}", {"k": k, "x": repr(x)}
+            )
+        if not x > 0:
+            raise PydanticCustomError(
+                "gain", "entry [{k}] should be greater than 0, got {x}", {"k": k, "x": x}
+            )
+    return [float(x) for x in value]
+
+
+#: A PD gain in a scenario file: one number for every joint, or a list of n numbers.
+GainField = Annotated[float | list[float] | None, pydantic.BeforeValidator(_gain)]
+
+
 class ControlSection(Section):
     """``[control]``: PD gains of eq. (14).
 
+    Each gain is one positive number for every joint or a list of ``n`` positive numbers,
+    one per joint (the size is checked once the model is loaded). A gain left out takes the
+    model's default: :func:`reactionless.model.default_gains` for a built-in model (49 and
+    14 for the paper robot, ``49 I_i`` and ``14 I_i`` per joint for ``satellite-7dof``),
+    49 and 14 for a URDF model.
+
     Attributes
     ----------
-    kp : float
-        Proportional gain, N m/rad (default 49).
-    kd : float
-        Derivative gain, N m s/rad (default 14).
+    kp : float or list of float (n,), optional
+        Proportional gain, N m/rad.
+    kd : float or list of float (n,), optional
+        Derivative gain, N m s/rad.
     """
 
-    kp: NonNegative = DEFAULT_KP
-    kd: NonNegative = DEFAULT_KD
+    kp: GainField = None
+    kd: GainField = None
 
 
 class SimulationSection(Section):
