@@ -273,7 +273,9 @@ def hdc_search(
                 f"{best.best_distance:.4f} m at t* = {part.t[-1]:.2f} s")
         state, t, d_now = part.final_state, float(part.t[-1]), best.best_distance
         ctx.report(lo + (hi - lo) * (t - t0) / (t_limit - t0), f"HDC t={t:.1f}s d={d_now:.3f}m")
-        if best.result.status == "captured" and best.best_index == len(best.result.t) - 1:
+        # Captured: the capture event fired, or a sample between two integrator steps came
+        # within the tolerance (the event only sees sign changes at step ends).
+        if best.best_distance <= tolerance * (1 + 1e-9):
             status = "captured"
             break
     result = SimulationResult.concatenate(parts) if parts else None
