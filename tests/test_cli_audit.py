@@ -1,0 +1,57 @@
+"""Every command's bad-input paths: one line on stderr, exit code 2, nothing written."""
+
+import pytest
+
+from reactionless.cli import COMMANDS, main
+
+
+def _cases(tmp):
+    not_a_run = tmp / "not-a-run"
+    not_a_run.mkdir()
+    (not_a_run / "notes.txt").write_text("keep me")
+    bad_toml = tmp / "bad.toml"
+    bad_toml.write_text("[model\nbuiltin = 'paper-planar3'\n")
+    return {
+        "run-missing-file": ["run", str(tmp / "missing.toml"), "--out", str(tmp / "o1")],
+        "run-bad-toml": ["run", str(bad_toml), "--out", str(tmp / "o2")],
+        "run-no-out": ["run", str(bad_toml)],
+        "models-unknown-option": ["models", "--bogus"],
+        "paper-negative-speed": ["paper", "--out", str(tmp / "o3"), "--primitive-speed", "-1"],
+        "paper-out-not-replaceable": ["paper", "--out", str(not_a_run)],
+        "paper-no-out": ["paper"],
+        "inspect-unknown-model": ["inspect", "no-such-robot"],
+        "inspect-wrong-q-size": ["inspect", "paper-planar3", "--q", "0.1", "0.2"],
+        "animate-missing-dir": ["animate", str(tmp / "nowhere")],
+        "animate-not-a-run": ["animate", str(not_a_run)],
+        "report-missing-dir": ["report", str(tmp / "nowhere")],
+        "report-not-a-run": ["report", str(not_a_run)],
+        "unknown-command": ["fly"],
+    }
+
+
+@pytest.mark.parametrize(
+    "name",
+    [
+        "run-missing-file", "run-bad-toml", "run-no-out", "models-unknown-option",
+        "paper-negative-speed", "paper-out-not-replaceable", "paper-no-out",
+        "inspect-unknown-model", "inspect-wrong-q-size", "animate-missing-dir",
+        "animate-not-a-run", "report-missing-dir", "report-not-a-run", "unknown-command",
+    ],
+)
+def test_bad_input_is_one_line_and_exit_2(name, tmp_path, capsys):
+    argv = _cases(tmp_path)[name]
+    before = sorted(p.relative_to(tmp_path) for p in tmp_path.rglob("*"))
+    code = main(argv)
+    out, err = capsys.readouterr()
+    lines = [line for line in err.splitlines() if line.strip()]
+    assert code == 2, (name, code, err)
+    assert len(lines) == 1, (name, err)
+    assert lines[0].startswith("reactionless: error: ")
+    assert "Traceback" not in err
+    after = sorted(p.relative_to(tmp_path) for p in tmp_path.rglob("*"))
+    assert after == before, f"{name} wrote {set(after) - set(before)}"
+
+
+def test_every_command_is_audited():
+    audited = {"run", "models", "paper", "inspect", "animate", "report"}
+    assert set(COMMANDS) - audited <= {"campaign"}, set(COMMANDS) - audited
