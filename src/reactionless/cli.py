@@ -12,9 +12,10 @@ Commands
     ``H~bm``, the reaction null space, ``J_g``, ``H~bh`` and ``S`` at a configuration.
 ``reactionless animate DIR [--vs OTHER_DIR] [--format auto|gif|mp4]``
     Render a run directory as ``DIR/animation.gif`` (and ``.mp4`` with ffmpeg).
-``reactionless paper --out DIR [--no-figures] [--primitive-speed RAD_S]``
+``reactionless paper --out DIR [--model NAME] [--no-figures] [--primitive-speed RAD_S]``
     Reproduce the paper's experiments: one sub-directory per strategy, the figures,
-    ``metrics.json`` with the claims checked, and ``summary.md``.
+    ``metrics.json`` with the claims checked, and ``summary.md``; ``--model
+    satellite-7dof`` repeats the comparison on the 7-DOF arm.
 ``reactionless report DIR``
     Write ``DIR/report.html`` for a run directory or a paper output: one self-contained
     page (scenario, provenance, metrics, figures, animation; the paper's claims). ``run``
@@ -312,12 +313,19 @@ def cmd_models(args: argparse.Namespace) -> int:
         metavar="DIR",
         help="output directory (created; an earlier paper output is replaced)",
     ),
+    arg(
+        "--model",
+        default="paper-planar3",
+        metavar="NAME",
+        help="built-in model: paper-planar3 (the paper's robot, default) or satellite-7dof "
+        "(the same comparison on the 7-DOF arm, from its documented start/target pair)",
+    ),
     arg("--no-figures", action="store_true", help="skip the PNG figures"),
     arg(
         "--primitive-speed",
         type=float,
         metavar="RAD_S",
-        help="HDC primitive speed |zeta_dot| in rad/s (default 0.4)",
+        help="HDC primitive speed |zeta_dot| in rad/s (default 0.4; 0.2 for satellite-7dof)",
     ),
     arg(
         "--report",
@@ -329,8 +337,13 @@ def cmd_models(args: argparse.Namespace) -> int:
 )
 def cmd_paper(args: argparse.Namespace) -> int:
     """``reactionless paper``: run the four strategies and write the comparison."""
-    from reactionless.experiments import run_paper
+    from reactionless.experiments import PAPER_SETUPS, run_paper
 
+    if args.model not in PAPER_SETUPS:
+        raise ReactionlessError(
+            f"--model: no paper experiment for '{args.model}'; available: "
+            f"{', '.join(PAPER_SETUPS)}"
+        )
     check_output_dir(args.out)
     overrides = {}
     if args.primitive_speed is not None:
@@ -343,13 +356,14 @@ def cmd_paper(args: argparse.Namespace) -> int:
     show_bar = not args.quiet and _stderr_is_terminal()
     with _progress_bar(show_bar, "paper") as progress:
         run = run_paper(
-            args.out, overrides=overrides, figures=not args.no_figures,
+            args.out, model=args.model, overrides=overrides, figures=not args.no_figures,
             progress=progress, log=log,
         )
     if not args.quiet:
         held = [key for key, c in run.claims.items() if c["holds"]]
         print(
-            f"paper: {len(run.results)} runs in {run.wall_time_s:.1f} s; claims holding: "
+            f"paper ({args.model}): {len(run.results)} runs in {run.wall_time_s:.1f} s; "
+            "claims holding: "
             f"{len(held)}/{len(run.claims)}; outputs in {Path(args.out).resolve()}"
         )
         for key, result in run.results.items():

@@ -8,6 +8,11 @@ and the conventional GJM-based resolved motion rate control; it writes each run 
 strategy and a ``claims`` entry that checks the paper's four claims (NOTES.md) against the
 measured numbers, and a ``summary.md`` table.
 
+The same comparison runs on another built-in model (``run_paper(..., model=
+"satellite-7dof")``) with that model's start, target and settings from
+:data:`PAPER_SETUPS`; the claims keep the paper's texts and check them with that model's
+numbers.
+
 Parameters the paper leaves out are ours and are listed in :data:`OUR_PARAMETERS` (and in
 every run's resolved scenario).
 """
@@ -22,6 +27,7 @@ from pathlib import Path
 
 import numpy as np
 
+from reactionless.errors import ScenarioError
 from reactionless.math import jsonable
 from reactionless.plots import paper_figures
 from reactionless.scenario import Scenario, atomic_directory, write_run
@@ -45,28 +51,113 @@ OUR_PARAMETERS = {
     "settle_time": 5.0,  # s after a task-space plan ends
 }
 
+
+
+@dataclass(frozen=True)
+class PaperSetup:
+    """Per-model settings of the experiment.
+
+    Attributes
+    ----------
+    start : tuple of float (n,)
+        Start joint angles, rad (base at rest at the origin).
+    target : tuple of float (2,) or (3,)
+        End-effector target, m, inertial frame.
+    window : float
+        Algorithm 1's ``dt``, s.
+    task_space_T : float
+        ``T`` of the task-space quintic, s.
+    hybrid : tuple of float (2,)
+        Durations of the hybrid's HDC and task-space stages, s.
+    output_dt : float
+        Sampling interval of the recorded series, s.
+    parameters : dict
+        Entries of :data:`OUR_PARAMETERS` that differ for this model.
+    description : str
+        One line for ``summary.md``.
+
+    The PD gains are the model's own (:func:`reactionless.model.default_gains`): 49 and 14
+    for the paper robot, ``49 I_i`` and ``14 I_i`` per joint for ``satellite-7dof``.
+    """
+
+    start: tuple[float, ...]
+    target: tuple[float, ...]
+    window: float
+    task_space_T: float
+    hybrid: tuple[float, float]
+    output_dt: float
+    parameters: dict = field(default_factory=dict)
+    description: str = ""
+
+
+#: The experiment's settings per built-in model. ``satellite-7dof`` uses the documented
+#: start/target pair (README, "Spatial arms"): the tool point 0.32 m from the target, a
+#: 15 s HDC stage (primitive speed 0.2 rad/s) then 10 s of task space, S threshold 10 kg m^2,
+#: samples every 0.05 s, and a GJM plan as long as the hybrid's two stages.
+PAPER_SETUPS: dict[str, PaperSetup] = {
+    "paper-planar3": PaperSetup(
+        tuple(PAPER_START), tuple(PAPER_TARGET), PAPER_WINDOW, PAPER_TASK_SPACE_T,
+        PAPER_HYBRID, 0.01, {},
+        "the paper's 3-link planar arm on a 500 kg satellite",
+    ),
+    "satellite-7dof": PaperSetup(
+        (0.3, 0.7, -0.4, 1.3, 0.5, 0.8, 0.2), (1.194, 0.163, -1.328), 5.0, 30.0,
+        (15.0, 10.0), 0.05,
+        {"primitive_speed": 0.2, "singularity_threshold": 10.0, "gjm_duration": 25.0},
+        "a 7-DOF arm (41 kg) on a 400 kg satellite, the documented start/target pair",
+    ),
+}
+
+
+def paper_setup(model: str) -> PaperSetup:
+    """The :class:`PaperSetup` of ``model``.
+
+    Raises
+    ------
+    ScenarioError
+        If the experiment has no settings for ``model``.
+    """
+    if model not in PAPER_SETUPS:
+        raise ScenarioError(
+            f"model: no paper experiment for '{model}'; available: "
+            f"{', '.join(PAPER_SETUPS)}"
+        )
+    return PAPER_SETUPS[model]
+
+
 #: The strategies of the experiment: output folder / metrics key -> strategy kind.
 STRATEGY_KINDS = {"hdc": "hdc", "task_space": "task-space", "hybrid": "hybrid", "gjm": "gjm"}
 
 
 def paper_scenarios(
-    model: str = "paper-planar3", *, overrides: dict | None = None
+    model: str = "paper-planar3",
+    *,
+    overrides: dict | None = None,
+    setup: PaperSetup | None = None,
 ) -> dict[str, Scenario]:
     """The four scenarios of the experiment, keyed as in :data:`STRATEGY_KINDS`.
 
-    ``overrides`` replaces entries of :data:`OUR_PARAMETERS`.
+    Parameters
+    ----------
+    model : str
+        A built-in model with an entry in :data:`PAPER_SETUPS`.
+    overrides : dict, optional
+        Replaces entries of :data:`OUR_PARAMETERS` (after the model's own).
+    setup : PaperSetup, optional
+        Replaces the model's entry of :data:`PAPER_SETUPS` (for instance a shorter run).
     """
-    p = {**OUR_PARAMETERS, **(overrides or {})}
-    common = {"target": PAPER_TARGET, "capture_tolerance": p["capture_tolerance"]}
+    setup = setup or paper_setup(model)
+    p = {**OUR_PARAMETERS, **setup.parameters, **(overrides or {})}
+    common = {"target": list(setup.target), "capture_tolerance": p["capture_tolerance"]}
     strategies = {
-        "hdc": {"kind": "hdc", **common, "window": PAPER_WINDOW,
+        "hdc": {"kind": "hdc", **common, "window": setup.window,
                 "primitive_speed": p["primitive_speed"], "max_time": p["hdc_max_time"]},
-        "task_space": {"kind": "task-space", **common, "duration": PAPER_TASK_SPACE_T,
+        "task_space": {"kind": "task-space", **common, "duration": setup.task_space_T,
                        "singularity_threshold": p["singularity_threshold"],
                        "max_joint_rate": p["max_joint_rate"],
                        "position_gain": p["position_gain"], "settle_time": p["settle_time"]},
-        "hybrid": {"kind": "hybrid", **common, "hdc_duration": PAPER_HYBRID[0],
-                   "task_space_duration": PAPER_HYBRID[1], "window": PAPER_WINDOW,
+        "hybrid": {"kind": "hybrid", **common, "hdc_duration": setup.hybrid[0],
+                   "task_space_duration": setup.hybrid[1], "window": setup.window,
                    "primitive_speed": p["primitive_speed"],
                    "singularity_threshold": p["singularity_threshold"],
                    "max_joint_rate": p["max_joint_rate"],
@@ -76,12 +167,11 @@ def paper_scenarios(
     }
     out = {}
     for key, strategy in strategies.items():
-        data = {
+        data = {  # no [control]: the model's own gains
             "model": {"builtin": model},
-            "initial": {"q": PAPER_START},
+            "initial": {"q": list(setup.start)},
             "strategy": strategy,
-            "control": {"kp": 49.0, "kd": 14.0},
-            "simulation": {"output_dt": 0.01},
+            "simulation": {"output_dt": setup.output_dt},
         }
         out[key] = Scenario.from_dict(data, source=f"paper:{key}")
     return out
@@ -104,6 +194,7 @@ def run_paper(
     *,
     model: str = "paper-planar3",
     overrides: dict | None = None,
+    setup: PaperSetup | None = None,
     figures: bool = True,
     progress: Callable[[float, str], None] | None = None,
     log: Callable[[str], None] | None = None,
@@ -115,16 +206,20 @@ def run_paper(
     out_dir : str or Path
         Output folder; replaced if it holds an earlier ``paper`` output.
     model : str
-        Built-in model name.
+        Built-in model name, a key of :data:`PAPER_SETUPS`.
     overrides : dict, optional
         Replacements for :data:`OUR_PARAMETERS`.
+    setup : PaperSetup, optional
+        Replaces the model's entry of :data:`PAPER_SETUPS`.
     figures : bool
         Write the PNG figures (fig02 ... fig13 and fig_comparison).
     progress, log : callable, optional
         Progress ``(fraction, message)`` and planner-decision hooks.
     """
     start = time.perf_counter()
-    scenarios = paper_scenarios(model, overrides=overrides)
+    setup = setup or paper_setup(model)
+    params = {**OUR_PARAMETERS, **setup.parameters, **(overrides or {})}
+    scenarios = paper_scenarios(model, overrides=overrides, setup=setup)
     weights = {"hdc": 0.4, "task_space": 0.1, "hybrid": 0.35, "gjm": 0.05}
     results: dict[str, SimulationResult] = {}
     with atomic_directory(out_dir) as tmp:
@@ -145,28 +240,34 @@ def run_paper(
             progress(0.95, "figures")
         written = []
         if figures:
-            target = np.append(np.asarray(PAPER_TARGET, float), 0.0)
+            target = np.asarray(setup.target, float)
+            if target.shape == (2,):
+                target = np.append(target, 0.0)
             written = [Path(out_dir) / p.name for p in paper_figures(results, tmp, target=target)]
-        claims = evaluate_claims(results)
+        claims = evaluate_claims(results, target=setup.target)
         wall = time.perf_counter() - start
         document = {key: results[key].metrics for key in results}
         document["claims"] = claims
+        control = scenarios["hdc"].resolved()["control"]
         document["settings"] = {
             "model": model,
-            "start_q_rad": PAPER_START,
-            "target_m": PAPER_TARGET,
-            "kp": 49.0,
-            "kd": 14.0,
-            "window_s": PAPER_WINDOW,
-            "task_space_T_s": PAPER_TASK_SPACE_T,
-            "hybrid_stages_s": list(PAPER_HYBRID),
-            "our_parameters": {**OUR_PARAMETERS, **(overrides or {})},
+            "start_q_rad": list(setup.start),
+            "target_m": list(setup.target),
+            "kp": control["kp"],
+            "kd": control["kd"],
+            "window_s": setup.window,
+            "task_space_T_s": setup.task_space_T,
+            "hybrid_stages_s": list(setup.hybrid),
+            "output_dt_s": setup.output_dt,
+            "our_parameters": params,
             "integrator": results["hdc"].settings.get("integrator"),
         }
         document["wall_time_s"] = wall
         document["versions"] = provenance()
         (tmp / "metrics.json").write_text(json.dumps(jsonable(document), indent=2, allow_nan=False))
-        (tmp / "summary.md").write_text(summary_markdown(results, claims, wall))
+        (tmp / "summary.md").write_text(
+            summary_markdown(results, claims, wall, model=model, setup=setup, parameters=params)
+        )
     if progress is not None:
         progress(1.0, "done")
     return PaperRun(Path(out_dir), results, claims, document, written, wall)
@@ -178,15 +279,19 @@ def _intervals(result: SimulationResult) -> list[float]:
     return [d["t_best_s"] - d["t_start_s"] for d in seq]
 
 
-def evaluate_claims(results: dict[str, SimulationResult]) -> dict:
+def evaluate_claims(results: dict[str, SimulationResult], *, target=PAPER_TARGET) -> dict:
     """Check the paper's four claims (NOTES.md) against the measured numbers.
 
     Each claim has its ``text``, the ``checks`` it was split into (each with the numbers it
-    used and ``holds``), and ``holds`` (all checks hold).
+    used and ``holds``), and ``holds`` (all checks hold). ``target`` ([x, y] or [x, y, z],
+    m) is the experiment's target (the paper's by default).
     """
     m = {k: r.metrics for k, r in results.items()}
     hdc, ts, hy, gjm = m["hdc"], m["task_space"], m["hybrid"], m["gjm"]
-    d0 = float(np.linalg.norm(results["hdc"].ee_position[0] - np.append(PAPER_TARGET, 0.0)))
+    goal = np.asarray(target, dtype=float)
+    if goal.shape == (2,):
+        goal = np.append(goal, 0.0)
+    d0 = float(np.linalg.norm(results["hdc"].ee_position[0] - goal))
     steps = _intervals(results["hdc"])
     half = len(steps) // 2
     early = float(np.mean(steps[:half])) if half else None
@@ -309,10 +414,36 @@ def _fmt(value, fmt: str) -> str:
         return str(value)
 
 
-def summary_markdown(results: dict[str, SimulationResult], claims: dict, wall: float) -> str:
-    """The ``summary.md`` table: one column per strategy, then the claims."""
+def summary_markdown(
+    results: dict[str, SimulationResult],
+    claims: dict,
+    wall: float,
+    *,
+    model: str = "paper-planar3",
+    setup: PaperSetup | None = None,
+    parameters: dict | None = None,
+) -> str:
+    """The ``summary.md`` table: one column per strategy, then the claims.
+
+    For a model other than the paper robot a paragraph after the title names the model, the
+    start/target pair and its settings (the paper robot's summary is unchanged).
+    """
     keys = list(results)
+    parameters = parameters if parameters is not None else OUR_PARAMETERS
     lines = ["# Reactionless capture: the paper's experiments", ""]
+    if model != "paper-planar3":
+        setup = setup or paper_setup(model)
+        lines[0] += f" on `{model}`"
+        lines += [
+            f"Model `{model}` ({setup.description}), not the paper's robot: start "
+            f"q0 = {list(setup.start)} rad (base at rest at the origin), target "
+            f"{list(setup.target)} m, HDC window {setup.window:g} s, task-space T = "
+            f"{setup.task_space_T:g} s, hybrid {setup.hybrid[0]:g} s HDC + "
+            f"{setup.hybrid[1]:g} s task space, samples every {setup.output_dt:g} s, the "
+            "model's default per-joint PD gains. The claims keep the paper's texts; the "
+            "numbers are this model's.",
+            "",
+        ]
     lines.append("| metric | " + " | ".join(keys) + " |")
     lines.append("|---|" + "---|" * len(keys))
     for label, name, fmt in _ROWS:
@@ -325,7 +456,7 @@ def summary_markdown(results: dict[str, SimulationResult], claims: dict, wall: f
             nums = ", ".join(f"{k} = {_short(v)}" for k, v in ch["numbers"].items())
             lines.append(f"  - [{'x' if ch['holds'] else ' '}] {ch['check']} ({nums})")
     lines += ["", f"Total wall time {wall:.1f} s. Parameters the paper leaves out: "
-              + ", ".join(f"{k} = {v}" for k, v in OUR_PARAMETERS.items()) + "."]
+              + ", ".join(f"{k} = {v}" for k, v in parameters.items()) + "."]
     return "\n".join(lines) + "\n"
 
 

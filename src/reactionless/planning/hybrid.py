@@ -81,6 +81,7 @@ def run_hybrid(model, initial, params: HybridParams, ctx: RunContext):
         "primitive_speed_rad_s": params.primitive_speed,
         "window_s": params.window,
         "hdc_stage_status": stage1.status,
+        "singularity_threshold": params.singularity_threshold,
     }
     parts: list[SimulationResult] = []
     state, t_switch = initial, 0.0
@@ -88,10 +89,13 @@ def run_hybrid(model, initial, params: HybridParams, ctx: RunContext):
         parts.append(stage1.result)
         state, t_switch = stage1.result.final_state, float(stage1.result.t[-1])
     info["stage_switch_time_s"] = t_switch
-    ctx.say(f"t = {t_switch:.2f} s: switching to task-space control ({stage1.status})")
     if stage1.status == "captured" and stage1.result is not None:
         result = stage1.result
+        result.status = "captured"
+        result.message = f"captured at t = {t_switch:.3f} s in the HDC stage"
+        info["stage_switch_time_s"] = None  # no task-space stage ran
     else:
+        ctx.say(f"t = {t_switch:.2f} s: switching to task-space control ({stage1.status})")
         stage2, info2 = task_space_stage(
             model, state, target, t0=t_switch, T=params.task_space_duration,
             settle=params.settle_time, tolerance=tol, threshold=params.singularity_threshold,

@@ -7,7 +7,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 
-from reactionless.plots._common import DEFAULT_DPI, save_figure, series
+from reactionless.plots._common import DEFAULT_DPI, is_planar, save_figure, series
 from reactionless.plots.compare import compare_results
 from reactionless.plots.result import plot_result
 from reactionless.simulation import SimulationResult
@@ -72,6 +72,8 @@ def paper_figures(
 ) -> list[Path]:
     """Write the paper's figures 2-13 and ``fig_comparison.png`` into ``out_dir``.
 
+    A spatial model's path figures (2, 9) add a 3-D view beside the x-y projection.
+
     Parameters
     ----------
     results : mapping of str -> SimulationResult
@@ -106,7 +108,7 @@ def paper_figures(
                      ", ".join(missing))
             continue
         fig = plot_result(result, spec.kind, target=target, tolerance=tolerance,
-                          title=spec.caption)
+                          title=spec.caption, three_d=not is_planar(result))
         written.append(save_figure(fig, out / spec.filename, dpi=dpi))
     runs = {k: results[k] for k in COMPARISON_KEYS if _usable(results.get(k))}
     if runs:
