@@ -168,7 +168,15 @@ def test_updated_and_with_strategy():
     assert other.params.q_final == [0.0, 0.0, 0.0] and other.params.tracking == "pd"
 
 
-@pytest.mark.parametrize("path", sorted(EXAMPLES.glob("*.toml")), ids=lambda p: p.name)
+#: panda_on_satellite.toml needs the URDF that examples/mount_published_arm.py writes from an
+#: installed package; tests/test_published_arm.py checks it.
+GENERATED_URDF_EXAMPLES = {"panda_on_satellite.toml"}
+
+
+@pytest.mark.parametrize(
+    "path", sorted(p for p in EXAMPLES.glob("*.toml") if p.name not in GENERATED_URDF_EXAMPLES),
+    ids=lambda p: p.name,
+)
 def test_examples_load(path):
     s = Scenario.from_toml(path)
     assert s.kind == "joint-trajectory"

@@ -1,0 +1,220 @@
+"""A published arm on a satellite: Franka Emika Panda (from ``example-robot-data``) on a bus.
+
+The Panda's URDF (7 revolute joints, 18 kg, Apache-2.0, shipped by the ``example-robot-data``
+package) is read from the installed package at run time -- nothing of it is copied into this
+repository. This script
+
+1. finds ``panda_description/urdf/panda.urdf`` in the installed package;
+2. wraps it into a satellite URDF: a new root link ``bus`` (a uniform 1 m cube of 250 kg,
+   inertia 41.7 kg m^2 on each axis about its CoM) and a fixed joint ``bus_to_panda`` that
+   puts the arm's root ``panda_link0`` on the cube's +z face; visuals, collision meshes,
+   joint dynamics and safety controllers are stripped (no mesh files are needed, no joint
+   friction in free space), and the two gripper fingers are frozen (their prismatic joints
+   become fixed: a closed gripper), so the model has the arm's 7 joints;
+3. writes it as ``panda_on_satellite.urdf`` next to the scenario
+   ``examples/scenarios/panda_on_satellite.toml`` (the scenario names it by that relative
+   path), loads the scenario and runs it: reactionless task-space control (eq. 15-18) of
+   the tool centre point ``panda_hand_tcp`` to a target 0.25 m away, with per-joint PD
+   gains ``49 I_i``, ``14 I_i`` (the paper's 7 rad/s loop scaled to each joint's inertia,
+   written in the scenario's ``[control]``);
+4. runs the GJM baseline to the same target from the same start and prints both runs'
+   metrics, and whether the joints stayed within the Panda's published joint limits.
+
+    python examples/mount_published_arm.py [OUT_DIR] [--scenario TOML]
+
+OUT_DIR (default ``results/examples/mount_published_arm``) receives ``task_space/`` and
+``gjm/`` run folders (as ``reactionless run`` writes them) and ``summary.json``.
+``--scenario`` (default ``examples/scenarios/panda_on_satellite.toml``): the URDF is written
+next to it. Afterwards
+``reactionless run examples/scenarios/panda_on_satellite.toml --out DIR`` runs the same
+scenario from the command line. A few seconds.
+
+To mount another arm, change :data:`ARM`: the URDF inside the package, the link to bolt
+onto the bus, and where.
+"""
+
+import argparse
+import json
+import sys
+import xml.etree.ElementTree as ET
+from importlib import metadata
+from pathlib import Path
+
+import numpy as np
+
+from reactionless.dynamics import equations_of_motion
+from reactionless.scenario import Scenario, write_run
+
+HERE = Path(__file__).resolve().parent
+SCENARIO = HERE / "scenarios" / "panda_on_satellite.toml"
+URDF_NAME = "panda_on_satellite.urdf"
+DEFAULT_OUT = Path("results/examples/mount_published_arm")
+
+#: The published arm: its URDF inside example-robot-data, the link bolted onto the bus, and
+#: the mount point on the bus (m, in the bus frame, at its CoM).
+ARM = {
+    "urdf": "panda_description/urdf/panda.urdf",
+    "root_link": "panda_link0",
+    "mount_xyz": (0.0, 0.0, 0.5),
+}
+#: The satellite bus: a uniform cube, mass kg and edge m.
+BUS_MASS, BUS_EDGE = 250.0, 1.0
+
+
+def published_urdf(relative: str) -> Path:
+    """Path of a URDF shipped by the installed ``example-robot-data`` package.
+
+    The pip wheel installs its robots under ``cmeel.prefix/share/example-robot-data/robots``
+    (no Python module); older releases had an ``example_robot_data`` module with the model
+    folder. Raises ``FileNotFoundError`` when neither is there.
+    """
+    candidates = []
+    try:
+        dist = metadata.distribution("example-robot-data")
+        candidates.append(Path(dist.locate_file(
+            "cmeel.prefix/share/example-robot-data/robots")) / relative)
+    except metadata.PackageNotFoundError:
+        pass
+    try:
+        from example_robot_data.path import EXAMPLE_ROBOT_DATA_MODEL_DIR
+        candidates.append(Path(EXAMPLE_ROBOT_DATA_MODEL_DIR) / relative)
+    except ImportError:
+        pass
+    for path in candidates:
+        if path.is_file():
+            return path
+    raise FileNotFoundError(
+        f"{relative} not found: install the package example-robot-data "
+        "(pip install example-robot-data)"
+    )
+
+
+def mount_on_satellite(arm_urdf: str, *, root_link: str, mount_xyz, bus_mass: float,
+                       bus_edge: float) -> str:
+    """Wrap an arm's URDF text into a satellite URDF: root link ``bus`` + fixed mount joint.
+
+    Visual and collision elements, joint ``dynamics``, ``safety_controller``,
+    ``calibration`` and ``mimic`` elements are removed; prismatic joints (a gripper's
+    fingers) become fixed. Inertial data, joint axes, origins and limits stay as published.
+    """
+    robot = ET.fromstring(arm_urdf)
+    if robot.tag != "robot":
+        raise ValueError("not a URDF: the root element is not <robot>")
+    if root_link not in {link.get("name") for link in robot.findall("link")}:
+        raise ValueError(f"the arm has no link '{root_link}'")
+    for link in robot.findall("link"):
+        for child in link.findall("visual") + link.findall("collision"):
+            link.remove(child)
+    for joint in robot.findall("joint"):
+        for tag in ("dynamics", "safety_controller", "calibration", "mimic"):
+            for child in joint.findall(tag):
+                joint.remove(child)
+        if joint.get("type") == "prismatic":
+            joint.set("type", "fixed")
+            for tag in ("axis", "limit"):
+                for child in joint.findall(tag):
+                    joint.remove(child)
+    for child in list(robot):
+        if child.tag not in ("link", "joint"):  # transmissions, gazebo tags, materials
+            robot.remove(child)
+    inertia = bus_mass * bus_edge**2 / 6.0
+    bus = ET.Element("link", name="bus")
+    inertial = ET.SubElement(bus, "inertial")
+    ET.SubElement(inertial, "origin", xyz="0 0 0", rpy="0 0 0")
+    ET.SubElement(inertial, "mass", value=f"{bus_mass}")
+    ET.SubElement(inertial, "inertia", ixx=f"{inertia}", iyy=f"{inertia}", izz=f"{inertia}",
+                  ixy="0", ixz="0", iyz="0")
+    mount = ET.Element("joint", name="bus_to_panda", type="fixed")
+    ET.SubElement(mount, "parent", link="bus")
+    ET.SubElement(mount, "child", link=root_link)
+    ET.SubElement(mount, "origin", xyz=" ".join(f"{v}" for v in mount_xyz), rpy="0 0 0")
+    robot.insert(0, mount)
+    robot.insert(0, bus)
+    robot.set("name", f"{robot.get('name', 'arm')}_on_satellite")
+    ET.indent(robot)
+    header = (f"<!-- Written by examples/mount_published_arm.py from example-robot-data's "
+              f"{ARM['urdf']}: a {bus_mass:g} kg bus, meshes and joint dynamics stripped. -->")
+    return header + "\n" + ET.tostring(robot, encoding="unicode") + "\n"
+
+
+def joint_limits(urdf_text: str, names: list[str]) -> np.ndarray:
+    """Lower and upper limits (n, 2) rad of the named joints, from the URDF."""
+    joints = {j.get("name"): j for j in ET.fromstring(urdf_text).findall("joint")}
+    out = []
+    for name in names:
+        limit = joints[name].find("limit")
+        out.append((float(limit.get("lower")), float(limit.get("upper"))))
+    return np.array(out)
+
+
+def suggested_gains(scenario: Scenario) -> tuple[np.ndarray, np.ndarray]:
+    """``49 I_i``, ``14 I_i`` at the start: the paper's 7 rad/s loop scaled to each joint."""
+    inertia = np.diag(equations_of_motion(scenario.model, scenario.initial).H_m)
+    return 49.0 * inertia, 14.0 * inertia
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("out", nargs="?", type=Path, default=DEFAULT_OUT)
+    parser.add_argument("--scenario", type=Path, default=SCENARIO)
+    args = parser.parse_args(argv)
+
+    source = published_urdf(ARM["urdf"])
+    print(f"published arm: {source}")
+    text = mount_on_satellite(source.read_text(), root_link=ARM["root_link"],
+                              mount_xyz=ARM["mount_xyz"], bus_mass=BUS_MASS, bus_edge=BUS_EDGE)
+    urdf_path = args.scenario.resolve().parent / URDF_NAME
+    urdf_path.write_text(text)
+    print(f"satellite URDF: {urdf_path}")
+
+    scenario = Scenario.from_toml(args.scenario)
+    model = scenario.model
+    masses = [inertia.mass for inertia in model.pin_model.inertias[1:]]
+    print(f"model {model.name}: n = {model.n}, m = {model.m}, DOR = "
+          f"{model.degree_of_redundancy}; base body {masses[0]:.2f} kg (the bus and the arm's "
+          f"fixed root link), moving links {sum(masses[1:]):.2f} kg")
+    kp, kd = suggested_gains(scenario)
+    print("per-joint gains 49 I_i at the start:", np.array2string(kp, precision=3))
+    print("                the scenario's kp:  ", np.array2string(
+        np.broadcast_to(scenario.control.kp, (model.n,)), precision=3))
+
+    runs = {"task_space": scenario,
+            "gjm": scenario.with_strategy("gjm", {
+                "target": scenario.resolved()["strategy"]["target"],
+                "duration": scenario.resolved()["strategy"]["duration"]})}
+    limits = joint_limits(text, list(model.joint_names))
+    summary = {}
+    for key, sc in runs.items():
+        result = sc.run()
+        write_run(result, sc, args.out / key)
+        m = result.metrics
+        inside = bool(np.all((result.q >= limits[:, 0]) & (result.q <= limits[:, 1])))
+        summary[key] = {k: m.get(k) for k in (
+            "status", "captured", "capture_time_s", "final_position_error_m",
+            "base_attitude_change_rad", "max_base_angular_velocity_rad_s",
+            "max_abs_torque_nm", "min_singularity_index")}
+        summary[key]["within_joint_limits"] = inside
+    summary["attitude_ratio_gjm_over_task_space"] = (
+        summary["gjm"]["base_attitude_change_rad"]
+        / summary["task_space"]["base_attitude_change_rad"])
+    (args.out / "summary.json").write_text(json.dumps(summary, indent=2))
+
+    print(f"\n{'':<34}{'task space':>14}{'GJM':>14}")
+    rows = [("status", "status", "{}"), ("capture time [s]", "capture_time_s", "{:.2f}"),
+            ("final error [m]", "final_position_error_m", "{:.4f}"),
+            ("base attitude change [rad]", "base_attitude_change_rad", "{:.3g}"),
+            ("max base angular velocity [rad/s]", "max_base_angular_velocity_rad_s", "{:.3g}"),
+            ("max |torque| [N m]", "max_abs_torque_nm", "{:.3g}"),
+            ("min singularity index S", "min_singularity_index", "{:.3g}"),
+            ("within the Panda's joint limits", "within_joint_limits", "{}")]
+    for label, key, fmt in rows:
+        cells = ["-" if summary[k][key] is None else fmt.format(summary[k][key])
+                 for k in ("task_space", "gjm")]
+        print(f"{label:<34}{cells[0]:>14}{cells[1]:>14}")
+    print(f"\nGJM turns the bus {summary['attitude_ratio_gjm_over_task_space']:.0f} times more "
+          f"than reactionless task-space control; outputs in {args.out}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
