@@ -159,6 +159,7 @@ def evolve_primitive(
         output_dt=ctx.output_dt,
         stop_conditions=[capture_condition(model, target, tolerance)],
         stop_statuses=["captured"],
+        lazy=True,  # the full record is built only for the chosen candidate's segment
     )
     return Candidate(primitive, result, ee_distance(result, target), ref.joint_angles(result.t))
 

@@ -14,15 +14,18 @@ and the end-effector position.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 import pinocchio as pin
+from scipy.linalg.lapack import dgesv as _gesv
 
 from reactionless.dynamics.kinematics import _LWA, task_rows
 from reactionless.dynamics.kinematics import center_of_mass as _com
 from reactionless.math import quat_to_matrix
 from reactionless.model.robot import PLANAR, FloatingBaseModel, State
+from reactionless.simulation.paths import plain
 from reactionless.simulation.system import quaternion_rate
 
 
@@ -84,7 +87,47 @@ class ZeroMomentumKinematics:
         return np.concatenate([att, state.q])
 
     def terms(self, y: np.ndarray) -> KinematicTerms:
-        """All planner quantities at reference vector ``y``."""
+        """All planner quantities at reference vector ``y``.
+
+        The lean path of :meth:`terms_plain` (same Pinocchio calls; the base rotation from
+        the quaternion's scalars, LAPACK's ``gesv`` called directly): equal to round-off.
+        """
+        if plain():
+            return self.terms_plain(y)
+        model, pm, data = self.model, self.pm, self.data
+        nb, na = model.nb, self.na
+        qp = self._qp
+        if self.planar:
+            qp[2] = y[0]
+        else:
+            x, qy, z, w = y[:4].tolist()
+            inv = 1.0 / math.sqrt(x * x + qy * qy + z * z + w * w)
+            x, qy, z, w = x * inv, qy * inv, z * inv, w * inv
+            qp[3:7] = (x, qy, z, w)
+        qp[model.nq_base :] = y[na:]
+        Ag = pin.computeCentroidalMap(pm, data, qp)
+        pin.computeJointJacobians(pm, data, qp)
+        ee = self.com0 + pin.updateFramePlacement(pm, data, model.ee_frame_id).translation
+        ee -= data.com[0]
+        J = pin.getFrameJacobian(pm, data, model.ee_frame_id, _LWA)
+        if not self.planar:  # body-local base columns -> mixed (inertial) columns
+            Rt = _rotation_t(x, qy, z, w)
+            Ag = Ag.copy()
+            Ag[:, :6] = (Ag[:, :6].reshape(6, 2, 3) @ Rt).reshape(6, 6)
+            J = J.copy()
+            J[:, :6] = (J[:, :6].reshape(6, 2, 3) @ Rt).reshape(6, 6)
+            Ag_r, Jr = Ag, J
+        else:
+            Ag_r, Jr = Ag[self.rows], J[self.rows]
+        _, _, B, info = _gesv(Ag_r[:, :nb], Ag_r[:, nb:])
+        if info != 0:
+            raise np.linalg.LinAlgError("Singular matrix")
+        B = -B
+        Jg = Jr[:, nb:] + Jr[:, :nb] @ B
+        return KinematicTerms(Hbm=Ag[self.ang, nb:], Jg=Jg, B=B, ee=ee)
+
+    def terms_plain(self, y: np.ndarray) -> KinematicTerms:
+        """All planner quantities at reference vector ``y`` (the plain reference path)."""
         model, pm, data = self.model, self.pm, self.data
         nb, na = model.nb, self.na
         qp = self._qp
@@ -120,10 +163,27 @@ class ZeroMomentumKinematics:
         """
         if self.planar:
             return np.asarray(base_omega[-1:], dtype=float)
-        quat = y[:4] / np.linalg.norm(y[:4])
-        return quaternion_rate(quat, quat_to_matrix(quat).T @ base_omega)
+        if plain():
+            quat = y[:4] / np.linalg.norm(y[:4])
+            return quaternion_rate(quat, quat_to_matrix(quat).T @ base_omega)
+        x, qy, z, w = y[:4].tolist()
+        inv = 1.0 / math.sqrt(x * x + qy * qy + z * z + w * w)
+        x, qy, z, w = x * inv, qy * inv, z * inv, w * inv
+        # For a unit quaternion, d quat / dt = 0.5 [omega_inertial; 0] * quat.
+        ox, oy, oz = base_omega.tolist()
+        return 0.5 * np.array([ox * w + oy * z - oz * qy, oy * w + oz * x - ox * z,
+                               oz * w + ox * qy - oy * x, -(ox * x + oy * qy + oz * z)])
 
     def rate(self, y: np.ndarray, qd: np.ndarray, terms: KinematicTerms) -> np.ndarray:
         """``ydot`` for joint rates ``qd`` (n,): attitude rate from ``B``, then ``qd``."""
         omega = (terms.B @ qd)[-1:] if self.planar else (terms.B @ qd)[3:6]
         return np.concatenate([self.attitude_rate(y, omega), qd])
+
+
+def _rotation_t(x: float, y: float, z: float, w: float) -> np.ndarray:
+    """``R.T`` (3, 3) of a unit scalar-last quaternion given by its scalars."""
+    return np.array([
+        [1 - 2 * (y * y + z * z), 2 * (x * y + z * w), 2 * (x * z - y * w)],
+        [2 * (x * y - z * w), 1 - 2 * (x * x + z * z), 2 * (y * z + x * w)],
+        [2 * (x * z + y * w), 2 * (y * z - x * w), 1 - 2 * (x * x + y * y)],
+    ])

@@ -16,9 +16,12 @@ null direction: ``(E - H^+ H) zeta_dot = zeta_dot``.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cache
 from itertools import combinations
 
 import numpy as np
+
+from reactionless.simulation.paths import plain
 
 
 @dataclass(frozen=True)
@@ -56,7 +59,26 @@ def primitives(n: int, m: int) -> list[Primitive]:
 
 
 def null_direction(Ha: np.ndarray) -> np.ndarray:
-    """Generalized cross product (m + 1,) of the rows of ``Ha`` (m, m + 1); ``Ha @ c == 0``."""
+    """Generalized cross product (m + 1,) of the rows of ``Ha`` (m, m + 1); ``Ha @ c == 0``.
+
+    All ``m + 1`` minors in one stacked determinant (the same LAPACK factorisation per
+    minor as :func:`null_direction_plain`, so the same numbers).
+    """
+    m, m1 = Ha.shape
+    if m == 0 or plain():
+        return null_direction_plain(Ha)
+    cols, signs = _minor_columns(m1)
+    return signs * np.linalg.det(Ha[:, cols].transpose(1, 0, 2))
+
+
+@cache
+def _minor_columns(m1: int) -> tuple[np.ndarray, np.ndarray]:
+    cols = np.array([[j for j in range(m1) if j != i] for i in range(m1)])
+    return cols, np.array([(-1.0) ** i for i in range(m1)])
+
+
+def null_direction_plain(Ha: np.ndarray) -> np.ndarray:
+    """:func:`null_direction` minor by minor (the plain reference path)."""
     m1 = Ha.shape[1]
     c = np.empty(m1)
     for i in range(m1):

@@ -10,14 +10,17 @@ right-hand side.
 
 from __future__ import annotations
 
+from bisect import bisect_right
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 from scipy.integrate import solve_ivp
 
 from reactionless.math import cubic_hermite
 from reactionless.planning.kinematics import KinematicTerms, ZeroMomentumKinematics
+from reactionless.simulation.paths import plain
 
 Law = Callable[[float, np.ndarray, KinematicTerms], np.ndarray]
 #: A reference stop condition: ``(t, y, terms) -> float``; stops where it changes sign.
@@ -52,7 +55,26 @@ class Reference:
         return float(self.t[-1])
 
     def joint(self, t: float) -> tuple[np.ndarray, np.ndarray]:
-        """``(q_d, qd_d)`` at time ``t`` (s); held (zero rate) outside the knots."""
+        """``(q_d, qd_d)`` at time ``t`` (s); held (zero rate) outside the knots.
+
+        The spline of :meth:`joint_plain`, evaluated from per-interval power-basis
+        coefficients (one small matrix product per call; equal to round-off).
+        """
+        if plain():
+            return self.joint_plain(t)
+        knots = self._knot_list
+        if t >= knots[-1]:
+            return self._end_q.copy(), np.zeros(self._n)
+        if t <= knots[0]:
+            return self._start_q.copy(), self._start_qd.copy()
+        k = bisect_right(knots, t) - 1
+        s = (t - knots[k]) * self._inv_h[k]
+        qq = np.array((1.0, s, s * s, s * s * s)) @ self._coefficients[k]
+        n = self._n
+        return qq[:n], qq[n:]
+
+    def joint_plain(self, t: float) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`joint` by the plain cubic Hermite formula (the reference path)."""
         na, knots = self.kin.na, self.t
         if t >= knots[-1]:
             return self.y[-1, na:].copy(), np.zeros(self.y.shape[1] - na)
@@ -65,7 +87,45 @@ class Reference:
 
     def joint_angles(self, times: np.ndarray) -> np.ndarray:
         """Reference joint angles (len(times), n) at many times."""
-        return np.array([self.joint(t)[0] for t in times])
+        return np.array([self.joint(t)[0] for t in times]).reshape(len(times), self._n)
+
+    # ------------------------------------------------------------------ fast evaluation
+    @cached_property
+    def _n(self) -> int:
+        return self.y.shape[1] - self.kin.na
+
+    @cached_property
+    def _knot_list(self) -> list[float]:
+        return self.t.tolist()
+
+    @cached_property
+    def _end_q(self) -> np.ndarray:
+        return self.y[-1, self.kin.na :].copy()
+
+    @cached_property
+    def _start_q(self) -> np.ndarray:
+        return self.y[0, self.kin.na :].copy()
+
+    @cached_property
+    def _start_qd(self) -> np.ndarray:
+        return self.yd[0, self.kin.na :].copy()
+
+    @cached_property
+    def _inv_h(self) -> list[float]:
+        return (1.0 / np.diff(self.t)).tolist() if len(self.t) > 1 else []
+
+    @cached_property
+    def _coefficients(self) -> np.ndarray:
+        """(N - 1, 4, 2n): ``[q_d, qd_d] = [1, s, s^2, s^3] @ C[k]`` on interval ``k``."""
+        na = self.kin.na
+        y0, y1 = self.y[:-1, na:], self.y[1:, na:]
+        h = np.diff(self.t)[:, None]
+        f0, f1 = h * self.yd[:-1, na:], h * self.yd[1:, na:]
+        c2 = 3.0 * (y1 - y0) - 2.0 * f0 - f1
+        c3 = 2.0 * (y0 - y1) + f0 + f1
+        value = np.stack([y0, f0, c2, c3], axis=1)
+        slope = np.stack([f0, 2.0 * c2, 3.0 * c3, np.zeros_like(c3)], axis=1) / h[:, :, None]
+        return np.ascontiguousarray(np.concatenate([value, slope], axis=2))
 
 
 def integrate_reference(

@@ -152,6 +152,31 @@ class SimulationResult:
         )
 
     @classmethod
+    def from_pinocchio(
+        cls, model: FloatingBaseModel, t: np.ndarray, Q: np.ndarray, V: np.ndarray,
+        tau: np.ndarray, **kw
+    ) -> SimulationResult:
+        """:meth:`from_samples` for states given in Pinocchio coordinates, vectorised.
+
+        ``Q`` (N, nq) and ``V`` (N, nv) are Pinocchio configurations and velocities (a
+        spatial quaternion is normalised here). One Pinocchio pass per sample (centroidal
+        map and the end-effector frame); conversions and products on whole arrays. Equal to
+        :meth:`from_samples` of the same states to round-off.
+        """
+        Q = np.asarray(Q, dtype=float).reshape(len(t), -1)
+        V = np.asarray(V, dtype=float).reshape(len(t), -1)
+        arrays = mixed_states(model, Q, V)
+        arrays.update(derived_series(model, Q, V))
+        N = len(t)
+        return cls(
+            model=model,
+            t=np.asarray(t, dtype=float),
+            tau=np.asarray(tau, dtype=float).reshape(N, model.n),
+            **arrays,
+            **kw,
+        )
+
+    @classmethod
     def concatenate(cls, parts: list[SimulationResult], **overrides) -> SimulationResult:
         """Join consecutive runs into one.
 
@@ -316,3 +341,160 @@ class SimulationResult:
 def _base_twist(model: FloatingBaseModel, s: State) -> np.ndarray:
     twist = np.concatenate([s.base_linear_velocity, s.base_angular_velocity])
     return twist[task_rows(model)]
+
+
+class LazyResult:
+    """A run whose derived series are recorded only when something asks for them.
+
+    Holds the raw samples (Pinocchio ``Q`` (N, nq), ``V`` (N, nv), torques (N, n)) and
+    builds the :class:`SimulationResult` of :meth:`SimulationResult.from_pinocchio` on
+    first access to anything but ``t``, ``status``, ``message``, ``model``,
+    ``ee_position`` (forward kinematics only), :meth:`state` and :meth:`head`. A planner
+    that evaluates many candidate motions and keeps one records only that one.
+    """
+
+    def __init__(self, model: FloatingBaseModel, t: np.ndarray, Q: np.ndarray, V: np.ndarray,
+                 tau: np.ndarray, **kw):
+        self.model = model
+        self.t = np.asarray(t, dtype=float)
+        self.Q, self.V, self.tau_samples = Q, V, tau
+        self.status = kw.pop("status", "completed")
+        self.message = kw.pop("message", "")
+        self._kw = kw
+        self._full: SimulationResult | None = None
+        self._ee: np.ndarray | None = None
+
+    def __len__(self) -> int:
+        return len(self.t)
+
+    @property
+    def ee_position(self) -> np.ndarray:
+        """End-effector positions (N, 3), m."""
+        if self._full is not None:
+            return self._full.ee_position
+        if self._ee is None:
+            self._ee = ee_positions(self.model, self.Q)
+        return self._ee
+
+    def state(self, k: int) -> State:
+        """The :class:`State` of sample ``k``."""
+        return self.model.from_pinocchio(self.Q[k], self.V[k])
+
+    @property
+    def final_state(self) -> State:
+        """The last sampled :class:`State`."""
+        return self.state(len(self.t) - 1)
+
+    def head(self, k: int) -> SimulationResult:
+        """The recorded run up to and including sample ``k``."""
+        if self._full is not None:
+            return self._full.head(k)
+        sl = slice(0, k + 1)
+        return SimulationResult.from_pinocchio(
+            self.model, self.t[sl], self.Q[sl], self.V[sl], self.tau_samples[sl],
+            status=self.status, message=self.message,
+            **{key: (dict(v) if isinstance(v, dict) else v) for key, v in self._kw.items()},
+        )
+
+    def full(self) -> SimulationResult:
+        """The whole recorded :class:`SimulationResult` (built once)."""
+        if self._full is None:
+            self._full = SimulationResult.from_pinocchio(
+                self.model, self.t, self.Q, self.V, self.tau_samples, status=self.status,
+                message=self.message, **self._kw)
+        return self._full
+
+    def __getattr__(self, name):
+        if name.startswith("__") or name in ("_full", "_kw", "_ee", "Q", "V", "tau_samples"):
+            raise AttributeError(name)
+        return getattr(self.full(), name)
+
+
+def mixed_states(model: FloatingBaseModel, Q: np.ndarray, V: np.ndarray) -> dict:
+    """Pinocchio samples ``Q`` (N, nq), ``V`` (N, nv) as the mixed-convention series.
+
+    Vectorised :meth:`FloatingBaseModel.from_pinocchio`: ``base_position``,
+    ``base_quaternion`` (normalised), ``base_linear_velocity``, ``base_angular_velocity``,
+    ``q`` and ``qd``.
+    """
+    N, nqb, nb = len(Q), model.nq_base, model.nb
+    zeros = np.zeros(N)
+    if model.kind == "planar":
+        half = 0.5 * Q[:, 2]
+        return {
+            "base_position": np.column_stack([Q[:, 0], Q[:, 1], zeros]),
+            "base_quaternion": np.column_stack([zeros, zeros, np.sin(half), np.cos(half)]),
+            "base_linear_velocity": np.column_stack([V[:, 0], V[:, 1], zeros]),
+            "base_angular_velocity": np.column_stack([zeros, zeros, V[:, 2]]),
+            "q": Q[:, nqb:].copy(),
+            "qd": V[:, nb:].copy(),
+        }
+    quat = Q[:, 3:7] / np.linalg.norm(Q[:, 3:7], axis=1)[:, None]
+    R = quat_to_matrices(quat)
+    return {
+        "base_position": Q[:, :3].copy(),
+        "base_quaternion": quat,
+        "base_linear_velocity": np.einsum("kij,kj->ki", R, V[:, :3]),
+        "base_angular_velocity": np.einsum("kij,kj->ki", R, V[:, 3:6]),
+        "q": Q[:, nqb:].copy(),
+        "qd": V[:, nb:].copy(),
+    }
+
+
+def quat_to_matrices(quat: np.ndarray) -> np.ndarray:
+    """Rotation matrices (N, 3, 3) of unit scalar-last quaternions (N, 4)."""
+    x, y, z, w = quat.T
+    R = np.empty((len(quat), 3, 3))
+    R[:, 0, 0] = 1 - 2 * (y * y + z * z)
+    R[:, 0, 1] = 2 * (x * y - z * w)
+    R[:, 0, 2] = 2 * (x * z + y * w)
+    R[:, 1, 0] = 2 * (x * y + z * w)
+    R[:, 1, 1] = 1 - 2 * (x * x + z * z)
+    R[:, 1, 2] = 2 * (y * z - x * w)
+    R[:, 2, 0] = 2 * (x * z - y * w)
+    R[:, 2, 1] = 2 * (y * z + x * w)
+    R[:, 2, 2] = 1 - 2 * (x * x + y * y)
+    return R
+
+
+def ee_positions(model: FloatingBaseModel, Q: np.ndarray, data=None) -> np.ndarray:
+    """End-effector positions (N, 3), m, at Pinocchio configurations ``Q`` (N, nq)."""
+    pm, fid = model.pin_model, model.ee_frame_id
+    data = data or model.create_data()
+    out = np.empty((len(Q), 3))
+    for k, qp in enumerate(_normalised(model, Q)):
+        pin.framesForwardKinematics(pm, data, qp)
+        out[k] = data.oMf[fid].translation
+    return out
+
+
+def derived_series(model: FloatingBaseModel, Q: np.ndarray, V: np.ndarray) -> dict:
+    """End-effector and momentum series of Pinocchio samples (see :data:`SERIES`)."""
+    pm, fid, nb = model.pin_model, model.ee_frame_id, model.nb
+    data = model.create_data()
+    N = len(Q)
+    Ag = np.empty((N, 6, pm.nv))
+    ee = np.empty((N, 3))
+    for k, qp in enumerate(_normalised(model, Q)):
+        Ag[k] = pin.computeCentroidalMap(pm, data, qp)
+        ee[k] = pin.updateFramePlacement(pm, data, fid).translation
+    h = np.einsum("kij,kj->ki", Ag, V)
+    qd = V[:, nb:]
+    rows = model.angular_rows
+    coupling = np.zeros((N, 3))
+    coupling[:, rows - 3] = np.einsum("kij,kj->ki", Ag[:, rows, nb:], qd)
+    return {
+        "ee_position": ee,
+        "linear_momentum": h[:, :3],
+        "angular_momentum": h[:, 3:],
+        "coupling_momentum": coupling,
+        "joint_linear_momentum": np.einsum("kij,kj->ki", Ag[:, :3, nb:], qd),
+    }
+
+
+def _normalised(model: FloatingBaseModel, Q: np.ndarray) -> np.ndarray:
+    if model.kind == "planar":
+        return Q
+    Q = Q.copy()
+    Q[:, 3:7] /= np.linalg.norm(Q[:, 3:7], axis=1)[:, None]
+    return Q

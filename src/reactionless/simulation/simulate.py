@@ -10,7 +10,8 @@ import numpy as np
 from reactionless.errors import ReactionlessError
 from reactionless.model.robot import FloatingBaseModel, State
 from reactionless.simulation.integrators import IntegratorSettings, integrate
-from reactionless.simulation.result import SimulationResult
+from reactionless.simulation.paths import plain
+from reactionless.simulation.result import LazyResult, SimulationResult
 from reactionless.simulation.system import Controller, ForwardSystem, PrescribedSystem
 
 #: A joint motion: ``t -> (q (n,), qd (n,), qdd (n,))``.
@@ -50,6 +51,7 @@ def simulate(
     stop_statuses: Sequence[str] = (),
     breakpoints: Sequence[float] = (),
     settings: dict | None = None,
+    lazy: bool = False,
 ) -> SimulationResult:
     """Simulate the floating-base robot from ``initial`` for ``duration`` seconds.
 
@@ -86,6 +88,9 @@ def simulate(
         ends); the integrator restarts there for accuracy.
     settings : dict, optional
         Provenance merged into ``result.settings``.
+    lazy : bool
+        Return a :class:`~reactionless.simulation.result.LazyResult` that records the
+        derived series (momentum, ...) only when asked (the plain path records at once).
 
     Returns
     -------
@@ -126,15 +131,29 @@ def simulate(
         return to_state(y)
 
     events = [lambda t, y, c=c: c(t, state_at(t, y)) for c in stop_conditions]
+    rhs = system.call_plain if plain() and controller is not None else system
     start_clock = time.perf_counter()
-    traj = integrate(system, y0, t_out, integrator, events=events, project=system.project,
+    traj = integrate(rhs, y0, t_out, integrator, events=events, project=system.project,
                      breakpoints=breakpoints)
     wall = time.perf_counter() - start_clock
 
-    states, taus = [], []
-    for t, y in zip(traj.t, traj.y, strict=True):
-        states.append(state_at(t, y))
-        taus.append(torques(t, y))
+    if plain():
+        states, taus = [], []
+        for t, y in zip(traj.t, traj.y, strict=True):
+            states.append(state_at(t, y))
+            taus.append(torques(t, y))
+        record = SimulationResult.from_samples
+        samples = (states, np.array(taus))
+    else:
+        if controller is not None:
+            Q, V = traj.y[:, : system.nq], traj.y[:, system.nq :]
+        else:
+            full = [system.full(t, y)[:2] for t, y in zip(traj.t, traj.y, strict=True)]
+            Q = np.array([qv[0] for qv in full])
+            V = np.array([qv[1] for qv in full])
+        taus = np.array([torques(t, y) for t, y in zip(traj.t, traj.y, strict=True)])
+        record = LazyResult if lazy else SimulationResult.from_pinocchio
+        samples = (Q, V, taus)
     status = traj.status
     if status == "event":
         labels = list(stop_statuses) + ["stopped"] * len(stop_conditions)
@@ -147,11 +166,10 @@ def simulate(
         "output_dt_s": output_dt,
     }
     run_settings.update(settings or {})
-    return SimulationResult.from_samples(
+    return record(
         model,
         traj.t,
-        states,
-        np.array(taus),
+        *samples,
         status=status,
         message=traj.message,
         settings=run_settings,

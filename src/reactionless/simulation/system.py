@@ -8,6 +8,7 @@ mixed convention of the public API happen only when samples are recorded.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 
 import numpy as np
@@ -71,6 +72,7 @@ class ForwardSystem:
         )
         self.ee_wrench = None if ee_wrench is None else as_vector(ee_wrench, 6, "ee_wrench")
         self._f = np.zeros(self.nv)
+        self.ext_free = self.base_wrench is None and self.ee_wrench is None
 
     def initial_vector(self, state: State) -> np.ndarray:
         """The ODE vector (nq + nv,) of a :class:`State`."""
@@ -100,14 +102,59 @@ class ForwardSystem:
         return f
 
     def __call__(self, t: float, y: np.ndarray) -> np.ndarray:
-        """``ydot`` (nq + nv,) at time ``t`` (s)."""
+        """``ydot`` (nq + nv,) at time ``t`` (s).
+
+        The lean path of :meth:`call_plain`: no per-call allocation but the output, the
+        base rotation from the quaternion's scalars, one finiteness test on a sum. Equal to
+        round-off.
+        """
+        nq, nb = self.nq, self.nb
+        vp = y[nq:]
+        f = self._f
+        f[nb:] = self.controller(t, y[self.nqb : nq], y[nq + nb :])
+        if self.ext_free and not self.spatial:
+            a = pin.aba(self.pm, self.data, y[:nq], vp, f)
+            out = np.concatenate((vp, a))
+        else:
+            qp = y[:nq]
+            if self.spatial:
+                qp = qp.copy()
+                x, qy, z, w = qp[3:7].tolist()
+                inv = 1.0 / math.sqrt(x * x + qy * qy + z * z + w * w)
+                x, qy, z, w = x * inv, qy * inv, z * inv, w * inv
+                qp[3:7] = (x, qy, z, w)
+            if not self.ext_free:
+                ext = self.external_forces(qp)
+                f = f + ext
+            a = pin.aba(self.pm, self.data, qp, vp, f)
+            out = np.empty(nq + self.nv)
+            out[nq:] = a
+            if self.spatial:
+                vx, vy, vz, ox, oy, oz = vp[:6].tolist()
+                # Rotate the body-local linear velocity: v + 2 w (u x v) + 2 u x (u x v).
+                cx, cy, cz = qy * vz - z * vy, z * vx - x * vz, x * vy - qy * vx
+                out[0] = vx + 2.0 * (w * cx + qy * cz - z * cy)
+                out[1] = vy + 2.0 * (w * cy + z * cx - x * cz)
+                out[2] = vz + 2.0 * (w * cz + x * cy - qy * cx)
+                out[3] = 0.5 * (w * ox + qy * oz - z * oy)
+                out[4] = 0.5 * (w * oy + z * ox - x * oz)
+                out[5] = 0.5 * (w * oz + x * oy - qy * ox)
+                out[6] = -0.5 * (x * ox + qy * oy + z * oz)
+                out[7:nq] = vp[6:]
+            else:
+                out[:nq] = vp
+        if not math.isfinite(a.sum()) or not math.isfinite(out[:nq].sum()):
+            raise NonFiniteState(f"non-finite state derivative at t = {t:.6g} s")
+        return out
+
+    def call_plain(self, t: float, y: np.ndarray) -> np.ndarray:
+        """``ydot`` (nq + nv,) at time ``t`` (s): the plain reference path of ``__call__``."""
         nq = self.nq
         qp, vp = y[:nq], y[nq:]
         if self.spatial:
             qp = qp.copy()
             qp[3:7] /= np.sqrt(qp[3] ** 2 + qp[4] ** 2 + qp[5] ** 2 + qp[6] ** 2)
-        f = self._f
-        f[: self.nb] = 0.0
+        f = np.zeros(self.nv)
         f[self.nb :] = self.torques(t, y)
         ext = self.external_forces(qp)
         if ext is not None:

@@ -1,0 +1,255 @@
+"""Every fast path gives the trajectories of the plain reference path it replaces.
+
+``reactionless.simulation.paths.plain_paths()`` switches every layer to its plain path (the
+obvious implementation the fast one was derived from). Each test runs the same thing both
+ways and compares:
+
+* pieces evaluated at the same inputs (right-hand side, reference spline, planner
+  kinematics, null directions, recording) agree to round-off (1e-12 relative or tighter);
+* whole runs integrated both ways agree to the integration tolerance they were asked
+  for: the fast right-hand side differs from the plain one in the last bits, the adaptive
+  integrator then takes slightly different steps, and the difference stays at the
+  tolerance level;
+* planner decisions (HDC's primitive choices and their times) are equal.
+"""
+
+import numpy as np
+import pytest
+
+from reactionless import builtin_model
+from reactionless.control import PDController
+from reactionless.model import default_gains
+from reactionless.planning import RunContext, run_strategy
+from reactionless.planning.hdc import evolve_primitive
+from reactionless.planning.kinematics import ZeroMomentumKinematics
+from reactionless.planning.primitives import (
+    null_direction,
+    null_direction_plain,
+    primitive_rates,
+    primitives,
+)
+from reactionless.planning.reference import integrate_reference
+from reactionless.simulation import ForwardSystem, IntegratorSettings, SimulationResult, simulate
+from reactionless.simulation.paths import plain, plain_paths
+from reactionless.simulation.result import SERIES, LazyResult
+from reactionless.validation import random_state
+
+MODELS = ["paper-planar3", "satellite-7dof"]
+PAPER_Q0 = [-1.3, 2.9, 2.6]
+ARM_Q0 = [0.3, 0.7, -0.4, 1.3, 0.5, 0.8, 0.2]
+
+
+@pytest.fixture(params=MODELS)
+def model(request):
+    return builtin_model(request.param)
+
+
+def start(model):
+    return model.state(PAPER_Q0 if model.n == 3 else ARM_Q0)
+
+
+def gains(model):
+    kp, kd = default_gains(model.name)
+    return np.asarray(kp, float), np.asarray(kd, float)
+
+
+def series_gap(a, b) -> float:
+    """Largest absolute difference over every recorded series, relative to its scale."""
+    worst = 0.0
+    for name in ("t", *SERIES):
+        x, y = getattr(a, name), getattr(b, name)
+        assert x.shape == y.shape, name
+        scale = max(1.0, float(np.max(np.abs(y)))) if y.size else 1.0
+        worst = max(worst, float(np.max(np.abs(x - y))) / scale if y.size else 0.0)
+    return worst
+
+
+def test_the_switch_is_scoped():
+    assert not plain()
+    with plain_paths():
+        assert plain()
+        with plain_paths(False):
+            assert not plain()
+        assert plain()
+    assert not plain()
+
+
+# ---------------------------------------------------------------------- same inputs
+@pytest.mark.parametrize("wrenches", [False, True])
+def test_lean_rhs_equals_the_plain_rhs(model, wrenches):
+    rng = np.random.default_rng(7)
+    goal = rng.standard_normal(model.n)
+    kp, kd = gains(model)
+    ctl = PDController(lambda t: (goal, 0.1 * goal), kp, kd)
+    kw = {}
+    if wrenches:
+        kw = {"base_wrench": rng.standard_normal(model.nb), "ee_wrench": rng.standard_normal(6)}
+    system = ForwardSystem(model, ctl, **kw)
+    for _ in range(10):
+        y = system.initial_vector(random_state(model, rng))
+        if model.kind == "spatial":
+            y[3:7] *= 1.3  # an unnormalised quaternion, as an integrator stage gives
+        fast, slow = system(0.3, y), system.call_plain(0.3, y)
+        np.testing.assert_allclose(fast, slow, rtol=1e-12, atol=1e-12)
+
+
+def test_lean_rhs_reports_non_finite_states(model):
+    from reactionless.simulation.integrators import NonFiniteState
+
+    system = ForwardSystem(model, PDController(lambda t: (np.zeros(model.n),) * 2))
+    y = system.initial_vector(start(model))
+    y[-1] = np.nan
+    with pytest.raises(NonFiniteState):
+        system(0.0, y)
+
+
+def test_reference_spline_equals_the_plain_hermite_formula(model):
+    s0 = start(model)
+    kin = ZeroMomentumKinematics(model, s0)
+    p = primitives(model.n, model.m)[1]
+    ref = integrate_reference(kin, kin.initial_vector(s0),
+                              lambda t, y, terms: primitive_rates(terms.Hbm, p, 0.4), 0.0, 2.0,
+                              knot_dt=0.05)
+    times = np.concatenate([np.linspace(-0.5, 2.5, 301), ref.t])
+    for t in times:
+        for fast, slow in zip(ref.joint(t), ref.joint_plain(t), strict=True):
+            np.testing.assert_allclose(fast, slow, rtol=0, atol=1e-14)
+    with plain_paths():
+        plain_angles = ref.joint_angles(times)
+    np.testing.assert_allclose(ref.joint_angles(times), plain_angles, rtol=0, atol=1e-14)
+
+
+def test_planner_kinematics_equal_the_plain_terms(model):
+    rng = np.random.default_rng(11)
+    for _ in range(5):
+        kin = ZeroMomentumKinematics(model, random_state(model, rng))
+        y = kin.initial_vector(random_state(model, rng))
+        if model.kind == "spatial":
+            y[:4] *= 0.7
+        fast, slow = kin.terms(y), kin.terms_plain(y)
+        for name in ("Hbm", "Jg", "B", "ee"):
+            np.testing.assert_allclose(getattr(fast, name), getattr(slow, name),
+                                       rtol=1e-12, atol=1e-12)
+        omega = rng.standard_normal(1 if model.kind == "planar" else 3)
+        rate = kin.attitude_rate(y, omega)
+        with plain_paths():
+            np.testing.assert_allclose(rate, kin.attitude_rate(y, omega), rtol=1e-12,
+                                       atol=1e-15)
+
+
+@pytest.mark.parametrize("m", [1, 2, 3])
+def test_stacked_null_direction_is_bit_identical(m):
+    """Bit-identical on purpose: HDC's degeneracy threshold makes its law discontinuous,
+    and round-off there can change how an adaptive step crosses it."""
+    rng = np.random.default_rng(m)
+    for _ in range(200):
+        Ha = rng.standard_normal((m, m + 1)) * 10.0 ** rng.uniform(-4, 3)
+        np.testing.assert_array_equal(null_direction(Ha), null_direction_plain(Ha))
+
+
+def test_vectorised_recording_equals_per_sample_recording(model):
+    rng = np.random.default_rng(3)
+    states = [random_state(model, rng) for _ in range(25)]
+    Q = np.array([model.to_pinocchio(s)[0] for s in states])
+    V = np.array([model.to_pinocchio(s)[1] for s in states])
+    if model.kind == "spatial":
+        Q[:, 3:7] *= 1.0 + 1e-3 * rng.standard_normal((len(Q), 1))  # unnormalised
+    t = np.arange(len(states)) * 0.1
+    tau = rng.standard_normal((len(states), model.n))
+    fast = SimulationResult.from_pinocchio(model, t, Q, V, tau)
+    slow = SimulationResult.from_samples(
+        model, t, [model.from_pinocchio(q, v) for q, v in zip(Q, V, strict=True)], tau)
+    assert series_gap(fast, slow) < 1e-12
+    np.testing.assert_array_equal(fast.tau, slow.tau)
+
+
+def test_lazy_result_records_what_the_full_one_does(model):
+    kp, kd = gains(model)
+    s0 = start(model)
+    goal = s0.q + 0.2
+    ctl = PDController(lambda t: (goal, np.zeros(model.n)), kp, kd)
+    full = simulate(model, s0, duration=1.0, controller=ctl, output_dt=0.05)
+    lazy = simulate(model, s0, duration=1.0, controller=ctl, output_dt=0.05, lazy=True)
+    assert isinstance(lazy, LazyResult)
+    np.testing.assert_array_equal(lazy.ee_position, full.ee_position)
+    assert lazy.status == full.status and len(lazy) == len(full)
+    for k in (0, 7, len(full.t) - 1):
+        a, b = lazy.state(k), full.state(k)
+        np.testing.assert_allclose(a.q, b.q, rtol=0, atol=1e-15)
+        np.testing.assert_allclose(a.base_angular_velocity, b.base_angular_velocity, rtol=0,
+                                   atol=1e-15)
+    head = lazy.head(9)
+    assert series_gap(head, full.head(9)) == 0.0
+    assert series_gap(lazy.full(), full) == 0.0
+    assert lazy.metrics["momentum_drift_rel"] == full.metrics["momentum_drift_rel"]
+
+
+# ---------------------------------------------------------------------- whole runs
+@pytest.mark.parametrize("rtol", [1e-10, 1e-7])
+def test_forward_runs_agree_to_the_tolerance(model, rtol):
+    kp, kd = gains(model)
+    s0 = start(model)
+    goal = s0.q + np.linspace(0.3, -0.3, model.n)
+    ctl = PDController(lambda t: (goal, np.zeros(model.n)), kp, kd)
+    settings = IntegratorSettings(rtol=rtol, atol=rtol)
+    fast = simulate(model, s0, duration=3.0, controller=ctl, integrator=settings)
+    with plain_paths():
+        slow = simulate(model, s0, duration=3.0, controller=ctl, integrator=settings)
+    assert series_gap(fast, slow) < 100 * rtol
+    assert fast.status == slow.status
+
+
+def test_prescribed_and_rk4_runs_agree(model):
+    from reactionless.control import PointToPoint
+
+    s0 = start(model)
+    profile = PointToPoint(s0.q, s0.q + 0.4, 2.0, "cycloidal")
+    fast = simulate(model, s0, duration=2.5, prescribed=profile, breakpoints=[2.0])
+    with plain_paths():
+        slow = simulate(model, s0, duration=2.5, prescribed=profile, breakpoints=[2.0])
+    assert series_gap(fast, slow) < 1e-12
+    kp, kd = gains(model)
+    ctl = PDController(lambda t: profile(t)[:2], kp, kd)
+    rk4 = IntegratorSettings(method="rk4", step=1e-3)
+    fast = simulate(model, s0, duration=1.0, controller=ctl, integrator=rk4)
+    with plain_paths():
+        slow = simulate(model, s0, duration=1.0, controller=ctl, integrator=rk4)
+    assert series_gap(fast, slow) < 1e-12
+
+
+def test_hdc_candidate_agrees_with_the_plain_candidate():
+    model = builtin_model("paper-planar3")
+    s0 = model.state(PAPER_Q0)
+    target = np.array([2.8, -0.5, 0.0])
+    ctx = RunContext()
+    for p in primitives(3, 1):
+        fast = evolve_primitive(model, s0, 0.0, 2.0, p, target=target, speed=0.4,
+                                tolerance=0.01, ctx=ctx)
+        with plain_paths():
+            slow = evolve_primitive(model, s0, 0.0, 2.0, p, target=target, speed=0.4,
+                                    tolerance=0.01, ctx=ctx)
+        np.testing.assert_allclose(fast.distance, slow.distance, rtol=0, atol=1e-9)
+        assert fast.best_index == slow.best_index
+        np.testing.assert_allclose(fast.q_ref, slow.q_ref, rtol=0, atol=1e-9)
+        assert series_gap(fast.result.head(fast.best_index),
+                          slow.result.head(slow.best_index)) < 1e-8
+
+
+@pytest.mark.slow
+def test_paper_strategies_agree_with_the_plain_path():
+    """HDC (every decision) and the hybrid on the paper robot: same choices, same times,
+    metrics equal to the integration tolerance."""
+    model = builtin_model("paper-planar3")
+    s0 = model.state(PAPER_Q0)
+    params = {"target": [2.8, -0.5], "capture_tolerance": 0.01, "max_time": 20.0}
+    fast = run_strategy(model, s0, "hdc", params)
+    with plain_paths():
+        slow = run_strategy(model, s0, "hdc", params)
+    seq_f, seq_s = fast.info["primitive_sequence"], slow.info["primitive_sequence"]
+    assert [d["primitive"] for d in seq_f] == [d["primitive"] for d in seq_s]
+    for a, b in zip(seq_f, seq_s, strict=True):
+        assert a["t_best_s"] == pytest.approx(b["t_best_s"], abs=1e-9)
+        assert a["distance_m"] == pytest.approx(b["distance_m"], abs=1e-8)
+    assert fast.status == slow.status
+    for key in ("base_attitude_change_rad", "max_torque_jump_nm", "min_position_error_m"):
+        assert fast.metrics[key] == pytest.approx(slow.metrics[key], rel=1e-6, abs=1e-9)
