@@ -373,6 +373,41 @@ def cmd_paper(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+@command(
+    "campaign",
+    "run many scenario files on the machine's cores: DIR/NAME/ for each (as 'reactionless "
+    "run' writes it), DIR/index.json and DIR/index.csv with every status and key metrics; "
+    "a scenario that fails is recorded and the others run on",
+    arg("scenarios", type=Path, nargs="+", metavar="SCENARIO", help="scenario files (TOML)"),
+    arg(
+        "--out",
+        type=Path,
+        required=True,
+        metavar="DIR",
+        help="campaign directory (created; an earlier campaign's directory is replaced)",
+    ),
+    arg("--workers", type=int, metavar="N", help="processes (default: one per core)"),
+    QUIET,
+)
+def cmd_campaign(args: argparse.Namespace) -> int:
+    """``reactionless campaign``: independent runs in a process pool, one index."""
+    from reactionless.experiments import run_campaign
+
+    if args.workers is not None and args.workers < 1:
+        raise ReactionlessError(f"--workers must be at least 1, got {args.workers}")
+    check_output_dir(args.out, marker="index.json")
+    show_bar = not args.quiet and _stderr_is_terminal()
+    with _progress_bar(show_bar, "campaign") as progress:
+        done = run_campaign(args.scenarios, args.out, args.workers, progress=progress)
+    if not args.quiet:
+        print(f"campaign: {len(done.entries)} scenarios on {done.workers} processes in "
+              f"{done.wall_time_s:.1f} s; {len(done.failures)} failed; index in "
+              f"{Path(args.out).resolve() / 'index.json'}")
+        for e in done.entries:
+            print(f"  {e.name:<24} {e.status:<9} {e.error}")
+    return EXIT_RUN_FAILED if done.failures else EXIT_OK
+
+
 # ---------------------------------------------------------------------- inspect, animate
 def _numbers(text: str) -> list[float]:
     """Parse ``"1,2.5,-3"`` (an argparse ``type``)."""

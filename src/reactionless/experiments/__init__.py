@@ -1,5 +1,6 @@
-"""Experiments: the paper's comparison from one call (:func:`run_paper`)."""
+"""Experiments: the paper's comparison from one call (:func:`run_paper`), campaigns."""
 
+from reactionless.experiments.campaign import Campaign, CampaignEntry, run_campaign
 from reactionless.experiments.paper import (
     OUR_PARAMETERS,
     PAPER_SETUPS,
@@ -14,6 +15,8 @@ from reactionless.experiments.paper import (
 )
 
 __all__ = [
+    "Campaign",
+    "CampaignEntry",
     "OUR_PARAMETERS",
     "PAPER_SETUPS",
     "PAPER_START",
@@ -23,5 +26,6 @@ __all__ = [
     "evaluate_claims",
     "paper_scenarios",
     "paper_setup",
+    "run_campaign",
     "run_paper",
 ]

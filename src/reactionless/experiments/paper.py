@@ -28,6 +28,7 @@ from pathlib import Path
 import numpy as np
 
 from reactionless.errors import ScenarioError
+from reactionless.experiments.parallel import run_scenarios_with_figures, worker_count
 from reactionless.math import jsonable
 from reactionless.plots import paper_figures
 from reactionless.scenario import Scenario, atomic_directory, write_run
@@ -198,6 +199,7 @@ def run_paper(
     figures: bool = True,
     progress: Callable[[float, str], None] | None = None,
     log: Callable[[str], None] | None = None,
+    workers: int | None = None,
 ) -> PaperRun:
     """Run the experiments and write everything into ``out_dir`` (atomically).
 
@@ -215,6 +217,9 @@ def run_paper(
         Write the PNG figures (fig02 ... fig13 and fig_comparison).
     progress, log : callable, optional
         Progress ``(fraction, message)`` and planner-decision hooks.
+    workers : int, optional
+        Processes for the four runs and the figures (None: every core; 1: all in this
+        process, in order). The outputs are the same either way.
     """
     start = time.perf_counter()
     setup = setup or paper_setup(model)
@@ -223,8 +228,19 @@ def run_paper(
     weights = {"hdc": 0.4, "task_space": 0.1, "hybrid": 0.35, "gjm": 0.05}
     results: dict[str, SimulationResult] = {}
     with atomic_directory(out_dir) as tmp:
+        written: list[Path] = []
+        parallel = worker_count(workers, len(scenarios)) > 1
+        if parallel:  # longest runs first; each run's figures as soon as it ends
+            longest = sorted(scenarios, key=lambda k: -weights.get(k, 0.0))
+            target = np.asarray(setup.target, float)
+            results, paths = run_scenarios_with_figures(
+                {k: scenarios[k] for k in longest}, tmp, workers=worker_count(workers, 4),
+                target=np.append(target, 0.0) if target.shape == (2,) else target,
+                figures=figures, progress=progress, weights=weights, log=log)
+            results = {k: results[k] for k in scenarios}
+            written = [Path(out_dir) / p.name for p in paths]
         done = 0.0
-        for key, scenario in scenarios.items():
+        for key, scenario in ({} if parallel else scenarios).items():
 
             def sub_progress(fraction, message, _done=done, _w=weights[key], _key=key):
                 if progress is not None:
@@ -238,8 +254,7 @@ def run_paper(
             done += weights[key]
         if progress is not None:
             progress(0.95, "figures")
-        written = []
-        if figures:
+        if figures and not parallel:
             target = np.asarray(setup.target, float)
             if target.shape == (2,):
                 target = np.append(target, 0.0)

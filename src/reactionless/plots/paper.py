@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import logging
-from collections.abc import Mapping
+from collections.abc import Collection, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -69,6 +69,7 @@ def paper_figures(
     target=None,
     tolerance: float | None = None,
     dpi: int = DEFAULT_DPI,
+    only: Collection[str] | None = None,
 ) -> list[Path]:
     """Write the paper's figures 2-13 and ``fig_comparison.png`` into ``out_dir``.
 
@@ -89,6 +90,9 @@ def paper_figures(
         Capture tolerance, m, drawn around the target.
     dpi : int
         Resolution of the PNG files.
+    only : collection of str, optional
+        File names to draw (the others are skipped); None draws them all. Lets the figures
+        be drawn in separate processes.
 
     Returns
     -------
@@ -98,6 +102,8 @@ def paper_figures(
     out = Path(out_dir)
     written: list[Path] = []
     for spec in PAPER_FIGURES:
+        if only is not None and spec.filename not in only:
+            continue
         result = results.get(spec.key)
         if not _usable(result):
             log.info("skipping %s: no '%s' result", spec.filename, spec.key)
@@ -111,7 +117,9 @@ def paper_figures(
                           title=spec.caption, three_d=not is_planar(result))
         written.append(save_figure(fig, out / spec.filename, dpi=dpi))
     runs = {k: results[k] for k in COMPARISON_KEYS if _usable(results.get(k))}
-    if runs:
+    if only is not None and COMPARISON_FILENAME not in only:
+        pass
+    elif runs:
         fig = compare_results(runs, target=target, tolerance=tolerance,
                               title="Comparison of the strategies")
         written.append(save_figure(fig, out / COMPARISON_FILENAME, dpi=dpi))

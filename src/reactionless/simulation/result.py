@@ -318,7 +318,7 @@ class SimulationResult:
 
     def to_csv(self, path: str | Path) -> None:
         """Write ``trajectory.csv`` (one row per sample, SI units, radians)."""
-        self.to_pandas().to_csv(path, index=False, float_format="%.12g")
+        Path(path).write_text(csv_text(self.columns()))
 
     def metrics_document(self) -> dict:
         """The content of ``metrics.json``: metrics, settings and versions."""
@@ -498,3 +498,32 @@ def _normalised(model: FloatingBaseModel, Q: np.ndarray) -> np.ndarray:
     Q = Q.copy()
     Q[:, 3:7] /= np.linalg.norm(Q[:, 3:7], axis=1)[:, None]
     return Q
+
+
+def csv_text(columns: dict[str, np.ndarray]) -> str:
+    """CSV text of equal-length columns, byte for byte as pandas writes it.
+
+    Same as ``DataFrame.to_csv(index=False, float_format="%.12g")``: floats ``%.12g`` (NaN
+    empty), integers and booleans as Python prints them; without pandas (faster, and no
+    pandas import).
+    """
+    names = list(columns)
+    if any(("," in n or '"' in n or "\n" in n) for n in names):
+        import pandas as pd  # quoting rules: leave them to pandas
+
+        return pd.DataFrame(columns).to_csv(index=False, float_format="%.12g")
+    cells = []
+    for name in names:
+        arr = np.asarray(columns[name])
+        if arr.dtype.kind == "f":
+            text = [format(v, ".12g") if v == v else "" for v in arr.tolist()]
+        elif arr.dtype.kind in "iub":
+            text = [str(v) for v in arr.tolist()]
+        else:
+            import pandas as pd
+
+            return pd.DataFrame(columns).to_csv(index=False, float_format="%.12g")
+        cells.append(text)
+    rows = [",".join(names)]
+    rows += [",".join(row) for row in zip(*cells, strict=True)]
+    return "\n".join(rows) + "\n"
