@@ -143,7 +143,7 @@ class ForwardSystem:
                 out[7:nq] = vp[6:]
             else:
                 out[:nq] = vp
-        if not math.isfinite(a.sum()) or not math.isfinite(out[:nq].sum()):
+        if not math.isfinite(out.sum()) and not np.all(np.isfinite(out)):
             raise NonFiniteState(f"non-finite state derivative at t = {t:.6g} s")
         return out
 

@@ -1,0 +1,454 @@
+"""The five speed targets of "Speed close to a compiled engine, at equal accuracy", in one run.
+
+Run from the repository root::
+
+    python benchmarks/run_all.py            # about 3 minutes on the 2-core dev machine
+    python benchmarks/run_all.py --quick    # fewer repeats and candidates (smoke test)
+    python benchmarks/run_all.py --json bench.json   # also write the figures as JSON
+
+It prints one table: each target, our figure, the peer's figure measured in the same run
+(MuJoCo where there is one, else our own plain/serial path), the ratio, and the accuracy
+each reached. The targets:
+
+1. **Closed loop at equal accuracy.** A 20 s PD run (constant set-point, the bench_core
+   set-up) of ``paper-planar3`` and of ``satellite-7dof``. The reference is our DOP853 at
+   rtol = atol = 1e-13. MuJoCo: RK4 with the PD law as actuators, at the largest step of
+   :data:`MJ_STEPS` whose final state is within 1e-6 of the reference (bisection). Ours:
+   the loosest DOP853 tolerance of :data:`TOLERANCES` whose final state is within 1e-6 and
+   whose momentum drift is below 1e-9. Both timings are whole calls: ``simulate()`` with its
+   set-up and recording (of the final state, as MuJoCo returns; the figure with 2001
+   recorded samples is printed too), ``MujocoOracle.simulate_pd`` with its set-up.
+2. ``reactionless paper`` at default settings (the command, interpreter start-up
+   included), next to the same experiments in one process (``run_paper(workers=1)``).
+3. One HDC planning step of ``satellite-7dof`` (70 candidates, 5 s window, full
+   dynamics, its per-joint default gains), serial and on every core.
+4. The closed-loop right-hand side of planar chains of 3, 7, 14 and 28 joints, next to
+   MuJoCo's ``mj_forward`` on the same models; the growth exponent from 7 to 28 joints.
+5. A campaign of independent runs on every core against one process: the speed-up.
+
+Times are medians of repeats (``time.perf_counter``); the machine is shared, so compare
+the ratios of one run rather than absolute figures across runs.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import platform
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from bench_core import SETUPS, median_time, state_error  # noqa: E402
+
+from reactionless import FloatingBaseModel, builtin_model  # noqa: E402
+from reactionless.control import PDController  # noqa: E402
+from reactionless.dynamics import equations_of_motion, momentum  # noqa: E402
+from reactionless.errors import ReactionlessError  # noqa: E402
+from reactionless.model import default_gains, planar_chain_urdf  # noqa: E402
+from reactionless.simulation import ForwardSystem, IntegratorSettings, simulate  # noqa: E402
+from reactionless.simulation.paths import plain_paths  # noqa: E402
+from reactionless.validation import MujocoOracle, PDGains  # noqa: E402
+
+DURATION = 20.0
+ERROR_GOAL = 1e-6
+DRIFT_GOAL = 1e-9
+#: MuJoCo RK4 steps tried (each divides 20 s), s.
+MJ_STEPS = (1e-4, 1.25e-4, 2e-4, 2.5e-4, 4e-4, 5e-4, 8e-4, 1e-3, 1.25e-3, 2e-3, 2.5e-3, 4e-3,
+            5e-3, 8e-3, 1e-2, 1.25e-2, 2e-2, 2.5e-2, 4e-2, 5e-2, 8e-2, 0.1)
+#: DOP853 tolerances tried (rtol = atol), loosest first.
+TOLERANCES = (1e-5, 3e-6, 1e-6, 3e-7, 1e-7, 3e-8, 1e-8, 3e-9, 1e-9, 1e-10)
+CHAINS = (3, 7, 14, 28)
+
+
+# ---------------------------------------------------------------------- target 1
+def pd_setup(name: str):
+    """Model, start, set-point, gains and controller of the bench_core set-up."""
+    model = builtin_model(name)
+    setup = SETUPS[name]
+    q0 = np.asarray(setup["q0"], float)
+    goal = q0 + np.asarray(setup["dq"], float)
+    s0 = model.state(q0)
+    if model.kind == "planar":
+        kp, kd = 49.0, 14.0
+    else:
+        inertia = np.diag(equations_of_motion(model, s0).H_m)
+        kp, kd = 49.0 * inertia, 14.0 * inertia
+    zeros = np.zeros(model.n)
+    controller = PDController(lambda t: (goal, zeros), kp=kp, kd=kd)
+    return model, s0, goal, kp, kd, controller
+
+
+def final_error(a, b) -> float:
+    """Largest of the final-state differences of :func:`bench_core.state_error`."""
+    return max(state_error(a, b).values())
+
+
+def relative_drift(model, s0, s1, P_scale: float, L_scale: float) -> float:
+    """Momentum change between two states relative to the run's momentum scales."""
+    P0, L0 = momentum(model, s0)
+    P1, L1 = momentum(model, s1)
+    return float(max(np.linalg.norm(P1 - P0) / P_scale, np.linalg.norm(L1 - L0) / L_scale))
+
+
+def closed_loop(name: str, repeats: int) -> dict:
+    """Target 1 for one model: MuJoCo's and our fastest settings at 1e-6, timed."""
+    model, s0, goal, kp, kd, controller = pd_setup(name)
+    tight = IntegratorSettings(rtol=1e-13, atol=1e-13)
+    ref_run = simulate(model, s0, duration=DURATION, controller=controller, integrator=tight)
+    ref = ref_run.final_state
+    P_scale = max(float(np.max(np.linalg.norm(ref_run.joint_linear_momentum, axis=1))), 1e-12)
+    L_scale = max(float(np.max(np.linalg.norm(ref_run.coupling_momentum, axis=1))), 1e-12)
+
+    oracles: dict[float, MujocoOracle] = {}
+
+    def mujoco_run(h):
+        # The model is compiled once per step, outside the timing (ours is built once too).
+        if h not in oracles:
+            oracles[h] = MujocoOracle(model, timestep=h, pd_gains=PDGains(kp, kd))
+        return oracles[h].simulate_pd(s0, duration=DURATION, q_goal=goal)
+
+    errors: dict[float, float] = {}
+
+    def mj_error(i):
+        h = MJ_STEPS[i]
+        if h not in errors:
+            try:
+                errors[h] = final_error(mujoco_run(h).final_state, ref)
+            except ReactionlessError:  # diverged
+                errors[h] = math.inf
+        return errors[h]
+
+    lo, hi = -1, len(MJ_STEPS)  # invariant: lo passes (or -1), hi fails (or len)
+    while hi - lo > 1:
+        mid = (lo + hi) // 2
+        if mj_error(mid) <= ERROR_GOAL:
+            lo = mid
+        else:
+            hi = mid
+    if lo < 0:
+        raise RuntimeError(f"{name}: no MuJoCo step in the list reaches {ERROR_GOAL}")
+    h = MJ_STEPS[lo]
+    mj_holder = {}
+
+    def time_mujoco():
+        mj_holder["run"] = mujoco_run(h)
+
+    t_mj = median_time(time_mujoco, repeats)
+    mj_final = mj_holder["run"].final_state
+
+    ours = None
+    for tol in TOLERANCES:
+        settings = IntegratorSettings(rtol=tol, atol=tol)
+        run = simulate(model, s0, duration=DURATION, controller=controller, integrator=settings,
+                       output_dt=DURATION)
+        err = final_error(run.final_state, ref)
+        drift = relative_drift(model, s0, run.final_state, P_scale, L_scale)
+        if err <= ERROR_GOAL and drift <= DRIFT_GOAL:
+            ours = (tol, settings, err, drift, run.n_rhs)
+            break
+    if ours is None:
+        raise RuntimeError(f"{name}: no tolerance in the list reaches {ERROR_GOAL}")
+    tol, settings, err, drift, n_rhs = ours
+
+    def time_ours():
+        simulate(model, s0, duration=DURATION, controller=controller, integrator=settings,
+                 output_dt=DURATION)
+
+    def time_ours_recorded():
+        simulate(model, s0, duration=DURATION, controller=controller, integrator=settings)
+
+    def time_plain():
+        with plain_paths():
+            time_ours()
+
+    t_ours = median_time(time_ours, repeats)
+    t_rec = median_time(time_ours_recorded, max(1, repeats // 2))
+    t_plain = median_time(time_plain, max(1, repeats // 2))
+    recorded = simulate(model, s0, duration=DURATION, controller=controller,
+                        integrator=settings)
+    return {
+        "model": name,
+        "mujoco_step_s": h,
+        "mujoco_error": errors[h],
+        "mujoco_drift": relative_drift(model, s0, mj_final, P_scale, L_scale),
+        "mujoco_next_step_error": errors.get(MJ_STEPS[lo + 1]) if lo + 1 < len(MJ_STEPS)
+        else None,
+        "mujoco_s": t_mj,
+        "ours_tolerance": tol,
+        "ours_error": err,
+        "ours_drift": drift,
+        "ours_drift_metrics": recorded.metrics["momentum_drift_rel"],
+        "ours_rhs": n_rhs,
+        "ours_s": t_ours,
+        "ours_recorded_s": t_rec,
+        "ours_plain_s": t_plain,
+    }
+
+
+# ---------------------------------------------------------------------- target 2
+def paper(quick: bool) -> dict:
+    """Target 2: ``reactionless paper`` as a command, next to one process."""
+    with tempfile.TemporaryDirectory() as tmp:
+        start = time.perf_counter()
+        subprocess.run(["reactionless", "paper", "--out", f"{tmp}/par", "--quiet"], check=True)
+        t_cmd = time.perf_counter() - start
+        code = ("from reactionless.experiments import run_paper; "
+                f"run_paper({tmp + '/ser'!r}, workers=1)")
+        start = time.perf_counter()
+        subprocess.run([sys.executable, "-c", code], check=True)
+        t_serial = time.perf_counter() - start
+
+        def table(folder):
+            text = Path(folder, "summary.md").read_text()
+            return [line for line in text.splitlines()
+                    if "wall time" not in line and not line.startswith("Total wall time")]
+
+        same = table(f"{tmp}/par") == table(f"{tmp}/ser")
+    return {"command_s": t_cmd, "serial_s": t_serial, "summary_identical": same}
+
+
+# ---------------------------------------------------------------------- target 3
+_HDC: dict = {}
+
+
+def _evolve(k: int):
+    from reactionless.planning.hdc import evolve_primitive
+
+    g = _HDC
+    c = evolve_primitive(g["model"], g["state"], 0.0, g["window"], g["prims"][k],
+                         target=g["target"], speed=g["speed"], tolerance=0.01, ctx=g["ctx"])
+    return k, c.best_distance, c.best_index, c.result.n_rhs
+
+
+def hdc_step(count: int) -> dict:
+    """Target 3: ``count`` of the 70 candidates evolved in full dynamics, serial and pooled."""
+    from reactionless.experiments.parallel import process_pool, worker_count
+    from reactionless.planning import RunContext
+    from reactionless.planning.primitives import primitives
+
+    model = builtin_model("satellite-7dof")
+    kp, kd = map(np.array, default_gains("satellite-7dof"))
+    _HDC.update(model=model, state=model.state([0.3, 0.7, -0.4, 1.3, 0.5, 0.8, 0.2]),
+                target=np.array([1.194, 0.163, -1.328]), window=5.0, speed=0.2,
+                ctx=RunContext(kp=kp, kd=kd), prims=primitives(7, 3))
+    ks = range(count)
+    start = time.perf_counter()
+    serial = [_evolve(k) for k in ks]
+    t_serial = time.perf_counter() - start
+    workers = worker_count(None, count)
+    start = time.perf_counter()
+    with process_pool(workers) as pool:
+        pooled = list(pool.map(_evolve, ks))
+    t_pool = time.perf_counter() - start
+    best = min(serial, key=lambda r: r[1])
+    return {
+        "candidates": count, "scale_to_70": 70 / count, "serial_s": t_serial,
+        "pooled_s": t_pool, "workers": workers,
+        "best": _HDC["prims"][best[0]].label, "best_distance_m": best[1],
+        "same_choice": min(pooled, key=lambda r: r[1])[0] == best[0],
+        "max_distance_gap_m": max(abs(a[1] - b[1]) for a, b in zip(serial, pooled,
+                                                                       strict=True)),
+        "rhs_per_candidate": float(np.mean([r[3] for r in serial])),
+    }
+
+
+# ---------------------------------------------------------------------- target 4
+def chains(repeats: int, calls: int) -> dict:
+    """Target 4: RHS cost against the number of joints, ours and MuJoCo's."""
+    out = {}
+    for n in CHAINS:
+        model = FloatingBaseModel.from_urdf(planar_chain_urdf(n), kind="planar",
+                                            name=f"planar{n}")
+        rng = np.random.default_rng(n)
+        q0 = rng.uniform(-1.0, 1.0, n)
+        s0 = model.state(q0, qd=rng.standard_normal(n) * 0.1)
+        goal, zeros = q0 + 0.2, np.zeros(n)
+        controller = PDController(lambda t, g=goal, z=zeros: (g, z), 49.0, 14.0)
+        system = ForwardSystem(model, controller)
+        y = system.initial_vector(s0)
+
+        def ours(system=system, y=y):
+            for _ in range(calls):
+                system(0.0, y)
+
+        def plain(system=system, y=y):
+            for _ in range(calls):
+                system.call_plain(0.0, y)
+
+        oracle = MujocoOracle(model, pd_gains=PDGains(49.0, 14.0))
+        mj, m = oracle.mujoco, oracle.pd_model
+        d = oracle.load(s0, mj.MjData(m))
+        d.ctrl[:] = goal
+
+        def peer(mj=mj, m=m, d=d):
+            for _ in range(calls):
+                mj.mj_forward(m, d)
+
+        out[n] = {"ours_us": median_time(ours, repeats) / calls * 1e6,
+                  "plain_us": median_time(plain, repeats) / calls * 1e6,
+                  "mujoco_us": median_time(peer, repeats) / calls * 1e6}
+    return out
+
+
+def exponent(costs: dict, key: str, a: int = 7, b: int = 28) -> float:
+    """Growth exponent of ``costs[n][key]`` from ``a`` to ``b`` joints."""
+    return math.log(costs[b][key] / costs[a][key]) / math.log(b / a)
+
+
+# ---------------------------------------------------------------------- target 5
+CAMPAIGN_SCENARIO = """
+[model]
+builtin = "paper-planar3"
+[initial]
+q = [-1.3, 2.9, 2.6]
+[strategy]
+kind = "gjm"
+target = [{x}, -0.5]
+duration = {T}
+"""
+
+
+def campaign(count: int) -> dict:
+    """Target 5: ``count`` independent runs, one process against every core."""
+    from reactionless.experiments import run_campaign
+
+    with tempfile.TemporaryDirectory() as tmp:
+        files = []
+        for k in range(count):
+            path = Path(tmp, f"gjm{k}.toml")
+            path.write_text(CAMPAIGN_SCENARIO.format(x=2.6 + 0.05 * k, T=16.0 + k % 3))
+            files.append(path)
+        serial = run_campaign(files, f"{tmp}/serial", workers=1)
+        pooled = run_campaign(files, f"{tmp}/pooled")
+        same = all(Path(tmp, "serial", e.name, "trajectory.csv").read_bytes()
+                   == Path(tmp, "pooled", e.name, "trajectory.csv").read_bytes()
+                   for e in serial.entries)
+    return {"runs": count, "serial_s": serial.wall_time_s, "pooled_s": pooled.wall_time_s,
+            "workers": pooled.workers, "identical_outputs": same,
+            "failures": len(serial.failures) + len(pooled.failures)}
+
+
+# ---------------------------------------------------------------------- the table
+def table(res: dict) -> str:
+    rows = [("target", "goal", "ours", "peer", "ratio", "accuracy, ours", "accuracy, peer",
+             "met")]
+    for r in res["closed_loop"]:
+        ratio = r["ours_s"] / r["mujoco_s"]
+        rows.append((
+            f"1. 20 s PD run, {r['model']}, final state to 1e-6",
+            "<= 2x MuJoCo",
+            f"{r['ours_s'] * 1e3:.1f} ms (DOP853 tol {r['ours_tolerance']:g}, "
+            f"{r['ours_rhs']} RHS)",
+            f"{r['mujoco_s'] * 1e3:.1f} ms (MuJoCo RK4 h = {r['mujoco_step_s'] * 1e3:g} ms)",
+            f"{ratio:.2f}x",
+            f"err {r['ours_error']:.1e}, drift {r['ours_drift']:.1e}",
+            f"err {r['mujoco_error']:.1e}, drift {r['mujoco_drift']:.1e}",
+            "yes" if ratio <= 2.0 else "no"))
+    p = res["paper"]
+    rows.append(("2. `reactionless paper`, default settings", "< 5 s",
+                 f"{p['command_s']:.2f} s (command)", f"{p['serial_s']:.2f} s (one process)",
+                 f"{p['command_s'] / p['serial_s']:.2f}x",
+                 "summary.md " + ("identical" if p["summary_identical"] else "DIFFERS"),
+                 "(the reference)", "yes" if p["command_s"] < 5 else "no"))
+    h = res["hdc"]
+    scale = h["scale_to_70"]
+    est = "" if scale == 1 else f" (x{scale:g} of {h['candidates']})"
+    rows.append(("3. HDC step, satellite-7dof, 70 candidates x 5 s", "< 2 s",
+                 f"{h['pooled_s'] * scale:.2f} s on {h['workers']} processes{est}",
+                 f"{h['serial_s'] * scale:.2f} s (one process)",
+                 f"{h['pooled_s'] / h['serial_s']:.2f}x",
+                 f"same choice ({h['best']}): {h['same_choice']}, "
+                 f"gap {h['max_distance_gap_m']:.0e} m",
+                 f"{h['rhs_per_candidate']:.0f} RHS per candidate",
+                 "yes" if h["pooled_s"] * scale < 2 else "no"))
+    c = res["chains"]
+    e_ours, e_mj = exponent(c, "ours_us"), exponent(c, "mujoco_us")
+    costs = ", ".join(f"{n}: {c[n]['ours_us']:.1f}" for n in CHAINS)
+    peer = ", ".join(f"{n}: {c[n]['mujoco_us']:.1f}" for n in CHAINS)
+    rows.append(("4. RHS cost vs joints (3/7/14/28), exponent 7 -> 28", "<= n^1.2",
+                 f"n^{e_ours:.2f} ({costs} us)", f"n^{e_mj:.2f} ({peer} us, mj_forward)",
+                 f"{c[28]['ours_us'] / c[28]['mujoco_us']:.1f}x at 28",
+                 "same RHS as the plain path (tests)", "-",
+                 "yes" if e_ours <= 1.2 else "no"))
+    k = res["campaign"]
+    speedup = k["serial_s"] / k["pooled_s"]
+    rows.append((f"5. campaign, {k['runs']} runs on {k['workers']} cores", ">= 1.6x",
+                 f"{k['pooled_s']:.2f} s", f"{k['serial_s']:.2f} s (one process)",
+                 f"{speedup:.2f}x speed-up",
+                 "outputs " + ("byte-identical" if k["identical_outputs"] else "DIFFER"),
+                 "(the reference)", "yes" if speedup >= 1.6 else "no"))
+    widths = [max(len(str(row[i])) for row in rows) for i in range(len(rows[0]))]
+    lines = []
+    for j, row in enumerate(rows):
+        lines.append("| " + " | ".join(str(x).ljust(w) for x, w in zip(row, widths,
+                                                                       strict=True)) + " |")
+        if j == 0:
+            lines.append("|" + "|".join("-" * (w + 2) for w in widths) + "|")
+    return "\n".join(lines)
+
+
+def notes(res: dict) -> str:
+    out = []
+    for r in res["closed_loop"]:
+        out.append(
+            f"- {r['model']}: with 2001 recorded samples (output_dt = 0.01 s) our run takes "
+            f"{r['ours_recorded_s'] * 1e3:.1f} ms; the plain path (before the fast paths) "
+            f"{r['ours_plain_s'] * 1e3:.1f} ms at the same tolerance; MuJoCo's next larger "
+            f"step gives {r['mujoco_next_step_error'] or float('nan'):.1e}; momentum drift "
+            f"over all samples (metrics) {r['ours_drift_metrics']:.1e}.")
+    c = res["chains"]
+    out.append("- RHS plain path (before): " + ", ".join(
+        f"{n}: {c[n]['plain_us']:.1f} us" for n in CHAINS))
+    return "\n".join(out)
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--quick", action="store_true", help="fewer repeats and candidates")
+    parser.add_argument("--json", type=Path, help="also write the figures to this file")
+    parser.add_argument("--skip", nargs="*", default=[],
+                        choices=["closed_loop", "paper", "hdc", "chains", "campaign"])
+    args = parser.parse_args(argv)
+    repeats, calls = (3, 300) if args.quick else (7, 2000)
+    import mujoco
+    import pinocchio
+
+    print(f"python {platform.python_version()}, pinocchio {pinocchio.__version__}, "
+          f"mujoco {mujoco.__version__}, numpy {np.__version__}, {os.cpu_count()} CPUs, "
+          f"{platform.processor() or platform.machine()}; load average "
+          f"{os.getloadavg()[0]:.2f}", flush=True)
+    res = {}
+    steps = {
+        "closed_loop": lambda: [closed_loop(name, repeats) for name in SETUPS],
+        "paper": lambda: paper(args.quick),
+        "hdc": lambda: hdc_step(10 if args.quick else 70),
+        "chains": lambda: chains(repeats, calls),
+        "campaign": lambda: campaign(4 if args.quick else 8),
+    }
+    for key, step in steps.items():
+        if key in args.skip:
+            continue
+        start = time.perf_counter()
+        res[key] = step()
+        print(f"  {key}: {time.perf_counter() - start:.1f} s", file=sys.stderr, flush=True)
+    if not args.skip:
+        print()
+        print(table(res))
+        print()
+        print(notes(res))
+    if args.json:
+        args.json.write_text(json.dumps(res, indent=2, default=float))
+    print(f"\nload average at the end {os.getloadavg()[0]:.2f}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
