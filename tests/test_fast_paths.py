@@ -217,6 +217,28 @@ def test_prescribed_and_rk4_runs_agree(model):
     assert series_gap(fast, slow) < 1e-12
 
 
+def test_capture_event_on_configurations_equals_the_state_event(model):
+    """The capture condition read on Pinocchio configurations stops where the State one
+    does: same event time to the tolerance, same status."""
+    from reactionless.planning.targets import capture_condition
+
+    kp, kd = gains(model)
+    s0 = start(model)
+    goal = s0.q + np.linspace(0.3, -0.3, model.n)
+    ctl = PDController(lambda t: (goal, np.zeros(model.n)), kp, kd)
+    free = simulate(model, s0, duration=3.0, controller=ctl, output_dt=0.5)
+    stop = capture_condition(model, free.ee_position[-1], 0.01)
+    assert hasattr(stop, "of_configuration")
+    kw = dict(duration=5.0, controller=ctl, stop_conditions=[stop],
+              stop_statuses=["captured"])
+    fast = simulate(model, s0, **kw)
+    with plain_paths():
+        slow = simulate(model, s0, **kw)
+    assert fast.status == slow.status == "captured"
+    assert fast.t[-1] == pytest.approx(slow.t[-1], abs=1e-9)
+    assert series_gap(fast, slow) < 1e-8
+
+
 def test_hdc_candidate_agrees_with_the_plain_candidate():
     model = builtin_model("paper-planar3")
     s0 = model.state(PAPER_Q0)

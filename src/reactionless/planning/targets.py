@@ -91,4 +91,10 @@ def capture_condition(model: FloatingBaseModel, target: np.ndarray, tolerance: f
         pin.framesForwardKinematics(pm, data, qp)
         return float(np.linalg.norm(data.oMf[fid].translation - target)) - tolerance
 
+    def of_configuration(t: float, qp: np.ndarray) -> float:
+        """The same on a Pinocchio configuration (unit quaternion): no State on the way."""
+        pin.framesForwardKinematics(pm, data, qp)
+        return float(np.linalg.norm(data.oMf[fid].translation - target)) - tolerance
+
+    condition.of_configuration = of_configuration  # simulate's fast path for events
     return condition

@@ -80,7 +80,9 @@ def simulate(
     base_wrench, ee_wrench : array_like, optional
         Constant external wrenches (see :class:`ForwardSystem`); forward mode only.
     stop_conditions : sequence of callables
-        ``(t, state) -> float``; the run ends where one changes sign.
+        ``(t, state) -> float``; the run ends where one changes sign. A condition with an
+        ``of_configuration(t, q_pinocchio)`` attribute (the same function of the Pinocchio
+        configuration) is evaluated through it in forward mode.
     stop_statuses : sequence of str
         The status to report for each stop condition (default ``"stopped"``).
     breakpoints : sequence of float
@@ -131,6 +133,20 @@ def simulate(
         return to_state(y)
 
     events = [lambda t, y, c=c: c(t, state_at(t, y)) for c in stop_conditions]
+    if controller is not None and not plain():
+        # A condition that can read a Pinocchio configuration skips the State conversion.
+        nq, spatial = system.nq, system.spatial
+
+        def configuration(y):
+            qp = y[:nq]
+            if spatial:
+                qp = qp.copy()
+                qp[3:7] /= np.linalg.norm(qp[3:7])
+            return qp
+
+        events = [(lambda t, y, c=c: c.of_configuration(t, configuration(y)))
+                  if hasattr(c, "of_configuration") else ev
+                  for c, ev in zip(stop_conditions, events, strict=True)]
     rhs = system.call_plain if plain() and controller is not None else system
     start_clock = time.perf_counter()
     traj = integrate(rhs, y0, t_out, integrator, events=events, project=system.project,
