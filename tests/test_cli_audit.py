@@ -25,6 +25,10 @@ def _cases(tmp):
         "animate-not-a-run": ["animate", str(not_a_run)],
         "report-missing-dir": ["report", str(tmp / "nowhere")],
         "report-not-a-run": ["report", str(not_a_run)],
+        "campaign-no-out": ["campaign", str(bad_toml)],
+        "campaign-zero-workers": ["campaign", str(bad_toml), "--out", str(tmp / "c"),
+                                  "--workers", "0"],
+        "campaign-out-not-replaceable": ["campaign", str(bad_toml), "--out", str(not_a_run)],
         "unknown-command": ["fly"],
     }
 
@@ -35,7 +39,8 @@ def _cases(tmp):
         "run-missing-file", "run-bad-toml", "run-no-out", "models-unknown-option",
         "paper-negative-speed", "paper-out-not-replaceable", "paper-no-out",
         "inspect-unknown-model", "inspect-wrong-q-size", "animate-missing-dir",
-        "animate-not-a-run", "report-missing-dir", "report-not-a-run", "unknown-command",
+        "animate-not-a-run", "report-missing-dir", "report-not-a-run", "campaign-no-out",
+        "campaign-zero-workers", "campaign-out-not-replaceable", "unknown-command",
     ],
 )
 def test_bad_input_is_one_line_and_exit_2(name, tmp_path, capsys):
@@ -53,5 +58,5 @@ def test_bad_input_is_one_line_and_exit_2(name, tmp_path, capsys):
 
 
 def test_every_command_is_audited():
-    audited = {"run", "models", "paper", "inspect", "animate", "report"}
-    assert set(COMMANDS) - audited <= {"campaign"}, set(COMMANDS) - audited
+    audited = {"run", "models", "paper", "inspect", "animate", "report", "campaign"}
+    assert set(COMMANDS) <= audited, set(COMMANDS) - audited
