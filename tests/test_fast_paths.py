@@ -217,6 +217,44 @@ def test_prescribed_and_rk4_runs_agree(model):
     assert series_gap(fast, slow) < 1e-12
 
 
+def test_lean_dop853_takes_scipys_steps():
+    """The lean DOP853 loop against ``solve_ivp(method="DOP853")`` on the same problems:
+    same evaluations, samples equal to round-off, same event (time and state), same
+    failure on a non-finite derivative, max_step honoured."""
+    from reactionless.simulation.integrators import NonFiniteState, _dop853, _scipy
+
+    def rhs(t, y):
+        return np.array([y[1], -4.0 * y[0] - 0.3 * y[1] + np.sin(3.0 * t), -0.5 * y[2]])
+
+    y0 = np.array([1.0, 0.0, 2.0])
+    t_out = np.linspace(0.0, 6.0, 61)
+    events = [lambda t, y: y[2] - 0.2]  # y2 = 2 exp(-t / 2) crosses 0.2 at t = 2 ln 10
+    for settings, evs in ((IntegratorSettings(rtol=1e-10, atol=1e-10), []),
+                          (IntegratorSettings(rtol=1e-6, atol=1e-8, max_step=0.05), []),
+                          (IntegratorSettings(rtol=1e-9, atol=1e-9), events)):
+        counts = [0, 0]
+
+        def counted(t, y, k, counts=counts):
+            counts[k] += 1
+            return rhs(t, y)
+
+        lean = _dop853(lambda t, y: counted(t, y, 0), y0, t_out, settings, evs)
+        ref = _scipy(lambda t, y: counted(t, y, 1), y0, t_out, settings, evs)
+        assert lean.status == ref.status and lean.event_index == ref.event_index
+        assert counts[0] == counts[1]
+        np.testing.assert_allclose(lean.t, ref.t, rtol=0, atol=1e-13)
+        np.testing.assert_allclose(lean.y, ref.y, rtol=0, atol=1e-12)
+    assert lean.status == "event" and lean.t[-1] == pytest.approx(2 * np.log(10), abs=1e-8)
+
+    def bad(t, y):
+        if t > 1.0:
+            raise NonFiniteState("non-finite state derivative")
+        return rhs(t, y)
+
+    out = _dop853(bad, y0, t_out, IntegratorSettings(), [])
+    assert out.status == "failed" and "non-finite" in out.message
+
+
 def test_capture_event_on_configurations_equals_the_state_event(model):
     """The capture condition read on Pinocchio configurations stops where the State one
     does: same event time to the tolerance, same status."""

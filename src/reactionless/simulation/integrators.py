@@ -7,6 +7,7 @@ requested output times, stopping early at a terminal event (a scalar function of
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
@@ -14,6 +15,7 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 from reactionless.math import cubic_hermite
+from reactionless.simulation.paths import plain
 
 #: Integrator names accepted everywhere (scenario files, API). "rk4" is fixed-step;
 #: the others are scipy's adaptive Runge-Kutta methods with error control.
@@ -126,7 +128,10 @@ def integrate(
     def piece(y_start, times):
         if settings.method == "rk4":
             return _rk4(counted, y_start, times, settings.step, events, project)
-        traj = _scipy(counted, y_start, times, settings, events)
+        if settings.method == "dop853" and not plain():
+            traj = _dop853(counted, y_start, times, settings, events)
+        else:
+            traj = _scipy(counted, y_start, times, settings, events)
         if project is not None:
             traj.y = np.array([project(row) for row in traj.y]).reshape(traj.y.shape)
         return traj
@@ -193,6 +198,164 @@ def _scipy(rhs, y0, t_out, settings, events) -> Trajectory:
         return Trajectory(t, y, "failed", sol.message, 0)
     return Trajectory(t, y, "completed", "reached the final time", 0)
 
+
+# ---------------------------------------------------------------------- lean DOP853
+_SAFETY, _MIN_FACTOR, _MAX_FACTOR = 0.9, 0.2, 10.0
+_ERROR_EXPONENT = -1.0 / 8.0  # the embedded estimator is of order 7
+
+
+class _Dop853Tables:
+    """Butcher tables of Hairer's DOP853 (scipy's arrays), in the shapes the loop uses."""
+
+    def __init__(self):
+        from scipy.integrate._ivp import dop853_coefficients as co
+
+        n = co.N_STAGES  # 12 stages, the 13th evaluation is the next step's first (FSAL)
+        self.n = n
+        self.rows = [np.ascontiguousarray(co.A[s, :s]) for s in range(1, n)]
+        self.C = co.C[:n].tolist()
+        self.B = np.ascontiguousarray(co.B)
+        self.E3, self.E5 = co.E3.copy(), co.E5.copy()
+        self.extra_rows = [np.ascontiguousarray(co.A[s, :s]) for s in range(n + 1, 16)]
+        self.extra_C = co.C[n + 1 : 16].tolist()
+        self.D = np.ascontiguousarray(co.D)
+        self.interpolator_power = co.INTERPOLATOR_POWER
+
+
+_TABLES: list[_Dop853Tables] = []
+
+
+def _dop853(rhs, y0, t_out, settings, events) -> Trajectory:
+    """DOP853 (Hairer's 8(5,3) pair with its 7th-order dense output) in one lean loop.
+
+    The method of ``scipy.integrate.solve_ivp(method="DOP853")``, with scipy's tables,
+    initial step, error norm and step control, so it takes the same steps: the same
+    results to round-off (``tests/test_fast_paths.py``), without scipy's per-call wrappers
+    (about 7 us per right-hand side, as much as the paper robot's whole RHS). Output at
+    ``t_out`` and event roots from the dense output; terminal events as ``_scipy``.
+    """
+    from scipy.integrate._ivp.common import select_initial_step
+    from scipy.optimize import brentq
+
+    if not _TABLES:
+        _TABLES.append(_Dop853Tables())
+    tab = _TABLES[0]
+    rtol, atol, max_step = settings.rtol, settings.atol, settings.max_step
+    t, t_end = float(t_out[0]), float(t_out[-1])
+    y = np.array(y0, dtype=float)
+    n = len(y)
+    K = np.empty((16, n))
+    F = np.empty((tab.interpolator_power, n))
+    try:
+        K[0] = rhs(t, y)
+        h_abs = select_initial_step(rhs, t, y, t_end, max_step, K[0], 1, 7, rtol, atol)
+    except NonFiniteState as exc:
+        return Trajectory(t_out[:1], y[None, :], "failed", str(exc), 0)
+    ts, ys = [], []
+    k_out = 0
+    values = [float(ev(t, y)) for ev in events]
+    status, message, event_index = "completed", "reached the final time", None
+    try:
+        while True:
+            # ------------------------------------------------ one accepted step
+            min_step = 10.0 * abs(np.nextafter(t, np.inf) - t)
+            h_abs = min(h_abs, max_step) if h_abs > max_step else max(h_abs, min_step)
+            rejected = False
+            while True:
+                if h_abs < min_step:
+                    raise _StepTooSmall
+                t_new = t + h_abs
+                if t_new > t_end:
+                    t_new = t_end
+                h = t_new - t
+                h_abs = abs(h)
+                for s, (a, c) in enumerate(zip(tab.rows, tab.C[1:], strict=True), start=1):
+                    K[s] = rhs(t + c * h, y + np.dot(K[:s].T, a) * h)
+                y_new = y + h * np.dot(K[: tab.n].T, tab.B)
+                K[tab.n] = f_new = rhs(t_new, y_new)
+                scale = atol + np.maximum(np.abs(y), np.abs(y_new)) * rtol
+                e5 = np.dot(K[: tab.n + 1].T, tab.E5) / scale
+                e3 = np.dot(K[: tab.n + 1].T, tab.E3) / scale
+                n5 = math.sqrt(float(np.dot(e5, e5))) ** 2  # as np.linalg.norm(e5) ** 2
+                n3 = math.sqrt(float(np.dot(e3, e3))) ** 2
+                if n5 == 0.0 and n3 == 0.0:
+                    error = 0.0
+                else:
+                    error = h_abs * n5 / math.sqrt((n5 + 0.01 * n3) * n)
+                if error < 1.0:
+                    factor = _MAX_FACTOR if error == 0.0 else min(
+                        _MAX_FACTOR, _SAFETY * error**_ERROR_EXPONENT)
+                    if rejected:
+                        factor = min(1.0, factor)
+                    h_abs *= factor
+                    break
+                h_abs *= max(_MIN_FACTOR, _SAFETY * error**_ERROR_EXPONENT)
+                rejected = True
+            # ------------------------------------------------ dense output, events, samples
+            have_dense = False
+
+            def dense(times, t_old=t, y_old=y, h=h):
+                x = ((np.asarray(times, dtype=float) - t_old) / h)[:, None]
+                out = np.zeros((len(x), n))
+                for i, row in enumerate(F[::-1]):
+                    out += row
+                    out *= x if i % 2 == 0 else 1.0 - x
+                return out + y_old
+
+            def make_dense(t_old=t, y_old=y, h=h, y_new=y_new, f_new=f_new):
+                for s, (a, c) in enumerate(zip(tab.extra_rows, tab.extra_C, strict=True),
+                                           start=tab.n + 1):
+                    K[s] = rhs(t_old + c * h, y_old + np.dot(K[:s].T, a) * h)
+                delta = y_new - y_old
+                F[0] = delta
+                F[1] = h * K[0] - delta
+                F[2] = 2.0 * delta - h * (f_new + K[0])
+                F[3:] = h * np.dot(tab.D, K)
+
+            t_stop = t_new
+            if events:
+                new_values = [float(ev(t_new, y_new)) for ev in events]
+                active = [i for i, (g, g_new) in enumerate(zip(values, new_values, strict=True))
+                          if (g <= 0.0 <= g_new) or (g >= 0.0 >= g_new)]
+                if active:
+                    make_dense()
+                    have_dense = True
+                    roots = [brentq(lambda tt, ev=events[i]: ev(tt, dense([tt])[0]), t, t_new,
+                                    xtol=4 * EPS, rtol=4 * EPS) for i in active]
+                    first = int(np.argmin(roots))
+                    t_stop, event_index = roots[first], active[first]
+                    status = "event"
+                    message = f"event {event_index} at t = {t_stop:.6g} s"
+                values = new_values
+            k_new = int(np.searchsorted(t_out, t_stop, side="right"))
+            if k_new > k_out:
+                if not have_dense:
+                    make_dense()
+                ts.extend(t_out[k_out:k_new].tolist())
+                ys.extend(dense(t_out[k_out:k_new]))
+                k_out = k_new
+            if status == "event":
+                if not ts or t_stop > ts[-1]:
+                    ts.append(t_stop)
+                    ys.append(dense([t_stop])[0])
+                break
+            t, y = t_new, y_new
+            K[0] = f_new
+            if t >= t_end:
+                break
+    except NonFiniteState as exc:
+        return Trajectory(t_out[:1], np.array(y0, dtype=float)[None, :], "failed", str(exc), 0)
+    except _StepTooSmall:
+        status, message = "failed", "Required step size is less than spacing between numbers."
+    y_arr = np.array(ys).reshape(len(ts), n)
+    return Trajectory(np.array(ts, dtype=float), y_arr, status, message, 0, event_index)
+
+
+class _StepTooSmall(Exception):
+    """The step size fell below the spacing of floating-point numbers at ``t``."""
+
+
+EPS = np.finfo(float).eps
 
 def _rk4(rhs, y0, t_out, h, events, project) -> Trajectory:
     ts, ys = [t_out[0]], [np.array(y0, dtype=float)]
