@@ -15,9 +15,11 @@ each reached. The targets:
    rtol = atol = 1e-13. MuJoCo: RK4 with the PD law as actuators, at the largest step of
    :data:`MJ_STEPS` whose final state is within 1e-6 of the reference (bisection). Ours:
    the loosest DOP853 tolerance of :data:`TOLERANCES` whose final state is within 1e-6 and
-   whose momentum drift is below 1e-9. Both timings are whole calls: ``simulate()`` with its
-   set-up and recording (of the final state, as MuJoCo returns; the figure with 2001
-   recorded samples is printed too), ``MujocoOracle.simulate_pd`` with its set-up.
+   whose momentum drift (``metrics["momentum_drift_rel"]``, over 2001 samples) is below
+   1e-9; MuJoCo's drift is from its final state (it returns no samples). Both timings are
+   whole calls: ``simulate()`` with its set-up and recording (of the final state, as
+   MuJoCo returns; the figure with 2001 recorded samples is printed too), and
+   ``MujocoOracle.simulate_pd`` with its set-up (the model compiled once, outside).
 2. ``reactionless paper`` at default settings (the command, interpreter start-up
    included), next to the same experiments in one process (``run_paper(workers=1)``).
 3. One HDC planning step of ``satellite-7dof`` (70 candidates, 5 s window, full
@@ -146,13 +148,16 @@ def closed_loop(name: str, repeats: int) -> dict:
 
     ours = None
     for tol in TOLERANCES:
+        # The drift over the whole run, from 2001 recorded samples (the final state and
+        # the steps are the same with or without the samples: only the output differs).
         settings = IntegratorSettings(rtol=tol, atol=tol)
-        run = simulate(model, s0, duration=DURATION, controller=controller, integrator=settings,
-                       output_dt=DURATION)
+        run = simulate(model, s0, duration=DURATION, controller=controller, integrator=settings)
         err = final_error(run.final_state, ref)
-        drift = relative_drift(model, s0, run.final_state, P_scale, L_scale)
+        drift = run.metrics["momentum_drift_rel"]
         if err <= ERROR_GOAL and drift <= DRIFT_GOAL:
-            ours = (tol, settings, err, drift, run.n_rhs)
+            final_only = simulate(model, s0, duration=DURATION, controller=controller,
+                                  integrator=settings, output_dt=DURATION)
+            ours = (tol, settings, err, drift, final_only.n_rhs)
             break
     if ours is None:
         raise RuntimeError(f"{name}: no tolerance in the list reaches {ERROR_GOAL}")
@@ -172,8 +177,6 @@ def closed_loop(name: str, repeats: int) -> dict:
     t_ours = median_time(time_ours, repeats)
     t_rec = median_time(time_ours_recorded, max(1, repeats // 2))
     t_plain = median_time(time_plain, max(1, repeats // 2))
-    recorded = simulate(model, s0, duration=DURATION, controller=controller,
-                        integrator=settings)
     return {
         "model": name,
         "mujoco_step_s": h,
@@ -185,7 +188,6 @@ def closed_loop(name: str, repeats: int) -> dict:
         "ours_tolerance": tol,
         "ours_error": err,
         "ours_drift": drift,
-        "ours_drift_metrics": recorded.metrics["momentum_drift_rel"],
         "ours_rhs": n_rhs,
         "ours_s": t_ours,
         "ours_recorded_s": t_rec,
@@ -349,8 +351,8 @@ def table(res: dict) -> str:
             f"{r['ours_rhs']} RHS)",
             f"{r['mujoco_s'] * 1e3:.1f} ms (MuJoCo RK4 h = {r['mujoco_step_s'] * 1e3:g} ms)",
             f"{ratio:.2f}x",
-            f"err {r['ours_error']:.1e}, drift {r['ours_drift']:.1e}",
-            f"err {r['mujoco_error']:.1e}, drift {r['mujoco_drift']:.1e}",
+            f"err {r['ours_error']:.1e}, drift {r['ours_drift']:.1e} (all samples)",
+            f"err {r['mujoco_error']:.1e}, drift {r['mujoco_drift']:.1e} (final)",
             "yes" if ratio <= 2.0 else "no"))
     p = res["paper"]
     rows.append(("2. `reactionless paper`, default settings", "< 5 s",
@@ -402,8 +404,7 @@ def notes(res: dict) -> str:
             f"- {r['model']}: with 2001 recorded samples (output_dt = 0.01 s) our run takes "
             f"{r['ours_recorded_s'] * 1e3:.1f} ms; the plain path (before the fast paths) "
             f"{r['ours_plain_s'] * 1e3:.1f} ms at the same tolerance; MuJoCo's next larger "
-            f"step gives {r['mujoco_next_step_error'] or float('nan'):.1e}; momentum drift "
-            f"over all samples (metrics) {r['ours_drift_metrics']:.1e}.")
+            f"step gives {r['mujoco_next_step_error'] or float('nan'):.1e}.")
     c = res["chains"]
     out.append("- RHS plain path (before): " + ", ".join(
         f"{n}: {c[n]['plain_us']:.1f} us" for n in CHAINS))
