@@ -23,7 +23,8 @@ each reached. The targets:
 2. ``reactionless paper`` at default settings (the command, interpreter start-up
    included), next to the same experiments in one process (``run_paper(workers=1)``).
 3. One HDC planning step of ``satellite-7dof`` (70 candidates, 5 s window, full
-   dynamics, its per-joint default gains), serial and on every core.
+   dynamics, its per-joint default gains): the stacked screen of all candidates and the
+   chosen one evolved alone, next to the 70 candidates evolved one by one.
 4. The closed-loop right-hand side of planar chains of 3, 7, 14 and 28 joints, next to
    MuJoCo's ``mj_forward`` on the same models; the growth exponent from 7 to 28 joints.
 5. A campaign of independent runs on every core against one process: the speed-up.
@@ -230,9 +231,25 @@ def _evolve(k: int):
     return k, c.best_distance, c.best_index, c.result.n_rhs
 
 
+def _step(ks):
+    """One HDC planning step over the primitives ``ks``: the stacked screen (all candidates
+    in one integration), then the chosen one evolved alone (what hdc_search records)."""
+    from reactionless.planning.hdc import choose, evolve_candidates, evolve_primitive
+
+    g = _HDC
+    prims = [g["prims"][k] for k in ks]
+    cands = evolve_candidates(g["model"], g["state"], 0.0, g["window"], prims,
+                              target=g["target"], speed=g["speed"], tolerance=0.01,
+                              ctx=g["ctx"])
+    best = choose(cands)
+    lone = evolve_primitive(g["model"], g["state"], 0.0, g["window"], best.primitive,
+                            target=g["target"], speed=g["speed"], tolerance=0.01,
+                            ctx=g["ctx"], reference=getattr(best, "reference", None))
+    return g["prims"].index(best.primitive), lone.best_distance, best.best_distance
+
+
 def hdc_step(count: int) -> dict:
-    """Target 3: ``count`` of the 70 candidates evolved in full dynamics, serial and pooled."""
-    from reactionless.experiments.parallel import process_pool, worker_count
+    """Target 3: one planning step over ``count`` of the 70 candidates, in full dynamics."""
     from reactionless.planning import RunContext
     from reactionless.planning.primitives import primitives
 
@@ -241,24 +258,21 @@ def hdc_step(count: int) -> dict:
     _HDC.update(model=model, state=model.state([0.3, 0.7, -0.4, 1.3, 0.5, 0.8, 0.2]),
                 target=np.array([1.194, 0.163, -1.328]), window=5.0, speed=0.2,
                 ctx=RunContext(kp=kp, kd=kd), prims=primitives(7, 3))
-    ks = range(count)
+    ks = list(range(count))
     start = time.perf_counter()
-    serial = [_evolve(k) for k in ks]
-    t_serial = time.perf_counter() - start
-    workers = worker_count(None, count)
+    best_k, lone_distance, screened_distance = _step(ks)
+    t_step = time.perf_counter() - start
     start = time.perf_counter()
-    with process_pool(workers) as pool:
-        pooled = list(pool.map(_evolve, ks))
-    t_pool = time.perf_counter() - start
-    best = min(serial, key=lambda r: r[1])
+    one_by_one = [_evolve(k) for k in ks]
+    t_one = time.perf_counter() - start
+    plain_best = min(one_by_one, key=lambda r: r[1])
     return {
-        "candidates": count, "scale_to_70": 70 / count, "serial_s": t_serial,
-        "pooled_s": t_pool, "workers": workers,
-        "best": _HDC["prims"][best[0]].label, "best_distance_m": best[1],
-        "same_choice": min(pooled, key=lambda r: r[1])[0] == best[0],
-        "max_distance_gap_m": max(abs(a[1] - b[1]) for a, b in zip(serial, pooled,
-                                                                       strict=True)),
-        "rhs_per_candidate": float(np.mean([r[3] for r in serial])),
+        "candidates": count, "scale_to_70": 70 / count, "step_s": t_step,
+        "one_by_one_s": t_one, "best": _HDC["prims"][best_k].label,
+        "same_choice": plain_best[0] == best_k,
+        "distance_gap_m": abs(plain_best[1] - lone_distance),
+        "screen_gap_m": abs(screened_distance - lone_distance),
+        "rhs_per_candidate": float(np.mean([r[3] for r in one_by_one])),
     }
 
 
@@ -364,13 +378,13 @@ def table(res: dict) -> str:
     scale = h["scale_to_70"]
     est = "" if scale == 1 else f" (x{scale:g} of {h['candidates']})"
     rows.append(("3. HDC step, satellite-7dof, 70 candidates x 5 s", "< 2 s",
-                 f"{h['pooled_s'] * scale:.2f} s on {h['workers']} processes{est}",
-                 f"{h['serial_s'] * scale:.2f} s (one process)",
-                 f"{h['pooled_s'] / h['serial_s']:.2f}x",
+                 f"{h['step_s'] * scale:.2f} s (stacked screen + lone winner){est}",
+                 f"{h['one_by_one_s'] * scale:.2f} s (one by one)",
+                 f"{h['step_s'] / h['one_by_one_s']:.2f}x",
                  f"same choice ({h['best']}): {h['same_choice']}, "
-                 f"gap {h['max_distance_gap_m']:.0e} m",
+                 f"gap {h['distance_gap_m']:.0e} m",
                  f"{h['rhs_per_candidate']:.0f} RHS per candidate",
-                 "yes" if h["pooled_s"] * scale < 2 else "no"))
+                 "yes" if h["step_s"] * scale < 2 else "no"))
     c = res["chains"]
     e_ours, e_mj = exponent(c, "ours_us"), exponent(c, "mujoco_us")
     costs = ", ".join(f"{n}: {c[n]['ours_us']:.1f}" for n in CHAINS)

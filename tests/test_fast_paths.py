@@ -295,6 +295,58 @@ def test_hdc_candidate_agrees_with_the_plain_candidate():
                           slow.result.head(slow.best_index)) < 1e-8
 
 
+def test_batched_rhs_equals_one_forward_system_per_candidate(model):
+    from reactionless.planning.batch import BatchForwardSystem
+    from reactionless.planning.hdc import primitive_reference
+
+    s0 = start(model)
+    kp, kd = gains(model)
+    prims = primitives(model.n, model.m)[:4]
+    refs = [primitive_reference(model, s0, 0.0, 1.0, p, speed=0.4, knot_dt=0.05)
+            for p in prims]
+    batch = BatchForwardSystem(model, refs, kp, kd)
+    rng = np.random.default_rng(5)
+    for t in (-0.1, 0.0, 0.33, 0.5, 1.0, 1.7):
+        singles = [ForwardSystem(model, PDController(r.joint, kp, kd)) for r in refs]
+        ys = [s.initial_vector(random_state(model, rng)) for s in singles]
+        if model.kind == "spatial":
+            for y in ys:
+                y[3:7] *= 1.2
+        stacked = batch(t, np.concatenate(ys))
+        expected = np.concatenate([s(t, y) for s, y in zip(singles, ys, strict=True)])
+        np.testing.assert_allclose(stacked, expected, rtol=1e-11, atol=1e-11)
+
+
+@pytest.mark.parametrize("name", MODELS)
+def test_batched_screen_ranks_as_the_one_by_one_candidates(name):
+    """The stacked screen of a window against each candidate evolved alone: distances to
+    the tolerance level, the same choice; hdc_search's recorded step is the lone run's."""
+    from reactionless.dynamics import end_effector_position
+    from reactionless.planning.hdc import choose, evolve_candidates
+
+    model = builtin_model(name)
+    s0 = start(model)
+    kp, kd = gains(model)
+    ctx = RunContext(kp=kp, kd=kd)
+    target = end_effector_position(model, s0) + (np.array([0.3, -0.2, 0.0]) if name ==
+                                                 "paper-planar3" else np.array([0.2, 0, 0.2]))
+    prims = primitives(model.n, model.m)[:6]
+    batched = evolve_candidates(model, s0, 0.0, 1.5, prims, target=target, speed=0.3,
+                                tolerance=0.01, ctx=ctx)
+    assert all(c.batched for c in batched)
+    with plain_paths():
+        alone = evolve_candidates(model, s0, 0.0, 1.5, prims, target=target, speed=0.3,
+                                  tolerance=0.01, ctx=ctx)
+    assert not any(c.batched for c in alone)
+    for b, a in zip(batched, alone, strict=True):
+        n = min(len(b.distance), len(a.distance))
+        np.testing.assert_allclose(b.distance[:n], a.distance[:n], rtol=0, atol=1e-8)
+        for k in range(0, n, 10):
+            np.testing.assert_allclose(b.result.state(k).q, a.result.state(k).q, rtol=0,
+                                       atol=1e-8)
+    assert choose(batched).primitive == choose(alone).primitive
+
+
 @pytest.mark.slow
 def test_paper_strategies_agree_with_the_plain_path():
     """HDC (every decision) and the hybrid on the paper robot: same choices, same times,

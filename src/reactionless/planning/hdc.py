@@ -23,6 +23,7 @@ from reactionless.control import PDController
 from reactionless.dynamics import end_effector_position
 from reactionless.model.robot import FloatingBaseModel, State
 from reactionless.planning.base import RunContext, StrategyParams, register
+from reactionless.planning.batch import MIN_BATCH, screen_candidates
 from reactionless.planning.common import finish, singularity_series
 from reactionless.planning.kinematics import ZeroMomentumKinematics
 from reactionless.planning.primitives import Primitive, primitive_rates, primitives
@@ -35,6 +36,8 @@ from reactionless.planning.targets import (
     target_vector,
 )
 from reactionless.simulation import SimulationResult, simulate
+from reactionless.simulation.integrators import NonFiniteState
+from reactionless.simulation.paths import plain
 
 DEFAULT_PRIMITIVE_SPEED = 0.4  # rad/s, |zeta_dot| of eq. (13)
 DEFAULT_WINDOW = 5.0  # s, the paper's dt
@@ -90,6 +93,7 @@ class Candidate:
     usable: int = -1
     best_index: int = 0
     screened: bool = False
+    batched: bool = False  # ranked by the stacked screen; re-run alone once chosen
 
     def __post_init__(self):
         if self.usable < 0:
@@ -141,14 +145,15 @@ def evolve_primitive(
     speed: float,
     tolerance: float,
     ctx: RunContext,
+    reference=None,
 ) -> Candidate:
-    """Algorithm 1, steps 3-5 for one primitive: evolve it from ``state`` over [t0, t1]."""
-    kin = ZeroMomentumKinematics(model, state)
+    """Algorithm 1, steps 3-5 for one primitive: evolve it from ``state`` over [t0, t1].
 
-    def law(t, y, terms):
-        return primitive_rates(terms.Hbm, primitive, speed)
-
-    ref = integrate_reference(kin, kin.initial_vector(state), law, t0, t1, knot_dt=ctx.output_dt)
+    ``reference`` is the primitive's kinematic reference if it was integrated already
+    (:func:`primitive_reference`).
+    """
+    ref = reference or primitive_reference(model, state, t0, t1, primitive, speed=speed,
+                                           knot_dt=ctx.output_dt)
     result = simulate(
         model,
         state,
@@ -162,6 +167,62 @@ def evolve_primitive(
         lazy=True,  # the full record is built only for the chosen candidate's segment
     )
     return Candidate(primitive, result, ee_distance(result, target), ref.joint_angles(result.t))
+
+
+def primitive_reference(model, state, t0, t1, primitive, *, speed, knot_dt, kin=None):
+    """The zero-momentum reference of ``primitive`` from ``state`` over [t0, t1]."""
+    kin = kin or ZeroMomentumKinematics(model, state)
+
+    def law(t, y, terms):
+        return primitive_rates(terms.Hbm, primitive, speed)
+
+    return integrate_reference(kin, kin.initial_vector(state), law, t0, t1, knot_dt=knot_dt)
+
+
+def evolve_candidates(
+    model: FloatingBaseModel,
+    state: State,
+    t0: float,
+    t1: float,
+    prims: list[Primitive],
+    *,
+    target: np.ndarray,
+    speed: float,
+    tolerance: float,
+    ctx: RunContext,
+    screen: Screen | None = None,
+) -> list[Candidate]:
+    """Algorithm 1, steps 3-5 for every primitive of a window.
+
+    Without a :class:`Screen` (whose rules read every candidate's states) and with DOP853,
+    the candidates are evolved together in one stacked run
+    (:mod:`reactionless.planning.batch`) and marked ``batched``: :func:`hdc_search` re-runs
+    the chosen one alone, so what it records is :func:`evolve_primitive`'s run. Otherwise
+    (and on the plain path) one by one.
+    """
+    one_by_one = (plain() or screen is not None or len(prims) < MIN_BATCH
+                  or ctx.integrator.method != "dop853")
+    if one_by_one:
+        return [evolve_primitive(model, state, t0, t1, p, target=target, speed=speed,
+                                 tolerance=tolerance, ctx=ctx) for p in prims]
+    kin = ZeroMomentumKinematics(model, state)
+    refs = [primitive_reference(model, state, t0, t1, p, speed=speed, knot_dt=ctx.output_dt,
+                                kin=kin) for p in prims]
+    try:
+        runs = screen_candidates(model, state, t0, t1, refs, kp=ctx.kp, kd=ctx.kd,
+                                 integrator=ctx.integrator, output_dt=ctx.output_dt,
+                                 target=target, tolerance=tolerance)
+    except (ValueError, NonFiniteState):  # references of unequal knots, a diverging stack
+        return [evolve_primitive(model, state, t0, t1, p, target=target, speed=speed,
+                                 tolerance=tolerance, ctx=ctx, reference=ref)
+                for p, ref in zip(prims, refs, strict=True)]
+    cands = []
+    for p, ref, run in zip(prims, refs, runs, strict=True):
+        cand = Candidate(p, run, ee_distance(run, target), ref.joint_angles(run.t),
+                         batched=True)
+        cand.reference = ref
+        cands.append(cand)
+    return cands
 
 
 def preselect_primitives(
@@ -247,12 +308,13 @@ def hdc_search(
         if preselect is not None and len(prims) > preselect:
             pool = preselect_primitives(model, state, t, t_end, prims, target=target,
                                         speed=speed, keep=preselect)
-        cands = [
-            evolve_primitive(model, state, t, t_end, p, target=target, speed=speed,
-                             tolerance=tolerance, ctx=ctx)
-            for p in pool
-        ]
+        cands = evolve_candidates(model, state, t, t_end, pool, target=target, speed=speed,
+                                  tolerance=tolerance, ctx=ctx, screen=screen)
         best = choose(cands, screen)
+        if best.batched:  # the stacked screen ranked it: record it as it runs alone
+            best = evolve_primitive(model, state, t, t_end, best.primitive, target=target,
+                                    speed=speed, tolerance=tolerance, ctx=ctx,
+                                    reference=best.reference)
         no_progress = best.best_distance > d_now - min_progress and not best.screened
         if no_progress or best.best_index == 0:
             if t_end < t + window - 1e-9:  # a window cut short by the time limit
