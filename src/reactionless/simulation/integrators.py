@@ -275,7 +275,10 @@ def _dop853(rhs, y0, t_out, settings, events, groups: int = 1) -> Trajectory:
                 h = t_new - t
                 h_abs = abs(h)
                 for s, (a, c) in enumerate(zip(tab.rows, tab.C[1:], strict=True), start=1):
-                    K[s] = rhs(t + c * h, y + np.dot(K[:s].T, a) * h)
+                    stage = np.dot(K[:s].T, a)  # a fresh array: safe to scale in place
+                    stage *= h
+                    stage += y
+                    K[s] = rhs(t + c * h, stage)
                 y_new = y + h * np.dot(K[: tab.n].T, tab.B)
                 K[tab.n] = f_new = rhs(t_new, y_new)
                 scale = atol + np.maximum(np.abs(y), np.abs(y_new)) * rtol
