@@ -8,6 +8,8 @@ with the same singularity watch. The paper uses 10 s + 10 s.
 
 from __future__ import annotations
 
+from typing import Literal
+
 import numpy as np
 import pydantic
 
@@ -21,6 +23,12 @@ from reactionless.planning.hdc import (
     hdc_search,
     switches,
 )
+from reactionless.planning.redundancy import (
+    DEFAULT_REDUNDANCY_GAIN,
+    NONE,
+    REDUNDANCY_CHOICES,
+    check_redundancy,
+)
 from reactionless.planning.targets import DEFAULT_CAPTURE_TOLERANCE, check_reachable, target_vector
 from reactionless.planning.task_space import (
     DEFAULT_POSITION_GAIN,
@@ -32,7 +40,11 @@ from reactionless.simulation import SimulationResult
 
 
 class HybridParams(StrategyParams):
-    """Parameters of ``hybrid`` (see :class:`HdcParams` and :class:`TaskSpaceParams`)."""
+    """Parameters of ``hybrid`` (see :class:`HdcParams` and :class:`TaskSpaceParams`).
+
+    ``redundancy`` and ``redundancy_gain`` apply to the task-space stage and to the screen's
+    check of it.
+    """
 
     target: list[float]
     hdc_duration: float = pydantic.Field(10.0, gt=0)
@@ -48,6 +60,8 @@ class HybridParams(StrategyParams):
     max_joint_rate: float = pydantic.Field(DEFAULT_MAX_JOINT_RATE, gt=0)
     screen_singular: bool = True
     smooth_transition: bool = True
+    redundancy: Literal[REDUNDANCY_CHOICES] = NONE  # type: ignore[valid-type]
+    redundancy_gain: float = pydantic.Field(DEFAULT_REDUNDANCY_GAIN, ge=0)
 
 
 @register("hybrid", HybridParams, "HDC to get close, then task-space control (Sec. IV)")
@@ -55,6 +69,7 @@ def run_hybrid(model, initial, params: HybridParams, ctx: RunContext):
     """Run ``hybrid`` (see module docstring)."""
     target = target_vector(model, params.target)
     check_reachable(model, initial, target)
+    check_redundancy(model, params.redundancy)
     tol = params.capture_tolerance
 
     def accept(state, t):
@@ -63,7 +78,9 @@ def run_hybrid(model, initial, params: HybridParams, ctx: RunContext):
                               settle=0.0, threshold=params.singularity_threshold,
                               gain=params.position_gain, knot_dt=0.5, rtol=1e-7,
                               continue_motion=params.smooth_transition,
-                              max_joint_rate=params.max_joint_rate)
+                              max_joint_rate=params.max_joint_rate,
+                              redundancy=params.redundancy,
+                              redundancy_gain=params.redundancy_gain)
         return ref.status == "completed"
 
     stage1 = hdc_search(
@@ -100,7 +117,8 @@ def run_hybrid(model, initial, params: HybridParams, ctx: RunContext):
             model, state, target, t0=t_switch, T=params.task_space_duration,
             settle=params.settle_time, tolerance=tol, threshold=params.singularity_threshold,
             gain=params.position_gain, ctx=ctx, continue_motion=params.smooth_transition,
-            max_joint_rate=params.max_joint_rate,
+            max_joint_rate=params.max_joint_rate, redundancy=params.redundancy,
+            redundancy_gain=params.redundancy_gain,
         )
         info.update(info2)
         stage2.series["primitive"] = np.zeros(len(stage2.t))

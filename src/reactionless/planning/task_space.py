@@ -7,6 +7,9 @@ velocity ``omega`` is dependent, ``omega = -H~bh^d^{-1} H~bh^i v`` (16), so the 
 reactionless; joint rates follow from ``qd = J_g^{-1} [v; omega]`` (4), tracked by PD (14).
 The singularity index ``S`` (18) is watched along the plan: when it falls below
 ``singularity_threshold`` the run stops cleanly with status ``singular`` and its time.
+On a redundant arm ``redundancy`` adds joint rates along the free directions of
+``[J_g,v; H~bm]`` that climb a measure of the distance to the singularity (see
+:mod:`reactionless.planning.redundancy`); the motion stays exactly reactionless.
 
 ``gjm``: resolved motion rate control with the Generalized Jacobian,
 ``qd = J_g,v^+ v`` with ``J_g,v`` the linear-velocity rows of ``J_g``; no reactionless
@@ -16,6 +19,7 @@ constraint, so the base turns.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Literal
 
 import numpy as np
 import pydantic
@@ -33,6 +37,14 @@ from reactionless.planning.common import (
     task_coupling_of,
 )
 from reactionless.planning.kinematics import KinematicTerms, ZeroMomentumKinematics
+from reactionless.planning.redundancy import (
+    DEFAULT_REDUNDANCY_GAIN,
+    NONE,
+    REDUNDANCY_CHOICES,
+    check_redundancy,
+    quintic_weight,
+    spare_motion,
+)
 from reactionless.planning.reference import REFERENCE_RTOL, integrate_reference
 from reactionless.planning.targets import (
     DEFAULT_CAPTURE_TOLERANCE,
@@ -65,6 +77,12 @@ class TaskSpaceParams(StrategyParams):
         Feedback gain on the planned end-effector position, 1/s (0: pure eq. 17).
     max_joint_rate : float
         Stop with status ``singular`` when a planned joint rate exceeds this, rad/s.
+    redundancy : str
+        ``"none"`` (eq. 16 alone) or a measure of
+        :data:`~reactionless.planning.redundancy.REDUNDANCY_MEASURES` that the arm's free
+        directions climb (a redundant arm only).
+    redundancy_gain : float
+        Gain of that gradient step, rad/s per unit of ``d ln mu / d alpha``.
     """
 
     target: list[float]
@@ -74,6 +92,8 @@ class TaskSpaceParams(StrategyParams):
     singularity_threshold: float = pydantic.Field(DEFAULT_SINGULARITY_THRESHOLD, ge=0)
     position_gain: float = pydantic.Field(DEFAULT_POSITION_GAIN, ge=0)
     max_joint_rate: float = pydantic.Field(DEFAULT_MAX_JOINT_RATE, gt=0)
+    redundancy: Literal[REDUNDANCY_CHOICES] = NONE  # type: ignore[valid-type]
+    redundancy_gain: float = pydantic.Field(DEFAULT_REDUNDANCY_GAIN, ge=0)
 
 
 class GjmParams(StrategyParams):
@@ -177,6 +197,8 @@ def task_space_plan(
     max_joint_rate: float = DEFAULT_MAX_JOINT_RATE,
     rtol: float = REFERENCE_RTOL,
     continue_motion: bool = False,
+    redundancy: str = NONE,
+    redundancy_gain: float = DEFAULT_REDUNDANCY_GAIN,
 ):
     """The kinematic task-space reference (eq. 15-17) from ``initial`` at ``t0``.
 
@@ -187,6 +209,9 @@ def task_space_plan(
     With ``continue_motion`` the quintic starts with the end-effector velocity that the
     current joint rates give (``xdot_I = J_g qd``), so a stage that follows another one
     continues its motion instead of restarting from rest (the hybrid's smooth transition).
+
+    With ``redundancy`` other than ``"none"`` the rates of eq. (16) get the gradient step
+    of :func:`~reactionless.planning.redundancy.spare_motion` (the watches see the sum).
     """
     kin = ZeroMomentumKinematics(model, initial)
     y0 = kin.initial_vector(initial)
@@ -197,9 +222,11 @@ def task_space_plan(
         rows = independent_rows(model)
         v_start[: len(rows)] = (terms0.Jg @ initial.qd)[rows]
     plan = QuinticPlan(terms0.ee, target, t0, T, independent_rows(model), v_start)
+    spare = spare_motion(model, kin, redundancy, redundancy_gain, weight=quintic_weight(t0, T))
 
     def law(t, y, terms):
-        return task_space_rates(model, terms, plan.desired_velocity(t, terms.ee, gain))[0]
+        qd = task_space_rates(model, terms, plan.desired_velocity(t, terms.ee, gain))[0]
+        return qd if spare is None else qd + spare(t, y, terms)
 
     def singular(t, y, terms):
         return singularity_of(model, terms) - threshold
@@ -207,6 +234,8 @@ def task_space_plan(
     events = [rate_limit_event(law, max_joint_rate)]
     if threshold > 0:
         events.insert(0, (singular, "singular", f"singularity index S below {threshold}"))
+    if spare is not None:
+        events.append(spare.stall_event(t0))
     ref = integrate_reference(kin, y0, law, t0, t0 + T + settle, knot_dt=knot_dt,
                               events=events, rtol=rtol, atol=rtol)
     if ref.status == "failed":  # the plan ran into S = 0 faster than the event could see
@@ -228,11 +257,14 @@ def task_space_stage(
     ctx: RunContext,
     max_joint_rate: float = DEFAULT_MAX_JOINT_RATE,
     continue_motion: bool = False,
+    redundancy: str = NONE,
+    redundancy_gain: float = DEFAULT_REDUNDANCY_GAIN,
 ) -> tuple[SimulationResult, dict]:
     """Plan (eq. 15-17) and PD-track a task-space motion from ``initial`` at ``t0``."""
     ref = task_space_plan(model, initial, target, t0=t0, T=T, settle=settle,
                           threshold=threshold, gain=gain, knot_dt=ctx.output_dt,
-                          max_joint_rate=max_joint_rate, continue_motion=continue_motion)
+                          max_joint_rate=max_joint_rate, continue_motion=continue_motion,
+                          redundancy=redundancy, redundancy_gain=redundancy_gain)
     duration = ref.t_end - t0
     if duration <= 0:
         result = simulate(model, initial, duration=ctx.output_dt, t0=t0,
@@ -245,6 +277,8 @@ def task_space_stage(
     info = {"singularity_threshold": threshold, "position_gain_1_s": gain,
             "task_space_duration_s": T, "settle_time_s": settle,
             "max_joint_rate_rad_s": max_joint_rate}
+    if redundancy != NONE:
+        info.update(redundancy=redundancy, redundancy_gain_rad_s=redundancy_gain)
     if ref.status == "singular" and result.status != "captured":
         result.status = "singular"
         result.message = f"singular: {ref.message}"
@@ -262,10 +296,12 @@ def run_task_space(model, initial, params: TaskSpaceParams, ctx: RunContext):
     """Run ``task-space`` (see module docstring)."""
     target = target_vector(model, params.target)
     check_reachable(model, initial, target)
+    check_redundancy(model, params.redundancy)
     result, info = task_space_stage(
         model, initial, target, t0=0.0, T=params.duration, settle=params.settle_time,
         tolerance=params.capture_tolerance, threshold=params.singularity_threshold,
         gain=params.position_gain, ctx=ctx, max_joint_rate=params.max_joint_rate,
+        redundancy=params.redundancy, redundancy_gain=params.redundancy_gain,
     )
     return finish(result, target=target, tolerance=params.capture_tolerance, info=info)
 
