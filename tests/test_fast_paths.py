@@ -365,3 +365,24 @@ def test_paper_strategies_agree_with_the_plain_path():
     assert fast.status == slow.status
     for key in ("base_attitude_change_rad", "max_torque_jump_nm", "min_position_error_m"):
         assert fast.metrics[key] == pytest.approx(slow.metrics[key], rel=1e-6, abs=1e-9)
+
+
+@pytest.mark.slow
+def test_spatial_hdc_captures_with_the_plain_paths_choice():
+    """satellite-7dof's documented pair: the last planning step has five candidates whose
+    capture events fire, tied at the capture radius to round-off; both paths take the
+    earliest capture (P+12 at 7.23 s) through the same steps before."""
+    from reactionless.experiments.paper import paper_scenarios
+
+    scenario = paper_scenarios("satellite-7dof")["hdc"]
+    fast = scenario.run()
+    with plain_paths():
+        slow = scenario.run()
+    seq_f, seq_s = fast.info["primitive_sequence"], slow.info["primitive_sequence"]
+    assert [d["primitive"] for d in seq_f] == [d["primitive"] for d in seq_s]
+    assert seq_f[-1]["primitive"] == "P+12"
+    assert fast.status == slow.status == "captured"
+    assert fast.metrics["capture_time_s"] == pytest.approx(slow.metrics["capture_time_s"],
+                                                           abs=1e-8)
+    assert fast.metrics["base_attitude_change_rad"] == pytest.approx(
+        slow.metrics["base_attitude_change_rad"], rel=1e-6)

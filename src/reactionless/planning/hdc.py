@@ -225,6 +225,30 @@ def evolve_candidates(
     return cands
 
 
+#: Candidates of a stacked screen within this of the best (or of the capture radius) are
+#: re-run alone before the choice, m: the screen's distances differ from the lone runs' at
+#: the tolerance level, and captured candidates tie at the capture radius.
+CONFIRM_MARGIN = 1e-6
+
+
+def confirm_alone(cands: list[Candidate], model, state, t0, t1, *, target, speed,
+                  tolerance, ctx) -> Candidate:
+    """Re-run alone the screened candidates that could be the choice; choose among them.
+
+    The contenders are the candidates whose screened ``t*`` distance is within
+    :data:`CONFIRM_MARGIN` of the best one's or of the capture radius (every captured
+    candidate ends at the capture radius when run alone, so captures tie and are
+    decided as :func:`evolve_primitive`'s runs decide them).
+    """
+    d0 = min(c.best_distance for c in cands)
+    bound = max(d0, tolerance) + CONFIRM_MARGIN
+    contenders = [c for c in cands if c.best_distance <= bound]
+    lone = [evolve_primitive(model, state, t0, t1, c.primitive, target=target, speed=speed,
+                             tolerance=tolerance, ctx=ctx, reference=c.reference)
+            for c in contenders]
+    return choose(lone)
+
+
 def preselect_primitives(
     model: FloatingBaseModel,
     state: State,
@@ -311,10 +335,9 @@ def hdc_search(
         cands = evolve_candidates(model, state, t, t_end, pool, target=target, speed=speed,
                                   tolerance=tolerance, ctx=ctx, screen=screen)
         best = choose(cands, screen)
-        if best.batched:  # the stacked screen ranked it: record it as it runs alone
-            best = evolve_primitive(model, state, t, t_end, best.primitive, target=target,
-                                    speed=speed, tolerance=tolerance, ctx=ctx,
-                                    reference=best.reference)
+        if best.batched:  # the stacked screen ranked them: decide and record on lone runs
+            best = confirm_alone(cands, model, state, t, t_end, target=target, speed=speed,
+                                 tolerance=tolerance, ctx=ctx)
         no_progress = best.best_distance > d_now - min_progress and not best.screened
         if no_progress or best.best_index == 0:
             if t_end < t + window - 1e-9:  # a window cut short by the time limit
@@ -359,7 +382,7 @@ def choose(cands: list[Candidate], screen: Screen | None = None) -> Candidate:
             if len(low):
                 cand.usable = max(int(low[0]) - 1, 0)
                 cand.settle_best()
-    ranked = sorted(cands, key=lambda c: c.best_distance)
+    ranked = sorted(cands, key=_rank)
     if screen is None or screen.accept is None:
         return ranked[0]
     best: tuple[float, int, Candidate] | None = None
@@ -379,6 +402,19 @@ def choose(cands: list[Candidate], screen: Screen | None = None) -> Candidate:
     _, k, cand = best
     cand.best_index, cand.screened = k, True
     return cand
+
+
+def _rank(cand: Candidate) -> tuple:
+    """Order of :func:`choose`: captures first, the earliest first; then the closest ``t*``.
+
+    Every candidate whose capture event fired ends at the capture radius, so their distances
+    tie to round-off; the earliest capture decides among them (the same choice on every
+    path, and the sooner the better for Algorithm 1).
+    """
+    captured = cand.result.status == "captured" and cand.best_index == len(cand.distance) - 1
+    if captured:
+        return (0, float(cand.result.t[cand.best_index]), cand.best_distance)
+    return (1, cand.best_distance, 0.0)
 
 
 def switches(decisions: list[dict]) -> int:
