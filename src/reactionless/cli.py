@@ -96,6 +96,12 @@ VERBOSE = arg(
 )
 
 
+#: Shared by run and paper: write the HTML report after the run.
+REPORT = arg(
+    "--report", action="store_true", help="also write DIR/report.html (see 'reactionless report')"
+)
+
+
 class UsageError(Exception):
     """A command line argparse rejects."""
 
@@ -239,11 +245,7 @@ def _stderr_log(message: str) -> None:
         action="store_true",
         help="also write DIR/animation.gif (see 'reactionless animate')",
     ),
-    arg(
-        "--report",
-        action="store_true",
-        help="also write DIR/report.html (see 'reactionless report')",
-    ),
+    REPORT,
     QUIET,
     VERBOSE,
 )
@@ -327,11 +329,7 @@ def cmd_models(args: argparse.Namespace) -> int:
         metavar="RAD_S",
         help="HDC primitive speed |zeta_dot| in rad/s (default 0.4; 0.2 for satellite-7dof)",
     ),
-    arg(
-        "--report",
-        action="store_true",
-        help="also write DIR/report.html (see 'reactionless report')",
-    ),
+    REPORT,
     QUIET,
     VERBOSE,
 )
