@@ -434,7 +434,7 @@ def run_hdc(model, initial, params: HdcParams, ctx: RunContext):
                      min_progress=params.min_progress, ctx=ctx, preselect=params.preselect)
     result = out.result
     if result is None:  # stalled at once: record the initial state only
-        result = _rest_result(model, initial, ctx)
+        result = _rest_result(model, initial)
         result.series["primitive"] = np.zeros(1)
         result.series["q_ref"] = initial.q[None, :]
     return finish(
@@ -453,5 +453,5 @@ def run_hdc(model, initial, params: HdcParams, ctx: RunContext):
     )
 
 
-def _rest_result(model, state, ctx):
+def _rest_result(model, state):
     return SimulationResult.from_samples(model, np.array([0.0]), [state], np.zeros((1, model.n)))
