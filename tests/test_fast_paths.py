@@ -15,6 +15,9 @@ ways and compares:
 
 import numpy as np
 import pytest
+from hypothesis import given
+from hypothesis import settings as hypothesis_settings
+from hypothesis import strategies as st
 
 from reactionless import builtin_model
 from reactionless.control import PDController
@@ -29,7 +32,13 @@ from reactionless.planning.primitives import (
     primitives,
 )
 from reactionless.planning.reference import integrate_reference
-from reactionless.simulation import ForwardSystem, IntegratorSettings, SimulationResult, simulate
+from reactionless.simulation import (
+    ForwardSystem,
+    IntegratorSettings,
+    SimulationResult,
+    integrate,
+    simulate,
+)
 from reactionless.simulation.paths import plain, plain_paths
 from reactionless.simulation.result import SERIES, LazyResult
 from reactionless.validation import random_state
@@ -296,6 +305,8 @@ def test_hdc_candidate_agrees_with_the_plain_candidate():
 
 
 def test_batched_rhs_equals_one_forward_system_per_candidate(model):
+    """Lanes at their own times, in any order and any subset, equal one ForwardSystem
+    per candidate (before, inside and after the references' knots)."""
     from reactionless.planning.batch import BatchForwardSystem
     from reactionless.planning.hdc import primitive_reference
 
@@ -305,24 +316,35 @@ def test_batched_rhs_equals_one_forward_system_per_candidate(model):
     refs = [primitive_reference(model, s0, 0.0, 1.0, p, speed=0.4, knot_dt=0.05)
             for p in prims]
     batch = BatchForwardSystem(model, refs, kp, kd)
+    singles = [ForwardSystem(model, PDController(r.joint, kp, kd)) for r in refs]
     rng = np.random.default_rng(5)
-    for t in (-0.1, 0.0, 0.33, 0.5, 1.0, 1.7):
-        singles = [ForwardSystem(model, PDController(r.joint, kp, kd)) for r in refs]
-        ys = [s.initial_vector(random_state(model, rng)) for s in singles]
+    for lanes in ([0, 1, 2, 3], [2, 0], [3]):
+        times = rng.choice([-0.1, 0.0, 0.33, 0.5, 1.0, 1.7], size=len(lanes))
+        ys = [singles[b].initial_vector(random_state(model, rng)) for b in lanes]
         if model.kind == "spatial":
             for y in ys:
                 y[3:7] *= 1.2
-        stacked = batch(t, np.concatenate(ys))
-        expected = np.concatenate([s(t, y) for s, y in zip(singles, ys, strict=True)])
+        stacked = batch(times, np.array(ys), np.array(lanes))
+        expected = np.array([singles[b](t, y) for b, t, y in zip(lanes, times, ys,
+                                                                 strict=True)])
         np.testing.assert_allclose(stacked, expected, rtol=1e-11, atol=1e-11)
 
 
 @pytest.mark.parametrize("name", MODELS)
 def test_batched_screen_ranks_as_the_one_by_one_candidates(name):
-    """The stacked screen of a window against each candidate evolved alone: distances to
-    the tolerance level, the same choice; hdc_search's recorded step is the lone run's."""
+    """The side-by-side screen of a window against each candidate evolved alone: at the
+    run's own tolerance the lanes take the lone runs' steps (same samples to round-off);
+    at the screen's looser tolerance the distances agree within the confirmation margin,
+    and the confirmed choice is the one-by-one choice."""
     from reactionless.dynamics import end_effector_position
-    from reactionless.planning.hdc import choose, evolve_candidates
+    from reactionless.planning.batch import screen_candidates
+    from reactionless.planning.hdc import (
+        CONFIRM_MARGIN,
+        choose,
+        confirm_alone,
+        evolve_candidates,
+    )
+    from reactionless.planning.targets import ee_distance
 
     model = builtin_model(name)
     s0 = start(model)
@@ -331,20 +353,82 @@ def test_batched_screen_ranks_as_the_one_by_one_candidates(name):
     target = end_effector_position(model, s0) + (np.array([0.3, -0.2, 0.0]) if name ==
                                                  "paper-planar3" else np.array([0.2, 0, 0.2]))
     prims = primitives(model.n, model.m)[:6]
-    batched = evolve_candidates(model, s0, 0.0, 1.5, prims, target=target, speed=0.3,
-                                tolerance=0.01, ctx=ctx)
+    kw = dict(target=target, speed=0.3, tolerance=0.01, ctx=ctx)
+    batched = evolve_candidates(model, s0, 0.0, 1.5, prims, **kw)
     assert all(c.batched for c in batched)
     with plain_paths():
-        alone = evolve_candidates(model, s0, 0.0, 1.5, prims, target=target, speed=0.3,
-                                  tolerance=0.01, ctx=ctx)
+        alone = evolve_candidates(model, s0, 0.0, 1.5, prims, **kw)
     assert not any(c.batched for c in alone)
     for b, a in zip(batched, alone, strict=True):
         n = min(len(b.distance), len(a.distance))
-        np.testing.assert_allclose(b.distance[:n], a.distance[:n], rtol=0, atol=1e-8)
-        for k in range(0, n, 10):
-            np.testing.assert_allclose(b.result.state(k).q, a.result.state(k).q, rtol=0,
-                                       atol=1e-8)
-    assert choose(batched).primitive == choose(alone).primitive
+        np.testing.assert_allclose(b.distance[:n], a.distance[:n], rtol=0,
+                                   atol=CONFIRM_MARGIN / 4)
+    confirmed = confirm_alone(batched, model, s0, 0.0, 1.5, **kw)
+    assert confirmed.primitive == choose(alone).primitive
+    assert confirmed.best_distance == pytest.approx(choose(alone).best_distance, abs=1e-8)
+    # at the run's own tolerance, every lane is its lone run
+    refs = [c.reference for c in batched]
+    exact = screen_candidates(model, s0, 0.0, 1.5, refs, kp=kp, kd=kd,
+                              integrator=ctx.integrator, output_dt=ctx.output_dt,
+                              target=target, tolerance=0.01)
+    for run, p, ref in zip(exact, prims, refs, strict=True):
+        lone = evolve_primitive(model, s0, 0.0, 1.5, p, reference=ref, **kw)
+        n = min(len(run.t), len(lone.result.t))
+        np.testing.assert_allclose(ee_distance(run, target)[:n], lone.distance[:n], rtol=0,
+                                   atol=1e-11)
+        # the same steps, up to round-off in the step control of the stiff wrist lanes
+        assert abs(run.n_rhs - lone.result.n_rhs) <= 0.02 * lone.result.n_rhs
+
+
+def test_stacked_references_equal_the_lone_references(model):
+    """All primitives' references side by side: the lone references to the tolerance
+    (each lane takes its own steps), rates at the knots from the same law."""
+    from reactionless.planning.batch import stacked_references
+    from reactionless.planning.hdc import primitive_reference
+    from reactionless.planning.kinematics import ZeroMomentumKinematics
+
+    s0 = start(model)
+    prims = primitives(model.n, model.m)
+    prims = prims if len(prims) <= 12 else prims[::6]
+    kin = ZeroMomentumKinematics(model, s0)
+    stacked = stacked_references(kin, s0, 0.0, 2.0, prims, speed=0.4, knot_dt=0.05)
+    for p, ref in zip(prims, stacked, strict=True):
+        lone = primitive_reference(model, s0, 0.0, 2.0, p, speed=0.4, knot_dt=0.05, kin=kin)
+        np.testing.assert_array_equal(ref.t, lone.t)
+        np.testing.assert_allclose(ref.y, lone.y, rtol=0, atol=1e-9)
+        np.testing.assert_allclose(ref.yd, lone.yd, rtol=0, atol=1e-9)
+        for t in (0.0, 0.37, 1.2, 2.0, 2.5):
+            np.testing.assert_allclose(ref.joint(t)[0], lone.joint(t)[0], rtol=0, atol=1e-9)
+        times = np.array([-1.0, 0.0, 0.013, 1.0, 1.99, 2.0, 3.0])
+        expected = np.array([ref.joint(t)[0] for t in times])
+        np.testing.assert_allclose(ref.joint_angles(times), expected, rtol=0, atol=1e-13)
+
+
+@hypothesis_settings(max_examples=25, deadline=None)
+@given(st.integers(0, 2**31 - 1))
+def test_base_maps_and_stacked_rates_equal_the_lone_ones(seed):
+    """ZeroMomentumKinematics.base_maps and stacked_primitive_rates, row by row, against
+    terms() and primitive_rates() at random configurations (both models)."""
+    from reactionless.planning.kinematics import ZeroMomentumKinematics
+    from reactionless.planning.primitives import primitive_rates, stacked_primitive_rates
+
+    rng = np.random.default_rng(seed)
+    for name in MODELS:
+        model = builtin_model(name)
+        kin = ZeroMomentumKinematics(model, start(model))
+        prims = primitives(model.n, model.m)
+        Y = np.array([kin.initial_vector(random_state(model, rng)) for _ in range(4)])
+        Y[:, : kin.na] *= 1.3 if name == "satellite-7dof" else 1.0  # non-unit quaternions
+        Hbm, B = kin.base_maps(Y)
+        chosen = [prims[k] for k in rng.integers(0, len(prims), len(Y))]
+        rates = stacked_primitive_rates(Hbm, np.array([p.joints for p in chosen]),
+                                        np.array([p.sign for p in chosen], float), 0.4)
+        for k, y in enumerate(Y):
+            terms = kin.terms(y)
+            np.testing.assert_allclose(Hbm[k], terms.Hbm, rtol=0, atol=1e-12)
+            np.testing.assert_allclose(B[k], terms.B, rtol=0, atol=1e-11)
+            np.testing.assert_allclose(rates[k], primitive_rates(terms.Hbm, chosen[k], 0.4),
+                                       rtol=0, atol=1e-12)
 
 
 @pytest.mark.slow
@@ -386,3 +470,50 @@ def test_spatial_hdc_captures_with_the_plain_paths_choice():
                                                            abs=1e-8)
     assert fast.metrics["base_attitude_change_rad"] == pytest.approx(
         slow.metrics["base_attitude_change_rad"], rel=1e-6)
+
+
+def test_integrate_lanes_takes_each_lanes_own_steps():
+    """Damped oscillators of very different stiffness side by side: each lane matches its
+    closed form to the tolerance and its lone integration to round-off, and spends its
+    own number of evaluations (the slow lanes are not stepped as the stiff one)."""
+    from reactionless.simulation.lanes import integrate_lanes
+
+    w = np.array([1.0, 3.0, 10.0, 60.0, 0.2])
+    zeta = np.array([0.0, 0.05, 0.2, 0.5, 0.0])
+
+    def rhs(t, Y, lanes):
+        x, v = Y[:, 0], Y[:, 1]
+        return np.stack([v, -w[lanes] ** 2 * x - 2 * zeta[lanes] * w[lanes] * v], axis=1)
+
+    Y0 = np.tile([1.0, 0.0], (len(w), 1))
+    t_out = np.linspace(0.0, 3.0, 151)
+    settings = IntegratorSettings(rtol=1e-10, atol=1e-10)
+    traj = integrate_lanes(rhs, Y0, t_out, settings)
+    assert traj.y.shape == (151, 5, 2)
+    for b in range(len(w)):
+        wd = w[b] * np.sqrt(1 - zeta[b] ** 2)
+        exact = np.exp(-zeta[b] * w[b] * t_out) * (
+            np.cos(wd * t_out) + zeta[b] * w[b] / wd * np.sin(wd * t_out))
+        np.testing.assert_allclose(traj.y[:, b, 0], exact, rtol=0, atol=1e-8)
+        lone = integrate(lambda t, y, b=b: rhs(np.array([t]), y[None], np.array([b]))[0],
+                         Y0[b], t_out, settings)
+        np.testing.assert_allclose(traj.y[:, b], lone.y, rtol=0, atol=1e-10)
+        assert abs(traj.n_rhs[b] - lone.n_rhs) <= 0.01 * lone.n_rhs
+    assert traj.n_rhs[3] > 10 * traj.n_rhs[4]
+    assert traj.n_rhs.max() <= traj.n_calls < traj.n_rhs.sum()
+
+
+def test_integrate_lanes_reports_a_non_finite_lane():
+    from reactionless.simulation.integrators import NonFiniteState
+    from reactionless.simulation.lanes import integrate_lanes
+
+    def rhs(t, Y, lanes):
+        out = -Y.copy()
+        if np.any(t > 0.5):
+            out[lanes == 1] = np.nan
+        if not np.all(np.isfinite(out)):
+            raise NonFiniteState("nan")
+        return out
+
+    with pytest.raises(NonFiniteState):
+        integrate_lanes(rhs, np.ones((3, 2)), np.linspace(0, 1, 11), IntegratorSettings())

@@ -35,15 +35,24 @@ def quat_multiply(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 
 def quat_to_matrix(quat: np.ndarray) -> np.ndarray:
-    """Rotation matrix (3, 3) of a scalar-last quaternion (normalised here)."""
-    x, y, z, w = np.asarray(quat, dtype=float) / np.linalg.norm(quat)
-    return np.array(
+    """Rotation matrix (3, 3) of a scalar-last quaternion (4,), normalised here.
+
+    A stack of quaternions (K, 4) gives a stack of matrices (K, 3, 3).
+    """
+    quat = np.asarray(quat, dtype=float)
+    if quat.ndim == 1:
+        x, y, z, w = quat / np.linalg.norm(quat)
+    else:
+        x, y, z, w = (quat / np.sqrt(np.einsum("ij,ij->i", quat, quat))[:, None]).T
+    one = 1.0 if quat.ndim == 1 else np.ones_like(x)
+    R = np.array(
         [
-            [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-            [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-            [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
+            [one - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+            [2 * (x * y + z * w), one - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+            [2 * (x * z - y * w), 2 * (y * z + x * w), one - 2 * (x * x + y * y)],
         ]
     )
+    return R if quat.ndim == 1 else np.moveaxis(R, -1, 0)
 
 
 def yaw_from_matrix(R: np.ndarray) -> float:

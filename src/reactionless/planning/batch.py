@@ -1,32 +1,41 @@
-"""HDC candidates evolved together: one integration of all the primitives of a window.
+"""HDC candidates evolved side by side: all the primitives of a window in one run.
 
 Algorithm 1 evolves every primitive from the same state over the same window. Evolved one
 by one, each candidate pays Python's overhead per right-hand side (PD law, one Pinocchio
-call, the state derivative) and per integrator step. Stacked into one ODE, the candidates
-share one integrator step and one call per stage: the PD laws of all candidates are one
-vectorised spline evaluation, and Pinocchio's ``abaInParallel`` runs all their
-articulated-body passes in C++ (2.1 us per candidate on one thread, against about 11 us
-for one :class:`~reactionless.simulation.ForwardSystem` call on the 7-DOF arm).
+call, the state derivative) and per integrator step. Side by side, as the lanes of
+:func:`~reactionless.simulation.lanes.integrate_lanes`, the candidates share one call per
+stage: the PD laws of all candidates are one vectorised spline evaluation, and
+Pinocchio's ``abaInParallel`` runs all their articulated-body passes in C++ (2.1 us per
+candidate on one thread, against about 11 us for one
+:class:`~reactionless.simulation.ForwardSystem` call on the 7-DOF arm), while each lane
+keeps its own step size, so an easy candidate is not stepped as the hardest one.
 
-The stacked run is a *screen*: it ranks the candidates (closest approach ``t*`` of each);
-the chosen candidate is then evolved alone by :func:`~reactionless.planning.hdc.
-evolve_primitive`, so the recorded run is exactly the one the candidate-by-candidate path
-records. Every candidate is integrated to the tolerance asked for: the step error is the
-largest of the candidates' own error norms (``integrate(..., error_groups=B)``), so the
-stacked run steps as its hardest candidate would alone.
+The kinematic references of the primitives are integrated the same way
+(:func:`stacked_references`). The stacked run is a *screen*: it ranks the candidates
+(closest approach ``t*`` of each); the contenders are then evolved alone by
+:func:`~reactionless.planning.hdc.evolve_primitive`, so the recorded run is exactly the one
+the candidate-by-candidate path records.
 """
 
 from __future__ import annotations
 
 import math
-from bisect import bisect_right
 
 import numpy as np
 import pinocchio as pin
 
 from reactionless.model.robot import SPATIAL, FloatingBaseModel, State
-from reactionless.simulation import IntegratorSettings, integrate, output_times
+from reactionless.planning.kinematics import ZeroMomentumKinematics
+from reactionless.planning.primitives import Primitive, stacked_primitive_rates
+from reactionless.planning.reference import (
+    REFERENCE_ATOL,
+    REFERENCE_RTOL,
+    Reference,
+    knot_times,
+)
+from reactionless.simulation import IntegratorSettings, output_times
 from reactionless.simulation.integrators import NonFiniteState
+from reactionless.simulation.lanes import LaneStepTooSmall, integrate_lanes
 from reactionless.simulation.result import LazyResult, ee_positions
 
 #: Fewest candidates worth stacking.
@@ -36,8 +45,8 @@ MIN_BATCH = 2
 class BatchForwardSystem:
     """The closed-loop ODE of ``B`` candidates tracking their references with PD (14).
 
-    The stacked state is ``B`` copies of :class:`ForwardSystem`'s vector, one after the
-    other. All references must share their knot times (HDC's windows do).
+    Lane ``b`` is :class:`ForwardSystem`'s vector ``[q, v]`` (Pinocchio coordinates) of
+    candidate ``b``. All references must share their knot times (HDC's windows do).
 
     Parameters
     ----------
@@ -61,12 +70,13 @@ class BatchForwardSystem:
         knots = references[0].t
         if any(len(r.t) != len(knots) or not np.array_equal(r.t, knots) for r in references):
             raise ValueError("batched references must share their knot times")
-        self.knots = knots.tolist()
-        self.inv_h = (1.0 / np.diff(knots)).tolist() if len(knots) > 1 else []
-        # (N - 1, B, 4, 2n): the candidates' spline coefficients interval by interval
-        self.coefficients = (np.ascontiguousarray(
-            np.stack([r._coefficients for r in references], axis=1))
-            if len(knots) > 1 else None)
+        if len(knots) < 2:
+            raise ValueError("batched references need two knots or more")
+        self.knot_array = np.asarray(knots, dtype=float)
+        self.inv_h_array = 1.0 / np.diff(knots)
+        # (B * (N - 1), 4, 2n): the candidates' spline coefficients, interval k of lane b
+        # at row b * (N - 1) + k
+        self.lane_coefficients = np.concatenate([r._coefficients for r in references])
         na = references[0].kin.na
         self.start = np.concatenate([np.stack([r.y[0, na:] for r in references]),
                                      np.stack([r.yd[0, na:] for r in references])], axis=1)
@@ -74,41 +84,58 @@ class BatchForwardSystem:
                                    np.zeros((self.B, self.n))], axis=1)
         self.threads = threads
         self.pool = pin.ModelPool(self.pm, threads)
-        self._f = np.zeros((self.nv, self.B))
-        self._acc = np.zeros((self.nv, self.B))
 
-    def references_at(self, t: float) -> np.ndarray:
-        """``[q_d, qd_d]`` (B, 2n) of every candidate at ``t``, as :meth:`Reference.joint`."""
-        knots = self.knots
-        if t >= knots[-1]:
-            return self.end
-        if t <= knots[0]:
-            return self.start
-        k = bisect_right(knots, t) - 1
-        s = (t - knots[k]) * self.inv_h[k]
-        return np.array((1.0, s, s * s, s * s * s)) @ self.coefficients[k]
+    def references_at(self, t: np.ndarray, lanes: np.ndarray) -> np.ndarray:
+        """``[q_d, qd_d]`` (L, 2n) of candidates ``lanes`` (L,) at their times ``t`` (L,) s.
 
-    def torques(self, t: float, Y: np.ndarray) -> np.ndarray:
-        """PD torques (B, n) at ``t`` for stacked states ``Y`` (B, nx)."""
+        The spline of :meth:`Reference.joint`, held (zero rate) outside the knots.
+        """
+        knots = self.knot_array
+        t = np.asarray(t, dtype=float)
+        m = len(knots) - 1
+        k = np.searchsorted(knots, t, side="right") - 1
+        np.minimum(np.maximum(k, 0, out=k), m - 1, out=k)
+        s = ((t - knots[k]) * self.inv_h_array[k])[:, None]
+        C = self.lane_coefficients[lanes * m + k]  # (L, 4, 2n)
+        ref = C[:, 3] * s
+        ref += C[:, 2]
+        ref *= s
+        ref += C[:, 1]
+        ref *= s
+        ref += C[:, 0]
+        after = t >= knots[-1]
+        if after.any():
+            ref[after] = self.end[lanes[after]]
+        before = t <= knots[0]
+        if before.any():
+            ref[before] = self.start[lanes[before]]
+        return ref
+
+    def torques(self, t: np.ndarray, Y: np.ndarray, lanes: np.ndarray) -> np.ndarray:
+        """PD torques (L, n) of candidates ``lanes`` at times ``t`` (L,), states (L, nx)."""
         n, nq, nqb, nb = self.n, self.nq, self.nqb, self.nb
-        ref = self.references_at(t)
+        ref = self.references_at(t, lanes)
         return self.kp * (ref[:, :n] - Y[:, nqb:nq]) + self.kd * (ref[:, n:] - Y[:, nq + nb :])
 
-    def __call__(self, t: float, y: np.ndarray) -> np.ndarray:
-        """Stacked ``ydot`` (B * nx,)."""
+    def __call__(self, t: np.ndarray, Y: np.ndarray, lanes: np.ndarray) -> np.ndarray:
+        """``Ydot`` (L, nx) of candidates ``lanes`` (L,) at times ``t`` (L,), states (L, nx).
+
+        The signature of :func:`~reactionless.simulation.lanes.integrate_lanes`.
+        """
         nq, nb = self.nq, self.nb
-        Y = y.reshape(self.B, self.nx)
+        L = len(lanes)
         Q = Y[:, :nq]
         V = Y[:, nq:]
-        f = self._f
-        f[nb:] = self.torques(t, Y).T
+        f = np.zeros((self.nv, L))
+        f[nb:] = self.torques(t, Y, lanes).T
         if self.spatial:
             Q = Q.copy()
             Q[:, 3:7] /= np.sqrt(np.einsum("ij,ij->i", Q[:, 3:7], Q[:, 3:7]))[:, None]
+        acc = np.zeros((self.nv, L))
         pin.abaInParallel(self.threads, self.pool, np.ascontiguousarray(Q.T),
-                          np.ascontiguousarray(V.T), f, self._acc)
+                          np.ascontiguousarray(V.T), f, acc)
         out = np.empty_like(Y)
-        out[:, nq:] = self._acc.T
+        out[:, nq:] = acc.T
         if self.spatial:
             x, qy, z, w = Q[:, 3], Q[:, 4], Q[:, 5], Q[:, 6]
             vx, vy, vz = V[:, 0], V[:, 1], V[:, 2]
@@ -124,18 +151,81 @@ class BatchForwardSystem:
             out[:, 7:nq] = V[:, 6:]
         else:
             out[:, :nq] = V
-        out = out.reshape(-1)
         if not math.isfinite(out.sum()) and not np.all(np.isfinite(out)):
-            raise NonFiniteState(f"non-finite state derivative at t = {t:.6g} s")
+            raise NonFiniteState(f"non-finite state derivative at t = {float(t.max()):.6g} s")
         return out
 
-    def project(self, y: np.ndarray) -> np.ndarray:
-        """Renormalise every candidate's base quaternion."""
+    def normalised(self, Y: np.ndarray) -> np.ndarray:
+        """States (..., nx) with every candidate's base quaternion renormalised."""
         if not self.spatial:
-            return y
-        Y = y.reshape(self.B, self.nx).copy()
-        Y[:, 3:7] /= np.linalg.norm(Y[:, 3:7], axis=1)[:, None]
-        return Y.reshape(-1)
+            return Y
+        Y = Y.copy()
+        Y[..., 3:7] /= np.linalg.norm(Y[..., 3:7], axis=-1)[..., None]
+        return Y
+
+
+class StackedPrimitiveLaw:
+    """The zero-momentum reference ODE of many primitives, side by side (eq. 3, 12-13).
+
+    Lane ``k`` moves along ``prims[k]``: ``ydot = [attitude rate, primitive_rates(H~bm, p,
+    speed)]``, the law of :func:`~reactionless.planning.hdc.primitive_reference`, for every
+    lane at once (the signature of :func:`~reactionless.simulation.lanes.integrate_lanes`;
+    the law does not depend on time).
+    """
+
+    def __init__(self, kin: ZeroMomentumKinematics, prims: list[Primitive], speed: float):
+        self.kin = kin
+        self.P = len(prims)
+        self.joints = np.array([p.joints for p in prims], dtype=int)
+        self.signs = np.array([p.sign for p in prims], dtype=float)
+        self.speed = speed
+
+    def __call__(self, t: np.ndarray, Y: np.ndarray, lanes: np.ndarray) -> np.ndarray:
+        """``Ydot`` (L, na + n) at reference vectors ``Y`` (L, na + n) of lanes (L,)."""
+        kin = self.kin
+        Hbm, B = kin.base_maps(Y)
+        qd = stacked_primitive_rates(Hbm, self.joints[lanes], self.signs[lanes], self.speed)
+        omega = np.einsum("kij,kj->ki", B, qd)
+        omega = omega[:, -1:] if kin.planar else omega[:, 3:6]
+        out = np.concatenate([kin.attitude_rates(Y, omega), qd], axis=1)
+        if not math.isfinite(out.sum()):
+            raise NonFiniteState("non-finite reference rate")
+        return out
+
+
+def stacked_references(
+    kin: ZeroMomentumKinematics,
+    state: State,
+    t0: float,
+    t1: float,
+    prims: list[Primitive],
+    *,
+    speed: float,
+    knot_dt: float,
+    rtol: float = REFERENCE_RTOL,
+    atol: float = REFERENCE_ATOL,
+) -> list[Reference] | None:
+    """Every primitive's zero-momentum reference from ``state`` over [t0, t1], side by side.
+
+    The references :func:`~reactionless.planning.hdc.primitive_reference` integrates one by
+    one (same knots, same law, the law's rates at the knots), each integrated with its own
+    steps by :func:`~reactionless.simulation.lanes.integrate_lanes`: equal to the lone
+    references to the integration tolerance. None if the run fails (a singular base block,
+    a non-finite rate); the caller then integrates them one by one.
+    """
+    law = StackedPrimitiveLaw(kin, prims, speed)
+    y0 = kin.initial_vector(state)
+    knots = knot_times(t0, t1, knot_dt)
+    settings = IntegratorSettings(method="dop853", rtol=rtol, atol=atol)
+    try:
+        traj = integrate_lanes(law, np.tile(y0, (law.P, 1)), knots, settings)
+        N, P, na_n = traj.y.shape
+        lanes = np.tile(np.arange(P), N)
+        Yd = law(np.repeat(knots, P), traj.y.reshape(-1, na_n), lanes).reshape(N, P, na_n)
+    except (np.linalg.LinAlgError, NonFiniteState, LaneStepTooSmall):
+        return None
+    return [Reference(kin, knots.copy(), traj.y[:, k].copy(), Yd[:, k].copy(), "completed",
+                      "reference reached its end") for k in range(P)]
 
 
 def screen_candidates(
@@ -162,16 +252,18 @@ def screen_candidates(
     """
     system = BatchForwardSystem(model, references, kp, kd, threads=threads)
     qp, vp = model.to_pinocchio(state)
-    y0 = np.tile(np.concatenate([qp, vp]), system.B)
+    Y0 = np.tile(np.concatenate([qp, vp]), (system.B, 1))
     settings = IntegratorSettings(method="dop853", rtol=integrator.rtol, atol=integrator.atol,
                                   max_step=integrator.max_step)
     t_out = output_times(t0, t1 - t0, output_dt)
-    traj = integrate(system, y0, t_out, settings, project=system.project,
-                     error_groups=system.B)
-    if traj.status == "failed":
-        raise NonFiniteState(traj.message)
-    Y = traj.y.reshape(len(traj.t), system.B, system.nx)
-    refs = np.array([system.references_at(t) for t in traj.t])  # (N, B, 2n)
+    try:
+        traj = integrate_lanes(system, Y0, t_out, settings)
+    except LaneStepTooSmall as exc:
+        raise NonFiniteState(str(exc)) from None
+    Y = system.normalised(traj.y)  # (N, B, nx)
+    N = len(t_out)
+    lanes = np.tile(np.arange(system.B), N)
+    refs = system.references_at(np.repeat(t_out, system.B), lanes).reshape(N, system.B, -1)
     n, nq, nqb, nb = model.n, system.nq, system.nqb, system.nb
     taus = (system.kp * (refs[:, :, :n] - Y[:, :, nqb:nq])
             + system.kd * (refs[:, :, n:] - Y[:, :, nq + nb :]))
@@ -181,10 +273,10 @@ def screen_candidates(
         ee = ee_positions(model, Q)
         d = np.linalg.norm(ee - target, axis=1)
         inside = np.nonzero(d <= tolerance)[0]
-        end = int(inside[0]) + 1 if len(inside) else len(traj.t)
-        res = LazyResult(model, traj.t[:end], Q[:end], V[:end], taus[:end, b],
+        end = int(inside[0]) + 1 if len(inside) else N
+        res = LazyResult(model, t_out[:end], Q[:end], V[:end], taus[:end, b],
                          status="captured" if len(inside) else "completed",
-                         message="screened in a batch", n_rhs=traj.n_rhs // system.B)
+                         message="screened in a batch", n_rhs=int(traj.n_rhs[b]))
         res._ee = ee[:end]
         out.append(res)
     return out

@@ -23,7 +23,7 @@ from reactionless.control import PDController
 from reactionless.dynamics import end_effector_position
 from reactionless.model.robot import FloatingBaseModel, State
 from reactionless.planning.base import RunContext, StrategyParams, register
-from reactionless.planning.batch import MIN_BATCH, screen_candidates
+from reactionless.planning.batch import MIN_BATCH, screen_candidates, stacked_references
 from reactionless.planning.common import finish, singularity_series
 from reactionless.planning.kinematics import ZeroMomentumKinematics
 from reactionless.planning.primitives import Primitive, primitive_rates, primitives
@@ -35,7 +35,7 @@ from reactionless.planning.targets import (
     ee_distance,
     target_vector,
 )
-from reactionless.simulation import SimulationResult, simulate
+from reactionless.simulation import IntegratorSettings, SimulationResult, simulate
 from reactionless.simulation.integrators import NonFiniteState
 from reactionless.simulation.paths import plain
 
@@ -194,28 +194,35 @@ def evolve_candidates(
 ) -> list[Candidate]:
     """Algorithm 1, steps 3-5 for every primitive of a window.
 
-    Without a :class:`Screen` (whose rules read every candidate's states) and with DOP853,
-    the candidates are evolved together in one stacked run
-    (:mod:`reactionless.planning.batch`) and marked ``batched``: :func:`hdc_search` re-runs
-    the chosen one alone, so what it records is :func:`evolve_primitive`'s run. Otherwise
-    (and on the plain path) one by one.
+    The primitives' kinematic references are integrated side by side
+    (:func:`~reactionless.planning.batch.stacked_references`). Without a :class:`Screen`
+    (whose rules read every candidate's states) and with DOP853, the candidates are then
+    evolved side by side too, at :func:`screen_settings`, and marked ``batched``:
+    :func:`hdc_search` re-runs the contenders alone (:func:`confirm_alone`), so what it
+    records is :func:`evolve_primitive`'s run. Otherwise (and on the plain path) one by one.
     """
-    one_by_one = (plain() or screen is not None or len(prims) < MIN_BATCH
-                  or ctx.integrator.method != "dop853")
-    if one_by_one:
+    if plain() or len(prims) < MIN_BATCH:
         return [evolve_primitive(model, state, t0, t1, p, target=target, speed=speed,
                                  tolerance=tolerance, ctx=ctx) for p in prims]
     kin = ZeroMomentumKinematics(model, state)
-    refs = [primitive_reference(model, state, t0, t1, p, speed=speed, knot_dt=ctx.output_dt,
-                                kin=kin) for p in prims]
-    try:
-        runs = screen_candidates(model, state, t0, t1, refs, kp=ctx.kp, kd=ctx.kd,
-                                 integrator=ctx.integrator, output_dt=ctx.output_dt,
-                                 target=target, tolerance=tolerance)
-    except (ValueError, NonFiniteState):  # references of unequal knots, a diverging stack
+    refs = stacked_references(kin, state, t0, t1, prims, speed=speed, knot_dt=ctx.output_dt)
+    if refs is None:  # a singular base block or a non-finite rate somewhere: one by one
+        refs = [primitive_reference(model, state, t0, t1, p, speed=speed,
+                                    knot_dt=ctx.output_dt, kin=kin) for p in prims]
+
+    def one_by_one():
         return [evolve_primitive(model, state, t0, t1, p, target=target, speed=speed,
                                  tolerance=tolerance, ctx=ctx, reference=ref)
                 for p, ref in zip(prims, refs, strict=True)]
+
+    if screen is not None or ctx.integrator.method != "dop853":
+        return one_by_one()
+    try:
+        runs = screen_candidates(model, state, t0, t1, refs, kp=ctx.kp, kd=ctx.kd,
+                                 integrator=screen_settings(ctx.integrator),
+                                 output_dt=ctx.output_dt, target=target, tolerance=tolerance)
+    except (ValueError, NonFiniteState):  # references of unequal knots, a diverging lane
+        return one_by_one()
     cands = []
     for p, ref, run in zip(prims, refs, runs, strict=True):
         cand = Candidate(p, run, ee_distance(run, target), ref.joint_angles(run.t),
@@ -225,28 +232,55 @@ def evolve_candidates(
     return cands
 
 
-#: Candidates of a stacked screen within this of the best (or of the capture radius) are
-#: re-run alone before the choice, m: the screen's distances differ from the lone runs' at
-#: the tolerance level, and captured candidates tie at the capture radius.
-CONFIRM_MARGIN = 1e-6
+#: Tolerance (rtol = atol) of the side-by-side screen, unless the run's own is looser. The
+#: screen only ranks the candidates; the contenders are re-run alone at the run's own
+#: tolerance (:func:`confirm_alone`). On satellite-7dof's 70 candidates its distances are
+#: within 1e-8 m of the lone runs' (benchmarks/README.md, target 3).
+SCREEN_TOLERANCE = 1e-6
+
+
+def screen_settings(settings: IntegratorSettings) -> IntegratorSettings:
+    """The integrator settings of a screen for a run integrated with ``settings``."""
+    rtol, atol = max(settings.rtol, SCREEN_TOLERANCE), max(settings.atol, SCREEN_TOLERANCE)
+    return IntegratorSettings(method="dop853", rtol=rtol, atol=atol,
+                              max_step=settings.max_step)
+
+
+#: Candidates of a screen within this of the best (or of the capture radius) are re-run
+#: alone before the choice, m: the screen's distances differ from the lone runs' by its
+#: integration error, and captured candidates tie at the capture radius.
+CONFIRM_MARGIN = 1e-5
 
 
 def confirm_alone(cands: list[Candidate], model, state, t0, t1, *, target, speed,
                   tolerance, ctx) -> Candidate:
     """Re-run alone the screened candidates that could be the choice; choose among them.
 
-    The contenders are the candidates whose screened ``t*`` distance is within
-    :data:`CONFIRM_MARGIN` of the best one's or of the capture radius (every captured
-    candidate ends at the capture radius when run alone, so captures tie and are
-    decided as :func:`evolve_primitive`'s runs decide them).
+    The contenders are the candidates whose screened ``t*`` distance is within a margin of
+    the best one's or of the capture radius (every captured candidate ends at the capture
+    radius when run alone, so captures tie and are decided as :func:`evolve_primitive`'s
+    runs decide them). The margin starts at :data:`CONFIRM_MARGIN`; if a contender's lone
+    distance turns out further from its screened one than a quarter of the margin, the
+    screen was less accurate than assumed: the margin grows to eight times that gap and
+    the new contenders are run too, until the margin covers the screen's error.
     """
     d0 = min(c.best_distance for c in cands)
-    bound = max(d0, tolerance) + CONFIRM_MARGIN
-    contenders = [c for c in cands if c.best_distance <= bound]
-    lone = [evolve_primitive(model, state, t0, t1, c.primitive, target=target, speed=speed,
-                             tolerance=tolerance, ctx=ctx, reference=c.reference)
-            for c in contenders]
-    return choose(lone)
+    margin = CONFIRM_MARGIN
+    lone: dict[int, Candidate] = {}
+    while True:
+        bound = max(d0, tolerance) + margin
+        fresh = [k for k, c in enumerate(cands) if c.best_distance <= bound and k not in lone]
+        for k in fresh:
+            c = cands[k]
+            lone[k] = evolve_primitive(model, state, t0, t1, c.primitive, target=target,
+                                       speed=speed, tolerance=tolerance, ctx=ctx,
+                                       reference=c.reference)
+        gap = max((abs(lone[k].best_distance - cands[k].best_distance) for k in lone
+                   if cands[k].result.status != "captured"
+                   and lone[k].result.status != "captured"), default=0.0)
+        if gap <= margin / 4:  # (the gap only grows with the contenders: this ends)
+            return choose(list(lone.values()))
+        margin = 8.0 * gap
 
 
 def preselect_primitives(

@@ -126,6 +126,49 @@ class ZeroMomentumKinematics:
         Jg = Jr[:, nb:] + Jr[:, :nb] @ B
         return KinematicTerms(Hbm=Ag[self.ang, nb:], Jg=Jg, B=B, ee=ee)
 
+    def base_maps(self, Y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``H~bm`` and ``B`` of :meth:`terms` at many reference vectors at once.
+
+        Parameters
+        ----------
+        Y : ndarray (K, na + n)
+            Reference vectors ``[attitude, q]`` (quaternions need not be unit).
+
+        Returns
+        -------
+        Hbm : ndarray (K, m, n)
+            ``H~bm`` of eq. (3), kg m^2, one per row of ``Y``.
+        B : ndarray (K, nb, n)
+            Mixed base twist per unit joint rate.
+
+        One Pinocchio centroidal map per configuration; the frame change and the solve for
+        ``B`` are stacked numpy operations (equal to :meth:`terms` to round-off).
+        """
+        model, pm, data = self.model, self.pm, self.data
+        nb, na, nqb = model.nb, self.na, model.nq_base
+        Y = np.asarray(Y, dtype=float)
+        K = len(Y)
+        Ag = np.empty((K, 6, pm.nv))
+        Qp = np.empty((K, pm.nq))
+        Qp[:] = self._qp
+        Qp[:, nqb:] = Y[:, na:]
+        if self.planar:
+            Qp[:, 2] = Y[:, 0]
+        else:
+            quats = Y[:, :4] / np.sqrt(np.einsum("ij,ij->i", Y[:, :4], Y[:, :4]))[:, None]
+            Qp[:, 3:7] = quats
+        centroidal_map = pin.computeCentroidalMap
+        for k, qp in enumerate(Qp):
+            Ag[k] = centroidal_map(pm, data, qp)
+        if self.planar:
+            Ag_r = Ag[:, self.rows]
+        else:
+            Rt = np.swapaxes(quat_to_matrix(quats), 1, 2)  # body-local base columns -> mixed
+            Ag[:, :, :6] = (Ag[:, :, :6].reshape(K, 6, 2, 3) @ Rt[:, None]).reshape(K, 6, 6)
+            Ag_r = Ag
+        B = -np.linalg.solve(Ag_r[:, :, :nb], Ag_r[:, :, nb:])
+        return Ag[:, self.ang, nb:], B
+
     def terms_plain(self, y: np.ndarray) -> KinematicTerms:
         """All planner quantities at reference vector ``y`` (the plain reference path)."""
         model, pm, data = self.model, self.pm, self.data
@@ -174,6 +217,21 @@ class ZeroMomentumKinematics:
         return 0.5 * np.array([ox * w + oy * z - oz * qy, oy * w + oz * x - ox * z,
                                oz * w + ox * qy - oy * x, -(ox * x + oy * qy + oz * z)])
 
+    def attitude_rates(self, Y: np.ndarray, base_omega: np.ndarray) -> np.ndarray:
+        """:meth:`attitude_rate` of many reference vectors ``Y`` (K, na + n) at once.
+
+        ``base_omega`` is (K, 1) ``omega_z`` (planar) or (K, 3) inertial (spatial), rad/s;
+        returns (K, na).
+        """
+        if self.planar:
+            return np.asarray(base_omega[:, -1:], dtype=float)
+        quats = Y[:, :4] / np.sqrt(np.einsum("ij,ij->i", Y[:, :4], Y[:, :4]))[:, None]
+        x, qy, z, w = quats.T
+        ox, oy, oz = base_omega.T
+        return 0.5 * np.stack([ox * w + oy * z - oz * qy, oy * w + oz * x - ox * z,
+                               oz * w + ox * qy - oy * x, -(ox * x + oy * qy + oz * z)],
+                              axis=1)
+
     def rate(self, y: np.ndarray, qd: np.ndarray, terms: KinematicTerms) -> np.ndarray:
         """``ydot`` for joint rates ``qd`` (n,): attitude rate from ``B``, then ``qd``."""
         omega = (terms.B @ qd)[-1:] if self.planar else (terms.B @ qd)[3:6]
@@ -187,3 +245,4 @@ def _rotation_t(x: float, y: float, z: float, w: float) -> np.ndarray:
         [2 * (x * y - z * w), 1 - 2 * (x * x + z * z), 2 * (y * z + x * w)],
         [2 * (x * z + y * w), 2 * (y * z - x * w), 1 - 2 * (x * x + y * y)],
     ])
+

@@ -103,3 +103,35 @@ def primitive_rates(Hbm: np.ndarray, primitive: Primitive, speed: float,
     if norm > degenerate:
         qd[idx] = primitive.sign * speed * c / norm
     return qd
+
+
+def stacked_primitive_rates(Hbm: np.ndarray, joints: np.ndarray, signs: np.ndarray,
+                            speed: float, *, degenerate: float = 1e-9) -> np.ndarray:
+    """:func:`primitive_rates` of many configurations and primitives at once.
+
+    Parameters
+    ----------
+    Hbm : ndarray (K, m, n)
+        ``H~bm`` at K configurations, kg m^2.
+    joints : ndarray of int (K, m + 1)
+        Actuated joints of the primitive at each row (0-based).
+    signs : ndarray (K,)
+        Their signs (+1/-1).
+    speed : float
+        ``|zeta_dot|``, rad/s.
+
+    Returns
+    -------
+    ndarray (K, n)
+        Joint rates, rad/s; rows whose null direction degenerates are zero.
+    """
+    K, m, n = Hbm.shape
+    Ha = np.take_along_axis(Hbm, joints[:, None, :], axis=2)  # (K, m, m + 1)
+    cols, minor_signs = _minor_columns(m + 1)
+    c = minor_signs * np.linalg.det(Ha[:, :, cols].transpose(0, 2, 1, 3))  # (K, m + 1)
+    norm = np.sqrt(np.einsum("ij,ij->i", c, c))
+    ok = norm > degenerate
+    scale = np.divide(signs * speed, norm, out=np.zeros(K), where=ok)
+    qd = np.zeros((K, n))
+    np.put_along_axis(qd, joints, c * scale[:, None], axis=1)
+    return qd

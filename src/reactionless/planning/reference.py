@@ -86,8 +86,19 @@ class Reference:
                              yd[k + 1, na:], t)
 
     def joint_angles(self, times: np.ndarray) -> np.ndarray:
-        """Reference joint angles (len(times), n) at many times."""
-        return np.array([self.joint(t)[0] for t in times]).reshape(len(times), self._n)
+        """Reference joint angles (len(times), n) rad at many times (s), as :meth:`joint`."""
+        times = np.asarray(times, dtype=float)
+        if plain() or len(self.t) < 2:
+            return np.array([self.joint(t)[0] for t in times]).reshape(len(times), self._n)
+        knots, n = self.t, self._n
+        k = np.searchsorted(knots, times, side="right") - 1
+        k = np.minimum(np.maximum(k, 0), len(knots) - 2)
+        s = ((times - knots[k]) / np.diff(knots)[k])[:, None]
+        C = self._coefficients[k, :, :n]
+        q = ((C[:, 3] * s + C[:, 2]) * s + C[:, 1]) * s + C[:, 0]
+        q[times >= knots[-1]] = self._end_q
+        q[times <= knots[0]] = self._start_q
+        return q
 
     # ------------------------------------------------------------------ fast evaluation
     @cached_property
@@ -126,6 +137,12 @@ class Reference:
         value = np.stack([y0, f0, c2, c3], axis=1)
         slope = np.stack([f0, 2.0 * c2, 3.0 * c3, np.zeros_like(c3)], axis=1) / h[:, :, None]
         return np.ascontiguousarray(np.concatenate([value, slope], axis=2))
+
+
+def knot_times(t0: float, t1: float, knot_dt: float) -> np.ndarray:
+    """Knots (N,) of a reference over [t0, t1] s: evenly spaced, at most ``knot_dt`` apart."""
+    n_knots = max(int(np.ceil((t1 - t0) / knot_dt - 1e-9)), 1)
+    return np.linspace(t0, t1, n_knots + 1)
 
 
 def integrate_reference(
@@ -171,8 +188,7 @@ def integrate_reference(
 
         f.terminal = True
         wrapped.append(f)
-    n_knots = max(int(np.ceil((t1 - t0) / knot_dt - 1e-9)), 1)
-    t_eval = np.linspace(t0, t1, n_knots + 1)
+    t_eval = knot_times(t0, t1, knot_dt)
     status, message = "completed", "reference reached its end"
     sol = solve_ivp(rhs, (t0, t1), y0, method="DOP853", t_eval=t_eval, rtol=rtol, atol=atol,
                     events=wrapped or None)

@@ -92,7 +92,6 @@ def integrate(
     events: Sequence[Event] = (),
     project: Callable[[np.ndarray], np.ndarray] | None = None,
     breakpoints: Sequence[float] = (),
-    error_groups: int = 1,
 ) -> Trajectory:
     """Integrate ``y' = rhs(t, y)`` from ``t_out[0]`` and sample at ``t_out`` (s).
 
@@ -114,10 +113,6 @@ def integrate(
     breakpoints : sequence of float
         Times (s) where the right-hand side is not smooth (a reference profile ends, a
         stage changes); integration restarts there instead of stepping across.
-    error_groups : int
-        ``y`` stacks this many independent systems of equal size (DOP853 only): the step
-        error is the largest of the systems' own error norms, so each one is integrated
-        to the tolerance as if alone.
 
     Returns
     -------
@@ -133,8 +128,8 @@ def integrate(
     def piece(y_start, times):
         if settings.method == "rk4":
             return _rk4(counted, y_start, times, settings.step, events, project)
-        if settings.method == "dop853" and (error_groups > 1 or not plain()):
-            traj = _dop853(counted, y_start, times, settings, events, error_groups)
+        if settings.method == "dop853" and not plain():
+            traj = _dop853(counted, y_start, times, settings, events)
         else:
             traj = _scipy(counted, y_start, times, settings, events)
         if project is not None:
@@ -230,7 +225,14 @@ class _Dop853Tables:
 _TABLES: list[_Dop853Tables] = []
 
 
-def _dop853(rhs, y0, t_out, settings, events, groups: int = 1) -> Trajectory:
+def dop853_tables() -> _Dop853Tables:
+    """DOP853's tables (built once, from scipy's)."""
+    if not _TABLES:
+        _TABLES.append(_Dop853Tables())
+    return _TABLES[0]
+
+
+def _dop853(rhs, y0, t_out, settings, events) -> Trajectory:
     """DOP853 (Hairer's 8(5,3) pair with its 7th-order dense output) in one lean loop.
 
     The method of ``scipy.integrate.solve_ivp(method="DOP853")``, with scipy's tables,
@@ -242,9 +244,7 @@ def _dop853(rhs, y0, t_out, settings, events, groups: int = 1) -> Trajectory:
     from scipy.integrate._ivp.common import select_initial_step
     from scipy.optimize import brentq
 
-    if not _TABLES:
-        _TABLES.append(_Dop853Tables())
-    tab = _TABLES[0]
+    tab = dop853_tables()
     rtol, atol, max_step = settings.rtol, settings.atol, settings.max_step
     t, t_end = float(t_out[0]), float(t_out[-1])
     y = np.array(y0, dtype=float)
@@ -284,19 +284,12 @@ def _dop853(rhs, y0, t_out, settings, events, groups: int = 1) -> Trajectory:
                 scale = atol + np.maximum(np.abs(y), np.abs(y_new)) * rtol
                 e5 = np.dot(K[: tab.n + 1].T, tab.E5) / scale
                 e3 = np.dot(K[: tab.n + 1].T, tab.E3) / scale
-                if groups > 1:  # the largest of the stacked systems' own norms
-                    g5 = np.einsum("ij,ij->i", *(e5.reshape(groups, -1),) * 2)
-                    g3 = np.einsum("ij,ij->i", *(e3.reshape(groups, -1),) * 2)
-                    denom = np.sqrt((g5 + 0.01 * g3) * (n // groups))
-                    ratio = np.divide(g5, denom, out=np.zeros_like(g5), where=denom > 0)
-                    error = h_abs * float(ratio.max())
+                n5 = math.sqrt(float(np.dot(e5, e5))) ** 2  # as np.linalg.norm(e5) ** 2
+                n3 = math.sqrt(float(np.dot(e3, e3))) ** 2
+                if n5 == 0.0 and n3 == 0.0:
+                    error = 0.0
                 else:
-                    n5 = math.sqrt(float(np.dot(e5, e5))) ** 2  # as np.linalg.norm(e5) ** 2
-                    n3 = math.sqrt(float(np.dot(e3, e3))) ** 2
-                    if n5 == 0.0 and n3 == 0.0:
-                        error = 0.0
-                    else:
-                        error = h_abs * n5 / math.sqrt((n5 + 0.01 * n3) * n)
+                    error = h_abs * n5 / math.sqrt((n5 + 0.01 * n3) * n)
                 if error < 1.0:
                     factor = _MAX_FACTOR if error == 0.0 else min(
                         _MAX_FACTOR, _SAFETY * error**_ERROR_EXPONENT)
