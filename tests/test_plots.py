@@ -16,8 +16,10 @@ from reactionless.plots import (
     compare_results,
     paper_figures,
     plot_result,
+    png_bytes,
     primitive_levels,
     save_figure,
+    write_png,
 )
 
 Q0 = [-1.3, 2.9, 2.6]
@@ -309,6 +311,30 @@ def test_save_figure_closes_pyplot_figures(base_run, tmp_path):
     plot_result(base_run, "torques", fig=fig)
     save_figure(fig, tmp_path / "torques.png")
     assert not plt.fignum_exists(fig.number)
+
+
+def test_write_png_draws_the_whole_constrained_figure_as_savefig_does(base_run, tmp_path):
+    from PIL import Image
+
+    fig = plot_result(base_run, "joints", title="joints")
+    canvas, dpi = fig.canvas, fig.dpi
+    write_png(fig, tmp_path / "once.png", dpi=50)
+    assert fig.canvas is canvas and fig.dpi == dpi  # left as it was
+    fig.savefig(tmp_path / "savefig.png", dpi=50)
+    once = np.asarray(Image.open(tmp_path / "once.png"))
+    np.testing.assert_array_equal(once, np.asarray(Image.open(tmp_path / "savefig.png")))
+    width, height = fig.get_size_inches() * 50
+    assert _png_size(tmp_path / "once.png") == (round(width), round(height))
+    assert png_bytes(fig, dpi=50) == (tmp_path / "once.png").read_bytes()
+
+
+def test_write_png_crops_a_figure_without_layout_engine_to_its_tight_box(base_run, tmp_path):
+    fig = Figure(figsize=(4.0, 3.0))
+    plot_result(base_run, "torques", fig=fig)
+    write_png(fig, tmp_path / "tight.png", dpi=50)
+    fig.savefig(tmp_path / "savefig.png", dpi=50, bbox_inches="tight")
+    assert _png_size(tmp_path / "tight.png") == _png_size(tmp_path / "savefig.png")
+    assert _png_size(tmp_path / "tight.png") != (200, 150)
 
 
 def test_paper_figures_all(runs, tmp_path):

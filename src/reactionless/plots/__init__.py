@@ -5,7 +5,8 @@
   ``primitives`` or ``overview``.
 * :func:`compare_results` puts several strategies side by side.
 * :func:`paper_figures` writes the paper's figures 2-13 and a comparison figure.
-* :func:`save_figure` writes a PNG and closes the figure.
+* :func:`save_figure` writes a PNG and closes the figure; :func:`write_png` and
+  :func:`png_bytes` render one (a single draw for a figure with constrained layout).
 * :func:`save_animation` renders one run, or several side by side, into a GIF / MP4.
 
 Figures are plain :class:`matplotlib.figure.Figure` objects, not registered with pyplot:
@@ -18,7 +19,7 @@ singularity threshold and singular time, and the hybrid stage change
 (``info["stage_switch_time_s"]``), which every time panel marks.
 """
 
-from reactionless.plots._common import DEFAULT_DPI, PlotError, save_figure
+from reactionless.plots._common import DEFAULT_DPI, PlotError, png_bytes, save_figure, write_png
 from reactionless.plots.animation import SavedAnimation, frame_count, save_animation
 from reactionless.plots.compare import attitude_change_series, compare_results
 from reactionless.plots.paper import COMPARISON_FILENAME, PAPER_FIGURES, paper_figures
@@ -36,7 +37,9 @@ __all__ = [
     "frame_count",
     "paper_figures",
     "plot_result",
+    "png_bytes",
     "primitive_levels",
     "save_animation",
     "save_figure",
+    "write_png",
 ]

@@ -14,7 +14,9 @@ from pathlib import Path
 
 import numpy as np
 from matplotlib.axes import Axes
+from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
+from matplotlib.layout_engine import ConstrainedLayoutEngine
 
 from reactionless.errors import ReactionlessError
 from reactionless.simulation import SimulationResult
@@ -58,9 +60,7 @@ class ResultFigure(Figure):
 
     def _repr_png_(self) -> bytes:
         """The figure as PNG bytes (IPython's rich display protocol)."""
-        buffer = io.BytesIO()
-        self.savefig(buffer, format="png", dpi=DEFAULT_DPI, bbox_inches="tight")
-        return buffer.getvalue()
+        return png_bytes(self)
 
 
 def new_figure(figsize: tuple[float, float]) -> Figure:
@@ -84,6 +84,37 @@ def as_axes_list(ax) -> list[Axes]:
     return [a for a in np.asarray(ax, dtype=object).ravel()]
 
 
+def write_png(fig: Figure, target, *, dpi: int = DEFAULT_DPI) -> None:
+    """Render ``fig`` as a PNG into ``target`` (a path or a binary file object).
+
+    A figure with constrained layout (every figure :func:`new_figure` makes) is drawn
+    once, on an Agg canvas, layout and rendering in the same pass, and written whole: the
+    layout already fits everything inside the figure with its own margins. ``savefig``
+    would draw it twice (a draw to lay it out, then the real one), and three times' worth
+    with ``bbox_inches="tight"``; the pixels are the same as ``savefig`` without
+    ``bbox_inches``. Any other figure goes through ``savefig`` with the tight bounding box,
+    which is what makes the labels of a figure without a layout engine fit.
+    """
+    if not isinstance(fig.get_layout_engine(), ConstrainedLayoutEngine):
+        fig.savefig(target, format="png", dpi=dpi, bbox_inches="tight")
+        return
+    canvas, figure_dpi = fig.canvas, fig.dpi
+    agg = FigureCanvasAgg(fig)  # becomes fig.canvas (no window manager) until restored
+    try:
+        fig.set_dpi(dpi)
+        agg.print_png(target)
+    finally:
+        fig.set_dpi(figure_dpi)
+        fig.set_canvas(canvas)
+
+
+def png_bytes(fig: Figure, *, dpi: int = DEFAULT_DPI) -> bytes:
+    """Render ``fig`` to PNG bytes (as :func:`write_png`; no file, no pyplot)."""
+    buffer = io.BytesIO()
+    write_png(fig, buffer, dpi=dpi)
+    return buffer.getvalue()
+
+
 def save_figure(fig: Figure, path: str | Path, *, dpi: int = DEFAULT_DPI) -> Path:
     """Write ``fig`` (PNG unless ``path`` names another format) and close it.
 
@@ -93,6 +124,8 @@ def save_figure(fig: Figure, path: str | Path, *, dpi: int = DEFAULT_DPI) -> Pat
         The figure; if pyplot manages it, it is closed there too.
     path : str or Path
         Output file; ``.png`` is appended when it has no suffix. Parent folders are made.
+        A PNG is written by :func:`write_png` (one draw); another format by ``savefig``
+        (the whole figure when it has constrained layout, else its tight bounding box).
     dpi : int
         Resolution, dots per inch.
 
@@ -105,7 +138,11 @@ def save_figure(fig: Figure, path: str | Path, *, dpi: int = DEFAULT_DPI) -> Pat
     if not path.suffix:
         path = path.with_suffix(".png")
     path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=dpi, bbox_inches="tight")
+    if path.suffix.lower() == ".png":
+        write_png(fig, path, dpi=dpi)
+    else:
+        layout = isinstance(fig.get_layout_engine(), ConstrainedLayoutEngine)
+        fig.savefig(path, dpi=dpi, bbox_inches=None if layout else "tight")
     pyplot = sys.modules.get("matplotlib.pyplot")
     if pyplot is not None:  # only a figure made by pyplot can be managed by it
         pyplot.close(fig)

@@ -2,12 +2,11 @@
 
 from __future__ import annotations
 
-import io
 from pathlib import Path
 
 from matplotlib.figure import Figure
 
-from reactionless.plots import DEFAULT_DPI
+from reactionless.plots import DEFAULT_DPI, png_bytes
 from reactionless.report.markup import (
     code_block,
     esc,
@@ -28,10 +27,11 @@ NOT_METRICS = ("settings", "versions", "claims")
 
 
 def figure_png(fig: Figure, *, dpi: int = DEFAULT_DPI) -> bytes:
-    """Render a matplotlib figure to PNG bytes (no file, no pyplot)."""
-    buffer = io.BytesIO()
-    fig.savefig(buffer, format="png", dpi=dpi, bbox_inches="tight")
-    return buffer.getvalue()
+    """Render a matplotlib figure to PNG bytes (no file, no pyplot; one draw).
+
+    As :func:`reactionless.plots.png_bytes`.
+    """
+    return png_bytes(fig, dpi=dpi)
 
 
 def warnings_block(warnings: list[str]) -> str:
