@@ -10,10 +10,11 @@ Tasks are module-level functions (they are pickled by name); their arguments and
 
 from __future__ import annotations
 
+import heapq
 import multiprocessing
 import os
 import pickle
-from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from pathlib import Path
 
 from reactionless.scenario import Scenario, write_run
@@ -73,6 +74,49 @@ def figure_names(key: str) -> list[str]:
     return [spec.filename for spec in PAPER_FIGURES if spec.key == key]
 
 
+#: Relative drawing cost of a paper figure by plot kind (measured: a one-panel figure
+#: about 0.1 s of CPU, the two-panel joints figure twice that, the seven-panel comparison
+#: five times); kinds not listed count 1.
+FIGURE_COSTS = {"joints": 2.0, "path": 1.2}
+COMPARISON_COST = 5.0
+
+
+def figure_cost(name: str) -> float:
+    """Relative cost of drawing the paper figure ``name`` (a file name), for scheduling."""
+    from reactionless.plots.paper import COMPARISON_FILENAME, PAPER_FIGURES
+
+    if name == COMPARISON_FILENAME:
+        return COMPARISON_COST
+    kinds = {spec.filename: spec.kind for spec in PAPER_FIGURES}
+    return FIGURE_COSTS.get(kinds.get(name, ""), 1.0)
+
+
+class TaskQueue:
+    """Tasks waiting for a worker, taken most urgent first.
+
+    Urgency is ``(rank, cost)``: a lower rank first (runs before figures, so that every
+    run starts as early as possible and unlocks its figures), then the higher cost (the
+    longest tasks first, so that the short ones fill the gaps at the end); ties in the
+    order added.
+    """
+
+    def __init__(self) -> None:
+        self._items: list[tuple[int, float, int, object]] = []
+        self._count = 0
+
+    def __len__(self) -> int:
+        return len(self._items)
+
+    def add(self, task, *, rank: int, cost: float) -> None:
+        """Queue ``task`` (anything: handed back by :meth:`pop`)."""
+        heapq.heappush(self._items, (rank, -cost, self._count, task))
+        self._count += 1
+
+    def pop(self):
+        """Remove and return the most urgent task."""
+        return heapq.heappop(self._items)[-1]
+
+
 def run_scenarios_with_figures(
     scenarios: dict[str, Scenario],
     out_dir: Path,
@@ -86,8 +130,10 @@ def run_scenarios_with_figures(
 ) -> tuple[dict[str, SimulationResult], list[Path]]:
     """Run ``scenarios`` (written to ``out_dir / key``) and draw the paper figures, in a pool.
 
-    Runs are submitted in the order given (longest first is best); as soon as one ends,
-    its figures are submitted, and the comparison figure once every run has ended. With
+    The pool gets one task per free worker, never more, so that the next task is chosen
+    when a worker frees up (:class:`TaskQueue`): the runs first, in the order given
+    (longest first is best), then the figures, the costliest first. A run's figures are
+    queued as soon as it ends, the comparison figure once every run has ended. With
     ``workers == 1`` everything happens in this process, in order.
 
     Returns
@@ -120,27 +166,37 @@ def run_scenarios_with_figures(
             written = render_paper_figures(results, out_dir, target, order)
         return results, written
     worker_log = log if log is not None and picklable(log) else None
+    queue = TaskQueue()
+    for key, scenario in scenarios.items():
+        queue.add(("run", key, (run_and_write, scenario, out_dir / key, worker_log)),
+                  rank=0, cost=0.0)
+
+    def queue_figures(runs: dict[str, SimulationResult], names: list[str]) -> None:
+        for name in names:
+            queue.add(("figure", name, (render_paper_figures, runs, out_dir, target, [name])),
+                      rank=1, cost=figure_cost(name))
+
     with process_pool(workers) as pool:
-        runs = {pool.submit(run_and_write, scenario, out_dir / key, worker_log): key
-                for key, scenario in scenarios.items()}
-        drawings = []
+        running: dict = {}
         done = 0.0
-        for future in as_completed(runs):
-            key = runs[future]
-            results[key] = future.result()
-            done += weights.get(key, 0.0)
-            report(done, f"{key}: {results[key].status}")
-            if figures and len(results) == len(scenarios):  # the longest figure first
-                ordered = {k: results[k] for k in scenarios}
-                drawings.append(pool.submit(render_paper_figures, ordered, out_dir, target,
-                                            [COMPARISON_FILENAME]))
-            if figures:
-                drawings += [pool.submit(render_paper_figures, {key: results[key]}, out_dir,
-                                         target, [name]) for name in figure_names(key)]
-        if figures:
-            report(0.95, "figures")
-            for future in drawings:
-                written += future.result()
+        while queue or running:
+            while queue and len(running) < workers:
+                what, key, (fn, *args) = queue.pop()
+                running[pool.submit(fn, *args)] = (what, key)
+            finished, _ = wait(running, return_when=FIRST_COMPLETED)
+            for future in finished:
+                what, key = running.pop(future)
+                if what == "figure":
+                    written += future.result()
+                    continue
+                results[key] = future.result()
+                done += weights.get(key, 0.0)
+                report(done, f"{key}: {results[key].status}")
+                if figures:
+                    queue_figures({key: results[key]}, figure_names(key))
+                    if len(results) == len(scenarios):
+                        report(0.95, "figures")
+                        queue_figures({k: results[k] for k in scenarios}, [COMPARISON_FILENAME])
     results = {key: results[key] for key in scenarios}
     written.sort(key=lambda path: order.index(path.name))
     return results, written
