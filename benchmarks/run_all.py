@@ -232,20 +232,18 @@ def _evolve(k: int):
 
 
 def _step(ks):
-    """One HDC planning step over the primitives ``ks``: the stacked screen (all candidates
-    in one integration), then the chosen one evolved alone (what hdc_search records)."""
-    from reactionless.planning.hdc import choose, evolve_candidates, evolve_primitive
+    """One HDC planning step over the primitives ``ks``, as ``hdc_search`` takes it: the
+    side-by-side screen of all candidates, then the contenders evolved alone
+    (``confirm_alone``: the recorded run)."""
+    from reactionless.planning.hdc import confirm_alone, evolve_candidates
 
     g = _HDC
     prims = [g["prims"][k] for k in ks]
-    cands = evolve_candidates(g["model"], g["state"], 0.0, g["window"], prims,
-                              target=g["target"], speed=g["speed"], tolerance=0.01,
-                              ctx=g["ctx"])
-    best = choose(cands)
-    lone = evolve_primitive(g["model"], g["state"], 0.0, g["window"], best.primitive,
-                            target=g["target"], speed=g["speed"], tolerance=0.01,
-                            ctx=g["ctx"], reference=getattr(best, "reference", None))
-    return g["prims"].index(best.primitive), lone.best_distance, best.best_distance
+    kw = dict(target=g["target"], speed=g["speed"], tolerance=0.01, ctx=g["ctx"])
+    cands = evolve_candidates(g["model"], g["state"], 0.0, g["window"], prims, **kw)
+    screened = min(cands, key=lambda c: c.best_distance)
+    best = confirm_alone(cands, g["model"], g["state"], 0.0, g["window"], **kw)
+    return g["prims"].index(best.primitive), best.best_distance, screened.best_distance
 
 
 def hdc_step(count: int) -> dict:
@@ -378,7 +376,7 @@ def table(res: dict) -> str:
     scale = h["scale_to_70"]
     est = "" if scale == 1 else f" (x{scale:g} of {h['candidates']})"
     rows.append(("3. HDC step, satellite-7dof, 70 candidates x 5 s", "< 2 s",
-                 f"{h['step_s'] * scale:.2f} s (stacked screen + lone winner){est}",
+                 f"{h['step_s'] * scale:.2f} s (side-by-side screen + contenders alone){est}",
                  f"{h['one_by_one_s'] * scale:.2f} s (one by one)",
                  f"{h['step_s'] / h['one_by_one_s']:.2f}x",
                  f"same choice ({h['best']}): {h['same_choice']}, "

@@ -368,15 +368,19 @@ def test_batched_screen_ranks_as_the_one_by_one_candidates(name):
     assert confirmed.best_distance == pytest.approx(choose(alone).best_distance, abs=1e-8)
     # at the run's own tolerance, every lane is its lone run
     refs = [c.reference for c in batched]
-    exact = screen_candidates(model, s0, 0.0, 1.5, refs, kp=kp, kd=kd,
-                              integrator=ctx.integrator, output_dt=ctx.output_dt,
-                              target=target, tolerance=0.01)
-    for run, p, ref in zip(exact, prims, refs, strict=True):
+    screens = {stiff: screen_candidates(model, s0, 0.0, 1.5, refs, kp=kp, kd=kd,
+                                        integrator=ctx.integrator, output_dt=ctx.output_dt,
+                                        target=target, tolerance=0.01, stiff=stiff)
+               for stiff in (False, True)}
+    for k, (p, ref) in enumerate(zip(prims, refs, strict=True)):
         lone = evolve_primitive(model, s0, 0.0, 1.5, p, reference=ref, **kw)
-        n = min(len(run.t), len(lone.result.t))
-        np.testing.assert_allclose(ee_distance(run, target)[:n], lone.distance[:n], rtol=0,
-                                   atol=1e-11)
+        for stiff, atol in ((False, 1e-11), (True, 1e-7)):
+            run = screens[stiff][k]
+            n = min(len(run.t), len(lone.result.t))
+            np.testing.assert_allclose(ee_distance(run, target)[:n], lone.distance[:n],
+                                       rtol=0, atol=atol)
         # the same steps, up to round-off in the step control of the stiff wrist lanes
+        run = screens[False][k]
         assert abs(run.n_rhs - lone.result.n_rhs) <= 0.02 * lone.result.n_rhs
 
 
@@ -517,3 +521,63 @@ def test_integrate_lanes_reports_a_non_finite_lane():
 
     with pytest.raises(NonFiniteState):
         integrate_lanes(rhs, np.ones((3, 2)), np.linspace(0, 1, 11), IntegratorSettings())
+
+
+def test_integrate_lanes_stiff_follows_the_closed_forms():
+    """BDF on stiff lanes (decay rates up to 2000 1/s next to slow oscillators): each lane
+    within the tolerance of its closed form, in far fewer evaluations than DOP853."""
+    from reactionless.simulation.lanes import integrate_lanes, integrate_lanes_stiff
+
+    w = np.array([1.0, 3.0, 40.0, 100.0])
+    zeta = np.array([0.0, 0.1, 5.0, 10.0])  # overdamped: fast modes near 400 and 2000 1/s
+
+    def rhs(t, Y, lanes):
+        x, v = Y[:, 0], Y[:, 1]
+        return np.stack([v, -w[lanes] ** 2 * x - 2 * zeta[lanes] * w[lanes] * v], axis=1)
+
+    def exact(b, t):
+        if zeta[b] < 1:
+            wd = w[b] * np.sqrt(1 - zeta[b] ** 2)
+            return np.exp(-zeta[b] * w[b] * t) * (np.cos(wd * t)
+                                                   + zeta[b] * w[b] / wd * np.sin(wd * t))
+        r = np.sqrt(zeta[b] ** 2 - 1)
+        l1, l2 = -w[b] * (zeta[b] - r), -w[b] * (zeta[b] + r)
+        return (l2 * np.exp(l1 * t) - l1 * np.exp(l2 * t)) / (l2 - l1)
+
+    Y0 = np.tile([1.0, 0.0], (len(w), 1))
+    t_out = np.linspace(0.0, 5.0, 251)
+    settings = IntegratorSettings(rtol=1e-8, atol=1e-8)
+    stiff = integrate_lanes_stiff(rhs, Y0, t_out, settings)
+    for b in range(len(w)):
+        np.testing.assert_allclose(stiff.y[:, b, 0], exact(b, t_out), rtol=0, atol=1e-5)
+    explicit = integrate_lanes(rhs, Y0, t_out, settings)
+    assert stiff.n_calls < explicit.n_calls / 5
+
+
+def test_fastest_pd_rate_is_the_closed_loops_fastest_mode():
+    """The stiffness measure that picks the screen's integrator: the largest eigenvalue of
+    the PD loop linearised (finite differences of ForwardSystem, base free) at rest."""
+    from reactionless.planning.batch import STIFF_SPAN, fastest_pd_rate
+
+    for name in MODELS:
+        model = builtin_model(name)
+        s0 = start(model)
+        kp, kd = gains(model)
+        system = ForwardSystem(model, PDController(lambda t, q=s0.q: (q, 0.0 * q),
+                                                   kp, kd))
+        y0 = system.initial_vector(s0)
+        nq = model.pin_model.nq
+        cols = [*range(model.nq_base, nq), *range(nq + model.nb, len(y0))]  # q, qd
+        J = np.empty((len(cols), len(cols)))
+        for j, c in enumerate(cols):
+            dy = np.zeros(len(y0))
+            dy[c] = 1e-6
+            J[:, j] = ((system(0.0, y0 + dy) - system(0.0, y0 - dy)) / 2e-6)[cols]
+        fastest = float(np.max(np.abs(np.linalg.eigvals(J))))
+        estimate = fastest_pd_rate(model, s0, kd)
+        if name == "satellite-7dof":  # overdamped fast modes: eig(S^-1 Kd) is the mode
+            assert estimate == pytest.approx(fastest, rel=0.05)
+            assert estimate * 5.0 > STIFF_SPAN
+        else:  # near-critical modes: the same scale, far from stiff
+            assert fastest <= estimate <= 1.5 * fastest
+            assert estimate * 5.0 < STIFF_SPAN / 10

@@ -24,6 +24,7 @@ import math
 import numpy as np
 import pinocchio as pin
 
+from reactionless.dynamics import equations_of_motion
 from reactionless.model.robot import SPATIAL, FloatingBaseModel, State
 from reactionless.planning.kinematics import ZeroMomentumKinematics
 from reactionless.planning.primitives import Primitive, stacked_primitive_rates
@@ -35,11 +36,41 @@ from reactionless.planning.reference import (
 )
 from reactionless.simulation import IntegratorSettings, output_times
 from reactionless.simulation.integrators import NonFiniteState
-from reactionless.simulation.lanes import LaneStepTooSmall, integrate_lanes
+from reactionless.simulation.lanes import (
+    LaneStepTooSmall,
+    integrate_lanes,
+    integrate_lanes_stiff,
+)
 from reactionless.simulation.result import LazyResult, ee_positions
 
 #: Fewest candidates worth stacking.
 MIN_BATCH = 2
+#: Threads of ``abaInParallel`` for the side-by-side candidates. One: on the 2-core machine
+#: two threads made the 70-candidate screen 20 % faster when the other core was idle and
+#: 2-4 times slower when another process held it (OpenMP's threads wait for each other at
+#: every call, 7 400 calls per screen), and campaigns already fill every core.
+LANE_THREADS = 1
+
+
+#: A screen integrates its lanes with BDF (:func:`~reactionless.simulation.lanes.
+#: integrate_lanes_stiff`) when the PD loop's fastest decay rate times the window exceeds
+#: this; below, with DOP853 side by side. DOP853's steps are held by stability at about
+#: 5 / rate, so it needs about 2.4 * rate * window evaluations per lane, against a few
+#: hundred for BDF on a 5 s window (satellite-7dof: rate 300-800 1/s; paper-planar3: 15).
+STIFF_SPAN = 500.0
+
+
+def fastest_pd_rate(model: FloatingBaseModel, state: State, kd) -> float:
+    """Largest decay rate (1/s) of the PD loop (14) about ``state``, base free.
+
+    The eigenvalues of ``S^-1 Kd``, with ``S = H_m - H_bm^T H_b^-1 H_bm`` (n, n) the
+    joint-space inertia of the free-floating system (eq. 1) and ``Kd`` (N m s/rad) the
+    derivative gains: the fast, overdamped modes of the linearised closed loop.
+    """
+    eom = equations_of_motion(model, state)
+    S = eom.H_m - eom.H_bm.T @ np.linalg.solve(eom.H_b, eom.H_bm)
+    Kd = np.diag(np.broadcast_to(np.asarray(kd, dtype=float), (model.n,)))
+    return float(np.max(np.abs(np.linalg.eigvals(np.linalg.solve(S, Kd)))))
 
 
 class BatchForwardSystem:
@@ -241,7 +272,8 @@ def screen_candidates(
     output_dt: float,
     target: np.ndarray,
     tolerance: float,
-    threads: int = 1,
+    threads: int = LANE_THREADS,
+    stiff: bool | None = None,
 ) -> list[LazyResult]:
     """Evolve every reference's PD tracking from ``state`` over [t0, t1] in one run.
 
@@ -249,6 +281,9 @@ def screen_candidates(
     :func:`simulate` and ended at the first sample within ``tolerance`` of ``target``
     (status ``captured``): the stacked run has no per-candidate stop event, so a capture is
     seen at the samples (the chosen candidate is re-run alone, with its event).
+
+    ``stiff`` chooses the integrator: BDF on all lanes (True), DOP853 lane by lane (False:
+    each lane's samples are then its lone run's), or by :data:`STIFF_SPAN` (None).
     """
     system = BatchForwardSystem(model, references, kp, kd, threads=threads)
     qp, vp = model.to_pinocchio(state)
@@ -256,8 +291,11 @@ def screen_candidates(
     settings = IntegratorSettings(method="dop853", rtol=integrator.rtol, atol=integrator.atol,
                                   max_step=integrator.max_step)
     t_out = output_times(t0, t1 - t0, output_dt)
+    if stiff is None:
+        stiff = fastest_pd_rate(model, state, kd) * (t1 - t0) > STIFF_SPAN
     try:
-        traj = integrate_lanes(system, Y0, t_out, settings)
+        traj = (integrate_lanes_stiff if stiff else integrate_lanes)(system, Y0, t_out,
+                                                                      settings)
     except LaneStepTooSmall as exc:
         raise NonFiniteState(str(exc)) from None
     Y = system.normalised(traj.y)  # (N, B, nx)

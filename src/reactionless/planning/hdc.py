@@ -236,7 +236,7 @@ def evolve_candidates(
 #: screen only ranks the candidates; the contenders are re-run alone at the run's own
 #: tolerance (:func:`confirm_alone`). On satellite-7dof's 70 candidates its distances are
 #: within 1e-8 m of the lone runs' (benchmarks/README.md, target 3).
-SCREEN_TOLERANCE = 1e-6
+SCREEN_TOLERANCE = 1e-7
 
 
 def screen_settings(settings: IntegratorSettings) -> IntegratorSettings:

@@ -233,5 +233,47 @@ def _sample_rows(k_from: np.ndarray, k_to: np.ndarray) -> tuple[np.ndarray, np.n
     return rows, samples
 
 
+def integrate_lanes_stiff(rhs: LaneRhs, Y0: np.ndarray, t_out: np.ndarray,
+                          settings: IntegratorSettings) -> LaneTrajectory:
+    """:func:`integrate_lanes` for stiff lanes: scipy's BDF on all lanes at once.
+
+    The lanes share BDF's steps (variable order 1-5, implicit: its steps follow the
+    accuracy asked for, not the fastest decay rate of the system); its Newton iterations
+    use the Jacobian scipy estimates by finite differences with the lanes' block-diagonal
+    sparsity (one stacked evaluation per state component of a lane, ``d`` in all). For
+    closed loops whose fastest mode is far faster than the motion (a PD loop on a light
+    wrist, 300-800 1/s on ``satellite-7dof``) this takes a few hundred stacked evaluations
+    where DOP853 takes thousands, its steps held by stability.
+
+    Raises
+    ------
+    NonFiniteState
+        The right-hand side produced NaN or inf, or BDF failed.
+    """
+    import scipy.sparse as sparse
+    from scipy.integrate import solve_ivp
+
+    Y0 = np.array(Y0, dtype=float)
+    B, d = Y0.shape
+    t_out = np.asarray(t_out, dtype=float)
+    if len(t_out) == 1 or t_out[-1] <= t_out[0]:
+        return LaneTrajectory(t_out, Y0[None].copy(), np.zeros(B, dtype=int), 0)
+    lanes = np.arange(B)
+    calls = [0]
+
+    def fun(t, y):
+        calls[0] += 1
+        return rhs(np.full(B, t), y.reshape(B, d), lanes).reshape(-1)
+
+    pattern = sparse.block_diag([np.ones((d, d))] * B, format="csc")
+    sol = solve_ivp(fun, (t_out[0], t_out[-1]), Y0.reshape(-1), method="BDF", t_eval=t_out,
+                    rtol=settings.rtol, atol=settings.atol, max_step=settings.max_step,
+                    jac_sparsity=pattern)
+    if sol.status != 0 or len(sol.t) != len(t_out):
+        raise NonFiniteState(f"BDF failed: {sol.message}")
+    Y = sol.y.T.reshape(len(t_out), B, d)
+    return LaneTrajectory(t_out, Y, np.full(B, calls[0]), calls[0])
+
+
 __all__ = ["LaneRhs", "LaneStepTooSmall", "LaneTrajectory", "NonFiniteState",
-           "initial_steps", "integrate_lanes"]
+           "initial_steps", "integrate_lanes", "integrate_lanes_stiff"]
