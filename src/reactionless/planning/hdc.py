@@ -304,17 +304,21 @@ def preselect_primitives(
     over all primitives, at a fraction of the cost (README, "Spatial arms").
     """
     kin = ZeroMomentumKinematics(model, state)
-    y0 = kin.initial_vector(state)
-    scores = []
-    for p in prims:
+    refs = None if plain() else stacked_references(
+        kin, state, t0, t1, prims, speed=speed, knot_dt=PREDICTOR_KNOT_DT,
+        rtol=PREDICTOR_RTOL, atol=PREDICTOR_RTOL)
+    if refs is None:  # the plain path, or a stacked run that failed: one by one
+        y0 = kin.initial_vector(state)
+        refs = []
+        for p in prims:
 
-        def law(t, y, terms, p=p):
-            return primitive_rates(terms.Hbm, p, speed)
+            def law(t, y, terms, p=p):
+                return primitive_rates(terms.Hbm, p, speed)
 
-        ref = integrate_reference(kin, y0, law, t0, t1, knot_dt=PREDICTOR_KNOT_DT,
-                                  rtol=PREDICTOR_RTOL, atol=PREDICTOR_RTOL)
-        d = min(float(np.linalg.norm(kin.terms(y).ee - target)) for y in ref.y[1:])
-        scores.append(d)
+            refs.append(integrate_reference(kin, y0, law, t0, t1, knot_dt=PREDICTOR_KNOT_DT,
+                                            rtol=PREDICTOR_RTOL, atol=PREDICTOR_RTOL))
+    scores = [min(float(np.linalg.norm(kin.terms(y).ee - target)) for y in ref.y[1:])
+              for ref in refs]
     order = np.argsort(scores, kind="stable")[:keep]
     return [prims[k] for k in sorted(order)]
 
