@@ -119,33 +119,49 @@ def closed_loop(name: str, repeats: int) -> dict:
         return oracles[h].simulate_pd(s0, duration=DURATION, q_goal=goal)
 
     errors: dict[float, float] = {}
+    drifts: dict[float, float] = {}
+    finals: dict[float, object] = {}
 
-    def mj_error(i):
+    def mj_measure(i):
         h = MJ_STEPS[i]
         if h not in errors:
             try:
-                errors[h] = final_error(mujoco_run(h).final_state, ref)
+                final = mujoco_run(h).final_state
+                errors[h] = final_error(final, ref)
+                drifts[h] = relative_drift(model, s0, final, P_scale, L_scale)
+                finals[h] = final
             except ReactionlessError:  # diverged
-                errors[h] = math.inf
-        return errors[h]
+                errors[h] = drifts[h] = math.inf
+        return errors[h], drifts[h]
 
-    lo, hi = -1, len(MJ_STEPS)  # invariant: lo passes (or -1), hi fails (or len)
-    while hi - lo > 1:
-        mid = (lo + hi) // 2
-        if mj_error(mid) <= ERROR_GOAL:
-            lo = mid
-        else:
-            hi = mid
-    if lo < 0:
-        raise RuntimeError(f"{name}: no MuJoCo step in the list reaches {ERROR_GOAL}")
-    h = MJ_STEPS[lo]
+    def largest_step(passes) -> int:
+        lo, hi = -1, len(MJ_STEPS)  # invariant: lo passes (or -1), hi fails (or len)
+        while hi - lo > 1:
+            mid = (lo + hi) // 2
+            if passes(*mj_measure(mid)):
+                lo = mid
+            else:
+                hi = mid
+        if lo < 0:
+            raise RuntimeError(f"{name}: no MuJoCo step in the list passes")
+        return lo
+
+    # The accuracy: final state within 1e-6 *and* momentum drift below 1e-9 (for
+    # MuJoCo from its final state). The step that reaches the final-state error alone is
+    # measured too, to show what the drift goal costs each engine.
+    lo = largest_step(lambda err, drift: err <= ERROR_GOAL and drift <= DRIFT_GOAL)
+    lo_err = largest_step(lambda err, drift: err <= ERROR_GOAL)
+    h, h_err = MJ_STEPS[lo], MJ_STEPS[lo_err]
     mj_holder = {}
 
     def time_mujoco():
         mj_holder["run"] = mujoco_run(h)
 
+    def time_mujoco_err():
+        mujoco_run(h_err)
+
     t_mj = median_time(time_mujoco, repeats)
-    mj_final = mj_holder["run"].final_state
+    t_mj_err = median_time(time_mujoco_err, repeats)
 
     ours = None
     for tol in TOLERANCES:
@@ -182,10 +198,15 @@ def closed_loop(name: str, repeats: int) -> dict:
         "model": name,
         "mujoco_step_s": h,
         "mujoco_error": errors[h],
-        "mujoco_drift": relative_drift(model, s0, mj_final, P_scale, L_scale),
+        "mujoco_drift": drifts[h],
         "mujoco_next_step_error": errors.get(MJ_STEPS[lo + 1]) if lo + 1 < len(MJ_STEPS)
         else None,
+        "mujoco_next_step_drift": drifts.get(MJ_STEPS[lo + 1]) if lo + 1 < len(MJ_STEPS)
+        else None,
         "mujoco_s": t_mj,
+        "mujoco_error_only_step_s": h_err,
+        "mujoco_error_only_drift": drifts[h_err],
+        "mujoco_error_only_s": t_mj_err,
         "ours_tolerance": tol,
         "ours_error": err,
         "ours_drift": drift,
@@ -364,7 +385,7 @@ def table(res: dict) -> str:
             f"{r['mujoco_s'] * 1e3:.1f} ms (MuJoCo RK4 h = {r['mujoco_step_s'] * 1e3:g} ms)",
             f"{ratio:.2f}x",
             f"err {r['ours_error']:.1e}, drift {r['ours_drift']:.1e} (all samples)",
-            f"err {r['mujoco_error']:.1e}, drift {r['mujoco_drift']:.1e} (final)",
+            f"err {r['mujoco_error']:.1e}, drift {r['mujoco_drift']:.1e} (final state)",
             "yes" if ratio <= 2.0 else "no"))
     p = res["paper"]
     rows.append(("2. `reactionless paper`, default settings", "< 5 s",
@@ -416,7 +437,12 @@ def notes(res: dict) -> str:
             f"- {r['model']}: with 2001 recorded samples (output_dt = 0.01 s) our run takes "
             f"{r['ours_recorded_s'] * 1e3:.1f} ms; the plain path (before the fast paths) "
             f"{r['ours_plain_s'] * 1e3:.1f} ms at the same tolerance; MuJoCo's next larger "
-            f"step gives {r['mujoco_next_step_error'] or float('nan'):.1e}.")
+            f"step gives error {r['mujoco_next_step_error'] or float('nan'):.1e}, drift "
+            f"{r['mujoco_next_step_drift'] or float('nan'):.1e}. For the final-state error "
+            f"alone MuJoCo could step h = {r['mujoco_error_only_step_s'] * 1e3:g} ms "
+            f"({r['mujoco_error_only_s'] * 1e3:.1f} ms, drift "
+            f"{r['mujoco_error_only_drift']:.1e}): "
+            f"{r['ours_s'] / r['mujoco_error_only_s']:.2f}x.")
     c = res["chains"]
     out.append("- RHS plain path (before): " + ", ".join(
         f"{n}: {c[n]['plain_us']:.1f} us" for n in CHAINS))
