@@ -12,19 +12,22 @@ each reached. The targets:
 
 1. **Closed loop at equal accuracy.** A 20 s PD run (constant set-point, the bench_core
    set-up) of ``paper-planar3`` and of ``satellite-7dof``. The reference is our DOP853 at
-   rtol = atol = 1e-13. MuJoCo: RK4 with the PD law as actuators, at the largest step of
-   :data:`MJ_STEPS` whose final state is within 1e-6 of the reference (bisection). Ours:
-   the loosest DOP853 tolerance of :data:`TOLERANCES` whose final state is within 1e-6 and
-   whose momentum drift (``metrics["momentum_drift_rel"]``, over 2001 samples) is below
-   1e-9; MuJoCo's drift is from its final state (it returns no samples). Both timings are
-   whole calls: ``simulate()`` with its set-up and recording (of the final state, as
-   MuJoCo returns; the figure with 2001 recorded samples is printed too), and
+   rtol = atol = 1e-13. The accuracy asked for is the issue's: final state within 1e-6 of
+   the reference *and* momentum drift below 1e-9. MuJoCo: RK4 with the PD law as
+   actuators, at the largest step of :data:`MJ_STEPS` that reaches both (bisection; its
+   drift from its final state, as it returns no samples); the larger step that reaches
+   the final-state error alone is timed too and printed below the table. Ours: the
+   loosest DOP853 tolerance of :data:`TOLERANCES` that reaches both, the drift over 2001
+   recorded samples (``metrics["momentum_drift_rel"]``). Both timings are whole calls:
+   ``simulate()`` with its set-up and recording (of the final state, as MuJoCo returns;
+   the figure with 2001 recorded samples is printed too), and
    ``MujocoOracle.simulate_pd`` with its set-up (the model compiled once, outside).
 2. ``reactionless paper`` at default settings (the command, interpreter start-up
    included), next to the same experiments in one process (``run_paper(workers=1)``).
 3. One HDC planning step of ``satellite-7dof`` (70 candidates, 5 s window, full
-   dynamics, its per-joint default gains): the stacked screen of all candidates and the
-   chosen one evolved alone, next to the 70 candidates evolved one by one.
+   dynamics, its per-joint default gains) as ``hdc_search`` takes it: the side-by-side
+   screen of all candidates and the contenders evolved alone, next to the 70 candidates
+   evolved one by one.
 4. The closed-loop right-hand side of planar chains of 3, 7, 14 and 28 joints, next to
    MuJoCo's ``mj_forward`` on the same models; the growth exponent from 7 to 28 joints.
 5. A campaign of independent runs on every core against one process: the speed-up.
