@@ -168,6 +168,26 @@ def test_updated_and_with_strategy():
     assert other.params.q_final == [0.0, 0.0, 0.0] and other.params.tracking == "pd"
 
 
+def test_updated_model_takes_the_new_models_default_gains():
+    """A scenario moved to another model re-derives the gains that were defaults; gains the
+    scenario set itself stay."""
+    from reactionless.model import default_gains
+
+    s = Scenario.from_dict(base_dict())  # paper-planar3, default gains 49 / 14
+    arm = {"model": {"builtin": "satellite-7dof"},
+           "initial": {"q": [0.3, 0.7, -0.4, 1.3, 0.5, 0.8, 0.2]},
+           "strategy": {"kind": "gjm", "target": [1.2, 0.2, -1.3]}}
+    moved = s.updated(arm)
+    kp, kd = default_gains("satellite-7dof")
+    assert moved.control.kp == kp and moved.control.kd == kd
+    set_by_hand = Scenario.from_dict(base_dict(control={"kp": 30.0})).updated(arm)
+    assert set_by_hand.control.kp == 30.0 and set_by_hand.control.kd == kd
+    back = moved.updated({"model": {"builtin": "paper-planar3"},
+                          "initial": base_dict()["initial"],
+                          "strategy": base_dict()["strategy"]})
+    assert back.control.kp == 49.0 and back.control.kd == 14.0
+
+
 #: panda_on_satellite.toml needs the URDF that examples/mount_published_arm.py writes from an
 #: installed package; tests/test_published_arm.py checks it.
 GENERATED_URDF_EXAMPLES = {"panda_on_satellite.toml"}

@@ -4,6 +4,7 @@ from reactionless.model.builtin import (
     BUILTIN_MODELS,
     builtin_model,
     default_gains,
+    model_default_gains,
     planar_chain_urdf,
     satellite_7dof_urdf,
 )
@@ -17,6 +18,7 @@ __all__ = [
     "State",
     "builtin_model",
     "default_gains",
+    "model_default_gains",
     "planar_chain_urdf",
     "satellite_7dof_urdf",
 ]

@@ -234,3 +234,15 @@ def default_gains(name: str) -> tuple[float | list[float], float | list[float]]:
     inertia = np.diag(pin.crba(model.pin_model, model.create_data(), qp))[model.nb :]
     inertia = np.array([float(f"{x:.3g}") for x in inertia])
     return (PAPER_KP * inertia).round(6).tolist(), (PAPER_KD * inertia).round(6).tolist()
+
+
+def model_default_gains(model: FloatingBaseModel) -> tuple[float | list[float],
+                                                            float | list[float]]:
+    """Default PD gains ``(kp, kd)`` of a model object.
+
+    :func:`default_gains` for a built-in model (the object :func:`builtin_model` returns),
+    the paper's 49 / 14 for any other model.
+    """
+    if _CACHE.get(model.name) is model:
+        return default_gains(model.name)
+    return PAPER_KP, PAPER_KD

@@ -24,6 +24,7 @@ from reactionless.control import (
     gain_size_error,
 )
 from reactionless.errors import ScenarioError
+from reactionless.model import model_default_gains
 from reactionless.model.robot import FloatingBaseModel, State
 from reactionless.simulation import DEFAULT_OUTPUT_DT, IntegratorSettings, SimulationResult
 
@@ -43,6 +44,9 @@ class RunContext:
     kp, kd : float or ndarray (n,)
         PD gains of eq. (14), N m/rad and N m s/rad: one number for every joint or one per
         joint (a sequence becomes a read-only array; :func:`run_strategy` checks its size).
+        The defaults are the paper's 49 / 14; :meth:`for_model` gives a model's own (the
+        per-joint gains of ``satellite-7dof``), as :func:`run_strategy` does without a
+        context.
     duration : float or None
         Simulated time limit, s (None: the strategy's own).
     output_dt : float
@@ -68,6 +72,16 @@ class RunContext:
             object.__setattr__(self, "kd", as_gain(self.kd, "kd"))
         except ValueError as exc:
             raise ScenarioError(str(exc)) from None
+
+    @classmethod
+    def for_model(cls, model: FloatingBaseModel, **settings) -> RunContext:
+        """A context with ``model``'s default gains unless ``settings`` gives them.
+
+        The gains are :func:`reactionless.model.model_default_gains`; ``settings`` are any
+        other fields of the context.
+        """
+        kp, kd = model_default_gains(model)
+        return cls(**{"kp": kp, "kd": kd, **settings})
 
     def report(self, fraction: float, message: str = "") -> None:
         """Forward progress, if anyone listens."""
@@ -155,13 +169,14 @@ def run_strategy(
     params : StrategyParams or dict
         The strategy's parameters (validated if a dict).
     ctx : RunContext, optional
-        Gains, integrator, sampling, progress and log hooks.
+        Gains, integrator, sampling, progress and log hooks (default:
+        :meth:`RunContext.for_model`, the model's default gains).
     """
     if isinstance(params, dict):
         params = parse_params(kind, params)
     elif kind not in STRATEGIES:
         raise ScenarioError(f"unknown strategy '{kind}'")
-    ctx = ctx or RunContext()
+    ctx = ctx or RunContext.for_model(model)
     for name in ("kp", "kd"):
         problem = gain_size_error(getattr(ctx, name), model.n)
         if problem is not None:

@@ -201,11 +201,23 @@ class Scenario:
 
         ``changes`` is merged into :meth:`resolved` table by table (``{"simulation":
         {"duration": 2.0}}`` changes one value); a ``strategy`` table that names a
-        ``kind`` replaces the strategy table whole.
+        ``kind`` replaces the strategy table whole. With a new ``model``, an ``initial``
+        table replaces the old one whole, and without a ``control`` table the gains that
+        equal the old model's defaults become the new model's defaults.
         """
         data = self.resolved()
+        if "model" in changes and "control" not in changes:
+            # Gains that were the old model's defaults follow the new model; gains the
+            # scenario set stay (and must fit the new model).
+            defaults = dict(zip(("kp", "kd"), _default_gains(data["model"].get("builtin")),
+                                strict=True))
+            data["control"] = {k: v for k, v in data["control"].items()
+                               if v != defaults.get(k)}
+        whole = {"initial"} if "model" in changes else set()  # a new model's own start
         for section, table in changes.items():
             if section == "strategy" and isinstance(table, dict) and "kind" in table:
+                data[section] = dict(table)
+            elif section in whole:
                 data[section] = dict(table)
             elif isinstance(table, dict) and isinstance(data.get(section), dict):
                 data[section] = {**data[section], **table}
@@ -397,6 +409,11 @@ def _link_names(path: Path) -> list[str] | None:
     return [el.get("name") for el in root.findall("link")]
 
 
+def _default_gains(builtin: str | None):
+    """Default ``(kp, kd)`` of a model section: the built-in model's, or 49 / 14."""
+    return default_gains(builtin) if builtin is not None else (DEFAULT_KP, DEFAULT_KD)
+
+
 def _control(spec: ControlSection, model_spec: ModelSection, model: FloatingBaseModel,
              source: str) -> ControlSection:
     """``[control]`` with every gain set, each checked against the model's ``n``.
@@ -404,10 +421,7 @@ def _control(spec: ControlSection, model_spec: ModelSection, model: FloatingBase
     A gain left out takes :func:`reactionless.model.default_gains` of a built-in model, or
     the paper's 49 / 14 for a URDF model.
     """
-    if model_spec.builtin is not None:
-        kp0, kd0 = default_gains(model_spec.builtin)
-    else:
-        kp0, kd0 = DEFAULT_KP, DEFAULT_KD
+    kp0, kd0 = _default_gains(model_spec.builtin)
     gains = {"kp": spec.kp if spec.kp is not None else kp0,
              "kd": spec.kd if spec.kd is not None else kd0}
     for name, value in gains.items():
