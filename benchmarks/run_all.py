@@ -246,27 +246,28 @@ def paper(quick: bool) -> dict:
 _HDC: dict = {}
 
 
-def _evolve(k: int):
-    from reactionless.planning.hdc import evolve_primitive
+def _window():
+    from reactionless.planning.hdc import Window
 
     g = _HDC
-    c = evolve_primitive(g["model"], g["state"], 0.0, g["window"], g["prims"][k],
-                         target=g["target"], speed=g["speed"], tolerance=0.01, ctx=g["ctx"])
+    return Window(g["model"], g["state"], 0.0, g["window"], target=g["target"],
+                  speed=g["speed"], tolerance=0.01, ctx=g["ctx"])
+
+
+def _evolve(k: int):
+    c = _window().evolve(_HDC["prims"][k])
     return k, c.best_distance, c.best_index, c.result.n_rhs
 
 
 def _step(ks):
     """One HDC planning step over the primitives ``ks``, as ``hdc_search`` takes it: the
     side-by-side screen of all candidates, then the contenders evolved alone
-    (``confirm_alone``: the recorded run)."""
-    from reactionless.planning.hdc import confirm_alone, evolve_candidates
-
+    (``Window.confirm``: the recorded run)."""
     g = _HDC
-    prims = [g["prims"][k] for k in ks]
-    kw = dict(target=g["target"], speed=g["speed"], tolerance=0.01, ctx=g["ctx"])
-    cands = evolve_candidates(g["model"], g["state"], 0.0, g["window"], prims, **kw)
+    win = _window()
+    cands = win.evolve_all([g["prims"][k] for k in ks])
     screened = min(cands, key=lambda c: c.best_distance)
-    best = confirm_alone(cands, g["model"], g["state"], 0.0, g["window"], **kw)
+    best = win.confirm(cands)
     return g["prims"].index(best.primitive), best.best_distance, screened.best_distance
 
 

@@ -23,7 +23,7 @@ from reactionless import builtin_model
 from reactionless.control import PDController
 from reactionless.model import default_gains
 from reactionless.planning import RunContext, run_strategy
-from reactionless.planning.hdc import evolve_primitive
+from reactionless.planning.hdc import Window
 from reactionless.planning.kinematics import ZeroMomentumKinematics
 from reactionless.planning.primitives import (
     null_direction,
@@ -291,12 +291,11 @@ def test_hdc_candidate_agrees_with_the_plain_candidate():
     s0 = model.state(PAPER_Q0)
     target = np.array([2.8, -0.5, 0.0])
     ctx = RunContext()
+    win = Window(model, s0, 0.0, 2.0, target=target, speed=0.4, tolerance=0.01, ctx=ctx)
     for p in primitives(3, 1):
-        fast = evolve_primitive(model, s0, 0.0, 2.0, p, target=target, speed=0.4,
-                                tolerance=0.01, ctx=ctx)
+        fast = win.evolve(p)
         with plain_paths():
-            slow = evolve_primitive(model, s0, 0.0, 2.0, p, target=target, speed=0.4,
-                                    tolerance=0.01, ctx=ctx)
+            slow = win.evolve(p)
         np.testing.assert_allclose(fast.distance, slow.distance, rtol=0, atol=1e-9)
         assert fast.best_index == slow.best_index
         np.testing.assert_allclose(fast.q_ref, slow.q_ref, rtol=0, atol=1e-9)
@@ -338,12 +337,7 @@ def test_batched_screen_ranks_as_the_one_by_one_candidates(name):
     and the confirmed choice is the one-by-one choice."""
     from reactionless.dynamics import end_effector_position
     from reactionless.planning.batch import screen_candidates
-    from reactionless.planning.hdc import (
-        CONFIRM_MARGIN,
-        choose,
-        confirm_alone,
-        evolve_candidates,
-    )
+    from reactionless.planning.hdc import CONFIRM_MARGIN, choose
     from reactionless.planning.targets import ee_distance
 
     model = builtin_model(name)
@@ -353,17 +347,17 @@ def test_batched_screen_ranks_as_the_one_by_one_candidates(name):
     target = end_effector_position(model, s0) + (np.array([0.3, -0.2, 0.0]) if name ==
                                                  "paper-planar3" else np.array([0.2, 0, 0.2]))
     prims = primitives(model.n, model.m)[:6]
-    kw = dict(target=target, speed=0.3, tolerance=0.01, ctx=ctx)
-    batched = evolve_candidates(model, s0, 0.0, 1.5, prims, **kw)
+    win = Window(model, s0, 0.0, 1.5, target=target, speed=0.3, tolerance=0.01, ctx=ctx)
+    batched = win.evolve_all(prims)
     assert all(c.batched for c in batched)
     with plain_paths():
-        alone = evolve_candidates(model, s0, 0.0, 1.5, prims, **kw)
+        alone = win.evolve_all(prims)
     assert not any(c.batched for c in alone)
     for b, a in zip(batched, alone, strict=True):
         n = min(len(b.distance), len(a.distance))
         np.testing.assert_allclose(b.distance[:n], a.distance[:n], rtol=0,
                                    atol=CONFIRM_MARGIN / 4)
-    confirmed = confirm_alone(batched, model, s0, 0.0, 1.5, **kw)
+    confirmed = win.confirm(batched)
     assert confirmed.primitive == choose(alone).primitive
     assert confirmed.best_distance == pytest.approx(choose(alone).best_distance, abs=1e-8)
     # at the run's own tolerance, every lane is its lone run
@@ -373,7 +367,7 @@ def test_batched_screen_ranks_as_the_one_by_one_candidates(name):
                                         target=target, tolerance=0.01, stiff=stiff)
                for stiff in (False, True)}
     for k, (p, ref) in enumerate(zip(prims, refs, strict=True)):
-        lone = evolve_primitive(model, s0, 0.0, 1.5, p, reference=ref, **kw)
+        lone = win.evolve(p, ref)
         for stiff, atol in ((False, 1e-11), (True, 1e-7)):
             run = screens[stiff][k]
             n = min(len(run.t), len(lone.result.t))

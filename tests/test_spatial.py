@@ -133,17 +133,17 @@ def test_predictor_keeps_the_primitive_full_dynamics_would_choose(arm):
     """Over one 1 s window the kinematic predictor's 6 include the best of all 70."""
     from reactionless.dynamics import end_effector_position
     from reactionless.planning import RunContext
-    from reactionless.planning.hdc import evolve_primitive, preselect_primitives
+    from reactionless.planning.hdc import Window
 
     kp, kd = map(np.array, default_gains("satellite-7dof"))
     ctx = RunContext(kp=kp, kd=kd, output_dt=0.05)
     s0 = arm.state([0.3, 0.7, -0.4, 1.3, 0.5, 0.8, 0.2])
     target = end_effector_position(arm, s0) + np.array([0.3, 0.0, 0.4])
     prims = primitives(7, 3)
-    kept = preselect_primitives(arm, s0, 0.0, 1.0, prims, target=target, speed=0.2, keep=6)
+    win = Window(arm, s0, 0.0, 1.0, target=target, speed=0.2, tolerance=0.01, ctx=ctx)
+    kept = win.preselect(prims, 6)
     assert len(kept) == 6 and len(set(kept)) == 6
-    full = [evolve_primitive(arm, s0, 0.0, 1.0, p, target=target, speed=0.2, tolerance=0.01,
-                             ctx=ctx) for p in prims]
+    full = [win.evolve(p) for p in prims]
     best = min(full, key=lambda c: c.best_distance)
     assert best.primitive in kept
 

@@ -23,7 +23,7 @@ from reactionless.dynamics import end_effector_position
 from reactionless.planning import RunContext, run_strategy
 from reactionless.planning import hdc as hdc_module
 from reactionless.planning.common import singularity_of
-from reactionless.planning.hdc import Candidate, Screen, choose, evolve_primitive, hdc_search
+from reactionless.planning.hdc import Candidate, Screen, Window, choose, hdc_search
 from reactionless.planning.kinematics import ZeroMomentumKinematics
 from reactionless.planning.primitives import Primitive, primitives
 from reactionless.planning.targets import target_vector
@@ -224,8 +224,9 @@ def test_algorithm_1_on_the_robot_for_one_short_window(model, start):
     """Step 3-5 for all six primitives over 1 s; the choice is the brute-force argmin,
     and hdc_search takes it as its first decision, stopping at t*."""
     target = target_vector(model, TARGET)
-    cands = [evolve_primitive(model, start, 0.0, 1.0, p, target=target, speed=PAPER_SPEED,
-                              tolerance=TOL, ctx=CTX) for p in primitives(3, 1)]
+    win = Window(model, start, 0.0, 1.0, target=target, speed=PAPER_SPEED, tolerance=TOL,
+                 ctx=CTX)
+    cands = [win.evolve(p) for p in primitives(3, 1)]
     for c in cands:
         assert c.best_index == int(np.argmin(c.distance))
         assert c.distance[0] == pytest.approx(np.linalg.norm(

@@ -13,7 +13,7 @@ keeps its own step size, so an easy candidate is not stepped as the hardest one.
 The kinematic references of the primitives are integrated the same way
 (:func:`stacked_references`). The stacked run is a *screen*: it ranks the candidates
 (closest approach ``t*`` of each); the contenders are then evolved alone by
-:func:`~reactionless.planning.hdc.evolve_primitive`, so the recorded run is exactly the one
+:meth:`~reactionless.planning.hdc.Window.evolve`, so the recorded run is exactly the one
 the candidate-by-candidate path records.
 """
 

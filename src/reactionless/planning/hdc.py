@@ -66,7 +66,7 @@ class HdcParams(StrategyParams):
     preselect : int
         With more primitives than this (a spatial arm has 70), a kinematic predictor
         ranks them and only this many best are evolved in full dynamics (see
-        :func:`preselect_primitives`); the planar robot's 6 are all evolved.
+        :meth:`Window.preselect`); the planar robot's 6 are all evolved.
     """
 
     target: list[float]
@@ -134,43 +134,11 @@ class Screen:
     every: float = 1.0
 
 
-def evolve_primitive(
-    model: FloatingBaseModel,
-    state: State,
-    t0: float,
-    t1: float,
-    primitive: Primitive,
-    *,
-    target: np.ndarray,
-    speed: float,
-    tolerance: float,
-    ctx: RunContext,
-    reference=None,
-) -> Candidate:
-    """Algorithm 1, steps 3-5 for one primitive: evolve it from ``state`` over [t0, t1].
-
-    ``reference`` is the primitive's kinematic reference if it was integrated already
-    (:func:`primitive_reference`).
-    """
-    ref = reference or primitive_reference(model, state, t0, t1, primitive, speed=speed,
-                                           knot_dt=ctx.output_dt)
-    result = simulate(
-        model,
-        state,
-        duration=t1 - t0,
-        t0=t0,
-        controller=PDController(ref.joint, ctx.kp, ctx.kd),
-        integrator=ctx.integrator,
-        output_dt=ctx.output_dt,
-        stop_conditions=[capture_condition(model, target, tolerance)],
-        stop_statuses=["captured"],
-        lazy=True,  # the full record is built only for the chosen candidate's segment
-    )
-    return Candidate(primitive, result, ee_distance(result, target), ref.joint_angles(result.t))
-
-
 def primitive_reference(model, state, t0, t1, primitive, *, speed, knot_dt, kin=None):
-    """The zero-momentum reference of ``primitive`` from ``state`` over [t0, t1]."""
+    """The zero-momentum reference of ``primitive`` from ``state`` over [t0, t1] (s).
+
+    Knots every ``knot_dt`` s; ``speed`` is ``|zeta_dot|`` of eq. (13), rad/s.
+    """
     kin = kin or ZeroMomentumKinematics(model, state)
 
     def law(t, y, terms):
@@ -179,64 +147,16 @@ def primitive_reference(model, state, t0, t1, primitive, *, speed, knot_dt, kin=
     return integrate_reference(kin, kin.initial_vector(state), law, t0, t1, knot_dt=knot_dt)
 
 
-def evolve_candidates(
-    model: FloatingBaseModel,
-    state: State,
-    t0: float,
-    t1: float,
-    prims: list[Primitive],
-    *,
-    target: np.ndarray,
-    speed: float,
-    tolerance: float,
-    ctx: RunContext,
-    screen: Screen | None = None,
-) -> list[Candidate]:
-    """Algorithm 1, steps 3-5 for every primitive of a window.
-
-    The primitives' kinematic references are integrated side by side
-    (:func:`~reactionless.planning.batch.stacked_references`). Without a :class:`Screen`
-    (whose rules read every candidate's states) and with DOP853, the candidates are then
-    evolved side by side too, at :func:`screen_settings`, and marked ``batched``:
-    :func:`hdc_search` re-runs the contenders alone (:func:`confirm_alone`), so what it
-    records is :func:`evolve_primitive`'s run. Otherwise (and on the plain path) one by one.
-    """
-    if plain() or len(prims) < MIN_BATCH:
-        return [evolve_primitive(model, state, t0, t1, p, target=target, speed=speed,
-                                 tolerance=tolerance, ctx=ctx) for p in prims]
-    kin = ZeroMomentumKinematics(model, state)
-    refs = stacked_references(kin, state, t0, t1, prims, speed=speed, knot_dt=ctx.output_dt)
-    if refs is None:  # a singular base block or a non-finite rate somewhere: one by one
-        refs = [primitive_reference(model, state, t0, t1, p, speed=speed,
-                                    knot_dt=ctx.output_dt, kin=kin) for p in prims]
-
-    def one_by_one():
-        return [evolve_primitive(model, state, t0, t1, p, target=target, speed=speed,
-                                 tolerance=tolerance, ctx=ctx, reference=ref)
-                for p, ref in zip(prims, refs, strict=True)]
-
-    if screen is not None or ctx.integrator.method != "dop853":
-        return one_by_one()
-    try:
-        runs = screen_candidates(model, state, t0, t1, refs, kp=ctx.kp, kd=ctx.kd,
-                                 integrator=screen_settings(ctx.integrator),
-                                 output_dt=ctx.output_dt, target=target, tolerance=tolerance)
-    except (ValueError, NonFiniteState):  # references of unequal knots, a diverging lane
-        return one_by_one()
-    cands = []
-    for p, ref, run in zip(prims, refs, runs, strict=True):
-        cand = Candidate(p, run, ee_distance(run, target), ref.joint_angles(run.t),
-                         batched=True)
-        cand.reference = ref
-        cands.append(cand)
-    return cands
-
-
 #: Tolerance (rtol = atol) of the side-by-side screen, unless the run's own is looser. The
 #: screen only ranks the candidates; the contenders are re-run alone at the run's own
-#: tolerance (:func:`confirm_alone`). On satellite-7dof's 70 candidates its distances are
-#: within 1e-8 m of the lone runs' (benchmarks/README.md, target 3).
+#: tolerance (:meth:`Window.confirm`). On satellite-7dof's 70 candidates its distances are
+#: within 3e-8 m of the lone runs' (benchmarks/README.md, target 3).
 SCREEN_TOLERANCE = 1e-7
+
+#: Candidates of a screen within this of the best (or of the capture radius) are re-run
+#: alone before the choice, m: the screen's distances differ from the lone runs' by its
+#: integration error, and captured candidates tie at the capture radius.
+CONFIRM_MARGIN = 1e-5
 
 
 def screen_settings(settings: IntegratorSettings) -> IntegratorSettings:
@@ -246,81 +166,166 @@ def screen_settings(settings: IntegratorSettings) -> IntegratorSettings:
                               max_step=settings.max_step)
 
 
-#: Candidates of a screen within this of the best (or of the capture radius) are re-run
-#: alone before the choice, m: the screen's distances differ from the lone runs' by its
-#: integration error, and captured candidates tie at the capture radius.
-CONFIRM_MARGIN = 1e-5
+@dataclass(frozen=True)
+class Window:
+    """One planning step of Algorithm 1 (steps 3-5): the candidates and what they aim at.
 
+    Every candidate starts from ``state`` at ``t0`` and is evolved in full dynamics to
+    ``t1``: its desired joint motion is the kinematic integral of its primitive's rates,
+    tracked by the PD law (14).
 
-def confirm_alone(cands: list[Candidate], model, state, t0, t1, *, target, speed,
-                  tolerance, ctx) -> Candidate:
-    """Re-run alone the screened candidates that could be the choice; choose among them.
-
-    The contenders are the candidates whose screened ``t*`` distance is within a margin of
-    the best one's or of the capture radius (every captured candidate ends at the capture
-    radius when run alone, so captures tie and are decided as :func:`evolve_primitive`'s
-    runs decide them). The margin starts at :data:`CONFIRM_MARGIN`; if a contender's lone
-    distance turns out further from its screened one than a quarter of the margin, the
-    screen was less accurate than assumed: the margin grows to eight times that gap and
-    the new contenders are run too, until the margin covers the screen's error.
+    Attributes
+    ----------
+    model : FloatingBaseModel
+    state : State
+        Where every candidate starts (the previous step's state at its ``t*``).
+    t0, t1 : float
+        The window, s.
+    target : ndarray (3,)
+        Goal point of the end-effector, m, inertial frame.
+    speed : float
+        ``|zeta_dot|`` of eq. (13), rad/s.
+    tolerance : float
+        Capture radius, m.
+    ctx : RunContext
+        Gains, integrator and sampling of the runs.
     """
-    d0 = min(c.best_distance for c in cands)
-    margin = CONFIRM_MARGIN
-    lone: dict[int, Candidate] = {}
-    while True:
-        bound = max(d0, tolerance) + margin
-        fresh = [k for k, c in enumerate(cands) if c.best_distance <= bound and k not in lone]
-        for k in fresh:
-            c = cands[k]
-            lone[k] = evolve_primitive(model, state, t0, t1, c.primitive, target=target,
-                                       speed=speed, tolerance=tolerance, ctx=ctx,
-                                       reference=c.reference)
-        gap = max((abs(lone[k].best_distance - cands[k].best_distance) for k in lone
-                   if cands[k].result.status != "captured"
-                   and lone[k].result.status != "captured"), default=0.0)
-        if gap <= margin / 4:  # (the gap only grows with the contenders: this ends)
-            return choose(list(lone.values()))
-        margin = 8.0 * gap
 
+    model: FloatingBaseModel
+    state: State
+    t0: float
+    t1: float
+    target: np.ndarray
+    speed: float
+    tolerance: float
+    ctx: RunContext
 
-def preselect_primitives(
-    model: FloatingBaseModel,
-    state: State,
-    t0: float,
-    t1: float,
-    prims: list[Primitive],
-    *,
-    target: np.ndarray,
-    speed: float,
-    keep: int,
-) -> list[Primitive]:
-    """The ``keep`` primitives a kinematic predictor ranks best for the window [t0, t1].
+    def reference(self, primitive: Primitive, *, kin=None):
+        """The primitive's zero-momentum reference over the window (knots: ctx.output_dt)."""
+        return primitive_reference(self.model, self.state, self.t0, self.t1, primitive,
+                                   speed=self.speed, knot_dt=self.ctx.output_dt, kin=kin)
 
-    The predictor is the zero-momentum reference alone (no dynamics, no PD): each
-    primitive's rates are integrated from ``state`` (DOP853, rtol 1e-7) and the
-    end-effector's distance to ``target`` (3,) m is taken every 0.25 s along it; primitives
-    are ranked by their closest approach. The PD-tracked motion stays close to its
-    reference, so the full-dynamics choice among the kept ones is in practice the one
-    over all primitives, at a fraction of the cost (README, "Spatial arms").
-    """
-    kin = ZeroMomentumKinematics(model, state)
-    refs = None if plain() else stacked_references(
-        kin, state, t0, t1, prims, speed=speed, knot_dt=PREDICTOR_KNOT_DT,
-        rtol=PREDICTOR_RTOL, atol=PREDICTOR_RTOL)
-    if refs is None:  # the plain path, or a stacked run that failed: one by one
-        y0 = kin.initial_vector(state)
-        refs = []
-        for p in prims:
+    def evolve(self, primitive: Primitive, reference=None) -> Candidate:
+        """Evolve one primitive over the window, alone (with its capture event).
 
-            def law(t, y, terms, p=p):
-                return primitive_rates(terms.Hbm, p, speed)
+        ``reference`` is the primitive's kinematic reference if it was integrated already
+        (:meth:`reference`).
+        """
+        model, ctx = self.model, self.ctx
+        ref = reference or self.reference(primitive)
+        result = simulate(
+            model,
+            self.state,
+            duration=self.t1 - self.t0,
+            t0=self.t0,
+            controller=PDController(ref.joint, ctx.kp, ctx.kd),
+            integrator=ctx.integrator,
+            output_dt=ctx.output_dt,
+            stop_conditions=[capture_condition(model, self.target, self.tolerance)],
+            stop_statuses=["captured"],
+            lazy=True,  # the full record is built only for the chosen candidate's segment
+        )
+        return Candidate(primitive, result, ee_distance(result, self.target),
+                         ref.joint_angles(result.t))
 
-            refs.append(integrate_reference(kin, y0, law, t0, t1, knot_dt=PREDICTOR_KNOT_DT,
-                                            rtol=PREDICTOR_RTOL, atol=PREDICTOR_RTOL))
-    scores = [min(float(np.linalg.norm(kin.terms(y).ee - target)) for y in ref.y[1:])
-              for ref in refs]
-    order = np.argsort(scores, kind="stable")[:keep]
-    return [prims[k] for k in sorted(order)]
+    def evolve_all(self, prims: list[Primitive], screen: Screen | None = None
+                   ) -> list[Candidate]:
+        """Evolve every primitive over the window.
+
+        The primitives' kinematic references are integrated side by side
+        (:func:`~reactionless.planning.batch.stacked_references`). Without a
+        :class:`Screen` (whose rules read every candidate's states) and with DOP853, the
+        candidates are then evolved side by side too, at :func:`screen_settings`, and
+        marked ``batched``: :func:`hdc_search` re-runs the contenders alone
+        (:meth:`confirm`), so what it records is :meth:`evolve`'s run. Otherwise (and on
+        the plain path) one by one.
+        """
+        model, state, ctx = self.model, self.state, self.ctx
+        if plain() or len(prims) < MIN_BATCH:
+            return [self.evolve(p) for p in prims]
+        kin = ZeroMomentumKinematics(model, state)
+        refs = stacked_references(kin, state, self.t0, self.t1, prims, speed=self.speed,
+                                  knot_dt=ctx.output_dt)
+        if refs is None:  # a singular base block or a non-finite rate somewhere
+            refs = [self.reference(p, kin=kin) for p in prims]
+
+        def one_by_one():
+            return [self.evolve(p, ref) for p, ref in zip(prims, refs, strict=True)]
+
+        if screen is not None or ctx.integrator.method != "dop853":
+            return one_by_one()
+        try:
+            runs = screen_candidates(model, state, self.t0, self.t1, refs, kp=ctx.kp,
+                                     kd=ctx.kd, integrator=screen_settings(ctx.integrator),
+                                     output_dt=ctx.output_dt, target=self.target,
+                                     tolerance=self.tolerance)
+        except (ValueError, NonFiniteState):  # references of unequal knots, a diverging lane
+            return one_by_one()
+        cands = []
+        for p, ref, run in zip(prims, refs, runs, strict=True):
+            cand = Candidate(p, run, ee_distance(run, self.target), ref.joint_angles(run.t),
+                             batched=True)
+            cand.reference = ref
+            cands.append(cand)
+        return cands
+
+    def confirm(self, cands: list[Candidate]) -> Candidate:
+        """Re-run alone the screened candidates that could be the choice; choose among them.
+
+        The contenders are the candidates whose screened ``t*`` distance is within a
+        margin of the best one's or of the capture radius (every captured candidate ends at
+        the capture radius when run alone, so captures tie and are decided as
+        :meth:`evolve`'s runs decide them). The margin starts at :data:`CONFIRM_MARGIN`; if
+        a contender's lone distance turns out further from its screened one than a quarter
+        of the margin, the screen was less accurate than assumed: the margin grows to
+        eight times that gap and the new contenders are run too, until the margin covers
+        the screen's error.
+        """
+        d0 = min(c.best_distance for c in cands)
+        margin = CONFIRM_MARGIN
+        lone: dict[int, Candidate] = {}
+        while True:
+            bound = max(d0, self.tolerance) + margin
+            for k, c in enumerate(cands):
+                if c.best_distance <= bound and k not in lone:
+                    lone[k] = self.evolve(c.primitive, c.reference)
+            gap = max((abs(lone[k].best_distance - cands[k].best_distance) for k in lone
+                       if cands[k].result.status != "captured"
+                       and lone[k].result.status != "captured"), default=0.0)
+            if gap <= margin / 4:  # (the gap only grows with the contenders: this ends)
+                return choose(list(lone.values()))
+            margin = 8.0 * gap
+
+    def preselect(self, prims: list[Primitive], keep: int) -> list[Primitive]:
+        """The ``keep`` primitives a kinematic predictor ranks best for the window.
+
+        The predictor is the zero-momentum reference alone (no dynamics, no PD): each
+        primitive's rates are integrated from ``state`` (DOP853, rtol 1e-7) and the
+        end-effector's distance to ``target`` is taken every 0.25 s along it; primitives
+        are ranked by their closest approach. The PD-tracked motion stays close to its
+        reference, so the full-dynamics choice among the kept ones is in practice the one
+        over all primitives, at a fraction of the cost (README, "Spatial arms").
+        """
+        state, t0, t1, speed = self.state, self.t0, self.t1, self.speed
+        kin = ZeroMomentumKinematics(self.model, state)
+        refs = None if plain() else stacked_references(
+            kin, state, t0, t1, prims, speed=speed, knot_dt=PREDICTOR_KNOT_DT,
+            rtol=PREDICTOR_RTOL, atol=PREDICTOR_RTOL)
+        if refs is None:  # the plain path, or a stacked run that failed: one by one
+            y0 = kin.initial_vector(state)
+            refs = []
+            for p in prims:
+
+                def law(t, y, terms, p=p):
+                    return primitive_rates(terms.Hbm, p, speed)
+
+                refs.append(integrate_reference(kin, y0, law, t0, t1,
+                                                knot_dt=PREDICTOR_KNOT_DT,
+                                                rtol=PREDICTOR_RTOL, atol=PREDICTOR_RTOL))
+        scores = [min(float(np.linalg.norm(kin.terms(y).ee - self.target))
+                      for y in ref.y[1:]) for ref in refs]
+        order = np.argsort(scores, kind="stable")[:keep]
+        return [prims[k] for k in sorted(order)]
 
 
 @dataclass
@@ -352,8 +357,8 @@ def hdc_search(
 
     With a :class:`Screen` the choice of step 5 follows its extra rules; without one it is
     the paper's: the primitive whose ``t*`` is closest to the goal. With more primitives
-    than ``preselect`` only the ones :func:`preselect_primitives` keeps are evolved in
-    full dynamics (None: all of them).
+    than ``preselect`` only the ones :meth:`Window.preselect` keeps are evolved in full
+    dynamics (None: all of them).
     """
     prims = primitives(model.n, model.m)
     state, t = initial, t0
@@ -366,16 +371,14 @@ def hdc_search(
     lo, hi = progress_span
     while t < t_limit - 1e-9:
         t_end = min(t + window, t_limit)
+        win = Window(model, state, t, t_end, target, speed, tolerance, ctx)
         pool = prims
         if preselect is not None and len(prims) > preselect:
-            pool = preselect_primitives(model, state, t, t_end, prims, target=target,
-                                        speed=speed, keep=preselect)
-        cands = evolve_candidates(model, state, t, t_end, pool, target=target, speed=speed,
-                                  tolerance=tolerance, ctx=ctx, screen=screen)
+            pool = win.preselect(prims, preselect)
+        cands = win.evolve_all(pool, screen)
         best = choose(cands, screen)
         if best.batched:  # the stacked screen ranked them: decide and record on lone runs
-            best = confirm_alone(cands, model, state, t, t_end, target=target, speed=speed,
-                                 tolerance=tolerance, ctx=ctx)
+            best = win.confirm(cands)
         no_progress = best.best_distance > d_now - min_progress and not best.screened
         if no_progress or best.best_index == 0:
             if t_end < t + window - 1e-9:  # a window cut short by the time limit
