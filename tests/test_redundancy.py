@@ -29,7 +29,11 @@ from reactionless.planning.redundancy import (
     spare_directions,
     spare_motion,
 )
-from reactionless.planning.task_space import task_space_plan, task_space_rates
+from reactionless.planning.task_space import (
+    TaskSpaceSettings,
+    task_space_plan,
+    task_space_rates,
+)
 from reactionless.scenario import Scenario
 
 #: Plain task-space control stops singular on this pair; the option does not (README,
@@ -102,9 +106,9 @@ def singular_pair_plans(arm):
     target = np.array(SINGULAR_TARGET)
 
     def plan(redundancy):
-        return task_space_plan(arm, s0, target, t0=0.0, T=20.0, settle=0.0, threshold=10.0,
-                               gain=1.0, knot_dt=0.5, rtol=1e-7, redundancy=redundancy,
-                               redundancy_gain=1.0)
+        settings = TaskSpaceSettings(T=20.0, settle=0.0, threshold=10.0, gain=1.0,
+                                     redundancy=redundancy, redundancy_gain=1.0)
+        return task_space_plan(arm, s0, target, settings, t0=0.0, knot_dt=0.5, rtol=1e-7)
 
     return {name: plan(name) for name in ("none", *REDUNDANCY_MEASURES)}
 
@@ -147,8 +151,8 @@ def test_strategies_hand_the_option_to_the_task_space_stage(arm, monkeypatch, ki
     class Stop(Exception):
         pass
 
-    def fake_stage(*args, **kwargs):
-        seen.update(kwargs)
+    def fake_stage(model, initial, target, settings, **kwargs):
+        seen.update(redundancy=settings.redundancy, redundancy_gain=settings.redundancy_gain)
         raise Stop
 
     monkeypatch.setattr(hybrid, "hdc_search", lambda *a, **k: HdcOutcome(None, "stalled", []))

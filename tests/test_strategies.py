@@ -27,7 +27,7 @@ from reactionless.planning.hdc import Candidate, Screen, Window, choose, hdc_sea
 from reactionless.planning.kinematics import ZeroMomentumKinematics
 from reactionless.planning.primitives import Primitive, primitives
 from reactionless.planning.targets import target_vector
-from reactionless.planning.task_space import task_space_plan
+from reactionless.planning.task_space import TaskSpaceSettings, task_space_plan
 
 PAPER_Q0 = [-1.3, 2.9, 2.6]  # rad
 TARGET = [2.8, -0.5]  # m
@@ -110,8 +110,9 @@ def test_the_task_space_stop_is_just_before_S_reaches_its_threshold(model, start
     the plan's S equals the threshold."""
     target = target_vector(model, TARGET)
     threshold = task_space.info["singularity_threshold"]
-    ref = task_space_plan(model, start, target, t0=0.0, T=30.0, settle=5.0,
-                          threshold=threshold, gain=1.0, knot_dt=0.05, max_joint_rate=1e3)
+    settings = TaskSpaceSettings(T=30.0, settle=5.0, threshold=threshold, gain=1.0,
+                                 max_joint_rate=1e3)
+    ref = task_space_plan(model, start, target, settings, t0=0.0, knot_dt=0.05)
     assert ref.status == "singular" and "singularity index" in ref.message
     t_sing = task_space.info["singular_time_s"]
     assert 0.0 < ref.t_end - t_sing < 0.2

@@ -8,6 +8,7 @@ with the same singularity watch. The paper uses 10 s + 10 s.
 
 from __future__ import annotations
 
+from dataclasses import replace
 from typing import Literal
 
 import numpy as np
@@ -33,6 +34,7 @@ from reactionless.planning.targets import DEFAULT_CAPTURE_TOLERANCE, check_reach
 from reactionless.planning.task_space import (
     DEFAULT_POSITION_GAIN,
     DEFAULT_SINGULARITY_THRESHOLD,
+    TaskSpaceSettings,
     task_space_plan,
     task_space_stage,
 )
@@ -71,16 +73,17 @@ def run_hybrid(model, initial, params: HybridParams, ctx: RunContext):
     check_reachable(model, initial, target)
     check_redundancy(model, params.redundancy)
     tol = params.capture_tolerance
+    stage2_settings = TaskSpaceSettings(
+        T=params.task_space_duration, settle=params.settle_time,
+        threshold=params.singularity_threshold, gain=params.position_gain,
+        max_joint_rate=params.max_joint_rate, continue_motion=params.smooth_transition,
+        redundancy=params.redundancy, redundancy_gain=params.redundancy_gain)
+    check_settings = replace(stage2_settings, settle=0.0)
 
     def accept(state, t):
         """Tell whether the task-space stage from ``state`` is free of singularities."""
-        ref = task_space_plan(model, state, target, t0=t, T=params.task_space_duration,
-                              settle=0.0, threshold=params.singularity_threshold,
-                              gain=params.position_gain, knot_dt=0.5, rtol=1e-7,
-                              continue_motion=params.smooth_transition,
-                              max_joint_rate=params.max_joint_rate,
-                              redundancy=params.redundancy,
-                              redundancy_gain=params.redundancy_gain)
+        ref = task_space_plan(model, state, target, check_settings, t0=t, knot_dt=0.5,
+                              rtol=1e-7)
         return ref.status == "completed"
 
     stage1 = hdc_search(
@@ -113,13 +116,8 @@ def run_hybrid(model, initial, params: HybridParams, ctx: RunContext):
         info["stage_switch_time_s"] = None  # no task-space stage ran
     else:
         ctx.say(f"t = {t_switch:.2f} s: switching to task-space control ({stage1.status})")
-        stage2, info2 = task_space_stage(
-            model, state, target, t0=t_switch, T=params.task_space_duration,
-            settle=params.settle_time, tolerance=tol, threshold=params.singularity_threshold,
-            gain=params.position_gain, ctx=ctx, continue_motion=params.smooth_transition,
-            max_joint_rate=params.max_joint_rate, redundancy=params.redundancy,
-            redundancy_gain=params.redundancy_gain,
-        )
+        stage2, info2 = task_space_stage(model, state, target, stage2_settings, t0=t_switch,
+                                         tolerance=tol, ctx=ctx)
         info.update(info2)
         stage2.series["primitive"] = np.zeros(len(stage2.t))
         parts.append(stage2)

@@ -183,60 +183,95 @@ def track(
     return result
 
 
+@dataclass(frozen=True)
+class TaskSpaceSettings:
+    """How a task-space motion (eq. 15-17) is planned and watched.
+
+    Attributes
+    ----------
+    T : float
+        Duration of the quintic (15), s.
+    settle : float
+        Time the plan runs on after the quintic ends, s.
+    threshold : float
+        The plan stops (``"singular"``) where ``S`` (18) falls below this (0: no watch).
+    gain : float
+        Position feedback gain of the desired velocity, 1/s.
+    max_joint_rate : float
+        The plan also stops where a planned joint rate exceeds this, rad/s: near
+        ``S = 0`` the rates grow without bound.
+    continue_motion : bool
+        Start the quintic with the end-effector velocity that the current joint rates give
+        (``xdot_I = J_g qd``), so that a stage following another one continues its motion
+        instead of restarting from rest (the hybrid's smooth transition).
+    redundancy : str
+        Other than ``"none"``, the rates of eq. (16) get the gradient step of
+        :func:`~reactionless.planning.redundancy.spare_motion` (the watches see the sum).
+    redundancy_gain : float
+        Its gain, rad/s.
+    """
+
+    T: float
+    settle: float
+    threshold: float
+    gain: float
+    max_joint_rate: float = DEFAULT_MAX_JOINT_RATE
+    continue_motion: bool = False
+    redundancy: str = NONE
+    redundancy_gain: float = DEFAULT_REDUNDANCY_GAIN
+
+    def info(self) -> dict:
+        """The settings as a result's ``info`` entries."""
+        out = {"singularity_threshold": self.threshold, "position_gain_1_s": self.gain,
+               "task_space_duration_s": self.T, "settle_time_s": self.settle,
+               "max_joint_rate_rad_s": self.max_joint_rate}
+        if self.redundancy != NONE:
+            out.update(redundancy=self.redundancy, redundancy_gain_rad_s=self.redundancy_gain)
+        return out
+
+
 def task_space_plan(
     model: FloatingBaseModel,
     initial: State,
     target: np.ndarray,
+    settings: TaskSpaceSettings,
     *,
     t0: float,
-    T: float,
-    settle: float,
-    threshold: float,
-    gain: float,
     knot_dt: float,
-    max_joint_rate: float = DEFAULT_MAX_JOINT_RATE,
     rtol: float = REFERENCE_RTOL,
-    continue_motion: bool = False,
-    redundancy: str = NONE,
-    redundancy_gain: float = DEFAULT_REDUNDANCY_GAIN,
 ):
-    """The kinematic task-space reference (eq. 15-17) from ``initial`` at ``t0``.
+    """The kinematic task-space reference (eq. 15-17) from ``initial`` at ``t0`` (s).
 
-    Ends with status ``"singular"`` where ``S`` falls below ``threshold`` or where a
-    planned joint rate exceeds ``max_joint_rate`` (rad/s): near ``S = 0`` the rates grow
-    without bound, and the second watch keeps the plan from grinding towards it.
-
-    With ``continue_motion`` the quintic starts with the end-effector velocity that the
-    current joint rates give (``xdot_I = J_g qd``), so a stage that follows another one
-    continues its motion instead of restarting from rest (the hybrid's smooth transition).
-
-    With ``redundancy`` other than ``"none"`` the rates of eq. (16) get the gradient step
-    of :func:`~reactionless.planning.redundancy.spare_motion` (the watches see the sum).
+    Ends with status ``"singular"`` where ``S`` falls below ``settings.threshold`` or where
+    a planned joint rate exceeds ``settings.max_joint_rate`` (see
+    :class:`TaskSpaceSettings`). Knots every ``knot_dt`` s, DOP853 at ``rtol``.
     """
+    ts = settings
     kin = ZeroMomentumKinematics(model, initial)
     y0 = kin.initial_vector(initial)
     terms0 = kin.terms(y0)
     v_start = 0.0
-    if continue_motion:
+    if ts.continue_motion:
         v_start = np.zeros(3)
         rows = independent_rows(model)
         v_start[: len(rows)] = (terms0.Jg @ initial.qd)[rows]
-    plan = QuinticPlan(terms0.ee, target, t0, T, independent_rows(model), v_start)
-    spare = spare_motion(model, kin, redundancy, redundancy_gain, weight=quintic_weight(t0, T))
+    plan = QuinticPlan(terms0.ee, target, t0, ts.T, independent_rows(model), v_start)
+    spare = spare_motion(model, kin, ts.redundancy, ts.redundancy_gain,
+                         weight=quintic_weight(t0, ts.T))
 
     def law(t, y, terms):
-        qd = task_space_rates(model, terms, plan.desired_velocity(t, terms.ee, gain))[0]
+        qd = task_space_rates(model, terms, plan.desired_velocity(t, terms.ee, ts.gain))[0]
         return qd if spare is None else qd + spare(t, y, terms)
 
     def singular(t, y, terms):
-        return singularity_of(model, terms) - threshold
+        return singularity_of(model, terms) - ts.threshold
 
-    events = [rate_limit_event(law, max_joint_rate)]
-    if threshold > 0:
-        events.insert(0, (singular, "singular", f"singularity index S below {threshold}"))
+    events = [rate_limit_event(law, ts.max_joint_rate)]
+    if ts.threshold > 0:
+        events.insert(0, (singular, "singular", f"singularity index S below {ts.threshold}"))
     if spare is not None:
         events.append(spare.stall_event(t0))
-    ref = integrate_reference(kin, y0, law, t0, t0 + T + settle, knot_dt=knot_dt,
+    ref = integrate_reference(kin, y0, law, t0, t0 + ts.T + ts.settle, knot_dt=knot_dt,
                               events=events, rtol=rtol, atol=rtol)
     if ref.status == "failed":  # the plan ran into S = 0 faster than the event could see
         ref.status = "singular"
@@ -247,24 +282,18 @@ def task_space_stage(
     model: FloatingBaseModel,
     initial: State,
     target: np.ndarray,
+    settings: TaskSpaceSettings,
     *,
     t0: float,
-    T: float,
-    settle: float,
     tolerance: float,
-    threshold: float,
-    gain: float,
     ctx: RunContext,
-    max_joint_rate: float = DEFAULT_MAX_JOINT_RATE,
-    continue_motion: bool = False,
-    redundancy: str = NONE,
-    redundancy_gain: float = DEFAULT_REDUNDANCY_GAIN,
 ) -> tuple[SimulationResult, dict]:
-    """Plan (eq. 15-17) and PD-track a task-space motion from ``initial`` at ``t0``."""
-    ref = task_space_plan(model, initial, target, t0=t0, T=T, settle=settle,
-                          threshold=threshold, gain=gain, knot_dt=ctx.output_dt,
-                          max_joint_rate=max_joint_rate, continue_motion=continue_motion,
-                          redundancy=redundancy, redundancy_gain=redundancy_gain)
+    """Plan (eq. 15-17) and PD-track a task-space motion from ``initial`` at ``t0`` (s).
+
+    Returns the tracked run (``captured`` within ``tolerance`` m of ``target``,
+    ``singular`` or ``timeout``) and its ``info`` entries.
+    """
+    ref = task_space_plan(model, initial, target, settings, t0=t0, knot_dt=ctx.output_dt)
     duration = ref.t_end - t0
     if duration <= 0:
         result = simulate(model, initial, duration=ctx.output_dt, t0=t0,
@@ -274,11 +303,7 @@ def task_space_stage(
     else:
         result = track(model, initial, ref, t0=t0, duration=duration, ctx=ctx, target=target,
                        tolerance=tolerance)
-    info = {"singularity_threshold": threshold, "position_gain_1_s": gain,
-            "task_space_duration_s": T, "settle_time_s": settle,
-            "max_joint_rate_rad_s": max_joint_rate}
-    if redundancy != NONE:
-        info.update(redundancy=redundancy, redundancy_gain_rad_s=redundancy_gain)
+    info = settings.info()
     if ref.status == "singular" and result.status != "captured":
         result.status = "singular"
         result.message = f"singular: {ref.message}"
@@ -297,12 +322,12 @@ def run_task_space(model, initial, params: TaskSpaceParams, ctx: RunContext):
     target = target_vector(model, params.target)
     check_reachable(model, initial, target)
     check_redundancy(model, params.redundancy)
-    result, info = task_space_stage(
-        model, initial, target, t0=0.0, T=params.duration, settle=params.settle_time,
-        tolerance=params.capture_tolerance, threshold=params.singularity_threshold,
-        gain=params.position_gain, ctx=ctx, max_joint_rate=params.max_joint_rate,
-        redundancy=params.redundancy, redundancy_gain=params.redundancy_gain,
-    )
+    settings = TaskSpaceSettings(
+        T=params.duration, settle=params.settle_time, threshold=params.singularity_threshold,
+        gain=params.position_gain, max_joint_rate=params.max_joint_rate,
+        redundancy=params.redundancy, redundancy_gain=params.redundancy_gain)
+    result, info = task_space_stage(model, initial, target, settings, t0=0.0,
+                                    tolerance=params.capture_tolerance, ctx=ctx)
     return finish(result, target=target, tolerance=params.capture_tolerance, info=info)
 
 
