@@ -13,6 +13,7 @@ import tomli_w
 from reactionless import cli
 from reactionless.cli import main
 from reactionless.model import planar_chain_urdf
+from reactionless.scenario import Scenario
 
 REQUIRED_COLUMNS = [
     "t", "base_x", "base_y", "base_z", "base_qx", "base_qy", "base_qz", "base_qw",
@@ -148,12 +149,12 @@ def test_rerun_into_the_same_directory_replaces_it(tmp_path, capsys):
 
 
 def test_failed_run_exits_1_and_keeps_outputs(tmp_path, capsys, monkeypatch):
-    real_run = cli.Scenario.run
+    real_run = Scenario.run
 
     def failing(self, **kw):
         return real_run(self, **kw).with_(status="failed", message="integrator gave up")
 
-    monkeypatch.setattr(cli.Scenario, "run", failing)
+    monkeypatch.setattr(Scenario, "run", failing)
     code, out, _ = run_cli(capsys, "run", scenario(tmp_path), "--out", tmp_path / "o")
     assert code == 1 and out.startswith("failed:")
     assert json.loads((tmp_path / "o" / "metrics.json").read_text())["status"] == "failed"
@@ -323,3 +324,46 @@ def test_installed_command(tmp_path):
     assert bad.stderr.count("\n") == 1 and "Traceback" not in bad.stderr
     assert bad.stderr.startswith("reactionless: error: ")
     assert not (tmp_path / "bad").exists()
+
+
+# ---------------------------------------------------------------------- start-up
+def test_commands_load_their_modules_with_the_collector_paused(monkeypatch, capsys):
+    import gc
+
+    loaded, states = [], []
+    real_import = cli.importlib.import_module
+
+    def spy(name):
+        loaded.append(name)
+        states.append(gc.isenabled())
+        return real_import(name)
+
+    monkeypatch.setattr(cli.importlib, "import_module", spy)
+    frozen = gc.get_freeze_count()
+    assert main(["inspect", "paper-planar3", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)
+    assert loaded == ["reactionless.inspection"] and states == [False]
+    assert gc.isenabled()
+    assert gc.get_freeze_count() == frozen  # an explicit argv: no freezing (tests, scripts)
+
+
+def test_load_modules_freezes_only_when_asked():
+    import gc
+
+    assert gc.isenabled()
+    frozen = gc.get_freeze_count()
+    cli.load_modules(["json"])
+    assert gc.isenabled() and gc.get_freeze_count() == frozen
+    try:
+        cli.load_modules(["json"], freeze=True)
+        assert gc.isenabled() and gc.get_freeze_count() > frozen
+    finally:
+        gc.unfreeze()
+
+
+def test_the_command_line_imports_nothing_heavy_before_a_command_runs():
+    code = ("import sys, reactionless.cli; "
+            "print(sorted(m for m in ('scipy', 'matplotlib', 'pydantic') if m in sys.modules))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True).stdout
+    assert out.strip() == "[]"

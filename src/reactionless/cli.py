@@ -25,26 +25,29 @@ Exit codes: 0 success; 1 the run finished with status ``failed`` (its outputs ar
 written); 2 bad input (usage, scenario, model, output directory), reported as one line
 ``reactionless: error: ...`` on stderr, with nothing written.
 
-Adding a command is one decorated function: ``@command(name, help, *arguments)`` where
-each argument is :func:`arg` with :meth:`argparse.ArgumentParser.add_argument`'s
-parameters; the function takes the parsed namespace and returns the exit code.
+Adding a command is one decorated function: ``@command(name, help, *arguments,
+loads=(...))`` where each argument is :func:`arg` with
+:meth:`argparse.ArgumentParser.add_argument`'s parameters and ``loads`` names the modules
+the command needs (imported by :func:`main` with the garbage collector paused, see
+:func:`load_modules`); the function takes the parsed namespace and returns the exit code.
 """
 
 from __future__ import annotations
 
 import argparse
+import gc
+import importlib
 import json
 import os
 import sys
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterable, Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 
 from reactionless import __version__
 from reactionless.errors import ReactionlessError
-from reactionless.model import BUILTIN_MODELS, builtin_model
-from reactionless.scenario import Scenario, check_output_dir, write_run
+from reactionless.model import BUILTIN_MODELS, builtin_model  # loaded by the package
 
 PROG = "reactionless"
 EXIT_OK = 0
@@ -74,19 +77,46 @@ class Command:
     help: str
     arguments: tuple[Arg, ...]
     handler: Callable[[argparse.Namespace], int]
+    loads: tuple[str, ...] = ()
 
 
 COMMANDS: dict[str, Command] = {}
 
 
-def command(name: str, help: str, *arguments: Arg):
-    """Register the decorated function ``fn(args) -> int`` as the sub-command ``name``."""
+def command(name: str, help: str, *arguments: Arg, loads: tuple[str, ...] = ()):
+    """Register the decorated function ``fn(args) -> int`` as the sub-command ``name``.
+
+    ``loads``: the modules the command needs, imported before it runs (:func:`main`).
+    """
 
     def deco(fn: Callable[[argparse.Namespace], int]):
-        COMMANDS[name] = Command(name, help, arguments, fn)
+        COMMANDS[name] = Command(name, help, arguments, fn, tuple(loads))
         return fn
 
     return deco
+
+
+def load_modules(names: Iterable[str], *, freeze: bool = False) -> None:
+    """Import the modules ``names`` with the cyclic garbage collector paused.
+
+    Loading scipy, matplotlib and pydantic makes hundreds of thousands of objects that live
+    as long as the process, and the collector walks them again and again while they load
+    (about 0.1 s of the 1 s start-up of ``reactionless paper``). With ``freeze`` (for a
+    process that ends with the command) everything alive afterwards is moved to the
+    collector's permanent generation (:func:`gc.freeze`): later collections skip it, in
+    this process and in the worker processes it forks, and so does the interpreter's exit
+    (0.2 s less for ``reactionless paper``).
+    """
+    enabled = gc.isenabled()
+    gc.disable()
+    try:
+        for name in names:
+            importlib.import_module(name)
+        if freeze:
+            gc.freeze()
+    finally:
+        if enabled:
+            gc.enable()
 
 
 #: Shared output options: progress bar and summary off, or planner decisions on.
@@ -130,12 +160,16 @@ def build_parser() -> argparse.ArgumentParser:
         p = sub.add_parser(cmd.name, help=cmd.help, description=cmd.help)
         for a in cmd.arguments:
             p.add_argument(*a.flags, **a.options)
-        p.set_defaults(handler=cmd.handler)
+        p.set_defaults(handler=cmd.handler, loads=cmd.loads)
     return parser
 
 
 def main(argv: list[str] | None = None) -> int:
     """Run the ``reactionless`` command with ``argv`` (default ``sys.argv[1:]``).
+
+    The command's modules are loaded first (:func:`load_modules`); when ``argv`` is None
+    (the process's own command line: the process ends with the command) what they loaded
+    is frozen out of the garbage collector's way.
 
     Returns
     -------
@@ -150,6 +184,7 @@ def main(argv: list[str] | None = None) -> int:
     except SystemExit as exc:  # --help and --version
         return exc.code if isinstance(exc.code, int) else EXIT_OK
     try:
+        load_modules(args.loads, freeze=argv is None)
         return args.handler(args)
     except ReactionlessError as exc:
         return _fail(str(exc))
@@ -248,9 +283,12 @@ def _stderr_log(message: str) -> None:
     REPORT,
     QUIET,
     VERBOSE,
+    loads=("reactionless.scenario",),
 )
 def cmd_run(args: argparse.Namespace) -> int:
     """``reactionless run``: validate everything, run, then write the outputs atomically."""
+    from reactionless.scenario import Scenario, check_output_dir, write_run
+
     scenario = Scenario.from_toml(args.scenario)
     check_output_dir(args.out)  # refuse a bad --out before a long run, not after
     log = _stderr_log if args.verbose else None
@@ -332,10 +370,12 @@ def cmd_models(args: argparse.Namespace) -> int:
     REPORT,
     QUIET,
     VERBOSE,
+    loads=("reactionless.experiments",),
 )
 def cmd_paper(args: argparse.Namespace) -> int:
     """``reactionless paper``: run the four strategies and write the comparison."""
     from reactionless.experiments import PAPER_SETUPS, run_paper
+    from reactionless.scenario import check_output_dir
 
     if args.model not in PAPER_SETUPS:
         raise ReactionlessError(
@@ -386,10 +426,12 @@ def cmd_paper(args: argparse.Namespace) -> int:
     ),
     arg("--workers", type=int, metavar="N", help="processes (default: one per core)"),
     QUIET,
+    loads=("reactionless.experiments",),
 )
 def cmd_campaign(args: argparse.Namespace) -> int:
     """``reactionless campaign``: independent runs in a process pool, one index."""
     from reactionless.experiments import run_campaign
+    from reactionless.scenario import check_output_dir
 
     if args.workers is not None and args.workers < 1:
         raise ReactionlessError(f"--workers must be at least 1, got {args.workers}")
@@ -439,6 +481,7 @@ def _numbers(text: str) -> list[float]:
         help="URDF only: end-effector link or frame (default the last link of the longest chain)",
     ),
     arg("--json", action="store_true", help="print one JSON document instead of text"),
+    loads=("reactionless.inspection",),
 )
 def cmd_inspect(args: argparse.Namespace) -> int:
     """``reactionless inspect``: :func:`reactionless.inspection.inspect_model`, printed."""
@@ -495,6 +538,7 @@ def cmd_inspect(args: argparse.Namespace) -> int:
         "to the arm mount: 1 m for paper-planar3)",
     ),
     QUIET,
+    loads=("reactionless.scenario", "reactionless.plots"),
 )
 def cmd_animate(args: argparse.Namespace) -> int:
     """``reactionless animate``: :func:`reactionless.scenario.animate_runs`."""
@@ -534,6 +578,7 @@ def _animate(run_dir: Path, *, quiet: bool, **options) -> None:
     "claims, summary and figures of a paper output",
     arg("directory", type=Path, metavar="DIR", help="a 'reactionless run' or 'paper' output"),
     QUIET,
+    loads=("reactionless.report",),
 )
 def cmd_report(args: argparse.Namespace) -> int:
     """``reactionless report``: :func:`reactionless.report.write_report`."""
