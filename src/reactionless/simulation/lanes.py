@@ -239,8 +239,8 @@ def integrate_lanes_stiff(rhs: LaneRhs, Y0: np.ndarray, t_out: np.ndarray,
 
     The lanes share BDF's steps (variable order 1-5, implicit: its steps follow the
     accuracy asked for, not the fastest decay rate of the system); its Newton iterations
-    use the Jacobian scipy estimates by finite differences with the lanes' block-diagonal
-    sparsity (one stacked evaluation per state component of a lane, ``d`` in all). For
+    use a block-diagonal Jacobian by forward differences (the lanes are independent: one
+    stacked evaluation per state component of a lane, ``d + 1`` in all). For
     closed loops whose fastest mode is far faster than the motion (a PD loop on a light
     wrist, 300-800 1/s on ``satellite-7dof``) this takes a few hundred stacked evaluations
     where DOP853 takes thousands, its steps held by stability.
@@ -265,10 +265,30 @@ def integrate_lanes_stiff(rhs: LaneRhs, Y0: np.ndarray, t_out: np.ndarray,
         calls[0] += 1
         return rhs(np.full(B, t), y.reshape(B, d), lanes).reshape(-1)
 
-    pattern = sparse.block_diag([np.ones((d, d))] * B, format="csc")
+    # The Jacobian is block diagonal (the lanes are independent): forward differences
+    # perturb component j of every lane at once, d stacked evaluations per Jacobian.
+    indices = (np.arange(B)[:, None, None] * d + np.arange(d)[None, None, :]).repeat(d, 1)
+    indptr = np.arange(0, B * d * d + 1, d)
+    step = np.sqrt(np.finfo(float).eps)
+
+    def jac(t, y):
+        Y = y.reshape(B, d)
+        times = np.full(B, t)
+        F0 = rhs(times, Y, lanes)
+        blocks = np.empty((B, d, d))  # blocks[b, j] = d f_b / d y_bj
+        for j in range(d):
+            h = step * np.maximum(1.0, np.abs(Y[:, j]))
+            Yp = Y.copy()
+            Yp[:, j] += h
+            h = Yp[:, j] - Y[:, j]  # the step actually taken
+            blocks[:, j] = (rhs(times, Yp, lanes) - F0) / h[:, None]
+        calls[0] += d + 1
+        return sparse.csc_matrix((blocks.reshape(-1), indices.reshape(-1), indptr),
+                                 shape=(B * d, B * d))
+
     sol = solve_ivp(fun, (t_out[0], t_out[-1]), Y0.reshape(-1), method="BDF", t_eval=t_out,
                     rtol=settings.rtol, atol=settings.atol, max_step=settings.max_step,
-                    jac_sparsity=pattern)
+                    jac=jac)
     if sol.status != 0 or len(sol.t) != len(t_out):
         raise NonFiniteState(f"BDF failed: {sol.message}")
     Y = sol.y.T.reshape(len(t_out), B, d)
