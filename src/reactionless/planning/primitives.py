@@ -126,12 +126,13 @@ def stacked_primitive_rates(Hbm: np.ndarray, joints: np.ndarray, signs: np.ndarr
         Joint rates, rad/s; rows whose null direction degenerates are zero.
     """
     K, m, n = Hbm.shape
-    Ha = np.take_along_axis(Hbm, joints[:, None, :], axis=2)  # (K, m, m + 1)
+    rows = np.arange(K)[:, None]
+    Ha = Hbm[rows, :, joints]  # (K, m + 1, m): the actuated columns, as rows
     cols, minor_signs = _minor_columns(m + 1)
-    c = minor_signs * np.linalg.det(Ha[:, :, cols].transpose(0, 2, 1, 3))  # (K, m + 1)
+    c = minor_signs * np.linalg.det(Ha[:, cols].transpose(0, 1, 3, 2))  # (K, m + 1)
     norm = np.sqrt(np.einsum("ij,ij->i", c, c))
     ok = norm > degenerate
     scale = np.divide(signs * speed, norm, out=np.zeros(K), where=ok)
     qd = np.zeros((K, n))
-    np.put_along_axis(qd, joints, c * scale[:, None], axis=1)
+    qd[rows, joints] = c * scale[:, None]
     return qd
