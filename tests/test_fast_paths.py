@@ -575,3 +575,25 @@ def test_fastest_pd_rate_is_the_closed_loops_fastest_mode():
         else:  # near-critical modes: the same scale, far from stiff
             assert fastest <= estimate <= 1.5 * fastest
             assert estimate * 5.0 < STIFF_SPAN / 10
+
+
+@pytest.mark.parametrize("name", MODELS)
+def test_stacked_singularity_series_equals_the_sample_by_sample_one(name):
+    """S (18) along a run, all samples at once against sample by sample; a stretched planar
+    arm (J_g singular, S = 0) falls back to the sample-by-sample path."""
+    from reactionless.planning.common import singularity_series
+
+    model = builtin_model(name)
+    rng = np.random.default_rng(11)
+    states = [random_state(model, rng) for _ in range(40)]
+    if name == "paper-planar3":
+        states.append(model.state([0.0, 0.0, 0.0]))
+    run = SimulationResult.from_samples(model, np.arange(len(states)) * 0.1, states,
+                                        np.zeros((len(states), model.n)))
+    fast = singularity_series(model, run)
+    with plain_paths():
+        slow = singularity_series(model, run)
+    np.testing.assert_allclose(fast, slow, rtol=1e-9, atol=1e-12)
+    assert np.all(fast >= 0)
+    if name == "paper-planar3":
+        assert fast[-1] == pytest.approx(0.0, abs=1e-9)

@@ -13,6 +13,7 @@ from reactionless.model.robot import PLANAR, FloatingBaseModel
 from reactionless.planning.kinematics import KinematicTerms, ZeroMomentumKinematics
 from reactionless.planning.targets import target_metrics
 from reactionless.simulation import SimulationResult
+from reactionless.simulation.paths import plain
 
 DEFAULT_MAX_JOINT_RATE = 2.0  # rad/s
 
@@ -60,12 +61,38 @@ def singularity_of(model: FloatingBaseModel, terms: KinematicTerms) -> float:
 
 
 def singularity_series(model: FloatingBaseModel, result: SimulationResult) -> np.ndarray:
-    """``S`` (N,) of eq. (18) at every sampled state of a run."""
+    """``S`` (N,) of eq. (18) at every sampled state of a run.
+
+    All samples at once (:meth:`ZeroMomentumKinematics.coupling_terms` and stacked linear
+    algebra); sample by sample by :func:`singularity_of` on the plain path, or where a
+    ``J_g`` is singular (S = 0 there).
+    """
     kin = ZeroMomentumKinematics(model, result.state(0))
-    return np.array(
-        [singularity_of(model, kin.terms(kin.initial_vector(result.state(k))))
-         for k in range(len(result.t))]
-    )
+    Y = kin.initial_vectors(result.base_quaternion, result.q)
+    if not plain():
+        try:
+            return singularity_indices(model, *kin.coupling_terms(Y))
+        except np.linalg.LinAlgError:
+            pass
+    return np.array([singularity_of(model, kin.terms(y)) for y in Y])
+
+
+def singularity_indices(model: FloatingBaseModel, Hbm: np.ndarray, Jg: np.ndarray
+                        ) -> np.ndarray:
+    """``S`` (K,) of eq. (18) from stacked ``H~bm`` (K, m, n) and ``J_g`` (K, k, n).
+
+    As :func:`singularity_of` row by row; raises ``LinAlgError`` if a square ``J_g`` is
+    singular.
+    """
+    if Jg.shape[1] == Jg.shape[2]:
+        Hbh = np.linalg.solve(np.swapaxes(Jg, 1, 2), np.swapaxes(Hbm, 1, 2))
+        Hbh = np.swapaxes(Hbh, 1, 2)
+    else:
+        Hbh = Hbm @ np.linalg.pinv(Jg)
+    Hd = Hbh[:, :, dependent_rows(model)]
+    S = np.sqrt(np.maximum(np.linalg.det(Hd @ np.swapaxes(Hd, 1, 2)), 0.0))
+    S[~np.all(np.isfinite(Hbh.reshape(len(Hbh), -1)), axis=1)] = 0.0
+    return S
 
 
 def finish(

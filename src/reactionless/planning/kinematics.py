@@ -86,6 +86,18 @@ class ZeroMomentumKinematics:
             att = state.base_quaternion
         return np.concatenate([att, state.q])
 
+    def initial_vectors(self, base_quaternion: np.ndarray, q: np.ndarray) -> np.ndarray:
+        """Reference vectors (N, na + n) of sampled states, as :meth:`initial_vector` each.
+
+        ``base_quaternion`` (N, 4) scalar last, ``q`` (N, n) rad.
+        """
+        quat = np.asarray(base_quaternion, dtype=float)
+        if self.planar:
+            att = 2.0 * np.arctan2(quat[:, 2], quat[:, 3])[:, None]
+        else:
+            att = quat
+        return np.concatenate([att, np.asarray(q, dtype=float)], axis=1)
+
     def terms(self, y: np.ndarray) -> KinematicTerms:
         """All planner quantities at reference vector ``y``.
 
@@ -144,11 +156,25 @@ class ZeroMomentumKinematics:
         One Pinocchio centroidal map per configuration; the frame change and the solve for
         ``B`` are stacked numpy operations (equal to :meth:`terms` to round-off).
         """
+        Hbm, B, _ = self._stacked(Y, jacobians=False)
+        return Hbm, B
+
+    def coupling_terms(self, Y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``H~bm`` (K, m, n) and ``J_g`` (K, k, n) of :meth:`terms` at many vectors.
+
+        ``Y`` (K, na + n) as :meth:`base_maps`; ``H~bm`` in kg m^2. What the singularity
+        index (18) needs, one Pinocchio pass per configuration, the rest stacked.
+        """
+        Hbm, _, Jg = self._stacked(Y, jacobians=True)
+        return Hbm, Jg
+
+    def _stacked(self, Y, *, jacobians: bool):
         model, pm, data = self.model, self.pm, self.data
         nb, na, nqb = model.nb, self.na, model.nq_base
         Y = np.asarray(Y, dtype=float)
         K = len(Y)
         Ag = np.empty((K, 6, pm.nv))
+        J = np.empty((K, 6, pm.nv)) if jacobians else None
         Qp = np.empty((K, pm.nq))
         Qp[:] = self._qp
         Qp[:, nqb:] = Y[:, na:]
@@ -158,16 +184,29 @@ class ZeroMomentumKinematics:
             quats = Y[:, :4] / np.sqrt(np.einsum("ij,ij->i", Y[:, :4], Y[:, :4]))[:, None]
             Qp[:, 3:7] = quats
         centroidal_map = pin.computeCentroidalMap
-        for k, qp in enumerate(Qp):
-            Ag[k] = centroidal_map(pm, data, qp)
+        if jacobians:
+            joint_jacobians, frame_jacobian = pin.computeJointJacobians, pin.getFrameJacobian
+            fid = model.ee_frame_id
+            for k, qp in enumerate(Qp):
+                Ag[k] = centroidal_map(pm, data, qp)
+                joint_jacobians(pm, data, qp)
+                J[k] = frame_jacobian(pm, data, fid, _LWA)
+        else:
+            for k, qp in enumerate(Qp):
+                Ag[k] = centroidal_map(pm, data, qp)
         if self.planar:
             Ag_r = Ag[:, self.rows]
+            Jr = J[:, self.rows] if jacobians else None
         else:
-            Rt = np.swapaxes(quat_to_matrix(quats), 1, 2)  # body-local base columns -> mixed
-            Ag[:, :, :6] = (Ag[:, :, :6].reshape(K, 6, 2, 3) @ Rt[:, None]).reshape(K, 6, 6)
+            Rt = np.swapaxes(quat_to_matrix(quats), 1, 2)[:, None]  # body-local -> mixed
+            Ag[:, :, :6] = (Ag[:, :, :6].reshape(K, 6, 2, 3) @ Rt).reshape(K, 6, 6)
             Ag_r = Ag
+            if jacobians:
+                J[:, :, :6] = (J[:, :, :6].reshape(K, 6, 2, 3) @ Rt).reshape(K, 6, 6)
+            Jr = J
         B = -np.linalg.solve(Ag_r[:, :, :nb], Ag_r[:, :, nb:])
-        return Ag[:, self.ang, nb:], B
+        Jg = Jr[:, :, nb:] + Jr[:, :, :nb] @ B if jacobians else None
+        return Ag[:, self.ang, nb:], B, Jg
 
     def terms_plain(self, y: np.ndarray) -> KinematicTerms:
         """All planner quantities at reference vector ``y`` (the plain reference path)."""
