@@ -23,7 +23,8 @@ each reached. The targets:
    the figure with 2001 recorded samples is printed too), and
    ``MujocoOracle.simulate_pd`` with its set-up (the model compiled once, outside).
 2. ``reactionless paper`` at default settings (the command, interpreter start-up
-   included), next to the same experiments in one process (``run_paper(workers=1)``).
+   included; the median of three runs), next to the same experiments in one process
+   (``run_paper(workers=1)``).
 3. One HDC planning step of ``satellite-7dof`` (70 candidates, 5 s window, full
    dynamics, its per-joint default gains) as ``hdc_search`` takes it: the side-by-side
    screen of all candidates and the contenders evolved alone, next to the 70 candidates
@@ -222,11 +223,14 @@ def closed_loop(name: str, repeats: int) -> dict:
 
 # ---------------------------------------------------------------------- target 2
 def paper(quick: bool) -> dict:
-    """Target 2: ``reactionless paper`` as a command, next to one process."""
+    """Target 2: ``reactionless paper`` as a command (median of 3), next to one process."""
     with tempfile.TemporaryDirectory() as tmp:
-        start = time.perf_counter()
-        subprocess.run(["reactionless", "paper", "--out", f"{tmp}/par", "--quiet"], check=True)
-        t_cmd = time.perf_counter() - start
+        times = []
+        for k in range(1 if quick else 3):
+            start = time.perf_counter()
+            subprocess.run(["reactionless", "paper", "--out", f"{tmp}/par{k}", "--quiet"],
+                           check=True)
+            times.append(time.perf_counter() - start)
         code = ("from reactionless.experiments import run_paper; "
                 f"run_paper({tmp + '/ser'!r}, workers=1)")
         start = time.perf_counter()
@@ -238,8 +242,9 @@ def paper(quick: bool) -> dict:
             return [line for line in text.splitlines()
                     if "wall time" not in line and not line.startswith("Total wall time")]
 
-        same = table(f"{tmp}/par") == table(f"{tmp}/ser")
-    return {"command_s": t_cmd, "serial_s": t_serial, "summary_identical": same}
+        same = table(f"{tmp}/par0") == table(f"{tmp}/ser")
+    return {"command_s": float(np.median(times)), "command_runs_s": times,
+            "serial_s": t_serial, "summary_identical": same}
 
 
 # ---------------------------------------------------------------------- target 3
@@ -392,8 +397,10 @@ def table(res: dict) -> str:
             f"err {r['mujoco_error']:.1e}, drift {r['mujoco_drift']:.1e} (final state)",
             "yes" if ratio <= 2.0 else "no"))
     p = res["paper"]
+    runs = "/".join(f"{x:.1f}" for x in p["command_runs_s"])
     rows.append(("2. `reactionless paper`, default settings", "< 5 s",
-                 f"{p['command_s']:.2f} s (command)", f"{p['serial_s']:.2f} s (one process)",
+                 f"{p['command_s']:.2f} s (command, median of {runs} s)",
+                 f"{p['serial_s']:.2f} s (one process)",
                  f"{p['command_s'] / p['serial_s']:.2f}x",
                  "summary.md " + ("identical" if p["summary_identical"] else "DIFFERS"),
                  "(the reference)", "yes" if p["command_s"] < 5 else "no"))
