@@ -31,7 +31,8 @@ each reached. The targets:
    evolved one by one.
 4. The closed-loop right-hand side of planar chains of 3, 7, 14 and 28 joints, next to
    MuJoCo's ``mj_forward`` on the same models; the growth exponent from 7 to 28 joints.
-5. A campaign of independent runs on every core against one process: the speed-up.
+5. A campaign of independent runs on every core against one process: the speed-up (the
+   median of three repeats, each running both ways one right after the other).
 
 Times are medians of repeats (``time.perf_counter``); the machine is shared, so compare
 the ratios of one run rather than absolute figures across runs.
@@ -360,24 +361,37 @@ duration = {T}
 """
 
 
-def campaign(count: int) -> dict:
-    """Target 5: ``count`` independent runs, one process against every core."""
+def campaign(count: int, repeats: int = 3) -> dict:
+    """Target 5: ``count`` independent runs, one process against every core.
+
+    Each repeat runs the campaign both ways, one right after the other; the figures are
+    the medians over the repeats (the speed-up is the median of the repeats' ratios).
+    """
     from reactionless.experiments import run_campaign
 
+    serial_s, pooled_s, ratios, same, failures, workers = [], [], [], True, 0, 1
     with tempfile.TemporaryDirectory() as tmp:
         files = []
         for k in range(count):
             path = Path(tmp, f"gjm{k}.toml")
             path.write_text(CAMPAIGN_SCENARIO.format(x=2.6 + 0.05 * k, T=16.0 + k % 3))
             files.append(path)
-        serial = run_campaign(files, f"{tmp}/serial", workers=1)
-        pooled = run_campaign(files, f"{tmp}/pooled")
-        same = all(Path(tmp, "serial", e.name, "trajectory.csv").read_bytes()
-                   == Path(tmp, "pooled", e.name, "trajectory.csv").read_bytes()
-                   for e in serial.entries)
-    return {"runs": count, "serial_s": serial.wall_time_s, "pooled_s": pooled.wall_time_s,
-            "workers": pooled.workers, "identical_outputs": same,
-            "failures": len(serial.failures) + len(pooled.failures)}
+        for r in range(repeats):
+            serial = run_campaign(files, f"{tmp}/serial{r}", workers=1)
+            pooled = run_campaign(files, f"{tmp}/pooled{r}")
+            serial_s.append(serial.wall_time_s)
+            pooled_s.append(pooled.wall_time_s)
+            ratios.append(serial.wall_time_s / pooled.wall_time_s)
+            workers = pooled.workers
+            failures += len(serial.failures) + len(pooled.failures)
+            same = same and all(
+                Path(tmp, f"serial{r}", e.name, "trajectory.csv").read_bytes()
+                == Path(tmp, f"pooled{r}", e.name, "trajectory.csv").read_bytes()
+                for e in serial.entries)
+    return {"runs": count, "serial_s": float(np.median(serial_s)),
+            "pooled_s": float(np.median(pooled_s)), "speedup": float(np.median(ratios)),
+            "speedups": ratios, "workers": workers, "identical_outputs": same,
+            "failures": failures}
 
 
 # ---------------------------------------------------------------------- the table
@@ -425,10 +439,11 @@ def table(res: dict) -> str:
                  "same RHS as the plain path (tests)", "-",
                  "yes" if e_ours <= 1.2 else "no"))
     k = res["campaign"]
-    speedup = k["serial_s"] / k["pooled_s"]
+    speedup = k["speedup"]
     rows.append((f"5. campaign, {k['runs']} runs on {k['workers']} cores", ">= 1.6x",
                  f"{k['pooled_s']:.2f} s", f"{k['serial_s']:.2f} s (one process)",
-                 f"{speedup:.2f}x speed-up",
+                 f"{speedup:.2f}x speed-up (median of "
+                 + "/".join(f"{x:.2f}" for x in k["speedups"]) + ")",
                  "outputs " + ("byte-identical" if k["identical_outputs"] else "DIFFER"),
                  "(the reference)", "yes" if speedup >= 1.6 else "no"))
     widths = [max(len(str(row[i])) for row in rows) for i in range(len(rows[0]))]
@@ -481,7 +496,7 @@ def main(argv=None) -> int:
         "paper": lambda: paper(args.quick),
         "hdc": lambda: hdc_step(10 if args.quick else 70),
         "chains": lambda: chains(repeats, calls),
-        "campaign": lambda: campaign(4 if args.quick else 8),
+        "campaign": lambda: campaign(4, 1) if args.quick else campaign(8),
     }
     for key, step in steps.items():
         if key in args.skip:
