@@ -32,7 +32,9 @@ each reached. The targets:
 4. The closed-loop right-hand side of planar chains of 3, 7, 14 and 28 joints, next to
    MuJoCo's ``mj_forward`` on the same models; the growth exponent from 7 to 28 joints.
 5. A campaign of independent runs on every core against one process: the speed-up (the
-   median of three repeats, each running both ways one right after the other).
+   median of three repeats, each running both ways one right after the other), next to
+   the machine's own speed-up for as many CPU-bound numpy tasks of the same length
+   (``machine_speedup``: what any program gets from the cores at that moment).
 
 Times are medians of repeats (``time.perf_counter``); the machine is shared, so compare
 the ratios of one run rather than absolute figures across runs.
@@ -361,6 +363,34 @@ duration = {T}
 """
 
 
+def _spin(n: int) -> float:
+    """A CPU-bound task of small numpy calls, the shape of our runs' work (no I/O)."""
+    a, s = np.ones(12), 0.0
+    for _ in range(n):
+        s += float(a.dot(a))
+    return s
+
+
+def machine_speedup(count: int, seconds_each: float) -> float:
+    """The machine's own speed-up for ``count`` independent CPU-bound tasks on every core."""
+    import multiprocessing
+
+    n = 200_000
+    start = time.perf_counter()
+    _spin(n)
+    n = max(int(n * seconds_each / (time.perf_counter() - start)), 1)
+    start = time.perf_counter()
+    for _ in range(count):
+        _spin(n)
+    serial = time.perf_counter() - start
+    context = multiprocessing.get_context("fork")
+    with context.Pool(os.cpu_count()) as pool:
+        start = time.perf_counter()
+        pool.map(_spin, [n] * count)
+        pooled = time.perf_counter() - start
+    return serial / pooled
+
+
 def campaign(count: int, repeats: int = 3) -> dict:
     """Target 5: ``count`` independent runs, one process against every core.
 
@@ -370,6 +400,7 @@ def campaign(count: int, repeats: int = 3) -> dict:
     from reactionless.experiments import run_campaign
 
     serial_s, pooled_s, ratios, same, failures, workers = [], [], [], True, 0, 1
+    machine: list[float] = []
     with tempfile.TemporaryDirectory() as tmp:
         files = []
         for k in range(count):
@@ -382,6 +413,7 @@ def campaign(count: int, repeats: int = 3) -> dict:
             serial_s.append(serial.wall_time_s)
             pooled_s.append(pooled.wall_time_s)
             ratios.append(serial.wall_time_s / pooled.wall_time_s)
+            machine.append(machine_speedup(count, serial.wall_time_s / count))
             workers = pooled.workers
             failures += len(serial.failures) + len(pooled.failures)
             same = same and all(
@@ -390,7 +422,8 @@ def campaign(count: int, repeats: int = 3) -> dict:
                 for e in serial.entries)
     return {"runs": count, "serial_s": float(np.median(serial_s)),
             "pooled_s": float(np.median(pooled_s)), "speedup": float(np.median(ratios)),
-            "speedups": ratios, "workers": workers, "identical_outputs": same,
+            "speedups": ratios, "machine_speedup": float(np.median(machine)),
+            "machine_speedups": machine, "workers": workers, "identical_outputs": same,
             "failures": failures}
 
 
@@ -445,7 +478,9 @@ def table(res: dict) -> str:
                  f"{speedup:.2f}x speed-up (median of "
                  + "/".join(f"{x:.2f}" for x in k["speedups"]) + ")",
                  "outputs " + ("byte-identical" if k["identical_outputs"] else "DIFFER"),
-                 "(the reference)", "yes" if speedup >= 1.6 else "no"))
+                 f"the machine's own speed-up for as many CPU-bound tasks of the same length: "
+                 f"{k['machine_speedup']:.2f}x",
+                 "yes" if speedup >= 1.6 else "no"))
     widths = [max(len(str(row[i])) for row in rows) for i in range(len(rows[0]))]
     lines = []
     for j, row in enumerate(rows):
