@@ -94,6 +94,7 @@ class Candidate:
     best_index: int = 0
     screened: bool = False
     batched: bool = False  # ranked by the stacked screen; re-run alone once chosen
+    reference: object = None  # the primitive's kinematic Reference, when kept for a re-run
 
     def __post_init__(self):
         if self.usable < 0:
@@ -263,10 +264,8 @@ class Window:
             return one_by_one()
         cands = []
         for p, ref, run in zip(prims, refs, runs, strict=True):
-            cand = Candidate(p, run, ee_distance(run, self.target), ref.joint_angles(run.t),
-                             batched=True)
-            cand.reference = ref
-            cands.append(cand)
+            cands.append(Candidate(p, run, ee_distance(run, self.target),
+                                   ref.joint_angles(run.t), batched=True, reference=ref))
         return cands
 
     def confirm(self, cands: list[Candidate]) -> Candidate:
