@@ -80,7 +80,12 @@ def momentum_drift(model, s0, s1) -> float:
     return float(max(np.linalg.norm(P1 - P0), np.linalg.norm(L1 - L0)))
 
 
-def bench_model(name: str, repeats: int, calls: int) -> dict:
+def pd_setup(name: str):
+    """Model, start, set-point, gains and controller of the set-up (a set-point step).
+
+    The paper's gains on the paper robot; on the 7-DOF arm the same 7 rad/s loop scaled by
+    each joint's inertia at the start (``kp_i = 49 H_m,ii``, ``kd_i = 14 H_m,ii``).
+    """
     model = builtin_model(name)
     setup = SETUPS[name]
     q0 = np.asarray(setup["q0"], float)
@@ -93,6 +98,11 @@ def bench_model(name: str, repeats: int, calls: int) -> dict:
         kp, kd = 49.0 * inertia, 14.0 * inertia
     zeros = np.zeros(model.n)
     controller = PDController(lambda t: (goal, zeros), kp=kp, kd=kd)
+    return model, s0, goal, kp, kd, controller
+
+
+def bench_model(name: str, repeats: int, calls: int) -> dict:
+    model, s0, goal, kp, kd, controller = pd_setup(name)
 
     # one right-hand side
     system = ForwardSystem(model, controller)

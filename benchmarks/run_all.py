@@ -56,11 +56,11 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from bench_core import SETUPS, median_time, state_error  # noqa: E402
+from bench_core import SETUPS, median_time, pd_setup, state_error  # noqa: E402
 
 from reactionless import FloatingBaseModel, builtin_model  # noqa: E402
 from reactionless.control import PDController  # noqa: E402
-from reactionless.dynamics import equations_of_motion, momentum  # noqa: E402
+from reactionless.dynamics import momentum  # noqa: E402
 from reactionless.errors import ReactionlessError  # noqa: E402
 from reactionless.model import default_gains, planar_chain_urdf  # noqa: E402
 from reactionless.simulation import ForwardSystem, IntegratorSettings, simulate  # noqa: E402
@@ -79,23 +79,6 @@ CHAINS = (3, 7, 14, 28)
 
 
 # ---------------------------------------------------------------------- target 1
-def pd_setup(name: str):
-    """Model, start, set-point, gains and controller of the bench_core set-up."""
-    model = builtin_model(name)
-    setup = SETUPS[name]
-    q0 = np.asarray(setup["q0"], float)
-    goal = q0 + np.asarray(setup["dq"], float)
-    s0 = model.state(q0)
-    if model.kind == "planar":
-        kp, kd = 49.0, 14.0
-    else:
-        inertia = np.diag(equations_of_motion(model, s0).H_m)
-        kp, kd = 49.0 * inertia, 14.0 * inertia
-    zeros = np.zeros(model.n)
-    controller = PDController(lambda t: (goal, zeros), kp=kp, kd=kd)
-    return model, s0, goal, kp, kd, controller
-
-
 def final_error(a, b) -> float:
     """Largest of the final-state differences of :func:`bench_core.state_error`."""
     return max(state_error(a, b).values())
