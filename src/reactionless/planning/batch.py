@@ -56,7 +56,7 @@ LANE_THREADS = 1
 #: integrate_lanes_stiff`) when the PD loop's fastest decay rate times the window exceeds
 #: this; below, with DOP853 side by side. DOP853's steps are held by stability at about
 #: 5 / rate, so it needs about 2.4 * rate * window evaluations per lane, against a few
-#: hundred for BDF on a 5 s window (satellite-7dof: rate 300-800 1/s; paper-planar3: 15).
+#: hundred for BDF on a 5 s window (satellite-7dof: rate 400-800 1/s; paper-planar3: 6).
 STIFF_SPAN = 500.0
 
 
