@@ -26,6 +26,7 @@ from reactionless.planning import RunContext, run_strategy
 from reactionless.planning.hdc import Window
 from reactionless.planning.kinematics import ZeroMomentumKinematics
 from reactionless.planning.primitives import (
+    Primitive,
     null_direction,
     null_direction_plain,
     primitive_rates,
@@ -597,3 +598,38 @@ def test_stacked_singularity_series_equals_the_sample_by_sample_one(name):
     assert np.all(fast >= 0)
     if name == "paper-planar3":
         assert fast[-1] == pytest.approx(0.0, abs=1e-9)
+
+
+def test_a_degenerating_primitive_stops_its_reference_on_both_paths():
+    """From the paper's start P-3 runs into a configuration where H~bm^a loses rank (3 s):
+    its reference stops there (status degenerate, held after), the same side by side as
+    alone; the other lanes run the whole window; the screen handles the shorter knots."""
+    from reactionless.planning.batch import BatchForwardSystem, stacked_references
+    from reactionless.planning.primitives import DEGENERATE_FRACTION, primitive_reference
+
+    model = builtin_model("paper-planar3")
+    s0 = model.state(PAPER_Q0)
+    prims = primitives(3, 1)
+    kin = ZeroMomentumKinematics(model, s0)
+    stacked = stacked_references(kin, s0, 0.0, 5.0, prims, speed=0.4, knot_dt=0.01)
+    for p, ref in zip(prims, stacked, strict=True):
+        lone = primitive_reference(model, s0, 0.0, 5.0, p, speed=0.4, knot_dt=0.01, kin=kin)
+        assert ref.status == lone.status
+        np.testing.assert_allclose(ref.t, lone.t, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(ref.y, lone.y, rtol=0, atol=1e-9)
+    p3 = stacked[prims.index(Primitive(3, -1, (1, 2)))]
+    assert p3.status == "degenerate" and 2.5 < p3.t_end < 3.5
+    H = kin.terms(p3.y[-1]).Hbm
+    c = null_direction(H[:, [1, 2]])
+    assert np.linalg.norm(c) == pytest.approx(DEGENERATE_FRACTION * np.linalg.norm(H), rel=1e-3)
+    q_end, qd_end = p3.joint(4.0)
+    np.testing.assert_allclose(q_end, p3.y[-1, 1:], atol=1e-15)
+    np.testing.assert_array_equal(qd_end, 0.0)
+    assert all(r.status == "completed" for r in stacked if r is not p3)
+    # the screen's per-lane knot ends give each lone reference's spline
+    batch = BatchForwardSystem(model, stacked, 49.0, 14.0)
+    times = np.array([0.0, 1.234, 3.0, p3.t_end - 1e-4, p3.t_end + 1e-4, 4.9, 6.0])
+    for b, ref in enumerate(stacked):
+        got = batch.references_at(times, np.full(len(times), b))
+        expected = np.array([np.concatenate(ref.joint(t)) for t in times])
+        np.testing.assert_allclose(got, expected, rtol=0, atol=1e-12)

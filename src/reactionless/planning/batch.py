@@ -27,7 +27,12 @@ import pinocchio as pin
 from reactionless.dynamics import equations_of_motion
 from reactionless.model.robot import SPATIAL, FloatingBaseModel, State
 from reactionless.planning.kinematics import ZeroMomentumKinematics
-from reactionless.planning.primitives import Primitive, stacked_primitive_rates
+from reactionless.planning.primitives import (
+    Primitive,
+    primitive_reference,
+    stacked_degenerate_margins,
+    stacked_primitive_rates,
+)
 from reactionless.planning.reference import (
     REFERENCE_ATOL,
     REFERENCE_RTOL,
@@ -98,16 +103,27 @@ class BatchForwardSystem:
         self.spatial = model.kind == SPATIAL
         self.kp = np.asarray(kp, dtype=float)
         self.kd = np.asarray(kd, dtype=float)
-        knots = references[0].t
-        if any(len(r.t) != len(knots) or not np.array_equal(r.t, knots) for r in references):
-            raise ValueError("batched references must share their knot times")
+        knots = max((r.t for r in references), key=len)
         if len(knots) < 2:
             raise ValueError("batched references need two knots or more")
+        N = len(knots)
         self.knot_array = np.asarray(knots, dtype=float)
-        self.inv_h_array = 1.0 / np.diff(knots)
-        # (B * (N - 1), 4, 2n): the candidates' spline coefficients, interval k of lane b
-        # at row b * (N - 1) + k
-        self.lane_coefficients = np.concatenate([r._coefficients for r in references])
+        # Lane b's spline on interval k: row b * (N - 1) + k of (B * (N - 1), 4, 2n), and
+        # 1 / its length at [b, k]. A reference that ended early (a degenerate primitive)
+        # has the shared knots up to its end, then its own last knot; it is held after.
+        self.inv_h = np.tile(1.0 / np.diff(knots), (self.B, 1))
+        self.t_end = np.empty(self.B)
+        n2 = 2 * model.n
+        coefficients = np.zeros((self.B, N - 1, 4, n2))
+        for b, r in enumerate(references):
+            m = len(r.t)
+            if not (np.array_equal(r.t[:-1], knots[: m - 1]) and r.t[-1] <= knots[m - 1]):
+                raise ValueError("batched references must share their knot times")
+            self.t_end[b] = r.t[-1]
+            if m >= 2:
+                coefficients[b, : m - 1] = r._coefficients
+                self.inv_h[b, m - 2] = 1.0 / (r.t[-1] - r.t[-2])
+        self.lane_coefficients = coefficients.reshape(self.B * (N - 1), 4, n2)
         na = references[0].kin.na
         self.start = np.concatenate([np.stack([r.y[0, na:] for r in references]),
                                      np.stack([r.yd[0, na:] for r in references])], axis=1)
@@ -126,7 +142,7 @@ class BatchForwardSystem:
         m = len(knots) - 1
         k = np.searchsorted(knots, t, side="right") - 1
         np.minimum(np.maximum(k, 0, out=k), m - 1, out=k)
-        s = ((t - knots[k]) * self.inv_h_array[k])[:, None]
+        s = ((t - knots[k]) * self.inv_h[lanes, k])[:, None]
         C = self.lane_coefficients[lanes * m + k]  # (L, 4, 2n)
         ref = C[:, 3] * s
         ref += C[:, 2]
@@ -134,7 +150,7 @@ class BatchForwardSystem:
         ref += C[:, 1]
         ref *= s
         ref += C[:, 0]
-        after = t >= knots[-1]
+        after = t >= self.t_end[lanes]
         if after.any():
             ref[after] = self.end[lanes[after]]
         before = t <= knots[0]
@@ -223,6 +239,11 @@ class StackedPrimitiveLaw:
             raise NonFiniteState("non-finite reference rate")
         return out
 
+    def margins(self, t: np.ndarray, Y: np.ndarray, lanes: np.ndarray) -> np.ndarray:
+        """:func:`~reactionless.planning.primitives.degenerate_margin` (L,) of the lanes."""
+        Hbm, _ = self.kin.base_maps(Y)
+        return stacked_degenerate_margins(Hbm, self.joints[lanes])
+
 
 def stacked_references(
     kin: ZeroMomentumKinematics,
@@ -238,25 +259,35 @@ def stacked_references(
 ) -> list[Reference] | None:
     """Every primitive's zero-momentum reference from ``state`` over [t0, t1], side by side.
 
-    The references :func:`~reactionless.planning.hdc.primitive_reference` integrates one by
-    one (same knots, same law, the law's rates at the knots), each integrated with its own
-    steps by :func:`~reactionless.simulation.lanes.integrate_lanes`: equal to the lone
-    references to the integration tolerance. None if the run fails (a singular base block,
-    a non-finite rate); the caller then integrates them one by one.
+    The references :func:`~reactionless.planning.primitives.primitive_reference` integrates
+    one by one (same knots, same law, the law's rates at the knots), each integrated with
+    its own steps by :func:`~reactionless.simulation.lanes.integrate_lanes`: equal to the
+    lone references to the integration tolerance. A lane whose primitive degenerates is
+    stopped there and integrated alone, with the lone reference's stop event. None if the
+    run fails (a singular base block, a non-finite rate); the caller then integrates them
+    one by one.
     """
     law = StackedPrimitiveLaw(kin, prims, speed)
     y0 = kin.initial_vector(state)
     knots = knot_times(t0, t1, knot_dt)
     settings = IntegratorSettings(method="dop853", rtol=rtol, atol=atol)
     try:
-        traj = integrate_lanes(law, np.tile(y0, (law.P, 1)), knots, settings)
+        traj = integrate_lanes(law, np.tile(y0, (law.P, 1)), knots, settings,
+                               stop=law.margins)
         N, P, na_n = traj.y.shape
-        lanes = np.tile(np.arange(P), N)
-        Yd = law(np.repeat(knots, P), traj.y.reshape(-1, na_n), lanes).reshape(N, P, na_n)
+        whole = np.nonzero(~traj.stopped)[0]
+        Yd = np.full_like(traj.y, np.nan)
+        if len(whole):
+            Yd[:, whole] = law(np.repeat(knots, len(whole)),
+                               traj.y[:, whole].reshape(-1, na_n),
+                               np.tile(whole, N)).reshape(N, len(whole), na_n)
     except (np.linalg.LinAlgError, NonFiniteState, LaneStepTooSmall):
         return None
     return [Reference(kin, knots.copy(), traj.y[:, k].copy(), Yd[:, k].copy(), "completed",
-                      "reference reached its end") for k in range(P)]
+                      "reference reached its end") if not traj.stopped[k]
+            else primitive_reference(kin.model, state, t0, t1, prims[k], speed=speed,
+                                     knot_dt=knot_dt, kin=kin, rtol=rtol, atol=atol)
+            for k in range(P)]
 
 
 def screen_candidates(

@@ -26,8 +26,11 @@ from reactionless.planning.base import RunContext, StrategyParams, register
 from reactionless.planning.batch import MIN_BATCH, screen_candidates, stacked_references
 from reactionless.planning.common import finish, singularity_series
 from reactionless.planning.kinematics import ZeroMomentumKinematics
-from reactionless.planning.primitives import Primitive, primitive_rates, primitives
-from reactionless.planning.reference import integrate_reference
+from reactionless.planning.primitives import (
+    Primitive,
+    primitive_reference,
+    primitives,
+)
 from reactionless.planning.targets import (
     DEFAULT_CAPTURE_TOLERANCE,
     capture_condition,
@@ -133,19 +136,6 @@ class Screen:
     s_floor: float = 0.0
     accept: Callable[[State, float], bool] | None = None
     every: float = 1.0
-
-
-def primitive_reference(model, state, t0, t1, primitive, *, speed, knot_dt, kin=None):
-    """The zero-momentum reference of ``primitive`` from ``state`` over [t0, t1] (s).
-
-    Knots every ``knot_dt`` s; ``speed`` is ``|zeta_dot|`` of eq. (13), rad/s.
-    """
-    kin = kin or ZeroMomentumKinematics(model, state)
-
-    def law(t, y, terms):
-        return primitive_rates(terms.Hbm, primitive, speed)
-
-    return integrate_reference(kin, kin.initial_vector(state), law, t0, t1, knot_dt=knot_dt)
 
 
 #: Tolerance (rtol = atol) of the side-by-side screen, unless the run's own is looser. The
@@ -311,18 +301,13 @@ class Window:
             kin, state, t0, t1, prims, speed=speed, knot_dt=PREDICTOR_KNOT_DT,
             rtol=PREDICTOR_RTOL, atol=PREDICTOR_RTOL)
         if refs is None:  # the plain path, or a stacked run that failed: one by one
-            y0 = kin.initial_vector(state)
-            refs = []
-            for p in prims:
-
-                def law(t, y, terms, p=p):
-                    return primitive_rates(terms.Hbm, p, speed)
-
-                refs.append(integrate_reference(kin, y0, law, t0, t1,
-                                                knot_dt=PREDICTOR_KNOT_DT,
-                                                rtol=PREDICTOR_RTOL, atol=PREDICTOR_RTOL))
+            refs = [primitive_reference(self.model, state, t0, t1, p, speed=speed,
+                                        knot_dt=PREDICTOR_KNOT_DT, kin=kin,
+                                        rtol=PREDICTOR_RTOL, atol=PREDICTOR_RTOL)
+                    for p in prims]
         scores = [min(float(np.linalg.norm(kin.terms(y).ee - self.target))
-                      for y in ref.y[1:]) for ref in refs]
+                      for y in (ref.y[1:] if len(ref.y) > 1 else ref.y))  # held: its start
+                  for ref in refs]
         order = np.argsort(scores, kind="stable")[:keep]
         return [prims[k] for k in sorted(order)]
 

@@ -21,6 +21,13 @@ from itertools import combinations
 
 import numpy as np
 
+from reactionless.planning.kinematics import ZeroMomentumKinematics
+from reactionless.planning.reference import (
+    REFERENCE_ATOL,
+    REFERENCE_RTOL,
+    Reference,
+    integrate_reference,
+)
 from reactionless.simulation.paths import plain
 
 
@@ -105,6 +112,58 @@ def primitive_rates(Hbm: np.ndarray, primitive: Primitive, speed: float,
     return qd
 
 
+#: A primitive's reference stops where its null direction's norm ``|c|`` falls to this
+#: fraction of ``||H~bm||_F^m`` (the largest a minor can be): there ``H~bm^a`` is about to
+#: lose rank, the unit direction ``c / |c|`` turns ever faster and flips where ``c = 0``.
+DEGENERATE_FRACTION = 1e-6
+
+
+def degenerate_margin(Hbm: np.ndarray, primitive: Primitive) -> float:
+    """``|c| - DEGENERATE_FRACTION ||H~bm||_F^m``: negative where the primitive degenerates.
+
+    The stop condition of :func:`primitive_reference` (``Hbm`` (m, n), kg m^2).
+    """
+    c = null_direction(Hbm[:, list(primitive.joints)])
+    m = Hbm.shape[0]
+    return float(np.linalg.norm(c)) - DEGENERATE_FRACTION * float(np.linalg.norm(Hbm)) ** m
+
+
+def stacked_degenerate_margins(Hbm: np.ndarray, joints: np.ndarray) -> np.ndarray:
+    """:func:`degenerate_margin` (K,) of stacked ``H~bm`` (K, m, n), actuated joints (K, m + 1)."""
+    c = _stacked_null_directions(Hbm, joints)
+    m = Hbm.shape[1]
+    H_norm = np.sqrt(np.einsum("kij,kij->k", Hbm, Hbm))
+    return np.sqrt(np.einsum("ij,ij->i", c, c)) - DEGENERATE_FRACTION * H_norm**m
+
+
+def primitive_reference(model, state, t0: float, t1: float, primitive: Primitive, *,
+                        speed: float, knot_dt: float, kin=None, rtol: float = REFERENCE_RTOL,
+                        atol: float = REFERENCE_ATOL):
+    """The zero-momentum reference of ``primitive`` from ``state`` over [t0, t1] (s).
+
+    Knots every ``knot_dt`` s, DOP853 at ``rtol``, ``atol``; ``speed`` is ``|zeta_dot|`` of
+    eq. (13), rad/s. The
+    reference ends (status ``"degenerate"``, held from there on) where
+    :func:`degenerate_margin` falls to zero; a primitive degenerate at the start does not
+    move.
+    """
+    kin = kin or ZeroMomentumKinematics(model, state)
+    y0 = kin.initial_vector(state)
+
+    def law(t, y, terms):
+        return primitive_rates(terms.Hbm, primitive, speed)
+
+    def degenerate(t, y, terms):
+        return degenerate_margin(terms.Hbm, primitive)
+
+    if degenerate(t0, y0, kin.terms(y0)) <= 0.0:
+        return Reference(kin, np.array([t0]), y0[None, :], np.zeros((1, len(y0))),
+                         "degenerate", f"the primitive is degenerate at t = {t0:.4g} s")
+    return integrate_reference(kin, y0, law, t0, t1, knot_dt=knot_dt, rtol=rtol, atol=atol,
+                               events=[(degenerate, "degenerate",
+                                        "the primitive's null direction degenerates")])
+
+
 def stacked_primitive_rates(Hbm: np.ndarray, joints: np.ndarray, signs: np.ndarray,
                             speed: float, *, degenerate: float = 1e-9) -> np.ndarray:
     """:func:`primitive_rates` of many configurations and primitives at once.
@@ -127,12 +186,18 @@ def stacked_primitive_rates(Hbm: np.ndarray, joints: np.ndarray, signs: np.ndarr
     """
     K, m, n = Hbm.shape
     rows = np.arange(K)[:, None]
-    Ha = Hbm[rows, :, joints]  # (K, m + 1, m): the actuated columns, as rows
-    cols, minor_signs = _minor_columns(m + 1)
-    c = minor_signs * np.linalg.det(Ha[:, cols].transpose(0, 1, 3, 2))  # (K, m + 1)
+    c = _stacked_null_directions(Hbm, joints)
     norm = np.sqrt(np.einsum("ij,ij->i", c, c))
     ok = norm > degenerate
     scale = np.divide(signs * speed, norm, out=np.zeros(K), where=ok)
     qd = np.zeros((K, n))
     qd[rows, joints] = c * scale[:, None]
     return qd
+
+
+def _stacked_null_directions(Hbm: np.ndarray, joints: np.ndarray) -> np.ndarray:
+    """:func:`null_direction` (K, m + 1) of the actuated columns ``joints`` (K, m + 1)."""
+    K, m, _ = Hbm.shape
+    Ha = Hbm[np.arange(K)[:, None], :, joints]  # (K, m + 1, m): the actuated columns, as rows
+    cols, minor_signs = _minor_columns(m + 1)
+    return minor_signs * np.linalg.det(Ha[:, cols].transpose(0, 1, 3, 2))

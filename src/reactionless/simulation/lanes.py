@@ -50,12 +50,16 @@ class LaneTrajectory:
         Right-hand side evaluations spent on each lane.
     n_calls : int
         Calls of the stacked right-hand side.
+    stopped : ndarray of bool (B,)
+        Lanes ended by the ``stop`` condition; their samples after the step where it fell
+        to zero are NaN.
     """
 
     t: np.ndarray
     y: np.ndarray
     n_rhs: np.ndarray
     n_calls: int
+    stopped: np.ndarray
 
 
 class LaneStepTooSmall(FloatingPointError):
@@ -90,7 +94,8 @@ def initial_steps(rhs: LaneRhs, t0: float, Y0: np.ndarray, F0: np.ndarray, t_end
 
 
 def integrate_lanes(rhs: LaneRhs, Y0: np.ndarray, t_out: np.ndarray,
-                    settings: IntegratorSettings) -> LaneTrajectory:
+                    settings: IntegratorSettings, *, stop: LaneRhs | None = None
+                    ) -> LaneTrajectory:
     """Integrate ``B`` independent systems ``y_b' = f_b(t, y_b)`` and sample at ``t_out``.
 
     Parameters
@@ -104,6 +109,10 @@ def integrate_lanes(rhs: LaneRhs, Y0: np.ndarray, t_out: np.ndarray,
         Increasing output times, s; the first is the start time.
     settings : IntegratorSettings
         ``rtol``, ``atol`` and ``max_step`` of every lane (DOP853).
+    stop : callable, optional
+        ``stop(t, Y, lanes) -> (L,)``: a lane whose value is zero or negative at the end
+        of an accepted step stops there (no root is sought: the caller re-runs such a lane
+        with an event if it needs the exact point).
 
     Returns
     -------
@@ -122,10 +131,11 @@ def integrate_lanes(rhs: LaneRhs, Y0: np.ndarray, t_out: np.ndarray,
     Y = np.array(Y0, dtype=float)
     B, d = Y.shape
     t0, t_end = float(t_out[0]), float(t_out[-1])
-    out = np.empty((len(t_out), B, d))
+    out = np.full((len(t_out), B, d), np.nan)
     out[0] = Y
+    stopped = np.zeros(B, dtype=bool)
     if len(t_out) == 1 or t_end <= t0:
-        return LaneTrajectory(t_out, out, np.zeros(B, dtype=int), 0)
+        return LaneTrajectory(t_out, out, np.zeros(B, dtype=int), 0, stopped)
     all_lanes = np.arange(B)
     F = rhs(np.full(B, t0), Y, all_lanes)
     h = initial_steps(rhs, t0, Y, F, t_end, settings)
@@ -198,7 +208,11 @@ def integrate_lanes(rhs: LaneRhs, Y0: np.ndarray, t_out: np.ndarray,
         F[lanes] = f_new[acc]
         t[lanes] = t_new[acc]
         active[lanes[t_new[acc] >= t_end]] = False
-    return LaneTrajectory(t_out, out, n_rhs, n_calls)
+        if stop is not None:
+            ended = lanes[np.asarray(stop(t_new[acc], y_new[acc], lanes)) <= 0.0]
+            stopped[ended] = True
+            active[ended] = False
+    return LaneTrajectory(t_out, out, n_rhs, n_calls, stopped)
 
 
 def _samples(rhs, tab, KA, sel, lanes, t_old, y_old, h, y_new, f_new, k_from, k_to, t_out,
@@ -257,7 +271,8 @@ def integrate_lanes_stiff(rhs: LaneRhs, Y0: np.ndarray, t_out: np.ndarray,
     B, d = Y0.shape
     t_out = np.asarray(t_out, dtype=float)
     if len(t_out) == 1 or t_out[-1] <= t_out[0]:
-        return LaneTrajectory(t_out, Y0[None].copy(), np.zeros(B, dtype=int), 0)
+        return LaneTrajectory(t_out, Y0[None].copy(), np.zeros(B, dtype=int), 0,
+                              np.zeros(B, dtype=bool))
     lanes = np.arange(B)
     calls = [0]
 
@@ -292,7 +307,7 @@ def integrate_lanes_stiff(rhs: LaneRhs, Y0: np.ndarray, t_out: np.ndarray,
     if sol.status != 0 or len(sol.t) != len(t_out):
         raise NonFiniteState(f"BDF failed: {sol.message}")
     Y = sol.y.T.reshape(len(t_out), B, d)
-    return LaneTrajectory(t_out, Y, np.full(B, calls[0]), calls[0])
+    return LaneTrajectory(t_out, Y, np.full(B, calls[0]), calls[0], np.zeros(B, dtype=bool))
 
 
 __all__ = ["LaneRhs", "LaneStepTooSmall", "LaneTrajectory", "NonFiniteState",
