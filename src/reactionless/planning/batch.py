@@ -47,6 +47,7 @@ from reactionless.simulation.lanes import (
     integrate_lanes_stiff,
 )
 from reactionless.simulation.result import LazyResult, ee_positions
+from reactionless.simulation.system import renormalised
 
 #: Fewest candidates worth stacking.
 MIN_BATCH = 2
@@ -202,14 +203,6 @@ class BatchForwardSystem:
             raise NonFiniteState(f"non-finite state derivative at t = {float(t.max()):.6g} s")
         return out
 
-    def normalised(self, Y: np.ndarray) -> np.ndarray:
-        """States (..., nx) with every candidate's base quaternion renormalised."""
-        if not self.spatial:
-            return Y
-        Y = Y.copy()
-        Y[..., 3:7] /= np.linalg.norm(Y[..., 3:7], axis=-1)[..., None]
-        return Y
-
 
 class StackedPrimitiveLaw:
     """The zero-momentum reference ODE of many primitives, side by side (eq. 3, 12-13).
@@ -329,7 +322,7 @@ def screen_candidates(
                                                                       settings)
     except LaneStepTooSmall as exc:
         raise NonFiniteState(str(exc)) from None
-    Y = system.normalised(traj.y)  # (N, B, nx)
+    Y = renormalised(traj.y) if system.spatial else traj.y  # (N, B, nx)
     N = len(t_out)
     lanes = np.tile(np.arange(system.B), N)
     refs = system.references_at(np.repeat(t_out, system.B), lanes).reshape(N, system.B, -1)

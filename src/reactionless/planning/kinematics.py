@@ -80,11 +80,7 @@ class ZeroMomentumKinematics:
 
     def initial_vector(self, state: State) -> np.ndarray:
         """Reference vector ``[attitude, q]`` of a state."""
-        if self.planar:
-            att = [2.0 * np.arctan2(state.base_quaternion[2], state.base_quaternion[3])]
-        else:
-            att = state.base_quaternion
-        return np.concatenate([att, state.q])
+        return self.initial_vectors(state.base_quaternion[None, :], state.q[None, :])[0]
 
     def initial_vectors(self, base_quaternion: np.ndarray, q: np.ndarray) -> np.ndarray:
         """Reference vectors (N, na + n) of sampled states, as :meth:`initial_vector` each.

@@ -38,9 +38,12 @@ def quaternion_rate(quat: np.ndarray, omega_local: np.ndarray) -> np.ndarray:
 
 
 def renormalised(y: np.ndarray) -> np.ndarray:
-    """A copy of an ODE vector whose base quaternion (entries 3:7) has unit norm."""
+    """A copy of ODE vectors (nx,) or (..., nx) whose base quaternions (3:7) have unit norm."""
     y = y.copy()
-    y[3:7] /= np.linalg.norm(y[3:7])
+    if y.ndim == 1:
+        y[3:7] /= np.linalg.norm(y[3:7])
+    else:
+        y[..., 3:7] /= np.linalg.norm(y[..., 3:7], axis=-1)[..., None]
     return y
 
 
