@@ -7,6 +7,8 @@ inertial frame.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 
@@ -67,3 +69,61 @@ def rotation_angle(R_a: np.ndarray, R_b: np.ndarray) -> float:
     s = 0.5 * np.linalg.norm([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])
     c = 0.5 * (np.trace(R) - 1.0)
     return float(np.arctan2(s, c))
+
+
+def normalised_quaternion(quat: np.ndarray) -> np.ndarray:
+    """Unit copy of a scalar-last quaternion (4,) or of a stack of them (K, 4)."""
+    quat = np.asarray(quat, dtype=float)
+    if quat.ndim == 1:
+        x, y, z, w = quat.tolist()
+        inv = 1.0 / math.sqrt(x * x + y * y + z * z + w * w)
+        return np.array((x * inv, y * inv, z * inv, w * inv))
+    return quat / np.sqrt(np.einsum("...i,...i->...", quat, quat))[..., None]
+
+
+def quat_rotate(quat: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """``R(quat) v``: a body-frame vector in the inertial frame.
+
+    ``quat`` (4,) or (K, 4), unit, scalar last; ``v`` (3,) or (K, 3) in the body frame.
+    Returns (3,) or (K, 3). Uses ``v + 2 w (u x v) + 2 u x (u x v)`` with ``u`` the vector
+    part, so no matrix is formed.
+    """
+    quat = np.asarray(quat, dtype=float)
+    v = np.asarray(v, dtype=float)
+    if quat.ndim == 1 and v.ndim == 1:
+        x, y, z, w = quat.tolist()
+        vx, vy, vz = v.tolist()
+        cx, cy, cz = y * vz - z * vy, z * vx - x * vz, x * vy - y * vx
+        return np.array((vx + 2.0 * (w * cx + y * cz - z * cy),
+                         vy + 2.0 * (w * cy + z * cx - x * cz),
+                         vz + 2.0 * (w * cz + x * cy - y * cx)))
+    u, w = quat[..., :3], quat[..., 3:]
+    c = np.cross(u, v)
+    return v + 2.0 * (w * c + np.cross(u, c))
+
+
+def quat_rate(quat: np.ndarray, omega: np.ndarray, *, frame: str = "body") -> np.ndarray:
+    """Time derivative of a unit scalar-last quaternion ``W_quat_B`` for an angular velocity.
+
+    ``quat`` (4,) or (K, 4); ``omega`` (3,) or (K, 3), rad/s, in the body frame
+    (``frame="body"``: ``qdot = 0.5 quat * [omega; 0]``, Pinocchio's free-flyer convention)
+    or in the inertial frame (``frame="world"``: ``qdot = 0.5 [omega; 0] * quat``).
+    Returns (4,) or (K, 4), 1/s.
+    """
+    if frame not in ("body", "world"):
+        raise ValueError(f"frame must be 'body' or 'world', not '{frame}'")
+    sign = 1.0 if frame == "body" else -1.0
+    quat = np.asarray(quat, dtype=float)
+    omega = np.asarray(omega, dtype=float)
+    if quat.ndim == 1 and omega.ndim == 1:
+        x, y, z, w = quat.tolist()
+        ox, oy, oz = omega.tolist()
+        return 0.5 * np.array((w * ox + sign * (y * oz - z * oy),
+                               w * oy + sign * (z * ox - x * oz),
+                               w * oz + sign * (x * oy - y * ox),
+                               -(x * ox + y * oy + z * oz)))
+    u, w = quat[..., :3], quat[..., 3:]
+    out = np.empty(np.broadcast_shapes(quat.shape[:-1], omega.shape[:-1]) + (4,))
+    out[..., :3] = 0.5 * (w * omega + sign * np.cross(u, omega))
+    out[..., 3] = -0.5 * np.einsum("...i,...i->...", u, omega)
+    return out
