@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from reactionless import FloatingBaseModel, builtin_model
-from reactionless.control import PDController
+from reactionless.control import PDController, PointToPoint
 from reactionless.dynamics import center_of_mass, equations_of_motion, forward_dynamics
 from reactionless.simulation import IntegratorSettings, simulate
 from reactionless.validation import (
@@ -156,6 +156,50 @@ def test_pd_run_matches_reactionless_rk4(name):
     np.testing.assert_allclose(a.base_angular_velocity, b.base_angular_velocity, atol=1e-8)
     sign = np.sign(a.base_quaternion @ b.base_quaternion)
     np.testing.assert_allclose(a.base_quaternion, sign * b.base_quaternion, atol=1e-8)
+
+
+@pytest.mark.parametrize("name, kind", [("paper-planar3", "cycloidal"),
+                                        ("satellite-7dof", "quintic")])
+def test_pd_run_with_a_moving_reference_matches_reactionless_rk4(name, kind):
+    """Tracking a point-to-point profile, so that the feed-forward ``kd qd_d`` of (14)
+    matters: MuJoCo samples the reference at every RK4 stage, as reactionless's RK4
+    evaluates its controller, and both engines agree as for a constant goal."""
+    model = builtin_model(name)
+    rng = np.random.default_rng(6)
+    s0 = random_state(model, rng, rate_scale=0.1)
+    inertia = 1.0 if model.n == 3 else np.diag(equations_of_motion(model, s0).H_m)
+    kp, kd = 49.0 * inertia, 14.0 * inertia
+    profile = PointToPoint(s0.q, s0.q + 0.3, 1.0, kind)
+
+    def reference(t):
+        q_d, qd_d, _ = profile(t)
+        return q_d, qd_d
+
+    oracle = MujocoOracle(model, timestep=1e-3, pd_gains=PDGains(kp, kd))
+    run = oracle.simulate_pd(s0, duration=1.0, reference=reference, sample="stage")
+    ours = simulate(
+        model, s0, duration=1.0, output_dt=0.5,
+        controller=PDController(reference, kp=kp, kd=kd),
+        integrator=IntegratorSettings(method="rk4", step=1e-3),
+    )
+    assert run.steps == 1000
+    a, b = ours.final_state, run.final_state
+    for field in ("q", "qd", "base_position", "base_linear_velocity",
+                  "base_angular_velocity"):
+        np.testing.assert_allclose(getattr(a, field), getattr(b, field), atol=1e-8,
+                                   err_msg=field)
+    sign = np.sign(a.base_quaternion @ b.base_quaternion)
+    np.testing.assert_allclose(a.base_quaternion, sign * b.base_quaternion, atol=1e-8)
+
+
+def test_stage_sampling_restores_the_control_callback():
+    mujoco = pytest.importorskip("mujoco")
+    model = builtin_model("paper-planar3")
+    oracle = MujocoOracle(model, timestep=1e-3, pd_gains=PDGains(49.0, 14.0))
+    profile = PointToPoint(np.zeros(3), np.ones(3), 0.1)
+    oracle.simulate_pd(model.state([0.0, 0.5, 0.5]), duration=0.01,
+                       reference=lambda t: profile(t)[:2], sample="stage")
+    assert mujoco.get_mjcb_control() is None
 
 
 def test_pd_with_reference_samples_it_per_step():

@@ -443,16 +443,19 @@ class MujocoOracle:
         duration: float,
         q_goal=None,
         reference: JointReference | None = None,
+        sample: str = "step",
     ) -> MujocoRun:
         """Run the PD law in MuJoCo with its RK4 integrator at :attr:`timestep`.
 
         The PD law is applied by MuJoCo **actuators** (one affine "general" actuator per
         joint, force ``kp ctrl - kp q - kd qd``), so it is evaluated in C at every RK4
         stage from the stage's ``q, qd``; the set-point enters through
-        ``ctrl = q_d + (kd / kp) qd_d``. MuJoCo holds ``ctrl`` constant over a step, so a
-        time-varying ``reference`` is sampled once per step, at its start (zero-order
-        hold); a constant ``q_goal`` is tracked exactly as reactionless's
-        :class:`~reactionless.control.PDController` tracks it.
+        ``ctrl = q_d + (kd / kp) qd_d``. With ``sample="step"`` MuJoCo holds ``ctrl``
+        constant over a step, so a time-varying ``reference`` is sampled once per step, at
+        its start (zero-order hold). With ``sample="stage"`` MuJoCo's control callback sets
+        ``ctrl`` from the reference at every RK4 stage, at the stage's time, as
+        reactionless's RK4 evaluates its :class:`~reactionless.control.PDController`. A
+        constant ``q_goal`` is tracked exactly as that controller tracks it.
 
         Parameters
         ----------
@@ -464,17 +467,23 @@ class MujocoOracle:
             Constant set-point, rad (``qd_d = 0``).
         reference : callable, optional
             ``t -> (q_d, qd_d)``; exclusive with ``q_goal``.
+        sample : {"step", "stage"}
+            Where a ``reference`` is sampled: once per step at its start, or at every RK4
+            stage (through ``mujoco.set_mjcb_control``, restored to its previous value
+            afterwards).
 
         Raises
         ------
         ReactionlessError
-            If the oracle was built without ``pd_gains``, or neither/both of ``q_goal`` and
-            ``reference`` are given.
+            If the oracle was built without ``pd_gains``, if neither/both of ``q_goal`` and
+            ``reference`` are given, or if ``sample`` is neither ``"step"`` nor ``"stage"``.
         """
         if self.pd_model is None:
             raise ReactionlessError("build the oracle with pd_gains=PDGains(kp, kd) to simulate")
         if (q_goal is None) == (reference is None):
             raise ReactionlessError("give exactly one of q_goal and reference")
+        if sample not in ("step", "stage"):
+            raise ReactionlessError(f"sample must be 'step' or 'stage', not '{sample}'")
         mj = self.mujoco
         m = self.pd_model
         kp, kd = self.pd_gains.per_joint(self.model.n)
@@ -486,12 +495,27 @@ class MujocoOracle:
             data.ctrl[:] = as_vector(q_goal, self.model.n, "q_goal")
             for _ in range(steps):
                 mj.mj_step(m, data)
-        else:
+        elif sample == "step":
             ratio = kd / kp
             for _ in range(steps):
                 q_d, qd_d = reference(data.time)
                 data.ctrl[:] = np.asarray(q_d) + ratio * np.asarray(qd_d)
                 mj.mj_step(m, data)
+        else:
+            ratio = kd / kp
+
+            def control(mj_model, mj_data):
+                if mj_data is data:
+                    q_d, qd_d = reference(mj_data.time)
+                    mj_data.ctrl[:] = np.asarray(q_d) + ratio * np.asarray(qd_d)
+
+            previous = mj.get_mjcb_control()
+            mj.set_mjcb_control(control)
+            try:
+                for _ in range(steps):
+                    mj.mj_step(m, data)
+            finally:
+                mj.set_mjcb_control(previous)
         wall = time.perf_counter() - start
         bad = data.warning[int(mj.mjtWarning.mjWARN_BADQACC)].number
         if bad or not np.all(np.isfinite(data.qvel)):
