@@ -329,7 +329,9 @@ def test_reactionless_strategies_keep_the_base_still_where_gjm_does_not(
 
 # Regression values: what this code produced when the tests were written (PD gains 49/14,
 # DOP853 at its default tolerances, 0.05 s samples). They are not the paper's numbers;
-# they catch unintended changes of behaviour.
+# they catch unintended changes of behaviour. The runs reproduce them to within 3e-5
+# relative (the rounding of the pinned digits); with the integrator's tolerances at 1e-9
+# or 1e-11 instead of 1e-10 they move by less than 1e-6. Hence REGRESSION_RTOL.
 REGRESSION = {
     "hybrid": {"capture_time_s": 18.740, "base_attitude_change_rad": 6.3025e-3,
                "max_base_angular_velocity_change_rad_s": 7.2344e-3},
@@ -337,10 +339,11 @@ REGRESSION = {
     "hdc": {"final_position_error_m": 0.33324, "duration_s": 14.85},
     "task-space": {"singular_time_s": 12.750},
 }
+REGRESSION_RTOL = 1e-4
 
 
 @pytest.mark.parametrize("kind", sorted(REGRESSION))
 def test_regression_values(kind, request):
     r = request.getfixturevalue(kind.replace("-", "_"))
     for key, value in REGRESSION[kind].items():
-        assert r.metrics[key] == pytest.approx(value, rel=0.02), key
+        assert r.metrics[key] == pytest.approx(value, rel=REGRESSION_RTOL), key
