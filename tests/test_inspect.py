@@ -4,13 +4,13 @@ import json
 
 import numpy as np
 import pytest
+from oracles.coupling import mujoco_coupling_inertia, mujoco_generalized_jacobian
 
 from reactionless.cli import main
-from reactionless.dynamics import coupling_inertia, generalized_jacobian
+from reactionless.dynamics import generalized_jacobian
 from reactionless.inspection import default_configuration, inspect_model, resolve_model
 from reactionless.model import builtin_model, planar_chain_urdf
-from reactionless.planning.common import singularity_of
-from reactionless.planning.kinematics import ZeroMomentumKinematics
+from reactionless.validation import MujocoOracle
 
 PAPER_START = [-1.3, 2.9, 2.6]
 
@@ -49,26 +49,44 @@ def test_default_configuration_is_the_paper_start(paper):
     np.testing.assert_allclose(s.ee_position[:2], [0.248, -0.836], atol=1e-3)
 
 
+@pytest.fixture(scope="module")
+def paper_oracle(paper):
+    return MujocoOracle(paper)
+
+
 @pytest.mark.parametrize("q", [PAPER_START, [0.3803, -0.6198, 1.2867], [0.1, 0.2, -0.4]])
-def test_quantities_match_the_dynamics_and_planning_functions(paper, q):
+def test_quantities_match_an_independent_mujoco_computation(paper, paper_oracle, q):
+    """H~bm (3), J_g (4), H~bh (5) and S (18) against the same quantities built from
+    MuJoCo's mass matrix and body Jacobian (tests/oracles/coupling.py)."""
     s = inspect_model(paper, q)
     state = paper.state(q)
-    np.testing.assert_allclose(s.Jg, generalized_jacobian(paper, state), rtol=1e-12, atol=1e-12)
-    Hbm = coupling_inertia(paper, state)
-    np.testing.assert_allclose(s.Hbm, Hbm, rtol=1e-12, atol=1e-12)
-    kin = ZeroMomentumKinematics(paper, state)
-    assert s.singularity_index == pytest.approx(
-        singularity_of(paper, kin.terms(kin.initial_vector(state))), rel=1e-12
-    )
+    Hbm = mujoco_coupling_inertia(paper_oracle, state)
+    Jg = mujoco_generalized_jacobian(paper_oracle, state)
+    scale = np.abs(Hbm).max()
+    np.testing.assert_allclose(s.Hbm, Hbm, rtol=1e-12, atol=1e-12 * scale)
+    np.testing.assert_allclose(s.Jg, Jg, rtol=1e-12, atol=1e-12)
+    Hbh = np.linalg.solve(Jg.T, Hbm.T).T
+    np.testing.assert_allclose(s.Hbh, Hbh, rtol=1e-9, atol=1e-9 * np.abs(Hbh).max())
+    # S = |H~bh^d| with the dependent task velocity omega_z (third row of J_g)
+    assert s.singularity_index == pytest.approx(abs(Hbh[0, 2]), rel=1e-9)
     # the null-space basis is orthonormal and annihilated by H~bm (eq. 3, 8)
     assert s.null_space.shape == (3, 2)
-    np.testing.assert_allclose(Hbm @ s.null_space, 0.0, atol=1e-10)
+    np.testing.assert_allclose(Hbm @ s.null_space, 0.0, atol=1e-10 * scale)
     np.testing.assert_allclose(s.null_space.T @ s.null_space, np.eye(2), atol=1e-12)
-    # H~bh J_g = H~bm (eq. 5), and every primitive direction is reactionless
-    np.testing.assert_allclose(s.Hbh @ s.Jg, Hbm, atol=1e-9)
+    # every primitive direction is reactionless, a unit vector over its two joints
     for p in s.primitives:
-        assert np.max(np.abs(Hbm @ p.direction)) < 1e-10
+        assert np.max(np.abs(Hbm @ p.direction)) < 1e-10 * scale
         assert np.linalg.norm(p.direction) == pytest.approx(1.0)
+        idle = [j for j in range(3) if j + 1 not in p.joints]
+        np.testing.assert_array_equal(p.direction[idle], 0.0)
+
+
+def test_primitive_signs_follow_their_labels(paper):
+    """P+k and P-k are the same direction with opposite signs."""
+    s = inspect_model(paper)
+    by_label = {p.label: p.direction for p in s.primitives}
+    for k in (1, 2, 3):
+        np.testing.assert_allclose(by_label[f"P+{k}"], -by_label[f"P-{k}"], atol=1e-15)
 
 
 def test_spatial_model_has_three_constraints():
@@ -126,8 +144,7 @@ def test_cli_q_forms(capsys, paper, q_args):
     assert code == 0, err
     doc = json.loads(out)
     assert doc["configuration"]["q_rad"] == [0.1, 0.2, -0.4]
-    kin = ZeroMomentumKinematics(paper, paper.state([0.1, 0.2, -0.4]))
-    S = singularity_of(paper, kin.terms(kin.initial_vector(paper.state([0.1, 0.2, -0.4]))))
+    S = inspect_model(paper, [0.1, 0.2, -0.4]).singularity_index
     assert doc["configuration"]["singularity_index"] == pytest.approx(S)
 
 
