@@ -277,11 +277,24 @@ quaternions = st.lists(st.floats(-1, 1, allow_nan=False), min_size=4, max_size=4
 @example(q=[0.0] * 7, quat=[0.0, 0.0, 0.0, 1.0])  # stretched arm, identity attitude
 @example(q=[np.pi] * 7, quat=[1.0, 0.0, 0.0, 0.0])  # folded, upside down
 def test_mass_matrix_is_symmetric_positive_definite(q, quat):
+    """M from RNEA columns (``M e_j = rnea(q, 0, e_j)``, both triangles computed, never
+    symmetrised) is symmetric, and ``equations_of_motion`` (CRBA's upper triangle,
+    mirrored) equals it in the mixed convention."""
     for name in ("satellite-7dof", "branched"):
         model = load(name)
-        M = equations_of_motion(model, model.state(q, base_quaternion=quat)).mass_matrix
-        np.testing.assert_allclose(M, M.T, atol=1e-12 * np.abs(M).max())
-        assert np.linalg.eigvalsh(M).min() > 0
+        state = model.state(q, base_quaternion=quat)
+        pm, data = model.pin_model, model.pin_model.createData()
+        qp, _ = model.to_pinocchio(state)
+        zero = np.zeros(pm.nv)
+        bias = pin.rnea(pm, data, qp, zero, zero).copy()
+        M_pin = np.column_stack([pin.rnea(pm, data, qp, zero, e).copy() - bias
+                                 for e in np.eye(pm.nv)])
+        scale = np.abs(M_pin).max()
+        np.testing.assert_allclose(M_pin, M_pin.T, atol=1e-12 * scale)
+        T = model.velocity_map(qp)
+        M = equations_of_motion(model, state).mass_matrix
+        np.testing.assert_allclose(M, T @ M_pin @ T.T, atol=1e-12 * scale)
+        assert np.linalg.eigvalsh(M_pin).min() > 0
 
 
 @PROPERTIES
