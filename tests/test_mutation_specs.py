@@ -2,6 +2,7 @@
 exactly once in its file, changes it, and names tests that exist."""
 
 import importlib.util
+import sys
 from pathlib import Path
 
 import pytest
@@ -10,6 +11,7 @@ ROOT = Path(__file__).resolve().parent.parent
 _spec = importlib.util.spec_from_file_location("mutation_check",
                                                ROOT / "benchmarks" / "mutation_check.py")
 mutation_check = importlib.util.module_from_spec(_spec)
+sys.modules.setdefault("mutation_check", mutation_check)  # dataclasses look their module up
 _spec.loader.exec_module(mutation_check)
 MUTATIONS = mutation_check.MUTATIONS
 
