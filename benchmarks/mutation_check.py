@@ -99,10 +99,10 @@ MUTATIONS = [
     ),
     Mutation(
         "src/reactionless/dynamics/eom.py",
-        "M_l = np.triu(M_l) + np.triu(M_l, 1).T",
-        "M_l = np.triu(M_l) + np.tril(M_l, -1)",
+        "M = T @ M_l @ T.T",
+        "M = T @ M_l @ T",
         ("tests/test_physics.py::test_mass_matrix_is_symmetric_positive_definite",),
-        "equations_of_motion: M's lower triangle not mirrored from CRBA's upper one",
+        "equations_of_motion: M to the mixed convention with T instead of T^T on the right",
     ),
 ]
 
