@@ -183,9 +183,9 @@ def run_strategy(
             raise ScenarioError(f"control.{name}: {problem}")
     start = time.perf_counter()
     result = STRATEGIES[kind].run(model, initial, params, ctx)
-    result.info["wall_time_s"] = time.perf_counter() - start
-    result.__dict__.pop("metrics", None)
-    result.settings.setdefault("strategy", {"kind": kind, **params.model_dump()})
+    settings = dict(result.settings)
+    settings.setdefault("strategy", {"kind": kind, **params.model_dump()})
     for key, value in ctx.describe().items():
-        result.settings.setdefault(key, value)
-    return result
+        settings.setdefault(key, value)
+    return result.with_(info={**result.info, "wall_time_s": time.perf_counter() - start},
+                        settings=settings)

@@ -39,14 +39,13 @@ from reactionless.planning.reference import (
     Reference,
     knot_times,
 )
-from reactionless.simulation import IntegratorSettings, output_times
+from reactionless.simulation import IntegratorSettings, SimulationResult, output_times
 from reactionless.simulation.integrators import NonFiniteState
 from reactionless.simulation.lanes import (
     LaneStepTooSmall,
     integrate_lanes,
     integrate_lanes_stiff,
 )
-from reactionless.simulation.result import LazyResult, ee_positions
 from reactionless.simulation.system import renormalised
 
 #: Fewest candidates worth stacking.
@@ -298,10 +297,10 @@ def screen_candidates(
     tolerance: float,
     threads: int = LANE_THREADS,
     stiff: bool | None = None,
-) -> list[LazyResult]:
+) -> list[SimulationResult]:
     """Evolve every reference's PD tracking from ``state`` over [t0, t1] in one run.
 
-    Returns one :class:`LazyResult` per candidate, sampled every ``output_dt`` like
+    Returns one :class:`SimulationResult` per candidate, sampled every ``output_dt`` like
     :func:`simulate` and ended at the first sample within ``tolerance`` of ``target``
     (status ``captured``): the stacked run has no per-candidate stop event, so a capture is
     seen at the samples (the chosen candidate is re-run alone, with its event).
@@ -331,14 +330,11 @@ def screen_candidates(
             + system.kd * (refs[:, :, n:] - Y[:, :, nq + nb :]))
     out = []
     for b in range(system.B):
-        Q, V = Y[:, b, :nq], Y[:, b, nq:]
-        ee = ee_positions(model, Q)
-        d = np.linalg.norm(ee - target, axis=1)
+        run = SimulationResult(model, t_out, Y[:, b, :nq], Y[:, b, nq:], taus[:, b],
+                               message="screened in a batch", n_rhs=int(traj.n_rhs[b]))
+        d = np.linalg.norm(run.ee_position - target, axis=1)
         inside = np.nonzero(d <= tolerance)[0]
-        end = int(inside[0]) + 1 if len(inside) else N
-        res = LazyResult(model, t_out[:end], Q[:end], V[:end], taus[:end, b],
-                         status="captured" if len(inside) else "completed",
-                         message="screened in a batch", n_rhs=int(traj.n_rhs[b]))
-        res._ee = ee[:end]
-        out.append(res)
+        if len(inside):
+            run = run.head(int(inside[0])).with_(status="captured")
+        out.append(run)
     return out

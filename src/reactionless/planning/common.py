@@ -12,7 +12,7 @@ from reactionless.dynamics.reactionless import singularity_index
 from reactionless.model.robot import PLANAR, FloatingBaseModel
 from reactionless.planning.kinematics import KinematicTerms, ZeroMomentumKinematics
 from reactionless.planning.targets import target_metrics
-from reactionless.simulation import SimulationResult
+from reactionless.simulation import SINGULARITY_INDEX, SimulationResult
 from reactionless.simulation.paths import plain
 
 DEFAULT_MAX_JOINT_RATE = 2.0  # rad/s
@@ -104,17 +104,18 @@ def finish(
     status: str | None = None,
     message: str | None = None,
 ) -> SimulationResult:
-    """Add the singularity series, target metrics and strategy info to a run's result."""
+    """A copy of a run's result with the singularity series, target metrics and ``info``.
+
+    ``status`` and ``message``, when given, replace the result's own.
+    """
     S = singularity_series(result.model, result)
-    result.series["singularity_index"] = S
-    result.info.update(info)
-    result.info["min_singularity_index"] = float(S.min())
-    result.info.setdefault("singular_time_s", None)
+    merged = {**result.info, **info, "min_singularity_index": float(S.min())}
+    merged.setdefault("singular_time_s", None)
     if target is not None:
-        result.info.update(target_metrics(result, target, tolerance))
+        merged.update(target_metrics(result, target, tolerance))
+    changes = {"series": {**result.series, SINGULARITY_INDEX: S}, "info": merged}
     if status is not None:
-        result.status = status
+        changes["status"] = status
     if message is not None:
-        result.message = message
-    result.__dict__.pop("metrics", None)
-    return result
+        changes["message"] = message
+    return result.with_(**changes)

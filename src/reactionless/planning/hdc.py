@@ -38,7 +38,13 @@ from reactionless.planning.targets import (
     ee_distance,
     target_vector,
 )
-from reactionless.simulation import IntegratorSettings, SimulationResult, simulate
+from reactionless.simulation import (
+    PRIMITIVE,
+    Q_REF,
+    IntegratorSettings,
+    SimulationResult,
+    simulate,
+)
 from reactionless.simulation.integrators import NonFiniteState
 from reactionless.simulation.paths import plain
 
@@ -214,7 +220,6 @@ class Window:
             output_dt=ctx.output_dt,
             stop_conditions=[capture_condition(model, self.target, self.tolerance)],
             stop_statuses=["captured"],
-            lazy=True,  # the full record is built only for the chosen candidate's segment
         )
         return Candidate(primitive, result, ee_distance(result, self.target),
                          ref.joint_angles(result.t))
@@ -372,8 +377,9 @@ def hdc_search(
                     f"{d_now:.4f} m; HDC stalls")
             break
         part = best.result.head(best.best_index)
-        part.series["primitive"] = np.full(len(part.t), best.primitive.code)
-        part.series["q_ref"] = best.q_ref[: best.best_index + 1]
+        part = part.with_(series={**part.series,
+                                  PRIMITIVE: np.full(len(part.t), best.primitive.code),
+                                  Q_REF: best.q_ref[: best.best_index + 1]})
         parts.append(part)
         decisions.append({
             "t_start_s": t, "primitive": best.primitive.label,
@@ -459,9 +465,9 @@ def run_hdc(model, initial, params: HdcParams, ctx: RunContext):
                      min_progress=params.min_progress, ctx=ctx, preselect=params.preselect)
     result = out.result
     if result is None:  # stalled at once: record the initial state only
-        result = _rest_result(model, initial)
-        result.series["primitive"] = np.zeros(1)
-        result.series["q_ref"] = initial.q[None, :]
+        result = SimulationResult.from_states(
+            model, np.array([0.0]), [initial], np.zeros((1, model.n)),
+            series={PRIMITIVE: np.zeros(1), Q_REF: initial.q[None, :]})
     return finish(
         result,
         target=target,
@@ -477,6 +483,3 @@ def run_hdc(model, initial, params: HdcParams, ctx: RunContext):
         },
     )
 
-
-def _rest_result(model, state):
-    return SimulationResult.from_samples(model, np.array([0.0]), [state], np.zeros((1, model.n)))

@@ -38,7 +38,7 @@ from reactionless.planning.task_space import (
     task_space_plan,
     task_space_stage,
 )
-from reactionless.simulation import SimulationResult
+from reactionless.simulation import PRIMITIVE, SimulationResult
 
 
 class HybridParams(StrategyParams):
@@ -110,18 +110,16 @@ def run_hybrid(model, initial, params: HybridParams, ctx: RunContext):
         state, t_switch = stage1.result.final_state, float(stage1.result.t[-1])
     info["stage_switch_time_s"] = t_switch
     if stage1.status == "captured" and stage1.result is not None:
-        result = stage1.result
-        result.status = "captured"
-        result.message = f"captured at t = {t_switch:.3f} s in the HDC stage"
+        result = stage1.result.with_(
+            status="captured", message=f"captured at t = {t_switch:.3f} s in the HDC stage")
         info["stage_switch_time_s"] = None  # no task-space stage ran
     else:
         ctx.say(f"t = {t_switch:.2f} s: switching to task-space control ({stage1.status})")
         stage2, info2 = task_space_stage(model, state, target, stage2_settings, t0=t_switch,
                                          tolerance=tol, ctx=ctx)
         info.update(info2)
-        stage2.series["primitive"] = np.zeros(len(stage2.t))
+        stage2 = stage2.with_(series={**stage2.series, PRIMITIVE: np.zeros(len(stage2.t))})
         parts.append(stage2)
         result = SimulationResult.concatenate(parts) if len(parts) > 1 else stage2
-        result.status, result.message = stage2.status, stage2.message
     ctx.report(1.0, "hybrid done")
     return finish(result, target=target, tolerance=tol, info=info)

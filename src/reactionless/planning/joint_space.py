@@ -30,7 +30,7 @@ from reactionless.planning.common import DEFAULT_MAX_JOINT_RATE, finish, rate_li
 from reactionless.planning.kinematics import ZeroMomentumKinematics
 from reactionless.planning.reference import integrate_reference
 from reactionless.planning.targets import DEFAULT_CAPTURE_TOLERANCE, target_vector
-from reactionless.simulation import simulate
+from reactionless.simulation import Q_REF, simulate
 
 
 class JointSpaceParams(StrategyParams):
@@ -115,9 +115,9 @@ def run_joint_space(model, initial, params: JointSpaceParams, ctx: RunContext):
                       controller=PDController(ref.joint, ctx.kp, ctx.kd),
                       integrator=ctx.integrator, output_dt=ctx.output_dt,
                       breakpoints=[params.duration])
-    result.series["q_ref"] = ref.joint_angles(result.t)
+    result = result.with_(series={**result.series, Q_REF: ref.joint_angles(result.t)})
     if ref.status == "singular":
-        result.status, result.message = "singular", ref.message
+        result = result.with_(status="singular", message=ref.message)
         info["singular_time_s"] = float(ref.t_end)
     info["method"] = params.method
     target = None if params.target is None else target_vector(model, params.target)

@@ -17,7 +17,7 @@ import pydantic
 from reactionless.control import PDController, PointToPoint
 from reactionless.math import as_vector
 from reactionless.planning.base import RunContext, StrategyParams, register
-from reactionless.simulation import simulate
+from reactionless.simulation import Q_REF, simulate
 
 
 class JointTrajectoryParams(StrategyParams):
@@ -52,8 +52,8 @@ def run_joint_trajectory(model, initial, params: JointTrajectoryParams, ctx: Run
     common = dict(duration=duration, integrator=ctx.integrator, output_dt=ctx.output_dt,
                   breakpoints=[params.duration])
     if params.tracking == "prescribed":
-        result = simulate(model, initial, prescribed=profile, **common)
-        result.settings["control"] = {"law": "prescribed"}
+        result = simulate(model, initial, prescribed=profile,
+                          settings={"control": {"law": "prescribed"}}, **common)
     else:
 
         def reference(t):
@@ -64,5 +64,4 @@ def run_joint_trajectory(model, initial, params: JointTrajectoryParams, ctx: Run
             model, initial, controller=PDController(reference, ctx.kp, ctx.kd), **common
         )
     q_ref = np.array([profile(t)[0] for t in result.t])
-    result.series["q_ref"] = q_ref
-    return result
+    return result.with_(series={**result.series, Q_REF: q_ref})

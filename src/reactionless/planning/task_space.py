@@ -52,7 +52,7 @@ from reactionless.planning.targets import (
     check_reachable,
     target_vector,
 )
-from reactionless.simulation import SimulationResult, simulate
+from reactionless.simulation import Q_REF, SimulationResult, simulate
 
 DEFAULT_SINGULARITY_THRESHOLD = 5.0  # kg m^2 (S of eq. 18 for the planar robot)
 DEFAULT_POSITION_GAIN = 1.0  # 1/s
@@ -177,10 +177,8 @@ def track(
         stop_statuses=["captured"],
     )
     if inside:
-        result = result.head(0)
-        result.status, result.message = "captured", f"captured at t = {t0:.3f} s"
-    result.series["q_ref"] = ref.joint_angles(result.t)
-    return result
+        result = result.head(0).with_(status="captured", message=f"captured at t = {t0:.3f} s")
+    return result.with_(series={**result.series, Q_REF: ref.joint_angles(result.t)})
 
 
 @dataclass(frozen=True)
@@ -299,20 +297,19 @@ def task_space_stage(
         result = simulate(model, initial, duration=ctx.output_dt, t0=t0,
                           controller=PDController(ref.joint, ctx.kp, ctx.kd),
                           integrator=ctx.integrator, output_dt=ctx.output_dt).head(0)
-        result.series["q_ref"] = initial.q[None, :]
+        result = result.with_(series={**result.series, Q_REF: initial.q[None, :]})
     else:
         result = track(model, initial, ref, t0=t0, duration=duration, ctx=ctx, target=target,
                        tolerance=tolerance)
     info = settings.info()
     if ref.status == "singular" and result.status != "captured":
-        result.status = "singular"
-        result.message = f"singular: {ref.message}"
+        result = result.with_(status="singular", message=f"singular: {ref.message}")
         info["singular_time_s"] = float(ref.t_end)
     elif result.status != "captured":
-        result.status = "timeout"
-        result.message = f"not within {tolerance} m of the target by t = {result.t[-1]:.2f} s"
+        result = result.with_(status="timeout", message=f"not within {tolerance} m of the "
+                              f"target by t = {result.t[-1]:.2f} s")
     else:
-        result.message = f"captured at t = {result.t[-1]:.3f} s"
+        result = result.with_(message=f"captured at t = {result.t[-1]:.3f} s")
     return result, info
 
 
@@ -350,10 +347,10 @@ def run_gjm(model, initial, params: GjmParams, ctx: RunContext):
     result = track(model, initial, ref, t0=0.0, duration=T, ctx=ctx, target=target,
                    tolerance=params.capture_tolerance)
     if result.status != "captured":
-        result.status = "timeout"
-        result.message = f"not within {params.capture_tolerance} m of the target by t = {T} s"
+        result = result.with_(status="timeout", message=f"not within "
+                              f"{params.capture_tolerance} m of the target by t = {T} s")
     else:
-        result.message = f"captured at t = {result.t[-1]:.3f} s"
+        result = result.with_(message=f"captured at t = {result.t[-1]:.3f} s")
     return finish(result, target=target, tolerance=params.capture_tolerance,
                   info={"position_gain_1_s": params.position_gain,
                         "task_space_duration_s": params.duration})

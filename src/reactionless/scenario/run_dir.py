@@ -117,7 +117,7 @@ def load_run(directory: str | Path) -> LoadedRun:
     t, states, tau, extra = _samples(model, columns, folder / TRAJECTORY_FILE)
 
     info = {k: v for k, v in metrics.items() if k not in _NOT_INFO}
-    result = SimulationResult.from_samples(
+    result = SimulationResult.from_states(
         model,
         t,
         states,

@@ -317,10 +317,9 @@ class Scenario:
             raise prefixed from exc
         ctx.report(1.0, result.status)
         ctx.say(f"run ended: {result.status} ({result.message})")
-        result.settings["scenario"] = self.resolved()
-        result.settings["scenario_source"] = self.source
-        result.settings["model_sha256"] = hashlib.sha256(self.model.urdf.encode()).hexdigest()
-        return result
+        return result.with_(settings={
+            **result.settings, "scenario": self.resolved(), "scenario_source": self.source,
+            "model_sha256": hashlib.sha256(self.model.urdf.encode()).hexdigest()})
 
 
 def load_scenario(path: str | Path) -> Scenario:

@@ -8,11 +8,20 @@ from reactionless.simulation.integrators import (
     IntegratorSettings,
     integrate,
 )
-from reactionless.simulation.result import SimulationResult, provenance
+from reactionless.simulation.result import (
+    PRIMITIVE,
+    Q_REF,
+    SINGULARITY_INDEX,
+    SimulationResult,
+    provenance,
+)
 from reactionless.simulation.simulate import DEFAULT_OUTPUT_DT, output_times, simulate
 from reactionless.simulation.system import ForwardSystem, PrescribedSystem
 
 __all__ = [
+    "PRIMITIVE",
+    "Q_REF",
+    "SINGULARITY_INDEX",
     "DEFAULT_ATOL",
     "DEFAULT_INTEGRATOR",
     "DEFAULT_OUTPUT_DT",

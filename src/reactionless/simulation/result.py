@@ -11,8 +11,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from reactionless.dynamics.kinematics import task_rows
-from reactionless.math import jsonable, quat_to_matrix, yaw_from_matrix
+from reactionless.math import jsonable, normalised_quaternion, quat_to_matrix, yaw_from_matrix
 from reactionless.metrics import attitude_change, max_jump, max_norm, momentum_drift
 from reactionless.model.robot import FloatingBaseModel, State
 
@@ -48,30 +47,41 @@ def provenance() -> dict:
     return out
 
 
-@dataclass
+#: Names of the strategy series a run may carry in ``result.series`` (N, ...) per sample.
+Q_REF = "q_ref"  # reference joint angles (N, n), rad
+PRIMITIVE = "primitive"  # signed number of the active HDC primitive (N,), 0 outside HDC
+SINGULARITY_INDEX = "singularity_index"  # S of eq. (18) at each sample (N,)
+
+#: Series derived from the raw samples, with their per-sample shape ("n" = joints).
+MIXED_SERIES = ("base_position", "base_quaternion", "base_linear_velocity",
+                "base_angular_velocity", "q", "qd")
+DERIVED_SERIES = ("ee_position", "linear_momentum", "angular_momentum", "coupling_momentum",
+                  "joint_linear_momentum")
+
+
+@dataclass(frozen=True, eq=False)
 class SimulationResult:
     """Sampled time series of a run (all in SI units, inertial frame, mixed base velocity).
+
+    A result is built once, from the raw samples in Pinocchio's coordinates, and not
+    changed afterwards: :meth:`with_`, :meth:`head` and :meth:`concatenate` return new
+    results. The mixed-convention series and the derived ones (end-effector, momentum) are
+    computed from the raw samples on first access (one Pinocchio pass per sample) and
+    cached, so a planner that evaluates many candidate motions pays only for what it reads.
 
     Attributes
     ----------
     model : FloatingBaseModel
     t : ndarray (N,)
         Sample times, s.
-    base_position, base_linear_velocity, base_angular_velocity : ndarray (N, 3)
-        ``W_p_B`` m, ``W_v_B`` m/s, ``W_omega_B`` rad/s.
-    base_quaternion : ndarray (N, 4)
-        ``W_quat_B``, scalar last.
-    q, qd, tau : ndarray (N, n)
-        Joint angles rad, rates rad/s, torques N m.
-    ee_position : ndarray (N, 3)
-        End-effector point, m.
-    linear_momentum, angular_momentum : ndarray (N, 3)
-        ``P`` kg m/s and ``L_G`` (about the system CoM) kg m^2/s.
-    coupling_momentum : ndarray (N, 3)
-        ``H~bm qd`` of eq. (3) padded to 3 components (z only for planar), kg m^2/s: the
-        angular momentum the arm's motion would push into the base.
-    joint_linear_momentum : ndarray (N, 3)
-        The joints' share of the linear momentum, ``J_T qd``, kg m/s (a scale for drift).
+    q_pin : ndarray (N, nq)
+        Pinocchio configurations (base position, base quaternion scalar last for a spatial
+        model or yaw for a planar one, joint angles).
+    v_pin : ndarray (N, nv)
+        Pinocchio velocities (body-local base twist for a spatial model,
+        ``[vx, vy, omega_z]`` for a planar one, joint rates).
+    tau : ndarray (N, n)
+        Joint torques, N m.
     status : str
         How the run ended (``completed``, ``captured``, ``singular``, ``stalled``, ``failed``,
         ...).
@@ -80,29 +90,31 @@ class SimulationResult:
     settings : dict
         What produced it: model, strategy, parameters, integrator, tolerances.
     series : dict of str -> ndarray (N, ...)
-        Strategy-specific series (singularity index, active primitive, reference angles).
+        Strategy-specific series (:data:`SINGULARITY_INDEX`, :data:`PRIMITIVE`,
+        :data:`Q_REF`).
     info : dict
         Strategy-specific scalars (capture time, switches, ...), merged into the metrics.
     wall_time_s : float
         Wall-clock time of the simulation, s.
     n_rhs : int
         Right-hand-side evaluations.
+
+    Derived series (cached properties): ``base_position``, ``base_linear_velocity``,
+    ``base_angular_velocity`` (N, 3): ``W_p_B`` m, ``W_v_B`` m/s, ``W_omega_B`` rad/s;
+    ``base_quaternion`` (N, 4) ``W_quat_B`` scalar last, unit; ``q``, ``qd`` (N, n) rad,
+    rad/s; ``ee_position`` (N, 3) m; ``linear_momentum`` ``P`` (N, 3) kg m/s;
+    ``angular_momentum`` ``L_G`` (N, 3) kg m^2/s about the system CoM;
+    ``coupling_momentum`` (N, 3) ``H~bm qd`` of eq. (3) padded to 3 components (z only for
+    planar), kg m^2/s, the angular momentum the arm's motion would push into the base;
+    ``joint_linear_momentum`` (N, 3) ``J_T qd``, kg m/s, the joints' share of the linear
+    momentum (a scale for drift).
     """
 
     model: FloatingBaseModel
     t: np.ndarray
-    base_position: np.ndarray
-    base_quaternion: np.ndarray
-    base_linear_velocity: np.ndarray
-    base_angular_velocity: np.ndarray
-    q: np.ndarray
-    qd: np.ndarray
+    q_pin: np.ndarray
+    v_pin: np.ndarray
     tau: np.ndarray
-    ee_position: np.ndarray
-    linear_momentum: np.ndarray
-    angular_momentum: np.ndarray
-    coupling_momentum: np.ndarray
-    joint_linear_momentum: np.ndarray
     status: str = "completed"
     message: str = ""
     settings: dict = field(default_factory=dict)
@@ -111,70 +123,24 @@ class SimulationResult:
     wall_time_s: float = 0.0
     n_rhs: int = 0
 
+    def __post_init__(self):
+        N = len(self.t)
+        set_ = object.__setattr__
+        set_(self, "t", np.asarray(self.t, dtype=float).reshape(N))
+        set_(self, "q_pin", np.asarray(self.q_pin, dtype=float).reshape(N, -1))
+        set_(self, "v_pin", np.asarray(self.v_pin, dtype=float).reshape(N, -1))
+        set_(self, "tau", np.asarray(self.tau, dtype=float).reshape(N, self.model.n))
+
     # ------------------------------------------------------------------ construction
     @classmethod
-    def from_samples(
-        cls, model: FloatingBaseModel, t: np.ndarray, states: list[State], tau: np.ndarray, **kw
-    ) -> SimulationResult:
-        """Record derived quantities (end-effector, momentum) for each sampled state."""
-        data = model.create_data()
-        pm = model.pin_model
-        N, nb = len(states), model.nb
-        arrays = {name: np.zeros((N, 3 if size == 3 else size)) for name, size in SERIES.items()
-                  if size != "n"}
-        arrays["base_quaternion"] = np.zeros((N, 4))
-        rows = model.angular_rows
-        for k, s in enumerate(states):
-            qp, vp = model.to_pinocchio(s)
-            pin.forwardKinematics(pm, data, qp, vp)
-            pin.updateFramePlacements(pm, data)
-            Ag = pin.computeCentroidalMap(pm, data, qp) @ model.velocity_map(qp).T
-            h = Ag @ np.concatenate([_base_twist(model, s), s.qd])
-            arrays["base_position"][k] = s.base_position
-            arrays["base_quaternion"][k] = s.base_quaternion
-            arrays["base_linear_velocity"][k] = s.base_linear_velocity
-            arrays["base_angular_velocity"][k] = s.base_angular_velocity
-            arrays["ee_position"][k] = data.oMf[model.ee_frame_id].translation
-            arrays["linear_momentum"][k] = h[:3]
-            arrays["angular_momentum"][k] = h[3:]
-            coupling = np.zeros(3)
-            coupling[rows - 3] = Ag[rows, nb:] @ s.qd
-            arrays["coupling_momentum"][k] = coupling
-            arrays["joint_linear_momentum"][k] = Ag[:3, nb:] @ s.qd
-        return cls(
-            model=model,
-            t=np.asarray(t, dtype=float),
-            q=np.array([s.q for s in states]).reshape(N, model.n),
-            qd=np.array([s.qd for s in states]).reshape(N, model.n),
-            tau=np.asarray(tau, dtype=float).reshape(N, model.n),
-            **arrays,
-            **kw,
-        )
-
-    @classmethod
-    def from_pinocchio(
-        cls, model: FloatingBaseModel, t: np.ndarray, Q: np.ndarray, V: np.ndarray,
-        tau: np.ndarray, **kw
-    ) -> SimulationResult:
-        """:meth:`from_samples` for states given in Pinocchio coordinates, vectorised.
-
-        ``Q`` (N, nq) and ``V`` (N, nv) are Pinocchio configurations and velocities (a
-        spatial quaternion is normalised here). One Pinocchio pass per sample (centroidal
-        map and the end-effector frame); conversions and products on whole arrays. Equal to
-        :meth:`from_samples` of the same states to round-off.
-        """
-        Q = np.asarray(Q, dtype=float).reshape(len(t), -1)
-        V = np.asarray(V, dtype=float).reshape(len(t), -1)
-        arrays = mixed_states(model, Q, V)
-        arrays.update(derived_series(model, Q, V))
-        N = len(t)
-        return cls(
-            model=model,
-            t=np.asarray(t, dtype=float),
-            tau=np.asarray(tau, dtype=float).reshape(N, model.n),
-            **arrays,
-            **kw,
-        )
+    def from_states(cls, model: FloatingBaseModel, t: np.ndarray, states: list[State],
+                    tau: np.ndarray, **kw) -> SimulationResult:
+        """A result from sampled :class:`State` objects (mixed convention) and torques."""
+        pairs = [model.to_pinocchio(s) for s in states]
+        N = len(pairs)
+        Q = np.array([qp for qp, _ in pairs]).reshape(N, model.pin_model.nq)
+        V = np.array([vp for _, vp in pairs]).reshape(N, model.pin_model.nv)
+        return cls(model, t, Q, V, tau, **kw)
 
     @classmethod
     def concatenate(cls, parts: list[SimulationResult], **overrides) -> SimulationResult:
@@ -184,17 +150,13 @@ class SimulationResult:
         present in every part are joined too.
         """
         first = parts[0]
-        out = {}
-        for name in ("t", *SERIES):
-            chunks = [getattr(first, name)] + [getattr(p, name)[1:] for p in parts[1:]]
-            out[name] = np.concatenate(chunks)
-        series = {}
-        for key in first.series:
-            if all(key in p.series for p in parts):
-                chunks = [first.series[key]] + [p.series[key][1:] for p in parts[1:]]
-                series[key] = np.concatenate(chunks)
+
+        def joined(arrays):
+            return np.concatenate([arrays[0]] + [a[1:] for a in arrays[1:]])
+
+        series = {key: joined([p.series[key] for p in parts]) for key in first.series
+                  if all(key in p.series for p in parts)}
         kw = dict(
-            model=first.model,
             status=parts[-1].status,
             message=parts[-1].message,
             settings=dict(first.settings),
@@ -204,19 +166,60 @@ class SimulationResult:
             n_rhs=sum(p.n_rhs for p in parts),
         )
         kw.update(overrides)
-        return cls(**out, **kw)
+        return cls(first.model, *(joined([getattr(p, name) for p in parts])
+                                  for name in ("t", "q_pin", "v_pin", "tau")), **kw)
 
     def head(self, k: int) -> SimulationResult:
-        """The run up to and including sample ``k`` (series sliced alike)."""
+        """The run up to and including sample ``k`` (series and cached series sliced alike)."""
         sl = slice(0, k + 1)
-        arrays = {name: getattr(self, name)[sl] for name in ("t", *SERIES)}
-        series = {key: np.asarray(val)[sl] for key, val in self.series.items()}
-        return replace(self, **arrays, series=series, info=dict(self.info),
-                       settings=dict(self.settings))
+        out = replace(self, t=self.t[sl], q_pin=self.q_pin[sl], v_pin=self.v_pin[sl],
+                      tau=self.tau[sl], info=dict(self.info), settings=dict(self.settings),
+                      series={key: np.asarray(val)[sl] for key, val in self.series.items()})
+        for name in (*MIXED_SERIES, *DERIVED_SERIES, "_mixed", "_derived"):
+            if name in self.__dict__:
+                cached = self.__dict__[name]
+                out.__dict__[name] = ({key: value[sl] for key, value in cached.items()}
+                                      if isinstance(cached, dict) else cached[sl])
+        return out
 
     def with_(self, **changes) -> SimulationResult:
-        """A copy with some attributes replaced (metrics recomputed)."""
-        return replace(self, **changes)
+        """A copy with some attributes replaced (metrics recomputed).
+
+        The cached series carry over when the samples themselves are unchanged.
+        """
+        out = replace(self, **changes)
+        if not {"model", "t", "q_pin", "v_pin"} & changes.keys():
+            for name in (*MIXED_SERIES, *DERIVED_SERIES, "_mixed", "_derived"):
+                if name in self.__dict__:
+                    out.__dict__[name] = self.__dict__[name]
+        return out
+
+    # ------------------------------------------------------------------ derived series
+    @cached_property
+    def _mixed(self) -> dict:
+        return mixed_states(self.model, self.q_pin, self.v_pin)
+
+    @cached_property
+    def _derived(self) -> dict:
+        return derived_series(self.model, self.q_pin, self.v_pin)
+
+    base_position = cached_property(lambda self: self._mixed["base_position"])
+    base_quaternion = cached_property(lambda self: self._mixed["base_quaternion"])
+    base_linear_velocity = cached_property(lambda self: self._mixed["base_linear_velocity"])
+    base_angular_velocity = cached_property(lambda self: self._mixed["base_angular_velocity"])
+    q = cached_property(lambda self: self._mixed["q"])
+    qd = cached_property(lambda self: self._mixed["qd"])
+    linear_momentum = cached_property(lambda self: self._derived["linear_momentum"])
+    angular_momentum = cached_property(lambda self: self._derived["angular_momentum"])
+    coupling_momentum = cached_property(lambda self: self._derived["coupling_momentum"])
+    joint_linear_momentum = cached_property(lambda self: self._derived["joint_linear_momentum"])
+
+    @cached_property
+    def ee_position(self) -> np.ndarray:
+        """End-effector point (N, 3), m, inertial frame (forward kinematics alone)."""
+        if "_derived" in self.__dict__:
+            return self._derived["ee_position"]
+        return ee_positions(self.model, self.q_pin)
 
     # ------------------------------------------------------------------ views
     def __len__(self) -> int:
@@ -228,14 +231,7 @@ class SimulationResult:
 
     def state(self, k: int) -> State:
         """The :class:`State` of sample ``k``."""
-        return State(
-            self.base_position[k].copy(),
-            self.base_quaternion[k].copy(),
-            self.q[k].copy(),
-            self.base_linear_velocity[k].copy(),
-            self.base_angular_velocity[k].copy(),
-            self.qd[k].copy(),
-        )
+        return self.model.from_pinocchio(self.q_pin[k], self.v_pin[k])
 
     @property
     def final_state(self) -> State:
@@ -338,78 +334,6 @@ class SimulationResult:
         return plot_result(self, kind, **kw)
 
 
-def _base_twist(model: FloatingBaseModel, s: State) -> np.ndarray:
-    twist = np.concatenate([s.base_linear_velocity, s.base_angular_velocity])
-    return twist[task_rows(model)]
-
-
-class LazyResult:
-    """A run whose derived series are recorded only when something asks for them.
-
-    Holds the raw samples (Pinocchio ``Q`` (N, nq), ``V`` (N, nv), torques (N, n)) and
-    builds the :class:`SimulationResult` of :meth:`SimulationResult.from_pinocchio` on
-    first access to anything but ``t``, ``status``, ``message``, ``model``,
-    ``ee_position`` (forward kinematics only), :meth:`state` and :meth:`head`. A planner
-    that evaluates many candidate motions and keeps one records only that one.
-    """
-
-    def __init__(self, model: FloatingBaseModel, t: np.ndarray, Q: np.ndarray, V: np.ndarray,
-                 tau: np.ndarray, **kw):
-        self.model = model
-        self.t = np.asarray(t, dtype=float)
-        self.Q, self.V, self.tau_samples = Q, V, tau
-        self.status = kw.pop("status", "completed")
-        self.message = kw.pop("message", "")
-        self._kw = kw
-        self._full: SimulationResult | None = None
-        self._ee: np.ndarray | None = None
-
-    def __len__(self) -> int:
-        return len(self.t)
-
-    @property
-    def ee_position(self) -> np.ndarray:
-        """End-effector positions (N, 3), m."""
-        if self._full is not None:
-            return self._full.ee_position
-        if self._ee is None:
-            self._ee = ee_positions(self.model, self.Q)
-        return self._ee
-
-    def state(self, k: int) -> State:
-        """The :class:`State` of sample ``k``."""
-        return self.model.from_pinocchio(self.Q[k], self.V[k])
-
-    @property
-    def final_state(self) -> State:
-        """The last sampled :class:`State`."""
-        return self.state(len(self.t) - 1)
-
-    def head(self, k: int) -> SimulationResult:
-        """The recorded run up to and including sample ``k``."""
-        if self._full is not None:
-            return self._full.head(k)
-        sl = slice(0, k + 1)
-        return SimulationResult.from_pinocchio(
-            self.model, self.t[sl], self.Q[sl], self.V[sl], self.tau_samples[sl],
-            status=self.status, message=self.message,
-            **{key: (dict(v) if isinstance(v, dict) else v) for key, v in self._kw.items()},
-        )
-
-    def full(self) -> SimulationResult:
-        """The whole recorded :class:`SimulationResult` (built once)."""
-        if self._full is None:
-            self._full = SimulationResult.from_pinocchio(
-                self.model, self.t, self.Q, self.V, self.tau_samples, status=self.status,
-                message=self.message, **self._kw)
-        return self._full
-
-    def __getattr__(self, name):
-        if name.startswith("__") or name in ("_full", "_kw", "_ee", "Q", "V", "tau_samples"):
-            raise AttributeError(name)
-        return getattr(self.full(), name)
-
-
 def mixed_states(model: FloatingBaseModel, Q: np.ndarray, V: np.ndarray) -> dict:
     """Pinocchio samples ``Q`` (N, nq), ``V`` (N, nv) as the mixed-convention series.
 
@@ -429,8 +353,8 @@ def mixed_states(model: FloatingBaseModel, Q: np.ndarray, V: np.ndarray) -> dict
             "q": Q[:, nqb:].copy(),
             "qd": V[:, nb:].copy(),
         }
-    quat = Q[:, 3:7] / np.linalg.norm(Q[:, 3:7], axis=1)[:, None]
-    R = quat_to_matrices(quat)
+    quat = normalised_quaternion(Q[:, 3:7])
+    R = quat_to_matrix(quat)
     return {
         "base_position": Q[:, :3].copy(),
         "base_quaternion": quat,
@@ -439,22 +363,6 @@ def mixed_states(model: FloatingBaseModel, Q: np.ndarray, V: np.ndarray) -> dict
         "q": Q[:, nqb:].copy(),
         "qd": V[:, nb:].copy(),
     }
-
-
-def quat_to_matrices(quat: np.ndarray) -> np.ndarray:
-    """Rotation matrices (N, 3, 3) of unit scalar-last quaternions (N, 4)."""
-    x, y, z, w = quat.T
-    R = np.empty((len(quat), 3, 3))
-    R[:, 0, 0] = 1 - 2 * (y * y + z * z)
-    R[:, 0, 1] = 2 * (x * y - z * w)
-    R[:, 0, 2] = 2 * (x * z + y * w)
-    R[:, 1, 0] = 2 * (x * y + z * w)
-    R[:, 1, 1] = 1 - 2 * (x * x + z * z)
-    R[:, 1, 2] = 2 * (y * z - x * w)
-    R[:, 2, 0] = 2 * (x * z - y * w)
-    R[:, 2, 1] = 2 * (y * z + x * w)
-    R[:, 2, 2] = 1 - 2 * (x * x + y * y)
-    return R
 
 
 def ee_positions(model: FloatingBaseModel, Q: np.ndarray, data=None) -> np.ndarray:
@@ -493,10 +401,11 @@ def derived_series(model: FloatingBaseModel, Q: np.ndarray, V: np.ndarray) -> di
 
 
 def _normalised(model: FloatingBaseModel, Q: np.ndarray) -> np.ndarray:
+    """Pinocchio configurations ``Q`` (N, nq) with unit base quaternions."""
     if model.kind == "planar":
         return Q
     Q = Q.copy()
-    Q[:, 3:7] /= np.linalg.norm(Q[:, 3:7], axis=1)[:, None]
+    Q[:, 3:7] = normalised_quaternion(Q[:, 3:7])
     return Q
 
 

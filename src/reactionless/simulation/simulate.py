@@ -11,7 +11,7 @@ from reactionless.errors import ReactionlessError
 from reactionless.model.robot import FloatingBaseModel, State
 from reactionless.simulation.integrators import IntegratorSettings, integrate
 from reactionless.simulation.paths import plain
-from reactionless.simulation.result import LazyResult, SimulationResult
+from reactionless.simulation.result import SimulationResult
 from reactionless.simulation.system import Controller, ForwardSystem, PrescribedSystem
 
 #: A joint motion: ``t -> (q (n,), qd (n,), qdd (n,))``.
@@ -51,7 +51,6 @@ def simulate(
     stop_statuses: Sequence[str] = (),
     breakpoints: Sequence[float] = (),
     settings: dict | None = None,
-    lazy: bool = False,
 ) -> SimulationResult:
     """Simulate the floating-base robot from ``initial`` for ``duration`` seconds.
 
@@ -90,9 +89,6 @@ def simulate(
         ends); the integrator restarts there for accuracy.
     settings : dict, optional
         Provenance merged into ``result.settings``.
-    lazy : bool
-        Return a :class:`~reactionless.simulation.result.LazyResult` that records the
-        derived series (momentum, ...) only when asked (the plain path records at once).
 
     Returns
     -------
@@ -153,28 +149,17 @@ def simulate(
                      breakpoints=breakpoints)
     wall = time.perf_counter() - start_clock
 
-    if plain():
-        states, taus = [], []
-        for t, y in zip(traj.t, traj.y, strict=True):
-            states.append(state_at(t, y))
-            taus.append(torques(t, y))
-        record = SimulationResult.from_samples
-        samples = (states, np.array(taus))
+    if controller is not None:
+        Q, V = traj.y[:, : system.nq], traj.y[:, system.nq :]
     else:
-        if controller is not None:
-            Q, V = traj.y[:, : system.nq], traj.y[:, system.nq :]
-        else:
-            full = [system.full(t, y)[:2] for t, y in zip(traj.t, traj.y, strict=True)]
-            Q = np.array([qv[0] for qv in full])
-            V = np.array([qv[1] for qv in full])
-        taus = np.array([torques(t, y) for t, y in zip(traj.t, traj.y, strict=True)])
-        record = LazyResult if lazy else SimulationResult.from_pinocchio
-        samples = (Q, V, taus)
+        full = [system.full(t, y)[:2] for t, y in zip(traj.t, traj.y, strict=True)]
+        Q = np.array([qv[0] for qv in full])
+        V = np.array([qv[1] for qv in full])
+    taus = np.array([torques(t, y) for t, y in zip(traj.t, traj.y, strict=True)])
     status = traj.status
     if status == "event":
         labels = list(stop_statuses) + ["stopped"] * len(stop_conditions)
         status = labels[traj.event_index]
-    info = {}
     run_settings = {
         "model": model.name,
         "mode": "prescribed" if prescribed is not None else "forward",
@@ -182,14 +167,5 @@ def simulate(
         "output_dt_s": output_dt,
     }
     run_settings.update(settings or {})
-    return record(
-        model,
-        traj.t,
-        *samples,
-        status=status,
-        message=traj.message,
-        settings=run_settings,
-        info=info,
-        wall_time_s=wall,
-        n_rhs=traj.n_rhs,
-    )
+    return SimulationResult(model, traj.t, Q, V, taus, status=status, message=traj.message,
+                            settings=run_settings, wall_time_s=wall, n_rhs=traj.n_rhs)
