@@ -380,11 +380,11 @@ def test_write_run_refuses_unrelated_directory(tmp_path, short_run):
 def test_failed_write_leaves_nothing(tmp_path, short_run, monkeypatch):
     s, result = short_run
 
-    def broken(path):
+    def broken(self, path):
         Path(path).write_text("half")
         raise OSError(28, "No space left on device")
 
-    monkeypatch.setattr(result, "to_csv", broken)
+    monkeypatch.setattr(type(result), "to_csv", broken)  # results are frozen
     with pytest.raises(OSError):
         write_run(result, s, tmp_path / "new" / "run")
     assert list(tmp_path.iterdir()) == []
@@ -394,7 +394,7 @@ def test_failed_write_keeps_the_earlier_run(tmp_path, short_run, monkeypatch):
     s, result = short_run
     write_run(result, s, tmp_path / "run")
     before = (tmp_path / "run" / "metrics.json").read_text()
-    monkeypatch.setattr(result, "to_json", lambda path: 1 / 0)
+    monkeypatch.setattr(type(result), "to_json", lambda self, path: 1 / 0)
     with pytest.raises(ZeroDivisionError):
         write_run(result, s, tmp_path / "run")
     assert (tmp_path / "run" / "metrics.json").read_text() == before
