@@ -15,9 +15,6 @@ ways and compares:
 
 import numpy as np
 import pytest
-from hypothesis import given
-from hypothesis import settings as hypothesis_settings
-from hypothesis import strategies as st
 
 from reactionless import builtin_model
 from reactionless.control import PDController
@@ -28,7 +25,6 @@ from reactionless.planning.kinematics import ZeroMomentumKinematics
 from reactionless.planning.primitives import (
     Primitive,
     null_direction,
-    null_direction_plain,
     primitive_rates,
     primitives,
 )
@@ -127,34 +123,6 @@ def test_reference_spline_equals_the_plain_hermite_formula(model):
     with plain_paths():
         plain_angles = ref.joint_angles(times)
     np.testing.assert_allclose(ref.joint_angles(times), plain_angles, rtol=0, atol=1e-14)
-
-
-def test_planner_kinematics_equal_the_plain_terms(model):
-    rng = np.random.default_rng(11)
-    for _ in range(5):
-        kin = ZeroMomentumKinematics(model, random_state(model, rng))
-        y = kin.initial_vector(random_state(model, rng))
-        if model.kind == "spatial":
-            y[:4] *= 0.7
-        fast, slow = kin.terms(y), kin.terms_plain(y)
-        for name in ("Hbm", "Jg", "B", "ee"):
-            np.testing.assert_allclose(getattr(fast, name), getattr(slow, name),
-                                       rtol=1e-12, atol=1e-12)
-        omega = rng.standard_normal(1 if model.kind == "planar" else 3)
-        rate = kin.attitude_rate(y, omega)
-        with plain_paths():
-            np.testing.assert_allclose(rate, kin.attitude_rate(y, omega), rtol=1e-12,
-                                       atol=1e-15)
-
-
-@pytest.mark.parametrize("m", [1, 2, 3])
-def test_stacked_null_direction_is_bit_identical(m):
-    """Bit-identical on purpose: HDC's degeneracy threshold makes its law discontinuous,
-    and round-off there can change how an adaptive step crosses it."""
-    rng = np.random.default_rng(m)
-    for _ in range(200):
-        Ha = rng.standard_normal((m, m + 1)) * 10.0 ** rng.uniform(-4, 3)
-        np.testing.assert_array_equal(null_direction(Ha), null_direction_plain(Ha))
 
 
 def test_vectorised_recording_equals_per_sample_recording(model):
@@ -379,57 +347,6 @@ def test_batched_screen_ranks_as_the_one_by_one_candidates(name):
         assert abs(run.n_rhs - lone.result.n_rhs) <= 0.02 * lone.result.n_rhs
 
 
-def test_stacked_references_equal_the_lone_references(model):
-    """All primitives' references side by side: the lone references to the tolerance
-    (each lane takes its own steps), rates at the knots from the same law."""
-    from reactionless.planning.batch import stacked_references
-    from reactionless.planning.hdc import primitive_reference
-    from reactionless.planning.kinematics import ZeroMomentumKinematics
-
-    s0 = start(model)
-    prims = primitives(model.n, model.m)
-    prims = prims if len(prims) <= 12 else prims[::6]
-    kin = ZeroMomentumKinematics(model, s0)
-    stacked = stacked_references(kin, s0, 0.0, 2.0, prims, speed=0.4, knot_dt=0.05)
-    for p, ref in zip(prims, stacked, strict=True):
-        lone = primitive_reference(model, s0, 0.0, 2.0, p, speed=0.4, knot_dt=0.05, kin=kin)
-        np.testing.assert_array_equal(ref.t, lone.t)
-        np.testing.assert_allclose(ref.y, lone.y, rtol=0, atol=1e-9)
-        np.testing.assert_allclose(ref.yd, lone.yd, rtol=0, atol=1e-9)
-        for t in (0.0, 0.37, 1.2, 2.0, 2.5):
-            np.testing.assert_allclose(ref.joint(t)[0], lone.joint(t)[0], rtol=0, atol=1e-9)
-        times = np.array([-1.0, 0.0, 0.013, 1.0, 1.99, 2.0, 3.0])
-        expected = np.array([ref.joint(t)[0] for t in times])
-        np.testing.assert_allclose(ref.joint_angles(times), expected, rtol=0, atol=1e-13)
-
-
-@hypothesis_settings(max_examples=25, deadline=None)
-@given(st.integers(0, 2**31 - 1))
-def test_base_maps_and_stacked_rates_equal_the_lone_ones(seed):
-    """ZeroMomentumKinematics.base_maps and stacked_primitive_rates, row by row, against
-    terms() and primitive_rates() at random configurations (both models)."""
-    from reactionless.planning.kinematics import ZeroMomentumKinematics
-    from reactionless.planning.primitives import primitive_rates, stacked_primitive_rates
-
-    rng = np.random.default_rng(seed)
-    for name in MODELS:
-        model = builtin_model(name)
-        kin = ZeroMomentumKinematics(model, start(model))
-        prims = primitives(model.n, model.m)
-        Y = np.array([kin.initial_vector(random_state(model, rng)) for _ in range(4)])
-        Y[:, : kin.na] *= 1.3 if name == "satellite-7dof" else 1.0  # non-unit quaternions
-        Hbm, B = kin.base_maps(Y)
-        chosen = [prims[k] for k in rng.integers(0, len(prims), len(Y))]
-        rates = stacked_primitive_rates(Hbm, np.array([p.joints for p in chosen]),
-                                        np.array([p.sign for p in chosen], float), 0.4)
-        for k, y in enumerate(Y):
-            terms = kin.terms(y)
-            np.testing.assert_allclose(Hbm[k], terms.Hbm, rtol=0, atol=1e-12)
-            np.testing.assert_allclose(B[k], terms.B, rtol=0, atol=1e-11)
-            np.testing.assert_allclose(rates[k], primitive_rates(terms.Hbm, chosen[k], 0.4),
-                                       rtol=0, atol=1e-12)
-
-
 @pytest.mark.slow
 def test_paper_strategies_agree_with_the_plain_path():
     """HDC (every decision) and the hybrid on the paper robot: same choices, same times,
@@ -576,28 +493,6 @@ def test_fastest_pd_rate_is_the_closed_loops_fastest_mode():
         else:  # near-critical modes: the same scale, far from stiff
             assert fastest <= estimate <= 1.5 * fastest
             assert estimate * 5.0 < STIFF_SPAN / 10
-
-
-@pytest.mark.parametrize("name", MODELS)
-def test_stacked_singularity_series_equals_the_sample_by_sample_one(name):
-    """S (18) along a run, all samples at once against sample by sample; a stretched planar
-    arm (J_g singular, S = 0) falls back to the sample-by-sample path."""
-    from reactionless.planning.common import singularity_series
-
-    model = builtin_model(name)
-    rng = np.random.default_rng(11)
-    states = [random_state(model, rng) for _ in range(40)]
-    if name == "paper-planar3":
-        states.append(model.state([0.0, 0.0, 0.0]))
-    run = SimulationResult.from_samples(model, np.arange(len(states)) * 0.1, states,
-                                        np.zeros((len(states), model.n)))
-    fast = singularity_series(model, run)
-    with plain_paths():
-        slow = singularity_series(model, run)
-    np.testing.assert_allclose(fast, slow, rtol=1e-9, atol=1e-12)
-    assert np.all(fast >= 0)
-    if name == "paper-planar3":
-        assert fast[-1] == pytest.approx(0.0, abs=1e-9)
 
 
 def test_a_degenerating_primitive_stops_its_reference_on_both_paths():

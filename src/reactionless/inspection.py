@@ -29,17 +29,18 @@ import pinocchio as pin
 
 from reactionless.dynamics import (
     coupling_inertia,
+    coupling_to_task,
     end_effector_position,
     generalized_jacobian,
+    kinematic_pass,
+    momentum_base_map,
     reaction_null_space,
-    task_coupling,
+    task_singularity_index,
 )
 from reactionless.errors import ModelError
 from reactionless.math import jsonable
 from reactionless.model import BUILTIN_MODELS, FloatingBaseModel, State, builtin_model
 from reactionless.model.builtin import SATELLITE_7DOF_HOME
-from reactionless.planning.common import singularity_of
-from reactionless.planning.kinematics import ZeroMomentumKinematics
 from reactionless.planning.primitives import primitive_rates, primitives
 
 #: Configurations shown by default, rad: the paper's start for its planar robot.
@@ -350,16 +351,13 @@ def inspect_model(model: FloatingBaseModel, q=None) -> ModelSummary:
     data = model.create_data()
     base, links = _bodies(model)
 
-    Hbm = coupling_inertia(model, state, data=data)
-    Jg = generalized_jacobian(model, state, data=data)
-    try:
-        Hbh = task_coupling(model, state, data=data)
-        if not np.all(np.isfinite(Hbh)):
-            Hbh = None
-    except np.linalg.LinAlgError:
+    at = kinematic_pass(model, state, data=data)
+    Hbm = coupling_inertia(model, at)
+    Jg = generalized_jacobian(model, at, B=momentum_base_map(model, at))
+    Hbh = coupling_to_task(Hbm, Jg)
+    if not np.all(np.isfinite(Hbh)):
         Hbh = None
-    kin = ZeroMomentumKinematics(model, state)
-    S = singularity_of(model, kin.terms(kin.initial_vector(state)))
+    S = task_singularity_index(model, Hbm, Jg)
 
     summaries = []
     if model.n > model.m:
@@ -392,7 +390,7 @@ def inspect_model(model: FloatingBaseModel, q=None) -> ModelSummary:
         ee_position=end_effector_position(model, state, data=data),
         task_rows=TASK_ROW_NAMES[model.kind],
         Hbm=Hbm,
-        null_space=reaction_null_space(model, state, data=data),
+        null_space=reaction_null_space(model, at),
         Jg=Jg,
         Hbh=Hbh,
         singularity_index=float(S),

@@ -1,4 +1,4 @@
-"""Floating-base dynamics (eq. 1-2), momentum, and the reactionless quantities (eq. 3-5)."""
+"""Floating-base dynamics (eq. 1-2), momentum, and the reactionless quantities (eq. 3-18)."""
 
 from reactionless.dynamics.eom import (
     EquationsOfMotion,
@@ -9,30 +9,40 @@ from reactionless.dynamics.eom import (
 )
 from reactionless.dynamics.kinematics import (
     center_of_mass,
+    dependent_rows,
     end_effector_jacobian,
     end_effector_pose,
     end_effector_position,
+    independent_rows,
     task_rows,
 )
 from reactionless.dynamics.momentum import centroidal_map, momentum
+from reactionless.dynamics.pipeline import KinematicPass, kinematic_pass
 from reactionless.dynamics.reactionless import (
     Partition,
     coupling_inertia,
+    coupling_to_task,
     generalized_jacobian,
     momentum_base_map,
+    null_direction,
     null_space_projector,
     partitioned_rates,
+    primitive_joint_rates,
     reaction_null_space,
     singularity_index,
     task_coupling,
+    task_singularity_index,
 )
 
 __all__ = [
     "EquationsOfMotion",
+    "KinematicPass",
     "Partition",
     "center_of_mass",
     "centroidal_map",
     "coupling_inertia",
+    "coupling_to_task",
+    "dependent_rows",
     "end_effector_jacobian",
     "end_effector_pose",
     "end_effector_position",
@@ -41,12 +51,17 @@ __all__ = [
     "free_base_inverse_dynamics",
     "generalized_forces",
     "generalized_jacobian",
+    "independent_rows",
+    "kinematic_pass",
     "momentum",
     "momentum_base_map",
+    "null_direction",
     "null_space_projector",
     "partitioned_rates",
+    "primitive_joint_rates",
     "reaction_null_space",
     "singularity_index",
     "task_coupling",
+    "task_singularity_index",
     "task_rows",
 ]

@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
+from reactionless.dynamics.pipeline import kinematic_pass
 from reactionless.model.robot import PLANAR, FloatingBaseModel, State
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
@@ -16,6 +17,19 @@ def task_rows(model: FloatingBaseModel) -> np.ndarray:
     For a planar model these are ``vx, vy, omega_z`` (indices 0, 1, 5).
     """
     return np.array([0, 1, 5]) if model.kind == PLANAR else np.arange(6)
+
+
+def dependent_rows(model: FloatingBaseModel) -> np.ndarray:
+    """Dependent end-effector velocity components of eq. (15): the angular velocity.
+
+    Indices into the rows of ``J_g`` (eq. 4): (1,) ``omega_z`` planar, (3,) spatial.
+    """
+    return np.array([2]) if model.kind == PLANAR else np.array([3, 4, 5])
+
+
+def independent_rows(model: FloatingBaseModel) -> np.ndarray:
+    """Independent components of eq. (15): the linear velocity, (2,) planar, (3,) spatial."""
+    return np.array([0, 1]) if model.kind == PLANAR else np.array([0, 1, 2])
 
 
 def end_effector_pose(
@@ -41,15 +55,13 @@ def center_of_mass(model: FloatingBaseModel, state: State, *, data=None) -> np.n
     return pin.centerOfMass(model.pin_model, data, qp).copy()
 
 
-def end_effector_jacobian(model: FloatingBaseModel, state: State, *, data=None) -> np.ndarray:
+def end_effector_jacobian(model: FloatingBaseModel, state, *, data=None) -> np.ndarray:
     """Jacobian ``J_h`` (6, nb + n) of the end-effector twist w.r.t. the mixed velocity.
 
     The twist is ``[W_v_E; W_omega_E]``: the linear velocity of the end-effector point and
     the angular velocity, both in the inertial frame. Columns follow the mixed generalized
     velocity ``nu = [base twist; qd]`` (``J_b`` = first nb columns, ``J_m`` = the rest, as
-    in eq. (1)).
+    in eq. (1)). ``state``: a State, or Pinocchio configurations (nq,) or (K, nq) (then
+    (K, 6, nb + n)), see :func:`~reactionless.dynamics.pipeline.kinematic_pass`.
     """
-    data = data or model.create_data()
-    qp, _ = model.to_pinocchio(state)
-    J = pin.computeFrameJacobian(model.pin_model, data, qp, model.ee_frame_id, _LWA)
-    return J @ model.velocity_map(qp).T
+    return kinematic_pass(model, state, data=data).J

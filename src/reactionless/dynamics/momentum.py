@@ -5,19 +5,18 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
+from reactionless.dynamics.pipeline import kinematic_pass
 from reactionless.model.robot import FloatingBaseModel, State
 
 
-def centroidal_map(model: FloatingBaseModel, state: State, *, data=None) -> np.ndarray:
+def centroidal_map(model: FloatingBaseModel, state, *, data=None) -> np.ndarray:
     """Centroidal momentum matrix ``A_G`` (6, nb + n) in the mixed convention.
 
     ``[P; L_G] = A_G @ nu`` with ``P`` the linear momentum (kg m/s) and ``L_G`` the angular
-    momentum about the system CoM (kg m^2/s), both in the inertial frame.
+    momentum about the system CoM (kg m^2/s), both in the inertial frame. ``state``: a
+    State, or Pinocchio configurations (nq,) or (K, nq) (then (K, 6, nb + n)).
     """
-    data = data or model.create_data()
-    qp, _ = model.to_pinocchio(state)
-    Ag = pin.computeCentroidalMap(model.pin_model, data, qp)
-    return Ag @ model.velocity_map(qp).T
+    return kinematic_pass(model, state, data=data, jacobian=False).Ag
 
 
 def momentum(model: FloatingBaseModel, state: State, *, data=None) -> tuple[np.ndarray, np.ndarray]:

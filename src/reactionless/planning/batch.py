@@ -24,14 +24,13 @@ import math
 import numpy as np
 import pinocchio as pin
 
-from reactionless.dynamics import equations_of_motion
+from reactionless.dynamics import equations_of_motion, primitive_joint_rates
 from reactionless.model.robot import SPATIAL, FloatingBaseModel, State
 from reactionless.planning.kinematics import ZeroMomentumKinematics
 from reactionless.planning.primitives import (
     Primitive,
+    degenerate_margins,
     primitive_reference,
-    stacked_degenerate_margins,
-    stacked_primitive_rates,
 )
 from reactionless.planning.reference import (
     REFERENCE_ATOL,
@@ -223,19 +222,16 @@ class StackedPrimitiveLaw:
     def __call__(self, t: np.ndarray, Y: np.ndarray, lanes: np.ndarray) -> np.ndarray:
         """``Ydot`` (L, na + n) at reference vectors ``Y`` (L, na + n) of lanes (L,)."""
         kin = self.kin
-        Hbm, B = kin.base_maps(Y)
-        qd = stacked_primitive_rates(Hbm, self.joints[lanes], self.signs[lanes], self.speed)
-        omega = np.einsum("kij,kj->ki", B, qd)
-        omega = omega[:, -1:] if kin.planar else omega[:, 3:6]
-        out = np.concatenate([kin.attitude_rates(Y, omega), qd], axis=1)
+        terms = kin.terms(Y, jacobian=False)
+        qd = primitive_joint_rates(terms.Hbm, self.joints[lanes], self.signs[lanes], self.speed)
+        out = kin.rate(Y, qd, terms)
         if not math.isfinite(out.sum()):
             raise NonFiniteState("non-finite reference rate")
         return out
 
     def margins(self, t: np.ndarray, Y: np.ndarray, lanes: np.ndarray) -> np.ndarray:
         """:func:`~reactionless.planning.primitives.degenerate_margin` (L,) of the lanes."""
-        Hbm, _ = self.kin.base_maps(Y)
-        return stacked_degenerate_margins(Hbm, self.joints[lanes])
+        return degenerate_margins(self.kin.terms(Y, jacobian=False).Hbm, self.joints[lanes])
 
 
 def stacked_references(

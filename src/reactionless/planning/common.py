@@ -8,12 +8,24 @@ from __future__ import annotations
 
 import numpy as np
 
-from reactionless.dynamics.reactionless import singularity_index
-from reactionless.model.robot import PLANAR, FloatingBaseModel
+from reactionless.dynamics.kinematics import dependent_rows, independent_rows
+from reactionless.dynamics.reactionless import coupling_to_task, task_singularity_index
+from reactionless.model.robot import FloatingBaseModel
 from reactionless.planning.kinematics import KinematicTerms, ZeroMomentumKinematics
 from reactionless.planning.targets import target_metrics
 from reactionless.simulation import SimulationResult
-from reactionless.simulation.paths import plain
+
+__all__ = [
+    "DEFAULT_MAX_JOINT_RATE",
+    "dependent_rows",
+    "finish",
+    "independent_rows",
+    "rate_limit_event",
+    "singularity_indices",
+    "singularity_of",
+    "singularity_series",
+    "task_coupling_of",
+]
 
 DEFAULT_MAX_JOINT_RATE = 2.0  # rad/s
 
@@ -31,68 +43,39 @@ def rate_limit_event(law, limit: float) -> tuple:
     return (too_fast, "singular", f"a planned joint rate exceeds {limit} rad/s")
 
 
-def dependent_rows(model: FloatingBaseModel) -> np.ndarray:
-    """Dependent end-effector velocity components of eq. (15): the angular velocity."""
-    return np.array([2]) if model.kind == PLANAR else np.array([3, 4, 5])
-
-
-def independent_rows(model: FloatingBaseModel) -> np.ndarray:
-    """Independent components of eq. (15): the linear velocity (vx, vy[, vz])."""
-    return np.array([0, 1]) if model.kind == PLANAR else np.array([0, 1, 2])
-
-
 def task_coupling_of(terms: KinematicTerms) -> np.ndarray | None:
-    """``H~bh = H~bm J_g^{-1}`` (pseudo-inverse if not square); None if ``J_g`` is singular."""
-    Jg = terms.Jg
-    if Jg.shape[0] == Jg.shape[1]:
-        try:
-            return np.linalg.solve(Jg.T, terms.Hbm.T).T
-        except np.linalg.LinAlgError:
-            return None
-    return terms.Hbm @ np.linalg.pinv(Jg)
+    """``H~bh`` of eq. (5) at ``terms`` (:func:`~reactionless.dynamics.coupling_to_task`).
+
+    None where ``J_g`` is singular (one configuration); NaN rows in a stack.
+    """
+    Hbh = coupling_to_task(terms.Hbm, terms.Jg)
+    if Hbh.ndim == 2 and not np.all(np.isfinite(Hbh)):
+        return None
+    return Hbh
 
 
-def singularity_of(model: FloatingBaseModel, terms: KinematicTerms) -> float:
-    """Singularity index ``S`` of eq. (18) at ``terms`` (0 where ``J_g`` is singular)."""
-    Hbh = task_coupling_of(terms)
-    if Hbh is None or not np.all(np.isfinite(Hbh)):
-        return 0.0
-    return singularity_index(Hbh[:, dependent_rows(model)])
+def singularity_of(model: FloatingBaseModel, terms: KinematicTerms):
+    """Singularity index ``S`` of eq. (18) at ``terms``: a float, or (K,) for stacked terms.
+
+    0 where ``J_g`` is singular (:func:`~reactionless.dynamics.task_singularity_index`).
+    """
+    return task_singularity_index(model, terms.Hbm, terms.Jg)
 
 
 def singularity_series(model: FloatingBaseModel, result: SimulationResult) -> np.ndarray:
-    """``S`` (N,) of eq. (18) at every sampled state of a run.
-
-    All samples at once (:meth:`ZeroMomentumKinematics.coupling_terms` and stacked linear
-    algebra); sample by sample by :func:`singularity_of` on the plain path, or where a
-    ``J_g`` is singular (S = 0 there).
-    """
+    """``S`` (N,) of eq. (18) at every sampled state of a run, all samples at once."""
     kin = ZeroMomentumKinematics(model, result.state(0))
     Y = kin.initial_vectors(result.base_quaternion, result.q)
-    if not plain():
-        try:
-            return singularity_indices(model, *kin.coupling_terms(Y))
-        except np.linalg.LinAlgError:
-            pass
-    return np.array([singularity_of(model, kin.terms(y)) for y in Y])
+    return singularity_of(model, kin.terms(Y))
 
 
 def singularity_indices(model: FloatingBaseModel, Hbm: np.ndarray, Jg: np.ndarray
                         ) -> np.ndarray:
     """``S`` (K,) of eq. (18) from stacked ``H~bm`` (K, m, n) and ``J_g`` (K, k, n).
 
-    As :func:`singularity_of` row by row; raises ``LinAlgError`` if a square ``J_g`` is
-    singular.
+    0 where a ``J_g`` is singular (:func:`~reactionless.dynamics.task_singularity_index`).
     """
-    if Jg.shape[1] == Jg.shape[2]:
-        Hbh = np.linalg.solve(np.swapaxes(Jg, 1, 2), np.swapaxes(Hbm, 1, 2))
-        Hbh = np.swapaxes(Hbh, 1, 2)
-    else:
-        Hbh = Hbm @ np.linalg.pinv(Jg)
-    Hd = Hbh[:, :, dependent_rows(model)]
-    S = np.sqrt(np.maximum(np.linalg.det(Hd @ np.swapaxes(Hd, 1, 2)), 0.0))
-    S[~np.all(np.isfinite(Hbh.reshape(len(Hbh), -1)), axis=1)] = 0.0
-    return S
+    return task_singularity_index(model, Hbm, Jg)
 
 
 def finish(

@@ -22,7 +22,12 @@ import numpy as np
 import pydantic
 
 from reactionless.control import PDController, PointToPoint
-from reactionless.dynamics.reactionless import Partition, null_space_projector, partitioned_rates
+from reactionless.dynamics.reactionless import (
+    Partition,
+    null_space_projector,
+    partitioned_rates,
+    singularity_index,
+)
 from reactionless.errors import ScenarioError
 from reactionless.math import as_vector
 from reactionless.planning.base import RunContext, StrategyParams, register
@@ -95,7 +100,7 @@ def run_joint_space(model, initial, params: JointSpaceParams, ctx: RunContext):
             return partitioned_rates(terms.Hbm, part, profile(t)[1])
 
         def singular(t, y, terms):
-            return abs(np.linalg.det(terms.Hbm[:, part.dependent])) - params.singularity_threshold
+            return singularity_index(terms.Hbm[:, part.dependent]) - params.singularity_threshold
 
         if params.singularity_threshold > 0:
             events.append((singular, "singular", "H~bm^d lost rank"))

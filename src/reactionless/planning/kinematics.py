@@ -7,56 +7,62 @@ the base twist follows from the joint rates (``nu_b = B qd``, see
 only the joint angles and the base attitude; the end-effector position follows from the
 fixed CoM, ``W_p_E = W_p_G(0) + (W_p_E - W_p_G)(q, attitude)``.
 
-:class:`ZeroMomentumKinematics` evaluates, at one reference configuration, every quantity
-a planner needs with one pass of Pinocchio: ``H~bm`` (3), ``J_g`` (4), the base map ``B``,
-and the end-effector position.
+:class:`ZeroMomentumKinematics` evaluates, at one reference configuration or at a stack of
+them, every quantity a planner needs with one pass of Pinocchio
+(:func:`~reactionless.dynamics.pipeline.kinematic_pass`): ``H~bm`` (3), ``J_g`` (4), the
+base map ``B``, and the end-effector position. The equations are the functions of
+:mod:`reactionless.dynamics.reactionless`; this module only moves between the reference
+vector and Pinocchio's configuration.
 """
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
-import pinocchio as pin
-from scipy.linalg.lapack import dgesv as _gesv
 
-from reactionless.dynamics.kinematics import _LWA, task_rows
 from reactionless.dynamics.kinematics import center_of_mass as _com
-from reactionless.math import quat_to_matrix
+from reactionless.dynamics.pipeline import kinematic_pass
+from reactionless.dynamics.reactionless import (
+    coupling_inertia,
+    generalized_jacobian,
+    momentum_base_map,
+)
+from reactionless.math.rotations import normalised_quaternion, quat_rate
 from reactionless.model.robot import PLANAR, FloatingBaseModel, State
-from reactionless.simulation.paths import plain
-from reactionless.simulation.system import quaternion_rate
 
 
 @dataclass(frozen=True)
 class KinematicTerms:
     """Planner quantities at one configuration (inertial frame, zero total momentum).
 
+    For a stack of K configurations every field has a leading (K, ...) axis.
+
     Attributes
     ----------
     Hbm : ndarray (m, n)
         ``H~bm`` of eq. (3), kg m^2.
-    Jg : ndarray (k, n)
+    Jg : ndarray (k, n) or None
         Generalized Jacobian of eq. (4); rows ``[vx, vy, omega_z]`` (planar) or
-        ``[v; omega]`` (spatial).
+        ``[v; omega]`` (spatial). None if not asked for.
     B : ndarray (nb, n)
         Mixed base twist per unit joint rate.
-    ee : ndarray (3,)
-        End-effector position with the CoM held at its initial place, m.
+    ee : ndarray (3,) or None
+        End-effector position with the CoM held at its initial place, m. None with ``Jg``.
     """
 
     Hbm: np.ndarray
-    Jg: np.ndarray
+    Jg: np.ndarray | None
     B: np.ndarray
-    ee: np.ndarray
+    ee: np.ndarray | None
 
 
 class ZeroMomentumKinematics:
     """Evaluate :class:`KinematicTerms` along a planner's reference.
 
     The reference vector is ``y = [attitude, q]``: the base yaw (1,) for a planar model or
-    the base quaternion (4,) scalar last for a spatial one, then the joint angles (n,).
+    the base quaternion (4,) scalar last for a spatial one (need not be unit), then the
+    joint angles (n,).
 
     Parameters
     ----------
@@ -67,16 +73,15 @@ class ZeroMomentumKinematics:
 
     def __init__(self, model: FloatingBaseModel, initial: State):
         self.model = model
-        self.pm = model.pin_model
         self.data = model.create_data()
         self.planar = model.kind == PLANAR
         self.na = 1 if self.planar else 4
         self.com0 = _com(model, initial)
-        self.rows = task_rows(model)
-        self.ang = model.angular_rows
-        self._qp = np.zeros(self.pm.nq)
+        self._qp = np.zeros(model.pin_model.nq)
         if not self.planar:
             self._qp[6] = 1.0
+        # where the attitude of y goes in Pinocchio's configuration
+        self._att = slice(2, 3) if self.planar else slice(3, 7)
 
     def initial_vector(self, state: State) -> np.ndarray:
         """Reference vector ``[attitude, q]`` of a state."""
@@ -94,190 +99,54 @@ class ZeroMomentumKinematics:
             att = quat
         return np.concatenate([att, np.asarray(q, dtype=float)], axis=1)
 
-    def terms(self, y: np.ndarray) -> KinematicTerms:
-        """All planner quantities at reference vector ``y``.
+    def configuration(self, y: np.ndarray) -> np.ndarray:
+        """Pinocchio configuration (nq,) or (K, nq) of reference vectors ``y``.
 
-        The lean path of :meth:`terms_plain` (same Pinocchio calls; the base rotation from
-        the quaternion's scalars, LAPACK's ``gesv`` called directly): equal to round-off.
+        The base at the origin (every planner quantity is invariant to a translation of the
+        whole system); the quaternion as in ``y``.
         """
-        if plain():
-            return self.terms_plain(y)
-        model, pm, data = self.model, self.pm, self.data
-        nb, na = model.nb, self.na
-        qp = self._qp
-        if self.planar:
-            qp[2] = y[0]
+        if y.ndim == 1:
+            qp = self._qp.copy()
         else:
-            x, qy, z, w = y[:4].tolist()
-            inv = 1.0 / math.sqrt(x * x + qy * qy + z * z + w * w)
-            x, qy, z, w = x * inv, qy * inv, z * inv, w * inv
-            qp[3:7] = (x, qy, z, w)
-        qp[model.nq_base :] = y[na:]
-        Ag = pin.computeCentroidalMap(pm, data, qp)
-        pin.computeJointJacobians(pm, data, qp)
-        ee = self.com0 + pin.updateFramePlacement(pm, data, model.ee_frame_id).translation
-        ee -= data.com[0]
-        J = pin.getFrameJacobian(pm, data, model.ee_frame_id, _LWA)
-        if not self.planar:  # body-local base columns -> mixed (inertial) columns
-            Rt = _rotation_t(x, qy, z, w)
-            Ag = Ag.copy()
-            Ag[:, :6] = (Ag[:, :6].reshape(6, 2, 3) @ Rt).reshape(6, 6)
-            J = J.copy()
-            J[:, :6] = (J[:, :6].reshape(6, 2, 3) @ Rt).reshape(6, 6)
-            Ag_r, Jr = Ag, J
-        else:
-            Ag_r, Jr = Ag[self.rows], J[self.rows]
-        _, _, B, info = _gesv(Ag_r[:, :nb], Ag_r[:, nb:])
-        if info != 0:
-            raise np.linalg.LinAlgError("Singular matrix")
-        B = -B
-        Jg = Jr[:, nb:] + Jr[:, :nb] @ B
-        return KinematicTerms(Hbm=Ag[self.ang, nb:], Jg=Jg, B=B, ee=ee)
+            qp = np.empty((len(y), len(self._qp)))
+            qp[:] = self._qp
+        qp[..., self._att] = y[..., : self.na]
+        qp[..., self.model.nq_base :] = y[..., self.na :]
+        return qp
 
-    def base_maps(self, Y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """``H~bm`` and ``B`` of :meth:`terms` at many reference vectors at once.
+    def terms(self, y: np.ndarray, *, jacobian: bool = True) -> KinematicTerms:
+        """All planner quantities at reference vector ``y`` (na + n,) or (K, na + n).
 
-        Parameters
-        ----------
-        Y : ndarray (K, na + n)
-            Reference vectors ``[attitude, q]`` (quaternions need not be unit).
-
-        Returns
-        -------
-        Hbm : ndarray (K, m, n)
-            ``H~bm`` of eq. (3), kg m^2, one per row of ``Y``.
-        B : ndarray (K, nb, n)
-            Mixed base twist per unit joint rate.
-
-        One Pinocchio centroidal map per configuration; the frame change and the solve for
-        ``B`` are stacked numpy operations (equal to :meth:`terms` to round-off).
+        With ``jacobian=False`` only ``H~bm`` and ``B`` (``Jg`` and ``ee`` None).
         """
-        Hbm, B, _ = self._stacked(Y, jacobians=False)
-        return Hbm, B
-
-    def coupling_terms(self, Y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """``H~bm`` (K, m, n) and ``J_g`` (K, k, n) of :meth:`terms` at many vectors.
-
-        ``Y`` (K, na + n) as :meth:`base_maps`; ``H~bm`` in kg m^2. What the singularity
-        index (18) needs, one Pinocchio pass per configuration, the rest stacked.
-        """
-        Hbm, _, Jg = self._stacked(Y, jacobians=True)
-        return Hbm, Jg
-
-    def _stacked(self, Y, *, jacobians: bool):
-        model, pm, data = self.model, self.pm, self.data
-        nb, na, nqb = model.nb, self.na, model.nq_base
-        Y = np.asarray(Y, dtype=float)
-        K = len(Y)
-        Ag = np.empty((K, 6, pm.nv))
-        J = np.empty((K, 6, pm.nv)) if jacobians else None
-        Qp = np.empty((K, pm.nq))
-        Qp[:] = self._qp
-        Qp[:, nqb:] = Y[:, na:]
-        if self.planar:
-            Qp[:, 2] = Y[:, 0]
-        else:
-            quats = Y[:, :4] / np.sqrt(np.einsum("ij,ij->i", Y[:, :4], Y[:, :4]))[:, None]
-            Qp[:, 3:7] = quats
-        centroidal_map = pin.computeCentroidalMap
-        if jacobians:
-            joint_jacobians, frame_jacobian = pin.computeJointJacobians, pin.getFrameJacobian
-            fid = model.ee_frame_id
-            for k, qp in enumerate(Qp):
-                Ag[k] = centroidal_map(pm, data, qp)
-                joint_jacobians(pm, data, qp)
-                J[k] = frame_jacobian(pm, data, fid, _LWA)
-        else:
-            for k, qp in enumerate(Qp):
-                Ag[k] = centroidal_map(pm, data, qp)
-        if self.planar:
-            Ag_r = Ag[:, self.rows]
-            Jr = J[:, self.rows] if jacobians else None
-        else:
-            Rt = np.swapaxes(quat_to_matrix(quats), 1, 2)[:, None]  # body-local -> mixed
-            Ag[:, :, :6] = (Ag[:, :, :6].reshape(K, 6, 2, 3) @ Rt).reshape(K, 6, 6)
-            Ag_r = Ag
-            if jacobians:
-                J[:, :, :6] = (J[:, :, :6].reshape(K, 6, 2, 3) @ Rt).reshape(K, 6, 6)
-            Jr = J
-        B = -np.linalg.solve(Ag_r[:, :, :nb], Ag_r[:, :, nb:])
-        Jg = Jr[:, :, nb:] + Jr[:, :, :nb] @ B if jacobians else None
-        return Ag[:, self.ang, nb:], B, Jg
-
-    def terms_plain(self, y: np.ndarray) -> KinematicTerms:
-        """All planner quantities at reference vector ``y`` (the plain reference path)."""
-        model, pm, data = self.model, self.pm, self.data
-        nb, na = model.nb, self.na
-        qp = self._qp
-        if self.planar:
-            qp[2] = y[0]
-            R = None
-        else:
-            quat = y[:4] / np.linalg.norm(y[:4])
-            qp[3:7] = quat
-            R = quat_to_matrix(quat)
-        qp[model.nq_base :] = y[na:]
-        Ag = pin.computeCentroidalMap(pm, data, qp)
-        pin.computeJointJacobians(pm, data, qp)
-        pin.updateFramePlacements(pm, data)
-        J = pin.getFrameJacobian(pm, data, model.ee_frame_id, _LWA)
-        if R is not None:  # body-local base columns -> mixed (inertial) columns
-            Ag = Ag.copy()
-            J = J.copy()
-            for M in (Ag, J):
-                M[:, :3] = M[:, :3] @ R.T
-                M[:, 3:6] = M[:, 3:6] @ R.T
-        Ag_r = Ag[self.rows]
-        B = -np.linalg.solve(Ag_r[:, :nb], Ag_r[:, nb:])
-        Jr = J[self.rows]
-        Jg = Jr[:, nb:] + Jr[:, :nb] @ B
-        ee = self.com0 + data.oMf[model.ee_frame_id].translation - data.com[0]
-        return KinematicTerms(Hbm=Ag[self.ang, nb:], Jg=Jg, B=B, ee=ee)
+        model = self.model
+        p = kinematic_pass(model, self.configuration(y), data=self.data, jacobian=jacobian)
+        B = momentum_base_map(model, p)
+        if not jacobian:
+            return KinematicTerms(Hbm=coupling_inertia(model, p), Jg=None, B=B, ee=None)
+        ee = p.ee - p.com
+        ee += self.com0
+        return KinematicTerms(Hbm=coupling_inertia(model, p),
+                              Jg=generalized_jacobian(model, p, B=B), B=B, ee=ee)
 
     def attitude_rate(self, y: np.ndarray, base_omega: np.ndarray) -> np.ndarray:
         """Derivative of the attitude part of ``y`` for an inertial base angular velocity.
 
-        ``base_omega`` is (1,) ``omega_z`` for a planar model, (3,) for a spatial one.
+        ``y`` (na + n,) or (K, na + n); ``base_omega`` (1,) / (K, 1) ``omega_z`` for a
+        planar model, (3,) / (K, 3) for a spatial one, rad/s. Returns (na,) or (K, na).
         """
         if self.planar:
-            return np.asarray(base_omega[-1:], dtype=float)
-        if plain():
-            quat = y[:4] / np.linalg.norm(y[:4])
-            return quaternion_rate(quat, quat_to_matrix(quat).T @ base_omega)
-        x, qy, z, w = y[:4].tolist()
-        inv = 1.0 / math.sqrt(x * x + qy * qy + z * z + w * w)
-        x, qy, z, w = x * inv, qy * inv, z * inv, w * inv
-        # For a unit quaternion, d quat / dt = 0.5 [omega_inertial; 0] * quat.
-        ox, oy, oz = base_omega.tolist()
-        return 0.5 * np.array([ox * w + oy * z - oz * qy, oy * w + oz * x - ox * z,
-                               oz * w + ox * qy - oy * x, -(ox * x + oy * qy + oz * z)])
+            return np.asarray(base_omega[..., -1:], dtype=float)
+        return quat_rate(normalised_quaternion(y[..., :4]), base_omega, frame="world")
 
-    def attitude_rates(self, Y: np.ndarray, base_omega: np.ndarray) -> np.ndarray:
-        """:meth:`attitude_rate` of many reference vectors ``Y`` (K, na + n) at once.
-
-        ``base_omega`` is (K, 1) ``omega_z`` (planar) or (K, 3) inertial (spatial), rad/s;
-        returns (K, na).
-        """
-        if self.planar:
-            return np.asarray(base_omega[:, -1:], dtype=float)
-        quats = Y[:, :4] / np.sqrt(np.einsum("ij,ij->i", Y[:, :4], Y[:, :4]))[:, None]
-        x, qy, z, w = quats.T
-        ox, oy, oz = base_omega.T
-        return 0.5 * np.stack([ox * w + oy * z - oz * qy, oy * w + oz * x - ox * z,
-                               oz * w + ox * qy - oy * x, -(ox * x + oy * qy + oz * z)],
-                              axis=1)
+    def base_omega(self, qd: np.ndarray, terms: KinematicTerms) -> np.ndarray:
+        """Inertial base angular velocity (1,) / (3,), or (K, .), for joint rates ``qd``."""
+        if qd.ndim == 1:
+            w = terms.B @ qd
+        else:
+            w = np.einsum("kij,kj->ki", terms.B, qd)
+        return w[..., -1:] if self.planar else w[..., 3:6]
 
     def rate(self, y: np.ndarray, qd: np.ndarray, terms: KinematicTerms) -> np.ndarray:
-        """``ydot`` for joint rates ``qd`` (n,): attitude rate from ``B``, then ``qd``."""
-        omega = (terms.B @ qd)[-1:] if self.planar else (terms.B @ qd)[3:6]
-        return np.concatenate([self.attitude_rate(y, omega), qd])
-
-
-def _rotation_t(x: float, y: float, z: float, w: float) -> np.ndarray:
-    """``R.T`` (3, 3) of a unit scalar-last quaternion given by its scalars."""
-    return np.array([
-        [1 - 2 * (y * y + z * z), 2 * (x * y + z * w), 2 * (x * z - y * w)],
-        [2 * (x * y - z * w), 1 - 2 * (x * x + z * z), 2 * (y * z + x * w)],
-        [2 * (x * z + y * w), 2 * (y * z - x * w), 1 - 2 * (x * x + y * y)],
-    ])
-
+        """``ydot`` for joint rates ``qd`` (n,) or (K, n): attitude rate from ``B``, then ``qd``."""
+        return np.concatenate([self.attitude_rate(y, self.base_omega(qd, terms)), qd], axis=-1)

@@ -16,11 +16,11 @@ null direction: ``(E - H^+ H) zeta_dot = zeta_dot``.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from functools import cache
 from itertools import combinations
 
 import numpy as np
 
+from reactionless.dynamics.reactionless import null_direction, primitive_joint_rates
 from reactionless.planning.kinematics import ZeroMomentumKinematics
 from reactionless.planning.reference import (
     REFERENCE_ATOL,
@@ -28,7 +28,17 @@ from reactionless.planning.reference import (
     Reference,
     integrate_reference,
 )
-from reactionless.simulation.paths import plain
+
+__all__ = [
+    "DEGENERATE_FRACTION",
+    "Primitive",
+    "degenerate_margin",
+    "degenerate_margins",
+    "null_direction",
+    "primitive_rates",
+    "primitive_reference",
+    "primitives",
+]
 
 
 @dataclass(frozen=True)
@@ -65,35 +75,6 @@ def primitives(n: int, m: int) -> list[Primitive]:
     return out
 
 
-def null_direction(Ha: np.ndarray) -> np.ndarray:
-    """Generalized cross product (m + 1,) of the rows of ``Ha`` (m, m + 1); ``Ha @ c == 0``.
-
-    All ``m + 1`` minors in one stacked determinant (the same LAPACK factorisation per
-    minor as :func:`null_direction_plain`, so the same numbers).
-    """
-    m, m1 = Ha.shape
-    if m == 0 or plain():
-        return null_direction_plain(Ha)
-    cols, signs = _minor_columns(m1)
-    return signs * np.linalg.det(Ha[:, cols].transpose(1, 0, 2))
-
-
-@cache
-def _minor_columns(m1: int) -> tuple[np.ndarray, np.ndarray]:
-    cols = np.array([[j for j in range(m1) if j != i] for i in range(m1)])
-    return cols, np.array([(-1.0) ** i for i in range(m1)])
-
-
-def null_direction_plain(Ha: np.ndarray) -> np.ndarray:
-    """:func:`null_direction` minor by minor (the plain reference path)."""
-    m1 = Ha.shape[1]
-    c = np.empty(m1)
-    for i in range(m1):
-        minor = np.delete(Ha, i, axis=1)
-        c[i] = (-1) ** i * (np.linalg.det(minor) if minor.size else 1.0)
-    return c
-
-
 def primitive_rates(Hbm: np.ndarray, primitive: Primitive, speed: float,
                     *, degenerate: float = 1e-9) -> np.ndarray:
     """Joint rates (n,) rad/s of ``primitive`` at a configuration with ``H~bm`` (m, n).
@@ -101,15 +82,11 @@ def primitive_rates(Hbm: np.ndarray, primitive: Primitive, speed: float,
     The actuated joints move with ``speed`` (the norm of ``zeta_dot``, rad/s) along the
     signed unit null direction; locked joints have zero rate. Where the null direction
     degenerates (norm below ``degenerate``, ``H~bm^a`` loses rank) the primitive is
-    unavailable and the rates are zero.
+    unavailable and the rates are zero. :func:`~reactionless.dynamics.primitive_joint_rates`
+    of the primitive's joints and sign.
     """
-    idx = list(primitive.joints)
-    c = null_direction(Hbm[:, idx])
-    norm = float(np.linalg.norm(c))
-    qd = np.zeros(Hbm.shape[1])
-    if norm > degenerate:
-        qd[idx] = primitive.sign * speed * c / norm
-    return qd
+    return primitive_joint_rates(Hbm, primitive.joints, primitive.sign, speed,
+                                 degenerate=degenerate)
 
 
 #: A primitive's reference stops where its null direction's norm ``|c|`` falls to this
@@ -121,17 +98,24 @@ DEGENERATE_FRACTION = 1e-6
 def degenerate_margin(Hbm: np.ndarray, primitive: Primitive) -> float:
     """``|c| - DEGENERATE_FRACTION ||H~bm||_F^m``: negative where the primitive degenerates.
 
-    The stop condition of :func:`primitive_reference` (``Hbm`` (m, n), kg m^2).
+    The stop condition of :func:`primitive_reference` (``Hbm`` (m, n), kg m^2; ``c`` the
+    :func:`null_direction` of the actuated columns).
     """
-    c = null_direction(Hbm[:, list(primitive.joints)])
-    m = Hbm.shape[0]
-    return float(np.linalg.norm(c)) - DEGENERATE_FRACTION * float(np.linalg.norm(Hbm)) ** m
+    return degenerate_margins(Hbm, primitive.joints)
 
 
-def stacked_degenerate_margins(Hbm: np.ndarray, joints: np.ndarray) -> np.ndarray:
-    """:func:`degenerate_margin` (K,) of stacked ``H~bm`` (K, m, n), actuated joints (K, m + 1)."""
-    c = _stacked_null_directions(Hbm, joints)
-    m = Hbm.shape[1]
+def degenerate_margins(Hbm: np.ndarray, joints: np.ndarray):
+    """:func:`degenerate_margin` of ``H~bm`` (m, n) or (K, m, n), kg m^2.
+
+    ``joints`` (m + 1,) or (K, m + 1): the actuated joints (0-based), per configuration for
+    a stack. Returns a float or (K,).
+    """
+    if Hbm.ndim == 2:
+        c = null_direction(Hbm[:, list(joints)])
+        m = Hbm.shape[0]
+        return float(np.linalg.norm(c)) - DEGENERATE_FRACTION * float(np.linalg.norm(Hbm)) ** m
+    K, m, _ = Hbm.shape
+    c = null_direction(np.swapaxes(Hbm[np.arange(K)[:, None], :, joints], 1, 2))
     H_norm = np.sqrt(np.einsum("kij,kij->k", Hbm, Hbm))
     return np.sqrt(np.einsum("ij,ij->i", c, c)) - DEGENERATE_FRACTION * H_norm**m
 
@@ -162,42 +146,3 @@ def primitive_reference(model, state, t0: float, t1: float, primitive: Primitive
     return integrate_reference(kin, y0, law, t0, t1, knot_dt=knot_dt, rtol=rtol, atol=atol,
                                events=[(degenerate, "degenerate",
                                         "the primitive's null direction degenerates")])
-
-
-def stacked_primitive_rates(Hbm: np.ndarray, joints: np.ndarray, signs: np.ndarray,
-                            speed: float, *, degenerate: float = 1e-9) -> np.ndarray:
-    """:func:`primitive_rates` of many configurations and primitives at once.
-
-    Parameters
-    ----------
-    Hbm : ndarray (K, m, n)
-        ``H~bm`` at K configurations, kg m^2.
-    joints : ndarray of int (K, m + 1)
-        Actuated joints of the primitive at each row (0-based).
-    signs : ndarray (K,)
-        Their signs (+1/-1).
-    speed : float
-        ``|zeta_dot|``, rad/s.
-
-    Returns
-    -------
-    ndarray (K, n)
-        Joint rates, rad/s; rows whose null direction degenerates are zero.
-    """
-    K, m, n = Hbm.shape
-    rows = np.arange(K)[:, None]
-    c = _stacked_null_directions(Hbm, joints)
-    norm = np.sqrt(np.einsum("ij,ij->i", c, c))
-    ok = norm > degenerate
-    scale = np.divide(signs * speed, norm, out=np.zeros(K), where=ok)
-    qd = np.zeros((K, n))
-    qd[rows, joints] = c * scale[:, None]
-    return qd
-
-
-def _stacked_null_directions(Hbm: np.ndarray, joints: np.ndarray) -> np.ndarray:
-    """:func:`null_direction` (K, m + 1) of the actuated columns ``joints`` (K, m + 1)."""
-    K, m, _ = Hbm.shape
-    Ha = Hbm[np.arange(K)[:, None], :, joints]  # (K, m + 1, m): the actuated columns, as rows
-    cols, minor_signs = _minor_columns(m + 1)
-    return minor_signs * np.linalg.det(Ha[:, cols].transpose(0, 1, 3, 2))

@@ -50,14 +50,11 @@ from collections.abc import Callable
 import numpy as np
 import scipy.linalg
 
+from reactionless.dynamics.kinematics import dependent_rows, independent_rows
+from reactionless.dynamics.reactionless import coupling_to_task
 from reactionless.errors import ScenarioError
 from reactionless.model.robot import FloatingBaseModel
-from reactionless.planning.common import (
-    dependent_rows,
-    independent_rows,
-    singularity_of,
-    task_coupling_of,
-)
+from reactionless.planning.common import singularity_of
 from reactionless.planning.kinematics import KinematicTerms, ZeroMomentumKinematics
 
 NONE = "none"
@@ -74,13 +71,9 @@ STALL_CALLS_MIN = 4000
 Measure = Callable[[FloatingBaseModel, KinematicTerms], float]
 
 
-def _singularity_index(model: FloatingBaseModel, terms: KinematicTerms) -> float:
-    return singularity_of(model, terms)
-
-
 def _smallest_singular_value(model: FloatingBaseModel, terms: KinematicTerms) -> float:
-    Hbh = task_coupling_of(terms)
-    if Hbh is None or not np.all(np.isfinite(Hbh)):
+    Hbh = coupling_to_task(terms.Hbm, terms.Jg)
+    if not np.all(np.isfinite(Hbh)):
         return 0.0
     return float(np.linalg.svd(Hbh[:, dependent_rows(model)], compute_uv=False)[-1])
 
@@ -88,7 +81,7 @@ def _smallest_singular_value(model: FloatingBaseModel, terms: KinematicTerms) ->
 #: The measures the option can increase: name -> ``mu(model, terms)`` (> 0 away from the
 #: singularity it measures).
 REDUNDANCY_MEASURES: dict[str, Measure] = {
-    "singularity-index": _singularity_index,
+    "singularity-index": singularity_of,
     "smallest-singular-value": _smallest_singular_value,
 }
 #: Values of a strategy's ``redundancy`` parameter.

@@ -25,6 +25,13 @@ import numpy as np
 import pydantic
 
 from reactionless.control import PDController, quintic_velocity
+from reactionless.dynamics.reactionless import (
+    Partition,
+    coupling_to_task,
+    partitioned_rates,
+    singularity_index,
+    task_singularity_index,
+)
 from reactionless.model.robot import FloatingBaseModel, State
 from reactionless.planning.base import RunContext, StrategyParams, register
 from reactionless.planning.common import (
@@ -33,8 +40,6 @@ from reactionless.planning.common import (
     finish,
     independent_rows,
     rate_limit_event,
-    singularity_of,
-    task_coupling_of,
 )
 from reactionless.planning.kinematics import KinematicTerms, ZeroMomentumKinematics
 from reactionless.planning.redundancy import (
@@ -132,14 +137,12 @@ def task_space_rates(model: FloatingBaseModel, terms: KinematicTerms, v: np.ndar
 
     Returns ``(qd, S)``; ``qd`` is zero when ``S`` vanishes (the caller stops before).
     """
-    Hbh = task_coupling_of(terms)
-    S = singularity_of(model, terms)
-    dep, ind = dependent_rows(model), independent_rows(model)
-    xh = np.zeros(terms.Jg.shape[0])
-    if Hbh is None or S <= 1e-300:
+    Hbh = coupling_to_task(terms.Hbm, terms.Jg)
+    dep = dependent_rows(model)
+    S = singularity_index(Hbh[:, dep])
+    if S <= 1e-300:
         return np.zeros(terms.Jg.shape[1]), 0.0
-    xh[ind] = v
-    xh[dep] = -np.linalg.solve(Hbh[:, dep], Hbh[:, ind] @ v)
+    xh = partitioned_rates(Hbh, Partition(dep, independent_rows(model)), v)
     if terms.Jg.shape[0] == terms.Jg.shape[1]:
         qd = np.linalg.solve(terms.Jg, xh)
     else:
@@ -264,7 +267,7 @@ def task_space_plan(
         return qd if spare is None else qd + spare(t, y, terms)
 
     def singular(t, y, terms):
-        return singularity_of(model, terms) - ts.threshold
+        return task_singularity_index(model, terms.Hbm, terms.Jg) - ts.threshold
 
     events = [rate_limit_event(law, ts.max_joint_rate)]
     if ts.threshold > 0:

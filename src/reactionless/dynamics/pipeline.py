@@ -1,0 +1,133 @@
+"""The one Pinocchio pass per configuration that every reactionless quantity starts from.
+
+As in SPART's pipeline (kinematics, then the inertias, then the maps built from them),
+:func:`kinematic_pass` evaluates at a configuration, or at a stack of K configurations,
+everything the equations of Sec. III need: the centroidal momentum map, the end-effector
+Jacobian, the end-effector position and the system centre of mass. The functions of
+:mod:`reactionless.dynamics.reactionless` turn its :class:`KinematicPass` into ``H~bm``,
+``B``, ``J_g``, ``H~bh`` and ``S``.
+
+Pinocchio gives the free-flyer's velocity columns in the base frame; the pass turns them
+into the API's mixed convention (base twist in the inertial frame) with the base rotation
+Pinocchio has just computed (``oMi`` of the root joint).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+
+from reactionless.math.rotations import normalised_quaternion
+from reactionless.model.robot import PLANAR, FloatingBaseModel, State
+
+_LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+
+
+@dataclass(frozen=True)
+class KinematicPass:
+    """Pinocchio's quantities at one configuration (or a leading axis of K of them).
+
+    Mixed convention: generalized velocity ``nu = [base twist; qd]`` with the base twist
+    ``[W_v_B; W_omega_B]`` in the inertial frame (``[vx, vy, omega_z]`` for a planar model).
+
+    Attributes
+    ----------
+    Ag : ndarray (6, nb + n) or (K, 6, nb + n)
+        Centroidal momentum map: ``[P; L_G] = Ag @ nu``, kg m/s and kg m^2/s, inertial frame.
+    J : ndarray (6, nb + n) or (K, 6, nb + n), or None
+        End-effector Jacobian: ``[W_v_E; W_omega_E] = J @ nu`` (None if not asked for).
+    ee : ndarray (3,) or (K, 3), or None
+        End-effector position ``W_p_E``, m (None if the Jacobian was not asked for).
+    com : ndarray (3,) or (K, 3)
+        System centre of mass ``W_p_G``, m.
+    """
+
+    Ag: np.ndarray
+    J: np.ndarray | None
+    ee: np.ndarray | None
+    com: np.ndarray
+
+
+def configurations(model: FloatingBaseModel, state) -> np.ndarray:
+    """Pinocchio configuration (nq,) of a :class:`State`; an array passes through as floats.
+
+    An array is a configuration (nq,) or a stack of them (K, nq).
+    """
+    if isinstance(state, State):
+        return model.to_pinocchio(state)[0]
+    return np.asarray(state, dtype=float)
+
+
+def kinematic_pass(
+    model: FloatingBaseModel, configuration, *, data=None, jacobian: bool = True
+) -> KinematicPass:
+    """One Pinocchio pass: centroidal map, end-effector Jacobian and position, CoM.
+
+    Parameters
+    ----------
+    model : FloatingBaseModel
+    configuration : State or ndarray (nq,) or (K, nq)
+        A state, or Pinocchio configurations ``[base position, base attitude, q]`` (the
+        base quaternion scalar last, need not be unit: it is normalised here; a planar
+        base is ``[x, y, yaw]``), m and rad.
+    data : pinocchio.Data, optional
+        Workspace reused between calls.
+    jacobian : bool
+        Also evaluate the end-effector Jacobian and position (else ``J`` and ``ee`` are
+        None).
+
+    Returns
+    -------
+    KinematicPass
+        Without a leading axis for one configuration, with (K, ...) for a stack.
+    """
+    qp = configurations(model, configuration)
+    pm = model.pin_model
+    data = data or model.create_data()
+    spatial = model.kind != PLANAR
+    fid = model.ee_frame_id
+    if qp.ndim == 1:
+        if spatial:
+            qp = qp.copy()
+            qp[3:7] = normalised_quaternion(qp[3:7])
+        Ag = pin.computeCentroidalMap(pm, data, qp).copy()
+        J = ee = None
+        if jacobian:
+            pin.computeJointJacobians(pm, data, qp)
+            J = pin.getFrameJacobian(pm, data, fid, _LWA)
+            ee = pin.updateFramePlacement(pm, data, fid).translation.copy()
+        com = data.com[0].copy()
+        if spatial:  # body-local base columns -> mixed: M[:, :3] R^T, M[:, 3:6] R^T
+            Rt = data.oMi[1].rotation.T
+            Ag[:, :6] = (Ag[:, :6].reshape(6, 2, 3) @ Rt).reshape(6, 6)
+            if jacobian:
+                J[:, :6] = (J[:, :6].reshape(6, 2, 3) @ Rt).reshape(6, 6)
+        return KinematicPass(Ag=Ag, J=J, ee=ee, com=com)
+    K = len(qp)
+    if spatial:
+        qp = qp.copy()
+        qp[:, 3:7] = normalised_quaternion(qp[:, 3:7])
+    Ag = np.empty((K, 6, pm.nv))
+    com = np.empty((K, 3))
+    J = np.empty((K, 6, pm.nv)) if jacobian else None
+    ee = np.empty((K, 3)) if jacobian else None
+    Rt = np.empty((K, 3, 3))
+    centroidal_map = pin.computeCentroidalMap
+    joint_jacobians, frame_jacobian = pin.computeJointJacobians, pin.getFrameJacobian
+    for k, qk in enumerate(qp):
+        Ag[k] = centroidal_map(pm, data, qk)
+        if jacobian:
+            joint_jacobians(pm, data, qk)
+            J[k] = frame_jacobian(pm, data, fid, _LWA)
+            ee[k] = pin.updateFramePlacement(pm, data, fid).translation
+        com[k] = data.com[0]
+        if spatial:
+            Rt[k] = data.oMi[1].rotation.T
+    if spatial:
+        Rt = Rt[:, None]
+        Ag[:, :, :6] = (Ag[:, :, :6].reshape(K, 6, 2, 3) @ Rt).reshape(K, 6, 6)
+        if jacobian:
+            J[:, :, :6] = (J[:, :, :6].reshape(K, 6, 2, 3) @ Rt).reshape(K, 6, 6)
+    return KinematicPass(Ag=Ag, J=J, ee=ee, com=com)
