@@ -14,7 +14,7 @@ Pinocchio has just computed (``oMi`` of the root joint).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 import pinocchio as pin
@@ -25,8 +25,7 @@ from reactionless.model.robot import PLANAR, FloatingBaseModel, State
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 
 
-@dataclass(frozen=True)
-class KinematicPass:
+class KinematicPass(NamedTuple):
     """Pinocchio's quantities at one configuration (or a leading axis of K of them).
 
     Mixed convention: generalized velocity ``nu = [base twist; qd]`` with the base twist

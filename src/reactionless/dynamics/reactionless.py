@@ -21,9 +21,17 @@ from functools import cache
 import numpy as np
 from scipy.linalg.lapack import dgesv as _gesv
 
-from reactionless.dynamics.kinematics import dependent_rows, task_rows
+from reactionless.dynamics.kinematics import dependent_rows
 from reactionless.dynamics.pipeline import KinematicPass, kinematic_pass
 from reactionless.model.robot import PLANAR, FloatingBaseModel
+
+#: :func:`task_rows` of a planar model: vx, vy, omega_z.
+_PLANAR_TASK_ROWS = np.array([0, 1, 5])
+
+
+def _rows(M: np.ndarray, rows: np.ndarray) -> np.ndarray:
+    """Rows ``rows`` of a matrix (r, c) or of a stack of them (K, r, c)."""
+    return M[rows] if M.ndim == 2 else M[:, rows]
 
 
 def _pass(model: FloatingBaseModel, at, data, *, jacobian: bool) -> KinematicPass:
@@ -44,7 +52,8 @@ def coupling_inertia(model: FloatingBaseModel, at, *, data=None) -> np.ndarray:
     kg m^2. ``at``: a State, configurations or a KinematicPass (module docstring).
     """
     Ag = _pass(model, at, data, jacobian=False).Ag
-    return Ag[..., model.angular_rows, model.nb :]
+    rows = slice(5, 6) if model.kind == PLANAR else slice(3, 6)  # model.angular_rows
+    return Ag[..., rows, model.nb :]
 
 
 def momentum_base_map(model: FloatingBaseModel, at, *, data=None) -> np.ndarray:
@@ -61,7 +70,7 @@ def momentum_base_map(model: FloatingBaseModel, at, *, data=None) -> np.ndarray:
     Ag = _pass(model, at, data, jacobian=False).Ag
     nb = model.nb
     if model.kind == PLANAR:
-        Ag = Ag[..., task_rows(model), :]
+        Ag = _rows(Ag, _PLANAR_TASK_ROWS)
     if Ag.ndim == 2:  # LAPACK's gesv directly: the reference integration's hot path
         _, _, B, info = _gesv(Ag[:, :nb], Ag[:, nb:])
         if info != 0:
@@ -81,7 +90,7 @@ def generalized_jacobian(model: FloatingBaseModel, at, *, data=None, B=None) -> 
     p = _pass(model, at, data, jacobian=True)
     if B is None:
         B = momentum_base_map(model, p)
-    J = p.J if model.kind != PLANAR else p.J[..., task_rows(model), :]
+    J = p.J if model.kind != PLANAR else _rows(p.J, _PLANAR_TASK_ROWS)
     nb = model.nb
     return J[..., nb:] + J[..., :nb] @ B
 
