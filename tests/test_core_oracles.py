@@ -141,7 +141,7 @@ def test_stacked_singularity_series_equals_the_sample_by_sample_one(name):
     states = [random_state(model, rng) for _ in range(40)]
     if name == "paper-planar3":
         states.append(model.state([0.0, 0.0, 0.0]))
-    run = SimulationResult.from_samples(model, np.arange(len(states)) * 0.1, states,
+    run = SimulationResult.from_states(model, np.arange(len(states)) * 0.1, states,
                                         np.zeros((len(states), model.n)))
     fast = singularity_series(model, run)
     slow = plain_singularity_series(model, run)
