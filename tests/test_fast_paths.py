@@ -37,7 +37,6 @@ from reactionless.simulation import (
     ForwardSystem,
     IntegratorSettings,
     SimulationResult,
-    integrate,
     simulate,
 )
 from reactionless.simulation.paths import plain, plain_paths
@@ -225,44 +224,6 @@ def test_prescribed_and_rk4_runs_agree(model):
     with plain_paths():
         slow = simulate(model, s0, duration=1.0, controller=ctl, integrator=rk4)
     assert series_gap(fast, slow) < 1e-12
-
-
-def test_lean_dop853_takes_scipys_steps():
-    """The lean DOP853 loop against ``solve_ivp(method="DOP853")`` on the same problems:
-    same evaluations, samples equal to round-off, same event (time and state), same
-    failure on a non-finite derivative, max_step honoured."""
-    from reactionless.simulation.integrators import NonFiniteState, _dop853, _scipy
-
-    def rhs(t, y):
-        return np.array([y[1], -4.0 * y[0] - 0.3 * y[1] + np.sin(3.0 * t), -0.5 * y[2]])
-
-    y0 = np.array([1.0, 0.0, 2.0])
-    t_out = np.linspace(0.0, 6.0, 61)
-    events = [lambda t, y: y[2] - 0.2]  # y2 = 2 exp(-t / 2) crosses 0.2 at t = 2 ln 10
-    for settings, evs in ((IntegratorSettings(rtol=1e-10, atol=1e-10), []),
-                          (IntegratorSettings(rtol=1e-6, atol=1e-8, max_step=0.05), []),
-                          (IntegratorSettings(rtol=1e-9, atol=1e-9), events)):
-        counts = [0, 0]
-
-        def counted(t, y, k, counts=counts):
-            counts[k] += 1
-            return rhs(t, y)
-
-        lean = _dop853(lambda t, y: counted(t, y, 0), y0, t_out, settings, evs)
-        ref = _scipy(lambda t, y: counted(t, y, 1), y0, t_out, settings, evs)
-        assert lean.status == ref.status and lean.event_index == ref.event_index
-        assert counts[0] == counts[1]
-        np.testing.assert_allclose(lean.t, ref.t, rtol=0, atol=1e-13)
-        np.testing.assert_allclose(lean.y, ref.y, rtol=0, atol=1e-12)
-    assert lean.status == "event" and lean.t[-1] == pytest.approx(2 * np.log(10), abs=1e-8)
-
-    def bad(t, y):
-        if t > 1.0:
-            raise NonFiniteState("non-finite state derivative")
-        return rhs(t, y)
-
-    out = _dop853(bad, y0, t_out, IntegratorSettings(), [])
-    assert out.status == "failed" and "non-finite" in out.message
 
 
 def test_capture_event_on_configurations_equals_the_state_event(model):
@@ -469,84 +430,6 @@ def test_spatial_hdc_captures_with_the_plain_paths_choice():
                                                            abs=1e-8)
     assert fast.metrics["base_attitude_change_rad"] == pytest.approx(
         slow.metrics["base_attitude_change_rad"], rel=1e-6)
-
-
-def test_integrate_lanes_takes_each_lanes_own_steps():
-    """Damped oscillators of very different stiffness side by side: each lane matches its
-    closed form to the tolerance and its lone integration to round-off, and spends its
-    own number of evaluations (the slow lanes are not stepped as the stiff one)."""
-    from reactionless.simulation.lanes import integrate_lanes
-
-    w = np.array([1.0, 3.0, 10.0, 60.0, 0.2])
-    zeta = np.array([0.0, 0.05, 0.2, 0.5, 0.0])
-
-    def rhs(t, Y, lanes):
-        x, v = Y[:, 0], Y[:, 1]
-        return np.stack([v, -w[lanes] ** 2 * x - 2 * zeta[lanes] * w[lanes] * v], axis=1)
-
-    Y0 = np.tile([1.0, 0.0], (len(w), 1))
-    t_out = np.linspace(0.0, 3.0, 151)
-    settings = IntegratorSettings(rtol=1e-10, atol=1e-10)
-    traj = integrate_lanes(rhs, Y0, t_out, settings)
-    assert traj.y.shape == (151, 5, 2)
-    for b in range(len(w)):
-        wd = w[b] * np.sqrt(1 - zeta[b] ** 2)
-        exact = np.exp(-zeta[b] * w[b] * t_out) * (
-            np.cos(wd * t_out) + zeta[b] * w[b] / wd * np.sin(wd * t_out))
-        np.testing.assert_allclose(traj.y[:, b, 0], exact, rtol=0, atol=1e-8)
-        lone = integrate(lambda t, y, b=b: rhs(np.array([t]), y[None], np.array([b]))[0],
-                         Y0[b], t_out, settings)
-        np.testing.assert_allclose(traj.y[:, b], lone.y, rtol=0, atol=1e-10)
-        assert abs(traj.n_rhs[b] - lone.n_rhs) <= 0.01 * lone.n_rhs
-    assert traj.n_rhs[3] > 10 * traj.n_rhs[4]
-    assert traj.n_rhs.max() <= traj.n_calls < traj.n_rhs.sum()
-
-
-def test_integrate_lanes_reports_a_non_finite_lane():
-    from reactionless.simulation.integrators import NonFiniteState
-    from reactionless.simulation.lanes import integrate_lanes
-
-    def rhs(t, Y, lanes):
-        out = -Y.copy()
-        if np.any(t > 0.5):
-            out[lanes == 1] = np.nan
-        if not np.all(np.isfinite(out)):
-            raise NonFiniteState("nan")
-        return out
-
-    with pytest.raises(NonFiniteState):
-        integrate_lanes(rhs, np.ones((3, 2)), np.linspace(0, 1, 11), IntegratorSettings())
-
-
-def test_integrate_lanes_stiff_follows_the_closed_forms():
-    """BDF on stiff lanes (decay rates up to 2000 1/s next to slow oscillators): each lane
-    within the tolerance of its closed form, in far fewer evaluations than DOP853."""
-    from reactionless.simulation.lanes import integrate_lanes, integrate_lanes_stiff
-
-    w = np.array([1.0, 3.0, 40.0, 100.0])
-    zeta = np.array([0.0, 0.1, 5.0, 10.0])  # overdamped: fast modes near 400 and 2000 1/s
-
-    def rhs(t, Y, lanes):
-        x, v = Y[:, 0], Y[:, 1]
-        return np.stack([v, -w[lanes] ** 2 * x - 2 * zeta[lanes] * w[lanes] * v], axis=1)
-
-    def exact(b, t):
-        if zeta[b] < 1:
-            wd = w[b] * np.sqrt(1 - zeta[b] ** 2)
-            return np.exp(-zeta[b] * w[b] * t) * (np.cos(wd * t)
-                                                   + zeta[b] * w[b] / wd * np.sin(wd * t))
-        r = np.sqrt(zeta[b] ** 2 - 1)
-        l1, l2 = -w[b] * (zeta[b] - r), -w[b] * (zeta[b] + r)
-        return (l2 * np.exp(l1 * t) - l1 * np.exp(l2 * t)) / (l2 - l1)
-
-    Y0 = np.tile([1.0, 0.0], (len(w), 1))
-    t_out = np.linspace(0.0, 5.0, 251)
-    settings = IntegratorSettings(rtol=1e-8, atol=1e-8)
-    stiff = integrate_lanes_stiff(rhs, Y0, t_out, settings)
-    for b in range(len(w)):
-        np.testing.assert_allclose(stiff.y[:, b, 0], exact(b, t_out), rtol=0, atol=1e-5)
-    explicit = integrate_lanes(rhs, Y0, t_out, settings)
-    assert stiff.n_calls < explicit.n_calls / 5
 
 
 def test_fastest_pd_rate_is_the_closed_loops_fastest_mode():

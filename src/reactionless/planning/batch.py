@@ -267,16 +267,16 @@ def stacked_references(
     try:
         traj = integrate_lanes(law, np.tile(y0, (law.P, 1)), knots, settings,
                                stop=law.margins)
-        N, P, na_n = traj.y.shape
+        N, P, na_n = traj.Y.shape
         whole = np.nonzero(~traj.stopped)[0]
-        Yd = np.full_like(traj.y, np.nan)
+        Yd = np.full_like(traj.Y, np.nan)
         if len(whole):
             Yd[:, whole] = law(np.repeat(knots, len(whole)),
-                               traj.y[:, whole].reshape(-1, na_n),
+                               traj.Y[:, whole].reshape(-1, na_n),
                                np.tile(whole, N)).reshape(N, len(whole), na_n)
     except (np.linalg.LinAlgError, NonFiniteState, LaneStepTooSmall):
         return None
-    return [Reference(kin, knots.copy(), traj.y[:, k].copy(), Yd[:, k].copy(), "completed",
+    return [Reference(kin, knots.copy(), traj.Y[:, k].copy(), Yd[:, k].copy(), "completed",
                       "reference reached its end") if not traj.stopped[k]
             else primitive_reference(kin.model, state, t0, t1, prims[k], speed=speed,
                                      knot_dt=knot_dt, kin=kin, rtol=rtol, atol=atol)
@@ -322,7 +322,7 @@ def screen_candidates(
                                                                       settings)
     except LaneStepTooSmall as exc:
         raise NonFiniteState(str(exc)) from None
-    Y = renormalised(traj.y) if system.spatial else traj.y  # (N, B, nx)
+    Y = renormalised(traj.Y) if system.spatial else traj.Y  # (N, B, nx)
     N = len(t_out)
     lanes = np.tile(np.arange(system.B), N)
     refs = system.references_at(np.repeat(t_out, system.B), lanes).reshape(N, system.B, -1)
@@ -338,7 +338,7 @@ def screen_candidates(
         end = int(inside[0]) + 1 if len(inside) else N
         res = LazyResult(model, t_out[:end], Q[:end], V[:end], taus[:end, b],
                          status="captured" if len(inside) else "completed",
-                         message="screened in a batch", n_rhs=int(traj.n_rhs[b]))
+                         message="screened in a batch", n_rhs=int(traj.lane_rhs[b]))
         res._ee = ee[:end]
         out.append(res)
     return out

@@ -1,13 +1,13 @@
-"""Time integration: a fixed-step RK4 and the adaptive methods of ``scipy.integrate``.
+"""Time integration of one system: DOP853, scipy's RK45 and a fixed-step RK4.
 
-Both take a first-order system ``y' = f(t, y)`` on a flat vector and return samples at
+Each takes a first-order system ``y' = f(t, y)`` on a flat vector and returns samples at
 requested output times, stopping early at a terminal event (a scalar function of
-``(t, y)`` that crosses zero).
+``(t, y)`` that crosses zero). DOP853 is the package's own
+(:mod:`~reactionless.simulation.dop853`), RK45 is ``scipy.integrate.solve_ivp``'s.
 """
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
@@ -15,10 +15,11 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 from reactionless.math import cubic_hermite
-from reactionless.simulation.paths import plain
+from reactionless.simulation import dop853
 
 #: Integrator names accepted everywhere (scenario files, API). "rk4" is fixed-step;
-#: the others are scipy's adaptive Runge-Kutta methods with error control.
+#: the others are adaptive Runge-Kutta methods with error control (DOP853 of
+#: :mod:`~reactionless.simulation.dop853`, scipy's RK45).
 INTEGRATORS = ("dop853", "rk45", "rk4")
 DEFAULT_INTEGRATOR = "dop853"
 DEFAULT_RTOL = 1e-10
@@ -69,14 +70,71 @@ class IntegratorSettings:
 
 @dataclass
 class Trajectory:
-    """Raw integration output: ``t`` (N,), ``y`` (N, dim), how it ended, and its cost."""
+    """Integration output: samples of ``B`` independent systems ("lanes") at shared times.
+
+    A lone run (:func:`integrate`) is one lane; :attr:`y` and :attr:`n_rhs` are its
+    single-lane views. Side by side (:func:`~reactionless.simulation.lanes.integrate_lanes`)
+    every lane has its own steps, cost and stop.
+
+    Attributes
+    ----------
+    t : ndarray (N,)
+        Output times, s.
+    Y : ndarray (N, B, d)
+        State of each lane at each output time; NaN after a lane stopped.
+    status : str
+        ``"completed"``, ``"event"`` (with :attr:`event_index`) or ``"failed"``.
+    message : str
+        How the run ended, in words.
+    lane_rhs : ndarray of int (B,)
+        Right-hand side evaluations spent on each lane.
+    n_calls : int
+        Calls of the right-hand side (one call evaluates every lane still running).
+    event_index : int or None
+        The terminal event that ended a lone run.
+    stopped : ndarray of bool (B,)
+        Lanes ended by a side-by-side run's ``stop`` condition.
+    """
 
     t: np.ndarray
-    y: np.ndarray
+    Y: np.ndarray
     status: str
     message: str
-    n_rhs: int
+    lane_rhs: np.ndarray
+    n_calls: int
     event_index: int | None = None
+    stopped: np.ndarray | None = None
+
+    def __post_init__(self):
+        if self.stopped is None:
+            self.stopped = np.zeros(self.Y.shape[1], dtype=bool)
+
+    @classmethod
+    def single(cls, t: np.ndarray, y: np.ndarray, status: str, message: str, n_rhs: int = 0,
+               event_index: int | None = None) -> Trajectory:
+        """A lone run's trajectory from its times ``t`` (N,) s and states ``y`` (N, d)."""
+        y = np.asarray(y, dtype=float)
+        return cls(np.asarray(t, dtype=float), y[:, None, :], status, message,
+                   np.array([n_rhs]), n_rhs, event_index)
+
+    @property
+    def lanes(self) -> int:
+        """Number of lanes ``B``."""
+        return self.Y.shape[1]
+
+    @property
+    def y(self) -> np.ndarray:
+        """States (N, d) of a one-lane run."""
+        if self.lanes != 1:
+            raise ValueError(f"a run of {self.lanes} lanes has no single state array: read Y")
+        return self.Y[:, 0]
+
+    @property
+    def n_rhs(self) -> int:
+        """Right-hand side evaluations of a one-lane run."""
+        if self.lanes != 1:
+            raise ValueError(f"a run of {self.lanes} lanes: read lane_rhs")
+        return int(self.lane_rhs[0])
 
 
 class NonFiniteState(FloatingPointError):
@@ -128,42 +186,39 @@ def integrate(
     def piece(y_start, times):
         if settings.method == "rk4":
             return _rk4(counted, y_start, times, settings.step, events, project)
-        if settings.method == "dop853" and not plain():
-            traj = _dop853(counted, y_start, times, settings, events)
+        if settings.method == "dop853":
+            t, y, status, message, event_index = _dop853(counted, y_start, times, settings,
+                                                         events)
         else:
-            traj = _scipy(counted, y_start, times, settings, events)
+            t, y, status, message, event_index = _scipy(counted, y_start, times, settings,
+                                                        events)
         if project is not None:
-            traj.y = np.array([project(row) for row in traj.y]).reshape(traj.y.shape)
-        return traj
+            y = np.array([project(row) for row in y]).reshape(y.shape)
+        return t, y, status, message, event_index
 
     cuts = sorted(b for b in breakpoints if t_out[0] < b < t_out[-1])
     if not cuts:
-        traj = piece(y0, t_out)
-        traj.n_rhs = counter[0]
-        return traj
-    ts, ys, y_start, traj = [], [], y0, None
+        t, y, status, message, event_index = piece(y0, t_out)
+        return Trajectory.single(t, y, status, message, counter[0], event_index)
+    ts, ys, y_start = [], [], y0
     edges = [t_out[0], *cuts, t_out[-1]]
     for a, b in zip(edges[:-1], edges[1:], strict=True):
         inner = t_out[(t_out > a) & (t_out < b)]
         times = np.concatenate([[a], inner, [b]])
-        traj = piece(y_start, times)
-        keep = np.isin(traj.t, t_out) | (traj.status == "event") & (traj.t == traj.t[-1])
-        if not ts:
-            keep[0] = True
-        else:
-            keep[0] = False
-        ts.append(traj.t[keep])
-        ys.append(traj.y[keep])
-        if traj.status != "completed":
+        t, y, status, message, event_index = piece(y_start, times)
+        keep = np.isin(t, t_out) | (status == "event") & (t == t[-1])
+        keep[0] = not ts
+        ts.append(t[keep])
+        ys.append(y[keep])
+        if status != "completed":
             break
-        y_start = traj.y[-1]
-    traj.t, traj.y = np.concatenate(ts), np.concatenate(ys)
-    traj.n_rhs = counter[0]
-    return traj
+        y_start = y[-1]
+    return Trajectory.single(np.concatenate(ts), np.concatenate(ys), status, message,
+                             counter[0], event_index)
 
 
-def _scipy(rhs, y0, t_out, settings, events) -> Trajectory:
-    method = {"dop853": "DOP853", "rk45": "RK45"}[settings.method]
+def _scipy(rhs, y0, t_out, settings, events):
+    """``solve_ivp`` (RK45): ``(t, y, status, message, event_index)``."""
     wrapped = []
     for ev in events:
 
@@ -177,7 +232,7 @@ def _scipy(rhs, y0, t_out, settings, events) -> Trajectory:
             rhs,
             (t_out[0], t_out[-1]),
             y0,
-            method=method,
+            method="RK45",
             t_eval=t_out,
             rtol=settings.rtol,
             atol=settings.atol,
@@ -185,7 +240,7 @@ def _scipy(rhs, y0, t_out, settings, events) -> Trajectory:
             events=wrapped or None,
         )
     except NonFiniteState as exc:
-        return Trajectory(t_out[:1], y0[None, :], "failed", str(exc), 0)
+        return t_out[:1], y0[None, :], "failed", str(exc), None
     t, y = sol.t, sol.y.T
     if sol.status == 1:
         k = next(i for i, te in enumerate(sol.t_events) if len(te))
@@ -193,69 +248,41 @@ def _scipy(rhs, y0, t_out, settings, events) -> Trajectory:
         if len(t) == 0 or te > t[-1]:
             t = np.append(t, te)
             y = np.vstack([y, ye]) if len(y) else ye[None, :]
-        return Trajectory(t, y, "event", f"event {k} at t = {te:.6g} s", 0, k)
+        return t, y, "event", f"event {k} at t = {te:.6g} s", k
     if sol.status < 0:
-        return Trajectory(t, y, "failed", sol.message, 0)
-    return Trajectory(t, y, "completed", "reached the final time", 0)
+        return t, y, "failed", sol.message, None
+    return t, y, "completed", "reached the final time", None
 
 
-# ---------------------------------------------------------------------- lean DOP853
-_SAFETY, _MIN_FACTOR, _MAX_FACTOR = 0.9, 0.2, 10.0
-_ERROR_EXPONENT = -1.0 / 8.0  # the embedded estimator is of order 7
+def _dop853(rhs, y0, t_out, settings, events):
+    """DOP853 on one system, from the steps of :mod:`~reactionless.simulation.dop853`.
 
+    The method of ``scipy.integrate.solve_ivp(method="DOP853")`` (the same tables,
+    initial step, error norm and step control: the same steps, samples equal to round-off,
+    ``tests/test_dop853.py``) in one loop without scipy's per-call wrappers. Output at
+    ``t_out`` and event roots from the dense output; terminal events as ``solve_ivp``'s.
+    A loop of its own rather than one lane of
+    :func:`~reactionless.simulation.lanes.integrate_lanes`: the lane bookkeeping costs a
+    lone run 10-60 % more time.
 
-class _Dop853Tables:
-    """Butcher tables of Hairer's DOP853 (scipy's arrays), in the shapes the loop uses."""
-
-    def __init__(self):
-        from scipy.integrate._ivp import dop853_coefficients as co
-
-        n = co.N_STAGES  # 12 stages, the 13th evaluation is the next step's first (FSAL)
-        self.n = n
-        self.rows = [np.ascontiguousarray(co.A[s, :s]) for s in range(1, n)]
-        self.C = co.C[:n].tolist()
-        self.B = np.ascontiguousarray(co.B)
-        self.E3, self.E5 = co.E3.copy(), co.E5.copy()
-        self.extra_rows = [np.ascontiguousarray(co.A[s, :s]) for s in range(n + 1, 16)]
-        self.extra_C = co.C[n + 1 : 16].tolist()
-        self.D = np.ascontiguousarray(co.D)
-        self.interpolator_power = co.INTERPOLATOR_POWER
-
-
-_TABLES: list[_Dop853Tables] = []
-
-
-def dop853_tables() -> _Dop853Tables:
-    """DOP853's tables (built once, from scipy's)."""
-    if not _TABLES:
-        _TABLES.append(_Dop853Tables())
-    return _TABLES[0]
-
-
-def _dop853(rhs, y0, t_out, settings, events) -> Trajectory:
-    """DOP853 (Hairer's 8(5,3) pair with its 7th-order dense output) in one lean loop.
-
-    The method of ``scipy.integrate.solve_ivp(method="DOP853")``, with scipy's tables,
-    initial step, error norm and step control, so it takes the same steps: the same
-    results to round-off (``tests/test_fast_paths.py``), without scipy's per-call wrappers
-    (about 7 us per right-hand side, as much as the paper robot's whole RHS). Output at
-    ``t_out`` and event roots from the dense output; terminal events as ``_scipy``.
+    Returns
+    -------
+    tuple
+        ``(t, y, status, message, event_index)``: times (N,) s, states (N, d).
     """
-    from scipy.integrate._ivp.common import select_initial_step
-    from scipy.optimize import brentq
-
-    tab = dop853_tables()
     rtol, atol, max_step = settings.rtol, settings.atol, settings.max_step
     t, t_end = float(t_out[0]), float(t_out[-1])
     y = np.array(y0, dtype=float)
     n = len(y)
-    K = np.empty((16, n))
-    F = np.empty((tab.interpolator_power, n))
+    if len(t_out) == 1 or t_end <= t:
+        return t_out[:1], y[None, :], "completed", "reached the final time", None
+    K = np.empty((dop853.N_STAGES_EXTENDED, n))
     try:
         K[0] = rhs(t, y)
-        h_abs = select_initial_step(rhs, t, y, t_end, max_step, K[0], 1, 7, rtol, atol)
+        h_abs = float(dop853.initial_step(rhs, t, y, K[0], t_end, rtol=rtol, atol=atol,
+                                          max_step=max_step))
     except NonFiniteState as exc:
-        return Trajectory(t_out[:1], y[None, :], "failed", str(exc), 0)
+        return t_out[:1], y[None, :], "failed", str(exc), None
     ts, ys = [], []
     k_out = 0
     values = [float(ev(t, y)) for ev in events]
@@ -263,7 +290,7 @@ def _dop853(rhs, y0, t_out, settings, events) -> Trajectory:
     try:
         while True:
             # ------------------------------------------------ one accepted step
-            min_step = 10.0 * abs(np.nextafter(t, np.inf) - t)
+            min_step = float(dop853.smallest_step(t))
             h_abs = min(h_abs, max_step) if h_abs > max_step else max(h_abs, min_step)
             rejected = False
             while True:
@@ -273,63 +300,23 @@ def _dop853(rhs, y0, t_out, settings, events) -> Trajectory:
                 if t_new > t_end:
                     t_new = t_end
                 h = t_new - t
-                h_abs = abs(h)
-                for s, (a, c) in enumerate(zip(tab.rows, tab.C[1:], strict=True), start=1):
-                    stage = np.dot(K[:s].T, a)  # a fresh array: safe to scale in place
-                    stage *= h
-                    stage += y
-                    K[s] = rhs(t + c * h, stage)
-                y_new = y + h * np.dot(K[: tab.n].T, tab.B)
-                K[tab.n] = f_new = rhs(t_new, y_new)
-                scale = atol + np.maximum(np.abs(y), np.abs(y_new)) * rtol
-                e5 = np.dot(K[: tab.n + 1].T, tab.E5) / scale
-                e3 = np.dot(K[: tab.n + 1].T, tab.E3) / scale
-                n5 = math.sqrt(float(np.dot(e5, e5))) ** 2  # as np.linalg.norm(e5) ** 2
-                n3 = math.sqrt(float(np.dot(e3, e3))) ** 2
-                if n5 == 0.0 and n3 == 0.0:
-                    error = 0.0
-                else:
-                    error = h_abs * n5 / math.sqrt((n5 + 0.01 * n3) * n)
-                if error < 1.0:
-                    factor = _MAX_FACTOR if error == 0.0 else min(
-                        _MAX_FACTOR, _SAFETY * error**_ERROR_EXPONENT)
-                    if rejected:
-                        factor = min(1.0, factor)
-                    h_abs *= factor
+                y_new, f_new = dop853.step(rhs, t, y, h, t_new, K)
+                error = dop853.error_norm(K, y, y_new, h, rtol=rtol, atol=atol)
+                h_next, accepted = dop853.step_control(h, error, rejected)
+                h_abs = float(h_next)
+                if accepted:
                     break
-                h_abs *= max(_MIN_FACTOR, _SAFETY * error**_ERROR_EXPONENT)
                 rejected = True
             # ------------------------------------------------ dense output, events, samples
-            have_dense = False
-
-            def dense(times, t_old=t, y_old=y, h=h):
-                x = ((np.asarray(times, dtype=float) - t_old) / h)[:, None]
-                out = np.zeros((len(x), n))
-                for i, row in enumerate(F[::-1]):
-                    out += row
-                    out *= x if i % 2 == 0 else 1.0 - x
-                return out + y_old
-
-            def make_dense(t_old=t, y_old=y, h=h, y_new=y_new, f_new=f_new):
-                for s, (a, c) in enumerate(zip(tab.extra_rows, tab.extra_C, strict=True),
-                                           start=tab.n + 1):
-                    K[s] = rhs(t_old + c * h, y_old + np.dot(K[:s].T, a) * h)
-                delta = y_new - y_old
-                F[0] = delta
-                F[1] = h * K[0] - delta
-                F[2] = 2.0 * delta - h * (f_new + K[0])
-                F[3:] = h * np.dot(tab.D, K)
-
+            F = None
             t_stop = t_new
             if events:
                 new_values = [float(ev(t_new, y_new)) for ev in events]
                 active = [i for i, (g, g_new) in enumerate(zip(values, new_values, strict=True))
                           if (g <= 0.0 <= g_new) or (g >= 0.0 >= g_new)]
                 if active:
-                    make_dense()
-                    have_dense = True
-                    roots = [brentq(lambda tt, ev=events[i]: ev(tt, dense([tt])[0]), t, t_new,
-                                    xtol=4 * EPS, rtol=4 * EPS) for i in active]
+                    F = dop853.dense_output(rhs, t, y, h, y_new, f_new, K)
+                    roots = [dop853.event_root(events[i], t, t_new, F, y, h) for i in active]
                     first = int(np.argmin(roots))
                     t_stop, event_index = roots[first], active[first]
                     status = "event"
@@ -337,35 +324,34 @@ def _dop853(rhs, y0, t_out, settings, events) -> Trajectory:
                 values = new_values
             k_new = int(np.searchsorted(t_out, t_stop, side="right"))
             if k_new > k_out:
-                if not have_dense:
-                    make_dense()
+                if F is None:
+                    F = dop853.dense_output(rhs, t, y, h, y_new, f_new, K)
                 ts.extend(t_out[k_out:k_new].tolist())
-                ys.extend(dense(t_out[k_out:k_new]))
+                ys.extend(dop853.interpolate(F, y, (t_out[k_out:k_new] - t) / h))
                 k_out = k_new
             if status == "event":
                 if not ts or t_stop > ts[-1]:
                     ts.append(t_stop)
-                    ys.append(dense([t_stop])[0])
+                    ys.append(dop853.interpolate(F, y, (t_stop - t) / h))
                 break
             t, y = t_new, y_new
             K[0] = f_new
             if t >= t_end:
                 break
     except NonFiniteState as exc:
-        return Trajectory(t_out[:1], np.array(y0, dtype=float)[None, :], "failed", str(exc), 0)
+        return t_out[:1], np.array(y0, dtype=float)[None, :], "failed", str(exc), None
     except _StepTooSmall:
         status, message = "failed", "Required step size is less than spacing between numbers."
-    y_arr = np.array(ys).reshape(len(ts), n)
-    return Trajectory(np.array(ts, dtype=float), y_arr, status, message, 0, event_index)
+    return (np.array(ts, dtype=float), np.array(ys).reshape(len(ts), n), status, message,
+            event_index)
 
 
 class _StepTooSmall(Exception):
     """The step size fell below the spacing of floating-point numbers at ``t``."""
 
 
-EPS = np.finfo(float).eps
-
-def _rk4(rhs, y0, t_out, h, events, project) -> Trajectory:
+def _rk4(rhs, y0, t_out, h, events, project):
+    """Fixed-step RK4: ``(t, y, status, message, event_index)``."""
     ts, ys = [t_out[0]], [np.array(y0, dtype=float)]
     t0, t_end = float(t_out[0]), float(t_out[-1])
     t, y = t0, np.array(y0, dtype=float)
@@ -381,7 +367,7 @@ def _rk4(rhs, y0, t_out, h, events, project) -> Trajectory:
             k3 = rhs(t + 0.5 * h_step, y + 0.5 * h_step * k2)
             k4 = rhs(t_new, y + h_step * k3)
         except NonFiniteState as exc:
-            return Trajectory(np.array(ts), np.array(ys), "failed", str(exc), 0)
+            return np.array(ts), np.array(ys), "failed", str(exc), None
         y_new = y + (h_step / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
         if project is not None:
             y_new = project(y_new)
@@ -407,9 +393,7 @@ def _rk4(rhs, y0, t_out, h, events, project) -> Trajectory:
                     ys.pop()
                 ts.append(te)
                 ys.append(ye)
-                return Trajectory(
-                    np.array(ts), np.array(ys), "event", f"event {i} at t = {te:.6g} s", 0, i
-                )
+                return np.array(ts), np.array(ys), "event", f"event {i} at t = {te:.6g} s", i
             values[i] = v
         t, y = t_new, y_new
-    return Trajectory(np.array(ts), np.array(ys), "completed", "reached the final time", 0)
+    return np.array(ts), np.array(ys), "completed", "reached the final time", None

@@ -5,97 +5,41 @@ HDC evolves every primitive of a planning step from the same state over the same
 Python's overhead per right-hand side; stacked into one ODE with one step size, every
 lane steps as the hardest one does (on ``satellite-7dof`` the hardest of 70 candidates
 needs 2.6 times the median's evaluations). :func:`integrate_lanes` is DOP853 (Hairer's
-8(5,3) pair and 7th-order dense output, the lean loop of
-:func:`~reactionless.simulation.integrators.integrate`) run on all lanes at once with a
-step size, an error norm, an accept/reject decision and a clock *per lane*: one call of
-the right-hand side per stage evaluates every lane still running, each at its own time,
-and a lane that reaches the end drops out. Each lane therefore takes the steps it would
-take alone (the same initial step rule, error norm and step control), so its samples
-equal a lone run's to round-off.
+8(5,3) pair and 7th-order dense output, :mod:`~reactionless.simulation.dop853`) run on
+all lanes at once with a step size, an error norm, an accept/reject decision and a clock
+*per lane*: one call of the right-hand side per stage evaluates every lane still
+running, each at its own time, and a lane that reaches the end drops out. Each lane
+therefore takes the steps it would take alone (the same initial step rule, error norm
+and step control: the functions of :mod:`~reactionless.simulation.dop853`), so its
+samples equal a lone run's to round-off.
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
 
 import numpy as np
 
-from reactionless.simulation.integrators import (
-    _ERROR_EXPONENT,
-    _MAX_FACTOR,
-    _MIN_FACTOR,
-    _SAFETY,
-    IntegratorSettings,
-    NonFiniteState,
-    dop853_tables,
-)
+from reactionless.simulation import dop853
+from reactionless.simulation.integrators import IntegratorSettings, NonFiniteState, Trajectory
 
 #: ``rhs(t, Y, lanes) -> Ydot``: times (L,) s, states (L, d) and lane numbers (L,) of the
 #: lanes to evaluate, derivatives (L, d).
 LaneRhs = Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray]
 
 
-@dataclass
-class LaneTrajectory:
-    """Samples of every lane at shared output times.
-
-    Attributes
-    ----------
-    t : ndarray (N,)
-        Output times, s.
-    y : ndarray (N, B, d)
-        State of each lane at each output time.
-    n_rhs : ndarray of int (B,)
-        Right-hand side evaluations spent on each lane.
-    n_calls : int
-        Calls of the stacked right-hand side.
-    stopped : ndarray of bool (B,)
-        Lanes ended by the ``stop`` condition; their samples after the step where it fell
-        to zero are NaN.
-    """
-
-    t: np.ndarray
-    y: np.ndarray
-    n_rhs: np.ndarray
-    n_calls: int
-    stopped: np.ndarray
-
-
 class LaneStepTooSmall(FloatingPointError):
     """A lane's step size fell below the spacing of floating-point numbers at its time."""
 
 
-def _rms_squared(x: np.ndarray) -> np.ndarray:
-    return np.einsum("ij,ij->i", x, x) / x.shape[1]
-
-
-def initial_steps(rhs: LaneRhs, t0: float, Y0: np.ndarray, F0: np.ndarray, t_end: float,
-                  settings: IntegratorSettings, order: int = 7) -> np.ndarray:
-    """First step (B,) s of each lane: the rule of Hairer, Norsett and Wanner (II.4).
-
-    The rule scipy's ``solve_ivp`` applies to one system, applied lane by lane (one extra
-    stacked evaluation).
-    """
-    lanes = np.arange(len(Y0))
-    interval = t_end - t0
-    scale = settings.atol + np.abs(Y0) * settings.rtol
-    d0 = np.sqrt(_rms_squared(Y0 / scale))
-    d1 = np.sqrt(_rms_squared(F0 / scale))
-    small = (d0 < 1e-5) | (d1 < 1e-5)
-    h0 = np.where(small, 1e-6, 0.01 * d0 / np.where(small, 1.0, d1))
-    h0 = np.minimum(h0, interval)
-    F1 = rhs(t0 + h0, Y0 + h0[:, None] * F0, lanes)
-    d2 = np.sqrt(_rms_squared((F1 - F0) / scale)) / h0
-    flat = (d1 <= 1e-15) & (d2 <= 1e-15)
-    h1 = np.where(flat, np.maximum(1e-6, h0 * 1e-3),
-                  (0.01 / np.maximum(np.maximum(d1, d2), 1e-300)) ** (1.0 / (order + 1)))
-    return np.minimum(np.minimum(100.0 * h0, h1), min(interval, settings.max_step))
+def _lanes_trajectory(t_out, Y, lane_rhs, n_calls, stopped) -> Trajectory:
+    return Trajectory(t_out, Y, "completed", "reached the final time", lane_rhs, n_calls,
+                      None, stopped)
 
 
 def integrate_lanes(rhs: LaneRhs, Y0: np.ndarray, t_out: np.ndarray,
                     settings: IntegratorSettings, *, stop: LaneRhs | None = None
-                    ) -> LaneTrajectory:
+                    ) -> Trajectory:
     """Integrate ``B`` independent systems ``y_b' = f_b(t, y_b)`` and sample at ``t_out``.
 
     Parameters
@@ -116,7 +60,9 @@ def integrate_lanes(rhs: LaneRhs, Y0: np.ndarray, t_out: np.ndarray,
 
     Returns
     -------
-    LaneTrajectory
+    Trajectory
+        ``Y`` (N, B, d), ``lane_rhs`` (B,), ``n_calls`` (stacked calls) and ``stopped``
+        (B,); the samples of a stopped lane after its last step are NaN.
 
     Raises
     ------
@@ -125,7 +71,6 @@ def integrate_lanes(rhs: LaneRhs, Y0: np.ndarray, t_out: np.ndarray,
     LaneStepTooSmall
         A lane's step fell below the spacing of floating-point numbers.
     """
-    tab = dop853_tables()
     rtol, atol, max_step = settings.rtol, settings.atol, settings.max_step
     t_out = np.asarray(t_out, dtype=float)
     Y = np.array(Y0, dtype=float)
@@ -135,17 +80,18 @@ def integrate_lanes(rhs: LaneRhs, Y0: np.ndarray, t_out: np.ndarray,
     out[0] = Y
     stopped = np.zeros(B, dtype=bool)
     if len(t_out) == 1 or t_end <= t0:
-        return LaneTrajectory(t_out, out, np.zeros(B, dtype=int), 0, stopped)
+        return _lanes_trajectory(t_out, out, np.zeros(B, dtype=int), 0, stopped)
     all_lanes = np.arange(B)
     F = rhs(np.full(B, t0), Y, all_lanes)
-    h = initial_steps(rhs, t0, Y, F, t_end, settings)
+    h = dop853.initial_step(lambda t, y: rhs(t, y, all_lanes), np.full(B, t0), Y, F, t_end,
+                            rtol=rtol, atol=atol, max_step=max_step)
     n_rhs = np.full(B, 2, dtype=int)
     n_calls = 2
     t = np.full(B, t0)
     k_out = np.ones(B, dtype=int)  # next output sample of each lane
     rejected = np.zeros(B, dtype=bool)
     active = np.ones(B, dtype=bool)
-    n_stages = tab.n
+    n_stages = dop853.N_STAGES
     while True:
         A = all_lanes if active.all() else np.nonzero(active)[0]
         if len(A) == 0:
@@ -153,7 +99,7 @@ def integrate_lanes(rhs: LaneRhs, Y0: np.ndarray, t_out: np.ndarray,
         tA, yA, hA = t[A], Y[A], h[A]
         # A new step clamps its size to [min_step, max_step]; a retried one must not fall
         # below min_step (as the one-system loop).
-        min_step = 10.0 * np.abs(np.nextafter(tA, np.inf) - tA)
+        min_step = dop853.smallest_step(tA)
         fresh = ~rejected[A]
         hA = np.where(fresh & (hA > max_step), max_step, hA)
         hA = np.where(fresh & (hA <= max_step), np.maximum(hA, min_step), hA)
@@ -161,34 +107,17 @@ def integrate_lanes(rhs: LaneRhs, Y0: np.ndarray, t_out: np.ndarray,
             raise LaneStepTooSmall("a lane's step size fell below the spacing of numbers")
         t_new = np.minimum(tA + hA, t_end)
         hA = t_new - tA
-        L = len(A)
-        KA = np.empty((16, L, d))
-        flat = KA.reshape(16, L * d)  # a view: the stage sums are one dot product each
+        KA = np.empty((dop853.N_STAGES_EXTENDED, len(A), d))
         KA[0] = F[A]
-        hcol = hA[:, None]
-        for s, (a, c) in enumerate(zip(tab.rows, tab.C[1:], strict=True), start=1):
-            stage = np.dot(a, flat[:s]).reshape(L, d)
-            stage *= hcol
-            stage += yA
-            KA[s] = rhs(tA + c * hA, stage, A)
-        y_new = yA + hcol * np.dot(tab.B, flat[:n_stages]).reshape(L, d)
-        KA[n_stages] = f_new = rhs(t_new, y_new, A)
+
+        def fun(tt, yy, A=A):
+            return rhs(tt, yy, A)
+
+        y_new, f_new = dop853.step(fun, tA, yA, hA, t_new, KA)
         n_calls += n_stages
         n_rhs[A] += n_stages
-        scale = atol + np.maximum(np.abs(yA), np.abs(y_new)) * rtol
-        e5 = np.dot(tab.E5, flat[: n_stages + 1]).reshape(L, d) / scale
-        e3 = np.dot(tab.E3, flat[: n_stages + 1]).reshape(L, d) / scale
-        g5 = np.einsum("ij,ij->i", e5, e5)
-        g3 = np.einsum("ij,ij->i", e3, e3)
-        denom = np.sqrt((g5 + 0.01 * g3) * d)
-        error = hA * np.divide(g5, denom, out=np.zeros(L), where=denom > 0)
-        ok = error < 1.0
-        with np.errstate(divide="ignore"):
-            grow = np.where(error == 0.0, _MAX_FACTOR,
-                            np.minimum(_MAX_FACTOR, _SAFETY * error**_ERROR_EXPONENT))
-            shrink = np.maximum(_MIN_FACTOR, _SAFETY * error**_ERROR_EXPONENT)
-        grow = np.where(rejected[A], np.minimum(1.0, grow), grow)
-        h[A] = hA * np.where(ok, grow, shrink)
+        error = dop853.error_norm(KA, yA, y_new, hA, rtol=rtol, atol=atol)
+        h[A], ok = dop853.step_control(hA, error, rejected[A])
         rejected[A] = ~ok
         if not ok.any():
             continue
@@ -199,8 +128,8 @@ def integrate_lanes(rhs: LaneRhs, Y0: np.ndarray, t_out: np.ndarray,
         need = k_new > k_out[lanes]
         if need.any():
             sel = acc[need]
-            _samples(rhs, tab, KA, sel, A[sel], tA[sel], yA[sel], hA[sel], y_new[sel],
-                     f_new[sel], k_out[A[sel]], k_new[need], t_out, out)
+            _samples(rhs, KA, sel, A[sel], tA[sel], yA[sel], hA[sel], y_new[sel], f_new[sel],
+                     k_out[A[sel]], k_new[need], t_out, out)
             n_calls += 3
             n_rhs[A[sel]] += 3
             k_out[A[sel]] = k_new[need]
@@ -212,32 +141,17 @@ def integrate_lanes(rhs: LaneRhs, Y0: np.ndarray, t_out: np.ndarray,
             ended = lanes[np.asarray(stop(t_new[acc], y_new[acc], lanes)) <= 0.0]
             stopped[ended] = True
             active[ended] = False
-    return LaneTrajectory(t_out, out, n_rhs, n_calls, stopped)
+    return _lanes_trajectory(t_out, out, n_rhs, n_calls, stopped)
 
 
-def _samples(rhs, tab, KA, sel, lanes, t_old, y_old, h, y_new, f_new, k_from, k_to, t_out,
-             out):
+def _samples(rhs, KA, sel, lanes, t_old, y_old, h, y_new, f_new, k_from, k_to, t_out, out):
     """Dense output of the accepted steps ``sel`` (rows of ``KA``) at their new samples."""
     Ks = KA[:, sel].copy()  # C-contiguous (fancy indexing may give another layout)
-    S, d = y_old.shape
-    flat = Ks.reshape(16, S * d)
-    hcol = h[:, None]
-    for s, (a, c) in enumerate(zip(tab.extra_rows, tab.extra_C, strict=True),
-                               start=tab.n + 1):
-        Ks[s] = rhs(t_old + c * h, y_old + np.dot(a, flat[:s]).reshape(S, d) * hcol, lanes)
-    delta = y_new - y_old
-    Fc = np.empty((tab.interpolator_power, S, d))
-    Fc[0] = delta
-    Fc[1] = hcol * Ks[0] - delta
-    Fc[2] = 2.0 * delta - hcol * (f_new + Ks[0])
-    Fc[3:] = hcol[None] * np.dot(tab.D, flat).reshape(-1, S, d)
+    F = dop853.dense_output(lambda tt, yy: rhs(tt, yy, lanes), t_old, y_old, h, y_new, f_new,
+                            Ks)
     rows, samples = _sample_rows(k_from, k_to)
-    x = ((t_out[samples] - t_old[rows]) / h[rows])[:, None]
-    value = np.zeros((len(rows), d))
-    for i, coefficient in enumerate(Fc[::-1]):
-        value += coefficient[rows]
-        value *= x if i % 2 == 0 else 1.0 - x
-    out[samples, lanes[rows]] = value + y_old[rows]
+    x = (t_out[samples] - t_old[rows]) / h[rows]
+    out[samples, lanes[rows]] = dop853.interpolate(F[:, rows], y_old[rows], x)
 
 
 def _sample_rows(k_from: np.ndarray, k_to: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -248,7 +162,7 @@ def _sample_rows(k_from: np.ndarray, k_to: np.ndarray) -> tuple[np.ndarray, np.n
 
 
 def integrate_lanes_stiff(rhs: LaneRhs, Y0: np.ndarray, t_out: np.ndarray,
-                          settings: IntegratorSettings) -> LaneTrajectory:
+                          settings: IntegratorSettings) -> Trajectory:
     """:func:`integrate_lanes` for stiff lanes: scipy's BDF on all lanes at once.
 
     The lanes share BDF's steps (variable order 1-5, implicit: its steps follow the
@@ -271,8 +185,8 @@ def integrate_lanes_stiff(rhs: LaneRhs, Y0: np.ndarray, t_out: np.ndarray,
     B, d = Y0.shape
     t_out = np.asarray(t_out, dtype=float)
     if len(t_out) == 1 or t_out[-1] <= t_out[0]:
-        return LaneTrajectory(t_out, Y0[None].copy(), np.zeros(B, dtype=int), 0,
-                              np.zeros(B, dtype=bool))
+        return _lanes_trajectory(t_out, Y0[None].copy(), np.zeros(B, dtype=int), 0,
+                                 np.zeros(B, dtype=bool))
     lanes = np.arange(B)
     calls = [0]
 
@@ -307,8 +221,8 @@ def integrate_lanes_stiff(rhs: LaneRhs, Y0: np.ndarray, t_out: np.ndarray,
     if sol.status != 0 or len(sol.t) != len(t_out):
         raise NonFiniteState(f"BDF failed: {sol.message}")
     Y = sol.y.T.reshape(len(t_out), B, d)
-    return LaneTrajectory(t_out, Y, np.full(B, calls[0]), calls[0], np.zeros(B, dtype=bool))
+    return _lanes_trajectory(t_out, Y, np.full(B, calls[0]), calls[0], np.zeros(B, dtype=bool))
 
 
-__all__ = ["LaneRhs", "LaneStepTooSmall", "LaneTrajectory", "NonFiniteState",
-           "initial_steps", "integrate_lanes", "integrate_lanes_stiff"]
+__all__ = ["LaneRhs", "LaneStepTooSmall", "NonFiniteState", "Trajectory", "integrate_lanes",
+           "integrate_lanes_stiff"]
