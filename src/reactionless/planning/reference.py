@@ -2,7 +2,7 @@
 
 A *law* maps ``(t, y, terms)`` to joint rates ``qd_d`` (n,), where ``y = [attitude, q_d]``
 is the reference vector of :class:`~reactionless.planning.kinematics.ZeroMomentumKinematics`
-and ``terms`` its :class:`KinematicTerms` at ``y``. The reference is integrated with scipy's
+and ``terms`` its :class:`KinematicTerms` at ``y``. The reference is integrated with
 DOP853 and stored as a C1 cubic Hermite spline through knots every ``knot_dt`` seconds
 (positions and the law's rates at the knots), so tracking costs one cubic evaluation per
 right-hand side.
@@ -16,10 +16,10 @@ from dataclasses import dataclass
 from functools import cached_property
 
 import numpy as np
-from scipy.integrate import solve_ivp
 
 from reactionless.math import cubic_hermite
 from reactionless.planning.kinematics import KinematicTerms, ZeroMomentumKinematics
+from reactionless.simulation import IntegratorSettings, integrate
 from reactionless.simulation.paths import plain
 
 Law = Callable[[float, np.ndarray, KinematicTerms], np.ndarray]
@@ -180,31 +180,20 @@ def integrate_reference(
         terms = kin.terms(y)
         return kin.rate(y, law(t, y, terms), terms)
 
-    wrapped = []
-    for ev, *_ in events:
-
-        def f(t, y, ev=ev):
-            return ev(t, y, kin.terms(y))
-
-        f.terminal = True
-        wrapped.append(f)
-    t_eval = knot_times(t0, t1, knot_dt)
+    stops = [lambda t, y, ev=ev: ev(t, y, kin.terms(y)) for ev, *_ in events]
+    settings = IntegratorSettings(method="dop853", rtol=rtol, atol=atol)
+    traj = integrate(rhs, np.asarray(y0, dtype=float), knot_times(t0, t1, knot_dt), settings,
+                     events=stops)
+    t, Y = traj.t, traj.y
     status, message = "completed", "reference reached its end"
-    sol = solve_ivp(rhs, (t0, t1), y0, method="DOP853", t_eval=t_eval, rtol=rtol, atol=atol,
-                    events=wrapped or None)
-    t, Y = sol.t, sol.y.T
-    if sol.status == 1:
-        k = next(i for i, te in enumerate(sol.t_events) if len(te))
-        te, ye = sol.t_events[k][0], sol.y_events[k][0]
+    if traj.status == "event":
+        k = traj.event_index
         status = events[k][1]
         what = events[k][2] if len(events[k]) > 2 else status
-        message = f"{what} at t = {te:.4g} s"
-        if len(t) == 0 or te > t[-1] + 1e-12:
-            t = np.append(t, te)
-            Y = np.vstack([Y.reshape(-1, len(y0)), ye])
-    elif sol.status < 0:
-        status, message = "failed", sol.message
+        message = f"{what} at t = {t[-1]:.4g} s"
+    elif traj.status == "failed":
+        status, message = "failed", traj.message
     if len(t) == 0:
-        t, Y = np.array([t0]), y0[None, :]
+        t, Y = np.array([t0]), np.asarray(y0, dtype=float)[None, :]
     Yd = np.array([rhs(tk, yk) for tk, yk in zip(t, Y, strict=True)])
     return Reference(kin, t, Y, Yd, status, message)
