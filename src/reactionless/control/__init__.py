@@ -9,6 +9,7 @@ from reactionless.control.pd import (
     as_gain,
     describe_gain,
     gain_size_error,
+    pd_torques,
 )
 from reactionless.control.profiles import PROFILES, PointToPoint, quintic_velocity
 
@@ -23,5 +24,6 @@ __all__ = [
     "as_gain",
     "describe_gain",
     "gain_size_error",
+    "pd_torques",
     "quintic_velocity",
 ]

@@ -54,9 +54,34 @@ def describe_gain(gain: Gain) -> float | list[float]:
     return gain.tolist() if isinstance(gain, np.ndarray) else float(gain)
 
 
+def pd_torques(kp: Gain, kd: Gain, q_d, qd_d, q, qd) -> np.ndarray:
+    """The PD law (14): ``tau = Kp (q_d - q) + Kd (qd_d - qd)``.
+
+    Batched by broadcasting: the references and the states are (n,) for one configuration
+    or (..., n) for many (a leading batch axis, one row per candidate or sample).
+
+    Parameters
+    ----------
+    kp : float or ndarray (n,)
+        Proportional gain, N m / rad: one for every joint or one per joint.
+    kd : float or ndarray (n,)
+        Derivative gain, N m s / rad.
+    q_d, qd_d : ndarray (n,) or (..., n)
+        Reference joint angles, rad, and rates, rad/s.
+    q, qd : ndarray (n,) or (..., n)
+        Joint angles, rad, and rates, rad/s.
+
+    Returns
+    -------
+    ndarray (n,) or (..., n)
+        Joint torques, N m.
+    """
+    return kp * (q_d - q) + kd * (qd_d - qd)
+
+
 @dataclass(frozen=True)
 class PDController:
-    """``tau = Kp (q_d - q) + Kd (qd_d - qd)``, eq. (14); the paper's gains are 49 and 14.
+    """The PD law (14) tracking one reference (:func:`pd_torques`); the paper's gains are 49, 14.
 
     A controller is a plain callable ``controller(t, q, qd) -> tau`` with ``q``, ``qd`` the
     joint angles (n,) rad and rates (n,) rad/s and ``tau`` (n,) N m.
@@ -82,4 +107,4 @@ class PDController:
     def __call__(self, t: float, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
         """Joint torques (n,) N m at time ``t`` (s)."""
         q_d, qd_d = self.reference(t)
-        return self.kp * (q_d - q) + self.kd * (qd_d - qd)
+        return pd_torques(self.kp, self.kd, q_d, qd_d, q, qd)

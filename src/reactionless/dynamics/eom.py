@@ -131,18 +131,18 @@ def generalized_forces(
     return f
 
 
-def forward_dynamics(
-    model: FloatingBaseModel,
-    state: State,
-    tau,
-    *,
-    base_wrench=None,
-    ee_wrench=None,
-    data=None,
-) -> tuple[np.ndarray, np.ndarray]:
+def forward_dynamics(model: FloatingBaseModel, state: State, tau, **external
+                     ) -> tuple[np.ndarray, np.ndarray]:
     """Solve eq. (1) for the accelerations (Pinocchio's ABA).
 
-    Parameters are as in :func:`generalized_forces`.
+    Parameters
+    ----------
+    model : FloatingBaseModel
+    state : State
+    tau : array_like (n,)
+        Joint torques, N m.
+    **external
+        ``base_wrench``, ``ee_wrench`` and ``data``, as in :func:`generalized_forces`.
 
     Returns
     -------
@@ -151,14 +151,43 @@ def forward_dynamics(
     qdd : ndarray (n,)
         Joint accelerations, rad/s^2.
     """
-    data = data or model.create_data()
+    data = external.pop("data", None) or model.create_data()
     qp, vp = model.to_pinocchio(state)
-    f = generalized_forces(
-        model, state, tau, base_wrench=base_wrench, ee_wrench=ee_wrench, data=data
-    )
+    f = generalized_forces(model, state, tau, data=data, **external)
     a_l = pin.aba(model.pin_model, data, qp, vp, f)
     a = model.velocity_map(qp) @ a_l + _base_velocity_derivative_term(model, state)
     return a[: model.nb].copy(), a[model.nb :].copy()
+
+
+def free_base_solve(M: np.ndarray, c: np.ndarray, qdd: np.ndarray, nb: int
+                    ) -> tuple[np.ndarray, np.ndarray]:
+    """The base rows of eq. (1) with no base wrench, solved for a given ``qdd``.
+
+    ``xdd_b = -H_b^{-1} (H_bm qdd + c_b)``, then ``tau = H_bm^T xdd_b + H_m qdd + c_m``.
+    Valid in any base coordinates in which ``M`` and ``c`` are written (mixed, or
+    Pinocchio's body-local ones): the joint rows do not depend on them.
+
+    Parameters
+    ----------
+    M : ndarray (nb + n, nb + n)
+        Generalized inertia matrix, symmetric.
+    c : ndarray (nb + n,)
+        Velocity-dependent terms.
+    qdd : ndarray (n,)
+        Joint accelerations, rad/s^2.
+    nb : int
+        Number of base coordinates.
+
+    Returns
+    -------
+    base_acceleration : ndarray (nb,)
+        In the coordinates of ``M`` and ``c``.
+    tau : ndarray (n,)
+        Joint torques that realise ``qdd``, N m.
+    """
+    a_b = -np.linalg.solve(M[:nb, :nb], M[:nb, nb:] @ qdd + c[:nb])
+    tau = M[nb:, :nb] @ a_b + M[nb:, nb:] @ qdd + c[nb:]
+    return a_b, tau
 
 
 def free_base_inverse_dynamics(
@@ -166,9 +195,8 @@ def free_base_inverse_dynamics(
 ) -> tuple[np.ndarray, np.ndarray]:
     """Inverse dynamics with a free base: joint accelerations given, base wrench zero.
 
-    From the base rows of eq. (1) with ``F_b = 0``,
-    ``xdd_b = -H_b^{-1} (H_bm qdd + c_b)``; then ``tau = H_bm^T xdd_b + H_m qdd + c_m``.
-    This is ReDySim's floating-base inverse dynamics.
+    :func:`free_base_solve` of eq. (1)'s blocks (:func:`equations_of_motion`), mixed
+    convention. This is ReDySim's floating-base inverse dynamics.
 
     Parameters
     ----------
@@ -184,6 +212,43 @@ def free_base_inverse_dynamics(
     """
     qdd = as_vector(qdd, model.n, "qdd")
     eom = equations_of_motion(model, state, data=data)
-    a_b = -np.linalg.solve(eom.H_b, eom.H_bm @ qdd + eom.c_b)
-    tau = eom.H_bm.T @ a_b + eom.H_m @ qdd + eom.c_m
-    return a_b, tau
+    return free_base_solve(eom.mass_matrix, eom.bias, qdd, model.nb)
+
+
+def pinocchio_free_base_inverse_dynamics(
+    model: FloatingBaseModel, qp: np.ndarray, vp: np.ndarray, qdd: np.ndarray, *, data
+) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`free_base_inverse_dynamics` in Pinocchio's coordinates.
+
+    Parameters
+    ----------
+    qp : ndarray (nq,)
+        Pinocchio configuration (unit quaternion for a spatial base).
+    vp : ndarray (nv,)
+        Pinocchio velocity (body-local base twist for a spatial base).
+    qdd : ndarray (n,)
+        Prescribed joint accelerations, rad/s^2.
+    data : pinocchio.Data
+        Work space from ``model.create_data()``.
+
+    Returns
+    -------
+    base_acceleration : ndarray (nb,)
+        Pinocchio base acceleration (body-local for a spatial base).
+    tau : ndarray (n,)
+        Joint torques that realise ``qdd``, N m.
+    """
+    pm = model.pin_model
+    M = pin.crba(pm, data, qp)
+    M = np.triu(M) + np.triu(M, 1).T
+    c = pin.nonLinearEffects(pm, data, qp, vp)
+    return free_base_solve(M, c, qdd, model.nb)
+
+
+def free_floating_joint_inertia(eom: EquationsOfMotion) -> np.ndarray:
+    """``S = H_m - H_bm^T H_b^-1 H_bm`` (n, n), kg m^2: the joints' inertia, base free.
+
+    The inertia the joint torques see when the base floats (the Schur complement of
+    ``H_b`` in eq. 1): with no base wrench, ``tau = S qdd + ...``.
+    """
+    return eom.H_m - eom.H_bm.T @ np.linalg.solve(eom.H_b, eom.H_bm)

@@ -24,7 +24,9 @@ import math
 import numpy as np
 import pinocchio as pin
 
+from reactionless.control import pd_torques
 from reactionless.dynamics import equations_of_motion
+from reactionless.dynamics.eom import free_floating_joint_inertia
 from reactionless.model.robot import SPATIAL, FloatingBaseModel, State
 from reactionless.planning.kinematics import ZeroMomentumKinematics
 from reactionless.planning.primitives import (
@@ -38,6 +40,7 @@ from reactionless.planning.reference import (
     REFERENCE_RTOL,
     Reference,
     knot_times,
+    spline_values,
 )
 from reactionless.simulation import IntegratorSettings, output_times
 from reactionless.simulation.integrators import NonFiniteState
@@ -47,7 +50,7 @@ from reactionless.simulation.lanes import (
     integrate_lanes_stiff,
 )
 from reactionless.simulation.result import LazyResult, ee_positions
-from reactionless.simulation.system import renormalised
+from reactionless.simulation.system import configuration_rate, renormalised
 
 #: Fewest candidates worth stacking.
 MIN_BATCH = 2
@@ -73,8 +76,7 @@ def fastest_pd_rate(model: FloatingBaseModel, state: State, kd) -> float:
     joint-space inertia of the free-floating system (eq. 1) and ``Kd`` (N m s/rad) the
     derivative gains: the fast, overdamped modes of the linearised closed loop.
     """
-    eom = equations_of_motion(model, state)
-    S = eom.H_m - eom.H_bm.T @ np.linalg.solve(eom.H_b, eom.H_bm)
+    S = free_floating_joint_inertia(equations_of_motion(model, state))
     Kd = np.diag(np.broadcast_to(np.asarray(kd, dtype=float), (model.n,)))
     return float(np.max(np.abs(np.linalg.eigvals(np.linalg.solve(S, Kd)))))
 
@@ -109,96 +111,59 @@ class BatchForwardSystem:
             raise ValueError("batched references need two knots or more")
         N = len(knots)
         self.knot_array = np.asarray(knots, dtype=float)
-        # Lane b's spline on interval k: row b * (N - 1) + k of (B * (N - 1), 4, 2n), and
-        # 1 / its length at [b, k]. A reference that ended early (a degenerate primitive)
-        # has the shared knots up to its end, then its own last knot; it is held after.
-        self.inv_h = np.tile(1.0 / np.diff(knots), (self.B, 1))
+        # Lane b's spline: coefficients[b] (N - 1, 4, 2n) on the shared knots. A reference
+        # that ended early (a degenerate primitive) has the shared knots up to its end, then
+        # its own last knot (its last interval's cubic starts at a shared knot); it is held
+        # from its end on (t_end).
         self.t_end = np.empty(self.B)
-        n2 = 2 * model.n
-        coefficients = np.zeros((self.B, N - 1, 4, n2))
+        self.coefficients = np.zeros((self.B, N - 1, 4, 2 * model.n))
         for b, r in enumerate(references):
             m = len(r.t)
             if not (np.array_equal(r.t[:-1], knots[: m - 1]) and r.t[-1] <= knots[m - 1]):
                 raise ValueError("batched references must share their knot times")
             self.t_end[b] = r.t[-1]
             if m >= 2:
-                coefficients[b, : m - 1] = r._coefficients
-                self.inv_h[b, m - 2] = 1.0 / (r.t[-1] - r.t[-2])
-        self.lane_coefficients = coefficients.reshape(self.B * (N - 1), 4, n2)
-        na = references[0].kin.na
-        self.start = np.concatenate([np.stack([r.y[0, na:] for r in references]),
-                                     np.stack([r.yd[0, na:] for r in references])], axis=1)
-        self.end = np.concatenate([np.stack([r.y[-1, na:] for r in references]),
-                                   np.zeros((self.B, self.n))], axis=1)
+                self.coefficients[b, : m - 1] = r.coefficients
+        self.start = np.stack([r.hold_start for r in references])
+        self.end = np.stack([r.hold_end for r in references])
         self.threads = threads
         self.pool = pin.ModelPool(self.pm, threads)
 
     def references_at(self, t: np.ndarray, lanes: np.ndarray) -> np.ndarray:
         """``[q_d, qd_d]`` (L, 2n) of candidates ``lanes`` (L,) at their times ``t`` (L,) s.
 
-        The spline of :meth:`Reference.joint`, held (zero rate) outside the knots.
+        :meth:`Reference.joint` of each lane's reference (:func:`spline_values`).
         """
-        knots = self.knot_array
-        t = np.asarray(t, dtype=float)
-        m = len(knots) - 1
-        k = np.searchsorted(knots, t, side="right") - 1
-        np.minimum(np.maximum(k, 0, out=k), m - 1, out=k)
-        s = ((t - knots[k]) * self.inv_h[lanes, k])[:, None]
-        C = self.lane_coefficients[lanes * m + k]  # (L, 4, 2n)
-        ref = C[:, 3] * s
-        ref += C[:, 2]
-        ref *= s
-        ref += C[:, 1]
-        ref *= s
-        ref += C[:, 0]
-        after = t >= self.t_end[lanes]
-        if after.any():
-            ref[after] = self.end[lanes[after]]
-        before = t <= knots[0]
-        if before.any():
-            ref[before] = self.start[lanes[before]]
-        return ref
+        return spline_values(self.knot_array, self.coefficients, t, start=self.start,
+                             end=self.end, t_end=self.t_end, lanes=lanes)
 
     def torques(self, t: np.ndarray, Y: np.ndarray, lanes: np.ndarray) -> np.ndarray:
-        """PD torques (L, n) of candidates ``lanes`` at times ``t`` (L,), states (L, nx)."""
+        """PD torques (14), (L, n), of candidates ``lanes`` at times ``t`` (L,), states (L, nx)."""
+        return self.tracking_torques(self.references_at(t, lanes), Y)
+
+    def tracking_torques(self, ref: np.ndarray, Y: np.ndarray) -> np.ndarray:
+        """PD torques (14), (..., n), for references ``[q_d, qd_d]`` (..., 2n), states (..., nx)."""
         n, nq, nqb, nb = self.n, self.nq, self.nqb, self.nb
-        ref = self.references_at(t, lanes)
-        return self.kp * (ref[:, :n] - Y[:, nqb:nq]) + self.kd * (ref[:, n:] - Y[:, nq + nb :])
+        return pd_torques(self.kp, self.kd, ref[..., :n], ref[..., n:], Y[..., nqb:nq],
+                          Y[..., nq + nb :])
 
     def __call__(self, t: np.ndarray, Y: np.ndarray, lanes: np.ndarray) -> np.ndarray:
         """``Ydot`` (L, nx) of candidates ``lanes`` (L,) at times ``t`` (L,), states (L, nx).
 
-        The signature of :func:`~reactionless.simulation.lanes.integrate_lanes`.
+        :class:`ForwardSystem`'s right-hand side lane by lane (the signature of
+        :func:`~reactionless.simulation.lanes.integrate_lanes`).
         """
         nq, nb = self.nq, self.nb
-        L = len(lanes)
-        Q = Y[:, :nq]
+        Q = renormalised(Y[:, :nq]) if self.spatial else Y[:, :nq]
         V = Y[:, nq:]
-        f = np.zeros((self.nv, L))
+        f = np.zeros((self.nv, len(lanes)))
         f[nb:] = self.torques(t, Y, lanes).T
-        if self.spatial:
-            Q = Q.copy()
-            Q[:, 3:7] /= np.sqrt(np.einsum("ij,ij->i", Q[:, 3:7], Q[:, 3:7]))[:, None]
-        acc = np.zeros((self.nv, L))
+        acc = np.zeros((self.nv, len(lanes)))
         pin.abaInParallel(self.threads, self.pool, np.ascontiguousarray(Q.T),
                           np.ascontiguousarray(V.T), f, acc)
         out = np.empty_like(Y)
+        out[:, :nq] = configuration_rate(Q, V, spatial=self.spatial)
         out[:, nq:] = acc.T
-        if self.spatial:
-            x, qy, z, w = Q[:, 3], Q[:, 4], Q[:, 5], Q[:, 6]
-            vx, vy, vz = V[:, 0], V[:, 1], V[:, 2]
-            ox, oy, oz = V[:, 3], V[:, 4], V[:, 5]
-            cx, cy, cz = qy * vz - z * vy, z * vx - x * vz, x * vy - qy * vx
-            out[:, 0] = vx + 2.0 * (w * cx + qy * cz - z * cy)
-            out[:, 1] = vy + 2.0 * (w * cy + z * cx - x * cz)
-            out[:, 2] = vz + 2.0 * (w * cz + x * cy - qy * cx)
-            out[:, 3] = 0.5 * (w * ox + qy * oz - z * oy)
-            out[:, 4] = 0.5 * (w * oy + z * ox - x * oz)
-            out[:, 5] = 0.5 * (w * oz + x * oy - qy * ox)
-            out[:, 6] = -0.5 * (x * ox + qy * oy + z * oz)
-            out[:, 7:nq] = V[:, 6:]
-        else:
-            out[:, :nq] = V
         if not math.isfinite(out.sum()) and not np.all(np.isfinite(out)):
             raise NonFiniteState(f"non-finite state derivative at t = {float(t.max()):.6g} s")
         return out
@@ -326,9 +291,8 @@ def screen_candidates(
     N = len(t_out)
     lanes = np.tile(np.arange(system.B), N)
     refs = system.references_at(np.repeat(t_out, system.B), lanes).reshape(N, system.B, -1)
-    n, nq, nqb, nb = model.n, system.nq, system.nqb, system.nb
-    taus = (system.kp * (refs[:, :, :n] - Y[:, :, nqb:nq])
-            + system.kd * (refs[:, :, n:] - Y[:, :, nq + nb :]))
+    taus = system.tracking_torques(refs, Y)
+    nq = system.nq
     out = []
     for b in range(system.B):
         Q, V = Y[:, b, :nq], Y[:, b, nq:]

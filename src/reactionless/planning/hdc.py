@@ -40,7 +40,6 @@ from reactionless.planning.targets import (
 )
 from reactionless.simulation import IntegratorSettings, SimulationResult, simulate
 from reactionless.simulation.integrators import NonFiniteState
-from reactionless.simulation.paths import plain
 
 DEFAULT_PRIMITIVE_SPEED = 0.4  # rad/s, |zeta_dot| of eq. (13)
 DEFAULT_WINDOW = 5.0  # s, the paper's dt
@@ -228,11 +227,11 @@ class Window:
         :class:`Screen` (whose rules read every candidate's states) and with DOP853, the
         candidates are then evolved side by side too, at :func:`screen_settings`, and
         marked ``batched``: :func:`hdc_search` re-runs the contenders alone
-        (:meth:`confirm`), so what it records is :meth:`evolve`'s run. Otherwise (and on
-        the plain path) one by one.
+        (:meth:`confirm`), so what it records is :meth:`evolve`'s run. Otherwise one by
+        one.
         """
         model, state, ctx = self.model, self.state, self.ctx
-        if plain() or len(prims) < MIN_BATCH:
+        if len(prims) < MIN_BATCH:
             return [self.evolve(p) for p in prims]
         kin = ZeroMomentumKinematics(model, state)
         refs = stacked_references(kin, state, self.t0, self.t1, prims, speed=self.speed,
@@ -297,10 +296,10 @@ class Window:
         """
         state, t0, t1, speed = self.state, self.t0, self.t1, self.speed
         kin = ZeroMomentumKinematics(self.model, state)
-        refs = None if plain() else stacked_references(
-            kin, state, t0, t1, prims, speed=speed, knot_dt=PREDICTOR_KNOT_DT,
-            rtol=PREDICTOR_RTOL, atol=PREDICTOR_RTOL)
-        if refs is None:  # the plain path, or a stacked run that failed: one by one
+        refs = stacked_references(kin, state, t0, t1, prims, speed=speed,
+                                  knot_dt=PREDICTOR_KNOT_DT, rtol=PREDICTOR_RTOL,
+                                  atol=PREDICTOR_RTOL)
+        if refs is None:  # a stacked run that failed: one by one
             refs = [primitive_reference(self.model, state, t0, t1, p, speed=speed,
                                         knot_dt=PREDICTOR_KNOT_DT, kin=kin,
                                         rtol=PREDICTOR_RTOL, atol=PREDICTOR_RTOL)

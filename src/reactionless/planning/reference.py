@@ -5,7 +5,7 @@ is the reference vector of :class:`~reactionless.planning.kinematics.ZeroMomentu
 and ``terms`` its :class:`KinematicTerms` at ``y``. The reference is integrated with scipy's
 DOP853 and stored as a C1 cubic Hermite spline through knots every ``knot_dt`` seconds
 (positions and the law's rates at the knots), so tracking costs one cubic evaluation per
-right-hand side.
+right-hand side (:func:`spline_values`, for one time or many, one reference or many).
 """
 
 from __future__ import annotations
@@ -18,9 +18,7 @@ from functools import cached_property
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from reactionless.math import cubic_hermite
 from reactionless.planning.kinematics import KinematicTerms, ZeroMomentumKinematics
-from reactionless.simulation.paths import plain
 
 Law = Callable[[float, np.ndarray, KinematicTerms], np.ndarray]
 #: A reference stop condition: ``(t, y, terms) -> float``; stops where it changes sign.
@@ -55,52 +53,42 @@ class Reference:
         return float(self.t[-1])
 
     def joint(self, t: float) -> tuple[np.ndarray, np.ndarray]:
-        """``(q_d, qd_d)`` at time ``t`` (s); held (zero rate) outside the knots.
+        """``(q_d, qd_d)`` (n,) rad and rad/s at time ``t`` (s); held outside the knots.
 
-        The spline of :meth:`joint_plain`, evaluated from per-interval power-basis
-        coefficients (one small matrix product per call; equal to round-off).
+        Before the first knot the start (angles and rates), after the last the end angles
+        at rest: :func:`spline_values` of :attr:`coefficients`.
         """
-        if plain():
-            return self.joint_plain(t)
-        knots = self._knot_list
-        if t >= knots[-1]:
-            return self._end_q.copy(), np.zeros(self._n)
-        if t <= knots[0]:
-            return self._start_q.copy(), self._start_qd.copy()
-        k = bisect_right(knots, t) - 1
-        s = (t - knots[k]) * self._inv_h[k]
-        qq = np.array((1.0, s, s * s, s * s * s)) @ self._coefficients[k]
+        qq = spline_values(self._knot_list, self.coefficients, t, start=self.hold_start,
+                           end=self.hold_end)
         n = self._n
         return qq[:n], qq[n:]
 
-    def joint_plain(self, t: float) -> tuple[np.ndarray, np.ndarray]:
-        """:meth:`joint` by the plain cubic Hermite formula (the reference path)."""
-        na, knots = self.kin.na, self.t
-        if t >= knots[-1]:
-            return self.y[-1, na:].copy(), np.zeros(self.y.shape[1] - na)
-        if t <= knots[0]:
-            return self.y[0, na:].copy(), self.yd[0, na:].copy()
-        k = int(np.searchsorted(knots, t, side="right")) - 1
-        y, yd = self.y, self.yd
-        return cubic_hermite(knots[k], y[k, na:], yd[k, na:], knots[k + 1], y[k + 1, na:],
-                             yd[k + 1, na:], t)
-
     def joint_angles(self, times: np.ndarray) -> np.ndarray:
         """Reference joint angles (len(times), n) rad at many times (s), as :meth:`joint`."""
-        times = np.asarray(times, dtype=float)
-        if plain() or len(self.t) < 2:
-            return np.array([self.joint(t)[0] for t in times]).reshape(len(times), self._n)
-        knots, n = self.t, self._n
-        k = np.searchsorted(knots, times, side="right") - 1
-        k = np.minimum(np.maximum(k, 0), len(knots) - 2)
-        s = ((times - knots[k]) / np.diff(knots)[k])[:, None]
-        C = self._coefficients[k, :, :n]
-        q = ((C[:, 3] * s + C[:, 2]) * s + C[:, 1]) * s + C[:, 0]
-        q[times >= knots[-1]] = self._end_q
-        q[times <= knots[0]] = self._start_q
-        return q
+        times = np.asarray(times, dtype=float).reshape(-1)
+        return spline_values(self.t, self.coefficients, times, start=self.hold_start,
+                             end=self.hold_end)[:, : self._n]
 
-    # ------------------------------------------------------------------ fast evaluation
+    @cached_property
+    def coefficients(self) -> np.ndarray:
+        """Power-basis coefficients (N - 1, 4, 2n) of the spline, per knot interval.
+
+        On interval ``k`` (``t[k] <= t <= t[k + 1]``), with ``u = t - t[k]`` (s),
+        ``[q_d, qd_d] = [1, u, u^2, u^3] @ coefficients[k]``: the cubic Hermite polynomial
+        through the knots' angles (rad) and rates (rad/s), and its derivative. Empty
+        (0, 4, 2n) for a single knot.
+        """
+        na = self.kin.na
+        y0, y1 = self.y[:-1, na:], self.y[1:, na:]
+        h = np.diff(self.t)[:, None]
+        d0, d1 = self.yd[:-1, na:], self.yd[1:, na:]
+        slope = (y1 - y0) / h
+        c2 = (3.0 * slope - 2.0 * d0 - d1) / h
+        c3 = (d0 + d1 - 2.0 * slope) / (h * h)
+        value = np.stack([y0, d0, c2, c3], axis=1)
+        rate = np.stack([d0, 2.0 * c2, 3.0 * c3, np.zeros_like(c3)], axis=1)
+        return np.ascontiguousarray(np.concatenate([value, rate], axis=2))
+
     @cached_property
     def _n(self) -> int:
         return self.y.shape[1] - self.kin.na
@@ -110,33 +98,81 @@ class Reference:
         return self.t.tolist()
 
     @cached_property
-    def _end_q(self) -> np.ndarray:
-        return self.y[-1, self.kin.na :].copy()
-
-    @cached_property
-    def _start_q(self) -> np.ndarray:
-        return self.y[0, self.kin.na :].copy()
-
-    @cached_property
-    def _start_qd(self) -> np.ndarray:
-        return self.yd[0, self.kin.na :].copy()
-
-    @cached_property
-    def _inv_h(self) -> list[float]:
-        return (1.0 / np.diff(self.t)).tolist() if len(self.t) > 1 else []
-
-    @cached_property
-    def _coefficients(self) -> np.ndarray:
-        """(N - 1, 4, 2n): ``[q_d, qd_d] = [1, s, s^2, s^3] @ C[k]`` on interval ``k``."""
+    def hold_start(self) -> np.ndarray:
+        """``[q_d, qd_d]`` (2n,) held before the first knot."""
         na = self.kin.na
-        y0, y1 = self.y[:-1, na:], self.y[1:, na:]
-        h = np.diff(self.t)[:, None]
-        f0, f1 = h * self.yd[:-1, na:], h * self.yd[1:, na:]
-        c2 = 3.0 * (y1 - y0) - 2.0 * f0 - f1
-        c3 = 2.0 * (y0 - y1) + f0 + f1
-        value = np.stack([y0, f0, c2, c3], axis=1)
-        slope = np.stack([f0, 2.0 * c2, 3.0 * c3, np.zeros_like(c3)], axis=1) / h[:, :, None]
-        return np.ascontiguousarray(np.concatenate([value, slope], axis=2))
+        return np.concatenate([self.y[0, na:], self.yd[0, na:]])
+
+    @cached_property
+    def hold_end(self) -> np.ndarray:
+        """``[q_d, 0]`` (2n,) held after the last knot."""
+        return np.concatenate([self.y[-1, self.kin.na :], np.zeros(self._n)])
+
+
+def spline_values(knots, coefficients: np.ndarray, times, *, start: np.ndarray,
+                  end: np.ndarray, t_end=None, lanes: np.ndarray | None = None) -> np.ndarray:
+    """Piecewise cubics in the power basis at ``times``, held before and after the knots.
+
+    On interval ``k`` the value is ``[1, u, u^2, u^3] @ coefficients[k]`` with
+    ``u = t - knots[k]`` (:attr:`Reference.coefficients`); at ``t <= knots[0]`` it is
+    ``start``, at ``t >= t_end`` it is ``end``.
+
+    Parameters
+    ----------
+    knots : sequence of float (N,)
+        Increasing knot times, s, shared by every spline (a list is fastest for one time).
+    coefficients : ndarray (N - 1, 4, m), or (B, N - 1, 4, m) with ``lanes``
+        One spline, or ``B`` splines on the same knots.
+    times : float or ndarray (L,)
+        Evaluation times, s.
+    start, end : ndarray (m,), or (B, m) with ``lanes``
+        Values held before the first knot and from ``t_end`` on.
+    t_end : float or ndarray (B,), optional
+        Where each spline's hold begins, s (default: the last knot). A spline that ends
+        between two knots has its last interval's coefficients on the interval it ends in.
+    lanes : ndarray of int (L,), optional
+        Which of the ``B`` splines each time evaluates.
+
+    Returns
+    -------
+    ndarray (m,) for one time without ``lanes``, else (L, m)
+        A new array.
+    """
+    if lanes is None and isinstance(times, float):
+        if times >= (knots[-1] if t_end is None else t_end):
+            return end.copy()
+        if times <= knots[0] or len(knots) < 2:
+            return start.copy()
+        k = bisect_right(knots, times) - 1
+        u = times - knots[k]
+        return np.array((1.0, u, u * u, u * u * u)) @ coefficients[k]
+    t = np.asarray(times, dtype=float)
+    if t.ndim == 0:
+        return spline_values(knots, coefficients, float(t), start=start, end=end,
+                             t_end=t_end, lanes=lanes)
+    knots = np.asarray(knots, dtype=float)
+    m = len(knots) - 1
+    if m < 1:  # one knot: held everywhere
+        return np.where((t >= knots[0])[:, None], end if lanes is None else end[lanes],
+                        start if lanes is None else start[lanes])
+    k = np.searchsorted(knots, t, side="right") - 1
+    np.minimum(np.maximum(k, 0, out=k), m - 1, out=k)
+    u = (t - knots[k])[:, None]
+    C = coefficients[k] if lanes is None else coefficients[lanes, k]  # (L, 4, m)
+    out = C[:, 3] * u
+    out += C[:, 2]
+    out *= u
+    out += C[:, 1]
+    out *= u
+    out += C[:, 0]
+    t_stop = knots[-1] if t_end is None else (t_end if lanes is None else t_end[lanes])
+    after = t >= t_stop
+    if after.any():
+        out[after] = end if lanes is None else end[lanes[after]]
+    before = t <= knots[0]
+    if before.any():
+        out[before] = start if lanes is None else start[lanes[before]]
+    return out
 
 
 def knot_times(t0: float, t1: float, knot_dt: float) -> np.ndarray:

@@ -12,7 +12,13 @@ import numpy as np
 import pinocchio as pin
 
 from reactionless.dynamics.kinematics import task_rows
-from reactionless.math import jsonable, quat_to_matrix, yaw_from_matrix
+from reactionless.math import (
+    jsonable,
+    normalised_quaternion,
+    quat_rotate,
+    quat_to_matrix,
+    yaw_from_matrix,
+)
 from reactionless.metrics import attitude_change, max_jump, max_norm, momentum_drift
 from reactionless.model.robot import FloatingBaseModel, State
 
@@ -429,32 +435,15 @@ def mixed_states(model: FloatingBaseModel, Q: np.ndarray, V: np.ndarray) -> dict
             "q": Q[:, nqb:].copy(),
             "qd": V[:, nb:].copy(),
         }
-    quat = Q[:, 3:7] / np.linalg.norm(Q[:, 3:7], axis=1)[:, None]
-    R = quat_to_matrices(quat)
+    quat = normalised_quaternion(Q[:, 3:7])
     return {
         "base_position": Q[:, :3].copy(),
         "base_quaternion": quat,
-        "base_linear_velocity": np.einsum("kij,kj->ki", R, V[:, :3]),
-        "base_angular_velocity": np.einsum("kij,kj->ki", R, V[:, 3:6]),
+        "base_linear_velocity": quat_rotate(quat, V[:, :3]),
+        "base_angular_velocity": quat_rotate(quat, V[:, 3:6]),
         "q": Q[:, nqb:].copy(),
         "qd": V[:, nb:].copy(),
     }
-
-
-def quat_to_matrices(quat: np.ndarray) -> np.ndarray:
-    """Rotation matrices (N, 3, 3) of unit scalar-last quaternions (N, 4)."""
-    x, y, z, w = quat.T
-    R = np.empty((len(quat), 3, 3))
-    R[:, 0, 0] = 1 - 2 * (y * y + z * z)
-    R[:, 0, 1] = 2 * (x * y - z * w)
-    R[:, 0, 2] = 2 * (x * z + y * w)
-    R[:, 1, 0] = 2 * (x * y + z * w)
-    R[:, 1, 1] = 1 - 2 * (x * x + z * z)
-    R[:, 1, 2] = 2 * (y * z - x * w)
-    R[:, 2, 0] = 2 * (x * z - y * w)
-    R[:, 2, 1] = 2 * (y * z + x * w)
-    R[:, 2, 2] = 1 - 2 * (x * x + y * y)
-    return R
 
 
 def ee_positions(model: FloatingBaseModel, Q: np.ndarray, data=None) -> np.ndarray:
@@ -496,7 +485,7 @@ def _normalised(model: FloatingBaseModel, Q: np.ndarray) -> np.ndarray:
     if model.kind == "planar":
         return Q
     Q = Q.copy()
-    Q[:, 3:7] /= np.linalg.norm(Q[:, 3:7], axis=1)[:, None]
+    Q[:, 3:7] = normalised_quaternion(Q[:, 3:7])
     return Q
 
 

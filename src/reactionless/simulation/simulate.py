@@ -10,9 +10,13 @@ import numpy as np
 from reactionless.errors import ReactionlessError
 from reactionless.model.robot import FloatingBaseModel, State
 from reactionless.simulation.integrators import IntegratorSettings, integrate
-from reactionless.simulation.paths import plain
 from reactionless.simulation.result import LazyResult, SimulationResult
-from reactionless.simulation.system import Controller, ForwardSystem, PrescribedSystem
+from reactionless.simulation.system import (
+    Controller,
+    ForwardSystem,
+    PrescribedSystem,
+    renormalised,
+)
 
 #: A joint motion: ``t -> (q (n,), qd (n,), qdd (n,))``.
 JointMotion = Callable[[float], tuple[np.ndarray, np.ndarray, np.ndarray]]
@@ -92,7 +96,7 @@ def simulate(
         Provenance merged into ``result.settings``.
     lazy : bool
         Return a :class:`~reactionless.simulation.result.LazyResult` that records the
-        derived series (momentum, ...) only when asked (the plain path records at once).
+        derived series (momentum, ...) only when asked.
 
     Returns
     -------
@@ -133,43 +137,29 @@ def simulate(
         return to_state(y)
 
     events = [lambda t, y, c=c: c(t, state_at(t, y)) for c in stop_conditions]
-    if controller is not None and not plain():
+    if controller is not None:
         # A condition that can read a Pinocchio configuration skips the State conversion.
         nq, spatial = system.nq, system.spatial
 
         def configuration(y):
-            qp = y[:nq]
-            if spatial:
-                qp = qp.copy()
-                qp[3:7] /= np.linalg.norm(qp[3:7])
-            return qp
+            return renormalised(y[:nq]) if spatial else y[:nq]
 
         events = [(lambda t, y, c=c: c.of_configuration(t, configuration(y)))
                   if hasattr(c, "of_configuration") else ev
                   for c, ev in zip(stop_conditions, events, strict=True)]
-    rhs = system.call_plain if plain() and controller is not None else system
     start_clock = time.perf_counter()
-    traj = integrate(rhs, y0, t_out, integrator, events=events, project=system.project,
+    traj = integrate(system, y0, t_out, integrator, events=events, project=system.project,
                      breakpoints=breakpoints)
     wall = time.perf_counter() - start_clock
 
-    if plain():
-        states, taus = [], []
-        for t, y in zip(traj.t, traj.y, strict=True):
-            states.append(state_at(t, y))
-            taus.append(torques(t, y))
-        record = SimulationResult.from_samples
-        samples = (states, np.array(taus))
+    if controller is not None:
+        Q, V = traj.y[:, : system.nq], traj.y[:, system.nq :]
     else:
-        if controller is not None:
-            Q, V = traj.y[:, : system.nq], traj.y[:, system.nq :]
-        else:
-            full = [system.full(t, y)[:2] for t, y in zip(traj.t, traj.y, strict=True)]
-            Q = np.array([qv[0] for qv in full])
-            V = np.array([qv[1] for qv in full])
-        taus = np.array([torques(t, y) for t, y in zip(traj.t, traj.y, strict=True)])
-        record = LazyResult if lazy else SimulationResult.from_pinocchio
-        samples = (Q, V, taus)
+        full = [system.full(t, y)[:2] for t, y in zip(traj.t, traj.y, strict=True)]
+        Q = np.array([qv[0] for qv in full])
+        V = np.array([qv[1] for qv in full])
+    taus = np.array([torques(t, y) for t, y in zip(traj.t, traj.y, strict=True)])
+    record = LazyResult if lazy else SimulationResult.from_pinocchio
     status = traj.status
     if status == "event":
         labels = list(stop_statuses) + ["stopped"] * len(stop_conditions)
@@ -185,7 +175,9 @@ def simulate(
     return record(
         model,
         traj.t,
-        *samples,
+        Q,
+        V,
+        taus,
         status=status,
         message=traj.message,
         settings=run_settings,

@@ -14,8 +14,10 @@ from collections.abc import Callable
 import numpy as np
 import pinocchio as pin
 
+from reactionless.dynamics.eom import pinocchio_free_base_inverse_dynamics
 from reactionless.dynamics.kinematics import _LWA
-from reactionless.math import as_vector, quat_to_matrix
+from reactionless.math import as_vector, normalised_quaternion, quat_rate, quat_to_matrix
+from reactionless.math.rotations import pose_rate
 from reactionless.model.robot import SPATIAL, FloatingBaseModel, State
 from reactionless.simulation.integrators import NonFiniteState
 
@@ -24,27 +26,47 @@ Controller = Callable[[float, np.ndarray, np.ndarray], np.ndarray]
 
 
 def quaternion_rate(quat: np.ndarray, omega_local: np.ndarray) -> np.ndarray:
-    """Derivative (4,) of a scalar-last quaternion for a body-local angular velocity (3,)."""
-    x, y, z, w = quat
-    ox, oy, oz = omega_local
-    return 0.5 * np.array(
-        [
-            w * ox + y * oz - z * oy,
-            w * oy + z * ox - x * oz,
-            w * oz + x * oy - y * ox,
-            -x * ox - y * oy - z * oz,
-        ]
-    )
+    """Derivative (4,) of a scalar-last quaternion for a body-local angular velocity (3,).
+
+    ``quat_rate(quat, omega_local, frame="body")``, under the name the planner's kinematics
+    import.
+    """
+    return quat_rate(quat, omega_local, frame="body")
 
 
 def renormalised(y: np.ndarray) -> np.ndarray:
-    """A copy of ODE vectors (nx,) or (..., nx) whose base quaternions (3:7) have unit norm."""
+    """A copy of ODE vectors (nx,) or (..., nx) whose base quaternions (3:7) have unit norm.
+
+    Also a Pinocchio configuration (nq,) or (..., nq) of a spatial model, whose quaternion
+    is at the same place.
+    """
     y = y.copy()
-    if y.ndim == 1:
-        y[3:7] /= np.linalg.norm(y[3:7])
-    else:
-        y[..., 3:7] /= np.linalg.norm(y[..., 3:7], axis=-1)[..., None]
+    y[..., 3:7] = normalised_quaternion(y[..., 3:7])
     return y
+
+
+def configuration_rate(Q: np.ndarray, V: np.ndarray, *, spatial: bool) -> np.ndarray:
+    """Pinocchio's configuration rate ``qdot`` from its velocity (eq. 1-2's kinematics).
+
+    Parameters
+    ----------
+    Q : ndarray (nq,) or (L, nq)
+        Pinocchio configurations; a spatial model's base quaternion (3:7) must be unit.
+    V : ndarray (nv,) or (L, nv)
+        Pinocchio velocities: a spatial base's twist in the body frame (m/s, rad/s), then
+        the joint rates; a planar base's ``[vx, vy, omega_z]`` (PX, PY, RZ), then the joints.
+    spatial : bool
+        Whether the base is Pinocchio's free-flyer.
+
+    Returns
+    -------
+    ndarray (nq,) or (L, nq)
+        Free-flyer: base position rate ``R v`` (inertial frame, m/s), quaternion rate from
+        the body-local angular velocity (1/s), joint rates; planar: ``V`` itself.
+    """
+    if not spatial:
+        return V
+    return np.concatenate((pose_rate(Q[..., 3:7], V[..., :6]), V[..., 6:]), axis=-1)
 
 
 class ForwardSystem:
@@ -105,76 +127,27 @@ class ForwardSystem:
         return f
 
     def __call__(self, t: float, y: np.ndarray) -> np.ndarray:
-        """``ydot`` (nq + nv,) at time ``t`` (s).
+        """``ydot`` (nq + nv,) at time ``t`` (s): eq. (1) solved by Pinocchio's ABA.
 
-        The lean path of :meth:`call_plain`: no per-call allocation but the output, the
-        base rotation from the quaternion's scalars, one finiteness test on a sum. Equal to
-        round-off.
+        The controller's torques and the external wrenches' generalized forces into
+        ``aba`` at the configuration with a unit quaternion; the configuration rate from
+        :func:`configuration_rate`.
+
+        Raises
+        ------
+        NonFiniteState
+            If the derivative has a non-finite entry.
         """
         nq, nb = self.nq, self.nb
         vp = y[nq:]
         f = self._f
         f[nb:] = self.controller(t, y[self.nqb : nq], y[nq + nb :])
-        if self.ext_free and not self.spatial:
-            a = pin.aba(self.pm, self.data, y[:nq], vp, f)
-            out = np.concatenate((vp, a))
-        else:
-            qp = y[:nq]
-            if self.spatial:
-                qp = qp.copy()
-                x, qy, z, w = qp[3:7].tolist()
-                inv = 1.0 / math.sqrt(x * x + qy * qy + z * z + w * w)
-                x, qy, z, w = x * inv, qy * inv, z * inv, w * inv
-                qp[3:7] = (x, qy, z, w)
-            if not self.ext_free:
-                ext = self.external_forces(qp)
-                f = f + ext
-            a = pin.aba(self.pm, self.data, qp, vp, f)
-            out = np.empty(nq + self.nv)
-            out[nq:] = a
-            if self.spatial:
-                vx, vy, vz, ox, oy, oz = vp[:6].tolist()
-                # Rotate the body-local linear velocity: v + 2 w (u x v) + 2 u x (u x v).
-                cx, cy, cz = qy * vz - z * vy, z * vx - x * vz, x * vy - qy * vx
-                out[0] = vx + 2.0 * (w * cx + qy * cz - z * cy)
-                out[1] = vy + 2.0 * (w * cy + z * cx - x * cz)
-                out[2] = vz + 2.0 * (w * cz + x * cy - qy * cx)
-                out[3] = 0.5 * (w * ox + qy * oz - z * oy)
-                out[4] = 0.5 * (w * oy + z * ox - x * oz)
-                out[5] = 0.5 * (w * oz + x * oy - qy * ox)
-                out[6] = -0.5 * (x * ox + qy * oy + z * oz)
-                out[7:nq] = vp[6:]
-            else:
-                out[:nq] = vp
-        if not math.isfinite(out.sum()) and not np.all(np.isfinite(out)):
-            raise NonFiniteState(f"non-finite state derivative at t = {t:.6g} s")
-        return out
-
-    def call_plain(self, t: float, y: np.ndarray) -> np.ndarray:
-        """``ydot`` (nq + nv,) at time ``t`` (s): the plain reference path of ``__call__``."""
-        nq = self.nq
-        qp, vp = y[:nq], y[nq:]
-        if self.spatial:
-            qp = qp.copy()
-            qp[3:7] /= np.sqrt(qp[3] ** 2 + qp[4] ** 2 + qp[5] ** 2 + qp[6] ** 2)
-        f = np.zeros(self.nv)
-        f[self.nb :] = self.torques(t, y)
-        ext = self.external_forces(qp)
-        if ext is not None:
-            f = f + ext
+        qp = renormalised(y[:nq]) if self.spatial else y[:nq]
+        if not self.ext_free:
+            f = f + self.external_forces(qp)
         a = pin.aba(self.pm, self.data, qp, vp, f)
-        out = np.empty(nq + self.nv)
-        out[nq:] = a
-        if self.spatial:
-            # The base attitude from the (normalised, scalar-last) quaternion itself:
-            # Pinocchio's ``aba`` (LOCAL convention) does not update ``data.oMi``.
-            R = pin.Quaternion(qp[3:7]).matrix()
-            out[:3] = R @ vp[:3]
-            out[3:7] = quaternion_rate(qp[3:7], vp[3:6])
-            out[7:nq] = vp[6:]
-        else:
-            out[:nq] = vp
-        if not np.all(np.isfinite(out)):
+        out = np.concatenate((configuration_rate(qp, vp, spatial=self.spatial), a))
+        if not math.isfinite(out.sum()) and not np.all(np.isfinite(out)):
             raise NonFiniteState(f"non-finite state derivative at t = {t:.6g} s")
         return out
 
@@ -200,37 +173,30 @@ class PrescribedSystem:
         self.spatial = model.kind == SPATIAL
 
     def full(self, t: float, y: np.ndarray):
-        """Pinocchio ``(q, v, a_joints)`` at ``(t, y)``."""
+        """Pinocchio ``(q, v, a_joints)`` at ``(t, y)`` (unit quaternion)."""
         q, qd, qdd = self.profile(t)
         qp = np.concatenate([y[: self.nqb], q])
         vp = np.concatenate([y[self.nqb :], qd])
         if self.spatial:
-            qp[3:7] /= np.linalg.norm(qp[3:7])
+            qp = renormalised(qp)
         return qp, vp, qdd
 
     def base_acceleration_and_torques(self, t: float, y: np.ndarray):
-        """Pinocchio base acceleration (nb,) and joint torques (n,) at ``(t, y)``."""
-        nb = self.nb
+        """Pinocchio base acceleration (nb,) and joint torques (n,) at ``(t, y)``.
+
+        The base rows of eq. (1) with no base wrench
+        (:func:`~reactionless.dynamics.eom.pinocchio_free_base_inverse_dynamics`).
+        """
         qp, vp, qdd = self.full(t, y)
-        M = pin.crba(self.pm, self.data, qp)
-        M = np.triu(M) + np.triu(M, 1).T
-        c = pin.nonLinearEffects(self.pm, self.data, qp, vp)
-        a_b = -np.linalg.solve(M[:nb, :nb], M[:nb, nb:] @ qdd + c[:nb])
-        tau = M[nb:, :nb] @ a_b + M[nb:, nb:] @ qdd + c[nb:]
-        return a_b, tau
+        return pinocchio_free_base_inverse_dynamics(self.model, qp, vp, qdd, data=self.data)
 
     def __call__(self, t: float, y: np.ndarray) -> np.ndarray:
-        """``ydot`` of the base state."""
-        a_b, _ = self.base_acceleration_and_torques(t, y)
-        vb = y[self.nqb :]
-        out = np.empty_like(y)
-        out[self.nqb :] = a_b
-        if self.spatial:
-            quat = y[3:7] / np.linalg.norm(y[3:7])
-            out[:3] = quat_to_matrix(quat) @ vb[:3]
-            out[3:7] = quaternion_rate(quat, vb[3:6])
-        else:
-            out[: self.nqb] = vb
+        """``ydot`` of the base state: its configuration rate and the base acceleration."""
+        qp, vp, qdd = self.full(t, y)
+        a_b, _ = pinocchio_free_base_inverse_dynamics(self.model, qp, vp, qdd, data=self.data)
+        nqb = self.nqb
+        out = np.concatenate((configuration_rate(qp[:nqb], vp[: self.nb], spatial=self.spatial),
+                              a_b))
         if not np.all(np.isfinite(out)):
             raise NonFiniteState(f"non-finite base derivative at t = {t:.6g} s")
         return out
