@@ -162,8 +162,8 @@ class BatchForwardSystem:
         pin.abaInParallel(self.threads, self.pool, np.ascontiguousarray(Q.T),
                           np.ascontiguousarray(V.T), f, acc)
         out = np.empty_like(Y)
-        out[:, :nq] = configuration_rate(Q, V, spatial=self.spatial)
         out[:, nq:] = acc.T
+        configuration_rate(Q, V, spatial=self.spatial, out=out)
         if not math.isfinite(out.sum()) and not np.all(np.isfinite(out)):
             raise NonFiniteState(f"non-finite state derivative at t = {float(t.max()):.6g} s")
         return out

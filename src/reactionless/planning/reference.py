@@ -58,8 +58,8 @@ class Reference:
         Before the first knot the start (angles and rates), after the last the end angles
         at rest: :func:`spline_values` of :attr:`coefficients`.
         """
-        qq = spline_values(self._knot_list, self.coefficients, t, start=self.hold_start,
-                           end=self.hold_end)
+        qq = spline_values(self._knot_list, self.coefficients, t, self.hold_start,
+                           self.hold_end)
         n = self._n
         return qq[:n], qq[n:]
 
@@ -109,8 +109,8 @@ class Reference:
         return np.concatenate([self.y[-1, self.kin.na :], np.zeros(self._n)])
 
 
-def spline_values(knots, coefficients: np.ndarray, times, *, start: np.ndarray,
-                  end: np.ndarray, t_end=None, lanes: np.ndarray | None = None) -> np.ndarray:
+def spline_values(knots, coefficients: np.ndarray, times, start: np.ndarray, end: np.ndarray,
+                  t_end=None, lanes: np.ndarray | None = None) -> np.ndarray:
     """Piecewise cubics in the power basis at ``times``, held before and after the knots.
 
     On interval ``k`` the value is ``[1, u, u^2, u^3] @ coefficients[k]`` with
@@ -141,7 +141,7 @@ def spline_values(knots, coefficients: np.ndarray, times, *, start: np.ndarray,
     if lanes is None and isinstance(times, float):
         if times >= (knots[-1] if t_end is None else t_end):
             return end.copy()
-        if times <= knots[0] or len(knots) < 2:
+        if times <= knots[0]:  # (with one knot every time is before or after)
             return start.copy()
         k = bisect_right(knots, times) - 1
         u = times - knots[k]

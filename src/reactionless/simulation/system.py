@@ -45,7 +45,8 @@ def renormalised(y: np.ndarray) -> np.ndarray:
     return y
 
 
-def configuration_rate(Q: np.ndarray, V: np.ndarray, *, spatial: bool) -> np.ndarray:
+def configuration_rate(Q: np.ndarray, V: np.ndarray, *, spatial: bool,
+                       out: np.ndarray | None = None) -> np.ndarray:
     """Pinocchio's configuration rate ``qdot`` from its velocity (eq. 1-2's kinematics).
 
     Parameters
@@ -57,16 +58,29 @@ def configuration_rate(Q: np.ndarray, V: np.ndarray, *, spatial: bool) -> np.nda
         the joint rates; a planar base's ``[vx, vy, omega_z]`` (PX, PY, RZ), then the joints.
     spatial : bool
         Whether the base is Pinocchio's free-flyer.
+    out : ndarray (..., nq) or wider, optional
+        Written in its first ``nq`` entries of the last axis (an ODE vector's ``qdot``
+        part), then returned.
 
     Returns
     -------
     ndarray (nq,) or (L, nq)
         Free-flyer: base position rate ``R v`` (inertial frame, m/s), quaternion rate from
-        the body-local angular velocity (1/s), joint rates; planar: ``V`` itself.
+        the body-local angular velocity (1/s, :func:`~reactionless.math.rotations.
+        pose_rate`), joint rates; planar: ``V``.
     """
+    nq = Q.shape[-1]
+    if out is None:
+        out = np.empty(V.shape[:-1] + (nq,))
     if not spatial:
-        return V
-    return np.concatenate((pose_rate(Q[..., 3:7], V[..., :6]), V[..., 6:]), axis=-1)
+        out[..., :nq] = V
+    elif Q.ndim == 1:
+        pose_rate(Q[3:7], V[:6], out)
+        out[7:nq] = V[6:]
+    else:
+        pose_rate(Q[..., 3:7], V[..., :6], out)
+        out[..., 7:nq] = V[..., 6:]
+    return out
 
 
 class ForwardSystem:
@@ -142,11 +156,16 @@ class ForwardSystem:
         vp = y[nq:]
         f = self._f
         f[nb:] = self.controller(t, y[self.nqb : nq], y[nq + nb :])
-        qp = renormalised(y[:nq]) if self.spatial else y[:nq]
+        if self.spatial:
+            qp = y[:nq].copy()
+            qp[3:7] = normalised_quaternion(qp[3:7])
+        else:
+            qp = y[:nq]
         if not self.ext_free:
             f = f + self.external_forces(qp)
-        a = pin.aba(self.pm, self.data, qp, vp, f)
-        out = np.concatenate((configuration_rate(qp, vp, spatial=self.spatial), a))
+        out = np.empty(nq + self.nv)
+        out[nq:] = pin.aba(self.pm, self.data, qp, vp, f)
+        configuration_rate(qp, vp, spatial=self.spatial, out=out)
         if not math.isfinite(out.sum()) and not np.all(np.isfinite(out)):
             raise NonFiniteState(f"non-finite state derivative at t = {t:.6g} s")
         return out
@@ -195,8 +214,9 @@ class PrescribedSystem:
         qp, vp, qdd = self.full(t, y)
         a_b, _ = pinocchio_free_base_inverse_dynamics(self.model, qp, vp, qdd, data=self.data)
         nqb = self.nqb
-        out = np.concatenate((configuration_rate(qp[:nqb], vp[: self.nb], spatial=self.spatial),
-                              a_b))
+        out = np.empty(nqb + self.nb)
+        out[nqb:] = a_b
+        configuration_rate(qp[:nqb], vp[: self.nb], spatial=self.spatial, out=out)
         if not np.all(np.isfinite(out)):
             raise NonFiniteState(f"non-finite base derivative at t = {t:.6g} s")
         return out
