@@ -58,6 +58,9 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from bench_core import SETUPS, median_time, pd_setup, state_error  # noqa: E402
 
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
+from oracles.systems import forward_rhs  # noqa: E402  (the plain right-hand side)
+
 from reactionless import FloatingBaseModel, builtin_model  # noqa: E402
 from reactionless.control import PDController  # noqa: E402
 from reactionless.dynamics import momentum  # noqa: E402
@@ -311,7 +314,7 @@ def chains(repeats: int, calls: int) -> dict:
 
         def plain(system=system, y=y):
             for _ in range(calls):
-                system.call_plain(0.0, y)
+                forward_rhs(system, 0.0, y)
 
         oracle = MujocoOracle(model, pd_gains=PDGains(49.0, 14.0))
         mj, m = oracle.mujoco, oracle.pd_model

@@ -63,8 +63,8 @@ def external_forces(system, qp: np.ndarray) -> np.ndarray:
         else:
             f[:3] = system.base_wrench
     if system.ee_wrench is not None:
-        data = model.create_data()
-        J = pin.computeFrameJacobian(model.pin_model, data, qp, model.ee_frame_id, _LWA)
+        J = pin.computeFrameJacobian(model.pin_model, system.data, qp, model.ee_frame_id,
+                                     _LWA)
         f += J.T @ system.ee_wrench
     return f
 
@@ -78,7 +78,7 @@ def forward_rhs(system, t: float, y: np.ndarray) -> np.ndarray:
     f = np.zeros(model.pin_model.nv)
     f[nb:] = system.controller(t, y[model.nq_base : nq], y[nq + nb :])
     f = f + external_forces(system, qp)
-    a = pin.aba(model.pin_model, model.create_data(), qp, vp, f)
+    a = pin.aba(model.pin_model, system.data, qp, vp, f)
     out = np.concatenate([configuration_rate(model, qp, vp), a])
     if not np.all(np.isfinite(out)):
         raise NonFiniteState(f"non-finite state derivative at t = {t:.6g} s")

@@ -129,6 +129,18 @@ def quat_rate(quat: np.ndarray, omega: np.ndarray, *, frame: str = "body") -> np
     return out
 
 
+def normalise_quaternion(quat: np.ndarray) -> np.ndarray:
+    """Scale a scalar-last quaternion (4,) to unit norm in place and return it.
+
+    :func:`normalised_quaternion` without the copy, for a view into a larger vector (the
+    base quaternion of a Pinocchio configuration in a right-hand side).
+    """
+    x, y, z, w = quat.tolist()
+    inv = 1.0 / math.sqrt(x * x + y * y + z * z + w * w)
+    quat[0], quat[1], quat[2], quat[3] = x * inv, y * inv, z * inv, w * inv
+    return quat
+
+
 def pose_rate(quat: np.ndarray, twist: np.ndarray, out: np.ndarray | None = None
               ) -> np.ndarray:
     """Rate of a pose ``(W_p_B, W_quat_B)`` moving with a body-frame twist.

@@ -17,7 +17,7 @@ import pinocchio as pin
 from reactionless.dynamics.eom import pinocchio_free_base_inverse_dynamics
 from reactionless.dynamics.kinematics import _LWA
 from reactionless.math import as_vector, normalised_quaternion, quat_rate, quat_to_matrix
-from reactionless.math.rotations import pose_rate
+from reactionless.math.rotations import normalise_quaternion, pose_rate
 from reactionless.model.robot import SPATIAL, FloatingBaseModel, State
 from reactionless.simulation.integrators import NonFiniteState
 
@@ -72,11 +72,11 @@ def configuration_rate(Q: np.ndarray, V: np.ndarray, *, spatial: bool,
     nq = Q.shape[-1]
     if out is None:
         out = np.empty(V.shape[:-1] + (nq,))
-    if not spatial:
-        out[..., :nq] = V
-    elif Q.ndim == 1:
+    if spatial and Q.ndim == 1:
         pose_rate(Q[3:7], V[:6], out)
         out[7:nq] = V[6:]
+    elif not spatial:
+        out[..., :nq] = V
     else:
         pose_rate(Q[..., 3:7], V[..., :6], out)
         out[..., 7:nq] = V[..., 6:]
@@ -158,7 +158,7 @@ class ForwardSystem:
         f[nb:] = self.controller(t, y[self.nqb : nq], y[nq + nb :])
         if self.spatial:
             qp = y[:nq].copy()
-            qp[3:7] = normalised_quaternion(qp[3:7])
+            normalise_quaternion(qp[3:7])
         else:
             qp = y[:nq]
         if not self.ext_free:
