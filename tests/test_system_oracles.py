@@ -13,6 +13,7 @@ their plain oracles (tests/oracles/systems.py).
 import numpy as np
 import pytest
 from oracles import systems as oracle
+from oracles.systems import series_gap
 
 from reactionless import builtin_model
 from reactionless.control import PDController, PointToPoint, pd_torques
@@ -29,7 +30,7 @@ from reactionless.planning.primitives import (
 from reactionless.planning.reference import integrate_reference
 from reactionless.simulation import ForwardSystem, IntegratorSettings, SimulationResult, simulate
 from reactionless.simulation.integrators import NonFiniteState
-from reactionless.simulation.result import SERIES, LazyResult
+from reactionless.simulation.result import LazyResult
 from reactionless.simulation.system import PrescribedSystem, configuration_rate
 from reactionless.validation import random_state
 
@@ -50,17 +51,6 @@ def start(model):
 def gains(model):
     kp, kd = default_gains(model.name)
     return np.asarray(kp, float), np.asarray(kd, float)
-
-
-def series_gap(a, b) -> float:
-    """Largest absolute difference over every recorded series, relative to its scale."""
-    worst = 0.0
-    for name in ("t", *SERIES):
-        x, y = getattr(a, name), getattr(b, name)
-        assert x.shape == y.shape, name
-        scale = max(1.0, float(np.max(np.abs(y)))) if y.size else 1.0
-        worst = max(worst, float(np.max(np.abs(x - y))) / scale if y.size else 0.0)
-    return worst
 
 
 def one_by_one(monkeypatch):

@@ -20,6 +20,7 @@ from reactionless.math import cubic_hermite
 from reactionless.model.robot import SPATIAL, FloatingBaseModel
 from reactionless.simulation import IntegratorSettings, SimulationResult, integrate
 from reactionless.simulation.integrators import NonFiniteState
+from reactionless.simulation.result import SERIES
 from reactionless.simulation.simulate import output_times
 
 
@@ -210,3 +211,14 @@ def prescribed_run(model: FloatingBaseModel, initial, profile, *, duration: floa
     parts = [prescribed_accelerations(model, profile, tk, y) for tk, y in zip(t, Y, strict=True)]
     return record(model, t, [p[0] for p in parts], [p[1] for p in parts],
                   [p[3] for p in parts])
+
+
+def series_gap(a, b) -> float:
+    """Largest absolute difference over every recorded series, relative to its scale."""
+    worst = 0.0
+    for name in ("t", *SERIES):
+        x, y = getattr(a, name), getattr(b, name)
+        assert x.shape == y.shape, name
+        scale = max(1.0, float(np.max(np.abs(y)))) if y.size else 1.0
+        worst = max(worst, float(np.max(np.abs(x - y))) / scale if y.size else 0.0)
+    return worst

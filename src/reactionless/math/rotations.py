@@ -150,28 +150,34 @@ def pose_rate(quat: np.ndarray, twist: np.ndarray, out: np.ndarray | None = None
     ``[v, omega]`` (m/s, rad/s) is given in the body frame, as Pinocchio's free-flyer
     velocity is. ``quat`` (4,) or (K, 4), unit, scalar last; ``twist`` (6,) or (K, 6).
     Returns (7,) or (K, 7), written into the first 7 entries of the last axis of ``out``
-    if given (then ``out`` is returned). One quaternion takes scalar arithmetic (the
-    right-hand-side hot path); a stack takes :func:`quat_rotate` and :func:`quat_rate`.
+    if given (then ``out`` is returned). Component-wise arithmetic: on Python floats for
+    one quaternion (the right-hand-side hot path), on columns for a stack.
     """
     if type(quat) is not np.ndarray or type(twist) is not np.ndarray:
         quat, twist = np.asarray(quat, dtype=float), np.asarray(twist, dtype=float)
-    if quat.ndim == 1 and twist.ndim == 1:
+    single = quat.ndim == 1 and twist.ndim == 1
+    if single:
         x, y, z, w = quat.tolist()
         vx, vy, vz, ox, oy, oz = twist.tolist()
-        cx, cy, cz = y * vz - z * vy, z * vx - x * vz, x * vy - y * vx
-        rate = (vx + 2.0 * (w * cx + y * cz - z * cy),
-                vy + 2.0 * (w * cy + z * cx - x * cz),
-                vz + 2.0 * (w * cz + x * cy - y * cx),
-                0.5 * (w * ox + y * oz - z * oy),
-                0.5 * (w * oy + z * ox - x * oz),
-                0.5 * (w * oz + x * oy - y * ox),
-                -0.5 * (x * ox + y * oy + z * oz))
+    else:
+        x, y, z, w = np.moveaxis(quat, -1, 0)
+        vx, vy, vz, ox, oy, oz = np.moveaxis(twist[..., :6], -1, 0)
+    # R v = v + 2 w (u x v) + 2 u x (u x v), u the vector part; qdot = 0.5 quat * [omega; 0].
+    cx, cy, cz = y * vz - z * vy, z * vx - x * vz, x * vy - y * vx
+    rate = (vx + 2.0 * (w * cx + y * cz - z * cy),
+            vy + 2.0 * (w * cy + z * cx - x * cz),
+            vz + 2.0 * (w * cz + x * cy - y * cx),
+            0.5 * (w * ox + y * oz - z * oy),
+            0.5 * (w * oy + z * ox - x * oz),
+            0.5 * (w * oz + x * oy - y * ox),
+            -0.5 * (x * ox + y * oy + z * oz))
+    if single:
         if out is None:
             return np.array(rate)
         out[0], out[1], out[2], out[3], out[4], out[5], out[6] = rate
         return out
     if out is None:
         out = np.empty(np.broadcast_shapes(quat.shape[:-1], twist.shape[:-1]) + (7,))
-    out[..., :3] = quat_rotate(quat, twist[..., :3])
-    out[..., 3:7] = quat_rate(quat, twist[..., 3:6])
+    for i, r in enumerate(rate):
+        out[..., i] = r
     return out
