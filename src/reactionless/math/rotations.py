@@ -130,14 +130,21 @@ def quat_rate(quat: np.ndarray, omega: np.ndarray, *, frame: str = "body") -> np
 
 
 def normalise_quaternion(quat: np.ndarray) -> np.ndarray:
-    """Scale a scalar-last quaternion (4,) to unit norm in place and return it.
+    """Scale scalar-last quaternions (4,) or (K, 4) to unit norm in place and return them.
 
-    :func:`normalised_quaternion` without the copy, for a view into a larger vector (the
-    base quaternion of a Pinocchio configuration in a right-hand side).
+    :func:`normalised_quaternion` without the copy, for a view into a larger array (the
+    base quaternions of Pinocchio configurations in a right-hand side). One arithmetic for
+    one quaternion (Python floats) and for a stack (columns): a stack's rows are what each
+    row alone gives, to the bit.
     """
-    x, y, z, w = quat.tolist()
-    inv = 1.0 / math.sqrt(x * x + y * y + z * z + w * w)
-    quat[0], quat[1], quat[2], quat[3] = x * inv, y * inv, z * inv, w * inv
+    if quat.ndim == 1:
+        x, y, z, w = quat.tolist()
+        inv = 1.0 / math.sqrt(x * x + y * y + z * z + w * w)
+        quat[0], quat[1], quat[2], quat[3] = x * inv, y * inv, z * inv, w * inv
+        return quat
+    x, y, z, w = np.moveaxis(quat, -1, 0)
+    inv = 1.0 / np.sqrt(x * x + y * y + z * z + w * w)
+    quat *= inv[..., None]
     return quat
 
 

@@ -157,14 +157,10 @@ def spline_values(knots, coefficients: np.ndarray, times, start: np.ndarray, end
                         start if lanes is None else start[lanes])
     k = np.searchsorted(knots, t, side="right") - 1
     np.minimum(np.maximum(k, 0, out=k), m - 1, out=k)
-    u = (t - knots[k])[:, None]
+    u = t - knots[k]
+    powers = np.stack((np.ones_like(u), u, u * u, u * u * u), axis=1)[:, None, :]  # (L, 1, 4)
     C = coefficients[k] if lanes is None else coefficients[lanes, k]  # (L, 4, m)
-    out = C[:, 3] * u
-    out += C[:, 2]
-    out *= u
-    out += C[:, 1]
-    out *= u
-    out += C[:, 0]
+    out = np.matmul(powers, C)[:, 0]  # row by row the product one time takes
     t_stop = knots[-1] if t_end is None else (t_end if lanes is None else t_end[lanes])
     after = t >= t_stop
     if after.any():

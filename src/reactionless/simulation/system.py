@@ -16,7 +16,7 @@ import pinocchio as pin
 
 from reactionless.dynamics.eom import pinocchio_free_base_inverse_dynamics
 from reactionless.dynamics.kinematics import _LWA
-from reactionless.math import as_vector, normalised_quaternion, quat_rate, quat_to_matrix
+from reactionless.math import as_vector, quat_rate, quat_to_matrix
 from reactionless.math.rotations import normalise_quaternion, pose_rate
 from reactionless.model.robot import SPATIAL, FloatingBaseModel, State
 from reactionless.simulation.integrators import NonFiniteState
@@ -41,7 +41,7 @@ def renormalised(y: np.ndarray) -> np.ndarray:
     is at the same place.
     """
     y = y.copy()
-    y[..., 3:7] = normalised_quaternion(y[..., 3:7])
+    normalise_quaternion(y[..., 3:7])
     return y
 
 
