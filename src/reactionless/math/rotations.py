@@ -127,3 +127,64 @@ def quat_rate(quat: np.ndarray, omega: np.ndarray, *, frame: str = "body") -> np
     out[..., :3] = 0.5 * (w * omega + sign * np.cross(u, omega))
     out[..., 3] = -0.5 * np.einsum("...i,...i->...", u, omega)
     return out
+
+
+def normalise_quaternion(quat: np.ndarray) -> np.ndarray:
+    """Scale scalar-last quaternions (4,) or (K, 4) to unit norm in place and return them.
+
+    :func:`normalised_quaternion` without the copy, for a view into a larger array (the
+    base quaternions of Pinocchio configurations in a right-hand side). One arithmetic for
+    one quaternion (Python floats) and for a stack (columns): a stack's rows are what each
+    row alone gives, to the bit.
+    """
+    if quat.ndim == 1:
+        x, y, z, w = quat.tolist()
+        inv = 1.0 / math.sqrt(x * x + y * y + z * z + w * w)
+        quat[0], quat[1], quat[2], quat[3] = x * inv, y * inv, z * inv, w * inv
+        return quat
+    x, y, z, w = np.moveaxis(quat, -1, 0)
+    inv = 1.0 / np.sqrt(x * x + y * y + z * z + w * w)
+    quat *= inv[..., None]
+    return quat
+
+
+def pose_rate(quat: np.ndarray, twist: np.ndarray, out: np.ndarray | None = None
+              ) -> np.ndarray:
+    """Rate of a pose ``(W_p_B, W_quat_B)`` moving with a body-frame twist.
+
+    ``[quat_rotate(quat, v), quat_rate(quat, omega, frame="body")]``: the position rate
+    ``W_pdot_B = R v`` (m/s) and the quaternion rate (1/s) of a free-flyer whose twist
+    ``[v, omega]`` (m/s, rad/s) is given in the body frame, as Pinocchio's free-flyer
+    velocity is. ``quat`` (4,) or (K, 4), unit, scalar last; ``twist`` (6,) or (K, 6).
+    Returns (7,) or (K, 7), written into the first 7 entries of the last axis of ``out``
+    if given (then ``out`` is returned). Component-wise arithmetic: on Python floats for
+    one quaternion (the right-hand-side hot path), on columns for a stack.
+    """
+    if type(quat) is not np.ndarray or type(twist) is not np.ndarray:
+        quat, twist = np.asarray(quat, dtype=float), np.asarray(twist, dtype=float)
+    single = quat.ndim == 1 and twist.ndim == 1
+    if single:
+        x, y, z, w = quat.tolist()
+        vx, vy, vz, ox, oy, oz = twist.tolist()
+    else:
+        x, y, z, w = np.moveaxis(quat, -1, 0)
+        vx, vy, vz, ox, oy, oz = np.moveaxis(twist[..., :6], -1, 0)
+    # R v = v + 2 w (u x v) + 2 u x (u x v), u the vector part; qdot = 0.5 quat * [omega; 0].
+    cx, cy, cz = y * vz - z * vy, z * vx - x * vz, x * vy - y * vx
+    rate = (vx + 2.0 * (w * cx + y * cz - z * cy),
+            vy + 2.0 * (w * cy + z * cx - x * cz),
+            vz + 2.0 * (w * cz + x * cy - y * cx),
+            0.5 * (w * ox + y * oz - z * oy),
+            0.5 * (w * oy + z * ox - x * oz),
+            0.5 * (w * oz + x * oy - y * ox),
+            -0.5 * (x * ox + y * oy + z * oz))
+    if single:
+        if out is None:
+            return np.array(rate)
+        out[0], out[1], out[2], out[3], out[4], out[5], out[6] = rate
+        return out
+    if out is None:
+        out = np.empty(np.broadcast_shapes(quat.shape[:-1], twist.shape[:-1]) + (7,))
+    for i, r in enumerate(rate):
+        out[..., i] = r
+    return out

@@ -11,7 +11,13 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from reactionless.math import jsonable, normalised_quaternion, quat_to_matrix, yaw_from_matrix
+from reactionless.math import (
+    jsonable,
+    normalised_quaternion,
+    quat_rotate,
+    quat_to_matrix,
+    yaw_from_matrix,
+)
 from reactionless.metrics import attitude_change, max_jump, max_norm, momentum_drift
 from reactionless.model.robot import FloatingBaseModel, State
 
@@ -354,12 +360,11 @@ def mixed_states(model: FloatingBaseModel, Q: np.ndarray, V: np.ndarray) -> dict
             "qd": V[:, nb:].copy(),
         }
     quat = normalised_quaternion(Q[:, 3:7])
-    R = quat_to_matrix(quat)
     return {
         "base_position": Q[:, :3].copy(),
         "base_quaternion": quat,
-        "base_linear_velocity": np.einsum("kij,kj->ki", R, V[:, :3]),
-        "base_angular_velocity": np.einsum("kij,kj->ki", R, V[:, 3:6]),
+        "base_linear_velocity": quat_rotate(quat, V[:, :3]),
+        "base_angular_velocity": quat_rotate(quat, V[:, 3:6]),
         "q": Q[:, nqb:].copy(),
         "qd": V[:, nb:].copy(),
     }

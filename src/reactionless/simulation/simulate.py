@@ -10,9 +10,13 @@ import numpy as np
 from reactionless.errors import ReactionlessError
 from reactionless.model.robot import FloatingBaseModel, State
 from reactionless.simulation.integrators import IntegratorSettings, integrate
-from reactionless.simulation.paths import plain
 from reactionless.simulation.result import SimulationResult
-from reactionless.simulation.system import Controller, ForwardSystem, PrescribedSystem
+from reactionless.simulation.system import (
+    Controller,
+    ForwardSystem,
+    PrescribedSystem,
+    renormalised,
+)
 
 #: A joint motion: ``t -> (q (n,), qd (n,), qdd (n,))``.
 JointMotion = Callable[[float], tuple[np.ndarray, np.ndarray, np.ndarray]]
@@ -129,23 +133,18 @@ def simulate(
         return to_state(y)
 
     events = [lambda t, y, c=c: c(t, state_at(t, y)) for c in stop_conditions]
-    if controller is not None and not plain():
+    if controller is not None:
         # A condition that can read a Pinocchio configuration skips the State conversion.
         nq, spatial = system.nq, system.spatial
 
         def configuration(y):
-            qp = y[:nq]
-            if spatial:
-                qp = qp.copy()
-                qp[3:7] /= np.linalg.norm(qp[3:7])
-            return qp
+            return renormalised(y[:nq]) if spatial else y[:nq]
 
         events = [(lambda t, y, c=c: c.of_configuration(t, configuration(y)))
                   if hasattr(c, "of_configuration") else ev
                   for c, ev in zip(stop_conditions, events, strict=True)]
-    rhs = system.call_plain if plain() and controller is not None else system
     start_clock = time.perf_counter()
-    traj = integrate(rhs, y0, t_out, integrator, events=events, project=system.project,
+    traj = integrate(system, y0, t_out, integrator, events=events, project=system.project,
                      breakpoints=breakpoints)
     wall = time.perf_counter() - start_clock
 
