@@ -16,22 +16,13 @@ import pinocchio as pin
 
 from reactionless.dynamics.eom import pinocchio_free_base_inverse_dynamics
 from reactionless.dynamics.kinematics import _LWA
-from reactionless.math import as_vector, quat_rate, quat_to_matrix
+from reactionless.math import as_vector, quat_to_matrix
 from reactionless.math.rotations import normalise_quaternion, pose_rate
 from reactionless.model.robot import SPATIAL, FloatingBaseModel, State
 from reactionless.simulation.integrators import NonFiniteState
 
 #: A joint-space controller: ``(t, q (n,), qd (n,)) -> tau (n,)``, SI units.
 Controller = Callable[[float, np.ndarray, np.ndarray], np.ndarray]
-
-
-def quaternion_rate(quat: np.ndarray, omega_local: np.ndarray) -> np.ndarray:
-    """Derivative (4,) of a scalar-last quaternion for a body-local angular velocity (3,).
-
-    ``quat_rate(quat, omega_local, frame="body")``, under the name the planner's kinematics
-    import.
-    """
-    return quat_rate(quat, omega_local, frame="body")
 
 
 def renormalised(y: np.ndarray) -> np.ndarray:
