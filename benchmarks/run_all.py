@@ -59,7 +59,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from bench_core import SETUPS, median_time, pd_setup, state_error  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
-from oracles.systems import forward_rhs  # noqa: E402  (the plain right-hand side)
+from oracles.systems import forward_rhs, forward_run  # noqa: E402  (the plain oracles)
 
 from reactionless import FloatingBaseModel, builtin_model  # noqa: E402
 from reactionless.control import PDController  # noqa: E402
@@ -67,7 +67,6 @@ from reactionless.dynamics import momentum  # noqa: E402
 from reactionless.errors import ReactionlessError  # noqa: E402
 from reactionless.model import default_gains, planar_chain_urdf  # noqa: E402
 from reactionless.simulation import ForwardSystem, IntegratorSettings, simulate  # noqa: E402
-from reactionless.simulation.paths import plain_paths  # noqa: E402
 from reactionless.validation import MujocoOracle, PDGains  # noqa: E402
 
 DURATION = 20.0
@@ -180,9 +179,9 @@ def closed_loop(name: str, repeats: int) -> dict:
     def time_ours_recorded():
         simulate(model, s0, duration=DURATION, controller=controller, integrator=settings)
 
-    def time_plain():
-        with plain_paths():
-            time_ours()
+    def time_plain():  # the test oracle: plain RHS, scipy's solve_ivp, per-sample recording
+        forward_run(model, s0, controller, duration=DURATION, integrator=settings,
+                    output_dt=DURATION)
 
     t_ours = median_time(time_ours, repeats)
     t_rec = median_time(time_ours_recorded, max(1, repeats // 2))
@@ -482,7 +481,7 @@ def notes(res: dict) -> str:
     for r in res["closed_loop"]:
         out.append(
             f"- {r['model']}: with 2001 recorded samples (output_dt = 0.01 s) our run takes "
-            f"{r['ours_recorded_s'] * 1e3:.1f} ms; the plain path (before the fast paths) "
+            f"{r['ours_recorded_s'] * 1e3:.1f} ms; the plain oracle of the tests (plain RHS, scipy's solve_ivp) "
             f"{r['ours_plain_s'] * 1e3:.1f} ms at the same tolerance; MuJoCo's next larger "
             f"step gives error {r['mujoco_next_step_error'] or float('nan'):.1e}, drift "
             f"{r['mujoco_next_step_drift'] or float('nan'):.1e}. For the final-state error "
