@@ -2,18 +2,28 @@
 
 * the task queue hands out the runs first (in the order given), then the figures, the
   costliest first (the comparison, then two-panel figures), ties in the order queued;
+* one scheduler for any number of workers: a pool of one is this process (its tasks run
+  when submitted, need not pickle, and raise where their result is read);
 * with two workers a short variant of the experiment writes the same run folders, the
-  same figure files (the same pixels) and the same summary as in one process.
+  same figure files (the same pixels) and the same summary as in one process, and the
+  progress and log hooks work for both.
 """
 
 import dataclasses
+import os
 
 import numpy as np
 import pytest
 from PIL import Image
 
 from reactionless.experiments import PAPER_SETUPS, run_paper
-from reactionless.experiments.parallel import TaskQueue, figure_cost
+from reactionless.experiments.parallel import (
+    InlineExecutor,
+    TaskQueue,
+    drain,
+    executor,
+    figure_cost,
+)
 from reactionless.plots import COMPARISON_FILENAME, PAPER_FIGURES
 
 
@@ -38,6 +48,43 @@ def test_figure_costs_rank_the_comparison_then_the_joints_figures():
     assert figure_cost(names["torques"]) == figure_cost(names["singularity_index"]) == 1.0
 
 
+def test_a_pool_of_one_is_this_process():
+    pool = executor(1)
+    assert isinstance(pool, InlineExecutor)
+    seen = []
+    with pool:
+        future = pool.submit(lambda x: (seen.append(x), os.getpid())[1], 3)  # no pickling
+        assert future.done() and seen == [3] and future.result() == os.getpid()
+        failed = pool.submit(lambda: 1 / 0)
+        with pytest.raises(ZeroDivisionError):
+            failed.result()
+
+
+def test_drain_runs_the_queue_and_what_finished_tasks_add():
+    queue, order = TaskQueue(), []
+    queue.add(("a", lambda: "a"), rank=0, cost=0.0)
+    queue.add(("b", lambda: "b"), rank=0, cost=0.0)
+
+    def finished(label, future):
+        order.append(future.result())
+        if label == "a":
+            queue.add(("c", lambda: "c"), rank=1, cost=0.0)
+
+    with executor(1) as pool:
+        drain(pool, 1, queue, finished)
+    assert order == ["a", "b", "c"] and len(queue) == 0
+
+
+class Hooks:
+    """Progress and log calls, recorded."""
+
+    def __init__(self):
+        self.progress, self.log = [], []
+
+    def on_progress(self, fraction, message):
+        self.progress.append((fraction, message))
+
+
 @pytest.fixture(scope="module")
 def short_papers(tmp_path_factory):
     """A short variant of the paper robot's experiment, in one process and on two."""
@@ -47,12 +94,17 @@ def short_papers(tmp_path_factory):
         parameters={"gjm_duration": 6.0, "hdc_max_time": 5.0, "settle_time": 1.0},
     )
     root = tmp_path_factory.mktemp("papers")
-    return (run_paper(root / "one", setup=short, workers=1),
-            run_paper(root / "two", setup=short, workers=2))
+    hooks = Hooks(), Hooks()
+    runs = tuple(
+        run_paper(root / name, setup=short, workers=workers, progress=h.on_progress,
+                  log=h.log.append)
+        for name, workers, h in zip(("one", "two"), (1, 2), hooks, strict=True)
+    )
+    return runs, hooks
 
 
 def test_two_workers_write_what_one_process_writes(short_papers):
-    one, two = short_papers
+    (one, two), _ = short_papers
     assert list(two.results) == list(one.results) == ["hdc", "task_space", "hybrid", "gjm"]
     names = [p.name for p in one.figures]
     assert [p.name for p in two.figures] == names
@@ -70,3 +122,20 @@ def test_two_workers_write_what_one_process_writes(short_papers):
         return [ln for ln in lines if "wall time" not in ln.lower()]
 
     assert table(one) == table(two)
+
+
+def test_progress_and_log_for_one_worker_and_two(short_papers):
+    _, (one, two) = short_papers
+    for hooks in (one, two):
+        fractions = [f for f, _ in hooks.progress]
+        assert fractions == sorted(fractions) and fractions[-1] == 1.0
+        messages = [m for _, m in hooks.progress]
+        for key in ("hdc", "task_space", "hybrid", "gjm"):
+            assert any(m.startswith(f"{key}: ") for m in messages), key
+        assert "figures" in messages
+    # in this process every run also reports as it goes, and logs its decisions
+    assert len(one.progress) > len(two.progress)
+    assert one.log[0] == "--- hdc (hdc)"
+    assert {"--- task_space (task-space)", "--- hybrid (hybrid)", "--- gjm (gjm)"} <= set(
+        one.log)
+    assert len(one.log) > 4

@@ -30,8 +30,7 @@ import numpy as np
 from reactionless.errors import ScenarioError
 from reactionless.experiments.parallel import run_scenarios_with_figures, worker_count
 from reactionless.math import jsonable
-from reactionless.plots import paper_figures
-from reactionless.scenario import Scenario, atomic_directory, write_run
+from reactionless.scenario import Scenario, atomic_directory
 from reactionless.simulation import SimulationResult, provenance
 
 PAPER_START = [-1.3, 2.9, 2.6]  # rad
@@ -129,6 +128,10 @@ def paper_setup(model: str) -> PaperSetup:
 #: The strategies of the experiment: output folder / metrics key -> strategy kind.
 STRATEGY_KINDS = {"hdc": "hdc", "task_space": "task-space", "hybrid": "hybrid", "gjm": "gjm"}
 
+#: Each run's share of the experiment's progress (about its share of the wall time); the
+#: runs start in this order, the longest first.
+RUN_WEIGHTS = {"hdc": 0.4, "task_space": 0.1, "hybrid": 0.35, "gjm": 0.05}
+
 
 def paper_scenarios(
     model: str = "paper-planar3",
@@ -219,64 +222,25 @@ def run_paper(
         Progress ``(fraction, message)`` and planner-decision hooks.
     workers : int, optional
         Processes for the four runs and the figures (None: every core; 1: all in this
-        process, in order). The outputs are the same either way.
+        process). The runs start longest first (:data:`RUN_WEIGHTS`); the outputs are the
+        same for any number of workers.
     """
     start = time.perf_counter()
     setup = setup or paper_setup(model)
     params = {**OUR_PARAMETERS, **setup.parameters, **(overrides or {})}
     scenarios = paper_scenarios(model, overrides=overrides, setup=setup)
-    weights = {"hdc": 0.4, "task_space": 0.1, "hybrid": 0.35, "gjm": 0.05}
-    results: dict[str, SimulationResult] = {}
+    longest = sorted(scenarios, key=lambda key: -RUN_WEIGHTS.get(key, 0.0))
     with atomic_directory(out_dir) as tmp:
-        written: list[Path] = []
-        parallel = worker_count(workers, len(scenarios)) > 1
-        if parallel:  # longest runs first; each run's figures as soon as it ends
-            longest = sorted(scenarios, key=lambda k: -weights.get(k, 0.0))
-            target = np.asarray(setup.target, float)
-            results, paths = run_scenarios_with_figures(
-                {k: scenarios[k] for k in longest}, tmp, workers=worker_count(workers, 4),
-                target=np.append(target, 0.0) if target.shape == (2,) else target,
-                figures=figures, progress=progress, weights=weights, log=log)
-            results = {k: results[k] for k in scenarios}
-            written = [Path(out_dir) / p.name for p in paths]
-        done = 0.0
-        for key, scenario in ({} if parallel else scenarios).items():
-
-            def sub_progress(fraction, message, _done=done, _w=weights[key], _key=key):
-                if progress is not None:
-                    progress(_done + _w * fraction, f"{_key}: {message}")
-
-            if log is not None:
-                log(f"--- {key} ({scenario.kind})")
-            result = scenario.run(progress=sub_progress, log=log)
-            results[key] = result
-            write_run(result, scenario, tmp / key)
-            done += weights[key]
-        if progress is not None:
-            progress(0.95, "figures")
-        if figures and not parallel:
-            target = np.asarray(setup.target, float)
-            if target.shape == (2,):
-                target = np.append(target, 0.0)
-            written = [Path(out_dir) / p.name for p in paper_figures(results, tmp, target=target)]
+        results, paths = run_scenarios_with_figures(
+            {key: scenarios[key] for key in longest}, tmp,
+            workers=worker_count(workers, len(scenarios)), target=_target_3d(setup.target),
+            figures=figures, progress=progress, weights=RUN_WEIGHTS, log=log)
+        results = {key: results[key] for key in scenarios}
         claims = evaluate_claims(results, target=setup.target)
         wall = time.perf_counter() - start
-        document = {key: results[key].metrics for key in results}
+        document = {key: result.metrics for key, result in results.items()}
         document["claims"] = claims
-        control = scenarios["hdc"].resolved()["control"]
-        document["settings"] = {
-            "model": model,
-            "start_q_rad": list(setup.start),
-            "target_m": list(setup.target),
-            "kp": control["kp"],
-            "kd": control["kd"],
-            "window_s": setup.window,
-            "task_space_T_s": setup.task_space_T,
-            "hybrid_stages_s": list(setup.hybrid),
-            "output_dt_s": setup.output_dt,
-            "our_parameters": params,
-            "integrator": results["hdc"].settings.get("integrator"),
-        }
+        document["settings"] = _settings(model, setup, params, scenarios, results)
         document["wall_time_s"] = wall
         document["versions"] = provenance()
         (tmp / "metrics.json").write_text(json.dumps(jsonable(document), indent=2, allow_nan=False))
@@ -285,7 +249,33 @@ def run_paper(
         )
     if progress is not None:
         progress(1.0, "done")
+    written = [Path(out_dir) / path.name for path in paths]
     return PaperRun(Path(out_dir), results, claims, document, written, wall)
+
+
+def _target_3d(target) -> np.ndarray:
+    """``target`` ([x, y] or [x, y, z], m) as a point (3,), m (z = 0 for a planar one)."""
+    point = np.asarray(target, dtype=float)
+    return np.append(point, 0.0) if point.shape == (2,) else point
+
+
+def _settings(model: str, setup: PaperSetup, params: dict, scenarios: dict[str, Scenario],
+              results: dict[str, SimulationResult]) -> dict:
+    """The ``settings`` entry of ``metrics.json``: what the experiment ran with."""
+    control = scenarios["hdc"].resolved()["control"]
+    return {
+        "model": model,
+        "start_q_rad": list(setup.start),
+        "target_m": list(setup.target),
+        "kp": control["kp"],
+        "kd": control["kd"],
+        "window_s": setup.window,
+        "task_space_T_s": setup.task_space_T,
+        "hybrid_stages_s": list(setup.hybrid),
+        "output_dt_s": setup.output_dt,
+        "our_parameters": params,
+        "integrator": results["hdc"].settings.get("integrator"),
+    }
 
 
 # ---------------------------------------------------------------------- claims
@@ -303,9 +293,7 @@ def evaluate_claims(results: dict[str, SimulationResult], *, target=PAPER_TARGET
     """
     m = {k: r.metrics for k, r in results.items()}
     hdc, ts, hy, gjm = m["hdc"], m["task_space"], m["hybrid"], m["gjm"]
-    goal = np.asarray(target, dtype=float)
-    if goal.shape == (2,):
-        goal = np.append(goal, 0.0)
+    goal = _target_3d(target)
     d0 = float(np.linalg.norm(results["hdc"].ee_position[0] - goal))
     steps = _intervals(results["hdc"])
     half = len(steps) // 2

@@ -6,6 +6,8 @@ in milliseconds with every module already imported; elsewhere they spawn.
 
 Tasks are module-level functions (they are pickled by name); their arguments and results
 (scenarios, :class:`~reactionless.simulation.SimulationResult`) pickle with their model.
+A pool of one worker is this process (:class:`InlineExecutor`): the same scheduler runs the
+tasks one after the other, and nothing is pickled.
 """
 
 from __future__ import annotations
@@ -14,7 +16,9 @@ import heapq
 import multiprocessing
 import os
 import pickle
-from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from collections.abc import Callable
+from concurrent.futures import FIRST_COMPLETED, Executor, Future, ProcessPoolExecutor, wait
+from functools import partial
 from pathlib import Path
 
 from reactionless.scenario import Scenario, write_run
@@ -43,6 +47,40 @@ def process_pool(workers: int) -> ProcessPoolExecutor:
     return ProcessPoolExecutor(max_workers=workers, mp_context=context)
 
 
+class InlineExecutor(Executor):
+    """A pool of one worker that is this process: a task runs when it is submitted.
+
+    Its futures are done when :meth:`submit` returns (holding the task's result or the
+    exception it raised), so a scheduler written for a process pool runs its tasks one
+    after the other, in this process, with no branch of its own.
+    """
+
+    def submit(self, fn, /, *args, **kwargs) -> Future:
+        """Run ``fn(*args, **kwargs)`` now; return its finished future."""
+        future: Future = Future()
+        try:
+            value = fn(*args, **kwargs)
+        except Exception as exc:  # handed to the caller by future.result(), as a pool does
+            future.set_exception(exc)
+        else:
+            future.set_result(value)
+        return future
+
+
+def executor(workers: int) -> Executor:
+    """A pool of ``workers`` processes (:func:`process_pool`); for one, this process.
+
+    With ``workers == 1`` the pool is an :class:`InlineExecutor`: no process is started,
+    and the tasks' arguments need not pickle.
+    """
+    return InlineExecutor() if workers <= 1 else process_pool(workers)
+
+
+def in_process(pool: Executor) -> bool:
+    """Whether ``pool`` runs its tasks in this process (hooks reach them as they are)."""
+    return isinstance(pool, InlineExecutor)
+
+
 def picklable(obj) -> bool:
     """Whether ``obj`` can be sent to a worker process."""
     try:
@@ -52,9 +90,22 @@ def picklable(obj) -> bool:
     return True
 
 
-def run_and_write(scenario: Scenario, out_dir: str | Path, log=None) -> SimulationResult:
-    """Run ``scenario`` and write its outputs into ``out_dir`` (as ``reactionless run``)."""
-    result = scenario.run(log=log)
+def run_and_write(
+    scenario: Scenario,
+    out_dir: str | Path,
+    log: Callable[[str], None] | None = None,
+    *,
+    progress: Callable[[float, str], None] | None = None,
+    label: str | None = None,
+) -> SimulationResult:
+    """Run ``scenario`` and write its outputs into ``out_dir`` (as ``reactionless run``).
+
+    ``log`` and ``progress`` are the run's hooks (:meth:`Scenario.run`); with ``log`` and a
+    ``label`` the run's log starts with the line ``--- label (kind)``.
+    """
+    if log is not None and label is not None:
+        log(f"--- {label} ({scenario.kind})")
+    result = scenario.run(progress=progress, log=log)
     write_run(result, scenario, out_dir)
     return result
 
@@ -117,6 +168,26 @@ class TaskQueue:
         return heapq.heappop(self._items)[-1]
 
 
+def drain(pool: Executor, workers: int, queue: TaskQueue,
+          finished: Callable[[object, Future], None]) -> None:
+    """Run the tasks of ``queue`` on ``pool`` until the queue is empty and none is running.
+
+    A queued task is ``(label, call)``, ``call`` a function of no arguments (a
+    :func:`functools.partial` of a module-level function, to pickle). The pool gets one
+    task per free worker, never more, so that the next task is chosen when a worker frees
+    up (the queue may have grown meanwhile); ``finished(label, future)`` is called for
+    every task that ends, and may queue more.
+    """
+    running: dict[Future, object] = {}
+    while queue or running:
+        while queue and len(running) < workers:
+            label, call = queue.pop()
+            running[pool.submit(call)] = label
+        done, _ = wait(running, return_when=FIRST_COMPLETED)
+        for future in done:
+            finished(running.pop(future), future)
+
+
 def run_scenarios_with_figures(
     scenarios: dict[str, Scenario],
     out_dir: Path,
@@ -124,17 +195,21 @@ def run_scenarios_with_figures(
     workers: int,
     target=None,
     figures: bool = True,
-    progress=None,
+    progress: Callable[[float, str], None] | None = None,
     weights: dict[str, float] | None = None,
-    log=None,
+    log: Callable[[str], None] | None = None,
 ) -> tuple[dict[str, SimulationResult], list[Path]]:
-    """Run ``scenarios`` (written to ``out_dir / key``) and draw the paper figures, in a pool.
+    """Run ``scenarios`` (written to ``out_dir / key``) and draw the paper figures.
 
-    The pool gets one task per free worker, never more, so that the next task is chosen
-    when a worker frees up (:class:`TaskQueue`): the runs first, in the order given
-    (longest first is best), then the figures, the costliest first. A run's figures are
-    queued as soon as it ends, the comparison figure once every run has ended. With
-    ``workers == 1`` everything happens in this process, in order.
+    The tasks go to :func:`executor`'s pool through :func:`drain`: the runs first, in the
+    order given (longest first is best), then the figures, the costliest first
+    (:class:`TaskQueue`). A run's figures are queued as soon as it ends, the comparison
+    figure once every run has ended. With ``workers == 1`` the pool is this process and
+    the tasks run one after the other, in that order.
+
+    ``progress(fraction, message)`` is called here after each run (its weight in
+    ``weights`` added) and, in this process, during each run as well; ``log`` goes to the
+    runs when they run in this process or when it pickles.
 
     Returns
     -------
@@ -148,55 +223,62 @@ def run_scenarios_with_figures(
     order = [spec.filename for spec in PAPER_FIGURES] + [COMPARISON_FILENAME]
     results: dict[str, SimulationResult] = {}
     written: list[Path] = []
+    queue = TaskQueue()
 
-    def report(fraction, message):
+    def report(fraction: float, message: str) -> None:
         if progress is not None:
             progress(min(fraction, 0.99), message)
 
-    if workers <= 1:
-        done = 0.0
-        for key, scenario in scenarios.items():
-            if log is not None:
-                log(f"--- {key} ({scenario.kind})")
-            results[key] = run_and_write(scenario, out_dir / key, log)
-            done += weights.get(key, 0.0)
-            report(done, f"{key}: {results[key].status}")
-        if figures:
-            report(0.95, "figures")
-            written = render_paper_figures(results, out_dir, target, order)
-        return results, written
-    worker_log = log if log is not None and picklable(log) else None
-    queue = TaskQueue()
-    for key, scenario in scenarios.items():
-        queue.add(("run", key, (run_and_write, scenario, out_dir / key, worker_log)),
-                  rank=0, cost=0.0)
-
     def queue_figures(runs: dict[str, SimulationResult], names: list[str]) -> None:
         for name in names:
-            queue.add(("figure", name, (render_paper_figures, runs, out_dir, target, [name])),
-                      rank=1, cost=figure_cost(name))
+            call = partial(render_paper_figures, runs, out_dir, target, [name])
+            queue.add((("figure", name), call), rank=1, cost=figure_cost(name))
 
-    with process_pool(workers) as pool:
-        running: dict = {}
-        done = 0.0
-        while queue or running:
-            while queue and len(running) < workers:
-                what, key, (fn, *args) = queue.pop()
-                running[pool.submit(fn, *args)] = (what, key)
-            finished, _ = wait(running, return_when=FIRST_COMPLETED)
-            for future in finished:
-                what, key = running.pop(future)
-                if what == "figure":
-                    written += future.result()
-                    continue
-                results[key] = future.result()
-                done += weights.get(key, 0.0)
-                report(done, f"{key}: {results[key].status}")
-                if figures:
-                    queue_figures({key: results[key]}, figure_names(key))
-                    if len(results) == len(scenarios):
-                        report(0.95, "figures")
-                        queue_figures({k: results[k] for k in scenarios}, [COMPARISON_FILENAME])
+    def finished(label: tuple[str, str], future: Future) -> None:
+        what, key = label
+        if what == "figure":
+            written.extend(future.result())
+            return
+        results[key] = future.result()
+        report(sum(weights.get(k, 0.0) for k in results), f"{key}: {results[key].status}")
+        if figures:
+            queue_figures({key: results[key]}, figure_names(key))
+            if len(results) == len(scenarios):
+                report(0.95, "figures")
+                queue_figures({k: results[k] for k in scenarios}, [COMPARISON_FILENAME])
+
+    with executor(workers) as pool:
+        _queue_runs(queue, scenarios, out_dir, weights, pool=pool, progress=report, log=log)
+        drain(pool, workers, queue, finished)
     results = {key: results[key] for key in scenarios}
     written.sort(key=lambda path: order.index(path.name))
     return results, written
+
+
+def _queue_runs(queue: TaskQueue, scenarios: dict[str, Scenario], out_dir: Path,
+                weights: dict[str, float], *, pool: Executor, progress, log) -> None:
+    """Queue one :func:`run_and_write` task per scenario, in order, with the hooks it gets.
+
+    In this process a run reports its progress within its share of ``weights`` (after the
+    runs queued before it); a worker process gets no progress hook, and ``log`` only if it
+    pickles.
+    """
+    inline = in_process(pool)
+    run_log = log if inline or (log is not None and picklable(log)) else None
+    offset = 0.0
+    for key, scenario in scenarios.items():
+        weight = weights.get(key, 0.0)
+        run_progress = _share(progress, offset, weight, key) if inline else None
+        call = partial(run_and_write, scenario, out_dir / key, run_log,
+                       progress=run_progress, label=key)
+        queue.add((("run", key), call), rank=0, cost=0.0)
+        offset += weight
+
+
+def _share(progress: Callable[[float, str], None], offset: float, weight: float, key: str):
+    """``progress`` of one run: its fractions mapped onto ``[offset, offset + weight]``."""
+
+    def run_progress(fraction: float, message: str) -> None:
+        progress(offset + weight * fraction, f"{key}: {message}")
+
+    return run_progress
