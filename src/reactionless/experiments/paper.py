@@ -279,105 +279,174 @@ def _settings(model: str, setup: PaperSetup, params: dict, scenarios: dict[str, 
 
 
 # ---------------------------------------------------------------------- claims
-def _intervals(result: SimulationResult) -> list[float]:
-    seq = result.info.get("primitive_sequence") or []
-    return [d["t_best_s"] - d["t_start_s"] for d in seq]
+@dataclass(frozen=True)
+class Measured:
+    """The numbers the claims are checked with.
+
+    Attributes
+    ----------
+    hdc, ts, hy, gjm : dict
+        ``metrics`` of the HDC, task-space, hybrid and GJM runs.
+    start_distance_m : float
+        End-effector distance from the target at the start, m.
+    mean_step_first_half_s, mean_step_second_half_s : float or None
+        Mean length of HDC's planning steps (``t_best - t_start``) in the first and the
+        second half of its primitive sequence, s (None with fewer than two steps).
+    angular_velocity_ratio : float or None
+        Hybrid's over HDC's maximum change of base angular velocity.
+    attitude_ratio : float or None
+        GJM's over the hybrid's base attitude change.
+    """
+
+    hdc: dict
+    ts: dict
+    hy: dict
+    gjm: dict
+    start_distance_m: float
+    mean_step_first_half_s: float | None
+    mean_step_second_half_s: float | None
+    angular_velocity_ratio: float | None
+    attitude_ratio: float | None
+
+    @classmethod
+    def from_results(cls, results: dict[str, SimulationResult], target) -> Measured:
+        """Measure ``results`` (keyed as :data:`STRATEGY_KINDS`) against ``target`` (m)."""
+        m = {key: result.metrics for key, result in results.items()}
+        hdc, hy = m["hdc"], m["hybrid"]
+        start = float(np.linalg.norm(results["hdc"].ee_position[0] - _target_3d(target)))
+        steps = _intervals(results["hdc"])
+        half = len(steps) // 2
+        w = "max_base_angular_velocity_change_rad_s"
+        return cls(
+            hdc, m["task_space"], hy, m["gjm"], start,
+            float(np.mean(steps[:half])) if half else None,
+            float(np.mean(steps[half:])) if half else None,
+            _ratio(hy[w], hdc[w]),
+            _ratio(m["gjm"]["base_attitude_change_rad"], hy["base_attitude_change_rad"]),
+        )
+
+
+@dataclass(frozen=True)
+class Check:
+    """One check of a claim: what it checks, whether it holds, the numbers it reports."""
+
+    description: str
+    holds: Callable[[Measured], object]
+    numbers: Callable[[Measured], dict]
+
+
+@dataclass(frozen=True)
+class Claim:
+    """One of the paper's claims (NOTES.md): its key, its text and the checks it is split into."""
+
+    key: str
+    text: str
+    checks: tuple[Check, ...]
+
+
+def _steps_shorten(m: Measured) -> bool:
+    first, second = m.mean_step_first_half_s, m.mean_step_second_half_s
+    return second is not None and first is not None and second < first
+
+
+def _singular_near_25_s(m: Measured) -> bool:
+    t = m.ts.get("singular_time_s")
+    return t is not None and abs(t - 25.0) <= 5.0
+
+
+_W = "max_base_angular_velocity_change_rad_s"
+
+#: The paper's four claims and their checks, in the order of ``metrics.json``.
+CLAIMS: tuple[Claim, ...] = (
+    Claim("1_hdc", (
+        "HDC reaches the neighbourhood of the target, but switching between primitives "
+        "grows near the target, joint rates jump and torques are non-smooth; HDC cannot "
+        "always reach the final position."), (
+        Check("gets to the neighbourhood (closest approach below half the start distance)",
+              lambda m: m.hdc["min_position_error_m"] < 0.5 * m.start_distance_m,
+              lambda m: {"min_position_error_m": m.hdc["min_position_error_m"],
+                         "start_distance_m": m.start_distance_m}),
+        Check("does not capture the target",
+              lambda m: not m.hdc["captured"],
+              lambda m: {"status": m.hdc["status"], "captured": m.hdc["captured"]}),
+        Check("planning steps get shorter (switching more frequent) as it nears the target",
+              _steps_shorten,
+              lambda m: {"mean_step_first_half_s": m.mean_step_first_half_s,
+                         "mean_step_second_half_s": m.mean_step_second_half_s,
+                         "primitive_switches": m.hdc.get("primitive_switches")}),
+        Check("torques jump more than the hybrid's",
+              lambda m: m.hdc["max_torque_jump_nm"] > m.hy["max_torque_jump_nm"],
+              lambda m: {"hdc_max_torque_jump_nm": m.hdc["max_torque_jump_nm"],
+                         "hybrid_max_torque_jump_nm": m.hy["max_torque_jump_nm"]}),
+    )),
+    Claim("2_task_space", (
+        "Task-space control from the same start runs into a singularity (S -> 0) at about "
+        "25 s of a 30 s plan, with torques growing without bound."), (
+        Check("stops at a singular configuration",
+              lambda m: m.ts["status"] == "singular",
+              lambda m: {"status": m.ts["status"],
+                         "singular_time_s": m.ts.get("singular_time_s")}),
+        Check("at about 25 s (within 5 s)",
+              _singular_near_25_s,
+              lambda m: {"singular_time_s": m.ts.get("singular_time_s"), "paper_time_s": 25.0}),
+    )),
+    Claim("3_hybrid", (
+        "The hybrid reaches the target, keeps S away from zero, gives continuous torques, "
+        "and its maximum change of base angular velocity is about half that of HDC."), (
+        Check("captures the target",
+              lambda m: m.hy["captured"],
+              lambda m: {"status": m.hy["status"],
+                         "capture_time_s": m.hy.get("capture_time_s"),
+                         "final_position_error_m": m.hy.get("final_position_error_m")}),
+        Check("S stays above the singularity threshold",
+              lambda m: m.hy["min_singularity_index"] >= m.hy.get("singularity_threshold", 0.0),
+              lambda m: {"min_singularity_index": m.hy["min_singularity_index"],
+                         "threshold": m.hy.get("singularity_threshold")}),
+        Check("torques smoother than HDC's (smaller largest jump between samples)",
+              lambda m: m.hy["max_torque_jump_nm"] < m.hdc["max_torque_jump_nm"],
+              lambda m: {"hybrid_max_torque_jump_nm": m.hy["max_torque_jump_nm"],
+                         "hdc_max_torque_jump_nm": m.hdc["max_torque_jump_nm"]}),
+        Check("max base angular-velocity change at most about half of HDC's (<= 0.6)",
+              lambda m: m.angular_velocity_ratio is not None and m.angular_velocity_ratio <= 0.6,
+              lambda m: {"hybrid_rad_s": m.hy[_W], "hdc_rad_s": m.hdc[_W],
+                         "ratio": m.angular_velocity_ratio}),
+    )),
+    Claim("4_gjm", (
+        "Conventional GJM-based resolved motion rate control reaches the target but rotates "
+        "the base."), (
+        Check("captures the target",
+              lambda m: m.gjm["captured"],
+              lambda m: {"status": m.gjm["status"],
+                         "capture_time_s": m.gjm.get("capture_time_s")}),
+        Check("rotates the base at least 10x more than the hybrid",
+              lambda m: m.attitude_ratio is not None and m.attitude_ratio >= 10.0,
+              lambda m: {"gjm_base_attitude_change_rad": m.gjm["base_attitude_change_rad"],
+                         "hybrid_base_attitude_change_rad": m.hy["base_attitude_change_rad"],
+                         "ratio": m.attitude_ratio}),
+    )),
+)
 
 
 def evaluate_claims(results: dict[str, SimulationResult], *, target=PAPER_TARGET) -> dict:
-    """Check the paper's four claims (NOTES.md) against the measured numbers.
+    """Check the paper's four claims (:data:`CLAIMS`) against the measured numbers.
 
     Each claim has its ``text``, the ``checks`` it was split into (each with the numbers it
     used and ``holds``), and ``holds`` (all checks hold). ``target`` ([x, y] or [x, y, z],
     m) is the experiment's target (the paper's by default).
     """
-    m = {k: r.metrics for k, r in results.items()}
-    hdc, ts, hy, gjm = m["hdc"], m["task_space"], m["hybrid"], m["gjm"]
-    goal = _target_3d(target)
-    d0 = float(np.linalg.norm(results["hdc"].ee_position[0] - goal))
-    steps = _intervals(results["hdc"])
-    half = len(steps) // 2
-    early = float(np.mean(steps[:half])) if half else None
-    late = float(np.mean(steps[half:])) if half else None
+    measured = Measured.from_results(results, target)
+    out = {}
+    for claim in CLAIMS:
+        checks = [{"check": c.description, "holds": bool(c.holds(measured)),
+                   "numbers": c.numbers(measured)} for c in claim.checks]
+        out[claim.key] = {"text": claim.text, "holds": all(c["holds"] for c in checks),
+                          "checks": checks}
+    return out
 
-    def check(what, holds, **numbers):
-        return {"check": what, "holds": bool(holds), "numbers": numbers}
 
-    def claim(text, checks):
-        return {"text": text, "holds": all(c["holds"] for c in checks), "checks": checks}
-
-    ratio_w = _ratio(hy["max_base_angular_velocity_change_rad_s"],
-                     hdc["max_base_angular_velocity_change_rad_s"])
-    ratio_att = _ratio(gjm["base_attitude_change_rad"], hy["base_attitude_change_rad"])
-    claims = {
-        "1_hdc": claim(
-            "HDC reaches the neighbourhood of the target, but switching between primitives "
-            "grows near the target, joint rates jump and torques are non-smooth; HDC cannot "
-            "always reach the final position.",
-            [
-                check("gets to the neighbourhood (closest approach below half the start "
-                      "distance)", hdc["min_position_error_m"] < 0.5 * d0,
-                      min_position_error_m=hdc["min_position_error_m"], start_distance_m=d0),
-                check("does not capture the target", not hdc["captured"],
-                      status=hdc["status"], captured=hdc["captured"]),
-                check("planning steps get shorter (switching more frequent) as it nears the "
-                      "target", late is not None and early is not None and late < early,
-                      mean_step_first_half_s=early, mean_step_second_half_s=late,
-                      primitive_switches=hdc.get("primitive_switches")),
-                check("torques jump more than the hybrid's",
-                      hdc["max_torque_jump_nm"] > hy["max_torque_jump_nm"],
-                      hdc_max_torque_jump_nm=hdc["max_torque_jump_nm"],
-                      hybrid_max_torque_jump_nm=hy["max_torque_jump_nm"]),
-            ],
-        ),
-        "2_task_space": claim(
-            "Task-space control from the same start runs into a singularity (S -> 0) at "
-            "about 25 s of a 30 s plan, with torques growing without bound.",
-            [
-                check("stops at a singular configuration", ts["status"] == "singular",
-                      status=ts["status"], singular_time_s=ts.get("singular_time_s")),
-                check("at about 25 s (within 5 s)",
-                      ts.get("singular_time_s") is not None
-                      and abs(ts["singular_time_s"] - 25.0) <= 5.0,
-                      singular_time_s=ts.get("singular_time_s"), paper_time_s=25.0),
-            ],
-        ),
-        "3_hybrid": claim(
-            "The hybrid reaches the target, keeps S away from zero, gives continuous torques, "
-            "and its maximum change of base angular velocity is about half that of HDC.",
-            [
-                check("captures the target", hy["captured"], status=hy["status"],
-                      capture_time_s=hy.get("capture_time_s"),
-                      final_position_error_m=hy.get("final_position_error_m")),
-                check("S stays above the singularity threshold",
-                      hy["min_singularity_index"] >= hy.get("singularity_threshold", 0.0),
-                      min_singularity_index=hy["min_singularity_index"],
-                      threshold=hy.get("singularity_threshold")),
-                check("torques smoother than HDC's (smaller largest jump between samples)",
-                      hy["max_torque_jump_nm"] < hdc["max_torque_jump_nm"],
-                      hybrid_max_torque_jump_nm=hy["max_torque_jump_nm"],
-                      hdc_max_torque_jump_nm=hdc["max_torque_jump_nm"]),
-                check("max base angular-velocity change at most about half of HDC's (<= 0.6)",
-                      ratio_w is not None and ratio_w <= 0.6,
-                      hybrid_rad_s=hy["max_base_angular_velocity_change_rad_s"],
-                      hdc_rad_s=hdc["max_base_angular_velocity_change_rad_s"], ratio=ratio_w),
-            ],
-        ),
-        "4_gjm": claim(
-            "Conventional GJM-based resolved motion rate control reaches the target but "
-            "rotates the base.",
-            [
-                check("captures the target", gjm["captured"], status=gjm["status"],
-                      capture_time_s=gjm.get("capture_time_s")),
-                check("rotates the base at least 10x more than the hybrid",
-                      ratio_att is not None and ratio_att >= 10.0,
-                      gjm_base_attitude_change_rad=gjm["base_attitude_change_rad"],
-                      hybrid_base_attitude_change_rad=hy["base_attitude_change_rad"],
-                      ratio=ratio_att),
-            ],
-        ),
-    }
-    return claims
+def _intervals(result: SimulationResult) -> list[float]:
+    seq = result.info.get("primitive_sequence") or []
+    return [d["t_best_s"] - d["t_start_s"] for d in seq]
 
 
 def _ratio(a, b):
@@ -431,36 +500,52 @@ def summary_markdown(
     For a model other than the paper robot a paragraph after the title names the model, the
     start/target pair and its settings (the paper robot's summary is unchanged).
     """
-    keys = list(results)
     parameters = parameters if parameters is not None else OUR_PARAMETERS
-    lines = ["# Reactionless capture: the paper's experiments", ""]
+    title = "# Reactionless capture: the paper's experiments"
+    lines = [title, ""]
     if model != "paper-planar3":
-        setup = setup or paper_setup(model)
-        lines[0] += f" on `{model}`"
-        lines += [
-            f"Model `{model}` ({setup.description}), not the paper's robot: start "
-            f"q0 = {list(setup.start)} rad (base at rest at the origin), target "
-            f"{list(setup.target)} m, HDC window {setup.window:g} s, task-space T = "
-            f"{setup.task_space_T:g} s, hybrid {setup.hybrid[0]:g} s HDC + "
-            f"{setup.hybrid[1]:g} s task space, samples every {setup.output_dt:g} s, the "
-            "model's default per-joint PD gains. The claims keep the paper's texts; the "
-            "numbers are this model's.",
-            "",
-        ]
-    lines.append("| metric | " + " | ".join(keys) + " |")
-    lines.append("|---|" + "---|" * len(keys))
+        lines = [f"{title} on `{model}`", "", _model_paragraph(model, setup or paper_setup(model)),
+                 ""]
+    lines += _metrics_table(results)
+    lines += ["", "## The paper's claims", ""]
+    lines += _claim_lines(claims)
+    lines += ["", f"Total wall time {wall:.1f} s. Parameters the paper leaves out: "
+              + ", ".join(f"{k} = {v}" for k, v in parameters.items()) + "."]
+    return "\n".join(lines) + "\n"
+
+
+def _model_paragraph(model: str, setup: PaperSetup) -> str:
+    """The paragraph that names a model other than the paper robot and its settings."""
+    return (
+        f"Model `{model}` ({setup.description}), not the paper's robot: start "
+        f"q0 = {list(setup.start)} rad (base at rest at the origin), target "
+        f"{list(setup.target)} m, HDC window {setup.window:g} s, task-space T = "
+        f"{setup.task_space_T:g} s, hybrid {setup.hybrid[0]:g} s HDC + "
+        f"{setup.hybrid[1]:g} s task space, samples every {setup.output_dt:g} s, the "
+        "model's default per-joint PD gains. The claims keep the paper's texts; the "
+        "numbers are this model's."
+    )
+
+
+def _metrics_table(results: dict[str, SimulationResult]) -> list[str]:
+    """The table of :data:`_ROWS`, one column per strategy (Markdown lines)."""
+    keys = list(results)
+    lines = ["| metric | " + " | ".join(keys) + " |", "|---|" + "---|" * len(keys)]
     for label, name, fmt in _ROWS:
         cells = [_fmt(results[k].metrics.get(name), fmt) for k in keys]
         lines.append(f"| {label} | " + " | ".join(cells) + " |")
-    lines += ["", "## The paper's claims", ""]
+    return lines
+
+
+def _claim_lines(claims: dict) -> list[str]:
+    """Each claim with its verdict and text, then its checks as a task list (Markdown)."""
+    lines = []
     for key, c in claims.items():
         lines.append(f"- **{key}**: {'holds' if c['holds'] else 'does NOT hold'}. {c['text']}")
         for ch in c["checks"]:
             nums = ", ".join(f"{k} = {_short(v)}" for k, v in ch["numbers"].items())
             lines.append(f"  - [{'x' if ch['holds'] else ' '}] {ch['check']} ({nums})")
-    lines += ["", f"Total wall time {wall:.1f} s. Parameters the paper leaves out: "
-              + ", ".join(f"{k} = {v}" for k, v in parameters.items()) + "."]
-    return "\n".join(lines) + "\n"
+    return lines
 
 
 def _short(v):
