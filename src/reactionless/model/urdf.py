@@ -60,16 +60,59 @@ def prepare_urdf(text: str, *, base_link: str | None = None, source: str = "URDF
         If the XML does not parse, is not a URDF, names an unknown base link, or uses an
         unsupported joint type.
     """
+    root = _parse_robot(text, source)
+    links = {el.get("name"): el for el in root.findall("link")}
+    if not links:
+        raise ModelError(f"{source}: the URDF has no <link>")
+    children, parents = _tree(links, root.findall("joint"), source)
+    roots = [name for name in links if name not in parents]
+    if len(roots) != 1:
+        raise ModelError(f"{source}: expected one root link, found {len(roots)}: {roots}")
+    if base_link is None:
+        base_link = roots[0]
+    if base_link not in links:
+        raise ModelError(
+            f"{source}: base link '{base_link}' not found; links are {sorted(links)}"
+        )
+    kept_links, kept_joints, depth = _subtree(base_link, children, source)
+
+    out = ET.Element("robot", {"name": root.get("name", "robot")})
+    for name in kept_links:
+        out.append(links[name])
+    for j in kept_joints:
+        if j.get("type") == "continuous":
+            _make_unbounded_revolute(j)
+        out.append(j)
+    # Deepest link along actuated joints; ties go to the link listed last in the file.
+    order = {name: i for i, name in enumerate(links)}
+    leaf = max(kept_links, key=lambda name: (depth[name], order[name]))
+    return PreparedUrdf(
+        xml=ET.tostring(out, encoding="unicode"),
+        base_link=base_link,
+        leaf_link=leaf,
+        link_names=tuple(kept_links),
+    )
+
+
+def _parse_robot(text: str, source: str) -> ET.Element:
+    """The ``<robot>`` element of URDF ``text``; :class:`ModelError` if there is none."""
     try:
         root = ET.fromstring(text)
     except ET.ParseError as exc:
         raise ModelError(f"{source}: not valid XML ({exc})") from None
     if root.tag != "robot":
         raise ModelError(f"{source}: not a URDF (root element is <{root.tag}>, not <robot>)")
-    links = {el.get("name"): el for el in root.findall("link")}
-    if not links:
-        raise ModelError(f"{source}: the URDF has no <link>")
-    joints = root.findall("joint")
+    return root
+
+
+def _tree(
+    links: dict[str, ET.Element], joints: list[ET.Element], source: str
+) -> tuple[dict[str, list[ET.Element]], dict[str, str]]:
+    """The joints below each link and the parent link of each child link.
+
+    Raises :class:`ModelError` for a joint without parent or child, with an unknown link,
+    or for a link with two parent joints.
+    """
     children: dict[str, list[ET.Element]] = {name: [] for name in links}
     parents: dict[str, str] = {}
     for j in joints:
@@ -84,16 +127,17 @@ def prepare_urdf(text: str, *, base_link: str | None = None, source: str = "URDF
             raise ModelError(f"{source}: link '{c}' has two parent joints (not a tree)")
         children[p].append(j)
         parents[c] = p
-    roots = [name for name in links if name not in parents]
-    if len(roots) != 1:
-        raise ModelError(f"{source}: expected one root link, found {len(roots)}: {roots}")
-    if base_link is None:
-        base_link = roots[0]
-    if base_link not in links:
-        raise ModelError(
-            f"{source}: base link '{base_link}' not found; links are {sorted(links)}"
-        )
+    return children, parents
 
+
+def _subtree(
+    base_link: str, children: dict[str, list[ET.Element]], source: str
+) -> tuple[list[str], list[ET.Element], dict[str, int]]:
+    """The links and joints below ``base_link`` (depth first), and each link's depth.
+
+    A link's depth counts the non-fixed joints between it and ``base_link``. Raises
+    :class:`ModelError` for an unsupported joint type or a mimic joint.
+    """
     kept_links: list[str] = []
     kept_joints: list[ET.Element] = []
     depth: dict[str, int] = {base_link: 0}
@@ -103,40 +147,33 @@ def prepare_urdf(text: str, *, base_link: str | None = None, source: str = "URDF
         kept_links.append(name)
         for j in children[name]:
             jtype = j.get("type")
-            if jtype not in _ALLOWED_JOINTS:
-                raise ModelError(
-                    f"{source}: joint '{j.get('name')}' has type '{jtype}'; supported types "
-                    f"are {sorted(_ALLOWED_JOINTS)}"
-                )
-            if j.find("mimic") is not None:
-                raise ModelError(
-                    f"{source}: joint '{j.get('name')}' is a mimic joint (unsupported)"
-                )
+            _check_joint(j, source)
             kept_joints.append(j)
             child = j.find("child").get("link")
             depth[child] = depth[name] + (0 if jtype == "fixed" else 1)
             stack.append(child)
+    return kept_links, kept_joints, depth
 
-    out = ET.Element("robot", {"name": root.get("name", "robot")})
-    for name in kept_links:
-        out.append(links[name])
-    for j in kept_joints:
-        if j.get("type") == "continuous":
-            j.set("type", "revolute")
-            limit = j.find("limit")
-            if limit is None:
-                limit = ET.SubElement(j, "limit")
-            limit.set("lower", "-1e10")
-            limit.set("upper", "1e10")
-            limit.set("effort", limit.get("effort", "1e10"))
-            limit.set("velocity", limit.get("velocity", "1e10"))
-        out.append(j)
-    # Deepest link along actuated joints; ties go to the link listed last in the file.
-    order = {name: i for i, name in enumerate(links)}
-    leaf = max(kept_links, key=lambda name: (depth[name], order[name]))
-    return PreparedUrdf(
-        xml=ET.tostring(out, encoding="unicode"),
-        base_link=base_link,
-        leaf_link=leaf,
-        link_names=tuple(kept_links),
-    )
+
+def _check_joint(joint: ET.Element, source: str) -> None:
+    """Raise :class:`ModelError` if ``joint`` has an unsupported type or is a mimic joint."""
+    jtype = joint.get("type")
+    if jtype not in _ALLOWED_JOINTS:
+        raise ModelError(
+            f"{source}: joint '{joint.get('name')}' has type '{jtype}'; supported types "
+            f"are {sorted(_ALLOWED_JOINTS)}"
+        )
+    if joint.find("mimic") is not None:
+        raise ModelError(f"{source}: joint '{joint.get('name')}' is a mimic joint (unsupported)")
+
+
+def _make_unbounded_revolute(joint: ET.Element) -> None:
+    """Turn a ``continuous`` joint into a ``revolute`` one with limits of +-1e10 (in place)."""
+    joint.set("type", "revolute")
+    limit = joint.find("limit")
+    if limit is None:
+        limit = ET.SubElement(joint, "limit")
+    limit.set("lower", "-1e10")
+    limit.set("upper", "1e10")
+    limit.set("effort", limit.get("effort", "1e10"))
+    limit.set("velocity", limit.get("velocity", "1e10"))

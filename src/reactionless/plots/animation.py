@@ -502,6 +502,31 @@ def save_animation(
         On an unknown suffix, bad timing options, an empty run, or when an MP4 is asked
         for and ``ffmpeg`` is not on ``PATH``.
     """
+    results, paths, titles, ffmpeg = _checked_inputs(results, paths, titles)
+    t0 = min(float(r.t[0]) for r in results)
+    t1 = max(float(r.t[-1]) for r in results)
+    n = frame_count(t1 - t0, fps=fps, speed=speed, max_frames=max_frames)
+    frame_t = np.linspace(t0, t1, n) if n > 1 else np.array([t1])
+    playback = (t1 - t0) / speed
+    durations = frame_durations_ms(n, playback, hold)
+    video_fps = (n - 1) / playback if n > 1 and playback > 0 else fps
+
+    renderer = _Renderer(results, titles, base_size, dpi, frame_t)
+    _write_frames(renderer, frame_t, paths, ffmpeg=ffmpeg, video_fps=video_fps, hold=hold,
+                  durations=durations, progress=progress)
+    return SavedAnimation(tuple(p.resolve() for p in paths), n, float(sum(durations)) / 1000)
+
+
+def _checked_inputs(
+    results: SimulationResult | Sequence[SimulationResult],
+    paths: str | Path | Sequence[str | Path],
+    titles: Sequence[str] | None,
+) -> tuple[list[SimulationResult], list[Path], Sequence[str], str | None]:
+    """:func:`save_animation`'s runs, output files and titles as lists, checked.
+
+    Also returns the path of ``ffmpeg`` when an MP4 is asked for (else None). Raises
+    :class:`PlotError` as :func:`save_animation` documents.
+    """
     results = [results] if isinstance(results, SimulationResult) else list(results)
     paths = [Path(paths)] if isinstance(paths, str | Path) else [Path(p) for p in paths]
     if not results:
@@ -523,16 +548,27 @@ def save_animation(
         titles = [_title(r) for r in results]
     if len(titles) != len(results):
         raise PlotError(f"{len(titles)} titles for {len(results)} runs")
+    return results, paths, titles, ffmpeg
 
-    t0 = min(float(r.t[0]) for r in results)
-    t1 = max(float(r.t[-1]) for r in results)
-    n = frame_count(t1 - t0, fps=fps, speed=speed, max_frames=max_frames)
-    frame_t = np.linspace(t0, t1, n) if n > 1 else np.array([t1])
-    playback = (t1 - t0) / speed
-    durations = frame_durations_ms(n, playback, hold)
-    video_fps = (n - 1) / playback if n > 1 and playback > 0 else fps
 
-    renderer = _Renderer(results, titles, base_size, dpi, frame_t)
+def _write_frames(
+    renderer: _Renderer,
+    frame_t: np.ndarray,
+    paths: list[Path],
+    *,
+    ffmpeg: str | None,
+    video_fps: float,
+    hold: float,
+    durations: list[int],
+    progress: Callable[[float, str], None] | None,
+) -> None:
+    """Render the frames at ``frame_t`` (s) once and write every file of ``paths``.
+
+    Each file is written to a temporary name and replaces ``path`` when complete. A GIF's
+    frames last ``durations`` (ms); an MP4 plays at ``video_fps`` and repeats its last frame
+    for ``hold`` s.
+    """
+    n = len(frame_t)
     with ExitStack() as stack:
         tmps = {p: stack.enter_context(_replacing(p)) for p in paths}
         gif_frames: list | None = [] if any(p.suffix.lower() == ".gif" for p in paths) else None
@@ -557,7 +593,6 @@ def save_animation(
                                        loop=0, disposal=1, optimize=False)
         if progress is not None:
             progress(1.0, "written")
-    return SavedAnimation(tuple(p.resolve() for p in paths), n, float(sum(durations)) / 1000)
 
 
 # ---------------------------------------------------------------------- GIF and MP4
