@@ -229,6 +229,20 @@ def series(result: SimulationResult, name: str, *, columns: int | None = None):
     return arr
 
 
+def series_1d(result: SimulationResult, name: str) -> np.ndarray:
+    """``result.series[name]`` as a 1-D array, one entry per sample, (N,).
+
+    Raises
+    ------
+    PlotError
+        If the result has no such series of its length, or it is not 1-D.
+    """
+    value = series(result, name)
+    if value is None or value.ndim != 1:
+        raise PlotError(f"the result has no series '{name}' (N,)")
+    return value
+
+
 def is_planar(result: SimulationResult) -> bool:
     """Tell whether the model is planar (base moving in x, y and yaw)."""
     return getattr(result.model, "kind", "spatial") == "planar"

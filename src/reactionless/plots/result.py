@@ -35,6 +35,7 @@ from reactionless.plots._common import (
     resolve_tolerance,
     root_figure,
     series,
+    series_1d,
     stage_switch_times,
 )
 from reactionless.simulation import SimulationResult
@@ -236,10 +237,7 @@ def draw_singularity_index(
     PlotError
         If the result has no ``singularity_index`` series of its length.
     """
-    s = series(result, "singularity_index")
-    if s is None or s.ndim != 1:
-        raise PlotError("the result has no series 'singularity_index' (N,)")
-    s = s.astype(float)
+    s = series_1d(result, "singularity_index").astype(float)
     ax.plot(result.t, s, color="C0", lw=1.6, label="$S$")
     thr = as_float(threshold) if threshold is not None else as_float(
         find_setting(result, THRESHOLD_KEYS)
@@ -303,9 +301,7 @@ def draw_primitives(ax: Axes, result: SimulationResult) -> None:
     PlotError
         If the result has no ``primitive`` series of its length.
     """
-    codes = series(result, "primitive")
-    if codes is None or codes.ndim != 1:
-        raise PlotError("the result has no series 'primitive' (N,)")
+    codes = series_1d(result, "primitive")
     levels, labels = primitive_levels(codes)
     finite = levels[np.isfinite(levels)]
     switches = int(np.count_nonzero(np.diff(finite))) if len(finite) > 1 else 0

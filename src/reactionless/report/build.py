@@ -15,7 +15,6 @@ strategy sub-directories. GIF animations in the directory (``animation.gif``, as
 
 from __future__ import annotations
 
-import json
 import os
 import secrets
 from pathlib import Path
@@ -49,7 +48,13 @@ from reactionless.report.values import (
     show_in,
     summary_unit,
 )
-from reactionless.scenario import METRICS_FILE, RESOLVED_FILE, RUN_FILES, load_run
+from reactionless.scenario import (
+    METRICS_FILE,
+    RESOLVED_FILE,
+    RUN_FILES,
+    load_run,
+    read_json_object,
+)
 
 REPORT_FILE = "report.html"
 RUN, PAPER = "run", "paper"
@@ -346,15 +351,7 @@ def _status_badge(status: str) -> str:
 
 
 def _read_json(path: Path) -> dict:
-    try:
-        doc = json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ReportError(f"{path}: cannot read ({exc})") from None
-    except json.JSONDecodeError as exc:
-        raise ReportError(f"{path}: not valid JSON ({exc})") from None
-    if not isinstance(doc, dict):
-        raise ReportError(f"{path}: expected a JSON object, got {type(doc).__name__}")
-    return doc
+    return read_json_object(path, ReportError)
 
 
 def _read_json_or_none(path: Path) -> dict | None:

@@ -25,6 +25,7 @@ from reactionless.scenario.run_dir import (
     animate_runs,
     animation_stem,
     load_run,
+    read_json_object,
 )
 from reactionless.scenario.scenario import Scenario, load_scenario
 
@@ -45,5 +46,6 @@ __all__ = [
     "check_output_dir",
     "load_run",
     "load_scenario",
+    "read_json_object",
     "write_run",
 ]

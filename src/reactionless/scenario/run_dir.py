@@ -110,7 +110,7 @@ def load_run(directory: str | Path) -> LoadedRun:
                 f"{directory}: not a run directory (no {name}); write one with "
                 "'reactionless run SCENARIO --out DIR'"
             )
-    metrics = _read_metrics(folder / METRICS_FILE)
+    metrics = read_json_object(folder / METRICS_FILE)
     scenario = Scenario.from_toml(folder / RESOLVED_FILE)
     model = scenario.model
     columns = _read_trajectory(folder / TRAJECTORY_FILE, model)
@@ -239,15 +239,25 @@ def animate_runs(
 
 
 # ---------------------------------------------------------------------- helpers
-def _read_metrics(path: Path) -> dict:
+def read_json_object(
+    path: Path, error: type[ReactionlessError] = RunDirectoryError
+) -> dict:
+    """The JSON object (a dict) in the file ``path``.
+
+    Raises
+    ------
+    ReactionlessError
+        ``error`` (default :class:`RunDirectoryError`), naming ``path``, if the file cannot
+        be read, is not valid JSON or holds something other than an object.
+    """
     try:
-        doc = json.loads(path.read_text())
+        doc = json.loads(path.read_text(encoding="utf-8"))
     except (OSError, UnicodeDecodeError) as exc:
-        raise RunDirectoryError(f"{path}: cannot read ({exc})") from None
+        raise error(f"{path}: cannot read ({exc})") from None
     except json.JSONDecodeError as exc:
-        raise RunDirectoryError(f"{path}: not valid JSON ({exc})") from None
+        raise error(f"{path}: not valid JSON ({exc})") from None
     if not isinstance(doc, dict):
-        raise RunDirectoryError(f"{path}: expected a JSON object, got {type(doc).__name__}")
+        raise error(f"{path}: expected a JSON object, got {type(doc).__name__}")
     return doc
 
 
