@@ -340,11 +340,23 @@ def test_commands_load_their_modules_with_the_collector_paused(monkeypatch, caps
 
     monkeypatch.setattr(cli.importlib, "import_module", spy)
     frozen = gc.get_freeze_count()
-    assert main(["inspect", "paper-planar3", "--json"]) == 0
+    assert main(["inspect", "paper-planar3", "--json"], freeze=False) == 0
     assert json.loads(capsys.readouterr().out)
     assert loaded == ["reactionless.inspection"] and states == [False]
     assert gc.isenabled()
-    assert gc.get_freeze_count() == frozen  # an explicit argv: no freezing (tests, scripts)
+    assert gc.get_freeze_count() <= frozen  # freeze=False: nothing more frozen
+
+
+def test_main_freezes_whoever_calls_it(monkeypatch, capsys):
+    """The console script calls ``main()``, a test ``main(argv)``: the same gc handling."""
+    calls = []
+    monkeypatch.setattr(cli, "load_modules", lambda names, *, freeze: calls.append(freeze))
+    monkeypatch.setattr(sys, "argv", ["reactionless", "models", "--json"])
+    assert main() == 0
+    assert main(["models", "--json"]) == 0
+    assert main(["models", "--json"], freeze=False) == 0
+    capsys.readouterr()
+    assert calls == [True, True, False]
 
 
 def test_load_modules_freezes_only_when_asked():
@@ -353,7 +365,7 @@ def test_load_modules_freezes_only_when_asked():
     assert gc.isenabled()
     frozen = gc.get_freeze_count()
     cli.load_modules(["json"])
-    assert gc.isenabled() and gc.get_freeze_count() == frozen
+    assert gc.isenabled() and gc.get_freeze_count() <= frozen  # (frozen objects may die)
     try:
         cli.load_modules(["json"], freeze=True)
         assert gc.isenabled() and gc.get_freeze_count() > frozen

@@ -101,11 +101,12 @@ def load_modules(names: Iterable[str], *, freeze: bool = False) -> None:
 
     Loading scipy, matplotlib and pydantic makes hundreds of thousands of objects that live
     as long as the process, and the collector walks them again and again while they load
-    (about 0.1 s of the 1 s start-up of ``reactionless paper``). With ``freeze`` (for a
-    process that ends with the command) everything alive afterwards is moved to the
-    collector's permanent generation (:func:`gc.freeze`): later collections skip it, in
-    this process and in the worker processes it forks, and so does the interpreter's exit
-    (0.2 s less for ``reactionless paper``).
+    (about 0.1 s of the 1 s start-up of ``reactionless paper``). With ``freeze``
+    everything alive afterwards is moved to the collector's permanent generation
+    (:func:`gc.freeze`): later collections skip it, in this process and in the worker
+    processes it forks, and so does the interpreter's exit (0.2 s less for ``reactionless
+    paper``). Frozen objects are never collected: cyclic garbage alive at that moment
+    stays.
     """
     enabled = gc.isenabled()
     gc.disable()
@@ -124,6 +125,11 @@ QUIET = arg("-q", "--quiet", action="store_true", help="no progress bar and no s
 VERBOSE = arg(
     "-v", "--verbose", action="store_true", help="log the planner's decisions to stderr"
 )
+
+
+def out_dir_arg(help: str) -> Arg:
+    """The required ``--out DIR`` argument of a command that writes a folder."""
+    return arg("--out", type=Path, required=True, metavar="DIR", help=help)
 
 
 #: Shared by run and paper: write the HTML report after the run.
@@ -164,12 +170,14 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def main(argv: list[str] | None = None) -> int:
+def main(argv: list[str] | None = None, *, freeze: bool = True) -> int:
     """Run the ``reactionless`` command with ``argv`` (default ``sys.argv[1:]``).
 
-    The command's modules are loaded first (:func:`load_modules`); when ``argv`` is None
-    (the process's own command line: the process ends with the command) what they loaded
-    is frozen out of the garbage collector's way.
+    The command's modules are loaded first (:func:`load_modules`); with ``freeze`` (the
+    default, whoever calls) what is alive then is frozen out of the garbage collector's
+    way (:func:`gc.freeze`: later collections, the worker processes and the interpreter's
+    exit skip it). A caller that goes on long after the command and makes much cyclic
+    garbage before it may pass ``freeze=False``.
 
     Returns
     -------
@@ -184,7 +192,7 @@ def main(argv: list[str] | None = None) -> int:
     except SystemExit as exc:  # --help and --version
         return exc.code if isinstance(exc.code, int) else EXIT_OK
     try:
-        load_modules(args.loads, freeze=argv is None)
+        load_modules(args.loads, freeze=freeze)
         return args.handler(args)
     except ReactionlessError as exc:
         return _fail(str(exc))
@@ -228,12 +236,12 @@ def _stderr_is_terminal() -> bool:
 
 
 @contextmanager
-def _progress_bar(enabled: bool, desc: str) -> Iterator[Callable[[float, str], None] | None]:
+def _progress_bar(desc: str, *, quiet: bool) -> Iterator[Callable[[float, str], None] | None]:
     """Show a tqdm bar on stderr, fed by the yielded ``progress(fraction, message)``.
 
-    Yields None (no hook at all) when ``enabled`` is false.
+    Yields None (no hook at all) when ``quiet`` or when stderr is not a terminal.
     """
-    if not enabled:
+    if quiet or not _stderr_is_terminal():
         yield None
         return
     from tqdm import tqdm
@@ -262,19 +270,18 @@ def _stderr_log(message: str) -> None:
     tqdm.write(f"{PROG}: {message}", file=sys.stderr)
 
 
+def _log_hook(args: argparse.Namespace) -> Callable[[str], None] | None:
+    """The planner-decision hook of a command with ``--verbose``: stderr, or None."""
+    return _stderr_log if args.verbose else None
+
+
 # ---------------------------------------------------------------------- commands
 @command(
     "run",
     "run one scenario file and write trajectory.csv, metrics.json and "
     "scenario.resolved.toml",
     arg("scenario", type=Path, metavar="SCENARIO", help="scenario file (TOML)"),
-    arg(
-        "--out",
-        type=Path,
-        required=True,
-        metavar="DIR",
-        help="output directory (created; an earlier run's directory is replaced)",
-    ),
+    out_dir_arg("output directory (created; an earlier run's directory is replaced)"),
     arg(
         "--animate",
         action="store_true",
@@ -291,10 +298,8 @@ def cmd_run(args: argparse.Namespace) -> int:
 
     scenario = Scenario.from_toml(args.scenario)
     check_output_dir(args.out)  # refuse a bad --out before a long run, not after
-    log = _stderr_log if args.verbose else None
-    show_bar = not args.quiet and _stderr_is_terminal()
-    with _progress_bar(show_bar, scenario.kind) as progress:
-        result = scenario.run(progress=progress, log=log)
+    with _progress_bar(scenario.kind, quiet=args.quiet) as progress:
+        result = scenario.run(progress=progress, log=_log_hook(args))
     out = write_run(result, scenario, args.out)
     if not args.quiet:
         simulated = float(result.t[-1] - result.t[0]) if len(result.t) else 0.0
@@ -346,13 +351,7 @@ def cmd_models(args: argparse.Namespace) -> int:
     "paper",
     "reproduce the paper's experiments (HDC, task-space, hybrid) and the GJM baseline, "
     "with figures, metrics, claims and a summary",
-    arg(
-        "--out",
-        type=Path,
-        required=True,
-        metavar="DIR",
-        help="output directory (created; an earlier paper output is replaced)",
-    ),
+    out_dir_arg("output directory (created; an earlier paper output is replaced)"),
     arg(
         "--model",
         default="paper-planar3",
@@ -390,12 +389,10 @@ def cmd_paper(args: argparse.Namespace) -> int:
                 f"--primitive-speed must be positive, got {args.primitive_speed}"
             )
         overrides["primitive_speed"] = args.primitive_speed
-    log = _stderr_log if args.verbose else None
-    show_bar = not args.quiet and _stderr_is_terminal()
-    with _progress_bar(show_bar, "paper") as progress:
+    with _progress_bar("paper", quiet=args.quiet) as progress:
         run = run_paper(
             args.out, model=args.model, overrides=overrides, figures=not args.no_figures,
-            progress=progress, log=log,
+            progress=progress, log=_log_hook(args),
         )
     if not args.quiet:
         held = [key for key, c in run.claims.items() if c["holds"]]
@@ -417,13 +414,7 @@ def cmd_paper(args: argparse.Namespace) -> int:
     "run' writes it), DIR/index.json and DIR/index.csv with every status and key metrics; "
     "a scenario that fails is recorded and the others run on",
     arg("scenarios", type=Path, nargs="+", metavar="SCENARIO", help="scenario files (TOML)"),
-    arg(
-        "--out",
-        type=Path,
-        required=True,
-        metavar="DIR",
-        help="campaign directory (created; an earlier campaign's directory is replaced)",
-    ),
+    out_dir_arg("campaign directory (created; an earlier campaign's directory is replaced)"),
     arg("--workers", type=int, metavar="N", help="processes (default: one per core)"),
     QUIET,
     loads=("reactionless.experiments",),
@@ -436,8 +427,7 @@ def cmd_campaign(args: argparse.Namespace) -> int:
     if args.workers is not None and args.workers < 1:
         raise ReactionlessError(f"--workers must be at least 1, got {args.workers}")
     check_output_dir(args.out, marker="index.json")
-    show_bar = not args.quiet and _stderr_is_terminal()
-    with _progress_bar(show_bar, "campaign") as progress:
+    with _progress_bar("campaign", quiet=args.quiet) as progress:
         done = run_campaign(args.scenarios, args.out, args.workers, progress=progress)
     if not args.quiet:
         print(f"campaign: {len(done.entries)} scenarios on {done.workers} processes in "
@@ -559,7 +549,7 @@ def _animate(run_dir: Path, *, quiet: bool, **options) -> None:
     """Render ``run_dir`` with a progress bar; print what was written unless ``quiet``."""
     from reactionless.scenario import animate_runs
 
-    with _progress_bar(not quiet and _stderr_is_terminal(), "animate") as progress:
+    with _progress_bar("animate", quiet=quiet) as progress:
         done = animate_runs(run_dir, progress=progress, **options)
     if quiet:
         return
