@@ -23,6 +23,7 @@ from reactionless.experiments.parallel import (
     drain,
     executor,
     figure_cost,
+    process_pool,
 )
 from reactionless.plots import COMPARISON_FILENAME, PAPER_FIGURES
 
@@ -73,6 +74,20 @@ def test_drain_runs_the_queue_and_what_finished_tasks_add():
     with executor(1) as pool:
         drain(pool, 1, queue, finished)
     assert order == ["a", "b", "c"] and len(queue) == 0
+
+
+def _die():
+    os._exit(1)
+
+
+def test_a_dead_worker_fails_its_task_and_those_not_yet_handed_out():
+    queue, errors = TaskQueue(), []
+    queue.add(("dies", _die), rank=0, cost=0.0)
+    queue.add(("after", os.getpid), rank=0, cost=0.0)
+    with process_pool(1) as pool:
+        drain(pool, 1, queue, lambda label, future: errors.append(
+            (label, type(future.exception()).__name__)))
+    assert errors == [("dies", "BrokenProcessPool"), ("after", "BrokenProcessPool")]
 
 
 class Hooks:

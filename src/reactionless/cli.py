@@ -137,6 +137,9 @@ REPORT = arg(
     "--report", action="store_true", help="also write DIR/report.html (see 'reactionless report')"
 )
 
+#: The output options of the commands that run strategies (run, paper).
+RUN_OUTPUT = (REPORT, QUIET, VERBOSE)
+
 
 class UsageError(Exception):
     """A command line argparse rejects."""
@@ -287,9 +290,7 @@ def _log_hook(args: argparse.Namespace) -> Callable[[str], None] | None:
         action="store_true",
         help="also write DIR/animation.gif (see 'reactionless animate')",
     ),
-    REPORT,
-    QUIET,
-    VERBOSE,
+    *RUN_OUTPUT,
     loads=("reactionless.scenario",),
 )
 def cmd_run(args: argparse.Namespace) -> int:
@@ -366,9 +367,7 @@ def cmd_models(args: argparse.Namespace) -> int:
         metavar="RAD_S",
         help="HDC primitive speed |zeta_dot| in rad/s (default 0.4; 0.2 for satellite-7dof)",
     ),
-    REPORT,
-    QUIET,
-    VERBOSE,
+    *RUN_OUTPUT,
     loads=("reactionless.experiments",),
 )
 def cmd_paper(args: argparse.Namespace) -> int:

@@ -16,13 +16,13 @@ import json
 import re
 import time
 from collections.abc import Callable, Sequence
-from concurrent.futures import as_completed
-from concurrent.futures.process import BrokenProcessPool
+from concurrent.futures import BrokenExecutor, Future
 from dataclasses import asdict, dataclass, field
+from functools import partial
 from pathlib import Path
 
 from reactionless.errors import ReactionlessError
-from reactionless.experiments.parallel import process_pool, worker_count
+from reactionless.experiments.parallel import TaskQueue, drain, executor, worker_count
 from reactionless.math import jsonable
 from reactionless.scenario import Scenario, atomic_directory, write_run
 from reactionless.simulation import provenance
@@ -111,7 +111,9 @@ def run_campaign(
         campaign ends, with one sub-directory per scenario that ran, ``index.json`` and
         ``index.csv``.
     workers : int, optional
-        Processes (None: every core; 1: one after the other, in this process).
+        Processes (None: every core; 1: one after the other, in this process). The
+        scenarios start in the order given, one per free worker (:func:`~reactionless.
+        experiments.parallel.drain`).
     progress : callable, optional
         ``progress(done_fraction, message)`` after each scenario.
 
@@ -127,22 +129,21 @@ def run_campaign(
     start = time.perf_counter()
     entries: dict[str, CampaignEntry] = {}
     with atomic_directory(out_dir, marker=INDEX_JSON) as tmp:
-        jobs = [(name, item, tmp / name) for name, item in zip(names, items, strict=True)]
-        if n_workers == 1:
-            for k, (name, item, sub) in enumerate(jobs, start=1):
-                entries[name] = run_entry(name, item, sub)
-                _report(progress, k / len(jobs), entries[name])
-        else:
-            with process_pool(n_workers) as pool:
-                futures = {pool.submit(run_entry, *job): job for job in jobs}
-                for k, future in enumerate(as_completed(futures), start=1):
-                    name, item, _ = futures[future]
-                    try:
-                        entries[name] = future.result()
-                    except BrokenProcessPool as exc:  # a worker died (out of memory, ...)
-                        entries[name] = CampaignEntry(name, _source(item),
-                                                      error=f"worker died: {exc}")
-                    _report(progress, k / len(jobs), entries[name])
+        queue = TaskQueue()  # in the order given
+        for name, item in zip(names, items, strict=True):
+            queue.add(((name, item), partial(run_entry, name, item, tmp / name)), rank=0,
+                      cost=0.0)
+
+        def finished(label: tuple[str, str | Path | Scenario], future: Future) -> None:
+            name, item = label
+            try:
+                entries[name] = future.result()
+            except BrokenExecutor as exc:  # a worker died (out of memory, ...)
+                entries[name] = CampaignEntry(name, _source(item), error=f"worker died: {exc}")
+            _report(progress, len(entries) / len(items), entries[name])
+
+        with executor(n_workers) as pool:
+            drain(pool, n_workers, queue, finished)
         ordered = [entries[name] for name in names]
         wall = time.perf_counter() - start
         _write_index(tmp, ordered, n_workers, wall)

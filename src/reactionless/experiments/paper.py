@@ -354,6 +354,20 @@ def _singular_near_25_s(m: Measured) -> bool:
     return t is not None and abs(t - 25.0) <= 5.0
 
 
+def _captures(run: str, *extra: str) -> Check:
+    """The check that the run ``run`` (a :class:`Measured` field) captures the target.
+
+    It reports the run's status, capture time and the metrics ``extra``.
+    """
+
+    def numbers(m: Measured) -> dict:
+        metrics = getattr(m, run)
+        return {"status": metrics["status"], "capture_time_s": metrics.get("capture_time_s"),
+                **{name: metrics.get(name) for name in extra}}
+
+    return Check("captures the target", lambda m: getattr(m, run)["captured"], numbers)
+
+
 _W = "max_base_angular_velocity_change_rad_s"
 
 #: The paper's four claims and their checks, in the order of ``metrics.json``.
@@ -393,11 +407,7 @@ CLAIMS: tuple[Claim, ...] = (
     Claim("3_hybrid", (
         "The hybrid reaches the target, keeps S away from zero, gives continuous torques, "
         "and its maximum change of base angular velocity is about half that of HDC."), (
-        Check("captures the target",
-              lambda m: m.hy["captured"],
-              lambda m: {"status": m.hy["status"],
-                         "capture_time_s": m.hy.get("capture_time_s"),
-                         "final_position_error_m": m.hy.get("final_position_error_m")}),
+        _captures("hy", "final_position_error_m"),
         Check("S stays above the singularity threshold",
               lambda m: m.hy["min_singularity_index"] >= m.hy.get("singularity_threshold", 0.0),
               lambda m: {"min_singularity_index": m.hy["min_singularity_index"],
@@ -414,10 +424,7 @@ CLAIMS: tuple[Claim, ...] = (
     Claim("4_gjm", (
         "Conventional GJM-based resolved motion rate control reaches the target but rotates "
         "the base."), (
-        Check("captures the target",
-              lambda m: m.gjm["captured"],
-              lambda m: {"status": m.gjm["status"],
-                         "capture_time_s": m.gjm.get("capture_time_s")}),
+        _captures("gjm"),
         Check("rotates the base at least 10x more than the hybrid",
               lambda m: m.attitude_ratio is not None and m.attitude_ratio >= 10.0,
               lambda m: {"gjm_base_attitude_change_rad": m.gjm["base_attitude_change_rad"],

@@ -17,7 +17,14 @@ import multiprocessing
 import os
 import pickle
 from collections.abc import Callable
-from concurrent.futures import FIRST_COMPLETED, Executor, Future, ProcessPoolExecutor, wait
+from concurrent.futures import (
+    FIRST_COMPLETED,
+    BrokenExecutor,
+    Executor,
+    Future,
+    ProcessPoolExecutor,
+    wait,
+)
 from functools import partial
 from pathlib import Path
 
@@ -176,16 +183,28 @@ def drain(pool: Executor, workers: int, queue: TaskQueue,
     :func:`functools.partial` of a module-level function, to pickle). The pool gets one
     task per free worker, never more, so that the next task is chosen when a worker frees
     up (the queue may have grown meanwhile); ``finished(label, future)`` is called for
-    every task that ends, and may queue more.
+    every task that ends, and may queue more. Once a worker has died, the tasks not yet
+    handed out fail as well (their futures hold the pool's
+    :class:`~concurrent.futures.BrokenExecutor`).
     """
     running: dict[Future, object] = {}
     while queue or running:
         while queue and len(running) < workers:
             label, call = queue.pop()
-            running[pool.submit(call)] = label
+            running[_submit(pool, call)] = label
         done, _ = wait(running, return_when=FIRST_COMPLETED)
         for future in done:
             finished(running.pop(future), future)
+
+
+def _submit(pool: Executor, call) -> Future:
+    """``pool.submit(call)``; a pool broken by a dead worker fails the task's future."""
+    try:
+        return pool.submit(call)
+    except BrokenExecutor as exc:
+        future: Future = Future()
+        future.set_exception(exc)
+        return future
 
 
 def run_scenarios_with_figures(
