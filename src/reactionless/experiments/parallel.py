@@ -28,6 +28,7 @@ from concurrent.futures import (
 from functools import partial
 from pathlib import Path
 
+from reactionless.plots import COMPARISON_FILENAME, PAPER_FIGURES, paper_figures
 from reactionless.scenario import Scenario, write_run
 from reactionless.simulation import SimulationResult
 
@@ -120,15 +121,11 @@ def run_and_write(
 def render_paper_figures(results: dict, out_dir: str | Path, target,
                          names: list[str]) -> list[Path]:
     """The paper figures ``names`` (file names), drawn by ``paper_figures``."""
-    from reactionless.plots import paper_figures
-
     return paper_figures(results, out_dir, target=target, only=set(names))
 
 
 def figure_names(key: str) -> list[str]:
     """File names of the paper figures drawn from the result ``key`` alone."""
-    from reactionless.plots.paper import PAPER_FIGURES
-
     return [spec.filename for spec in PAPER_FIGURES if spec.key == key]
 
 
@@ -141,8 +138,6 @@ COMPARISON_COST = 5.0
 
 def figure_cost(name: str) -> float:
     """Relative cost of drawing the paper figure ``name`` (a file name), for scheduling."""
-    from reactionless.plots.paper import COMPARISON_FILENAME, PAPER_FIGURES
-
     if name == COMPARISON_FILENAME:
         return COMPARISON_COST
     kinds = {spec.filename: spec.kind for spec in PAPER_FIGURES}
@@ -236,8 +231,6 @@ def run_scenarios_with_figures(
         The results keyed like ``scenarios``, and the figure files in the order
         ``paper_figures`` writes them.
     """
-    from reactionless.plots.paper import COMPARISON_FILENAME, PAPER_FIGURES
-
     weights = weights or {}
     order = [spec.filename for spec in PAPER_FIGURES] + [COMPARISON_FILENAME]
     results: dict[str, SimulationResult] = {}
