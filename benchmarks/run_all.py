@@ -93,6 +93,25 @@ def relative_drift(model, s0, s1, P_scale: float, L_scale: float) -> float:
     return float(max(np.linalg.norm(P1 - P0) / P_scale, np.linalg.norm(L1 - L0) / L_scale))
 
 
+def loosest_tolerance(name, model, s0, controller, ref) -> tuple:
+    """Our loosest DOP853 tolerance that reaches both accuracy goals of target 1.
+
+    Returns ``(tol, settings, final error, drift, RHS evaluations of the final-only run)``.
+    """
+    for tol in TOLERANCES:
+        # The drift over the whole run, from 2001 recorded samples (the final state and
+        # the steps are the same with or without the samples: only the output differs).
+        settings = IntegratorSettings(rtol=tol, atol=tol)
+        run = simulate(model, s0, duration=DURATION, controller=controller, integrator=settings)
+        err = final_error(run.final_state, ref)
+        drift = run.metrics["momentum_drift_rel"]
+        if err <= ERROR_GOAL and drift <= DRIFT_GOAL:
+            final_only = simulate(model, s0, duration=DURATION, controller=controller,
+                                  integrator=settings, output_dt=DURATION)
+            return tol, settings, err, drift, final_only.n_rhs
+    raise RuntimeError(f"{name}: no tolerance in the list reaches {ERROR_GOAL}")
+
+
 def closed_loop(name: str, repeats: int) -> dict:
     """Target 1 for one model: MuJoCo's and our fastest settings at 1e-6, timed."""
     model, s0, goal, kp, kd, controller = pd_setup(name)
@@ -155,21 +174,7 @@ def closed_loop(name: str, repeats: int) -> dict:
     t_mj = median_time(time_mujoco, repeats)
     t_mj_err = median_time(time_mujoco_err, repeats)
 
-    ours = None
-    for tol in TOLERANCES:
-        # The drift over the whole run, from 2001 recorded samples (the final state and
-        # the steps are the same with or without the samples: only the output differs).
-        settings = IntegratorSettings(rtol=tol, atol=tol)
-        run = simulate(model, s0, duration=DURATION, controller=controller, integrator=settings)
-        err = final_error(run.final_state, ref)
-        drift = run.metrics["momentum_drift_rel"]
-        if err <= ERROR_GOAL and drift <= DRIFT_GOAL:
-            final_only = simulate(model, s0, duration=DURATION, controller=controller,
-                                  integrator=settings, output_dt=DURATION)
-            ours = (tol, settings, err, drift, final_only.n_rhs)
-            break
-    if ours is None:
-        raise RuntimeError(f"{name}: no tolerance in the list reaches {ERROR_GOAL}")
+    ours = loosest_tolerance(name, model, s0, controller, ref)
     tol, settings, err, drift, n_rhs = ours
 
     def time_ours():
@@ -481,7 +486,8 @@ def notes(res: dict) -> str:
     for r in res["closed_loop"]:
         out.append(
             f"- {r['model']}: with 2001 recorded samples (output_dt = 0.01 s) our run takes "
-            f"{r['ours_recorded_s'] * 1e3:.1f} ms; the plain oracle of the tests (plain RHS, scipy's solve_ivp) "
+            f"{r['ours_recorded_s'] * 1e3:.1f} ms; the tests' plain oracle (plain RHS, "
+            f"scipy's solve_ivp) "
             f"{r['ours_plain_s'] * 1e3:.1f} ms at the same tolerance; MuJoCo's next larger "
             f"step gives error {r['mujoco_next_step_error'] or float('nan'):.1e}, drift "
             f"{r['mujoco_next_step_drift'] or float('nan'):.1e}. For the final-state error "
@@ -490,7 +496,7 @@ def notes(res: dict) -> str:
             f"{r['mujoco_error_only_drift']:.1e}): "
             f"{r['ours_s'] / r['mujoco_error_only_s']:.2f}x.")
     c = res["chains"]
-    out.append("- RHS plain path (before): " + ", ".join(
+    out.append("- RHS, the tests' plain oracle: " + ", ".join(
         f"{n}: {c[n]['plain_us']:.1f} us" for n in CHAINS))
     return "\n".join(out)
 

@@ -289,24 +289,8 @@ def _dop853(rhs, y0, t_out, settings, events):
     status, message, event_index = "completed", "reached the final time", None
     try:
         while True:
-            # ------------------------------------------------ one accepted step
-            min_step = float(dop853.smallest_step(t))
-            h_abs = min(h_abs, max_step) if h_abs > max_step else max(h_abs, min_step)
-            rejected = False
-            while True:
-                if h_abs < min_step:
-                    raise _StepTooSmall
-                t_new = t + h_abs
-                if t_new > t_end:
-                    t_new = t_end
-                h = t_new - t
-                y_new, f_new = dop853.step(rhs, t, y, h, t_new, K)
-                error = dop853.error_norm(K, y, y_new, h, rtol=rtol, atol=atol)
-                h_next, accepted = dop853.step_control(h, error, rejected)
-                h_abs = float(h_next)
-                if accepted:
-                    break
-                rejected = True
+            t_new, h, y_new, f_new, h_abs = _accepted_step(rhs, t, y, h_abs, t_end, K,
+                                                           settings)
             # ------------------------------------------------ dense output, events, samples
             F = None
             t_stop = t_new
@@ -344,6 +328,35 @@ def _dop853(rhs, y0, t_out, settings, events):
         status, message = "failed", "Required step size is less than spacing between numbers."
     return (np.array(ts, dtype=float), np.array(ys).reshape(len(ts), n), status, message,
             event_index)
+
+
+def _accepted_step(rhs, t, y, h_abs, t_end, K, settings):
+    """One accepted DOP853 step from ``(t, y)``, retried with smaller steps until accepted.
+
+    ``K`` (stages, d) holds ``rhs(t, y)`` in its first row and the stages on return.
+    Returns ``(t_new, h, y_new, f_new, h_next)``.
+
+    Raises
+    ------
+    _StepTooSmall
+        The step fell below the spacing of floating-point numbers at ``t``.
+    """
+    max_step = settings.max_step
+    min_step = float(dop853.smallest_step(t))
+    h_abs = min(h_abs, max_step) if h_abs > max_step else max(h_abs, min_step)
+    rejected = False
+    while True:
+        if h_abs < min_step:
+            raise _StepTooSmall
+        t_new = min(t + h_abs, t_end)
+        h = t_new - t
+        y_new, f_new = dop853.step(rhs, t, y, h, t_new, K)
+        error = dop853.error_norm(K, y, y_new, h, rtol=settings.rtol, atol=settings.atol)
+        h_next, accepted = dop853.step_control(h, error, rejected)
+        h_abs = float(h_next)
+        if accepted:
+            return t_new, h, y_new, f_new, h_abs
+        rejected = True
 
 
 class _StepTooSmall(Exception):
