@@ -21,7 +21,7 @@ from typing import Literal
 import numpy as np
 import pydantic
 
-from reactionless.control import PDController, PointToPoint
+from reactionless.control import PointToPoint
 from reactionless.dynamics.reactionless import (
     Partition,
     null_space_projector,
@@ -33,9 +33,8 @@ from reactionless.math import as_vector
 from reactionless.planning.base import RunContext, StrategyParams, register
 from reactionless.planning.common import DEFAULT_MAX_JOINT_RATE, finish, rate_limit_event
 from reactionless.planning.kinematics import ZeroMomentumKinematics
-from reactionless.planning.reference import integrate_reference
 from reactionless.planning.targets import DEFAULT_CAPTURE_TOLERANCE, target_vector
-from reactionless.simulation import Q_REF, simulate
+from reactionless.planning.tracking import Plan, plan_and_track
 
 
 class JointSpaceParams(StrategyParams):
@@ -115,15 +114,8 @@ def run_joint_space(model, initial, params: JointSpaceParams, ctx: RunContext):
         info = {}
     events.append(rate_limit_event(law, params.max_joint_rate))
     T = ctx.duration or params.duration
-    ref = integrate_reference(kin, y0, law, 0.0, T, knot_dt=ctx.output_dt, events=events)
-    result = simulate(model, initial, duration=ref.t_end if ref.t_end > 0 else ctx.output_dt,
-                      controller=PDController(ref.joint, ctx.kp, ctx.kd),
-                      integrator=ctx.integrator, output_dt=ctx.output_dt,
-                      breakpoints=[params.duration])
-    result = result.with_(series={**result.series, Q_REF: ref.joint_angles(result.t)})
-    if ref.status == "singular":
-        result = result.with_(status="singular", message=ref.message)
-        info["singular_time_s"] = float(ref.t_end)
+    plan = Plan(kin, y0, law, 0.0, T, tuple(events))
+    result = plan_and_track(model, initial, plan, ctx, breakpoints=[params.duration])
     info["method"] = params.method
     target = None if params.target is None else target_vector(model, params.target)
     return finish(result, target=target, tolerance=DEFAULT_CAPTURE_TOLERANCE, info=info)

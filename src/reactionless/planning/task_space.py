@@ -24,7 +24,7 @@ from typing import Literal
 import numpy as np
 import pydantic
 
-from reactionless.control import PDController, quintic_velocity
+from reactionless.control import quintic_velocity
 from reactionless.dynamics.reactionless import (
     Partition,
     coupling_to_task,
@@ -50,14 +50,14 @@ from reactionless.planning.redundancy import (
     quintic_weight,
     spare_motion,
 )
-from reactionless.planning.reference import REFERENCE_RTOL, integrate_reference
+from reactionless.planning.reference import REFERENCE_RTOL, Reference
 from reactionless.planning.targets import (
     DEFAULT_CAPTURE_TOLERANCE,
-    capture_condition,
     check_reachable,
     target_vector,
 )
-from reactionless.simulation import Q_REF, SimulationResult, simulate
+from reactionless.planning.tracking import Plan, plan_and_track
+from reactionless.simulation import SimulationResult
 
 DEFAULT_SINGULARITY_THRESHOLD = 5.0  # kg m^2 (S of eq. 18 for the planar robot)
 DEFAULT_POSITION_GAIN = 1.0  # 1/s
@@ -150,40 +150,6 @@ def task_space_rates(model: FloatingBaseModel, terms: KinematicTerms, v: np.ndar
     return qd, S
 
 
-def track(
-    model: FloatingBaseModel,
-    initial: State,
-    ref,
-    *,
-    t0: float,
-    duration: float,
-    ctx: RunContext,
-    target: np.ndarray,
-    tolerance: float,
-) -> SimulationResult:
-    """PD-track a reference from ``initial`` at ``t0`` (stop at capture or at its end).
-
-    A target within ``tolerance`` at the start is captured there: the stop condition only
-    sees the end-effector cross the tolerance sphere (inwards or, from inside, outwards).
-    """
-    capture = capture_condition(model, target, tolerance)
-    inside = capture(t0, initial) <= 0.0
-    result = simulate(
-        model,
-        initial,
-        duration=ctx.output_dt if inside else duration,
-        t0=t0,
-        controller=PDController(ref.joint, ctx.kp, ctx.kd),
-        integrator=ctx.integrator,
-        output_dt=ctx.output_dt,
-        stop_conditions=[capture],
-        stop_statuses=["captured"],
-    )
-    if inside:
-        result = result.head(0).with_(status="captured", message=f"captured at t = {t0:.3f} s")
-    return result.with_(series={**result.series, Q_REF: ref.joint_angles(result.t)})
-
-
 @dataclass(frozen=True)
 class TaskSpaceSettings:
     """How a task-space motion (eq. 15-17) is planned and watched.
@@ -231,21 +197,19 @@ class TaskSpaceSettings:
         return out
 
 
-def task_space_plan(
+def task_space_law(
     model: FloatingBaseModel,
     initial: State,
     target: np.ndarray,
     settings: TaskSpaceSettings,
     *,
     t0: float,
-    knot_dt: float,
-    rtol: float = REFERENCE_RTOL,
-):
-    """The kinematic task-space reference (eq. 15-17) from ``initial`` at ``t0`` (s).
+) -> Plan:
+    """The task-space plan (eq. 15-17) from ``initial`` at ``t0`` (s) to ``target`` (3,) m.
 
-    Ends with status ``"singular"`` where ``S`` falls below ``settings.threshold`` or where
-    a planned joint rate exceeds ``settings.max_joint_rate`` (see
-    :class:`TaskSpaceSettings`). Knots every ``knot_dt`` s, DOP853 at ``rtol``.
+    Its reference ends with status ``"singular"`` where ``S`` falls below
+    ``settings.threshold`` or where a planned joint rate exceeds
+    ``settings.max_joint_rate`` (see :class:`TaskSpaceSettings`).
     """
     ts = settings
     kin = ZeroMomentumKinematics(model, initial)
@@ -272,11 +236,26 @@ def task_space_plan(
         events.insert(0, (singular, "singular", f"singularity index S below {ts.threshold}"))
     if spare is not None:
         events.append(spare.stall_event(t0))
-    ref = integrate_reference(kin, y0, law, t0, t0 + ts.T + ts.settle, knot_dt=knot_dt,
-                              events=events, rtol=rtol, atol=rtol)
-    if ref.status == "failed":  # the plan ran into S = 0 faster than the event could see
-        ref.status = "singular"
-    return ref
+    return Plan(kin, y0, law, t0, t0 + ts.T + ts.settle, tuple(events),
+                failed_status="singular")
+
+
+def task_space_plan(
+    model: FloatingBaseModel,
+    initial: State,
+    target: np.ndarray,
+    settings: TaskSpaceSettings,
+    *,
+    t0: float,
+    knot_dt: float,
+    rtol: float = REFERENCE_RTOL,
+) -> Reference:
+    """The kinematic task-space reference of :func:`task_space_law`.
+
+    Knots every ``knot_dt`` s, DOP853 at ``rtol`` (relative and absolute).
+    """
+    plan = task_space_law(model, initial, target, settings, t0=t0)
+    return plan.reference(knot_dt=knot_dt, rtol=rtol, atol=rtol)
 
 
 def task_space_stage(
@@ -294,25 +273,13 @@ def task_space_stage(
     Returns the tracked run (``captured`` within ``tolerance`` m of ``target``,
     ``singular`` or ``timeout``) and its ``info`` entries.
     """
-    ref = task_space_plan(model, initial, target, settings, t0=t0, knot_dt=ctx.output_dt)
-    duration = ref.t_end - t0
-    if duration <= 0:
-        result = simulate(model, initial, duration=ctx.output_dt, t0=t0,
-                          controller=PDController(ref.joint, ctx.kp, ctx.kd),
-                          integrator=ctx.integrator, output_dt=ctx.output_dt).head(0)
-        result = result.with_(series={**result.series, Q_REF: initial.q[None, :]})
-    else:
-        result = track(model, initial, ref, t0=t0, duration=duration, ctx=ctx, target=target,
-                       tolerance=tolerance)
+    plan = task_space_law(model, initial, target, settings, t0=t0)
+    ref = plan.reference(knot_dt=ctx.output_dt, rtol=REFERENCE_RTOL, atol=REFERENCE_RTOL)
+    result = plan_and_track(model, initial, plan, ctx, target=target, tolerance=tolerance,
+                            reference=ref)
     info = settings.info()
-    if ref.status == "singular" and result.status != "captured":
-        result = result.with_(status="singular", message=f"singular: {ref.message}")
-        info["singular_time_s"] = float(ref.t_end)
-    elif result.status != "captured":
-        result = result.with_(status="timeout", message=f"not within {tolerance} m of the "
-                              f"target by t = {result.t[-1]:.2f} s")
-    else:
-        result = result.with_(message=f"captured at t = {result.t[-1]:.3f} s")
+    if "singular_time_s" in result.info:
+        info["singular_time_s"] = result.info["singular_time_s"]
     return result, info
 
 
@@ -339,21 +306,15 @@ def run_gjm(model, initial, params: GjmParams, ctx: RunContext):
     kin = ZeroMomentumKinematics(model, initial)
     y0 = kin.initial_vector(initial)
     rows = independent_rows(model)
-    plan = QuinticPlan(kin.terms(y0).ee, target, 0.0, params.duration, rows)
+    quintic = QuinticPlan(kin.terms(y0).ee, target, 0.0, params.duration, rows)
 
     def law(t, y, terms):
-        v = plan.desired_velocity(t, terms.ee, params.position_gain)
+        v = quintic.desired_velocity(t, terms.ee, params.position_gain)
         return np.linalg.pinv(terms.Jg[rows]) @ v
 
-    T = params.duration + params.settle_time
-    ref = integrate_reference(kin, y0, law, 0.0, T, knot_dt=ctx.output_dt)
-    result = track(model, initial, ref, t0=0.0, duration=T, ctx=ctx, target=target,
-                   tolerance=params.capture_tolerance)
-    if result.status != "captured":
-        result = result.with_(status="timeout", message=f"not within "
-                              f"{params.capture_tolerance} m of the target by t = {T} s")
-    else:
-        result = result.with_(message=f"captured at t = {result.t[-1]:.3f} s")
+    plan = Plan(kin, y0, law, 0.0, params.duration + params.settle_time)
+    result = plan_and_track(model, initial, plan, ctx, target=target,
+                            tolerance=params.capture_tolerance)
     return finish(result, target=target, tolerance=params.capture_tolerance,
                   info={"position_gain_1_s": params.position_gain,
                         "task_space_duration_s": params.duration})

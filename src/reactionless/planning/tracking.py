@@ -1,0 +1,167 @@
+"""Plan, then track in full dynamics: the sequence every reference-based strategy runs.
+
+A :class:`Plan` is a planner's joint-rate law from a start state over a time span, with
+its stop conditions; :meth:`Plan.reference` integrates it into a kinematic
+:class:`~reactionless.planning.reference.Reference` (zero momentum, so exactly
+reactionless for a reactionless law). :func:`plan_and_track` integrates the reference,
+tracks it with the PD law (14) in the floating-base dynamics of eq. (1), stops at capture
+when there is a target, and sets the run's status from the plan and the run:
+
+1. ``captured``: the end-effector came within the tolerance of the target;
+2. ``singular``: the plan itself stopped at a singular configuration (its reference ends
+   there; ``info["singular_time_s"]`` says when);
+3. ``timeout``: a target was not reached by the end of the reference;
+4. otherwise the run's own status (``completed``, or ``failed``).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from reactionless.control import PDController
+from reactionless.model.robot import FloatingBaseModel, State
+from reactionless.planning.base import RunContext
+from reactionless.planning.kinematics import ZeroMomentumKinematics
+from reactionless.planning.reference import (
+    REFERENCE_ATOL,
+    REFERENCE_RTOL,
+    Law,
+    Reference,
+    integrate_reference,
+)
+from reactionless.planning.targets import capture_condition
+from reactionless.simulation import Q_REF, SimulationResult, simulate
+
+
+@dataclass(frozen=True)
+class Plan:
+    """A joint-rate law to integrate from a start over ``[t0, t1]`` s.
+
+    Attributes
+    ----------
+    kin : ZeroMomentumKinematics
+        The zero-momentum kinematics of the start state.
+    y0 : ndarray (na + n,)
+        The start's reference vector ``[attitude, q]``.
+    law : callable
+        ``(t, y, terms) -> qd_d`` (n,) rad/s, see :data:`~reactionless.planning.reference.Law`.
+    t0, t1 : float
+        Start and end of the plan, s.
+    events : sequence of (callable, label[, description])
+        Terminal stop conditions of the reference (see
+        :func:`~reactionless.planning.reference.integrate_reference`).
+    failed_status : str
+        The reference's status when its integration fails (task space: ``"singular"``, the
+        plan ran into ``S = 0`` faster than its event could see).
+    """
+
+    kin: ZeroMomentumKinematics
+    y0: np.ndarray
+    law: Law
+    t0: float
+    t1: float
+    events: Sequence[tuple] = ()
+    failed_status: str = "failed"
+
+    @classmethod
+    def from_state(cls, model: FloatingBaseModel, initial: State, law: Law, t0: float,
+                   t1: float, **kw) -> Plan:
+        """The plan of ``law`` from ``initial`` (its zero-momentum kinematics built here)."""
+        kin = ZeroMomentumKinematics(model, initial)
+        return cls(kin, kin.initial_vector(initial), law, t0, t1, **kw)
+
+    def reference(self, *, knot_dt: float, rtol: float = REFERENCE_RTOL,
+                  atol: float = REFERENCE_ATOL) -> Reference:
+        """The kinematic reference, knots every ``knot_dt`` s, DOP853 at ``rtol``/``atol``."""
+        ref = integrate_reference(self.kin, self.y0, self.law, self.t0, self.t1,
+                                  knot_dt=knot_dt, events=self.events, rtol=rtol, atol=atol)
+        if ref.status == "failed" and self.failed_status != "failed":
+            ref = Reference(ref.kin, ref.t, ref.y, ref.yd, self.failed_status, ref.message)
+        return ref
+
+
+def plan_and_track(
+    model: FloatingBaseModel,
+    initial: State,
+    plan: Plan,
+    ctx: RunContext,
+    *,
+    target: np.ndarray | None = None,
+    tolerance: float | None = None,
+    breakpoints: Sequence[float] = (),
+    reference: Reference | None = None,
+) -> SimulationResult:
+    """Integrate ``plan``'s reference and track it from ``initial`` (see the module docstring).
+
+    Parameters
+    ----------
+    model : FloatingBaseModel
+    initial : State
+        The state at ``plan.t0`` (mixed base velocity, inertial frame).
+    plan : Plan
+    ctx : RunContext
+        Gains of (14), integrator, sampling (the reference's knots are ``ctx.output_dt``
+        apart).
+    target : ndarray (3,), optional
+        End-effector goal, m, inertial frame: the run stops within ``tolerance`` (m) of it.
+    breakpoints : sequence of float
+        Times (s) where the reference is not smooth (the integrator restarts there).
+    reference : Reference, optional
+        The plan's reference when the caller has integrated it already.
+
+    Returns
+    -------
+    SimulationResult
+        With the series :data:`~reactionless.simulation.Q_REF`; ``info["singular_time_s"]``
+        for a plan that stopped singular.
+    """
+    ref = reference if reference is not None else plan.reference(knot_dt=ctx.output_dt)
+    result = track(model, initial, ref, t0=plan.t0, ctx=ctx, target=target,
+                   tolerance=tolerance, breakpoints=breakpoints)
+    if result.status == "captured":
+        return result.with_(message=f"captured at t = {result.t[-1]:.3f} s")
+    if ref.status == "singular":
+        return result.with_(status="singular", message=f"singular: {ref.message}",
+                            info={**result.info, "singular_time_s": float(ref.t_end)})
+    if target is not None:
+        return result.with_(status="timeout", message=f"not within {tolerance} m of the "
+                            f"target by t = {result.t[-1]:.2f} s")
+    return result
+
+
+def track(
+    model: FloatingBaseModel,
+    initial: State,
+    ref: Reference,
+    *,
+    t0: float,
+    ctx: RunContext,
+    target: np.ndarray | None = None,
+    tolerance: float | None = None,
+    breakpoints: Sequence[float] = (),
+) -> SimulationResult:
+    """PD-track ``ref`` from ``initial`` at ``t0`` (s) to its end, or to capture.
+
+    A reference that ends at ``t0`` gives the one-sample run of the start. With a
+    ``target``, a start within ``tolerance`` is captured there: the stop condition only
+    sees the end-effector cross the tolerance sphere (inwards or, from inside, outwards).
+    """
+    stops, statuses, inside = [], [], False
+    if target is not None:
+        capture = capture_condition(model, target, tolerance)
+        stops, statuses = [capture], ["captured"]
+        inside = capture(t0, initial) <= 0.0
+    duration = ref.t_end - t0
+    at_start = inside or duration <= 0
+    result = simulate(model, initial, duration=ctx.output_dt if at_start else duration, t0=t0,
+                      controller=PDController(ref.joint, ctx.kp, ctx.kd),
+                      integrator=ctx.integrator, output_dt=ctx.output_dt,
+                      stop_conditions=stops, stop_statuses=statuses, breakpoints=breakpoints)
+    if at_start:
+        result = result.head(0)
+        if inside:
+            result = result.with_(status="captured")
+    return result.with_(series={**result.series, Q_REF: ref.joint_angles(result.t)})
