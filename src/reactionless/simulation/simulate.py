@@ -103,68 +103,89 @@ def simulate(
     integrator = integrator or IntegratorSettings()
     t_out = output_times(t0, duration, output_dt)
     if controller is not None:
-        system = ForwardSystem(model, controller, base_wrench=base_wrench, ee_wrench=ee_wrench)
-        y0 = system.initial_vector(initial)
-
-        def to_state(y):
-            return model.from_pinocchio(y[: system.nq], y[system.nq :])
-
-        def torques(t, y):
-            return system.torques(t, y)
-
+        case = _ForwardCase(model, initial, controller, stop_conditions,
+                            base_wrench=base_wrench, ee_wrench=ee_wrench)
     else:
-        system = PrescribedSystem(model, prescribed)
-        q0, qd0, _ = prescribed(t0)
-        start = initial.replace(q=np.asarray(q0, float), qd=np.asarray(qd0, float))
-        qp, vp = model.to_pinocchio(start)
-        y0 = np.concatenate([qp[: model.nq_base], vp[: model.nb]])
-
-        def to_state(y):
-            qp, vp, _ = system.full(t_now[0], y)
-            return model.from_pinocchio(qp, vp)
-
-        def torques(t, y):
-            return system.base_acceleration_and_torques(t, y)[1]
-
-    t_now = [t0]
-
-    def state_at(t, y):
-        t_now[0] = t
-        return to_state(y)
-
-    events = [lambda t, y, c=c: c(t, state_at(t, y)) for c in stop_conditions]
-    if controller is not None:
-        # A condition that can read a Pinocchio configuration skips the State conversion.
-        nq, spatial = system.nq, system.spatial
-
-        def configuration(y):
-            return renormalised(y[:nq]) if spatial else y[:nq]
-
-        events = [(lambda t, y, c=c: c.of_configuration(t, configuration(y)))
-                  if hasattr(c, "of_configuration") else ev
-                  for c, ev in zip(stop_conditions, events, strict=True)]
+        case = _PrescribedCase(model, initial, prescribed, stop_conditions, t0=t0)
     start_clock = time.perf_counter()
-    traj = integrate(system, y0, t_out, integrator, events=events, project=system.project,
-                     breakpoints=breakpoints)
+    traj = integrate(case.system, case.y0, t_out, integrator, events=case.events,
+                     project=case.system.project, breakpoints=breakpoints)
     wall = time.perf_counter() - start_clock
-
-    if controller is not None:
-        Q, V = traj.y[:, : system.nq], traj.y[:, system.nq :]
-    else:
-        full = [system.full(t, y)[:2] for t, y in zip(traj.t, traj.y, strict=True)]
-        Q = np.array([qv[0] for qv in full])
-        V = np.array([qv[1] for qv in full])
-    taus = np.array([torques(t, y) for t, y in zip(traj.t, traj.y, strict=True)])
+    Q, V, taus = case.samples(traj.t, traj.y)
     status = traj.status
     if status == "event":
         labels = list(stop_statuses) + ["stopped"] * len(stop_conditions)
         status = labels[traj.event_index]
     run_settings = {
         "model": model.name,
-        "mode": "prescribed" if prescribed is not None else "forward",
+        "mode": case.mode,
         "integrator": integrator.describe(),
         "output_dt_s": output_dt,
+        **(settings or {}),
     }
-    run_settings.update(settings or {})
     return SimulationResult(model, traj.t, Q, V, taus, status=status, message=traj.message,
                             settings=run_settings, wall_time_s=wall, n_rhs=traj.n_rhs)
+
+
+class _ForwardCase:
+    """Forward dynamics (eq. 1 solved for the accelerations) under a joint controller.
+
+    The ODE vector is ``[q_pin, v_pin]``; stop conditions with ``of_configuration`` read
+    the Pinocchio configuration directly (no :class:`State` conversion).
+    """
+
+    mode = "forward"
+
+    def __init__(self, model, initial, controller, stop_conditions, *, base_wrench,
+                 ee_wrench):
+        self.system = ForwardSystem(model, controller, base_wrench=base_wrench,
+                                    ee_wrench=ee_wrench)
+        self.y0 = self.system.initial_vector(initial)
+        nq, spatial = self.system.nq, self.system.spatial
+
+        def configuration(y):
+            return renormalised(y[:nq]) if spatial else y[:nq]
+
+        def state(y):
+            return model.from_pinocchio(y[:nq], y[nq:])
+
+        self.events = [(lambda t, y, c=c: c.of_configuration(t, configuration(y)))
+                       if hasattr(c, "of_configuration") else
+                       (lambda t, y, c=c: c(t, state(y))) for c in stop_conditions]
+
+    def samples(self, t, Y):
+        """Pinocchio configurations (N, nq), velocities (N, nv) and torques (N, n)."""
+        nq = self.system.nq
+        taus = np.array([self.system.torques(tk, y) for tk, y in zip(t, Y, strict=True)])
+        return Y[:, :nq], Y[:, nq:], taus
+
+
+class _PrescribedCase:
+    """Prescribed joint motion, the base floating (ReDySim's inverse dynamics).
+
+    The joints follow the motion exactly; the ODE vector is the base's
+    ``[q_pin_base, v_pin_base]``.
+    """
+
+    mode = "prescribed"
+
+    def __init__(self, model, initial, motion, stop_conditions, *, t0):
+        self.system = system = PrescribedSystem(model, motion)
+        q0, qd0, _ = motion(t0)
+        start = initial.replace(q=np.asarray(q0, float), qd=np.asarray(qd0, float))
+        qp, vp = model.to_pinocchio(start)
+        self.y0 = np.concatenate([qp[: model.nq_base], vp[: model.nb]])
+
+        def state(t, y):
+            qp, vp, _ = system.full(t, y)
+            return model.from_pinocchio(qp, vp)
+
+        self.events = [lambda t, y, c=c: c(t, state(t, y)) for c in stop_conditions]
+
+    def samples(self, t, Y):
+        """Pinocchio configurations (N, nq), velocities (N, nv) and torques (N, n)."""
+        full = [self.system.full(tk, y)[:2] for tk, y in zip(t, Y, strict=True)]
+        taus = [self.system.base_acceleration_and_torques(tk, y)[1]
+                for tk, y in zip(t, Y, strict=True)]
+        return (np.array([qv[0] for qv in full]), np.array([qv[1] for qv in full]),
+                np.array(taus))
