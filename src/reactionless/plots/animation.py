@@ -52,6 +52,7 @@ from reactionless.plots._common import (
 )
 from reactionless.plots.result import ARM_COLOR, BASE_COLOR, EE_COLOR, arm_points
 from reactionless.simulation import SimulationResult
+from reactionless.simulation.result import PRIMITIVE, SINGULARITY_INDEX
 
 #: Default frames per second of playback.
 DEFAULT_FPS = 15.0
@@ -204,8 +205,8 @@ class _Panel:
         self.com = _base_com_offset(result)
         self.target = resolve_target(result, None)
         self.tolerance = resolve_tolerance(result, None)
-        self.codes = series(result, "primitive")
-        self.S = series(result, "singularity_index")
+        self.codes = series(result, PRIMITIVE)
+        self.S = series(result, SINGULARITY_INDEX)
         self.R0 = quat_to_matrix(result.base_quaternion[0])
         self.title = title
         if self.planar:

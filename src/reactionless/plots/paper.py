@@ -11,6 +11,7 @@ from reactionless.plots._common import DEFAULT_DPI, is_planar, save_figure, seri
 from reactionless.plots.compare import compare_results
 from reactionless.plots.result import plot_result
 from reactionless.simulation import SimulationResult
+from reactionless.simulation.result import SINGULARITY_INDEX
 
 log = logging.getLogger(__name__)
 
@@ -27,7 +28,7 @@ class PaperFigure:
 
 
 _HDC, _TS, _HY = "holonomic distribution control", "task-space control", "hybrid control"
-_NEEDS_S = ("singularity_index",)
+_NEEDS_S = (SINGULARITY_INDEX,)  # the series these figures need
 
 #: The paper's figures, in order (its numbers are in the file names).
 PAPER_FIGURES: tuple[PaperFigure, ...] = tuple(

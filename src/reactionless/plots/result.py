@@ -39,6 +39,7 @@ from reactionless.plots._common import (
     stage_switch_times,
 )
 from reactionless.simulation import SimulationResult
+from reactionless.simulation.result import PRIMITIVE, Q_REF, SINGULARITY_INDEX
 
 EE_COLOR, BASE_COLOR, ARM_COLOR, ALERT_COLOR = "C0", "C1", "0.55", "C3"
 
@@ -164,7 +165,7 @@ def _joint_lines(ax: Axes, result: SimulationResult, values: np.ndarray, symbol:
 def draw_joint_angles(ax: Axes, result: SimulationResult) -> None:
     """Draw the joint angles ``q`` (rad) against time, the reference ``q_ref`` dashed."""
     _joint_lines(ax, result, result.q, "q")
-    q_ref = series(result, "q_ref", columns=result.q.shape[1])
+    q_ref = series(result, Q_REF, columns=result.q.shape[1])
     if q_ref is not None:
         for j in range(q_ref.shape[1]):
             ax.plot(result.t, q_ref[:, j], color=f"C{j % 10}", ls="--", lw=1.0, alpha=0.8,
@@ -237,7 +238,7 @@ def draw_singularity_index(
     PlotError
         If the result has no ``singularity_index`` series of its length.
     """
-    s = series_1d(result, "singularity_index").astype(float)
+    s = series_1d(result, SINGULARITY_INDEX).astype(float)
     ax.plot(result.t, s, color="C0", lw=1.6, label="$S$")
     thr = as_float(threshold) if threshold is not None else as_float(
         find_setting(result, THRESHOLD_KEYS)
@@ -301,7 +302,7 @@ def draw_primitives(ax: Axes, result: SimulationResult) -> None:
     PlotError
         If the result has no ``primitive`` series of its length.
     """
-    codes = series_1d(result, "primitive")
+    codes = series_1d(result, PRIMITIVE)
     levels, labels = primitive_levels(codes)
     finite = levels[np.isfinite(levels)]
     switches = int(np.count_nonzero(np.diff(finite))) if len(finite) > 1 else 0
@@ -367,10 +368,10 @@ def _overview_panels(result) -> list[Callable[[Axes, SimulationResult, dict], No
         lambda ax, r, o: draw_torques(ax, r),
         lambda ax, r, o: draw_base_angular_velocity(ax, r),
     ]
-    s = series(result, "singularity_index")
+    s = series(result, SINGULARITY_INDEX)
     if s is not None and s.ndim == 1:
         panels.append(lambda ax, r, o: draw_singularity_index(ax, r, threshold=o.get("threshold")))
-    p = series(result, "primitive")
+    p = series(result, PRIMITIVE)
     if p is not None and p.ndim == 1:
         panels.append(lambda ax, r, o: draw_primitives(ax, r))
     return panels
