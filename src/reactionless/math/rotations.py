@@ -71,35 +71,73 @@ def rotation_angle(R_a: np.ndarray, R_b: np.ndarray) -> float:
     return float(np.arctan2(s, c))
 
 
+def _components(a: np.ndarray) -> tuple:
+    """The entries along the last axis: Python floats for a vector, columns for a stack."""
+    return tuple(a.tolist()) if a.ndim == 1 else tuple(np.moveaxis(a, -1, 0))
+
+
+def _rotated(x, y, z, w, vx, vy, vz) -> tuple:
+    """``R v`` component-wise: ``v + 2 w (u x v) + 2 u x (u x v)``, ``u`` the vector part."""
+    cx, cy, cz = y * vz - z * vy, z * vx - x * vz, x * vy - y * vx
+    return (vx + 2.0 * (w * cx + y * cz - z * cy),
+            vy + 2.0 * (w * cy + z * cx - x * cz),
+            vz + 2.0 * (w * cz + x * cy - y * cx))
+
+
+def _rate(x, y, z, w, ox, oy, oz, sign: float) -> tuple:
+    """``0.5 quat * [omega; 0]`` (sign +1) or ``0.5 [omega; 0] * quat`` (sign -1)."""
+    return (0.5 * (w * ox + sign * (y * oz - z * oy)),
+            0.5 * (w * oy + sign * (z * ox - x * oz)),
+            0.5 * (w * oz + sign * (x * oy - y * ox)),
+            -0.5 * (x * ox + y * oy + z * oz))
+
+
+def _assemble(parts: tuple, single: bool, lead: tuple, out: np.ndarray | None = None
+              ) -> np.ndarray:
+    if single:
+        if out is None:
+            return np.array(parts)
+        out[: len(parts)] = parts
+        return out
+    if out is None:
+        out = np.empty(lead + (len(parts),))
+    for i, part in enumerate(parts):
+        out[..., i] = part
+    return out
+
+
+def normalise_quaternion(quat: np.ndarray) -> np.ndarray:
+    """Scale scalar-last quaternions (4,) or (K, 4) to unit norm in place and return them.
+
+    For a view into a larger array (the base quaternions of Pinocchio configurations in a
+    right-hand side). One arithmetic for one quaternion (Python floats) and for a stack
+    (columns): a stack's rows are what each row alone gives, to the bit.
+    """
+    x, y, z, w = _components(quat)
+    inv = 1.0 / np.sqrt(x * x + y * y + z * z + w * w) if quat.ndim > 1 else \
+        1.0 / math.sqrt(x * x + y * y + z * z + w * w)
+    if quat.ndim == 1:
+        quat[0], quat[1], quat[2], quat[3] = x * inv, y * inv, z * inv, w * inv
+    else:
+        quat *= inv[..., None]
+    return quat
+
+
 def normalised_quaternion(quat: np.ndarray) -> np.ndarray:
     """Unit copy of a scalar-last quaternion (4,) or of a stack of them (K, 4)."""
-    quat = np.asarray(quat, dtype=float)
-    if quat.ndim == 1:
-        x, y, z, w = quat.tolist()
-        inv = 1.0 / math.sqrt(x * x + y * y + z * z + w * w)
-        return np.array((x * inv, y * inv, z * inv, w * inv))
-    return quat / np.sqrt(np.einsum("...i,...i->...", quat, quat))[..., None]
+    return normalise_quaternion(np.array(quat, dtype=float))
 
 
 def quat_rotate(quat: np.ndarray, v: np.ndarray) -> np.ndarray:
     """``R(quat) v``: a body-frame vector in the inertial frame.
 
     ``quat`` (4,) or (K, 4), unit, scalar last; ``v`` (3,) or (K, 3) in the body frame.
-    Returns (3,) or (K, 3). Uses ``v + 2 w (u x v) + 2 u x (u x v)`` with ``u`` the vector
-    part, so no matrix is formed.
+    Returns (3,) or (K, 3). No matrix is formed.
     """
-    quat = np.asarray(quat, dtype=float)
-    v = np.asarray(v, dtype=float)
-    if quat.ndim == 1 and v.ndim == 1:
-        x, y, z, w = quat.tolist()
-        vx, vy, vz = v.tolist()
-        cx, cy, cz = y * vz - z * vy, z * vx - x * vz, x * vy - y * vx
-        return np.array((vx + 2.0 * (w * cx + y * cz - z * cy),
-                         vy + 2.0 * (w * cy + z * cx - x * cz),
-                         vz + 2.0 * (w * cz + x * cy - y * cx)))
-    u, w = quat[..., :3], quat[..., 3:]
-    c = np.cross(u, v)
-    return v + 2.0 * (w * c + np.cross(u, c))
+    quat, v = np.asarray(quat, dtype=float), np.asarray(v, dtype=float)
+    single = quat.ndim == 1 and v.ndim == 1
+    parts = _rotated(*_components(quat), *_components(v))
+    return _assemble(parts, single, np.broadcast_shapes(quat.shape[:-1], v.shape[:-1]))
 
 
 def quat_rate(quat: np.ndarray, omega: np.ndarray, *, frame: str = "body") -> np.ndarray:
@@ -112,40 +150,10 @@ def quat_rate(quat: np.ndarray, omega: np.ndarray, *, frame: str = "body") -> np
     """
     if frame not in ("body", "world"):
         raise ValueError(f"frame must be 'body' or 'world', not '{frame}'")
-    sign = 1.0 if frame == "body" else -1.0
-    quat = np.asarray(quat, dtype=float)
-    omega = np.asarray(omega, dtype=float)
-    if quat.ndim == 1 and omega.ndim == 1:
-        x, y, z, w = quat.tolist()
-        ox, oy, oz = omega.tolist()
-        return 0.5 * np.array((w * ox + sign * (y * oz - z * oy),
-                               w * oy + sign * (z * ox - x * oz),
-                               w * oz + sign * (x * oy - y * ox),
-                               -(x * ox + y * oy + z * oz)))
-    u, w = quat[..., :3], quat[..., 3:]
-    out = np.empty(np.broadcast_shapes(quat.shape[:-1], omega.shape[:-1]) + (4,))
-    out[..., :3] = 0.5 * (w * omega + sign * np.cross(u, omega))
-    out[..., 3] = -0.5 * np.einsum("...i,...i->...", u, omega)
-    return out
-
-
-def normalise_quaternion(quat: np.ndarray) -> np.ndarray:
-    """Scale scalar-last quaternions (4,) or (K, 4) to unit norm in place and return them.
-
-    :func:`normalised_quaternion` without the copy, for a view into a larger array (the
-    base quaternions of Pinocchio configurations in a right-hand side). One arithmetic for
-    one quaternion (Python floats) and for a stack (columns): a stack's rows are what each
-    row alone gives, to the bit.
-    """
-    if quat.ndim == 1:
-        x, y, z, w = quat.tolist()
-        inv = 1.0 / math.sqrt(x * x + y * y + z * z + w * w)
-        quat[0], quat[1], quat[2], quat[3] = x * inv, y * inv, z * inv, w * inv
-        return quat
-    x, y, z, w = np.moveaxis(quat, -1, 0)
-    inv = 1.0 / np.sqrt(x * x + y * y + z * z + w * w)
-    quat *= inv[..., None]
-    return quat
+    quat, omega = np.asarray(quat, dtype=float), np.asarray(omega, dtype=float)
+    single = quat.ndim == 1 and omega.ndim == 1
+    parts = _rate(*_components(quat), *_components(omega), 1.0 if frame == "body" else -1.0)
+    return _assemble(parts, single, np.broadcast_shapes(quat.shape[:-1], omega.shape[:-1]))
 
 
 def pose_rate(quat: np.ndarray, twist: np.ndarray, out: np.ndarray | None = None
@@ -163,28 +171,8 @@ def pose_rate(quat: np.ndarray, twist: np.ndarray, out: np.ndarray | None = None
     if type(quat) is not np.ndarray or type(twist) is not np.ndarray:
         quat, twist = np.asarray(quat, dtype=float), np.asarray(twist, dtype=float)
     single = quat.ndim == 1 and twist.ndim == 1
-    if single:
-        x, y, z, w = quat.tolist()
-        vx, vy, vz, ox, oy, oz = twist.tolist()
-    else:
-        x, y, z, w = np.moveaxis(quat, -1, 0)
-        vx, vy, vz, ox, oy, oz = np.moveaxis(twist[..., :6], -1, 0)
-    # R v = v + 2 w (u x v) + 2 u x (u x v), u the vector part; qdot = 0.5 quat * [omega; 0].
-    cx, cy, cz = y * vz - z * vy, z * vx - x * vz, x * vy - y * vx
-    rate = (vx + 2.0 * (w * cx + y * cz - z * cy),
-            vy + 2.0 * (w * cy + z * cx - x * cz),
-            vz + 2.0 * (w * cz + x * cy - y * cx),
-            0.5 * (w * ox + y * oz - z * oy),
-            0.5 * (w * oy + z * ox - x * oz),
-            0.5 * (w * oz + x * oy - y * ox),
-            -0.5 * (x * ox + y * oy + z * oz))
-    if single:
-        if out is None:
-            return np.array(rate)
-        out[0], out[1], out[2], out[3], out[4], out[5], out[6] = rate
-        return out
-    if out is None:
-        out = np.empty(np.broadcast_shapes(quat.shape[:-1], twist.shape[:-1]) + (7,))
-    for i, r in enumerate(rate):
-        out[..., i] = r
-    return out
+    q = _components(quat)
+    vx, vy, vz, ox, oy, oz = _components(twist[..., :6] if not single else twist[:6])
+    parts = _rotated(*q, vx, vy, vz) + _rate(*q, ox, oy, oz, 1.0)
+    return _assemble(parts, single, np.broadcast_shapes(quat.shape[:-1], twist.shape[:-1]),
+                     out)
