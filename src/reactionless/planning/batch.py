@@ -1,14 +1,9 @@
 """HDC candidates evolved side by side: all the primitives of a window in one run.
 
-Algorithm 1 evolves every primitive from the same state over the same window. Evolved one
-by one, each candidate pays Python's overhead per right-hand side (PD law, one Pinocchio
-call, the state derivative) and per integrator step. Side by side, as the lanes of
-:func:`~reactionless.simulation.lanes.integrate_lanes`, the candidates share one call per
-stage: the PD laws of all candidates are one vectorised spline evaluation, and
-Pinocchio's ``abaInParallel`` runs all their articulated-body passes in C++ (2.1 us per
-candidate on one thread, against about 11 us for one
-:class:`~reactionless.simulation.ForwardSystem` call on the 7-DOF arm), while each lane
-keeps its own step size, so an easy candidate is not stepped as the hardest one.
+Algorithm 1 evolves every primitive from the same state over the same window. As the lanes
+of :func:`~reactionless.simulation.lanes.integrate_lanes`, the candidates share one call per
+stage (one vectorised spline evaluation for the PD laws, one ``abaInParallel`` for the
+articulated-body passes) while each lane keeps its own step size.
 
 The kinematic references of the primitives are integrated the same way
 (:func:`stacked_references`). The stacked run is a *screen*: it ranks the candidates
@@ -52,18 +47,14 @@ from reactionless.simulation.system import configuration_rate, renormalised
 
 #: Fewest candidates worth stacking.
 MIN_BATCH = 2
-#: Threads of ``abaInParallel`` for the side-by-side candidates. One: on the 2-core machine
-#: two threads made the 70-candidate screen 20 % faster when the other core was idle and
-#: 2-4 times slower when another process held it (OpenMP's threads wait for each other at
-#: every call, 7 400 calls per screen), and campaigns already fill every core.
+#: Threads of ``abaInParallel`` for the side-by-side candidates (benchmarks/PROFILES.md).
 LANE_THREADS = 1
 
 
 #: A screen integrates its lanes with BDF (:func:`~reactionless.simulation.lanes.
 #: integrate_lanes_stiff`) when the PD loop's fastest decay rate times the window exceeds
-#: this; below, with DOP853 side by side. DOP853's steps are held by stability at about
-#: 5 / rate, so it needs about 2.4 * rate * window evaluations per lane, against a few
-#: hundred for BDF on a 5 s window (satellite-7dof: rate 400-800 1/s; paper-planar3: 6).
+#: this; below, with DOP853 side by side: its steps are held by stability at about 5 / rate,
+#: about 2.4 * rate * window evaluations per lane against a few hundred for BDF.
 STIFF_SPAN = 500.0
 
 
@@ -256,7 +247,6 @@ def screen_candidates(
     output_dt: float,
     target: np.ndarray,
     tolerance: float,
-    threads: int = LANE_THREADS,
     stiff: bool | None = None,
 ) -> list[SimulationResult]:
     """Evolve every reference's PD tracking from ``state`` over [t0, t1] in one run.
@@ -269,7 +259,7 @@ def screen_candidates(
     ``stiff`` chooses the integrator: BDF on all lanes (True), DOP853 lane by lane (False:
     each lane's samples are then its lone run's), or by :data:`STIFF_SPAN` (None).
     """
-    system = BatchForwardSystem(model, references, kp, kd, threads=threads)
+    system = BatchForwardSystem(model, references, kp, kd, threads=LANE_THREADS)
     qp, vp = model.to_pinocchio(state)
     Y0 = np.tile(np.concatenate([qp, vp]), (system.B, 1))
     settings = IntegratorSettings(method="dop853", rtol=integrator.rtol, atol=integrator.atol,

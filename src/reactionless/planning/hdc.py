@@ -72,9 +72,8 @@ class HdcParams(StrategyParams):
     min_progress : float
         A step must bring the end-effector this much closer, m, or the plan has stalled.
     preselect : int
-        With more primitives than this (a spatial arm has 70), a kinematic predictor
-        ranks them and only this many best are evolved in full dynamics (see
-        :meth:`Window.preselect`); the planar robot's 6 are all evolved.
+        With more primitives than this, only this many, the best by
+        :meth:`Window.preselect` are evolved in full dynamics.
     """
 
     target: list[float]
@@ -145,8 +144,7 @@ class Screen:
 
 #: Tolerance (rtol = atol) of the side-by-side screen, unless the run's own is looser. The
 #: screen only ranks the candidates; the contenders are re-run alone at the run's own
-#: tolerance (:meth:`Window.confirm`). On satellite-7dof's 70 candidates its distances are
-#: within 3e-8 m of the lone runs' (benchmarks/README.md, target 3).
+#: tolerance (:meth:`Window.confirm`).
 SCREEN_TOLERANCE = 1e-7
 
 #: Candidates of a screen within this of the best (or of the capture radius) are re-run
@@ -166,9 +164,7 @@ def screen_settings(settings: IntegratorSettings) -> IntegratorSettings:
 class Window:
     """One planning step of Algorithm 1 (steps 3-5): the candidates and what they aim at.
 
-    Every candidate starts from ``state`` at ``t0`` and is evolved in full dynamics to
-    ``t1``: its desired joint motion is the kinematic integral of its primitive's rates,
-    tracked by the PD law (14).
+    Every candidate is evolved from ``state`` at ``t0`` to ``t1`` (module docstring).
 
     Attributes
     ----------
@@ -227,13 +223,9 @@ class Window:
                    ) -> list[Candidate]:
         """Evolve every primitive over the window.
 
-        The primitives' kinematic references are integrated side by side
-        (:func:`~reactionless.planning.batch.stacked_references`). Without a
-        :class:`Screen` (whose rules read every candidate's states) and with DOP853, the
-        candidates are then evolved side by side too, at :func:`screen_settings`, and
-        marked ``batched``: :func:`hdc_search` re-runs the contenders alone
-        (:meth:`confirm`), so what it records is :meth:`evolve`'s run. Otherwise one by
-        one.
+        References side by side (:func:`~reactionless.planning.batch.stacked_references`);
+        without a :class:`Screen` and with DOP853 the candidates too, at
+        :func:`screen_settings`, marked ``batched`` for :meth:`confirm`; otherwise one by one.
         """
         model, state, ctx = self.model, self.state, self.ctx
         if len(prims) < MIN_BATCH:
@@ -265,14 +257,10 @@ class Window:
     def confirm(self, cands: list[Candidate]) -> Candidate:
         """Re-run alone the screened candidates that could be the choice; choose among them.
 
-        The contenders are the candidates whose screened ``t*`` distance is within a
-        margin of the best one's or of the capture radius (every captured candidate ends at
-        the capture radius when run alone, so captures tie and are decided as
-        :meth:`evolve`'s runs decide them). The margin starts at :data:`CONFIRM_MARGIN`; if
-        a contender's lone distance turns out further from its screened one than a quarter
-        of the margin, the screen was less accurate than assumed: the margin grows to
-        eight times that gap and the new contenders are run too, until the margin covers
-        the screen's error.
+        The contenders are within a margin of the best screened ``t*`` distance or of the
+        capture radius (captures tie there and are decided by the lone runs). The margin
+        starts at :data:`CONFIRM_MARGIN` and grows to eight times any lone-vs-screened gap
+        above a quarter of it, until it covers the screen's error.
         """
         d0 = min(c.best_distance for c in cands)
         margin = CONFIRM_MARGIN
@@ -292,12 +280,10 @@ class Window:
     def preselect(self, prims: list[Primitive], keep: int) -> list[Primitive]:
         """The ``keep`` primitives a kinematic predictor ranks best for the window.
 
-        The predictor is the zero-momentum reference alone (no dynamics, no PD): each
-        primitive's rates are integrated from ``state`` (DOP853, rtol 1e-7) and the
-        end-effector's distance to ``target`` is taken every 0.25 s along it; primitives
-        are ranked by their closest approach. The PD-tracked motion stays close to its
-        reference, so the full-dynamics choice among the kept ones is in practice the one
-        over all primitives, at a fraction of the cost (README, "Spatial arms").
+        The predictor is the zero-momentum reference alone (no dynamics, no PD), at
+        :data:`PREDICTOR_RTOL`, with the end-effector's distance to ``target`` every
+        :data:`PREDICTOR_KNOT_DT`; primitives are ranked by their closest approach
+        (README, "Spatial arms").
         """
         state, t0, t1, speed = self.state, self.t0, self.t1, self.speed
         kin = ZeroMomentumKinematics(self.model, state)
