@@ -200,6 +200,11 @@ def smallest_step(t) -> np.ndarray:
     return 10.0 * np.abs(np.nextafter(t, np.inf) - t)
 
 
+def clamp_step(h, min_step, max_step) -> np.ndarray:
+    """A new step (...) s: ``h`` above ``max_step`` is ``max_step``, else at least ``min_step``."""
+    return np.where(h > max_step, max_step, np.maximum(h, min_step))
+
+
 def initial_step(fun: Fun, t0, y0: np.ndarray, f0: np.ndarray, t_end: float, *,
                  rtol: float, atol: float, max_step: float) -> np.ndarray:
     """First step size (...) s: the rule of Hairer, Norsett and Wanner (Sec. II.4).

@@ -186,12 +186,8 @@ def integrate(
     def piece(y_start, times):
         if settings.method == "rk4":
             return _rk4(counted, y_start, times, settings.step, events, project)
-        if settings.method == "dop853":
-            t, y, status, message, event_index = _dop853(counted, y_start, times, settings,
-                                                         events)
-        else:
-            t, y, status, message, event_index = _scipy(counted, y_start, times, settings,
-                                                        events)
+        method = _dop853 if settings.method == "dop853" else _scipy
+        t, y, status, message, event_index = method(counted, y_start, times, settings, events)
         if project is not None:
             y = np.array([project(row) for row in y]).reshape(y.shape)
         return t, y, status, message, event_index
@@ -228,17 +224,9 @@ def _scipy(rhs, y0, t_out, settings, events):
         f.terminal = True
         wrapped.append(f)
     try:
-        sol = solve_ivp(
-            rhs,
-            (t_out[0], t_out[-1]),
-            y0,
-            method="RK45",
-            t_eval=t_out,
-            rtol=settings.rtol,
-            atol=settings.atol,
-            max_step=settings.max_step,
-            events=wrapped or None,
-        )
+        sol = solve_ivp(rhs, (t_out[0], t_out[-1]), y0, method="RK45", t_eval=t_out,
+                        rtol=settings.rtol, atol=settings.atol, max_step=settings.max_step,
+                        events=wrapped or None)
     except NonFiniteState as exc:
         return t_out[:1], y0[None, :], "failed", str(exc), None
     t, y = sol.t, sol.y.T
@@ -262,8 +250,7 @@ def _dop853(rhs, y0, t_out, settings, events):
     ``tests/test_dop853.py``) in one loop without scipy's per-call wrappers. Output at
     ``t_out`` and event roots from the dense output; terminal events as ``solve_ivp``'s.
     A loop of its own rather than one lane of
-    :func:`~reactionless.simulation.lanes.integrate_lanes`: the lane bookkeeping costs a
-    lone run 10-60 % more time.
+    :func:`~reactionless.simulation.lanes.integrate_lanes` (benchmarks/PROFILES.md).
 
     Returns
     -------
@@ -341,9 +328,8 @@ def _accepted_step(rhs, t, y, h_abs, t_end, K, settings):
     _StepTooSmall
         The step fell below the spacing of floating-point numbers at ``t``.
     """
-    max_step = settings.max_step
     min_step = float(dop853.smallest_step(t))
-    h_abs = min(h_abs, max_step) if h_abs > max_step else max(h_abs, min_step)
+    h_abs = float(dop853.clamp_step(h_abs, min_step, settings.max_step))
     rejected = False
     while True:
         if h_abs < min_step:

@@ -3,15 +3,11 @@
 HDC evolves every primitive of a planning step from the same state over the same window:
 ``B`` independent systems of equal dimension ("lanes"). Integrated one by one, each pays
 Python's overhead per right-hand side; stacked into one ODE with one step size, every
-lane steps as the hardest one does (on ``satellite-7dof`` the hardest of 70 candidates
-needs 2.6 times the median's evaluations). :func:`integrate_lanes` is DOP853 (Hairer's
-8(5,3) pair and 7th-order dense output, :mod:`~reactionless.simulation.dop853`) run on
-all lanes at once with a step size, an error norm, an accept/reject decision and a clock
-*per lane*: one call of the right-hand side per stage evaluates every lane still
-running, each at its own time, and a lane that reaches the end drops out. Each lane
-therefore takes the steps it would take alone (the same initial step rule, error norm
-and step control: the functions of :mod:`~reactionless.simulation.dop853`), so its
-samples equal a lone run's to round-off.
+lane steps as the hardest one does. :func:`integrate_lanes` is DOP853
+(:mod:`~reactionless.simulation.dop853`) with a step size, an error norm, an accept/reject
+decision and a clock *per lane*: one call of the right-hand side per stage evaluates every
+lane still running, each at its own time, and a lane that reaches the end drops out. Each
+lane takes the steps it would take alone, so its samples equal a lone run's to round-off.
 """
 
 from __future__ import annotations
@@ -97,23 +93,16 @@ def integrate_lanes(rhs: LaneRhs, Y0: np.ndarray, t_out: np.ndarray,
         if len(A) == 0:
             break
         tA, yA, hA = t[A], Y[A], h[A]
-        # A new step clamps its size to [min_step, max_step]; a retried one must not fall
-        # below min_step (as the one-system loop).
+        # A new step is clamped (a retried one must not fall below min_step).
         min_step = dop853.smallest_step(tA)
-        fresh = ~rejected[A]
-        hA = np.where(fresh & (hA > max_step), max_step, hA)
-        hA = np.where(fresh & (hA <= max_step), np.maximum(hA, min_step), hA)
+        hA = np.where(rejected[A], hA, dop853.clamp_step(hA, min_step, max_step))
         if np.any(hA < min_step):
             raise LaneStepTooSmall("a lane's step size fell below the spacing of numbers")
         t_new = np.minimum(tA + hA, t_end)
         hA = t_new - tA
         KA = np.empty((dop853.N_STAGES_EXTENDED, len(A), d))
         KA[0] = F[A]
-
-        def fun(tt, yy, A=A):
-            return rhs(tt, yy, A)
-
-        y_new, f_new = dop853.step(fun, tA, yA, hA, t_new, KA)
+        y_new, f_new = dop853.step(lambda tt, yy, A=A: rhs(tt, yy, A), tA, yA, hA, t_new, KA)
         n_calls += n_stages
         n_rhs[A] += n_stages
         error = dop853.error_norm(KA, yA, y_new, hA, rtol=rtol, atol=atol)
@@ -149,16 +138,11 @@ def _samples(rhs, KA, sel, lanes, t_old, y_old, h, y_new, f_new, k_from, k_to, t
     Ks = KA[:, sel].copy()  # C-contiguous (fancy indexing may give another layout)
     F = dop853.dense_output(lambda tt, yy: rhs(tt, yy, lanes), t_old, y_old, h, y_new, f_new,
                             Ks)
-    rows, samples = _sample_rows(k_from, k_to)
-    x = (t_out[samples] - t_old[rows]) / h[rows]
-    out[samples, lanes[rows]] = dop853.interpolate(F[:, rows], y_old[rows], x)
-
-
-def _sample_rows(k_from: np.ndarray, k_to: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(step row, sample index) of every new sample: samples ``k_from[i]:k_to[i]``."""
+    # (step row, sample index) of every new sample: samples k_from[i]:k_to[i] of row i.
     rows = np.repeat(np.arange(len(k_from)), k_to - k_from)
     samples = np.concatenate([np.arange(a, b) for a, b in zip(k_from, k_to, strict=True)])
-    return rows, samples
+    x = (t_out[samples] - t_old[rows]) / h[rows]
+    out[samples, lanes[rows]] = dop853.interpolate(F[:, rows], y_old[rows], x)
 
 
 def integrate_lanes_stiff(rhs: LaneRhs, Y0: np.ndarray, t_out: np.ndarray,
@@ -167,11 +151,9 @@ def integrate_lanes_stiff(rhs: LaneRhs, Y0: np.ndarray, t_out: np.ndarray,
 
     The lanes share BDF's steps (variable order 1-5, implicit: its steps follow the
     accuracy asked for, not the fastest decay rate of the system); its Newton iterations
-    use a block-diagonal Jacobian by forward differences (the lanes are independent: one
-    stacked evaluation per state component of a lane, ``d + 1`` in all). For
-    closed loops whose fastest mode is far faster than the motion (a PD loop on a light
-    wrist, 300-800 1/s on ``satellite-7dof``) this takes a few hundred stacked evaluations
-    where DOP853 takes thousands, its steps held by stability.
+    use a block-diagonal Jacobian by forward differences (``d + 1`` stacked evaluations).
+    For closed loops whose fastest mode is far faster than the motion (a PD loop on a light
+    wrist) this takes a few hundred stacked evaluations where DOP853 takes thousands.
 
     Raises
     ------
