@@ -22,20 +22,10 @@ from reactionless.metrics import attitude_change, max_jump, max_norm, momentum_d
 from reactionless.model.robot import FloatingBaseModel, State
 
 #: Series stored per sample, with their per-sample shape ("n" = number of joints).
-SERIES = {
-    "base_position": 3,
-    "base_quaternion": 4,
-    "base_linear_velocity": 3,
-    "base_angular_velocity": 3,
-    "q": "n",
-    "qd": "n",
-    "tau": "n",
-    "ee_position": 3,
-    "linear_momentum": 3,
-    "angular_momentum": 3,
-    "coupling_momentum": 3,
-    "joint_linear_momentum": 3,
-}
+SERIES = {"base_position": 3, "base_quaternion": 4, "base_linear_velocity": 3,
+          "base_angular_velocity": 3, "q": "n", "qd": "n", "tau": "n", "ee_position": 3,
+          "linear_momentum": 3, "angular_momentum": 3, "coupling_momentum": 3,
+          "joint_linear_momentum": 3}
 
 
 def provenance() -> dict:
