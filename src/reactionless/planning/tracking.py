@@ -66,13 +66,6 @@ class Plan:
     events: Sequence[tuple] = ()
     failed_status: str = "failed"
 
-    @classmethod
-    def from_state(cls, model: FloatingBaseModel, initial: State, law: Law, t0: float,
-                   t1: float, **kw) -> Plan:
-        """The plan of ``law`` from ``initial`` (its zero-momentum kinematics built here)."""
-        kin = ZeroMomentumKinematics(model, initial)
-        return cls(kin, kin.initial_vector(initial), law, t0, t1, **kw)
-
     def reference(self, *, knot_dt: float, rtol: float = REFERENCE_RTOL,
                   atol: float = REFERENCE_ATOL) -> Reference:
         """The kinematic reference, knots every ``knot_dt`` s, DOP853 at ``rtol``/``atol``."""
