@@ -32,15 +32,9 @@ INDEX_CSV = "index.csv"
 
 #: Metrics copied into the index (when the run reports them).
 INDEX_METRICS = (
-    "captured",
-    "capture_time_s",
-    "final_position_error_m",
-    "base_attitude_change_rad",
-    "max_base_angular_velocity_rad_s",
-    "max_abs_torque_nm",
-    "momentum_drift_rel",
-    "duration_s",
-    "sim_wall_time_s",
+    "captured", "capture_time_s", "final_position_error_m", "base_attitude_change_rad",
+    "max_base_angular_velocity_rad_s", "max_abs_torque_nm", "momentum_drift_rel",
+    "duration_s", "sim_wall_time_s",
 )
 
 
@@ -88,7 +82,7 @@ class Campaign:
     @property
     def failures(self) -> list[CampaignEntry]:
         """Entries that could not run, or whose run failed."""
-        return [e for e in self.entries if not e.ok or e.status == "failed"]
+        return [e for e in self.entries if _failed(e)]
 
 
 def run_campaign(
@@ -140,7 +134,8 @@ def run_campaign(
                 entries[name] = future.result()
             except BrokenExecutor as exc:  # a worker died (out of memory, ...)
                 entries[name] = CampaignEntry(name, _source(item), error=f"worker died: {exc}")
-            _report(progress, len(entries) / len(items), entries[name])
+            if progress is not None:
+                progress(len(entries) / len(items), f"{name}: {entries[name].status}")
 
         with executor(n_workers) as pool:
             drain(pool, n_workers, queue, finished)
@@ -171,6 +166,10 @@ def run_entry(name: str, item: str | Path | Scenario, out_dir: Path) -> Campaign
 
 
 # ---------------------------------------------------------------------- helpers
+def _failed(entry: CampaignEntry) -> bool:
+    return not entry.ok or entry.status == "failed"
+
+
 def _source(item) -> str:
     return item.source if isinstance(item, Scenario) else str(item)
 
@@ -185,17 +184,12 @@ def _names(items) -> list[str]:
     return names
 
 
-def _report(progress, fraction, entry: CampaignEntry) -> None:
-    if progress is not None:
-        progress(fraction, f"{entry.name}: {entry.status}")
-
-
 def _write_index(folder: Path, entries: list[CampaignEntry], workers: int, wall: float) -> None:
     doc = {
         "scenarios": [asdict(e) for e in entries],
         "count": len(entries),
         "ok": sum(e.ok for e in entries),
-        "failed": sum(1 for e in entries if not e.ok or e.status == "failed"),
+        "failed": sum(_failed(e) for e in entries),
         "workers": workers,
         "wall_time_s": wall,
         "versions": provenance(),

@@ -52,7 +52,6 @@ OUR_PARAMETERS = {
 }
 
 
-
 @dataclass(frozen=True)
 class PaperSetup:
     """Per-model settings of the experiment.
@@ -91,9 +90,7 @@ class PaperSetup:
 
 
 #: The experiment's settings per built-in model. ``satellite-7dof`` uses the documented
-#: start/target pair (README, "Spatial arms"): the tool point 0.32 m from the target, a
-#: 15 s HDC stage (primitive speed 0.2 rad/s) then 10 s of task space, S threshold 10 kg m^2,
-#: samples every 0.05 s, and a GJM plan as long as the hybrid's two stages.
+#: start/target pair (README, "Spatial arms"), the tool point 0.32 m from the target.
 PAPER_SETUPS: dict[str, PaperSetup] = {
     "paper-planar3": PaperSetup(
         tuple(PAPER_START), tuple(PAPER_TARGET), PAPER_WINDOW, PAPER_TASK_SPACE_T,
@@ -279,6 +276,9 @@ def _settings(model: str, setup: PaperSetup, params: dict, scenarios: dict[str, 
 
 
 # ---------------------------------------------------------------------- claims
+_W = "max_base_angular_velocity_change_rad_s"
+
+
 @dataclass(frozen=True)
 class Measured:
     """The numbers the claims are checked with.
@@ -314,14 +314,14 @@ class Measured:
         m = {key: result.metrics for key, result in results.items()}
         hdc, hy = m["hdc"], m["hybrid"]
         start = float(np.linalg.norm(results["hdc"].ee_position[0] - _target_3d(target)))
-        steps = _intervals(results["hdc"])
+        sequence = results["hdc"].info.get("primitive_sequence") or []
+        steps = [d["t_best_s"] - d["t_start_s"] for d in sequence]
         half = len(steps) // 2
-        w = "max_base_angular_velocity_change_rad_s"
         return cls(
             hdc, m["task_space"], hy, m["gjm"], start,
             float(np.mean(steps[:half])) if half else None,
             float(np.mean(steps[half:])) if half else None,
-            _ratio(hy[w], hdc[w]),
+            _ratio(hy[_W], hdc[_W]),
             _ratio(m["gjm"]["base_attitude_change_rad"], hy["base_attitude_change_rad"]),
         )
 
@@ -367,8 +367,6 @@ def _captures(run: str, *extra: str) -> Check:
 
     return Check("captures the target", lambda m: getattr(m, run)["captured"], numbers)
 
-
-_W = "max_base_angular_velocity_change_rad_s"
 
 #: The paper's four claims and their checks, in the order of ``metrics.json``.
 CLAIMS: tuple[Claim, ...] = (
@@ -451,11 +449,6 @@ def evaluate_claims(results: dict[str, SimulationResult], *, target=PAPER_TARGET
     return out
 
 
-def _intervals(result: SimulationResult) -> list[float]:
-    seq = result.info.get("primitive_sequence") or []
-    return [d["t_best_s"] - d["t_start_s"] for d in seq]
-
-
 def _ratio(a, b):
     if a is None or b is None or b == 0:
         return None
@@ -464,20 +457,18 @@ def _ratio(a, b):
 
 # ---------------------------------------------------------------------- summary
 _ROWS = [
-    ("status", "status", "{}"),
-    ("captured", "captured", "{}"),
+    ("status", "status", "{}"), ("captured", "captured", "{}"),
     ("capture time [s]", "capture_time_s", "{:.2f}"),
     ("final error [m]", "final_position_error_m", "{:.4f}"),
     ("closest approach [m]", "min_position_error_m", "{:.4f}"),
     ("base attitude change [deg]", "base_attitude_change_rad", "deg"),
-    ("max base ang. vel. change [deg/s]", "max_base_angular_velocity_change_rad_s", "deg"),
+    ("max base ang. vel. change [deg/s]", _W, "deg"),
     ("peak coupling momentum [N m s]", "peak_coupling_momentum_nms", "{:.3g}"),
     ("max |torque| [N m]", "max_abs_torque_nm", "{:.3g}"),
     ("max torque jump [N m]", "max_torque_jump_nm", "{:.3g}"),
     ("min singularity index S", "min_singularity_index", "{:.3g}"),
     ("singular at [s]", "singular_time_s", "{:.2f}"),
-    ("primitive switches", "primitive_switches", "{}"),
-    ("simulated [s]", "duration_s", "{:.2f}"),
+    ("primitive switches", "primitive_switches", "{}"), ("simulated [s]", "duration_s", "{:.2f}"),
     ("wall time, planning and simulation [s]", "wall_time_s", "{:.2f}"),
 ]
 
@@ -513,10 +504,8 @@ def summary_markdown(
     if model != "paper-planar3":
         lines = [f"{title} on `{model}`", "", _model_paragraph(model, setup or paper_setup(model)),
                  ""]
-    lines += _metrics_table(results)
-    lines += ["", "## The paper's claims", ""]
-    lines += _claim_lines(claims)
-    lines += ["", f"Total wall time {wall:.1f} s. Parameters the paper leaves out: "
+    lines += [*_metrics_table(results), "", "## The paper's claims", "", *_claim_lines(claims),
+              "", f"Total wall time {wall:.1f} s. Parameters the paper leaves out: "
               + ", ".join(f"{k} = {v}" for k, v in parameters.items()) + "."]
     return "\n".join(lines) + "\n"
 

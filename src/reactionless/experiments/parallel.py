@@ -4,10 +4,8 @@ Runs share nothing (each builds its own Pinocchio data), so a pool of processes 
 near-linear speed-up on a multi-core machine. On Linux the pool forks, so its workers start
 in milliseconds with every module already imported; elsewhere they spawn.
 
-Tasks are module-level functions (they are pickled by name); their arguments and results
-(scenarios, :class:`~reactionless.simulation.SimulationResult`) pickle with their model.
-A pool of one worker is this process (:class:`InlineExecutor`): the same scheduler runs the
-tasks one after the other, and nothing is pickled.
+Tasks are module-level functions (pickled by name); a pool of one worker is this process
+(:class:`InlineExecutor`), where the same scheduler runs them one after the other.
 """
 
 from __future__ import annotations
@@ -58,9 +56,8 @@ def process_pool(workers: int) -> ProcessPoolExecutor:
 class InlineExecutor(Executor):
     """A pool of one worker that is this process: a task runs when it is submitted.
 
-    Its futures are done when :meth:`submit` returns (holding the task's result or the
-    exception it raised), so a scheduler written for a process pool runs its tasks one
-    after the other, in this process, with no branch of its own.
+    Its futures are done when :meth:`submit` returns (holding the result or the exception),
+    so a scheduler written for a process pool needs no branch of its own.
     """
 
     def submit(self, fn, /, *args, **kwargs) -> Future:
@@ -82,11 +79,6 @@ def executor(workers: int) -> Executor:
     and the tasks' arguments need not pickle.
     """
     return InlineExecutor() if workers <= 1 else process_pool(workers)
-
-
-def in_process(pool: Executor) -> bool:
-    """Whether ``pool`` runs its tasks in this process (hooks reach them as they are)."""
-    return isinstance(pool, InlineExecutor)
 
 
 def picklable(obj) -> bool:
@@ -116,17 +108,6 @@ def run_and_write(
     result = scenario.run(progress=progress, log=log)
     write_run(result, scenario, out_dir)
     return result
-
-
-def render_paper_figures(results: dict, out_dir: str | Path, target,
-                         names: list[str]) -> list[Path]:
-    """The paper figures ``names`` (file names), drawn by ``paper_figures``."""
-    return paper_figures(results, out_dir, target=target, only=set(names))
-
-
-def figure_names(key: str) -> list[str]:
-    """File names of the paper figures drawn from the result ``key`` alone."""
-    return [spec.filename for spec in PAPER_FIGURES if spec.key == key]
 
 
 #: Relative drawing cost of a paper figure by plot kind (measured: a one-panel figure
@@ -174,13 +155,11 @@ def drain(pool: Executor, workers: int, queue: TaskQueue,
           finished: Callable[[object, Future], None]) -> None:
     """Run the tasks of ``queue`` on ``pool`` until the queue is empty and none is running.
 
-    A queued task is ``(label, call)``, ``call`` a function of no arguments (a
-    :func:`functools.partial` of a module-level function, to pickle). The pool gets one
-    task per free worker, never more, so that the next task is chosen when a worker frees
-    up (the queue may have grown meanwhile); ``finished(label, future)`` is called for
-    every task that ends, and may queue more. Once a worker has died, the tasks not yet
-    handed out fail as well (their futures hold the pool's
-    :class:`~concurrent.futures.BrokenExecutor`).
+    A queued task is ``(label, call)``, ``call`` a :func:`functools.partial` of a
+    module-level function. The pool gets one task per free worker, so that the next task is
+    chosen when a worker frees up; ``finished(label, future)`` is called for every task
+    that ends, and may queue more. Once a worker has died, the tasks not yet handed out fail
+    as well (their futures hold the pool's :class:`~concurrent.futures.BrokenExecutor`).
     """
     running: dict[Future, object] = {}
     while queue or running:
@@ -218,12 +197,10 @@ def run_scenarios_with_figures(
     The tasks go to :func:`executor`'s pool through :func:`drain`: the runs first, in the
     order given (longest first is best), then the figures, the costliest first
     (:class:`TaskQueue`). A run's figures are queued as soon as it ends, the comparison
-    figure once every run has ended. With ``workers == 1`` the pool is this process and
-    the tasks run one after the other, in that order.
+    figure once every run has ended.
 
-    ``progress(fraction, message)`` is called here after each run (its weight in
-    ``weights`` added) and, in this process, during each run as well; ``log`` goes to the
-    runs when they run in this process or when it pickles.
+    ``progress(fraction, message)`` is called after each run (its weight in ``weights``
+    added) and, in this process, during each run as well (:func:`_queue_runs`).
 
     Returns
     -------
@@ -243,7 +220,7 @@ def run_scenarios_with_figures(
 
     def queue_figures(runs: dict[str, SimulationResult], names: list[str]) -> None:
         for name in names:
-            call = partial(render_paper_figures, runs, out_dir, target, [name])
+            call = partial(paper_figures, runs, out_dir, target=target, only={name})
             queue.add((("figure", name), call), rank=1, cost=figure_cost(name))
 
     def finished(label: tuple[str, str], future: Future) -> None:
@@ -254,7 +231,8 @@ def run_scenarios_with_figures(
         results[key] = future.result()
         report(sum(weights.get(k, 0.0) for k in results), f"{key}: {results[key].status}")
         if figures:
-            queue_figures({key: results[key]}, figure_names(key))
+            queue_figures({key: results[key]},
+                          [spec.filename for spec in PAPER_FIGURES if spec.key == key])
             if len(results) == len(scenarios):
                 report(0.95, "figures")
                 queue_figures({k: results[k] for k in scenarios}, [COMPARISON_FILENAME])
@@ -275,7 +253,7 @@ def _queue_runs(queue: TaskQueue, scenarios: dict[str, Scenario], out_dir: Path,
     runs queued before it); a worker process gets no progress hook, and ``log`` only if it
     pickles.
     """
-    inline = in_process(pool)
+    inline = isinstance(pool, InlineExecutor)
     run_log = log if inline or (log is not None and picklable(log)) else None
     offset = 0.0
     for key, scenario in scenarios.items():
