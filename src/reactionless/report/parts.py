@@ -115,15 +115,20 @@ def figure_grid(figures: list[str]) -> str:
     return tag("div", "".join(figures), class_="figures")
 
 
-def png_file_figure(path: Path, caption: str, *, full: bool = False) -> str | None:
-    """A ``<figure>`` of a PNG file, or None when it is missing or not a PNG."""
+def _file_figure(path: Path, caption: str, mime: str, signatures, full: bool) -> str | None:
+    """A ``<figure>`` of the image file ``path``, or None when it is missing or not one."""
     try:
         data = path.read_bytes()
     except OSError:
         return None
-    if not data.startswith(PNG_SIGNATURE):
+    if not data.startswith(signatures):
         return None
-    return image(data, "image/png", alt=caption, caption=caption, full=full)
+    return image(data, mime, alt=caption, caption=caption, full=full)
+
+
+def png_file_figure(path: Path, caption: str, *, full: bool = False) -> str | None:
+    """A ``<figure>`` of a PNG file, or None when it is missing or not a PNG."""
+    return _file_figure(path, caption, "image/png", PNG_SIGNATURE, full)
 
 
 def animation_files(folder: Path) -> list[Path]:
@@ -136,10 +141,4 @@ def animation_files(folder: Path) -> list[Path]:
 
 def animation_figure(path: Path, caption: str) -> str | None:
     """A ``<figure>`` of an animated GIF, or None when the file is not a GIF."""
-    try:
-        data = path.read_bytes()
-    except OSError:
-        return None
-    if not data.startswith(GIF_SIGNATURES):
-        return None
-    return image(data, "image/gif", alt=caption, caption=caption, full=True)
+    return _file_figure(path, caption, "image/gif", GIF_SIGNATURES, True)
