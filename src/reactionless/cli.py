@@ -122,9 +122,7 @@ def load_modules(names: Iterable[str], *, freeze: bool = False) -> None:
 
 #: Shared output options: progress bar and summary off, or planner decisions on.
 QUIET = arg("-q", "--quiet", action="store_true", help="no progress bar and no summary line")
-VERBOSE = arg(
-    "-v", "--verbose", action="store_true", help="log the planner's decisions to stderr"
-)
+VERBOSE = arg("-v", "--verbose", action="store_true", help="log the planner's decisions to stderr")
 
 
 def out_dir_arg(help: str) -> Arg:
@@ -133,9 +131,8 @@ def out_dir_arg(help: str) -> Arg:
 
 
 #: Shared by run and paper: write the HTML report after the run.
-REPORT = arg(
-    "--report", action="store_true", help="also write DIR/report.html (see 'reactionless report')"
-)
+REPORT = arg("--report", action="store_true",
+             help="also write DIR/report.html (see 'reactionless report')")
 
 #: The output options of the commands that run strategies (run, paper).
 RUN_OUTPUT = (REPORT, QUIET, VERBOSE)
@@ -162,9 +159,8 @@ def build_parser() -> argparse.ArgumentParser:
         epilog="exit codes: 0 success, 1 run failed (outputs written), 2 bad input",
     )
     parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
-    sub = parser.add_subparsers(
-        dest="command", metavar="COMMAND", required=True, parser_class=_Parser
-    )
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True,
+                                parser_class=_Parser)
     for cmd in COMMANDS.values():
         p = sub.add_parser(cmd.name, help=cmd.help, description=cmd.help)
         for a in cmd.arguments:
@@ -249,13 +245,8 @@ def _progress_bar(desc: str, *, quiet: bool) -> Iterator[Callable[[float, str], 
         return
     from tqdm import tqdm
 
-    with tqdm(
-        total=1000,
-        desc=desc,
-        file=sys.stderr,
-        leave=False,
-        bar_format="{desc} {percentage:3.0f}%|{bar}| {elapsed}<{remaining}{postfix}",
-    ) as bar:
+    with tqdm(total=1000, desc=desc, file=sys.stderr, leave=False,
+              bar_format="{desc} {percentage:3.0f}%|{bar}| {elapsed}<{remaining}{postfix}") as bar:
 
         def progress(fraction: float, message: str = "") -> None:
             target = int(round(1000 * fraction))
@@ -285,11 +276,8 @@ def _log_hook(args: argparse.Namespace) -> Callable[[str], None] | None:
     "scenario.resolved.toml",
     arg("scenario", type=Path, metavar="SCENARIO", help="scenario file (TOML)"),
     out_dir_arg("output directory (created; an earlier run's directory is replaced)"),
-    arg(
-        "--animate",
-        action="store_true",
-        help="also write DIR/animation.gif (see 'reactionless animate')",
-    ),
+    arg("--animate", action="store_true",
+        help="also write DIR/animation.gif (see 'reactionless animate')"),
     *RUN_OUTPUT,
     loads=("reactionless.scenario",),
 )
@@ -304,10 +292,8 @@ def cmd_run(args: argparse.Namespace) -> int:
     out = write_run(result, scenario, args.out)
     if not args.quiet:
         simulated = float(result.t[-1] - result.t[0]) if len(result.t) else 0.0
-        print(
-            f"{result.status}: {simulated:.6g} s simulated in {result.wall_time_s:.3g} s "
-            f"wall time; outputs in {out}"
-        )
+        print(f"{result.status}: {simulated:.6g} s simulated in {result.wall_time_s:.3g} s "
+              f"wall time; outputs in {out}")
     if args.animate:
         _animate(out, quiet=args.quiet)
     if args.report:
@@ -325,16 +311,8 @@ def cmd_models(args: argparse.Namespace) -> int:
     rows = []
     for name in sorted(BUILTIN_MODELS):
         entry, model = BUILTIN_MODELS[name], builtin_model(name)
-        rows.append(
-            {
-                "name": name,
-                "kind": model.kind,
-                "n": model.n,
-                "m": model.m,
-                "dor": model.degree_of_redundancy,
-                "description": entry.description,
-            }
-        )
+        rows.append({"name": name, "kind": model.kind, "n": model.n, "m": model.m,
+                     "dor": model.degree_of_redundancy, "description": entry.description})
     if args.json:
         print(json.dumps(rows, indent=2))
         return EXIT_OK
@@ -353,20 +331,12 @@ def cmd_models(args: argparse.Namespace) -> int:
     "reproduce the paper's experiments (HDC, task-space, hybrid) and the GJM baseline, "
     "with figures, metrics, claims and a summary",
     out_dir_arg("output directory (created; an earlier paper output is replaced)"),
-    arg(
-        "--model",
-        default="paper-planar3",
-        metavar="NAME",
+    arg("--model", default="paper-planar3", metavar="NAME",
         help="built-in model: paper-planar3 (the paper's robot, default) or satellite-7dof "
-        "(the same comparison on the 7-DOF arm, from its documented start/target pair)",
-    ),
+        "(the same comparison on the 7-DOF arm, from its documented start/target pair)"),
     arg("--no-figures", action="store_true", help="skip the PNG figures"),
-    arg(
-        "--primitive-speed",
-        type=float,
-        metavar="RAD_S",
-        help="HDC primitive speed |zeta_dot| in rad/s (default 0.4; 0.2 for satellite-7dof)",
-    ),
+    arg("--primitive-speed", type=float, metavar="RAD_S",
+        help="HDC primitive speed |zeta_dot| in rad/s (default 0.4; 0.2 for satellite-7dof)"),
     *RUN_OUTPUT,
     loads=("reactionless.experiments",),
 )
@@ -385,21 +355,16 @@ def cmd_paper(args: argparse.Namespace) -> int:
     if args.primitive_speed is not None:
         if not args.primitive_speed > 0:
             raise ReactionlessError(
-                f"--primitive-speed must be positive, got {args.primitive_speed}"
-            )
+                f"--primitive-speed must be positive, got {args.primitive_speed}")
         overrides["primitive_speed"] = args.primitive_speed
     with _progress_bar("paper", quiet=args.quiet) as progress:
-        run = run_paper(
-            args.out, model=args.model, overrides=overrides, figures=not args.no_figures,
-            progress=progress, log=_log_hook(args),
-        )
+        run = run_paper(args.out, model=args.model, overrides=overrides,
+                        figures=not args.no_figures, progress=progress, log=_log_hook(args))
     if not args.quiet:
         held = [key for key, c in run.claims.items() if c["holds"]]
-        print(
-            f"paper ({args.model}): {len(run.results)} runs in {run.wall_time_s:.1f} s; "
-            "claims holding: "
-            f"{len(held)}/{len(run.claims)}; outputs in {Path(args.out).resolve()}"
-        )
+        print(f"paper ({args.model}): {len(run.results)} runs in {run.wall_time_s:.1f} s; "
+              f"claims holding: {len(held)}/{len(run.claims)}; outputs in "
+              f"{Path(args.out).resolve()}")
         for key, result in run.results.items():
             print(f"  {key:<11} {result.status:<9} {result.message}")
     if args.report:
@@ -443,9 +408,8 @@ def _numbers(text: str) -> list[float]:
     try:
         return [float(part) for part in text.split(",") if part.strip()]
     except ValueError:
-        raise argparse.ArgumentTypeError(
-            f"expected numbers separated by commas, got '{text}'"
-        ) from None
+        message = f"expected numbers separated by commas, got '{text}'"
+        raise argparse.ArgumentTypeError(message) from None
 
 
 @command(
@@ -453,22 +417,14 @@ def _numbers(text: str) -> list[float]:
     "describe a robot model: masses, DOF n, constraints m, redundancy, HDC primitives, "
     "reach, and H~bm, the reaction null space, J_g, H~bh and S at a configuration",
     arg("model", metavar="MODEL", help="a built-in model name or a URDF file"),
-    arg(
-        "--q",
-        type=_numbers,
-        nargs="+",
-        metavar="Q",
+    arg("--q", type=_numbers, nargs="+", metavar="Q",
         help="joint angles, rad, separated by commas or spaces (default: zeros, the paper's "
         "start [-1.3, 2.9, 2.6] for paper-planar3); write --q=-1.3,2.9,2.6 when a "
-        "comma list starts with a minus sign",
-    ),
+        "comma list starts with a minus sign"),
     arg("--kind", choices=("planar", "spatial"), help="URDF only: base motion (default spatial)"),
     arg("--base-link", metavar="LINK", help="URDF only: the satellite link (default the root)"),
-    arg(
-        "--end-effector",
-        metavar="FRAME",
-        help="URDF only: end-effector link or frame (default the last link of the longest chain)",
-    ),
+    arg("--end-effector", metavar="FRAME",
+        help="URDF only: end-effector link or frame (default the last link of the longest chain)"),
     arg("--json", action="store_true", help="print one JSON document instead of text"),
     loads=("reactionless.inspection",),
 )
@@ -476,9 +432,8 @@ def cmd_inspect(args: argparse.Namespace) -> int:
     """``reactionless inspect``: :func:`reactionless.inspection.inspect_model`, printed."""
     from reactionless.inspection import inspect_model, resolve_model
 
-    model = resolve_model(
-        args.model, kind=args.kind, base_link=args.base_link, end_effector=args.end_effector
-    )
+    model = resolve_model(args.model, kind=args.kind, base_link=args.base_link,
+                          end_effector=args.end_effector)
     q = None if args.q is None else [x for group in args.q for x in group]
     summary = inspect_model(model, q)
     print(json.dumps(summary.to_dict(), indent=2) if args.json else summary.to_text())
@@ -491,56 +446,28 @@ def cmd_inspect(args: argparse.Namespace) -> int:
     "PATH): satellite, arm, end-effector trail, target and a readout of time, base attitude "
     "and base angular velocity",
     arg("run_dir", type=Path, metavar="DIR", help="a run directory ('reactionless run --out')"),
-    arg(
-        "--vs",
-        type=Path,
-        metavar="OTHER_DIR",
+    arg("--vs", type=Path, metavar="OTHER_DIR",
         help="a second run, drawn beside the first on the same time axis, into "
-        "DIR/animation-vs-OTHER.gif",
-    ),
-    arg(
-        "--format",
-        choices=("auto", "gif", "mp4"),
-        default="auto",
-        help="auto (default): a GIF, and an MP4 too when ffmpeg is on PATH; mp4 needs ffmpeg",
-    ),
+        "DIR/animation-vs-OTHER.gif"),
+    arg("--format", choices=("auto", "gif", "mp4"), default="auto",
+        help="auto (default): a GIF, and an MP4 too when ffmpeg is on PATH; mp4 needs ffmpeg"),
     # Defaults are those of reactionless.plots.animation (not imported here: no matplotlib
     # at start-up).
     arg("--fps", type=float, metavar="F", help="frames per second of playback (default 15)"),
-    arg(
-        "--speed",
-        type=float,
-        metavar="X",
-        help="simulated seconds per second of playback (default 1: real time)",
-    ),
-    arg(
-        "--max-frames",
-        type=int,
-        metavar="N",
-        help="at most N frames; a longer run plays at a lower frame rate (default 301)",
-    ),
-    arg(
-        "--base-size",
-        type=float,
-        metavar="M",
+    arg("--speed", type=float, metavar="X",
+        help="simulated seconds per second of playback (default 1: real time)"),
+    arg("--max-frames", type=int, metavar="N",
+        help="at most N frames; a longer run plays at a lower frame rate (default 301)"),
+    arg("--base-size", type=float, metavar="M",
         help="side of the drawn satellite, m (default twice the distance from the base CoM "
-        "to the arm mount: 1 m for paper-planar3)",
-    ),
+        "to the arm mount: 1 m for paper-planar3)"),
     QUIET,
     loads=("reactionless.scenario", "reactionless.plots"),
 )
 def cmd_animate(args: argparse.Namespace) -> int:
     """``reactionless animate``: :func:`reactionless.scenario.animate_runs`."""
-    _animate(
-        args.run_dir,
-        vs=args.vs,
-        formats=args.format,
-        fps=args.fps,
-        speed=args.speed,
-        max_frames=args.max_frames,
-        base_size=args.base_size,
-        quiet=args.quiet,
-    )
+    _animate(args.run_dir, vs=args.vs, formats=args.format, fps=args.fps, speed=args.speed,
+             max_frames=args.max_frames, base_size=args.base_size, quiet=args.quiet)
     return EXIT_OK
 
 
