@@ -118,18 +118,10 @@ def load_run(directory: str | Path) -> LoadedRun:
 
     info = {k: v for k, v in metrics.items() if k not in _NOT_INFO}
     result = SimulationResult.from_states(
-        model,
-        t,
-        states,
-        tau,
-        status=str(metrics.get("status", "completed")),
-        message=str(metrics.get("message", "")),
-        settings=dict(metrics.get("settings") or {}),
-        series=extra,
-        info=info,
-        wall_time_s=float(metrics.get("sim_wall_time_s") or 0.0),
-        n_rhs=int(metrics.get("rhs_evaluations") or 0),
-    )
+        model, t, states, tau, status=str(metrics.get("status", "completed")),
+        message=str(metrics.get("message", "")), settings=dict(metrics.get("settings") or {}),
+        series=extra, info=info, wall_time_s=float(metrics.get("sim_wall_time_s") or 0.0),
+        n_rhs=int(metrics.get("rhs_evaluations") or 0))
     warnings = []
     recorded = np.column_stack([columns[f"ee_{ax}"] for ax in "xyz"])
     scale = max(1.0, float(np.max(np.abs(recorded))))
@@ -239,9 +231,7 @@ def animate_runs(
 
 
 # ---------------------------------------------------------------------- helpers
-def read_json_object(
-    path: Path, error: type[ReactionlessError] = RunDirectoryError
-) -> dict:
+def read_json_object(path: Path, error: type[ReactionlessError] = RunDirectoryError) -> dict:
     """The JSON object (a dict) in the file ``path``.
 
     Raises
@@ -263,14 +253,17 @@ def read_json_object(
 
 def _state_columns(model: FloatingBaseModel) -> list[str]:
     """The CSV columns :func:`load_run` needs, for a model with ``n`` joints."""
-    cols = ["t"]
-    cols += [f"base_{ax}" for ax in "xyz"]
-    cols += [f"base_{ax}" for ax in ("qx", "qy", "qz", "qw")]
-    cols += [f"base_w{ax}" for ax in "xyz"] + [f"base_v{ax}" for ax in "xyz"]
-    for name in ("q", "qd", "tau"):
-        cols += [f"{name}{j + 1}" for j in range(model.n)]
-    cols += [f"ee_{ax}" for ax in "xyz"]
-    return cols
+    groups = _column_groups(model.n)
+    return ["t", *(c for key in ("p", "quat", "w", "v", "q", "qd", "tau") for c in groups[key]),
+            *(f"ee_{ax}" for ax in "xyz")]
+
+
+def _column_groups(n: int) -> dict[str, list[str]]:
+    """The CSV columns of each part of the sampled state (and ``tau``), ``n`` joints."""
+    return {"p": [f"base_{ax}" for ax in "xyz"],
+            "quat": [f"base_{ax}" for ax in ("qx", "qy", "qz", "qw")],
+            "w": [f"base_w{ax}" for ax in "xyz"], "v": [f"base_v{ax}" for ax in "xyz"],
+            **{name: [f"{name}{j + 1}" for j in range(n)] for name in ("q", "qd", "tau")}}
 
 
 #: Derived columns of ``trajectory.csv`` that are recomputed, not read as series.
@@ -292,16 +285,11 @@ def _read_trajectory(path: Path, model: FloatingBaseModel) -> dict[str, np.ndarr
     missing = [c for c in _state_columns(model) if c not in frame.columns]
     if missing:
         shown = ", ".join(missing[:6]) + (" ..." if len(missing) > 6 else "")
-        raise RunDirectoryError(
-            f"{path}: missing columns {shown} (the model has {model.n} joints)"
-        )
+        raise RunDirectoryError(f"{path}: missing columns {shown} (the model has {model.n} joints)")
     if len(frame) == 0:
         raise RunDirectoryError(f"{path}: no samples")
-    out: dict[str, np.ndarray] = {}
-    for name in frame.columns:
-        values = pd.to_numeric(frame[name], errors="coerce").to_numpy(dtype=float)
-        out[str(name)] = values
-    return out
+    return {str(name): pd.to_numeric(frame[name], errors="coerce").to_numpy(dtype=float)
+            for name in frame.columns}
 
 
 def _samples(model: FloatingBaseModel, cols: dict[str, np.ndarray], path: Path):
@@ -317,22 +305,14 @@ def _samples(model: FloatingBaseModel, cols: dict[str, np.ndarray], path: Path):
         row = int(np.argmax(np.diff(t) < 0)) + 3
         raise RunDirectoryError(f"{path}: line {row}: time goes backwards")
 
-    def stack(names):
-        return np.column_stack([cols[c] for c in names])
-
-    p = stack([f"base_{ax}" for ax in "xyz"])
-    quat = stack([f"base_{ax}" for ax in ("qx", "qy", "qz", "qw")])
+    parts = {key: np.column_stack([cols[c] for c in names])
+             for key, names in _column_groups(model.n).items()}
+    p, quat, w, v, q, qd, tau = parts.values()
     norms = np.linalg.norm(quat, axis=1)
     if np.any(norms < 1e-9):
         row = int(np.argmax(norms < 1e-9)) + 2
         raise RunDirectoryError(f"{path}: line {row}: the base quaternion is zero")
     quat = quat / norms[:, None]
-    w = stack([f"base_w{ax}" for ax in "xyz"])
-    v = stack([f"base_v{ax}" for ax in "xyz"])
-    n = model.n
-    q = stack([f"q{j + 1}" for j in range(n)])
-    qd = stack([f"qd{j + 1}" for j in range(n)])
-    tau = stack([f"tau{j + 1}" for j in range(n)])
     states = [State(p[k], quat[k], q[k], v[k], w[k], qd[k]) for k in range(len(t))]
     return t, states, tau, _extra_series(cols, set(needed) | _DERIVED)
 

@@ -32,13 +32,7 @@ from reactionless.model import (
     builtin_model,
     default_gains,
 )
-from reactionless.planning import (
-    STRATEGIES,
-    RunContext,
-    StrategyParams,
-    parse_params,
-    run_strategy,
-)
+from reactionless.planning import STRATEGIES, RunContext, StrategyParams, parse_params, run_strategy
 from reactionless.scenario.schema import (
     ControlSection,
     InitialSection,
@@ -51,12 +45,8 @@ from reactionless.scenario.schema import (
 from reactionless.simulation import IntegratorSettings, SimulationResult
 
 #: Sizes of the base-state vectors of ``[initial]``.
-_BASE_SIZES = {
-    "base_position": 3,
-    "base_quaternion": 4,
-    "base_linear_velocity": 3,
-    "base_angular_velocity": 3,
-}
+_BASE_SIZES = {"base_position": 3, "base_quaternion": 4, "base_linear_velocity": 3,
+               "base_angular_velocity": 3}
 
 
 @dataclass(frozen=True, eq=False)
@@ -172,29 +162,14 @@ class Scenario:
                 f"{source}: strategy: the parameters of '{kind}' cannot be written back exactly"
             )
         try:
-            IntegratorSettings(**_integrator_kwargs(parsed.simulation))
+            _integrator(parsed.simulation)
         except ValueError as exc:
             raise ScenarioError(f"{source}: simulation: {exc}") from None
         control = _control(parsed.control, parsed.model, model, source)
-        resolved = {
-            "model": model_table,
-            "initial": initial_table,
-            "strategy": strategy_table,
-            "control": control.model_dump(),
-            "simulation": {
-                k: v for k, v in parsed.simulation.model_dump().items() if v is not None
-            },
-        }
-        return cls(
-            source=source,
-            model=model,
-            initial=initial,
-            kind=kind,
-            params=params,
-            control=control,
-            simulation=parsed.simulation,
-            _resolved=resolved,
-        )
+        simulation = {k: v for k, v in parsed.simulation.model_dump().items() if v is not None}
+        resolved = {"model": model_table, "initial": initial_table, "strategy": strategy_table,
+                    "control": control.model_dump(), "simulation": simulation}
+        return cls(source, model, initial, kind, params, control, parsed.simulation, resolved)
 
     def updated(self, changes: dict) -> Scenario:
         """Return a new scenario with some fields changed, validated again.
@@ -257,15 +232,10 @@ class Scenario:
         log: Callable[[str], None] | None = None,
     ) -> RunContext:
         """Build the :class:`RunContext` of this scenario, with optional hooks."""
-        return RunContext(
-            kp=self.control.kp,  # a list becomes a per-joint array
-            kd=self.control.kd,
-            duration=self.simulation.duration,
-            output_dt=self.simulation.output_dt,
-            integrator=IntegratorSettings(**_integrator_kwargs(self.simulation)),
-            progress=progress,
-            log=log,
-        )
+        return RunContext(  # a list of gains becomes a per-joint array
+            kp=self.control.kp, kd=self.control.kd, duration=self.simulation.duration,
+            output_dt=self.simulation.output_dt, integrator=_integrator(self.simulation),
+            progress=progress, log=log)
 
     # ------------------------------------------------------------------ running
     def run(
@@ -298,15 +268,11 @@ class Scenario:
         """
         ctx = self.context(progress=progress, log=log)
         m = self.model
-        ctx.say(
-            f"model {m.name}: {m.kind}, n = {m.n}, m = {m.m}, DOR = {m.degree_of_redundancy}"
-        )
+        ctx.say(f"model {m.name}: {m.kind}, n = {m.n}, m = {m.m}, DOR = {m.degree_of_redundancy}")
         ctx.say(f"strategy {self.kind}: {self._resolved['strategy']}")
         sim = self._resolved["simulation"]
-        ctx.say(
-            f"simulation: duration {sim.get('duration', 'from the strategy')}, "
-            f"integrator {ctx.integrator.describe()}, output every {ctx.output_dt} s"
-        )
+        ctx.say(f"simulation: duration {sim.get('duration', 'from the strategy')}, "
+                f"integrator {ctx.integrator.describe()}, output every {ctx.output_dt} s")
         ctx.report(0.0, "starting")
         try:
             result = run_strategy(self.model, self.initial, self.kind, self.params, ctx)
@@ -347,9 +313,8 @@ def _load_model(spec: ModelSection, source: str, base_dir: Path) -> tuple[Floati
     if (spec.builtin is None) == (spec.urdf is None):
         names = ", ".join(sorted(BUILTIN_MODELS))
         what = "not both" if spec.builtin is not None else "one is required"
-        raise ScenarioError(
-            f"{source}: model: give builtin = NAME ({names}) or urdf = PATH, {what}"
-        )
+        raise ScenarioError(f"{source}: model: give builtin = NAME ({names}) or urdf = PATH, "
+                            f"{what}")
     if spec.builtin is not None:
         for key in ("kind", "base_link", "end_effector"):
             if getattr(spec, key) is not None:
@@ -372,9 +337,8 @@ def _load_model(spec: ModelSection, source: str, base_dir: Path) -> tuple[Floati
     kind = spec.kind or SPATIAL
 
     def build(end_effector):
-        return FloatingBaseModel.from_urdf(
-            path, kind=kind, base_link=spec.base_link, end_effector=end_effector
-        )
+        return FloatingBaseModel.from_urdf(path, kind=kind, base_link=spec.base_link,
+                                           end_effector=end_effector)
 
     try:
         model = build(spec.end_effector)
@@ -390,13 +354,8 @@ def _load_model(spec: ModelSection, source: str, base_dir: Path) -> tuple[Floati
             except ModelError:
                 pass
         raise ScenarioError(f"{source}: model.{field}: {exc}") from None
-    table = {
-        "urdf": str(path),
-        "kind": kind,
-        "base_link": model.base_link,
-        "end_effector": model.ee_frame,
-    }
-    return model, table
+    return model, {"urdf": str(path), "kind": kind, "base_link": model.base_link,
+                   "end_effector": model.ee_frame}
 
 
 def _link_names(path: Path) -> list[str] | None:
@@ -437,9 +396,8 @@ def _initial_state(model: FloatingBaseModel, spec: InitialSection, source: str):
 
     def sized(name: str, values: list[float] | None, size: int) -> list[float] | None:
         if values is not None and len(values) != size:
-            raise ScenarioError(
-                f"{source}: initial.{name}: expected {size} numbers, got {len(values)}"
-            )
+            raise ScenarioError(f"{source}: initial.{name}: expected {size} numbers, "
+                                f"got {len(values)}")
         return values
 
     n = model.n
@@ -447,20 +405,16 @@ def _initial_state(model: FloatingBaseModel, spec: InitialSection, source: str):
     qd = sized("qd", spec.qd, n)
     base = {name: sized(name, getattr(spec, name), size) for name, size in _BASE_SIZES.items()}
     if spec.base_yaw is not None and base["base_quaternion"] is not None:
-        raise ScenarioError(
-            f"{source}: initial.base_yaw: give base_yaw or base_quaternion, not both"
-        )
+        raise ScenarioError(f"{source}: initial.base_yaw: give base_yaw or base_quaternion, "
+                            "not both")
     try:
         state = model.state(q, qd=qd, base_yaw=spec.base_yaw, **base)
     except ReactionlessError as exc:
         raise ScenarioError(f"{source}: initial: {exc}") from None
-    table = {
-        "q": list(q),
-        "qd": list(qd) if qd is not None else [0.0] * n,
-        "base_position": base["base_position"] or [0.0, 0.0, 0.0],
-    }
+    table = {"q": q, "qd": qd if qd is not None else [0.0] * n,
+             "base_position": base["base_position"] or [0.0, 0.0, 0.0]}
     if base["base_quaternion"] is not None:
-        table["base_quaternion"] = list(base["base_quaternion"])
+        table["base_quaternion"] = base["base_quaternion"]
     else:
         table["base_yaw"] = spec.base_yaw if spec.base_yaw is not None else 0.0
     table["base_linear_velocity"] = base["base_linear_velocity"] or [0.0, 0.0, 0.0]
@@ -468,14 +422,9 @@ def _initial_state(model: FloatingBaseModel, spec: InitialSection, source: str):
     return state, {k: list(v) if isinstance(v, list) else v for k, v in table.items()}
 
 
-def _integrator_kwargs(sim: SimulationSection) -> dict:
-    return {
-        "method": sim.integrator,
-        "rtol": sim.rtol,
-        "atol": sim.atol,
-        "step": sim.step,
-        "max_step": sim.max_step,
-    }
+def _integrator(sim: SimulationSection) -> IntegratorSettings:
+    return IntegratorSettings(method=sim.integrator, rtol=sim.rtol, atol=sim.atol, step=sim.step,
+                              max_step=sim.max_step)
 
 
 def _plain(value):
