@@ -28,12 +28,12 @@ from reactionless.plots import (
     compare_results,
     plot_result,
 )
-from reactionless.report.markup import badge, esc, image, key_value_table, page, table, tag
+from reactionless.report.markup import badge, esc, key_value_table, page, table, tag
 from reactionless.report.parts import (
     animation_figure,
     animation_files,
     figure_grid,
-    figure_png,
+    figure_image,
     metrics_table,
     png_file_figure,
     provenance_table,
@@ -48,13 +48,7 @@ from reactionless.report.values import (
     show_in,
     summary_unit,
 )
-from reactionless.scenario import (
-    METRICS_FILE,
-    RESOLVED_FILE,
-    RUN_FILES,
-    load_run,
-    read_json_object,
-)
+from reactionless.scenario import METRICS_FILE, RESOLVED_FILE, RUN_FILES, load_run, read_json_object
 
 REPORT_FILE = "report.html"
 RUN, PAPER = "run", "paper"
@@ -92,18 +86,15 @@ def report_kind(directory: str | Path) -> str:
     if not folder.is_dir():
         raise ReportError(f"{directory}: is not a directory")
     if not (folder / METRICS_FILE).is_file():
-        raise ReportError(
-            f"{directory}: not a run or paper output (no {METRICS_FILE}); write one with "
-            "'reactionless run SCENARIO --out DIR' or 'reactionless paper --out DIR'"
-        )
-    if isinstance(_read_json(folder / METRICS_FILE).get("claims"), dict):
+        missing = [METRICS_FILE]
+    elif isinstance(_read_json(folder / METRICS_FILE).get("claims"), dict):
         return PAPER
-    missing = [name for name in RUN_FILES if not (folder / name).is_file()]
+    else:
+        missing = [name for name in RUN_FILES if not (folder / name).is_file()]
     if missing:
         raise ReportError(
-            f"{directory}: not a run or paper output (no {', '.join(missing)}); write one "
-            "with 'reactionless run SCENARIO --out DIR' or 'reactionless paper --out DIR'"
-        )
+            f"{directory}: not a run or paper output (no {', '.join(missing)}); write one with "
+            "'reactionless run SCENARIO --out DIR' or 'reactionless paper --out DIR'")
     return RUN
 
 
@@ -161,7 +152,7 @@ def run_report(folder: Path) -> str:
             fig = plot_result(result, plot_kind)
         except PlotError:  # the run has no such series (S for a joint trajectory, ...)
             continue
-        figures.append(image(figure_png(fig), "image/png", alt=caption, caption=caption))
+        figures.append(figure_image(fig, caption))
     sections = [("metrics", "Metrics",
                  warnings_block(list(run.warnings)) + metrics_table(metrics))]
     animations = _animations([(folder, "")])
@@ -226,11 +217,9 @@ def claims_markup(claims: dict) -> str:
             items.append(tag("li", tag("span", "&#10003;" if ok else "&#10007;",
                                        class_=f"mark {'ok' if ok else 'bad'}",
                                        title="holds" if ok else "does not hold")
-                             + esc(check.get("check", "")) + " "
-                             + badge("holds" if ok else "does not hold", "ok" if ok else "bad")
+                             + esc(check.get("check", "")) + " " + _verdict(ok)
                              + tag("div", esc(numbers), class_="numbers")))
-        body = (tag("h3", esc(heading) + " " + badge("holds" if holds else "does not hold",
-                                                     "ok" if holds else "bad"))
+        body = (tag("h3", esc(heading) + " " + _verdict(holds))
                 + tag("p", esc(claim.get("text", "")))
                 + tag("ul", "".join(items), class_="checks"))
         cards.append(tag("div", body, class_=f"card {'ok' if holds else 'bad'}", id=f"claim-{key}"))
@@ -300,7 +289,7 @@ def _draw_paper_figure(key, kind, caption, needs, keys, loaded, full) -> str | N
             fig = plot_result(result, kind, title=caption)
         except PlotError:
             return None
-    return image(figure_png(fig), "image/png", alt=caption, caption=caption, full=full)
+    return figure_image(fig, caption, full=full)
 
 
 def _strategy_details(folder: Path, key: str, metrics: dict) -> str:
@@ -341,6 +330,10 @@ def _animations(folders: list[tuple[Path, str]]) -> str:
             if fig is not None:
                 figures.append(fig)
     return figure_grid(figures) if figures else ""
+
+
+def _verdict(holds: bool) -> str:
+    return badge("holds" if holds else "does not hold", "ok" if holds else "bad")
 
 
 def _status_badge(status: str) -> str:

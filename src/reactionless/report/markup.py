@@ -83,11 +83,8 @@ def tag(name: str, content: str = "", **attrs) -> str:
 
     ``class_`` gives the ``class`` attribute; None-valued attributes are left out.
     """
-    parts = [name]
-    for key, value in attrs.items():
-        if value is None:
-            continue
-        parts.append(f'{key.rstrip("_").replace("_", "-")}="{esc(value)}"')
+    parts = [name, *(f'{key.rstrip("_").replace("_", "-")}="{esc(value)}"'
+                     for key, value in attrs.items() if value is not None)]
     return f"<{' '.join(parts)}>{content}</{name}>"
 
 
@@ -122,27 +119,17 @@ def key_value_table(rows: Iterable[tuple[str, str]], *, raw_values: bool = False
     return tag("table", tag("tbody", body), class_="kv")
 
 
-def table(
-    header: Sequence[str],
-    rows: Iterable[Sequence[str]],
-    *,
-    numeric: Container[int] = (),
-    class_: str | None = None,
-) -> str:
+def table(header: Sequence[str], rows: Iterable[Sequence[str]], *,
+          numeric: Container[int] = (), class_: str | None = None) -> str:
     """A table with a header row; the first cell of each row is its heading.
 
     Cells of the columns in ``numeric`` are right-aligned. Every cell is escaped.
     """
     head = tag("tr", "".join(tag("th", esc(h), scope="col") for h in header))
-    body = []
-    for row in rows:
-        cells = []
-        for j, cell in enumerate(row):
-            if j == 0:
-                cells.append(tag("th", esc(cell), scope="row"))
-            else:
-                cells.append(tag("td", esc(cell), class_="num" if j in numeric else None))
-        body.append(tag("tr", "".join(cells)))
+    body = [tag("tr", "".join(
+        tag("th", esc(cell), scope="row") if j == 0
+        else tag("td", esc(cell), class_="num" if j in numeric else None)
+        for j, cell in enumerate(row))) for row in rows]
     return tag("table", tag("thead", head) + tag("tbody", "".join(body)), class_=class_)
 
 

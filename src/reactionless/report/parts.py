@@ -7,14 +7,7 @@ from pathlib import Path
 from matplotlib.figure import Figure
 
 from reactionless.plots import DEFAULT_DPI, png_bytes
-from reactionless.report.markup import (
-    code_block,
-    esc,
-    image,
-    key_value_table,
-    table,
-    tag,
-)
+from reactionless.report.markup import code_block, esc, image, key_value_table, table, tag
 from reactionless.report.values import METRIC_NAMES, flatten, is_scalar, metric_name, show
 
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
@@ -26,12 +19,10 @@ ANIMATION_FILE = "animation.gif"
 NOT_METRICS = ("settings", "versions", "claims")
 
 
-def figure_png(fig: Figure, *, dpi: int = DEFAULT_DPI) -> bytes:
-    """Render a matplotlib figure to PNG bytes (no file, no pyplot; one draw).
-
-    As :func:`reactionless.plots.png_bytes`.
-    """
-    return png_bytes(fig, dpi=dpi)
+def figure_image(fig: Figure, caption: str, *, full: bool = False) -> str:
+    """A ``<figure>`` of a matplotlib figure as an embedded PNG (no file, no pyplot)."""
+    return image(png_bytes(fig, dpi=DEFAULT_DPI), "image/png", alt=caption, caption=caption,
+                 full=full)
 
 
 def warnings_block(warnings: list[str]) -> str:
@@ -64,7 +55,6 @@ def records_table(key: str, value) -> str:
     """A folded table of a list of records (dicts), or of a nested dict."""
     if isinstance(value, dict):
         body = key_value_table((k, show(v)) for k, v in flatten(value))
-        count = f"{len(value)} entries"
     else:
         dicts = [v for v in value if isinstance(v, dict)]
         columns = list(dict.fromkeys(k for d in dicts for k in d))
@@ -75,9 +65,8 @@ def records_table(key: str, value) -> str:
             else:
                 rows.append([str(i), show(entry)] + [""] * (len(columns) - 1))
         body = table(["#", *columns], rows, numeric=set(range(1, len(columns) + 1)))
-        count = f"{len(value)} entries"
     name, _ = metric_name(key)
-    return tag("details", tag("summary", esc(f"{name} ({key}, {count})")) + body)
+    return tag("details", tag("summary", esc(f"{name} ({key}, {len(value)} entries)")) + body)
 
 
 #: Settings shown first, in this order; the rest follow as recorded.

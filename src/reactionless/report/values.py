@@ -44,33 +44,15 @@ METRIC_NAMES: dict[str, tuple[str, str]] = {
 
 #: Rows of the paper's summary table (one column per strategy).
 SUMMARY_KEYS = (
-    "status",
-    "captured",
-    "capture_time_s",
-    "final_position_error_m",
-    "min_position_error_m",
-    "base_attitude_change_rad",
-    "max_base_angular_velocity_change_rad_s",
-    "peak_coupling_momentum_nms",
-    "max_abs_torque_nm",
-    "max_torque_jump_nm",
-    "min_singularity_index",
-    "singular_time_s",
-    "primitive_switches",
-    "duration_s",
-    "wall_time_s",
+    "status", "captured", "capture_time_s", "final_position_error_m", "min_position_error_m",
+    "base_attitude_change_rad", "max_base_angular_velocity_change_rad_s",
+    "peak_coupling_momentum_nms", "max_abs_torque_nm", "max_torque_jump_nm",
+    "min_singularity_index", "singular_time_s", "primitive_switches", "duration_s", "wall_time_s",
 )
 
 #: Unit suffixes of metric keys, longest first: suffix -> unit.
-_SUFFIX_UNITS = (
-    ("_rad_s", "rad/s"),
-    ("_nms", "N m s"),
-    ("_1_s", "1/s"),
-    ("_rad", "rad"),
-    ("_nm", "N m"),
-    ("_m", "m"),
-    ("_s", "s"),
-)
+_SUFFIX_UNITS = (("_rad_s", "rad/s"), ("_nms", "N m s"), ("_1_s", "1/s"), ("_rad", "rad"),
+                 ("_nm", "N m"), ("_m", "m"), ("_s", "s"))
 
 
 def metric_name(key: str) -> tuple[str, str]:
