@@ -85,13 +85,9 @@ class Campaign:
         return [e for e in self.entries if _failed(e)]
 
 
-def run_campaign(
-    scenarios: Sequence[str | Path | Scenario],
-    out_dir: str | Path,
-    workers: int | None = None,
-    *,
-    progress: Callable[[float, str], None] | None = None,
-) -> Campaign:
+def run_campaign(scenarios: Sequence[str | Path | Scenario], out_dir: str | Path,
+                 workers: int | None = None, *,
+                 progress: Callable[[float, str], None] | None = None) -> Campaign:
     """Run every scenario into ``out_dir / NAME`` on ``workers`` processes.
 
     Parameters

@@ -75,8 +75,7 @@ class PaperSetup:
     description : str
         One line for ``summary.md``.
 
-    The PD gains are the model's own (:func:`reactionless.model.default_gains`): 49 and 14
-    for the paper robot, ``49 I_i`` and ``14 I_i`` per joint for ``satellite-7dof``.
+    The PD gains are the model's own (:func:`reactionless.model.default_gains`).
     """
 
     start: tuple[float, ...]
@@ -130,12 +129,8 @@ STRATEGY_KINDS = {"hdc": "hdc", "task_space": "task-space", "hybrid": "hybrid", 
 RUN_WEIGHTS = {"hdc": 0.4, "task_space": 0.1, "hybrid": 0.35, "gjm": 0.05}
 
 
-def paper_scenarios(
-    model: str = "paper-planar3",
-    *,
-    overrides: dict | None = None,
-    setup: PaperSetup | None = None,
-) -> dict[str, Scenario]:
+def paper_scenarios(model: str = "paper-planar3", *, overrides: dict | None = None,
+                    setup: PaperSetup | None = None) -> dict[str, Scenario]:
     """The four scenarios of the experiment, keyed as in :data:`STRATEGY_KINDS`.
 
     Parameters
@@ -149,33 +144,25 @@ def paper_scenarios(
     """
     setup = setup or paper_setup(model)
     p = {**OUR_PARAMETERS, **setup.parameters, **(overrides or {})}
-    common = {"target": list(setup.target), "capture_tolerance": p["capture_tolerance"]}
+
+    def pick(*names: str) -> dict:
+        return {name: p[name] for name in names}
+
+    common = {"target": list(setup.target), **pick("capture_tolerance")}
+    hdc = {"window": setup.window, **pick("primitive_speed")}
+    tracked = pick("position_gain", "settle_time")
+    watched = {**pick("singularity_threshold", "max_joint_rate"), **tracked}
     strategies = {
-        "hdc": {"kind": "hdc", **common, "window": setup.window,
-                "primitive_speed": p["primitive_speed"], "max_time": p["hdc_max_time"]},
-        "task_space": {"kind": "task-space", **common, "duration": setup.task_space_T,
-                       "singularity_threshold": p["singularity_threshold"],
-                       "max_joint_rate": p["max_joint_rate"],
-                       "position_gain": p["position_gain"], "settle_time": p["settle_time"]},
+        "hdc": {"kind": "hdc", **common, **hdc, "max_time": p["hdc_max_time"]},
+        "task_space": {"kind": "task-space", **common, "duration": setup.task_space_T, **watched},
         "hybrid": {"kind": "hybrid", **common, "hdc_duration": setup.hybrid[0],
-                   "task_space_duration": setup.hybrid[1], "window": setup.window,
-                   "primitive_speed": p["primitive_speed"],
-                   "singularity_threshold": p["singularity_threshold"],
-                   "max_joint_rate": p["max_joint_rate"],
-                   "position_gain": p["position_gain"], "settle_time": p["settle_time"]},
-        "gjm": {"kind": "gjm", **common, "duration": p["gjm_duration"],
-                "position_gain": p["position_gain"], "settle_time": p["settle_time"]},
+                   "task_space_duration": setup.hybrid[1], **hdc, **watched},
+        "gjm": {"kind": "gjm", **common, "duration": p["gjm_duration"], **tracked},
     }
-    out = {}
-    for key, strategy in strategies.items():
-        data = {  # no [control]: the model's own gains
-            "model": {"builtin": model},
-            "initial": {"q": list(setup.start)},
-            "strategy": strategy,
-            "simulation": {"output_dt": setup.output_dt},
-        }
-        out[key] = Scenario.from_dict(data, source=f"paper:{key}")
-    return out
+    return {key: Scenario.from_dict({  # no [control]: the model's own gains
+        "model": {"builtin": model}, "initial": {"q": list(setup.start)}, "strategy": strategy,
+        "simulation": {"output_dt": setup.output_dt}}, source=f"paper:{key}")
+        for key, strategy in strategies.items()}
 
 
 @dataclass
@@ -190,17 +177,10 @@ class PaperRun:
     wall_time_s: float = 0.0
 
 
-def run_paper(
-    out_dir: str | Path,
-    *,
-    model: str = "paper-planar3",
-    overrides: dict | None = None,
-    setup: PaperSetup | None = None,
-    figures: bool = True,
-    progress: Callable[[float, str], None] | None = None,
-    log: Callable[[str], None] | None = None,
-    workers: int | None = None,
-) -> PaperRun:
+def run_paper(out_dir: str | Path, *, model: str = "paper-planar3", overrides: dict | None = None,
+              setup: PaperSetup | None = None, figures: bool = True,
+              progress: Callable[[float, str], None] | None = None,
+              log: Callable[[str], None] | None = None, workers: int | None = None) -> PaperRun:
     """Run the experiments and write everything into ``out_dir`` (atomically).
 
     Parameters
@@ -484,15 +464,9 @@ def _fmt(value, fmt: str) -> str:
         return str(value)
 
 
-def summary_markdown(
-    results: dict[str, SimulationResult],
-    claims: dict,
-    wall: float,
-    *,
-    model: str = "paper-planar3",
-    setup: PaperSetup | None = None,
-    parameters: dict | None = None,
-) -> str:
+def summary_markdown(results: dict[str, SimulationResult], claims: dict, wall: float, *,
+                     model: str = "paper-planar3", setup: PaperSetup | None = None,
+                     parameters: dict | None = None) -> str:
     """The ``summary.md`` table: one column per strategy, then the claims.
 
     For a model other than the paper robot a paragraph after the title names the model, the

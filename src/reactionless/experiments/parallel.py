@@ -90,14 +90,9 @@ def picklable(obj) -> bool:
     return True
 
 
-def run_and_write(
-    scenario: Scenario,
-    out_dir: str | Path,
-    log: Callable[[str], None] | None = None,
-    *,
-    progress: Callable[[float, str], None] | None = None,
-    label: str | None = None,
-) -> SimulationResult:
+def run_and_write(scenario: Scenario, out_dir: str | Path, log: Callable[[str], None] | None = None,
+                  *, progress: Callable[[float, str], None] | None = None,
+                  label: str | None = None) -> SimulationResult:
     """Run ``scenario`` and write its outputs into ``out_dir`` (as ``reactionless run``).
 
     ``log`` and ``progress`` are the run's hooks (:meth:`Scenario.run`); with ``log`` and a
@@ -182,15 +177,9 @@ def _submit(pool: Executor, call) -> Future:
 
 
 def run_scenarios_with_figures(
-    scenarios: dict[str, Scenario],
-    out_dir: Path,
-    *,
-    workers: int,
-    target=None,
-    figures: bool = True,
-    progress: Callable[[float, str], None] | None = None,
-    weights: dict[str, float] | None = None,
-    log: Callable[[str], None] | None = None,
+    scenarios: dict[str, Scenario], out_dir: Path, *, workers: int, target=None,
+    figures: bool = True, progress: Callable[[float, str], None] | None = None,
+    weights: dict[str, float] | None = None, log: Callable[[str], None] | None = None,
 ) -> tuple[dict[str, SimulationResult], list[Path]]:
     """Run ``scenarios`` (written to ``out_dir / key``) and draw the paper figures.
 
