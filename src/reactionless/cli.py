@@ -99,14 +99,11 @@ def command(name: str, help: str, *arguments: Arg, loads: tuple[str, ...] = ()):
 def load_modules(names: Iterable[str], *, freeze: bool = False) -> None:
     """Import the modules ``names`` with the cyclic garbage collector paused.
 
-    Loading scipy, matplotlib and pydantic makes hundreds of thousands of objects that live
-    as long as the process, and the collector walks them again and again while they load
-    (about 0.1 s of the 1 s start-up of ``reactionless paper``). With ``freeze``
-    everything alive afterwards is moved to the collector's permanent generation
-    (:func:`gc.freeze`): later collections skip it, in this process and in the worker
-    processes it forks, and so does the interpreter's exit (0.2 s less for ``reactionless
-    paper``). Frozen objects are never collected: cyclic garbage alive at that moment
-    stays.
+    Loading scipy, matplotlib and pydantic makes hundreds of thousands of long-lived
+    objects that the collector would walk again and again while they load. With ``freeze``
+    everything alive afterwards goes to the collector's permanent generation
+    (:func:`gc.freeze`): later collections, forked workers and the interpreter's exit skip
+    it. Frozen objects are never collected: cyclic garbage alive at that moment stays.
     """
     enabled = gc.isenabled()
     gc.disable()
@@ -172,11 +169,9 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None, *, freeze: bool = True) -> int:
     """Run the ``reactionless`` command with ``argv`` (default ``sys.argv[1:]``).
 
-    The command's modules are loaded first (:func:`load_modules`); with ``freeze`` (the
-    default, whoever calls) what is alive then is frozen out of the garbage collector's
-    way (:func:`gc.freeze`: later collections, the worker processes and the interpreter's
-    exit skip it). A caller that goes on long after the command and makes much cyclic
-    garbage before it may pass ``freeze=False``.
+    The command's modules are loaded first (:func:`load_modules`, with ``freeze``). A caller
+    that goes on long after the command and makes much cyclic garbage before it may pass
+    ``freeze=False``.
 
     Returns
     -------
@@ -264,11 +259,6 @@ def _stderr_log(message: str) -> None:
     tqdm.write(f"{PROG}: {message}", file=sys.stderr)
 
 
-def _log_hook(args: argparse.Namespace) -> Callable[[str], None] | None:
-    """The planner-decision hook of a command with ``--verbose``: stderr, or None."""
-    return _stderr_log if args.verbose else None
-
-
 # ---------------------------------------------------------------------- commands
 @command(
     "run",
@@ -288,7 +278,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     scenario = Scenario.from_toml(args.scenario)
     check_output_dir(args.out)  # refuse a bad --out before a long run, not after
     with _progress_bar(scenario.kind, quiet=args.quiet) as progress:
-        result = scenario.run(progress=progress, log=_log_hook(args))
+        result = scenario.run(progress=progress, log=_stderr_log if args.verbose else None)
     out = write_run(result, scenario, args.out)
     if not args.quiet:
         simulated = float(result.t[-1] - result.t[0]) if len(result.t) else 0.0
@@ -359,7 +349,8 @@ def cmd_paper(args: argparse.Namespace) -> int:
         overrides["primitive_speed"] = args.primitive_speed
     with _progress_bar("paper", quiet=args.quiet) as progress:
         run = run_paper(args.out, model=args.model, overrides=overrides,
-                        figures=not args.no_figures, progress=progress, log=_log_hook(args))
+                        figures=not args.no_figures, progress=progress,
+                        log=_stderr_log if args.verbose else None)
     if not args.quiet:
         held = [key for key, c in run.claims.items() if c["holds"]]
         print(f"paper ({args.model}): {len(run.results)} runs in {run.wall_time_s:.1f} s; "
