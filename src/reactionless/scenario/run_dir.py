@@ -173,17 +173,10 @@ def animation_stem(directory: str | Path, vs: str | Path | None = None) -> Path:
     return folder / f"animation-vs-{other}"
 
 
-def animate_runs(
-    directory: str | Path,
-    *,
-    vs: str | Path | None = None,
-    formats: str = "auto",
-    fps: float | None = None,
-    speed: float | None = None,
-    max_frames: int | None = None,
-    base_size: float | None = None,
-    progress: Callable[[float, str], None] | None = None,
-) -> Animation:
+def animate_runs(directory: str | Path, *, vs: str | Path | None = None, formats: str = "auto",
+                 fps: float | None = None, speed: float | None = None,
+                 max_frames: int | None = None, base_size: float | None = None,
+                 progress: Callable[[float, str], None] | None = None) -> Animation:
     """Render the run in ``directory`` (beside the one in ``vs``) into animation files.
 
     Parameters

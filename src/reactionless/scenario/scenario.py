@@ -117,9 +117,8 @@ class Scenario:
         return cls.from_dict(data, source=source, base_dir=path.parent)
 
     @classmethod
-    def from_dict(
-        cls, data: dict, *, source: str = "scenario", base_dir: str | Path | None = None
-    ) -> Scenario:
+    def from_dict(cls, data: dict, *, source: str = "scenario",
+                  base_dir: str | Path | None = None) -> Scenario:
         """Validate a scenario given as nested dicts (the TOML structure).
 
         Parameters
@@ -190,9 +189,8 @@ class Scenario:
                                if v != defaults.get(k)}
         whole = {"initial"} if "model" in changes else set()  # a new model's own start
         for section, table in changes.items():
-            if section == "strategy" and isinstance(table, dict) and "kind" in table:
-                data[section] = dict(table)
-            elif section in whole:
+            if section in whole or (
+                    section == "strategy" and isinstance(table, dict) and "kind" in table):
                 data[section] = dict(table)
             elif isinstance(table, dict) and isinstance(data.get(section), dict):
                 data[section] = {**data[section], **table}
@@ -225,12 +223,8 @@ class Scenario:
         )
         return header + tomli_w.dumps(self._resolved)
 
-    def context(
-        self,
-        *,
-        progress: Callable[[float, str], None] | None = None,
-        log: Callable[[str], None] | None = None,
-    ) -> RunContext:
+    def context(self, *, progress: Callable[[float, str], None] | None = None,
+                log: Callable[[str], None] | None = None) -> RunContext:
         """Build the :class:`RunContext` of this scenario, with optional hooks."""
         return RunContext(  # a list of gains becomes a per-joint array
             kp=self.control.kp, kd=self.control.kd, duration=self.simulation.duration,
@@ -238,12 +232,8 @@ class Scenario:
             progress=progress, log=log)
 
     # ------------------------------------------------------------------ running
-    def run(
-        self,
-        *,
-        progress: Callable[[float, str], None] | None = None,
-        log: Callable[[str], None] | None = None,
-    ) -> SimulationResult:
+    def run(self, *, progress: Callable[[float, str], None] | None = None,
+            log: Callable[[str], None] | None = None) -> SimulationResult:
         """Plan and simulate the scenario.
 
         Parameters
