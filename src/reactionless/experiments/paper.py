@@ -52,7 +52,6 @@ OUR_PARAMETERS = {
 }
 
 
-
 @dataclass(frozen=True)
 class PaperSetup:
     """Per-model settings of the experiment.
@@ -76,8 +75,7 @@ class PaperSetup:
     description : str
         One line for ``summary.md``.
 
-    The PD gains are the model's own (:func:`reactionless.model.default_gains`): 49 and 14
-    for the paper robot, ``49 I_i`` and ``14 I_i`` per joint for ``satellite-7dof``.
+    The PD gains are the model's own (:func:`reactionless.model.default_gains`).
     """
 
     start: tuple[float, ...]
@@ -91,9 +89,7 @@ class PaperSetup:
 
 
 #: The experiment's settings per built-in model. ``satellite-7dof`` uses the documented
-#: start/target pair (README, "Spatial arms"): the tool point 0.32 m from the target, a
-#: 15 s HDC stage (primitive speed 0.2 rad/s) then 10 s of task space, S threshold 10 kg m^2,
-#: samples every 0.05 s, and a GJM plan as long as the hybrid's two stages.
+#: start/target pair (README, "Spatial arms"), the tool point 0.32 m from the target.
 PAPER_SETUPS: dict[str, PaperSetup] = {
     "paper-planar3": PaperSetup(
         tuple(PAPER_START), tuple(PAPER_TARGET), PAPER_WINDOW, PAPER_TASK_SPACE_T,
@@ -133,12 +129,8 @@ STRATEGY_KINDS = {"hdc": "hdc", "task_space": "task-space", "hybrid": "hybrid", 
 RUN_WEIGHTS = {"hdc": 0.4, "task_space": 0.1, "hybrid": 0.35, "gjm": 0.05}
 
 
-def paper_scenarios(
-    model: str = "paper-planar3",
-    *,
-    overrides: dict | None = None,
-    setup: PaperSetup | None = None,
-) -> dict[str, Scenario]:
+def paper_scenarios(model: str = "paper-planar3", *, overrides: dict | None = None,
+                    setup: PaperSetup | None = None) -> dict[str, Scenario]:
     """The four scenarios of the experiment, keyed as in :data:`STRATEGY_KINDS`.
 
     Parameters
@@ -152,33 +144,25 @@ def paper_scenarios(
     """
     setup = setup or paper_setup(model)
     p = {**OUR_PARAMETERS, **setup.parameters, **(overrides or {})}
-    common = {"target": list(setup.target), "capture_tolerance": p["capture_tolerance"]}
+
+    def pick(*names: str) -> dict:
+        return {name: p[name] for name in names}
+
+    common = {"target": list(setup.target), **pick("capture_tolerance")}
+    hdc = {"window": setup.window, **pick("primitive_speed")}
+    tracked = pick("position_gain", "settle_time")
+    watched = {**pick("singularity_threshold", "max_joint_rate"), **tracked}
     strategies = {
-        "hdc": {"kind": "hdc", **common, "window": setup.window,
-                "primitive_speed": p["primitive_speed"], "max_time": p["hdc_max_time"]},
-        "task_space": {"kind": "task-space", **common, "duration": setup.task_space_T,
-                       "singularity_threshold": p["singularity_threshold"],
-                       "max_joint_rate": p["max_joint_rate"],
-                       "position_gain": p["position_gain"], "settle_time": p["settle_time"]},
+        "hdc": {"kind": "hdc", **common, **hdc, "max_time": p["hdc_max_time"]},
+        "task_space": {"kind": "task-space", **common, "duration": setup.task_space_T, **watched},
         "hybrid": {"kind": "hybrid", **common, "hdc_duration": setup.hybrid[0],
-                   "task_space_duration": setup.hybrid[1], "window": setup.window,
-                   "primitive_speed": p["primitive_speed"],
-                   "singularity_threshold": p["singularity_threshold"],
-                   "max_joint_rate": p["max_joint_rate"],
-                   "position_gain": p["position_gain"], "settle_time": p["settle_time"]},
-        "gjm": {"kind": "gjm", **common, "duration": p["gjm_duration"],
-                "position_gain": p["position_gain"], "settle_time": p["settle_time"]},
+                   "task_space_duration": setup.hybrid[1], **hdc, **watched},
+        "gjm": {"kind": "gjm", **common, "duration": p["gjm_duration"], **tracked},
     }
-    out = {}
-    for key, strategy in strategies.items():
-        data = {  # no [control]: the model's own gains
-            "model": {"builtin": model},
-            "initial": {"q": list(setup.start)},
-            "strategy": strategy,
-            "simulation": {"output_dt": setup.output_dt},
-        }
-        out[key] = Scenario.from_dict(data, source=f"paper:{key}")
-    return out
+    return {key: Scenario.from_dict({  # no [control]: the model's own gains
+        "model": {"builtin": model}, "initial": {"q": list(setup.start)}, "strategy": strategy,
+        "simulation": {"output_dt": setup.output_dt}}, source=f"paper:{key}")
+        for key, strategy in strategies.items()}
 
 
 @dataclass
@@ -193,17 +177,10 @@ class PaperRun:
     wall_time_s: float = 0.0
 
 
-def run_paper(
-    out_dir: str | Path,
-    *,
-    model: str = "paper-planar3",
-    overrides: dict | None = None,
-    setup: PaperSetup | None = None,
-    figures: bool = True,
-    progress: Callable[[float, str], None] | None = None,
-    log: Callable[[str], None] | None = None,
-    workers: int | None = None,
-) -> PaperRun:
+def run_paper(out_dir: str | Path, *, model: str = "paper-planar3", overrides: dict | None = None,
+              setup: PaperSetup | None = None, figures: bool = True,
+              progress: Callable[[float, str], None] | None = None,
+              log: Callable[[str], None] | None = None, workers: int | None = None) -> PaperRun:
     """Run the experiments and write everything into ``out_dir`` (atomically).
 
     Parameters
@@ -279,6 +256,9 @@ def _settings(model: str, setup: PaperSetup, params: dict, scenarios: dict[str, 
 
 
 # ---------------------------------------------------------------------- claims
+_W = "max_base_angular_velocity_change_rad_s"
+
+
 @dataclass(frozen=True)
 class Measured:
     """The numbers the claims are checked with.
@@ -314,14 +294,14 @@ class Measured:
         m = {key: result.metrics for key, result in results.items()}
         hdc, hy = m["hdc"], m["hybrid"]
         start = float(np.linalg.norm(results["hdc"].ee_position[0] - _target_3d(target)))
-        steps = _intervals(results["hdc"])
+        sequence = results["hdc"].info.get("primitive_sequence") or []
+        steps = [d["t_best_s"] - d["t_start_s"] for d in sequence]
         half = len(steps) // 2
-        w = "max_base_angular_velocity_change_rad_s"
         return cls(
             hdc, m["task_space"], hy, m["gjm"], start,
             float(np.mean(steps[:half])) if half else None,
             float(np.mean(steps[half:])) if half else None,
-            _ratio(hy[w], hdc[w]),
+            _ratio(hy[_W], hdc[_W]),
             _ratio(m["gjm"]["base_attitude_change_rad"], hy["base_attitude_change_rad"]),
         )
 
@@ -367,8 +347,6 @@ def _captures(run: str, *extra: str) -> Check:
 
     return Check("captures the target", lambda m: getattr(m, run)["captured"], numbers)
 
-
-_W = "max_base_angular_velocity_change_rad_s"
 
 #: The paper's four claims and their checks, in the order of ``metrics.json``.
 CLAIMS: tuple[Claim, ...] = (
@@ -451,11 +429,6 @@ def evaluate_claims(results: dict[str, SimulationResult], *, target=PAPER_TARGET
     return out
 
 
-def _intervals(result: SimulationResult) -> list[float]:
-    seq = result.info.get("primitive_sequence") or []
-    return [d["t_best_s"] - d["t_start_s"] for d in seq]
-
-
 def _ratio(a, b):
     if a is None or b is None or b == 0:
         return None
@@ -464,20 +437,18 @@ def _ratio(a, b):
 
 # ---------------------------------------------------------------------- summary
 _ROWS = [
-    ("status", "status", "{}"),
-    ("captured", "captured", "{}"),
+    ("status", "status", "{}"), ("captured", "captured", "{}"),
     ("capture time [s]", "capture_time_s", "{:.2f}"),
     ("final error [m]", "final_position_error_m", "{:.4f}"),
     ("closest approach [m]", "min_position_error_m", "{:.4f}"),
     ("base attitude change [deg]", "base_attitude_change_rad", "deg"),
-    ("max base ang. vel. change [deg/s]", "max_base_angular_velocity_change_rad_s", "deg"),
+    ("max base ang. vel. change [deg/s]", _W, "deg"),
     ("peak coupling momentum [N m s]", "peak_coupling_momentum_nms", "{:.3g}"),
     ("max |torque| [N m]", "max_abs_torque_nm", "{:.3g}"),
     ("max torque jump [N m]", "max_torque_jump_nm", "{:.3g}"),
     ("min singularity index S", "min_singularity_index", "{:.3g}"),
     ("singular at [s]", "singular_time_s", "{:.2f}"),
-    ("primitive switches", "primitive_switches", "{}"),
-    ("simulated [s]", "duration_s", "{:.2f}"),
+    ("primitive switches", "primitive_switches", "{}"), ("simulated [s]", "duration_s", "{:.2f}"),
     ("wall time, planning and simulation [s]", "wall_time_s", "{:.2f}"),
 ]
 
@@ -493,15 +464,9 @@ def _fmt(value, fmt: str) -> str:
         return str(value)
 
 
-def summary_markdown(
-    results: dict[str, SimulationResult],
-    claims: dict,
-    wall: float,
-    *,
-    model: str = "paper-planar3",
-    setup: PaperSetup | None = None,
-    parameters: dict | None = None,
-) -> str:
+def summary_markdown(results: dict[str, SimulationResult], claims: dict, wall: float, *,
+                     model: str = "paper-planar3", setup: PaperSetup | None = None,
+                     parameters: dict | None = None) -> str:
     """The ``summary.md`` table: one column per strategy, then the claims.
 
     For a model other than the paper robot a paragraph after the title names the model, the
@@ -513,10 +478,8 @@ def summary_markdown(
     if model != "paper-planar3":
         lines = [f"{title} on `{model}`", "", _model_paragraph(model, setup or paper_setup(model)),
                  ""]
-    lines += _metrics_table(results)
-    lines += ["", "## The paper's claims", ""]
-    lines += _claim_lines(claims)
-    lines += ["", f"Total wall time {wall:.1f} s. Parameters the paper leaves out: "
+    lines += [*_metrics_table(results), "", "## The paper's claims", "", *_claim_lines(claims),
+              "", f"Total wall time {wall:.1f} s. Parameters the paper leaves out: "
               + ", ".join(f"{k} = {v}" for k, v in parameters.items()) + "."]
     return "\n".join(lines) + "\n"
 
