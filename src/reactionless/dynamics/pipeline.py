@@ -83,50 +83,36 @@ def kinematic_pass(
         Without a leading axis for one configuration, with (K, ...) for a stack.
     """
     qp = configurations(model, configuration)
-    pm = model.pin_model
     data = data or model.create_data()
     spatial = model.kind != PLANAR
-    fid = model.ee_frame_id
-    if qp.ndim == 1:
-        if spatial:
-            qp = qp.copy()
-            qp[3:7] = normalised_quaternion(qp[3:7])
-        Ag = pin.computeCentroidalMap(pm, data, qp).copy()
-        J = ee = None
-        if jacobian:
-            pin.computeJointJacobians(pm, data, qp)
-            J = pin.getFrameJacobian(pm, data, fid, _LWA)
-            ee = pin.updateFramePlacement(pm, data, fid).translation.copy()
-        com = data.com[0].copy()
-        if spatial:  # body-local base columns -> mixed: M[:, :3] R^T, M[:, 3:6] R^T
-            Rt = data.oMi[1].rotation.T
-            Ag[:, :6] = (Ag[:, :6].reshape(6, 2, 3) @ Rt).reshape(6, 6)
-            if jacobian:
-                J[:, :6] = (J[:, :6].reshape(6, 2, 3) @ Rt).reshape(6, 6)
-        return KinematicPass(Ag=Ag, J=J, ee=ee, com=com)
-    K = len(qp)
     if spatial:
         qp = qp.copy()
-        qp[:, 3:7] = normalised_quaternion(qp[:, 3:7])
-    Ag = np.empty((K, 6, pm.nv))
-    com = np.empty((K, 3))
-    J = np.empty((K, 6, pm.nv)) if jacobian else None
-    ee = np.empty((K, 3)) if jacobian else None
-    Rt = np.empty((K, 3, 3))
-    centroidal_map = pin.computeCentroidalMap
-    joint_jacobians, frame_jacobian = pin.computeJointJacobians, pin.getFrameJacobian
+        qp[..., 3:7] = normalised_quaternion(qp[..., 3:7])
+    if qp.ndim == 1:
+        return _pass_at(model, data, qp, jacobian, spatial)
+    K, nv = len(qp), model.pin_model.nv
+    out = KinematicPass(Ag=np.empty((K, 6, nv)), J=np.empty((K, 6, nv)) if jacobian else None,
+                        ee=np.empty((K, 3)) if jacobian else None, com=np.empty((K, 3)))
     for k, qk in enumerate(qp):
-        Ag[k] = centroidal_map(pm, data, qk)
+        for stacked, value in zip(out, _pass_at(model, data, qk, jacobian, spatial), strict=True):
+            if stacked is not None:
+                stacked[k] = value
+    return out
+
+
+def _pass_at(model, data, qp, jacobian: bool, spatial: bool) -> KinematicPass:
+    """:func:`kinematic_pass` at one configuration, its quaternion already unit."""
+    pm, fid = model.pin_model, model.ee_frame_id
+    Ag = pin.computeCentroidalMap(pm, data, qp).copy()
+    J = ee = None
+    if jacobian:
+        pin.computeJointJacobians(pm, data, qp)
+        J = pin.getFrameJacobian(pm, data, fid, _LWA)
+        ee = pin.updateFramePlacement(pm, data, fid).translation.copy()
+    com = data.com[0].copy()
+    if spatial:  # body-local base columns -> mixed: M[:, :3] R^T, M[:, 3:6] R^T
+        Rt = data.oMi[1].rotation.T
+        Ag[:, :6] = (Ag[:, :6].reshape(6, 2, 3) @ Rt).reshape(6, 6)
         if jacobian:
-            joint_jacobians(pm, data, qk)
-            J[k] = frame_jacobian(pm, data, fid, _LWA)
-            ee[k] = pin.updateFramePlacement(pm, data, fid).translation
-        com[k] = data.com[0]
-        if spatial:
-            Rt[k] = data.oMi[1].rotation.T
-    if spatial:
-        Rt = Rt[:, None]
-        Ag[:, :, :6] = (Ag[:, :, :6].reshape(K, 6, 2, 3) @ Rt).reshape(K, 6, 6)
-        if jacobian:
-            J[:, :, :6] = (J[:, :, :6].reshape(K, 6, 2, 3) @ Rt).reshape(K, 6, 6)
+            J[:, :6] = (J[:, :6].reshape(6, 2, 3) @ Rt).reshape(6, 6)
     return KinematicPass(Ag=Ag, J=J, ee=ee, com=com)
