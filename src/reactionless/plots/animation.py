@@ -217,50 +217,43 @@ class _Panel:
 
     # ------------------------------------------------------------------ setup
     def _artists(self) -> None:
-        ax = self.ax
+        # every moving artist is drawn by blitting in this order, so zorder matters only for
+        # the static ones; a 3-D panel has no legend
+        ax, empty = self.ax, [[]] * (2 if self.planar else 3)
         if self.planar:
             self.base = Polygon(np.zeros((4, 2)), closed=True, facecolor=BASE_COLOR, alpha=0.3,
-                                edgecolor=BASE_COLOR, lw=1.5, zorder=1, label="satellite")
+                                edgecolor=BASE_COLOR, lw=1.5, label="satellite")
             ax.add_patch(self.base)
-            (self.base_path,) = ax.plot([], [], color=BASE_COLOR, lw=1.0, zorder=2,
-                                        label="base CoM path")
-            (self.trail,) = ax.plot([], [], color=EE_COLOR, lw=1.6, zorder=3,
-                                    label="end-effector path")
-            (self.arm,) = ax.plot([], [], "-o", color=ARM_COLOR, lw=3.0, ms=4.5, mfc="white",
-                                  mec="0.3", zorder=4, label="arm")
-            (self.ee,) = ax.plot([], [], "o", color=EE_COLOR, ms=6, zorder=5)
-            if self.target is not None:
-                ax.plot(self.target[0], self.target[1], zorder=6, label="target", **TARGET_STYLE)
-                if self.tolerance is not None:
-                    ax.add_patch(Circle(self.target[:2], self.tolerance, fill=False, color="k",
-                                        ls=":", lw=1.0, zorder=6))
-            ax.set_xlabel("$x$ (m)")
-            ax.set_ylabel("$y$ (m)")
-            ax.grid(True, alpha=0.3)
-            self.text = ax.text(0.02, 0.98, "", transform=ax.transAxes, va="top", ha="left",
-                                family="monospace", fontsize=8.5, zorder=10,
-                                bbox=dict(boxstyle="round", fc="white", ec="0.8", alpha=0.85))
-            ax.legend(loc="upper right", fontsize=7, framealpha=0.85, ncols=2)
         else:
             from mpl_toolkits.mplot3d.art3d import Poly3DCollection
 
             self.base = Poly3DCollection([np.zeros((4, 3))] * 6, facecolor=BASE_COLOR,
                                          edgecolor=BASE_COLOR, alpha=0.25, lw=0.8)
             ax.add_collection3d(self.base)
-            (self.base_path,) = ax.plot([], [], [], color=BASE_COLOR, lw=1.0)
-            (self.trail,) = ax.plot([], [], [], color=EE_COLOR, lw=1.6, label="end-effector path")
-            (self.arm,) = ax.plot([], [], [], "-o", color=ARM_COLOR, lw=3.0, ms=4, mfc="white",
-                                  mec="0.3", label="arm")
-            (self.ee,) = ax.plot([], [], [], "o", color=EE_COLOR, ms=6)
+        (self.base_path,) = ax.plot(*empty, color=BASE_COLOR, lw=1.0, label="base CoM path")
+        (self.trail,) = ax.plot(*empty, color=EE_COLOR, lw=1.6, label="end-effector path")
+        (self.arm,) = ax.plot(*empty, "-o", color=ARM_COLOR, lw=3.0, ms=4.5 if self.planar else 4,
+                              mfc="white", mec="0.3", label="arm")
+        (self.ee,) = ax.plot(*empty, "o", color=EE_COLOR, ms=6)
+        text = ax.text if self.planar else ax.text2D
+        self.text = text(0.02, 0.98, "", transform=ax.transAxes, va="top", ha="left",
+                         family="monospace", fontsize=8.5,
+                         bbox=dict(boxstyle="round", fc="white", ec="0.8", alpha=0.85))
+        ax.set_xlabel("$x$ (m)")
+        ax.set_ylabel("$y$ (m)")
+        if self.planar:
+            if self.target is not None:
+                ax.plot(self.target[0], self.target[1], zorder=6, label="target", **TARGET_STYLE)
+                if self.tolerance is not None:
+                    ax.add_patch(Circle(self.target[:2], self.tolerance, fill=False, color="k",
+                                        ls=":", lw=1.0, zorder=6))
+            ax.grid(True, alpha=0.3)
+            ax.legend(loc="upper right", fontsize=7, framealpha=0.85, ncols=2)
+        else:
             if self.target is not None:
                 ax.plot(*self.target, label="target", **TARGET_STYLE)
-            ax.set_xlabel("$x$ (m)")
-            ax.set_ylabel("$y$ (m)")
             ax.set_zlabel("$z$ (m)")
             ax.view_init(elev=25, azim=-60)
-            self.text = ax.text2D(0.02, 0.98, "", transform=ax.transAxes, va="top", ha="left",
-                                  family="monospace", fontsize=8.5,
-                                  bbox=dict(boxstyle="round", fc="white", ec="0.8", alpha=0.85))
         ax.set_title(self.title, fontsize=10)
         self.animated = [self.base, self.base_path, self.trail, self.arm, self.ee, self.text]
         for artist in self.animated:
@@ -321,16 +314,12 @@ class _Panel:
         shape = self._base_shape(s.state)
         if self.planar:
             self.base.set_xy(shape[0])
-            self.base_path.set_data(base_path[:, 0], base_path[:, 1])
-            self.trail.set_data(trail[:, 0], trail[:, 1])
-            self.arm.set_data(arm[:, 0], arm[:, 1])
-            self.ee.set_data([s.ee[0]], [s.ee[1]])
         else:
             self.base.set_verts(shape)
-            self.base_path.set_data_3d(base_path[:, 0], base_path[:, 1], base_path[:, 2])
-            self.trail.set_data_3d(trail[:, 0], trail[:, 1], trail[:, 2])
-            self.arm.set_data_3d(arm[:, 0], arm[:, 1], arm[:, 2])
-            self.ee.set_data_3d([s.ee[0]], [s.ee[1]], [s.ee[2]])
+        d, set_data = (2, "set_data") if self.planar else (3, "set_data_3d")
+        for line, pts in ((self.base_path, base_path), (self.trail, trail), (self.arm, arm),
+                          (self.ee, s.ee[None, :])):
+            getattr(line, set_data)(*pts[:, :d].T)
         self.text.set_text(self._readout(t, s))
 
     def _readout(self, t: float, s: _Sample) -> str:
