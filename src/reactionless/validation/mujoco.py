@@ -40,13 +40,8 @@ from reactionless.model.robot import PLANAR, FloatingBaseModel, State
 
 #: Compiler settings put into the URDF's ``<mujoco>`` element before MuJoCo parses it.
 COMPILER_SETTINGS = {
-    "discardvisual": "true",
-    "fusestatic": "false",
-    "balanceinertia": "false",
-    "inertiafromgeom": "false",
-    "boundmass": "0",
-    "boundinertia": "0",
-    "alignfree": "false",
+    "discardvisual": "true", "fusestatic": "false", "balanceinertia": "false",
+    "inertiafromgeom": "false", "boundmass": "0", "boundinertia": "0", "alignfree": "false",
     "angle": "radian",
 }
 
