@@ -66,6 +66,12 @@ def _base_velocity_derivative_term(model: FloatingBaseModel, state: State) -> np
     return out
 
 
+def _mass_and_bias(model: FloatingBaseModel, qp, vp, data) -> tuple[np.ndarray, np.ndarray]:
+    """Pinocchio's full (symmetric) mass matrix and bias vector, body-local base coordinates."""
+    M = pin.crba(model.pin_model, data, qp)
+    return np.triu(M) + np.triu(M, 1).T, pin.nonLinearEffects(model.pin_model, data, qp, vp).copy()
+
+
 def equations_of_motion(model: FloatingBaseModel, state: State, *, data=None) -> EquationsOfMotion:
     """The blocks of eq. (1) at ``state`` (mixed base-velocity convention).
 
@@ -76,12 +82,8 @@ def equations_of_motion(model: FloatingBaseModel, state: State, *, data=None) ->
     data : pinocchio.Data, optional
         Work space from ``model.create_data()``.
     """
-    data = data or model.create_data()
-    pm = model.pin_model
     qp, vp = model.to_pinocchio(state)
-    M_l = pin.crba(pm, data, qp).copy()
-    M_l = np.triu(M_l) + np.triu(M_l, 1).T
-    c_l = pin.nonLinearEffects(pm, data, qp, vp).copy()
+    M_l, c_l = _mass_and_bias(model, qp, vp, data or model.create_data())
     T = model.velocity_map(qp)
     M = T @ M_l @ T.T
     c = T @ c_l - M @ _base_velocity_derivative_term(model, state)
@@ -198,17 +200,8 @@ def free_base_inverse_dynamics(
     :func:`free_base_solve` of eq. (1)'s blocks (:func:`equations_of_motion`), mixed
     convention. This is ReDySim's floating-base inverse dynamics.
 
-    Parameters
-    ----------
-    qdd : array_like (n,)
-        Prescribed joint accelerations, rad/s^2.
-
-    Returns
-    -------
-    base_acceleration : ndarray (nb,)
-        Mixed base acceleration, inertial frame.
-    tau : ndarray (n,)
-        Joint torques that realise ``qdd``, N m.
+    ``qdd`` (n,) are the prescribed joint accelerations, rad/s^2. Returns the mixed base
+    acceleration (nb,), inertial frame, and the joint torques (n,) that realise ``qdd``, N m.
     """
     qdd = as_vector(qdd, model.n, "qdd")
     eom = equations_of_motion(model, state, data=data)
@@ -233,16 +226,10 @@ def pinocchio_free_base_inverse_dynamics(
 
     Returns
     -------
-    base_acceleration : ndarray (nb,)
-        Pinocchio base acceleration (body-local for a spatial base).
-    tau : ndarray (n,)
-        Joint torques that realise ``qdd``, N m.
+    base_acceleration, tau : ndarray (nb,), ndarray (n,)
+        Pinocchio base acceleration (body-local for a spatial base); joint torques, N m.
     """
-    pm = model.pin_model
-    M = pin.crba(pm, data, qp)
-    M = np.triu(M) + np.triu(M, 1).T
-    c = pin.nonLinearEffects(pm, data, qp, vp)
-    return free_base_solve(M, c, qdd, model.nb)
+    return free_base_solve(*_mass_and_bias(model, qp, vp, data), qdd, model.nb)
 
 
 def free_floating_joint_inertia(eom: EquationsOfMotion) -> np.ndarray:
