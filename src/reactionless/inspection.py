@@ -1,22 +1,12 @@
 """What a robot model is, and what the reactionless quantities are at one configuration.
 
-:func:`inspect_model` gathers, for a :class:`~reactionless.model.FloatingBaseModel`:
-
-* the mass, centre of mass and inertia of the base and of every moving body;
-* the sizes of Sec. III-A: DOF ``n``, reactionless constraints ``m`` and the degree of
-  redundancy ``n - m``;
-* the primitives of holonomic distribution control (Sec. III-B), with the direction each
-  one moves the joints in at the configuration;
-* the reach of the arm (the sum of the segment lengths from the first joint to the
-  end-effector);
-* at one configuration, with the base at rest at the origin: ``H~bm`` (eq. 3), an
-  orthonormal basis of the reaction null space (eq. 8), the Generalized Jacobian ``J_g``
-  (eq. 4), ``H~bh`` (eq. 5) and the singularity index ``S`` (eq. 18).
-
-The result, :class:`ModelSummary`, prints as text (:meth:`ModelSummary.to_text`) or as a
-JSON-ready dict (:meth:`ModelSummary.to_dict`); ``reactionless inspect`` shows either.
-:func:`resolve_model` turns what a user types (a built-in name or a URDF path) into a
-model.
+:func:`inspect_model` gathers, for a :class:`~reactionless.model.FloatingBaseModel`, the
+mass properties of every body, the sizes of Sec. III-A (``n``, ``m``, ``n - m``), the HDC
+primitives (Sec. III-B), the arm's reach and, at one configuration with the base at rest
+at the origin, ``H~bm`` (eq. 3), the reaction null space (eq. 8), ``J_g`` (eq. 4), ``H~bh``
+(eq. 5) and ``S`` (eq. 18). The result, :class:`ModelSummary`, prints as text or as a
+JSON-ready dict; ``reactionless inspect`` shows either. :func:`resolve_model` turns a
+built-in name or a URDF path into a model.
 """
 
 from __future__ import annotations

@@ -2,16 +2,11 @@
 
 :func:`save_animation` renders one run, or several side by side on one time axis, into a
 GIF (matplotlib's Agg renderer and Pillow, always available) and/or an MP4 (through the
-``ffmpeg`` program, when it is on ``PATH``). Each frame shows
-
-* the satellite: a square (planar model) or a cube (spatial model) of side ``base_size``,
-  centred at the base CoM and turned with the base attitude;
-* the arm, from Pinocchio forward kinematics, joints marked;
-* the end-effector trail up to the frame, and the target with its capture circle when the
-  run records one;
-* a readout of the time, the base attitude (deg), the base angular velocity (deg/s), the
-  distance to the target and, where recorded, the active HDC primitive and the
-  singularity index ``S``.
+``ffmpeg`` program, when it is on ``PATH``). Each frame shows the satellite (a square or
+a cube of side ``base_size``, centred at the base CoM, turned with the base attitude), the
+arm from Pinocchio forward kinematics, the end-effector trail, the target with its capture
+circle when recorded, and a readout of the time, base attitude (deg), base angular velocity
+(deg/s), distance to the target and, where recorded, the HDC primitive and ``S``.
 
 Frames are evenly spaced from the first to the last sample; states between samples are
 interpolated (linearly, the attitude by normalised quaternion interpolation). The number
