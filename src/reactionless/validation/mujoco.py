@@ -226,21 +226,15 @@ class MujocoOracle:
         if pd_gains is not None:
             kp, kd = pd_gains.per_joint(model.n)
             for i, name in enumerate(model.joint_names):
-                act = spec.add_actuator()
-                act.name = f"pd_{name}"
-                act.trntype = mj.mjtTrn.mjTRN_JOINT
-                act.target = name
-                act.dyntype = mj.mjtDyn.mjDYN_NONE
-                act.gaintype = mj.mjtGain.mjGAIN_FIXED
-                act.biastype = mj.mjtBias.mjBIAS_AFFINE
-                gain = np.zeros(len(act.gainprm))
-                gain[0] = kp[i]
-                bias = np.zeros(len(act.biasprm))
-                bias[1], bias[2] = -kp[i], -kd[i]
-                act.gainprm = gain
-                act.biasprm = bias
-                act.ctrllimited = mj.mjtLimited.mjLIMITED_FALSE
-                act.forcelimited = mj.mjtLimited.mjLIMITED_FALSE
+                act = spec.add_actuator(
+                    name=f"pd_{name}", trntype=mj.mjtTrn.mjTRN_JOINT, target=name,
+                    dyntype=mj.mjtDyn.mjDYN_NONE, gaintype=mj.mjtGain.mjGAIN_FIXED,
+                    biastype=mj.mjtBias.mjBIAS_AFFINE, ctrllimited=mj.mjtLimited.mjLIMITED_FALSE,
+                    forcelimited=mj.mjtLimited.mjLIMITED_FALSE,
+                )
+                gain, bias = np.zeros(len(act.gainprm)), np.zeros(len(act.biasprm))
+                gain[0], bias[1], bias[2] = kp[i], -kp[i], -kd[i]
+                act.gainprm, act.biasprm = gain, bias
         try:
             return spec.compile()
         except Exception as exc:
