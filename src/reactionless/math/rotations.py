@@ -113,13 +113,13 @@ def normalise_quaternion(quat: np.ndarray) -> np.ndarray:
     right-hand side). One arithmetic for one quaternion (Python floats) and for a stack
     (columns): a stack's rows are what each row alone gives, to the bit.
     """
-    x, y, z, w = _components(quat)
-    inv = 1.0 / np.sqrt(x * x + y * y + z * z + w * w) if quat.ndim > 1 else \
-        1.0 / math.sqrt(x * x + y * y + z * z + w * w)
     if quat.ndim == 1:
+        x, y, z, w = quat.tolist()
+        inv = 1.0 / math.sqrt(x * x + y * y + z * z + w * w)
         quat[0], quat[1], quat[2], quat[3] = x * inv, y * inv, z * inv, w * inv
-    else:
-        quat *= inv[..., None]
+        return quat
+    x, y, z, w = _components(quat)
+    quat *= (1.0 / np.sqrt(x * x + y * y + z * z + w * w))[..., None]
     return quat
 
 
@@ -170,9 +170,17 @@ def pose_rate(quat: np.ndarray, twist: np.ndarray, out: np.ndarray | None = None
     """
     if type(quat) is not np.ndarray or type(twist) is not np.ndarray:
         quat, twist = np.asarray(quat, dtype=float), np.asarray(twist, dtype=float)
-    single = quat.ndim == 1 and twist.ndim == 1
+    if quat.ndim == 1 and twist.ndim == 1:  # the right-hand side's hot path: floats only
+        x, y, z, w = quat.tolist()
+        vx, vy, vz, ox, oy, oz = twist[:6].tolist()
+        px, py, pz = _rotated(x, y, z, w, vx, vy, vz)
+        qx, qy, qz, qw = _rate(x, y, z, w, ox, oy, oz, 1.0)
+        if out is None:
+            return np.array((px, py, pz, qx, qy, qz, qw))
+        out[0], out[1], out[2], out[3], out[4], out[5], out[6] = px, py, pz, qx, qy, qz, qw
+        return out
     q = _components(quat)
-    vx, vy, vz, ox, oy, oz = _components(twist[..., :6] if not single else twist[:6])
+    vx, vy, vz, ox, oy, oz = _components(twist[..., :6])
     parts = _rotated(*q, vx, vy, vz) + _rate(*q, ox, oy, oz, 1.0)
-    return _assemble(parts, single, np.broadcast_shapes(quat.shape[:-1], twist.shape[:-1]),
+    return _assemble(parts, False, np.broadcast_shapes(quat.shape[:-1], twist.shape[:-1]),
                      out)
