@@ -151,7 +151,7 @@ class Scenario:
         kind, params = _strategy(parsed.strategy, source)
         model, model_table = _load_model(parsed.model, source, Path(base_dir or "."))
         initial, initial_table = _initial_state(model, parsed.initial, source)
-        strategy_table = {"kind": kind, **_plain(params.model_dump())}
+        strategy_table = {"kind": kind, **_toml_ready(params.model_dump())}
         try:
             same = parse_params(kind, _without_kind(strategy_table)) == params
         except ScenarioError:
@@ -417,12 +417,12 @@ def _integrator(sim: SimulationSection) -> IntegratorSettings:
                               max_step=sim.max_step)
 
 
-def _plain(value):
+def _toml_ready(value):
     """Return a TOML-ready copy of a dumped pydantic value (None entries dropped)."""
     if isinstance(value, dict):
-        return {str(k): _plain(v) for k, v in value.items() if v is not None}
+        return {str(k): _toml_ready(v) for k, v in value.items() if v is not None}
     if isinstance(value, list | tuple | set | frozenset):
-        return [_plain(v) for v in value]
+        return [_toml_ready(v) for v in value]
     if isinstance(value, Path):
         return str(value)
     if isinstance(value, enum.Enum):
