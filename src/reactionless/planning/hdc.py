@@ -26,11 +26,7 @@ from reactionless.planning.base import RunContext, StrategyParams, register
 from reactionless.planning.batch import MIN_BATCH, screen_candidates, stacked_references
 from reactionless.planning.common import finish, singularity_series
 from reactionless.planning.kinematics import ZeroMomentumKinematics
-from reactionless.planning.primitives import (
-    Primitive,
-    primitive_reference,
-    primitives,
-)
+from reactionless.planning.primitives import Primitive, primitive_reference, primitives
 from reactionless.planning.targets import (
     DEFAULT_CAPTURE_TOLERANCE,
     capture_condition,
@@ -38,13 +34,7 @@ from reactionless.planning.targets import (
     ee_distance,
     target_vector,
 )
-from reactionless.simulation import (
-    PRIMITIVE,
-    Q_REF,
-    IntegratorSettings,
-    SimulationResult,
-    simulate,
-)
+from reactionless.simulation import PRIMITIVE, Q_REF, IntegratorSettings, SimulationResult, simulate
 from reactionless.simulation.integrators import NonFiniteState
 
 DEFAULT_PRIMITIVE_SPEED = 0.4  # rad/s, |zeta_dot| of eq. (13)
@@ -205,17 +195,11 @@ class Window:
         """
         model, ctx = self.model, self.ctx
         ref = reference or self.reference(primitive)
-        result = simulate(
-            model,
-            self.state,
-            duration=self.t1 - self.t0,
-            t0=self.t0,
-            controller=PDController(ref.joint, ctx.kp, ctx.kd),
-            integrator=ctx.integrator,
-            output_dt=ctx.output_dt,
-            stop_conditions=[capture_condition(model, self.target, self.tolerance)],
-            stop_statuses=["captured"],
-        )
+        result = simulate(model, self.state, duration=self.t1 - self.t0, t0=self.t0,
+                          controller=PDController(ref.joint, ctx.kp, ctx.kd),
+                          integrator=ctx.integrator, output_dt=ctx.output_dt,
+                          stop_conditions=[capture_condition(model, self.target, self.tolerance)],
+                          stop_statuses=["captured"])
         return Candidate(primitive, result, ee_distance(result, self.target),
                          ref.joint_angles(result.t))
 
@@ -248,11 +232,9 @@ class Window:
                                      tolerance=self.tolerance)
         except (ValueError, NonFiniteState):  # references of unequal knots, a diverging lane
             return one_by_one()
-        cands = []
-        for p, ref, run in zip(prims, refs, runs, strict=True):
-            cands.append(Candidate(p, run, ee_distance(run, self.target),
-                                   ref.joint_angles(run.t), batched=True, reference=ref))
-        return cands
+        return [Candidate(p, run, ee_distance(run, self.target), ref.joint_angles(run.t),
+                          batched=True, reference=ref)
+                for p, ref, run in zip(prims, refs, runs, strict=True)]
 
     def confirm(self, cands: list[Candidate]) -> Candidate:
         """Re-run alone the screened candidates that could be the choice; choose among them.
@@ -311,22 +293,11 @@ class HdcOutcome:
     decisions: list[dict]
 
 
-def hdc_search(
-    model: FloatingBaseModel,
-    initial: State,
-    target: np.ndarray,
-    *,
-    t0: float,
-    t_limit: float,
-    window: float,
-    speed: float,
-    tolerance: float,
-    min_progress: float,
-    ctx: RunContext,
-    progress_span: tuple[float, float] = (0.0, 1.0),
-    screen: Screen | None = None,
-    preselect: int | None = DEFAULT_PRESELECT,
-) -> HdcOutcome:
+def hdc_search(model: FloatingBaseModel, initial: State, target: np.ndarray, *, t0: float,
+               t_limit: float, window: float, speed: float, tolerance: float,
+               min_progress: float, ctx: RunContext,
+               progress_span: tuple[float, float] = (0.0, 1.0), screen: Screen | None = None,
+               preselect: int | None = DEFAULT_PRESELECT) -> HdcOutcome:
     """Run Algorithm 1 from ``initial`` at ``t0`` until capture, stall or ``t_limit``.
 
     With a :class:`Screen` the choice of step 5 follows its extra rules; without one it is
@@ -436,7 +407,7 @@ def _rank(cand: Candidate) -> tuple:
 def switches(decisions: list[dict]) -> int:
     """Number of changes of primitive between consecutive planning steps."""
     labels = [d["primitive"] for d in decisions]
-    return sum(1 for a, b in zip(labels[:-1], labels[1:], strict=True) if a != b)
+    return sum(a != b for a, b in zip(labels[:-1], labels[1:], strict=True))
 
 
 @register("hdc", HdcParams, "holonomic distribution control with Algorithm 1 (Sec. III-B)")
@@ -453,18 +424,11 @@ def run_hdc(model, initial, params: HdcParams, ctx: RunContext):
         result = SimulationResult.from_states(
             model, np.array([0.0]), [initial], np.zeros((1, model.n)),
             series={PRIMITIVE: np.zeros(1), Q_REF: initial.q[None, :]})
-    return finish(
-        result,
-        target=target,
-        tolerance=params.capture_tolerance,
-        status=out.status,
-        message=f"HDC {out.status} after {len(out.decisions)} planning steps",
-        info={
-            "primitive_switches": switches(out.decisions),
-            "planning_steps": len(out.decisions),
-            "primitive_sequence": out.decisions,
-            "primitive_speed_rad_s": params.primitive_speed,
-            "window_s": params.window,
-        },
-    )
+    return finish(result, target=target, tolerance=params.capture_tolerance, status=out.status,
+                  message=f"HDC {out.status} after {len(out.decisions)} planning steps",
+                  info={"primitive_switches": switches(out.decisions),
+                        "planning_steps": len(out.decisions),
+                        "primitive_sequence": out.decisions,
+                        "primitive_speed_rad_s": params.primitive_speed,
+                        "window_s": params.window})
 

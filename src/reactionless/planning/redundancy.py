@@ -80,10 +80,8 @@ def _smallest_singular_value(model: FloatingBaseModel, terms: KinematicTerms) ->
 
 #: The measures the option can increase: name -> ``mu(model, terms)`` (> 0 away from the
 #: singularity it measures).
-REDUNDANCY_MEASURES: dict[str, Measure] = {
-    "singularity-index": singularity_of,
-    "smallest-singular-value": _smallest_singular_value,
-}
+REDUNDANCY_MEASURES: dict[str, Measure] = {"singularity-index": singularity_of,
+                                           "smallest-singular-value": _smallest_singular_value}
 #: Values of a strategy's ``redundancy`` parameter.
 REDUNDANCY_CHOICES = (NONE, *REDUNDANCY_MEASURES)
 
@@ -125,15 +123,9 @@ def spare_directions(model: FloatingBaseModel, terms: KinematicTerms) -> np.ndar
     return scipy.linalg.null_space(A)
 
 
-def measure_gradient(
-    model: FloatingBaseModel,
-    kin: ZeroMomentumKinematics,
-    y: np.ndarray,
-    N: np.ndarray,
-    measure: Measure,
-    *,
-    step: float = DEFAULT_STEP,
-) -> np.ndarray:
+def measure_gradient(model: FloatingBaseModel, kin: ZeroMomentumKinematics, y: np.ndarray,
+                     N: np.ndarray, measure: Measure, *, step: float = DEFAULT_STEP
+                     ) -> np.ndarray:
     """``d ln mu / d alpha`` (r,) along the columns of ``N`` at reference vector ``y``.
 
     Central differences: the joints of ``y`` moved by ``+-step * N_j`` rad, the attitude
@@ -189,8 +181,7 @@ class SpareMotion:
                  measure: Measure, gain: float, *,
                  weight: Callable[[float], float] | None = None, step: float = DEFAULT_STEP):
         self.model, self.kin, self.measure, self.gain, self.step = model, kin, measure, gain, step
-        self.weight = weight
-        self.calls = 0
+        self.weight, self.calls = weight, 0
         self.t_stall: float | None = None
 
     def __call__(self, t: float, y: np.ndarray, terms: KinematicTerms) -> np.ndarray:
@@ -222,15 +213,9 @@ class SpareMotion:
                 "the redundancy step stalled the plan near a singular configuration")
 
 
-def spare_motion(
-    model: FloatingBaseModel,
-    kin: ZeroMomentumKinematics,
-    redundancy: str,
-    gain: float,
-    *,
-    weight: Callable[[float], float] | None = None,
-    step: float = DEFAULT_STEP,
-) -> SpareMotion | None:
+def spare_motion(model: FloatingBaseModel, kin: ZeroMomentumKinematics, redundancy: str,
+                 gain: float, *, weight: Callable[[float], float] | None = None,
+                 step: float = DEFAULT_STEP) -> SpareMotion | None:
     """The option's :class:`SpareMotion` for ``redundancy``.
 
     None for ``redundancy = "none"`` or a zero gain (the plain eq. 16).

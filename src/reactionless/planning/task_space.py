@@ -51,11 +51,7 @@ from reactionless.planning.redundancy import (
     spare_motion,
 )
 from reactionless.planning.reference import REFERENCE_RTOL, Reference
-from reactionless.planning.targets import (
-    DEFAULT_CAPTURE_TOLERANCE,
-    check_reachable,
-    target_vector,
-)
+from reactionless.planning.targets import DEFAULT_CAPTURE_TOLERANCE, check_reachable, target_vector
 from reactionless.planning.tracking import Plan, plan_and_track
 from reactionless.simulation import SimulationResult
 
@@ -197,14 +193,8 @@ class TaskSpaceSettings:
         return out
 
 
-def task_space_law(
-    model: FloatingBaseModel,
-    initial: State,
-    target: np.ndarray,
-    settings: TaskSpaceSettings,
-    *,
-    t0: float,
-) -> Plan:
+def task_space_law(model: FloatingBaseModel, initial: State, target: np.ndarray,
+                   settings: TaskSpaceSettings, *, t0: float) -> Plan:
     """The task-space plan (eq. 15-17) from ``initial`` at ``t0`` (s) to ``target`` (3,) m.
 
     Its reference ends with status ``"singular"`` where ``S`` falls below
@@ -215,12 +205,12 @@ def task_space_law(
     kin = ZeroMomentumKinematics(model, initial)
     y0 = kin.initial_vector(initial)
     terms0 = kin.terms(y0)
+    rows = independent_rows(model)
     v_start = 0.0
     if ts.continue_motion:
         v_start = np.zeros(3)
-        rows = independent_rows(model)
         v_start[: len(rows)] = (terms0.Jg @ initial.qd)[rows]
-    plan = QuinticPlan(terms0.ee, target, t0, ts.T, independent_rows(model), v_start)
+    plan = QuinticPlan(terms0.ee, target, t0, ts.T, rows, v_start)
     spare = spare_motion(model, kin, ts.redundancy, ts.redundancy_gain,
                          weight=quintic_weight(t0, ts.T))
 
@@ -240,16 +230,9 @@ def task_space_law(
                 failed_status="singular")
 
 
-def task_space_plan(
-    model: FloatingBaseModel,
-    initial: State,
-    target: np.ndarray,
-    settings: TaskSpaceSettings,
-    *,
-    t0: float,
-    knot_dt: float,
-    rtol: float = REFERENCE_RTOL,
-) -> Reference:
+def task_space_plan(model: FloatingBaseModel, initial: State, target: np.ndarray,
+                    settings: TaskSpaceSettings, *, t0: float, knot_dt: float,
+                    rtol: float = REFERENCE_RTOL) -> Reference:
     """The kinematic task-space reference of :func:`task_space_law`.
 
     Knots every ``knot_dt`` s, DOP853 at ``rtol`` (relative and absolute).
@@ -258,16 +241,9 @@ def task_space_plan(
     return plan.reference(knot_dt=knot_dt, rtol=rtol, atol=rtol)
 
 
-def task_space_stage(
-    model: FloatingBaseModel,
-    initial: State,
-    target: np.ndarray,
-    settings: TaskSpaceSettings,
-    *,
-    t0: float,
-    tolerance: float,
-    ctx: RunContext,
-) -> tuple[SimulationResult, dict]:
+def task_space_stage(model: FloatingBaseModel, initial: State, target: np.ndarray,
+                     settings: TaskSpaceSettings, *, t0: float, tolerance: float,
+                     ctx: RunContext) -> tuple[SimulationResult, dict]:
     """Plan (eq. 15-17) and PD-track a task-space motion from ``initial`` at ``t0`` (s).
 
     Returns the tracked run (``captured`` within ``tolerance`` m of ``target``,
