@@ -9,23 +9,14 @@ from __future__ import annotations
 import numpy as np
 
 from reactionless.dynamics.kinematics import dependent_rows, independent_rows
-from reactionless.dynamics.reactionless import coupling_to_task, task_singularity_index
+from reactionless.dynamics.reactionless import task_singularity_index
 from reactionless.model.robot import FloatingBaseModel
 from reactionless.planning.kinematics import KinematicTerms, ZeroMomentumKinematics
 from reactionless.planning.targets import target_metrics
 from reactionless.simulation import SINGULARITY_INDEX, SimulationResult
 
-__all__ = [
-    "DEFAULT_MAX_JOINT_RATE",
-    "dependent_rows",
-    "finish",
-    "independent_rows",
-    "rate_limit_event",
-    "singularity_indices",
-    "singularity_of",
-    "singularity_series",
-    "task_coupling_of",
-]
+__all__ = ["DEFAULT_MAX_JOINT_RATE", "dependent_rows", "finish", "independent_rows",
+           "rate_limit_event", "singularity_of", "singularity_series"]
 
 DEFAULT_MAX_JOINT_RATE = 2.0  # rad/s
 
@@ -43,17 +34,6 @@ def rate_limit_event(law, limit: float) -> tuple:
     return (too_fast, "singular", f"a planned joint rate exceeds {limit} rad/s")
 
 
-def task_coupling_of(terms: KinematicTerms) -> np.ndarray | None:
-    """``H~bh`` of eq. (5) at ``terms`` (:func:`~reactionless.dynamics.coupling_to_task`).
-
-    None where ``J_g`` is singular (one configuration); NaN rows in a stack.
-    """
-    Hbh = coupling_to_task(terms.Hbm, terms.Jg)
-    if Hbh.ndim == 2 and not np.all(np.isfinite(Hbh)):
-        return None
-    return Hbh
-
-
 def singularity_of(model: FloatingBaseModel, terms: KinematicTerms):
     """Singularity index ``S`` of eq. (18) at ``terms``: a float, or (K,) for stacked terms.
 
@@ -69,24 +49,8 @@ def singularity_series(model: FloatingBaseModel, result: SimulationResult) -> np
     return singularity_of(model, kin.terms(Y))
 
 
-def singularity_indices(model: FloatingBaseModel, Hbm: np.ndarray, Jg: np.ndarray
-                        ) -> np.ndarray:
-    """``S`` (K,) of eq. (18) from stacked ``H~bm`` (K, m, n) and ``J_g`` (K, k, n).
-
-    0 where a ``J_g`` is singular (:func:`~reactionless.dynamics.task_singularity_index`).
-    """
-    return task_singularity_index(model, Hbm, Jg)
-
-
-def finish(
-    result: SimulationResult,
-    *,
-    target: np.ndarray | None,
-    tolerance: float,
-    info: dict,
-    status: str | None = None,
-    message: str | None = None,
-) -> SimulationResult:
+def finish(result: SimulationResult, *, target: np.ndarray | None, tolerance: float, info: dict,
+           status: str | None = None, message: str | None = None) -> SimulationResult:
     """A copy of a run's result with the singularity series, target metrics and ``info``.
 
     ``status`` and ``message``, when given, replace the result's own.
