@@ -72,8 +72,7 @@ class ZeroMomentumKinematics:
     """
 
     def __init__(self, model: FloatingBaseModel, initial: State):
-        self.model = model
-        self.data = model.create_data()
+        self.model, self.data = model, model.create_data()
         self.planar = model.kind == PLANAR
         self.na = 1 if self.planar else 4
         self.com0 = _com(model, initial)
@@ -93,10 +92,7 @@ class ZeroMomentumKinematics:
         ``base_quaternion`` (N, 4) scalar last, ``q`` (N, n) rad.
         """
         quat = np.asarray(base_quaternion, dtype=float)
-        if self.planar:
-            att = 2.0 * np.arctan2(quat[:, 2], quat[:, 3])[:, None]
-        else:
-            att = quat
+        att = 2.0 * np.arctan2(quat[:, 2], quat[:, 3])[:, None] if self.planar else quat
         return np.concatenate([att, np.asarray(q, dtype=float)], axis=1)
 
     def configuration(self, y: np.ndarray) -> np.ndarray:
@@ -121,13 +117,12 @@ class ZeroMomentumKinematics:
         """
         model = self.model
         p = kinematic_pass(model, self.configuration(y), data=self.data, jacobian=jacobian)
-        B = momentum_base_map(model, p)
+        B, Hbm = momentum_base_map(model, p), coupling_inertia(model, p)
         if not jacobian:
-            return KinematicTerms(Hbm=coupling_inertia(model, p), Jg=None, B=B, ee=None)
+            return KinematicTerms(Hbm=Hbm, Jg=None, B=B, ee=None)
         ee = p.ee - p.com
         ee += self.com0
-        return KinematicTerms(Hbm=coupling_inertia(model, p),
-                              Jg=generalized_jacobian(model, p, B=B), B=B, ee=ee)
+        return KinematicTerms(Hbm=Hbm, Jg=generalized_jacobian(model, p, B=B), B=B, ee=ee)
 
     def attitude_rate(self, y: np.ndarray, base_omega: np.ndarray) -> np.ndarray:
         """Derivative of the attitude part of ``y`` for an inertial base angular velocity.
@@ -141,10 +136,7 @@ class ZeroMomentumKinematics:
 
     def base_omega(self, qd: np.ndarray, terms: KinematicTerms) -> np.ndarray:
         """Inertial base angular velocity (1,) / (3,), or (K, .), for joint rates ``qd``."""
-        if qd.ndim == 1:
-            w = terms.B @ qd
-        else:
-            w = np.einsum("kij,kj->ki", terms.B, qd)
+        w = terms.B @ qd if qd.ndim == 1 else np.einsum("kij,kj->ki", terms.B, qd)
         return w[..., -1:] if self.planar else w[..., 3:6]
 
     def rate(self, y: np.ndarray, qd: np.ndarray, terms: KinematicTerms) -> np.ndarray:

@@ -44,9 +44,7 @@ def check_reachable(model: FloatingBaseModel, initial: State, target: np.ndarray
     pm, data = model.pin_model, model.create_data()
     qp, _ = model.to_pinocchio(initial)
     pin.framesForwardKinematics(pm, data, qp)
-    frame = pm.frames[model.ee_frame_id]
-    chain = []
-    j = frame.parentJoint
+    chain, j = [], pm.frames[model.ee_frame_id].parentJoint
     while j > 1:
         chain.append(j)
         j = pm.parents[j]
@@ -57,10 +55,8 @@ def check_reachable(model: FloatingBaseModel, initial: State, target: np.ndarray
     reach = sum(np.linalg.norm(b - a) for a, b in zip(points[:-1], points[1:], strict=True))
     dist = float(np.linalg.norm(target - points[0]))
     if dist > reach + 1e-9:
-        raise PlanningError(
-            f"target {np.round(target, 4).tolist()} m is {dist:.3f} m from the first joint, "
-            f"beyond the arm's reach of {reach:.3f} m"
-        )
+        raise PlanningError(f"target {np.round(target, 4).tolist()} m is {dist:.3f} m from the "
+                            f"first joint, beyond the arm's reach of {reach:.3f} m")
 
 
 def ee_distance(result: SimulationResult, target: np.ndarray) -> np.ndarray:
@@ -72,29 +68,23 @@ def target_metrics(result: SimulationResult, target: np.ndarray, tolerance: floa
     """``captured``, ``capture_time_s``, ``final_position_error_m``, ``min_position_error_m``."""
     d = ee_distance(result, target)
     inside = np.nonzero(d <= tolerance * (1 + 1e-9))[0]
-    return {
-        "captured": bool(len(inside)),
-        "capture_time_s": float(result.t[inside[0]]) if len(inside) else None,
-        "final_position_error_m": float(d[-1]),
-        "min_position_error_m": float(d.min()),
-        "capture_tolerance_m": tolerance,
-        "target_m": target.tolist(),
-    }
+    return {"captured": bool(len(inside)),
+            "capture_time_s": float(result.t[inside[0]]) if len(inside) else None,
+            "final_position_error_m": float(d[-1]), "min_position_error_m": float(d.min()),
+            "capture_tolerance_m": tolerance, "target_m": target.tolist()}
 
 
 def capture_condition(model: FloatingBaseModel, target: np.ndarray, tolerance: float):
     """Stop condition ``(t, state) -> distance - tolerance`` for :func:`simulate`."""
     pm, data, fid = model.pin_model, model.create_data(), model.ee_frame_id
 
-    def condition(t: float, state: State) -> float:
-        qp, _ = model.to_pinocchio(state)
-        pin.framesForwardKinematics(pm, data, qp)
-        return float(np.linalg.norm(data.oMf[fid].translation - target)) - tolerance
-
     def of_configuration(t: float, qp: np.ndarray) -> float:
         """The same on a Pinocchio configuration (unit quaternion): no State on the way."""
         pin.framesForwardKinematics(pm, data, qp)
         return float(np.linalg.norm(data.oMf[fid].translation - target)) - tolerance
+
+    def condition(t: float, state: State) -> float:
+        return of_configuration(t, model.to_pinocchio(state)[0])
 
     condition.of_configuration = of_configuration  # simulate's fast path for events
     return condition
