@@ -86,23 +86,17 @@ def run_hybrid(model, initial, params: HybridParams, ctx: RunContext):
                               rtol=1e-7)
         return ref.status == "completed"
 
-    stage1 = hdc_search(
-        model, initial, target, t0=0.0, t_limit=params.hdc_duration, window=params.window,
-        speed=params.primitive_speed, tolerance=tol, min_progress=params.min_progress, ctx=ctx,
-        progress_span=(0.0, 0.8),
-        screen=Screen(s_floor=params.singularity_threshold, accept=accept)
-        if params.screen_singular else None,
-        preselect=params.preselect,
-    )
-    info = {
-        "primitive_switches": switches(stage1.decisions),
-        "planning_steps": len(stage1.decisions),
-        "primitive_sequence": stage1.decisions,
-        "primitive_speed_rad_s": params.primitive_speed,
-        "window_s": params.window,
-        "hdc_stage_status": stage1.status,
-        "singularity_threshold": params.singularity_threshold,
-    }
+    screen = (Screen(s_floor=params.singularity_threshold, accept=accept)
+              if params.screen_singular else None)
+    stage1 = hdc_search(model, initial, target, t0=0.0, t_limit=params.hdc_duration,
+                        window=params.window, speed=params.primitive_speed, tolerance=tol,
+                        min_progress=params.min_progress, ctx=ctx, progress_span=(0.0, 0.8),
+                        screen=screen, preselect=params.preselect)
+    info = {"primitive_switches": switches(stage1.decisions),
+            "planning_steps": len(stage1.decisions), "primitive_sequence": stage1.decisions,
+            "primitive_speed_rad_s": params.primitive_speed, "window_s": params.window,
+            "hdc_stage_status": stage1.status,
+            "singularity_threshold": params.singularity_threshold}
     parts: list[SimulationResult] = []
     state, t_switch = initial, 0.0
     if stage1.result is not None:

@@ -29,16 +29,8 @@ from reactionless.planning.reference import (
     integrate_reference,
 )
 
-__all__ = [
-    "DEGENERATE_FRACTION",
-    "Primitive",
-    "degenerate_margin",
-    "degenerate_margins",
-    "null_direction",
-    "primitive_rates",
-    "primitive_reference",
-    "primitives",
-]
+__all__ = ["DEGENERATE_FRACTION", "Primitive", "degenerate_margin", "degenerate_margins",
+           "null_direction", "primitive_rates", "primitive_reference", "primitives"]
 
 
 @dataclass(frozen=True)
@@ -68,11 +60,8 @@ def primitives(n: int, m: int) -> list[Primitive]:
     """
     if not 0 < m < n:
         raise ValueError(f"primitives need 0 < m < n, got n = {n}, m = {m}")
-    out = []
-    for k, joints in enumerate(combinations(range(n), m + 1), start=1):
-        out.append(Primitive(k, +1, joints))
-        out.append(Primitive(k, -1, joints))
-    return out
+    return [Primitive(k, sign, joints)
+            for k, joints in enumerate(combinations(range(n), m + 1), start=1) for sign in (1, -1)]
 
 
 def primitive_rates(Hbm: np.ndarray, primitive: Primitive, speed: float,
@@ -126,10 +115,8 @@ def primitive_reference(model, state, t0: float, t1: float, primitive: Primitive
     """The zero-momentum reference of ``primitive`` from ``state`` over [t0, t1] (s).
 
     Knots every ``knot_dt`` s, DOP853 at ``rtol``, ``atol``; ``speed`` is ``|zeta_dot|`` of
-    eq. (13), rad/s. The
-    reference ends (status ``"degenerate"``, held from there on) where
-    :func:`degenerate_margin` falls to zero; a primitive degenerate at the start does not
-    move.
+    eq. (13), rad/s. The reference ends (status ``"degenerate"``, held from there on) where
+    :func:`degenerate_margin` falls to zero; a primitive degenerate at the start does not move.
     """
     kin = kin or ZeroMomentumKinematics(model, state)
     y0 = kin.initial_vector(state)
