@@ -95,12 +95,9 @@ class RunContext:
 
     def describe(self) -> dict:
         """Provenance of the shared settings."""
-        return {
-            "control": {"law": "pd", "kp": describe_gain(self.kp),
-                        "kd": describe_gain(self.kd)},
-            "integrator": self.integrator.describe(),
-            "output_dt_s": self.output_dt,
-        }
+        return {"control": {"law": "pd", "kp": describe_gain(self.kp),
+                            "kd": describe_gain(self.kd)},
+                "integrator": self.integrator.describe(), "output_dt_s": self.output_dt}
 
 
 RunFunction = Callable[[FloatingBaseModel, State, StrategyParams, RunContext], SimulationResult]
@@ -139,9 +136,8 @@ def parse_params(kind: str, raw: dict, *, where: str = "strategy") -> StrategyPa
         names the field.
     """
     if kind not in STRATEGIES:
-        raise ScenarioError(
-            f"{where}.kind: unknown strategy '{kind}'; known: {', '.join(sorted(STRATEGIES))}"
-        )
+        raise ScenarioError(f"{where}.kind: unknown strategy '{kind}'; "
+                            f"known: {', '.join(sorted(STRATEGIES))}")
     try:
         return STRATEGIES[kind].params.model_validate(raw)
     except pydantic.ValidationError as exc:
@@ -150,13 +146,9 @@ def parse_params(kind: str, raw: dict, *, where: str = "strategy") -> StrategyPa
         raise ScenarioError(f"{where}.{loc}: {err['msg']}") from None
 
 
-def run_strategy(
-    model: FloatingBaseModel,
-    initial: State,
-    kind: str,
-    params: StrategyParams | dict,
-    ctx: RunContext | None = None,
-) -> SimulationResult:
+def run_strategy(model: FloatingBaseModel, initial: State, kind: str,
+                 params: StrategyParams | dict, ctx: RunContext | None = None
+                 ) -> SimulationResult:
     """Plan and simulate one run with the strategy ``kind``.
 
     Parameters

@@ -24,11 +24,7 @@ from reactionless.dynamics import equations_of_motion, primitive_joint_rates
 from reactionless.dynamics.eom import free_floating_joint_inertia
 from reactionless.model.robot import SPATIAL, FloatingBaseModel, State
 from reactionless.planning.kinematics import ZeroMomentumKinematics
-from reactionless.planning.primitives import (
-    Primitive,
-    degenerate_margins,
-    primitive_reference,
-)
+from reactionless.planning.primitives import Primitive, degenerate_margins, primitive_reference
 from reactionless.planning.reference import (
     REFERENCE_ATOL,
     REFERENCE_RTOL,
@@ -38,11 +34,7 @@ from reactionless.planning.reference import (
 )
 from reactionless.simulation import IntegratorSettings, SimulationResult, output_times
 from reactionless.simulation.integrators import NonFiniteState
-from reactionless.simulation.lanes import (
-    LaneStepTooSmall,
-    integrate_lanes,
-    integrate_lanes_stiff,
-)
+from reactionless.simulation.lanes import LaneStepTooSmall, integrate_lanes, integrate_lanes_stiff
 from reactionless.simulation.system import configuration_rate, renormalised
 
 #: Fewest candidates worth stacking.
@@ -86,15 +78,12 @@ class BatchForwardSystem:
     """
 
     def __init__(self, model: FloatingBaseModel, references, kp, kd, *, threads: int = 1):
-        self.model = model
-        self.pm = model.pin_model
-        self.B = len(references)
+        self.model, self.pm, self.B = model, model.pin_model, len(references)
         self.nq, self.nv = self.pm.nq, self.pm.nv
         self.nx = self.nq + self.nv
         self.nb, self.nqb, self.n = model.nb, model.nq_base, model.n
         self.spatial = model.kind == SPATIAL
-        self.kp = np.asarray(kp, dtype=float)
-        self.kd = np.asarray(kd, dtype=float)
+        self.kp, self.kd = np.asarray(kp, dtype=float), np.asarray(kd, dtype=float)
         knots = max((r.t for r in references), key=len)
         if len(knots) < 2:
             raise ValueError("batched references need two knots or more")
@@ -189,18 +178,10 @@ class StackedPrimitiveLaw:
         return degenerate_margins(self.kin.terms(Y, jacobian=False).Hbm, self.joints[lanes])
 
 
-def stacked_references(
-    kin: ZeroMomentumKinematics,
-    state: State,
-    t0: float,
-    t1: float,
-    prims: list[Primitive],
-    *,
-    speed: float,
-    knot_dt: float,
-    rtol: float = REFERENCE_RTOL,
-    atol: float = REFERENCE_ATOL,
-) -> list[Reference] | None:
+def stacked_references(kin: ZeroMomentumKinematics, state: State, t0: float, t1: float,
+                       prims: list[Primitive], *, speed: float, knot_dt: float,
+                       rtol: float = REFERENCE_RTOL, atol: float = REFERENCE_ATOL
+                       ) -> list[Reference] | None:
     """Every primitive's zero-momentum reference from ``state`` over [t0, t1], side by side.
 
     The references :func:`~reactionless.planning.primitives.primitive_reference` integrates
@@ -216,8 +197,7 @@ def stacked_references(
     knots = knot_times(t0, t1, knot_dt)
     settings = IntegratorSettings(method="dop853", rtol=rtol, atol=atol)
     try:
-        traj = integrate_lanes(law, np.tile(y0, (law.P, 1)), knots, settings,
-                               stop=law.margins)
+        traj = integrate_lanes(law, np.tile(y0, (law.P, 1)), knots, settings, stop=law.margins)
         N, P, na_n = traj.Y.shape
         whole = np.nonzero(~traj.stopped)[0]
         Yd = np.full_like(traj.Y, np.nan)
@@ -234,21 +214,10 @@ def stacked_references(
             for k in range(P)]
 
 
-def screen_candidates(
-    model: FloatingBaseModel,
-    state: State,
-    t0: float,
-    t1: float,
-    references: list,
-    *,
-    kp,
-    kd,
-    integrator: IntegratorSettings,
-    output_dt: float,
-    target: np.ndarray,
-    tolerance: float,
-    stiff: bool | None = None,
-) -> list[SimulationResult]:
+def screen_candidates(model: FloatingBaseModel, state: State, t0: float, t1: float,
+                      references: list, *, kp, kd, integrator: IntegratorSettings,
+                      output_dt: float, target: np.ndarray, tolerance: float,
+                      stiff: bool | None = None) -> list[SimulationResult]:
     """Evolve every reference's PD tracking from ``state`` over [t0, t1] in one run.
 
     Returns one :class:`SimulationResult` per candidate, sampled every ``output_dt`` like
@@ -268,8 +237,7 @@ def screen_candidates(
     if stiff is None:
         stiff = fastest_pd_rate(model, state, kd) * (t1 - t0) > STIFF_SPAN
     try:
-        traj = (integrate_lanes_stiff if stiff else integrate_lanes)(system, Y0, t_out,
-                                                                      settings)
+        traj = (integrate_lanes_stiff if stiff else integrate_lanes)(system, Y0, t_out, settings)
     except LaneStepTooSmall as exc:
         raise NonFiniteState(str(exc)) from None
     Y = renormalised(traj.Y) if system.spatial else traj.Y  # (N, B, nx)

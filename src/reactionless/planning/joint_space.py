@@ -73,18 +73,15 @@ def _partition(model, params: JointSpaceParams) -> Partition:
     n, dor = model.n, model.degree_of_redundancy
     numbers = params.independent or list(range(n - dor + 1, n + 1))
     if len(numbers) != dor or len(set(numbers)) != dor or not all(1 <= k <= n for k in numbers):
-        raise ScenarioError(
-            f"strategy.independent: expected {dor} distinct joint numbers in 1..{n}, "
-            f"got {numbers}"
-        )
+        raise ScenarioError(f"strategy.independent: expected {dor} distinct joint numbers in "
+                            f"1..{n}, got {numbers}")
     ind = np.array(sorted(k - 1 for k in numbers))
     dep = np.array([j for j in range(n) if j not in set(ind)])
     return Partition(dependent=dep, independent=ind)
 
 
-@register(
-    "joint-space", JointSpaceParams, "reactionless joint motion, eq. (6)-(7) or pseudo-inverse"
-)
+@register("joint-space", JointSpaceParams,
+          "reactionless joint motion, eq. (6)-(7) or pseudo-inverse")
 def run_joint_space(model, initial, params: JointSpaceParams, ctx: RunContext):
     """Run ``joint-space`` (see module docstring)."""
     kin = ZeroMomentumKinematics(model, initial)

@@ -39,11 +39,8 @@ class JointTrajectoryParams(StrategyParams):
     tracking: Literal["pd", "prescribed"] = "pd"
 
 
-@register(
-    "joint-trajectory",
-    JointTrajectoryParams,
-    "a cycloidal/quintic joint profile, PD-tracked or prescribed",
-)
+@register("joint-trajectory", JointTrajectoryParams,
+          "a cycloidal/quintic joint profile, PD-tracked or prescribed")
 def run_joint_trajectory(model, initial, params: JointTrajectoryParams, ctx: RunContext):
     """Run ``joint-trajectory`` (see module docstring)."""
     q_final = as_vector(params.q_final, model.n, "strategy.q_final")
@@ -60,8 +57,7 @@ def run_joint_trajectory(model, initial, params: JointTrajectoryParams, ctx: Run
             q, qd, _ = profile(t)
             return q, qd
 
-        result = simulate(
-            model, initial, controller=PDController(reference, ctx.kp, ctx.kd), **common
-        )
+        result = simulate(model, initial, controller=PDController(reference, ctx.kp, ctx.kd),
+                          **common)
     q_ref = np.array([profile(t)[0] for t in result.t])
     return result.with_(series={**result.series, Q_REF: q_ref})

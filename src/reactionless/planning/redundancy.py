@@ -102,15 +102,13 @@ def check_redundancy(model: FloatingBaseModel, redundancy: str) -> None:
     if redundancy == NONE:
         return
     if redundancy not in REDUNDANCY_MEASURES:
-        raise ScenarioError(
-            f"strategy.redundancy: unknown '{redundancy}'; known: {', '.join(REDUNDANCY_CHOICES)}"
-        )
+        raise ScenarioError(f"strategy.redundancy: unknown '{redundancy}'; "
+                            f"known: {', '.join(REDUNDANCY_CHOICES)}")
     k = len(independent_rows(model))
     if spare_count(model) < 1:
-        raise ScenarioError(
-            f"strategy.redundancy: '{model.name}' has no free direction to use (n = {model.n} "
-            f"joints, m = {model.m} reactionless constraints, {k} position coordinates)"
-        )
+        raise ScenarioError(f"strategy.redundancy: '{model.name}' has no free direction to use "
+                            f"(n = {model.n} joints, m = {model.m} reactionless constraints, "
+                            f"{k} position coordinates)")
 
 
 def spare_directions(model: FloatingBaseModel, terms: KinematicTerms) -> np.ndarray:

@@ -36,8 +36,6 @@ class Reference:
     ----------
     status : str
         ``"completed"`` or the label of the stop event that ended it.
-    t_end : float
-        Last time of the reference, s.
     """
 
     kin: ZeroMomentumKinematics
@@ -177,18 +175,10 @@ def knot_times(t0: float, t1: float, knot_dt: float) -> np.ndarray:
     return np.linspace(t0, t1, n_knots + 1)
 
 
-def integrate_reference(
-    kin: ZeroMomentumKinematics,
-    y0: np.ndarray,
-    law: Law,
-    t0: float,
-    t1: float,
-    *,
-    knot_dt: float = 0.01,
-    events: Sequence[tuple] = (),
-    rtol: float = REFERENCE_RTOL,
-    atol: float = REFERENCE_ATOL,
-) -> Reference:
+def integrate_reference(kin: ZeroMomentumKinematics, y0: np.ndarray, law: Law, t0: float,
+                        t1: float, *, knot_dt: float = 0.01, events: Sequence[tuple] = (),
+                        rtol: float = REFERENCE_RTOL, atol: float = REFERENCE_ATOL
+                        ) -> Reference:
     """Integrate ``ydot = [attitude rate, law(t, y)]`` from ``t0`` to ``t1`` (s).
 
     Parameters

@@ -76,17 +76,10 @@ class Plan:
         return ref
 
 
-def plan_and_track(
-    model: FloatingBaseModel,
-    initial: State,
-    plan: Plan,
-    ctx: RunContext,
-    *,
-    target: np.ndarray | None = None,
-    tolerance: float | None = None,
-    breakpoints: Sequence[float] = (),
-    reference: Reference | None = None,
-) -> SimulationResult:
+def plan_and_track(model: FloatingBaseModel, initial: State, plan: Plan, ctx: RunContext, *,
+                   target: np.ndarray | None = None, tolerance: float | None = None,
+                   breakpoints: Sequence[float] = (), reference: Reference | None = None
+                   ) -> SimulationResult:
     """Integrate ``plan``'s reference and track it from ``initial`` (see the module docstring).
 
     Parameters
@@ -125,17 +118,9 @@ def plan_and_track(
     return result
 
 
-def track(
-    model: FloatingBaseModel,
-    initial: State,
-    ref: Reference,
-    *,
-    t0: float,
-    ctx: RunContext,
-    target: np.ndarray | None = None,
-    tolerance: float | None = None,
-    breakpoints: Sequence[float] = (),
-) -> SimulationResult:
+def track(model: FloatingBaseModel, initial: State, ref: Reference, *, t0: float,
+          ctx: RunContext, target: np.ndarray | None = None, tolerance: float | None = None,
+          breakpoints: Sequence[float] = ()) -> SimulationResult:
     """PD-track ``ref`` from ``initial`` at ``t0`` (s) to its end, or to capture.
 
     A reference that ends at ``t0`` gives the one-sample run of the start. With a
