@@ -14,16 +14,6 @@ from reactionless.control.pd import (
 from reactionless.control.profiles import PROFILES, PointToPoint, quintic_velocity
 
 __all__ = [
-    "DEFAULT_KD",
-    "DEFAULT_KP",
-    "PROFILES",
-    "Gain",
-    "JointReference",
-    "PDController",
-    "PointToPoint",
-    "as_gain",
-    "describe_gain",
-    "gain_size_error",
-    "pd_torques",
-    "quintic_velocity",
+    "DEFAULT_KD", "DEFAULT_KP", "PROFILES", "Gain", "JointReference", "PDController",
+    "PointToPoint", "as_gain", "describe_gain", "gain_size_error", "pd_torques", "quintic_velocity",
 ]

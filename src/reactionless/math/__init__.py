@@ -15,16 +15,7 @@ from reactionless.math.rotations import (
 )
 
 __all__ = [
-    "as_vector",
-    "cubic_hermite",
-    "jsonable",
-    "normalised_quaternion",
-    "quat_from_yaw",
-    "quat_multiply",
-    "quat_rate",
-    "quat_rotate",
-    "quat_to_matrix",
-    "rotation_angle",
-    "skew",
+    "as_vector", "cubic_hermite", "jsonable", "normalised_quaternion", "quat_from_yaw",
+    "quat_multiply", "quat_rate", "quat_rotate", "quat_to_matrix", "rotation_angle", "skew",
     "yaw_from_matrix",
 ]

@@ -11,14 +11,6 @@ from reactionless.model.builtin import (
 from reactionless.model.robot import PLANAR, SPATIAL, FloatingBaseModel, State
 
 __all__ = [
-    "BUILTIN_MODELS",
-    "PLANAR",
-    "SPATIAL",
-    "FloatingBaseModel",
-    "State",
-    "builtin_model",
-    "default_gains",
-    "model_default_gains",
-    "planar_chain_urdf",
-    "satellite_7dof_urdf",
+    "BUILTIN_MODELS", "PLANAR", "SPATIAL", "FloatingBaseModel", "State", "builtin_model",
+    "default_gains", "model_default_gains", "planar_chain_urdf", "satellite_7dof_urdf",
 ]
