@@ -35,11 +35,8 @@ def _inertial(mass: float, com: Sequence[float], diag: Sequence[float]) -> str:
 
 def _joint(name, jtype, parent, child, xyz, rpy=(0, 0, 0), axis=(0, 0, 1)) -> str:
     axis_el = "" if jtype == "fixed" else f'<axis xyz="{axis[0]} {axis[1]} {axis[2]}"/>'
-    limit = (
-        '<limit lower="-1e10" upper="1e10" effort="1e10" velocity="1e10"/>'
-        if jtype == "revolute"
-        else ""
-    )
+    limit = '<limit lower="-1e10" upper="1e10" effort="1e10" velocity="1e10"/>'
+    limit = limit if jtype == "revolute" else ""
     return (
         f'<joint name="{name}" type="{jtype}"><parent link="{parent}"/><child link="{child}"/>'
         f'<origin xyz="{xyz[0]} {xyz[1]} {xyz[2]}" rpy="{rpy[0]} {rpy[1]} {rpy[2]}"/>'
@@ -47,17 +44,9 @@ def _joint(name, jtype, parent, child, xyz, rpy=(0, 0, 0), axis=(0, 0, 1)) -> st
     )
 
 
-def planar_chain_urdf(
-    n: int = 3,
-    *,
-    base_mass: float = 500.0,
-    base_izz: float = 83.61,
-    mount_x: float = 0.5,
-    link_length: float = 1.0,
-    link_mass: float = 10.0,
-    link_izz: float = 1.05,
-    link_ixx: float = 0.01,
-) -> str:
+def planar_chain_urdf(n: int = 3, *, base_mass: float = 500.0, base_izz: float = 83.61,
+                      mount_x: float = 0.5, link_length: float = 1.0, link_mass: float = 10.0,
+                      link_izz: float = 1.05, link_ixx: float = 0.01) -> str:
     """URDF of an n-link planar chain (joints about z) on a square satellite.
 
     Defaults give the paper's robot. Lengths in m, masses in kg, inertias in kg m^2
@@ -170,16 +159,12 @@ class BuiltinEntry:
 
 BUILTIN_MODELS: dict[str, BuiltinEntry] = {
     "paper-planar3": BuiltinEntry(
-        "paper-planar3",
-        PLANAR,
-        "the paper's 3-link planar arm (links 1 m, 10 kg) on a 500 kg satellite",
-        planar_chain_urdf,
+        "paper-planar3", PLANAR,
+        "the paper's 3-link planar arm (links 1 m, 10 kg) on a 500 kg satellite", planar_chain_urdf,
     ),
     "satellite-7dof": BuiltinEntry(
-        "satellite-7dof",
-        SPATIAL,
-        "a 7-DOF redundant arm (41 kg, 2.45 m reach) on a 400 kg satellite",
-        satellite_7dof_urdf,
+        "satellite-7dof", SPATIAL,
+        "a 7-DOF redundant arm (41 kg, 2.45 m reach) on a 400 kg satellite", satellite_7dof_urdf,
         gain_pose=SATELLITE_7DOF_HOME,
     ),
 }
@@ -201,17 +186,18 @@ def builtin_model(name: str) -> FloatingBaseModel:
         )
     if name not in _CACHE:
         entry = BUILTIN_MODELS[name]
-        _CACHE[name] = FloatingBaseModel.from_urdf(
-            entry.urdf(), kind=entry.kind, end_effector="ee", name=name
-        )
+        _CACHE[name] = FloatingBaseModel.from_urdf(entry.urdf(), kind=entry.kind,
+                                                   end_effector="ee", name=name)
     return _CACHE[name]
 
 
 #: The paper's PD gains of eq. (14), N m/rad and N m s/rad.
 PAPER_KP, PAPER_KD = 49.0, 14.0
+#: ``(kp, kd)``: one number each, or one per joint.
+_Gains = tuple[float | list[float], float | list[float]]
 
 
-def default_gains(name: str) -> tuple[float | list[float], float | list[float]]:
+def default_gains(name: str) -> _Gains:
     """Default PD gains ``(kp, kd)`` of eq. (14) for the built-in model ``name``.
 
     The paper's ``Kp = 49``, ``Kd = 14`` for the paper robot. For a model registered with a
@@ -236,8 +222,7 @@ def default_gains(name: str) -> tuple[float | list[float], float | list[float]]:
     return (PAPER_KP * inertia).round(6).tolist(), (PAPER_KD * inertia).round(6).tolist()
 
 
-def model_default_gains(model: FloatingBaseModel) -> tuple[float | list[float],
-                                                            float | list[float]]:
+def model_default_gains(model: FloatingBaseModel) -> _Gains:
     """Default PD gains ``(kp, kd)`` of a model object.
 
     :func:`default_gains` for a built-in model (the object :func:`builtin_model` returns),

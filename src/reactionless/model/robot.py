@@ -19,7 +19,7 @@ Conventions (used across the whole API)
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from functools import cached_property
 from pathlib import Path
 
@@ -68,16 +68,7 @@ class State:
 
     def replace(self, **changes) -> State:
         """Return a copy with some fields replaced."""
-        fields = {
-            "base_position": self.base_position,
-            "base_quaternion": self.base_quaternion,
-            "q": self.q,
-            "base_linear_velocity": self.base_linear_velocity,
-            "base_angular_velocity": self.base_angular_velocity,
-            "qd": self.qd,
-        }
-        fields.update(changes)
-        return State(**fields)
+        return replace(self, **changes)
 
 
 @dataclass(frozen=True, eq=False)
@@ -114,15 +105,9 @@ class FloatingBaseModel:
 
     # ------------------------------------------------------------------ construction
     @classmethod
-    def from_urdf(
-        cls,
-        path_or_text: str | Path,
-        *,
-        kind: str = SPATIAL,
-        base_link: str | None = None,
-        end_effector: str | None = None,
-        name: str | None = None,
-    ) -> FloatingBaseModel:
+    def from_urdf(cls, path_or_text: str | Path, *, kind: str = SPATIAL,
+                  base_link: str | None = None, end_effector: str | None = None,
+                  name: str | None = None) -> FloatingBaseModel:
         """Build a model from a URDF file (or URDF text) on a free-floating base.
 
         Parameters
@@ -164,15 +149,8 @@ class FloatingBaseModel:
         if not pmodel.existFrame(ee):
             frames = sorted({f.name for f in pmodel.frames if f.name != "universe"})
             raise ModelError(f"{source}: end-effector '{ee}' not found; frames are {frames}")
-        model = cls(
-            name=name or source,
-            kind=kind,
-            pin_model=pmodel,
-            ee_frame=ee,
-            base_link=prepared.base_link,
-            urdf=prepared.xml,
-            source=source,
-        )
+        model = cls(name=name or source, kind=kind, pin_model=pmodel, ee_frame=ee,
+                    base_link=prepared.base_link, urdf=prepared.xml, source=source)
         if model.n == 0:
             raise ModelError(f"{source}: the arm has no movable joint")
         return model
@@ -228,17 +206,9 @@ class FloatingBaseModel:
         return np.array([5]) if self.kind == PLANAR else np.array([3, 4, 5])
 
     # ------------------------------------------------------------------ states
-    def state(
-        self,
-        q,
-        *,
-        qd=None,
-        base_position=None,
-        base_quaternion=None,
-        base_yaw: float | None = None,
-        base_linear_velocity=None,
-        base_angular_velocity=None,
-    ) -> State:
+    def state(self, q, *, qd=None, base_position=None, base_quaternion=None,
+              base_yaw: float | None = None, base_linear_velocity=None,
+              base_angular_velocity=None) -> State:
         """Build a checked :class:`State`; the base defaults to rest at the origin.
 
         Parameters
@@ -263,8 +233,8 @@ class FloatingBaseModel:
         """
         n = self.n
         q = as_vector(q, n, "q")
-        qd = np.zeros(n) if qd is None else as_vector(qd, n, "qd")
-        p = np.zeros(3) if base_position is None else as_vector(base_position, 3, "base_position")
+        qd = _vector_or_zero(qd, n, "qd")
+        p = _vector_or_zero(base_position, 3, "base_position")
         if base_quaternion is not None and base_yaw is not None:
             raise ModelError("give base_quaternion or base_yaw, not both")
         if base_quaternion is not None:
@@ -276,12 +246,8 @@ class FloatingBaseModel:
         else:
             yaw = 0.0 if base_yaw is None else float(as_vector(base_yaw, 1, "base_yaw")[0])
             quat = quat_from_yaw(yaw)
-        v = np.zeros(3) if base_linear_velocity is None else as_vector(
-            base_linear_velocity, 3, "base_linear_velocity"
-        )
-        w = np.zeros(3) if base_angular_velocity is None else as_vector(
-            base_angular_velocity, 3, "base_angular_velocity"
-        )
+        v = _vector_or_zero(base_linear_velocity, 3, "base_linear_velocity")
+        w = _vector_or_zero(base_angular_velocity, 3, "base_angular_velocity")
         if self.kind == PLANAR:
             if abs(p[2]) > 0 or abs(v[2]) > 0 or abs(w[0]) > 0 or abs(w[1]) > 0:
                 raise ModelError("a planar model's base moves in x, y and yaw only")
@@ -294,9 +260,8 @@ class FloatingBaseModel:
         if self.kind == PLANAR:
             yaw = 2.0 * np.arctan2(state.base_quaternion[2], state.base_quaternion[3])
             qp = np.concatenate([state.base_position[:2], [yaw], state.q])
-            vp = np.concatenate(
-                [state.base_linear_velocity[:2], state.base_angular_velocity[2:], state.qd]
-            )
+            vp = np.concatenate([state.base_linear_velocity[:2], state.base_angular_velocity[2:],
+                                 state.qd])
             return qp, vp
         R = state.base_rotation
         qp = np.concatenate([state.base_position, state.base_quaternion, state.q])
@@ -338,6 +303,10 @@ class FloatingBaseModel:
     def neutral_state(self) -> State:
         """The state with all joints at zero and the base at rest at the origin."""
         return self.state(np.zeros(self.n))
+
+
+def _vector_or_zero(value, size: int, name: str) -> np.ndarray:
+    return np.zeros(size) if value is None else as_vector(value, size, name)
 
 
 def _read_urdf(path_or_text: str | Path) -> tuple[str, str]:

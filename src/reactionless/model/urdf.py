@@ -71,9 +71,7 @@ def prepare_urdf(text: str, *, base_link: str | None = None, source: str = "URDF
     if base_link is None:
         base_link = roots[0]
     if base_link not in links:
-        raise ModelError(
-            f"{source}: base link '{base_link}' not found; links are {sorted(links)}"
-        )
+        raise ModelError(f"{source}: base link '{base_link}' not found; links are {sorted(links)}")
     kept_links, kept_joints, depth = _subtree(base_link, children, source)
 
     out = ET.Element("robot", {"name": root.get("name", "robot")})
@@ -86,12 +84,8 @@ def prepare_urdf(text: str, *, base_link: str | None = None, source: str = "URDF
     # Deepest link along actuated joints; ties go to the link listed last in the file.
     order = {name: i for i, name in enumerate(links)}
     leaf = max(kept_links, key=lambda name: (depth[name], order[name]))
-    return PreparedUrdf(
-        xml=ET.tostring(out, encoding="unicode"),
-        base_link=base_link,
-        leaf_link=leaf,
-        link_names=tuple(kept_links),
-    )
+    return PreparedUrdf(xml=ET.tostring(out, encoding="unicode"), base_link=base_link,
+                        leaf_link=leaf, link_names=tuple(kept_links))
 
 
 def _parse_robot(text: str, source: str) -> ET.Element:
@@ -105,9 +99,8 @@ def _parse_robot(text: str, source: str) -> ET.Element:
     return root
 
 
-def _tree(
-    links: dict[str, ET.Element], joints: list[ET.Element], source: str
-) -> tuple[dict[str, list[ET.Element]], dict[str, str]]:
+def _tree(links: dict[str, ET.Element], joints: list[ET.Element], source: str
+          ) -> tuple[dict[str, list[ET.Element]], dict[str, str]]:
     """The joints below each link and the parent link of each child link.
 
     Raises :class:`ModelError` for a joint without parent or child, with an unknown link,
@@ -130,9 +123,8 @@ def _tree(
     return children, parents
 
 
-def _subtree(
-    base_link: str, children: dict[str, list[ET.Element]], source: str
-) -> tuple[list[str], list[ET.Element], dict[str, int]]:
+def _subtree(base_link: str, children: dict[str, list[ET.Element]], source: str
+             ) -> tuple[list[str], list[ET.Element], dict[str, int]]:
     """The links and joints below ``base_link`` (depth first), and each link's depth.
 
     A link's depth counts the non-fixed joints between it and ``base_link``. Raises
@@ -146,11 +138,10 @@ def _subtree(
         name = stack.pop()
         kept_links.append(name)
         for j in children[name]:
-            jtype = j.get("type")
             _check_joint(j, source)
             kept_joints.append(j)
             child = j.find("child").get("link")
-            depth[child] = depth[name] + (0 if jtype == "fixed" else 1)
+            depth[child] = depth[name] + (j.get("type") != "fixed")
             stack.append(child)
     return kept_links, kept_joints, depth
 
@@ -175,5 +166,5 @@ def _make_unbounded_revolute(joint: ET.Element) -> None:
         limit = ET.SubElement(joint, "limit")
     limit.set("lower", "-1e10")
     limit.set("upper", "1e10")
-    limit.set("effort", limit.get("effort", "1e10"))
-    limit.set("velocity", limit.get("velocity", "1e10"))
+    for key in ("effort", "velocity"):
+        limit.set(key, limit.get(key, "1e10"))
