@@ -75,12 +75,7 @@ def _mass_and_bias(model: FloatingBaseModel, qp, vp, data) -> tuple[np.ndarray, 
 def equations_of_motion(model: FloatingBaseModel, state: State, *, data=None) -> EquationsOfMotion:
     """The blocks of eq. (1) at ``state`` (mixed base-velocity convention).
 
-    Parameters
-    ----------
-    model : FloatingBaseModel
-    state : State
-    data : pinocchio.Data, optional
-        Work space from ``model.create_data()``.
+    ``data``: an optional work space from ``model.create_data()``.
     """
     qp, vp = model.to_pinocchio(state)
     M_l, c_l = _mass_and_bias(model, qp, vp, data or model.create_data())
@@ -88,20 +83,12 @@ def equations_of_motion(model: FloatingBaseModel, state: State, *, data=None) ->
     M = T @ M_l @ T.T
     c = T @ c_l - M @ _base_velocity_derivative_term(model, state)
     nb = model.nb
-    return EquationsOfMotion(
-        H_b=M[:nb, :nb], H_bm=M[:nb, nb:], H_m=M[nb:, nb:], c_b=c[:nb], c_m=c[nb:]
-    )
+    return EquationsOfMotion(H_b=M[:nb, :nb], H_bm=M[:nb, nb:], H_m=M[nb:, nb:], c_b=c[:nb],
+                             c_m=c[nb:])
 
 
-def generalized_forces(
-    model: FloatingBaseModel,
-    state: State,
-    tau,
-    *,
-    base_wrench=None,
-    ee_wrench=None,
-    data=None,
-) -> np.ndarray:
+def generalized_forces(model: FloatingBaseModel, state: State, tau, *, base_wrench=None,
+                       ee_wrench=None, data=None) -> np.ndarray:
     """Right-hand side of eq. (1) in Pinocchio's coordinates: ``[F_b; tau] + J^T F_h``.
 
     Parameters
@@ -139,8 +126,6 @@ def forward_dynamics(model: FloatingBaseModel, state: State, tau, **external
 
     Parameters
     ----------
-    model : FloatingBaseModel
-    state : State
     tau : array_like (n,)
         Joint torques, N m.
     **external
@@ -192,9 +177,8 @@ def free_base_solve(M: np.ndarray, c: np.ndarray, qdd: np.ndarray, nb: int
     return a_b, tau
 
 
-def free_base_inverse_dynamics(
-    model: FloatingBaseModel, state: State, qdd, *, data=None
-) -> tuple[np.ndarray, np.ndarray]:
+def free_base_inverse_dynamics(model: FloatingBaseModel, state: State, qdd, *, data=None
+                               ) -> tuple[np.ndarray, np.ndarray]:
     """Inverse dynamics with a free base: joint accelerations given, base wrench zero.
 
     :func:`free_base_solve` of eq. (1)'s blocks (:func:`equations_of_motion`), mixed

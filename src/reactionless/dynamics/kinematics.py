@@ -32,9 +32,8 @@ def independent_rows(model: FloatingBaseModel) -> np.ndarray:
     return np.array([0, 1]) if model.kind == PLANAR else np.array([0, 1, 2])
 
 
-def end_effector_pose(
-    model: FloatingBaseModel, state: State, *, data=None
-) -> tuple[np.ndarray, np.ndarray]:
+def end_effector_pose(model: FloatingBaseModel, state: State, *, data=None
+                      ) -> tuple[np.ndarray, np.ndarray]:
     """End-effector position ``W_p_E`` (3,) m and attitude ``W_R_E`` (3, 3)."""
     data = data or model.create_data()
     qp, _ = model.to_pinocchio(state)

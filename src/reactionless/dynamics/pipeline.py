@@ -59,14 +59,12 @@ def configurations(model: FloatingBaseModel, state) -> np.ndarray:
     return np.asarray(state, dtype=float)
 
 
-def kinematic_pass(
-    model: FloatingBaseModel, configuration, *, data=None, jacobian: bool = True
-) -> KinematicPass:
+def kinematic_pass(model: FloatingBaseModel, configuration, *, data=None, jacobian: bool = True
+                   ) -> KinematicPass:
     """One Pinocchio pass: centroidal map, end-effector Jacobian and position, CoM.
 
     Parameters
     ----------
-    model : FloatingBaseModel
     configuration : State or ndarray (nq,) or (K, nq)
         A state, or Pinocchio configurations ``[base position, base attitude, q]`` (the
         base quaternion scalar last, need not be unit: it is normalised here; a planar
@@ -74,8 +72,7 @@ def kinematic_pass(
     data : pinocchio.Data, optional
         Workspace reused between calls.
     jacobian : bool
-        Also evaluate the end-effector Jacobian and position (else ``J`` and ``ee`` are
-        None).
+        Also evaluate the end-effector Jacobian and position (else ``J``, ``ee`` are None).
 
     Returns
     -------

@@ -219,10 +219,9 @@ def singularity_index(Hbh_d: np.ndarray):
 
     ``Hbh_d`` (m, d) or (K, m, d) is the dependent-velocity block of ``H~bh`` (eq. 5, 15);
     for the planar robot it is the (1, 1) block of omega, so ``S = |H~bh^d|``. Of the
-    dependent block ``H~bm^d`` of eq. (6)-(7) it is the joint-space analogue,
-    ``|det H~bm^d|`` for a square block. Returns a
-    float, or (K,); 0 where ``Hbh_d`` is not finite (``J_g`` singular, see
-    :func:`coupling_to_task`).
+    dependent block ``H~bm^d`` of eq. (6)-(7) it is the joint-space analogue, ``|det H~bm^d|``
+    for a square block. Returns a float, or (K,); 0 where ``Hbh_d`` is not finite (``J_g``
+    singular, see :func:`coupling_to_task`).
     """
     if Hbh_d.ndim == 2:
         if not math.isfinite(Hbh_d.sum()):
