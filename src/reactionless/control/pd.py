@@ -90,10 +90,8 @@ class PDController:
     ----------
     reference : callable
         ``t -> (q_d, qd_d)``.
-    kp : float or ndarray (n,)
-        Proportional gain, N m / rad: one for every joint or one per joint.
-    kd : float or ndarray (n,)
-        Derivative gain, N m s / rad: one for every joint or one per joint.
+    kp, kd : float or ndarray (n,)
+        Gains, N m / rad and N m s / rad, as in :func:`pd_torques`.
     """
 
     reference: JointReference

@@ -55,9 +55,8 @@ class PointToPoint:
         return self.start + s * d, sd * d, sdd * d
 
 
-def quintic_velocity(
-    t: float, T: float, x_start, x_goal, v_start=0.0, v_goal=0.0
-) -> tuple[np.ndarray, np.ndarray]:
+def quintic_velocity(t: float, T: float, x_start, x_goal, v_start=0.0, v_goal=0.0
+                     ) -> tuple[np.ndarray, np.ndarray]:
     """Quintic interpolation of eq. (17): position and velocity at time ``t`` (s).
 
     ``xdot(t) = a + 3 b u^2 + 4 c u^3 + 5 d u^4`` with ``u = t / T``, ``v = (x_F - x_I)/T``,

@@ -192,9 +192,8 @@ def free_base_inverse_dynamics(model: FloatingBaseModel, state: State, qdd, *, d
     return free_base_solve(eom.mass_matrix, eom.bias, qdd, model.nb)
 
 
-def pinocchio_free_base_inverse_dynamics(
-    model: FloatingBaseModel, qp: np.ndarray, vp: np.ndarray, qdd: np.ndarray, *, data
-) -> tuple[np.ndarray, np.ndarray]:
+def pinocchio_free_base_inverse_dynamics(model: FloatingBaseModel, qp: np.ndarray, vp: np.ndarray,
+                                         qdd: np.ndarray, *, data) -> tuple[np.ndarray, np.ndarray]:
     """:func:`free_base_inverse_dynamics` in Pinocchio's coordinates.
 
     Parameters

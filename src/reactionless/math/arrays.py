@@ -8,16 +8,9 @@ from reactionless.errors import ShapeError
 
 
 def as_vector(value, size: int, name: str) -> np.ndarray:
-    """Return ``value`` as a finite float64 vector of length ``size``.
+    """Return ``value`` (array_like) as a finite float64 vector of length ``size``.
 
-    Parameters
-    ----------
-    value : array_like
-        The user's input.
-    size : int
-        Required length.
-    name : str
-        Argument name used in the error message.
+    ``name`` is the argument name used in the error message.
 
     Raises
     ------

@@ -5,10 +5,8 @@ from __future__ import annotations
 import numpy as np
 
 
-def cubic_hermite(
-    t0: float, y0: np.ndarray, f0: np.ndarray, t1: float, y1: np.ndarray, f1: np.ndarray,
-    t: float,
-) -> tuple[np.ndarray, np.ndarray]:
+def cubic_hermite(t0: float, y0: np.ndarray, f0: np.ndarray, t1: float, y1: np.ndarray,
+                  f1: np.ndarray, t: float) -> tuple[np.ndarray, np.ndarray]:
     """Value and time derivative at ``t`` of the cubic through ``(t0, y0)``, ``(t1, y1)``.
 
     ``f0`` and ``f1`` are the slopes ``dy/dt`` at the two ends; arrays of any one shape.

@@ -26,14 +26,8 @@ def quat_multiply(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Hamilton product ``a * b`` of two scalar-last quaternions (4,)."""
     ax, ay, az, aw = a
     bx, by, bz, bw = b
-    return np.array(
-        [
-            aw * bx + ax * bw + ay * bz - az * by,
-            aw * by - ax * bz + ay * bw + az * bx,
-            aw * bz + ax * by - ay * bx + az * bw,
-            aw * bw - ax * bx - ay * by - az * bz,
-        ]
-    )
+    return np.array([aw * bx + ax * bw + ay * bz - az * by, aw * by - ax * bz + ay * bw + az * bx,
+                     aw * bz + ax * by - ay * bx + az * bw, aw * bw - ax * bx - ay * by - az * bz])
 
 
 def quat_to_matrix(quat: np.ndarray) -> np.ndarray:
@@ -47,13 +41,9 @@ def quat_to_matrix(quat: np.ndarray) -> np.ndarray:
     else:
         x, y, z, w = (quat / np.sqrt(np.einsum("ij,ij->i", quat, quat))[:, None]).T
     one = 1.0 if quat.ndim == 1 else np.ones_like(x)
-    R = np.array(
-        [
-            [one - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-            [2 * (x * y + z * w), one - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-            [2 * (x * z - y * w), 2 * (y * z + x * w), one - 2 * (x * x + y * y)],
-        ]
-    )
+    R = np.array([[one - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+                  [2 * (x * y + z * w), one - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+                  [2 * (x * z - y * w), 2 * (y * z + x * w), one - 2 * (x * x + y * y)]])
     return R if quat.ndim == 1 else np.moveaxis(R, -1, 0)
 
 

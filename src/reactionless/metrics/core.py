@@ -33,9 +33,8 @@ def max_jump(series: np.ndarray) -> float:
     return float(np.max(np.abs(np.diff(series, axis=0))))
 
 
-def momentum_drift(
-    linear: np.ndarray, angular: np.ndarray, linear_scale: float, angular_scale: float
-) -> float:
+def momentum_drift(linear: np.ndarray, angular: np.ndarray, linear_scale: float,
+                   angular_scale: float) -> float:
     """Relative drift of the total momentum from its initial value.
 
     ``max(max_t |P(t) - P(0)| / P_scale, max_t |L(t) - L(0)| / L_scale)`` where the scales
