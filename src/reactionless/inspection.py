@@ -225,18 +225,11 @@ class ModelSummary:
                     "com_m": b.com, "inertia_kgm2": b.inertia}
 
         out = {
-            "name": self.name,
-            "kind": self.kind,
-            "source": self.source,
-            "base_link": self.base_link,
-            "end_effector": self.ee_frame,
-            "joint_names": list(self.joint_names),
-            "n": self.n,
-            "m": self.m,
-            "degree_of_redundancy": self.degree_of_redundancy,
-            "total_mass_kg": self.total_mass,
-            "base": body(self.base),
-            "links": [body(b) for b in self.links],
+            "name": self.name, "kind": self.kind, "source": self.source,
+            "base_link": self.base_link, "end_effector": self.ee_frame,
+            "joint_names": list(self.joint_names), "n": self.n, "m": self.m,
+            "degree_of_redundancy": self.degree_of_redundancy, "total_mass_kg": self.total_mass,
+            "base": body(self.base), "links": [body(b) for b in self.links],
             "primitives": [
                 {"label": p.label, "joints": list(p.joints), "joint_names": list(p.joint_names),
                  "available": p.available, "direction": p.direction}
@@ -244,15 +237,10 @@ class ModelSummary:
             ],
             "reach_m": self.reach,
             "configuration": {
-                "q_rad": self.q,
-                "base": "at rest at the origin",
-                "ee_position_m": self.ee_position,
-                "task_rows": list(self.task_rows),
-                "Hbm": self.Hbm,
-                "reaction_null_space": self.null_space,
-                "Jg": self.Jg,
-                "Hbh": self.Hbh,
-                "singularity_index": self.singularity_index,
+                "q_rad": self.q, "base": "at rest at the origin",
+                "ee_position_m": self.ee_position, "task_rows": list(self.task_rows),
+                "Hbm": self.Hbm, "reaction_null_space": self.null_space, "Jg": self.Jg,
+                "Hbh": self.Hbh, "singularity_index": self.singularity_index,
             },
         }
         return jsonable(out)
@@ -349,40 +337,22 @@ def inspect_model(model: FloatingBaseModel, q=None) -> ModelSummary:
         Hbh = None
     S = task_singularity_index(model, Hbm, Jg)
 
-    summaries = []
-    if model.n > model.m:
-        for prim in primitives(model.n, model.m):
-            summaries.append(
-                PrimitiveSummary(
-                    label=prim.label,
-                    joints=tuple(j + 1 for j in prim.joints),
-                    joint_names=tuple(model.joint_names[j] for j in prim.joints),
-                    direction=primitive_rates(Hbm, prim, 1.0),
-                )
-            )
+    summaries = [
+        PrimitiveSummary(prim.label, tuple(j + 1 for j in prim.joints),
+                         tuple(model.joint_names[j] for j in prim.joints),
+                         primitive_rates(Hbm, prim, 1.0))
+        for prim in (primitives(model.n, model.m) if model.n > model.m else ())
+    ]
     builtin = model.name in BUILTIN_MODELS and model.source == "URDF text"
     return ModelSummary(
-        name=model.name,
-        kind=model.kind,
-        source="built-in" if builtin else model.source,
-        base_link=model.base_link,
-        ee_frame=model.ee_frame,
-        joint_names=model.joint_names,
-        n=model.n,
-        m=model.m,
-        degree_of_redundancy=model.degree_of_redundancy,
-        total_mass=model.total_mass,
-        base=base,
-        links=links,
-        primitives=tuple(summaries),
-        reach=arm_reach(model, state),
-        q=np.array(state.q),
+        name=model.name, kind=model.kind, source="built-in" if builtin else model.source,
+        base_link=model.base_link, ee_frame=model.ee_frame, joint_names=model.joint_names,
+        n=model.n, m=model.m, degree_of_redundancy=model.degree_of_redundancy,
+        total_mass=model.total_mass, base=base, links=links, primitives=tuple(summaries),
+        reach=arm_reach(model, state), q=np.array(state.q),
         ee_position=end_effector_position(model, state, data=data),
-        task_rows=TASK_ROW_NAMES[model.kind],
-        Hbm=Hbm,
-        null_space=reaction_null_space(model, at),
-        Jg=Jg,
-        Hbh=Hbh,
+        task_rows=TASK_ROW_NAMES[model.kind], Hbm=Hbm,
+        null_space=reaction_null_space(model, at), Jg=Jg, Hbh=Hbh,
         singularity_index=float(S),
     )
 
@@ -418,18 +388,12 @@ def _bodies(model: FloatingBaseModel) -> tuple[BodyInertia, tuple[BodyInertia, .
     for frame in pm.frames:
         if frame.type == pin.FrameType.BODY and frame.parentJoint not in link_of:
             link_of[frame.parentJoint] = frame.name
-    bodies = []
-    for j in range(1, pm.njoints):
-        inertia = pm.inertias[j]
-        bodies.append(
-            BodyInertia(
-                link=model.base_link if j == 1 else link_of.get(j, pm.names[j]),
-                joint=pm.names[j],
-                mass=float(inertia.mass),
-                com=np.array(inertia.lever),
-                inertia=np.array(inertia.inertia),
-            )
-        )
+    bodies = [
+        BodyInertia(model.base_link if j == 1 else link_of.get(j, pm.names[j]), pm.names[j],
+                    float(pm.inertias[j].mass), np.array(pm.inertias[j].lever),
+                    np.array(pm.inertias[j].inertia))
+        for j in range(1, pm.njoints)
+    ]
     return bodies[0], tuple(bodies[1:])
 
 
@@ -454,13 +418,6 @@ def _matrix(a: np.ndarray, indent: str = "    ") -> str:
 
 
 __all__ = [
-    "DEFAULT_CONFIGURATIONS",
-    "TASK_ROW_NAMES",
-    "BodyInertia",
-    "ModelSummary",
-    "PrimitiveSummary",
-    "arm_reach",
-    "default_configuration",
-    "inspect_model",
-    "resolve_model",
+    "DEFAULT_CONFIGURATIONS", "TASK_ROW_NAMES", "BodyInertia", "ModelSummary",
+    "PrimitiveSummary", "arm_reach", "default_configuration", "inspect_model", "resolve_model",
 ]
