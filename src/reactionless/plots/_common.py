@@ -29,12 +29,8 @@ TARGET_KEYS = ("target_m", "target", "target_position", "x_desired", "goal")
 #: ... the capture tolerance, m,
 TOLERANCE_KEYS = ("capture_tolerance_m", "capture_tolerance", "tolerance_m")
 #: ... the singularity-index threshold of eq. (18),
-THRESHOLD_KEYS = (
-    "singularity_threshold",
-    "singularity_threshold_s",
-    "singularity_index_threshold",
-    "s_min",
-)
+THRESHOLD_KEYS = ("singularity_threshold", "singularity_threshold_s",
+                  "singularity_index_threshold", "s_min")
 #: ... the time the run became singular, s,
 SINGULAR_TIME_KEYS = ("singular_time_s", "singularity_time_s", "time_singular_s")
 #: ... and the time(s) of the hybrid strategy's stage change, s.
@@ -81,7 +77,7 @@ def as_axes_list(ax) -> list[Axes]:
     """Flatten an ``Axes`` or a (nested) sequence / array of them into a list."""
     if isinstance(ax, Axes):
         return [ax]
-    return [a for a in np.asarray(ax, dtype=object).ravel()]
+    return list(np.asarray(ax, dtype=object).ravel())
 
 
 def write_png(fig: Figure, target, *, dpi: int = DEFAULT_DPI) -> None:
@@ -196,8 +192,7 @@ def resolve_target(result: SimulationResult, target) -> np.ndarray | None:
 
 def resolve_tolerance(result: SimulationResult, tolerance) -> float | None:
     """Return the capture tolerance, m: ``tolerance`` if given, else the result's, or None."""
-    value = tolerance if tolerance is not None else find_setting(result, TOLERANCE_KEYS)
-    value = as_float(value)
+    value = as_float(tolerance if tolerance is not None else find_setting(result, TOLERANCE_KEYS))
     return value if value is not None and value > 0 else None
 
 

@@ -20,13 +20,14 @@ partial file.
 
 from __future__ import annotations
 
+import itertools
 import math
 import os
 import secrets
 import shutil
 import subprocess
 from collections.abc import Callable, Sequence
-from contextlib import ExitStack
+from contextlib import ExitStack, contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -89,9 +90,7 @@ def frame_durations_ms(n: int, playback: float, hold: float = 0.0) -> list[int]:
         return [max(10, int(round(100 * max(hold, 0.1))) * 10)]
     step = playback / (n - 1)
     ends = np.round(100 * step * np.arange(1, n)).astype(int)  # centiseconds
-    delays = np.diff(np.concatenate([[0], ends]))
-    delays = np.maximum(delays, 1)
-    out = [int(d) * 10 for d in delays]
+    out = [int(d) * 10 for d in np.maximum(np.diff(ends, prepend=0), 1)]
     out.append(int(round(100 * hold)) * 10 or 10)
     return out
 
@@ -173,15 +172,11 @@ def _square(center: np.ndarray, yaw: float, size: float) -> np.ndarray:
     return center[:2] + local @ np.array([[c, s], [-s, c]])
 
 
-_CUBE_FACES = (
-    (0, 1, 3, 2), (4, 5, 7, 6), (0, 1, 5, 4), (2, 3, 7, 6), (0, 2, 6, 4), (1, 3, 7, 5)
-)
+_CUBE_FACES = ((0, 1, 3, 2), (4, 5, 7, 6), (0, 1, 5, 4), (2, 3, 7, 6), (0, 2, 6, 4), (1, 3, 7, 5))
 
 
 def _cube(center: np.ndarray, R: np.ndarray, size: float) -> list[np.ndarray]:
-    corners = 0.5 * size * np.array(
-        [[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)], dtype=float
-    )
+    corners = 0.5 * size * np.array(list(itertools.product((-1, 1), repeat=3)), dtype=float)
     world = center + corners @ R.T
     return [world[list(face)] for face in _CUBE_FACES]
 
@@ -204,10 +199,7 @@ class _Panel:
         self.S = series(result, SINGULARITY_INDEX)
         self.R0 = quat_to_matrix(result.base_quaternion[0])
         self.title = title
-        if self.planar:
-            self.ax = fig.add_subplot(*slot)
-        else:
-            self.ax = fig.add_subplot(*slot, projection="3d")
+        self.ax = fig.add_subplot(*slot, projection=None if self.planar else "3d")
         self._artists()
 
     # ------------------------------------------------------------------ setup
@@ -612,12 +604,10 @@ class _Video:
         """Send one frame (``repeat`` times)."""
         if self.proc is None:
             h, w = rgb.shape[:2]
-            cmd = [
-                self.ffmpeg, "-y", "-loglevel", "error", "-f", "rawvideo",
-                "-pix_fmt", "rgb24", "-s", f"{w}x{h}", "-r", f"{self.fps:.6g}", "-i", "-",
-                "-vf", "pad=ceil(iw/2)*2:ceil(ih/2)*2", "-pix_fmt", "yuv420p",
-                "-f", "mp4", str(self.path),
-            ]
+            cmd = [self.ffmpeg, "-y", "-loglevel", "error", "-f", "rawvideo", "-pix_fmt", "rgb24",
+                   "-s", f"{w}x{h}", "-r", f"{self.fps:.6g}", "-i", "-", "-vf",
+                   "pad=ceil(iw/2)*2:ceil(ih/2)*2", "-pix_fmt", "yuv420p", "-f", "mp4",
+                   str(self.path)]
             self.proc = subprocess.Popen(cmd, stdin=subprocess.PIPE, stdout=subprocess.DEVNULL,
                                          stderr=subprocess.PIPE)
         data = np.ascontiguousarray(rgb).tobytes()
@@ -656,27 +646,20 @@ class _Video:
             self.proc = None
 
 
-class _replacing:
+@contextmanager
+def _replacing(path: Path):
     """Yield a temporary sibling of ``path``; rename it onto ``path`` on success."""
-
-    def __init__(self, path: Path):
-        self.path = path
-
-    def __enter__(self) -> Path:
-        if self.path.is_dir():
-            raise PlotError(f"{self.path}: is a directory")
-        if not self.path.parent.is_dir():
-            raise PlotError(f"{self.path.parent}: no such directory")
-        self.tmp = self.path.with_name(
-            f".{self.path.name}.tmp-{secrets.token_hex(4)}{self.path.suffix}"
-        )
-        return self.tmp
-
-    def __exit__(self, exc_type, exc, tb) -> None:
-        if exc_type is None and self.tmp.is_file():
-            os.replace(self.tmp, self.path)
-        else:
-            try:
-                self.tmp.unlink()
-            except FileNotFoundError:
-                pass
+    if path.is_dir():
+        raise PlotError(f"{path}: is a directory")
+    if not path.parent.is_dir():
+        raise PlotError(f"{path.parent}: no such directory")
+    tmp = path.with_name(f".{path.name}.tmp-{secrets.token_hex(4)}{path.suffix}")
+    try:
+        yield tmp
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+    if tmp.is_file():
+        os.replace(tmp, path)
+    else:
+        tmp.unlink(missing_ok=True)
