@@ -283,17 +283,13 @@ class MujocoOracle:
     def load(self, state: State, data=None):
         """Write ``state`` into MuJoCo data (default: the oracle's own) and return it."""
         data = self.mj_data if data is None else data
-        data.qpos[:] = 0.0
-        data.qvel[:] = 0.0
-        data.qacc_warmstart[:] = 0.0
+        for array in (data.qpos, data.qvel, data.qacc_warmstart):
+            array[:] = 0.0
         if self.model.kind == PLANAR:
             yaw = 2.0 * np.arctan2(state.base_quaternion[2], state.base_quaternion[3])
             data.qpos[self.qpos_base] = [state.base_position[0], state.base_position[1], yaw]
-            nu_b = [
-                state.base_linear_velocity[0],
-                state.base_linear_velocity[1],
-                state.base_angular_velocity[2],
-            ]
+            v, w = state.base_linear_velocity, state.base_angular_velocity
+            nu_b = [v[0], v[1], w[2]]
         else:
             x, y, z, w = state.base_quaternion
             data.qpos[self.qpos_base] = np.concatenate([state.base_position, [w, x, y, z]])
@@ -313,24 +309,14 @@ class MujocoOracle:
         nb = model.nb
         q, qd = data.qpos[self.qpos_arm].copy(), v[nb:].copy()
         if model.kind == PLANAR:
-            return model.state(
-                q,
-                qd=qd,
-                base_position=[qb[0], qb[1], 0.0],
-                base_yaw=qb[2],
-                base_linear_velocity=[v[0], v[1], 0.0],
-                base_angular_velocity=[0.0, 0.0, v[2]],
-            )
+            return model.state(q, qd=qd, base_position=[qb[0], qb[1], 0.0], base_yaw=qb[2],
+                               base_linear_velocity=[v[0], v[1], 0.0],
+                               base_angular_velocity=[0.0, 0.0, v[2]])
         quat = np.array([qb[4], qb[5], qb[6], qb[3]])
         quat /= np.linalg.norm(quat)
-        return model.state(
-            q,
-            qd=qd,
-            base_position=qb[:3],
-            base_quaternion=quat,
-            base_linear_velocity=v[:3],
-            base_angular_velocity=quat_to_matrix(quat) @ v[3:6],
-        )
+        return model.state(q, qd=qd, base_position=qb[:3], base_quaternion=quat,
+                           base_linear_velocity=v[:3],
+                           base_angular_velocity=quat_to_matrix(quat) @ v[3:6])
 
     def _full_mass_matrix(self, data) -> np.ndarray:
         mj = self.mujoco
@@ -368,9 +354,7 @@ class MujocoOracle:
             force and moment at the base origin, inertial frame); ``"base_acceleration"``
             (nb,) mixed, inertial frame; ``"qdd"`` (n,) rad/s^2.
         """
-        mj = self.mujoco
-        model = self.model
-        m = self.mj_model
+        mj, model, m = self.mujoco, self.model, self.mj_model
         tau = np.zeros(model.n) if tau is None else as_vector(tau, model.n, "tau")
         data = self.load(state)
         data.qfrc_applied[:] = 0.0
@@ -425,15 +409,8 @@ class MujocoOracle:
         return out["base_acceleration"], out["qdd"]
 
     # ------------------------------------------------------------------ simulation
-    def simulate_pd(
-        self,
-        state: State,
-        *,
-        duration: float,
-        q_goal=None,
-        reference: JointReference | None = None,
-        sample: str = "step",
-    ) -> MujocoRun:
+    def simulate_pd(self, state: State, *, duration: float, q_goal=None,
+                    reference: JointReference | None = None, sample: str = "step") -> MujocoRun:
         """Run the PD law in MuJoCo with its RK4 integrator at :attr:`timestep`.
 
         The PD law is applied by MuJoCo **actuators** (one affine "general" actuator per
@@ -479,19 +456,18 @@ class MujocoOracle:
         data = self.load(state, mj.MjData(m))
         data.time = 0.0
         steps = int(round(duration / m.opt.timestep))
+        ratio = kd / kp
         start = time.perf_counter()
         if q_goal is not None:
             data.ctrl[:] = as_vector(q_goal, self.model.n, "q_goal")
             for _ in range(steps):
                 mj.mj_step(m, data)
         elif sample == "step":
-            ratio = kd / kp
             for _ in range(steps):
                 q_d, qd_d = reference(data.time)
                 data.ctrl[:] = np.asarray(q_d) + ratio * np.asarray(qd_d)
                 mj.mj_step(m, data)
         else:
-            ratio = kd / kp
 
             def control(mj_model, mj_data):
                 if mj_data is data:
