@@ -152,15 +152,9 @@ class SimulationResult:
 
         series = {key: joined([p.series[key] for p in parts]) for key in first.series
                   if all(key in p.series for p in parts)}
-        kw = dict(
-            status=parts[-1].status,
-            message=parts[-1].message,
-            settings=dict(first.settings),
-            series=series,
-            info={},
-            wall_time_s=sum(p.wall_time_s for p in parts),
-            n_rhs=sum(p.n_rhs for p in parts),
-        )
+        kw = dict(status=parts[-1].status, message=parts[-1].message,
+                  settings=dict(first.settings), series=series, info={},
+                  wall_time_s=sum(p.wall_time_s for p in parts), n_rhs=sum(p.n_rhs for p in parts))
         kw.update(overrides)
         return cls(first.model, *(joined([getattr(p, name) for p in parts])
                                   for name in ("t", "q_pin", "v_pin", "tau")), **kw)
@@ -254,16 +248,13 @@ class SimulationResult:
             "samples": int(len(self.t)),
             "base_attitude_change_rad": attitude_change(self.base_quaternion),
             "max_base_angular_velocity_rad_s": max_norm(w),
-            "max_base_angular_velocity_change_rad_s": float(
-                max_norm(w - w[0]) if len(w) else 0.0
-            ),
+            "max_base_angular_velocity_change_rad_s": float(max_norm(w - w[0]) if len(w) else 0.0),
             "max_base_displacement_m": max_norm(self.base_position - self.base_position[0]),
             "max_abs_torque_nm": float(np.max(np.abs(self.tau))) if self.tau.size else 0.0,
             "max_torque_jump_nm": max_jump(self.tau),
             "peak_coupling_momentum_nms": max_norm(self.coupling_momentum),
-            "momentum_drift_rel": momentum_drift(
-                self.linear_momentum, self.angular_momentum, P_scale, L_scale
-            ),
+            "momentum_drift_rel": momentum_drift(self.linear_momentum, self.angular_momentum,
+                                                 P_scale, L_scale),
             "final_ee_position_m": self.ee_position[-1].tolist(),
             "sim_wall_time_s": float(self.wall_time_s),
             "rhs_evaluations": int(self.n_rhs),
@@ -281,31 +272,26 @@ class SimulationResult:
         """The CSV columns, in order: names as documented for ``trajectory.csv``."""
         n = self.model.n
         cols: dict[str, np.ndarray] = {"t": self.t}
-        for i, ax in enumerate("xyz"):
-            cols[f"base_{ax}"] = self.base_position[:, i]
-        for i, ax in enumerate(("qx", "qy", "qz", "qw")):
-            cols[f"base_{ax}"] = self.base_quaternion[:, i]
+
+        def add(prefix: str, suffixes, arr: np.ndarray) -> None:
+            cols.update({f"{prefix}{a}": arr[:, i] for i, a in enumerate(suffixes)})
+
+        add("base_", "xyz", self.base_position)
+        add("base_", ("qx", "qy", "qz", "qw"), self.base_quaternion)
         cols["base_yaw"] = self.base_yaw
-        for i, ax in enumerate("xyz"):
-            cols[f"base_w{ax}"] = self.base_angular_velocity[:, i]
-        for i, ax in enumerate("xyz"):
-            cols[f"base_v{ax}"] = self.base_linear_velocity[:, i]
+        add("base_w", "xyz", self.base_angular_velocity)
+        add("base_v", "xyz", self.base_linear_velocity)
         for name, arr in (("q", self.q), ("qd", self.qd), ("tau", self.tau)):
-            for j in range(n):
-                cols[f"{name}{j + 1}"] = arr[:, j]
-        for i, ax in enumerate("xyz"):
-            cols[f"ee_{ax}"] = self.ee_position[:, i]
-        for i, ax in enumerate("xyz"):
-            cols[f"L{ax}"] = self.angular_momentum[:, i]
-        for i, ax in enumerate("xyz"):
-            cols[f"P{ax}"] = self.linear_momentum[:, i]
+            add(name, range(1, n + 1), arr)
+        add("ee_", "xyz", self.ee_position)
+        add("L", "xyz", self.angular_momentum)
+        add("P", "xyz", self.linear_momentum)
         for key, arr in self.series.items():
             arr = np.asarray(arr)
             if arr.ndim == 1:
                 cols[key] = arr
             else:
-                for j in range(arr.shape[1]):
-                    cols[f"{key}{j + 1}"] = arr[:, j]
+                add(key, range(1, arr.shape[1] + 1), arr)
         return cols
 
     def to_csv(self, path: str | Path) -> None:

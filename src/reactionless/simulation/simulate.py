@@ -11,12 +11,7 @@ from reactionless.errors import ReactionlessError
 from reactionless.model.robot import FloatingBaseModel, State
 from reactionless.simulation.integrators import IntegratorSettings, integrate
 from reactionless.simulation.result import SimulationResult
-from reactionless.simulation.system import (
-    Controller,
-    ForwardSystem,
-    PrescribedSystem,
-    renormalised,
-)
+from reactionless.simulation.system import Controller, ForwardSystem, PrescribedSystem, renormalised
 
 #: A joint motion: ``t -> (q (n,), qd (n,), qdd (n,))``.
 JointMotion = Callable[[float], tuple[np.ndarray, np.ndarray, np.ndarray]]
@@ -116,13 +111,8 @@ def simulate(
     if status == "event":
         labels = list(stop_statuses) + ["stopped"] * len(stop_conditions)
         status = labels[traj.event_index]
-    run_settings = {
-        "model": model.name,
-        "mode": case.mode,
-        "integrator": integrator.describe(),
-        "output_dt_s": output_dt,
-        **(settings or {}),
-    }
+    run_settings = {"model": model.name, "mode": case.mode, "integrator": integrator.describe(),
+                    "output_dt_s": output_dt, **(settings or {})}
     return SimulationResult(model, traj.t, Q, V, taus, status=status, message=traj.message,
                             settings=run_settings, wall_time_s=wall, n_rhs=traj.n_rhs)
 
@@ -136,8 +126,7 @@ class _ForwardCase:
 
     mode = "forward"
 
-    def __init__(self, model, initial, controller, stop_conditions, *, base_wrench,
-                 ee_wrench):
+    def __init__(self, model, initial, controller, stop_conditions, *, base_wrench, ee_wrench):
         self.system = ForwardSystem(model, controller, base_wrench=base_wrench,
                                     ee_wrench=ee_wrench)
         self.y0 = self.system.initial_vector(initial)

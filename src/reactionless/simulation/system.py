@@ -74,7 +74,22 @@ def configuration_rate(Q: np.ndarray, V: np.ndarray, *, spatial: bool,
     return out
 
 
-class ForwardSystem:
+class _System:
+    """What both right-hand sides hold of the model, and their quaternion projection."""
+
+    def __init__(self, model: FloatingBaseModel):
+        self.model = model
+        self.pm = model.pin_model
+        self.data = model.create_data()
+        self.nb, self.nqb = model.nb, model.nq_base
+        self.spatial = model.kind == SPATIAL
+
+    def project(self, y: np.ndarray) -> np.ndarray:
+        """Renormalise the base quaternion of an ODE vector (spatial models)."""
+        return renormalised(y) if self.spatial else y
+
+
+class ForwardSystem(_System):
     """Closed-loop dynamics ``y' = f(t, y)`` for a controller and constant external wrenches.
 
     Parameters
@@ -90,16 +105,11 @@ class ForwardSystem:
 
     def __init__(self, model: FloatingBaseModel, controller: Controller, *, base_wrench=None,
                  ee_wrench=None):
-        self.model = model
-        self.pm = model.pin_model
-        self.data = model.create_data()
+        super().__init__(model)
         self.controller = controller
         self.nq, self.nv = self.pm.nq, self.pm.nv
-        self.nb, self.nqb = model.nb, model.nq_base
-        self.spatial = model.kind == SPATIAL
-        self.base_wrench = (
-            None if base_wrench is None else as_vector(base_wrench, model.nb, "base_wrench")
-        )
+        self.base_wrench = None if base_wrench is None else as_vector(base_wrench, model.nb,
+                                                                      "base_wrench")
         self.ee_wrench = None if ee_wrench is None else as_vector(ee_wrench, 6, "ee_wrench")
         self._f = np.zeros(self.nv)
         self.ext_free = self.base_wrench is None and self.ee_wrench is None
@@ -116,7 +126,7 @@ class ForwardSystem:
 
     def external_forces(self, qp: np.ndarray) -> np.ndarray | None:
         """Generalized forces (nv,) of the external wrenches in Pinocchio coordinates."""
-        if self.base_wrench is None and self.ee_wrench is None:
+        if self.ext_free:
             return None
         f = np.zeros(self.nv)
         if self.base_wrench is not None:
@@ -161,12 +171,8 @@ class ForwardSystem:
             raise NonFiniteState(f"non-finite state derivative at t = {t:.6g} s")
         return out
 
-    def project(self, y: np.ndarray) -> np.ndarray:
-        """Renormalise the base quaternion of an ODE vector (spatial models)."""
-        return renormalised(y) if self.spatial else y
 
-
-class PrescribedSystem:
+class PrescribedSystem(_System):
     """Free-floating base driven by a prescribed joint motion (ReDySim's inverse dynamics).
 
     The ODE state is the base only, ``[q_pin_base (nqb), v_pin_base (nb)]``; the joints
@@ -175,12 +181,8 @@ class PrescribedSystem:
     """
 
     def __init__(self, model: FloatingBaseModel, profile):
-        self.model = model
-        self.pm = model.pin_model
-        self.data = model.create_data()
+        super().__init__(model)
         self.profile = profile
-        self.nb, self.nqb = model.nb, model.nq_base
-        self.spatial = model.kind == SPATIAL
 
     def full(self, t: float, y: np.ndarray):
         """Pinocchio ``(q, v, a_joints)`` at ``(t, y)`` (unit quaternion)."""
@@ -211,7 +213,3 @@ class PrescribedSystem:
         if not np.all(np.isfinite(out)):
             raise NonFiniteState(f"non-finite base derivative at t = {t:.6g} s")
         return out
-
-    def project(self, y: np.ndarray) -> np.ndarray:
-        """Renormalise the base quaternion of an ODE vector (spatial models)."""
-        return renormalised(y) if self.spatial else y
