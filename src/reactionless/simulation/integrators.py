@@ -8,6 +8,7 @@ requested output times, stopping early at a terminal event (a scalar function of
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
@@ -215,14 +216,9 @@ def integrate(
 
 def _scipy(rhs, y0, t_out, settings, events):
     """``solve_ivp`` (RK45): ``(t, y, status, message, event_index)``."""
-    wrapped = []
-    for ev in events:
-
-        def f(t, y, ev=ev):
-            return ev(t, y)
-
+    wrapped = [functools.partial(ev) for ev in events]  # solve_ivp reads ``terminal``
+    for f in wrapped:
         f.terminal = True
-        wrapped.append(f)
     try:
         sol = solve_ivp(rhs, (t_out[0], t_out[-1]), y0, method="RK45", t_eval=t_out,
                         rtol=settings.rtol, atol=settings.atol, max_step=settings.max_step,
