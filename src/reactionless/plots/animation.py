@@ -630,20 +630,21 @@ class _Video:
             self._fail()
         self.proc = None
 
+    def _kill(self) -> bytes:
+        """Stop ffmpeg and return what it wrote to stderr."""
+        self.proc.kill()
+        _, err = self.proc.communicate()
+        self.proc = None
+        return err
+
     def _fail(self):
-        err = b""
-        if self.proc is not None:
-            self.proc.kill()
-            _, err = self.proc.communicate()
-            self.proc = None
+        err = self._kill() if self.proc is not None else b""
         text = " ".join(err.decode(errors="replace").split())[-300:] or "no message"
         raise PlotError(f"ffmpeg failed to write {self.path.name}: {text}")
 
     def __exit__(self, *exc) -> None:
         if self.proc is not None:  # an error elsewhere: stop ffmpeg, leave no process
-            self.proc.kill()
-            self.proc.communicate()
-            self.proc = None
+            self._kill()
 
 
 @contextmanager

@@ -143,13 +143,10 @@ def compare_results(
     ax_path.legend(fontsize="small", loc="best", framealpha=0.85)
     ax_path.set_title("end-effector paths", fontsize="medium")
 
-    finish_time_axes(
-        ax_w, r"base $\omega_z$ (rad/s)" if planar else r"base $\|\omega\|$ (rad/s)"
-    )
+    finish_time_axes(ax_w, r"base $\omega_z$ (rad/s)" if planar else r"base $\|\omega\|$ (rad/s)")
     ax_w.set_title("base angular velocity", fontsize="medium")
-    finish_time_axes(
-        ax_att, "base yaw change (rad)" if planar else "base rotation from start (rad)"
-    )
+    finish_time_axes(ax_att,
+                     "base yaw change (rad)" if planar else "base rotation from start (rad)")
     ax_att.set_title("base attitude change", fontsize="medium")
 
     for ax, (key, r) in zip(ax_tau, runs.items(), strict=True):

@@ -339,9 +339,13 @@ def _path_layout(fig: Figure, result, opts) -> list[Axes]:
     return [fig.subplots()]
 
 
-def _path_draw(axes, result, opts) -> None:
-    draw_path(axes[0], result, target=opts.get("target"), tolerance=opts.get("tolerance"),
+def _draw_path_opts(ax, result, opts) -> None:
+    draw_path(ax, result, target=opts.get("target"), tolerance=opts.get("tolerance"),
               show_arm=opts.get("show_arm", True))
+
+
+def _path_draw(axes, result, opts) -> None:
+    _draw_path_opts(axes[0], result, opts)
     if len(axes) > 1:
         draw_path_3d(axes[1], result, target=opts.get("target"),
                      show_arm=opts.get("show_arm", True))
@@ -360,14 +364,8 @@ def _joints_draw(axes, result, opts) -> None:
 
 
 def _overview_panels(result) -> list[Callable[[Axes, SimulationResult, dict], None]]:
-    panels = [
-        lambda ax, r, o: draw_path(ax, r, target=o.get("target"), tolerance=o.get("tolerance"),
-                                   show_arm=o.get("show_arm", True)),
-        lambda ax, r, o: draw_joint_angles(ax, r),
-        lambda ax, r, o: draw_joint_rates(ax, r),
-        lambda ax, r, o: draw_torques(ax, r),
-        lambda ax, r, o: draw_base_angular_velocity(ax, r),
-    ]
+    panels = [_draw_path_opts] + [lambda ax, r, o, d=d: d(ax, r) for d in (
+        draw_joint_angles, draw_joint_rates, draw_torques, draw_base_angular_velocity)]
     s = series(result, SINGULARITY_INDEX)
     if s is not None and s.ndim == 1:
         panels.append(lambda ax, r, o: draw_singularity_index(ax, r, threshold=o.get("threshold")))
@@ -407,9 +405,8 @@ KINDS: dict[str, _Kind] = {
     ),
     "joints": _Kind(_fixed(8.0, 6.5), _joints_layout, _joints_draw, lambda r, o: 2),
     "torques": _Kind(_fixed(8.0, 4.0), _single, _one(draw_torques), lambda r, o: 1),
-    "base_angular_velocity": _Kind(
-        _fixed(8.0, 4.0), _single, _one(draw_base_angular_velocity), lambda r, o: 1
-    ),
+    "base_angular_velocity": _Kind(_fixed(8.0, 4.0), _single, _one(draw_base_angular_velocity),
+                                   lambda r, o: 1),
     "singularity_index": _Kind(
         _fixed(8.0, 4.0), _single,
         lambda axes, r, o: draw_singularity_index(axes[0], r, threshold=o.get("threshold")),

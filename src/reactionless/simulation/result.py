@@ -327,23 +327,16 @@ def mixed_states(model: FloatingBaseModel, Q: np.ndarray, V: np.ndarray) -> dict
     zeros = np.zeros(N)
     if model.kind == "planar":
         half = 0.5 * Q[:, 2]
-        return {
-            "base_position": np.column_stack([Q[:, 0], Q[:, 1], zeros]),
-            "base_quaternion": np.column_stack([zeros, zeros, np.sin(half), np.cos(half)]),
-            "base_linear_velocity": np.column_stack([V[:, 0], V[:, 1], zeros]),
-            "base_angular_velocity": np.column_stack([zeros, zeros, V[:, 2]]),
-            "q": Q[:, nqb:].copy(),
-            "qd": V[:, nb:].copy(),
-        }
+        return {"base_position": np.column_stack([Q[:, 0], Q[:, 1], zeros]),
+                "base_quaternion": np.column_stack([zeros, zeros, np.sin(half), np.cos(half)]),
+                "base_linear_velocity": np.column_stack([V[:, 0], V[:, 1], zeros]),
+                "base_angular_velocity": np.column_stack([zeros, zeros, V[:, 2]]),
+                "q": Q[:, nqb:].copy(), "qd": V[:, nb:].copy()}
     quat = normalised_quaternion(Q[:, 3:7])
-    return {
-        "base_position": Q[:, :3].copy(),
-        "base_quaternion": quat,
-        "base_linear_velocity": quat_rotate(quat, V[:, :3]),
-        "base_angular_velocity": quat_rotate(quat, V[:, 3:6]),
-        "q": Q[:, nqb:].copy(),
-        "qd": V[:, nb:].copy(),
-    }
+    return {"base_position": Q[:, :3].copy(), "base_quaternion": quat,
+            "base_linear_velocity": quat_rotate(quat, V[:, :3]),
+            "base_angular_velocity": quat_rotate(quat, V[:, 3:6]),
+            "q": Q[:, nqb:].copy(), "qd": V[:, nb:].copy()}
 
 
 def ee_positions(model: FloatingBaseModel, Q: np.ndarray, data=None) -> np.ndarray:
@@ -372,13 +365,9 @@ def derived_series(model: FloatingBaseModel, Q: np.ndarray, V: np.ndarray) -> di
     rows = model.angular_rows
     coupling = np.zeros((N, 3))
     coupling[:, rows - 3] = np.einsum("kij,kj->ki", Ag[:, rows, nb:], qd)
-    return {
-        "ee_position": ee,
-        "linear_momentum": h[:, :3],
-        "angular_momentum": h[:, 3:],
-        "coupling_momentum": coupling,
-        "joint_linear_momentum": np.einsum("kij,kj->ki", Ag[:, :3, nb:], qd),
-    }
+    return {"ee_position": ee, "linear_momentum": h[:, :3], "angular_momentum": h[:, 3:],
+            "coupling_momentum": coupling,
+            "joint_linear_momentum": np.einsum("kij,kj->ki", Ag[:, :3, nb:], qd)}
 
 
 def _normalised(model: FloatingBaseModel, Q: np.ndarray) -> np.ndarray:

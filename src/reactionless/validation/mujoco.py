@@ -121,8 +121,8 @@ class PDGains:
 
     def per_joint(self, n: int) -> tuple[np.ndarray, np.ndarray]:
         """Return the gains as two (n,) arrays."""
-        kp = np.broadcast_to(np.asarray(self.kp, dtype=float), (n,)).copy()
-        kd = np.broadcast_to(np.asarray(self.kd, dtype=float), (n,)).copy()
+        kp, kd = (np.broadcast_to(np.asarray(g, dtype=float), (n,)).copy()
+                  for g in (self.kp, self.kd))
         if not np.all(kp > 0):
             raise ReactionlessError("PD gains: kp must be positive")
         return kp, kd
@@ -383,12 +383,8 @@ class MujocoOracle:
         T = self._velocity_map(state)
         M = self._full_mass_matrix(data)[np.ix_(idx, idx)]
         acc = T @ data.qacc[idx]
-        return {
-            "mass_matrix": T @ M @ T.T,
-            "bias": T @ data.qfrc_bias[idx],
-            "base_acceleration": acc[: model.nb].copy(),
-            "qdd": acc[model.nb :].copy(),
-        }
+        return {"mass_matrix": T @ M @ T.T, "bias": T @ data.qfrc_bias[idx],
+                "base_acceleration": acc[: model.nb].copy(), "qdd": acc[model.nb :].copy()}
 
     def mass_matrix(self, state: State) -> np.ndarray:
         """MuJoCo's generalized inertia (nv, nv) at ``state``, mixed convention."""
