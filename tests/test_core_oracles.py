@@ -15,6 +15,7 @@ import pytest
 from hypothesis import given
 from hypothesis import settings as hypothesis_settings
 from hypothesis import strategies as st
+from oracles.cases import MODELS, start
 from oracles.kinematics import (
     plain_attitude_rate,
     plain_null_direction,
@@ -45,18 +46,10 @@ from reactionless.planning.primitives import primitive_rates, primitives
 from reactionless.simulation import SimulationResult
 from reactionless.validation import random_state
 
-MODELS = ["paper-planar3", "satellite-7dof"]
-PAPER_Q0 = [-1.3, 2.9, 2.6]
-ARM_Q0 = [0.3, 0.7, -0.4, 1.3, 0.5, 0.8, 0.2]
-
 
 @pytest.fixture(params=MODELS)
 def model(request):
     return builtin_model(request.param)
-
-
-def start(model):
-    return model.state(PAPER_Q0 if model.n == 3 else ARM_Q0)
 
 
 def configurations(model, rng, K):

@@ -15,6 +15,7 @@ import dataclasses
 import numpy as np
 import pytest
 from oracles import systems as oracle
+from oracles.cases import MODELS, PAPER_Q0, start
 from oracles.systems import series_gap
 
 from reactionless import builtin_model
@@ -35,18 +36,10 @@ from reactionless.simulation.integrators import NonFiniteState
 from reactionless.simulation.system import PrescribedSystem, configuration_rate
 from reactionless.validation import random_state
 
-MODELS = ["paper-planar3", "satellite-7dof"]
-PAPER_Q0 = [-1.3, 2.9, 2.6]
-ARM_Q0 = [0.3, 0.7, -0.4, 1.3, 0.5, 0.8, 0.2]
-
 
 @pytest.fixture(params=MODELS)
 def model(request):
     return builtin_model(request.param)
-
-
-def start(model):
-    return model.state(PAPER_Q0 if model.n == 3 else ARM_Q0)
 
 
 def gains(model):
