@@ -9,6 +9,7 @@
 
 import numpy as np
 import pytest
+from oracles.systems import terminal_events
 from scipy.integrate import solve_ivp
 
 from reactionless import builtin_model
@@ -40,14 +41,7 @@ def counting(fun):
 
 
 def scipy_run(fun, y0, t_out, settings, events=()):
-    wrapped = []
-    for ev in events:
-
-        def f(t, y, ev=ev):
-            return ev(t, y)
-
-        f.terminal = True
-        wrapped.append(f)
+    wrapped = terminal_events(events)
     return solve_ivp(fun, (t_out[0], t_out[-1]), y0, method="DOP853", t_eval=t_out,
                      rtol=settings.rtol, atol=settings.atol, max_step=settings.max_step,
                      events=wrapped or None)

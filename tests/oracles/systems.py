@@ -121,18 +121,24 @@ def reference_joint(ref, t: float) -> tuple[np.ndarray, np.ndarray]:
                          yd[k + 1, na:], t)
 
 
-def dop853(rhs, y0, t_out, *, rtol, atol, events=(), breakpoints=()):
-    """``solve_ivp(method="DOP853")`` sampled at ``t_out``, restarted at ``breakpoints``.
-
-    Returns ``(t, Y, event)``: times (N,), states (N, dim), the index of the terminal event
-    that fired (its time is the last sample) or None.
-    """
+def terminal_events(events) -> list:
+    """``solve_ivp`` event functions of ``(t, y) -> float`` callables, each terminal."""
     wrapped = []
     for ev in events:
         def f(t, y, ev=ev):
             return ev(t, y)
         f.terminal = True
         wrapped.append(f)
+    return wrapped
+
+
+def dop853(rhs, y0, t_out, *, rtol, atol, events=(), breakpoints=()):
+    """``solve_ivp(method="DOP853")`` sampled at ``t_out``, restarted at ``breakpoints``.
+
+    Returns ``(t, Y, event)``: times (N,), states (N, dim), the index of the terminal event
+    that fired (its time is the last sample) or None.
+    """
+    wrapped = terminal_events(events)
     edges = [t_out[0], *sorted(b for b in breakpoints if t_out[0] < b < t_out[-1]),
              t_out[-1]]
     ts, ys, y = [t_out[:1]], [np.asarray(y0, float)[None]], np.asarray(y0, float)
