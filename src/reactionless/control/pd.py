@@ -92,17 +92,23 @@ class PDController:
         ``t -> (q_d, qd_d)``.
     kp, kd : float or ndarray (n,)
         Gains, N m / rad and N m s / rad, as in :func:`pd_torques`.
+    max_torque : ndarray (n,) or None
+        Torque limits, N m (None: unlimited).
     """
 
     reference: JointReference
     kp: Gain = DEFAULT_KP
     kd: Gain = DEFAULT_KD
+    max_torque: np.ndarray | None = None
 
     def __post_init__(self):
         object.__setattr__(self, "kp", as_gain(self.kp, "kp"))
         object.__setattr__(self, "kd", as_gain(self.kd, "kd"))
 
     def __call__(self, t: float, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
-        """Joint torques (n,) N m at time ``t`` (s)."""
+        """Joint torques (n,) N m at time ``t`` (s), clipped to ``max_torque`` (n,) if set."""
         q_d, qd_d = self.reference(t)
-        return pd_torques(self.kp, self.kd, q_d, qd_d, q, qd)
+        if self.max_torque is None:
+            return pd_torques(self.kp, self.kd, q_d, qd_d, q, qd)
+        return np.clip(pd_torques(self.kp, self.kd, q_d, qd_d, q, qd), -self.max_torque,
+                       self.max_torque)

@@ -72,6 +72,17 @@ def _mass_and_bias(model: FloatingBaseModel, qp, vp, data) -> tuple[np.ndarray, 
     return np.triu(M) + np.triu(M, 1).T, pin.nonLinearEffects(model.pin_model, data, qp, vp).copy()
 
 
+def pinocchio_mass_and_bias(model: FloatingBaseModel, qp: np.ndarray, vp: np.ndarray, *,
+                            data) -> tuple[np.ndarray, np.ndarray]:
+    """Eq. (1)'s full mass matrix (nv, nv) and bias (nv,) in Pinocchio's coordinates.
+
+    ``qp`` (nq,) with a unit quaternion, ``vp`` (nv,) (body-local base twist for a spatial
+    base); ``data`` from ``model.create_data()``. CRBA (symmetrised) and
+    ``nonLinearEffects``.
+    """
+    return _mass_and_bias(model, qp, vp, data)
+
+
 def equations_of_motion(model: FloatingBaseModel, state: State, *, data=None) -> EquationsOfMotion:
     """The blocks of eq. (1) at ``state`` (mixed base-velocity convention).
 
@@ -146,7 +157,8 @@ def forward_dynamics(model: FloatingBaseModel, state: State, tau, **external
     return a[: model.nb].copy(), a[model.nb :].copy()
 
 
-def free_base_solve(M: np.ndarray, c: np.ndarray, qdd: np.ndarray, nb: int
+def free_base_solve(M: np.ndarray, c: np.ndarray, qdd: np.ndarray, nb: int, *,
+                    base_map: tuple[np.ndarray, np.ndarray] | None = None
                     ) -> tuple[np.ndarray, np.ndarray]:
     """The base rows of eq. (1) with no base wrench, solved for a given ``qdd``.
 
@@ -164,6 +176,8 @@ def free_base_solve(M: np.ndarray, c: np.ndarray, qdd: np.ndarray, nb: int
         Joint accelerations, rad/s^2.
     nb : int
         Number of base coordinates.
+    base_map : (ndarray (nb, n), ndarray (nb,)), optional
+        :func:`free_base_acceleration_map` of ``M``, ``c`` when the caller has it already.
 
     Returns
     -------
@@ -172,9 +186,22 @@ def free_base_solve(M: np.ndarray, c: np.ndarray, qdd: np.ndarray, nb: int
     tau : ndarray (n,)
         Joint torques that realise ``qdd``, N m.
     """
-    a_b = -np.linalg.solve(M[:nb, :nb], M[:nb, nb:] @ qdd + c[:nb])
+    A, b = base_map if base_map is not None else free_base_acceleration_map(M, c, nb)
+    a_b = A @ qdd + b
     tau = M[nb:, :nb] @ a_b + M[nb:, nb:] @ qdd + c[nb:]
     return a_b, tau
+
+
+def free_base_acceleration_map(M: np.ndarray, c: np.ndarray, nb: int
+                               ) -> tuple[np.ndarray, np.ndarray]:
+    """The base rows of eq. (1) with no base wrench as an affine map of ``qdd``.
+
+    ``xdd_b = A qdd + b`` with ``A = -H_b^{-1} H_bm`` (nb, n) and ``b = -H_b^{-1} c_b``
+    (nb,), in the base coordinates of ``M`` (nb + n, nb + n) and ``c`` (nb + n,) (see
+    :func:`free_base_solve`, which evaluates it).
+    """
+    X = -np.linalg.solve(M[:nb, :nb], np.column_stack([M[:nb, nb:], c[:nb]]))
+    return X[:, :-1], X[:, -1]
 
 
 def free_base_inverse_dynamics(model: FloatingBaseModel, state: State, qdd, *, data=None

@@ -16,12 +16,22 @@ from dataclasses import dataclass, field
 import pydantic
 
 from reactionless.control import (
+    COMPUTED_TORQUE,
+    DEFAULT_BASE_RATE_GAIN,
+    DEFAULT_CT_KD,
+    DEFAULT_CT_KP,
     DEFAULT_KD,
     DEFAULT_KP,
+    PD,
+    TRACKING_LAWS,
+    ComputedTorqueController,
     Gain,
+    PDController,
     as_gain,
     describe_gain,
     gain_size_error,
+    saturation_summary,
+    torque_limits,
 )
 from reactionless.errors import ScenarioError
 from reactionless.model import model_default_gains
@@ -47,6 +57,14 @@ class RunContext:
         The defaults are the paper's 49 / 14; :meth:`for_model` gives a model's own (the
         per-joint gains of ``satellite-7dof``), as :func:`run_strategy` does without a
         context.
+    tracking : {"computed-torque", "pd"}
+        The tracking law of every reference-based strategy
+        (:class:`~reactionless.control.ComputedTorqueController`, or PD (14) with ``kp``,
+        ``kd``).
+    max_torque : float, ndarray (n,) or None
+        Joint torque limits, N m, for both laws; None: the URDF's effort limits, if any.
+    ct_kp, ct_kd, k_w : float
+        Computed torque's acceleration gains (1/s^2, 1/s) and base-rate decay (1/s).
     duration : float or None
         Simulated time limit, s (None: the strategy's own).
     output_dt : float
@@ -60,6 +78,11 @@ class RunContext:
 
     kp: Gain = DEFAULT_KP
     kd: Gain = DEFAULT_KD
+    tracking: str = COMPUTED_TORQUE
+    max_torque: float | tuple | None = None
+    ct_kp: float = DEFAULT_CT_KP
+    ct_kd: float = DEFAULT_CT_KD
+    k_w: float = DEFAULT_BASE_RATE_GAIN
     duration: float | None = None
     output_dt: float = DEFAULT_OUTPUT_DT
     integrator: IntegratorSettings = field(default_factory=IntegratorSettings)
@@ -72,6 +95,11 @@ class RunContext:
             object.__setattr__(self, "kd", as_gain(self.kd, "kd"))
         except ValueError as exc:
             raise ScenarioError(str(exc)) from None
+        if self.tracking not in TRACKING_LAWS:
+            raise ScenarioError(f"control.tracking: unknown law '{self.tracking}'; known: "
+                                f"{', '.join(TRACKING_LAWS)}")
+        if self.max_torque is not None and not isinstance(self.max_torque, float | int):
+            object.__setattr__(self, "max_torque", tuple(float(x) for x in self.max_torque))
 
     @classmethod
     def for_model(cls, model: FloatingBaseModel, **settings) -> RunContext:
@@ -93,10 +121,39 @@ class RunContext:
         if self.log is not None:
             self.log(message)
 
-    def describe(self) -> dict:
-        """Provenance of the shared settings."""
-        return {"control": {"law": "pd", "kp": describe_gain(self.kp),
-                            "kd": describe_gain(self.kd)},
+    def torque_limits(self, model: FloatingBaseModel):
+        """The run's joint torque limits (n,) N m, or None (:func:`~reactionless.control.
+        torque_limits` of ``max_torque``)."""
+        return torque_limits(model, self.max_torque)
+
+    def controller(self, model: FloatingBaseModel, joint, joint_state, *,
+                   reactionless: bool = True):
+        """The tracking controller of a reference, with the run's law, gains and limits.
+
+        ``joint``: ``t -> (q_r, qd_r)`` (PD); ``joint_state``: ``t -> (q_r, qd_r, qdd_r)``
+        (computed torque), rad, rad/s, rad/s^2. ``reactionless``: whether the reference is
+        (computed torque then keeps the base still).
+        """
+        limits = self.torque_limits(model)
+        if self.tracking == PD:
+            return PDController(joint, self.kp, self.kd, max_torque=limits)
+        return ComputedTorqueController(model, joint_state, self.ct_kp, self.ct_kd, self.k_w,
+                                        max_torque=limits, reactionless=reactionless)
+
+    def describe_control(self, model: FloatingBaseModel | None = None) -> dict:
+        """The tracking law, its gains and the torque limits, as plain data."""
+        if self.tracking == PD:
+            out = {"law": PD, "kp": describe_gain(self.kp), "kd": describe_gain(self.kd)}
+        else:
+            out = {"law": COMPUTED_TORQUE, "kp_1_s2": self.ct_kp, "kd_1_s": self.ct_kd,
+                   "k_w_1_s": self.k_w}
+        limits = None if model is None else self.torque_limits(model)
+        out["max_torque_nm"] = None if limits is None else limits.tolist()
+        return out
+
+    def describe(self, model: FloatingBaseModel | None = None) -> dict:
+        """Provenance of the shared settings (``control``: :meth:`describe_control`)."""
+        return {"control": self.describe_control(model),
                 "integrator": self.integrator.describe(), "output_dt_s": self.output_dt}
 
 
@@ -173,11 +230,18 @@ def run_strategy(model: FloatingBaseModel, initial: State, kind: str,
         problem = gain_size_error(getattr(ctx, name), model.n)
         if problem is not None:
             raise ScenarioError(f"control.{name}: {problem}")
+    limits = ctx.torque_limits(model)
     start = time.perf_counter()
     result = STRATEGIES[kind].run(model, initial, params, ctx)
     settings = dict(result.settings)
     settings.setdefault("strategy", {"kind": kind, **params.model_dump()})
-    for key, value in ctx.describe().items():
+    for key, value in ctx.describe(model).items():
         settings.setdefault(key, value)
-    return result.with_(info={**result.info, "wall_time_s": time.perf_counter() - start},
-                        settings=settings)
+    info = {**result.info, "wall_time_s": time.perf_counter() - start}
+    message = result.message
+    if settings["control"].get("law") != "prescribed":
+        saturation = saturation_summary(result.t, result.tau, limits)
+        info.update(saturation)
+        if saturation["torque_saturated"]:
+            message += (f"; joint torques saturated for {saturation['saturated_time_s']:.3g} s")
+    return result.with_(info=info, settings=settings, message=message)

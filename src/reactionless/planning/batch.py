@@ -24,7 +24,13 @@ from reactionless.dynamics import equations_of_motion, primitive_joint_rates
 from reactionless.dynamics.eom import free_floating_joint_inertia
 from reactionless.model.robot import SPATIAL, FloatingBaseModel, State
 from reactionless.planning.kinematics import ZeroMomentumKinematics
-from reactionless.planning.primitives import Primitive, degenerate_margins, primitive_reference
+from reactionless.planning.primitives import (
+    BLEND_TIME,
+    Primitive,
+    blend_weight,
+    degenerate_margins,
+    primitive_reference,
+)
 from reactionless.planning.reference import (
     REFERENCE_ATOL,
     REFERENCE_RTOL,
@@ -156,18 +162,33 @@ class StackedPrimitiveLaw:
     the law does not depend on time).
     """
 
-    def __init__(self, kin: ZeroMomentumKinematics, prims: list[Primitive], speed: float):
+    def __init__(self, kin: ZeroMomentumKinematics, prims: list[Primitive], speed: float,
+                 *, blend_from: Primitive | None = None, t0: float = 0.0):
         self.kin = kin
         self.P = len(prims)
         self.joints = np.array([p.joints for p in prims], dtype=int)
         self.signs = np.array([p.sign for p in prims], dtype=float)
         self.speed = speed
+        self.blend_from, self.t0 = blend_from, t0
+        if blend_from is not None:  # lanes of the previous primitive itself do not blend
+            self.blending = np.array([p != blend_from for p in prims])
 
     def __call__(self, t: np.ndarray, Y: np.ndarray, lanes: np.ndarray) -> np.ndarray:
-        """``Ydot`` (L, na + n) at reference vectors ``Y`` (L, na + n) of lanes (L,)."""
+        """``Ydot`` (L, na + n) at reference vectors ``Y`` (L, na + n) of lanes (L,).
+
+        With ``blend_from``: the rates of :func:`~reactionless.planning.primitives.
+        primitive_reference`'s blend, lane by lane.
+        """
         kin = self.kin
         terms = kin.terms(Y, jacobian=False)
         qd = primitive_joint_rates(terms.Hbm, self.joints[lanes], self.signs[lanes], self.speed)
+        prev = self.blend_from
+        if prev is not None and float(np.min(t)) < self.t0 + BLEND_TIME:
+            L = len(lanes)
+            w = np.where(self.blending[lanes], blend_weight(t, self.t0, BLEND_TIME), 1.0)
+            qd0 = primitive_joint_rates(terms.Hbm, np.tile(prev.joints, (L, 1)),
+                                        np.full(L, float(prev.sign)), self.speed)
+            qd = w[:, None] * qd + (1.0 - w)[:, None] * qd0
         out = kin.rate(Y, qd, terms)
         if not math.isfinite(out.sum()):
             raise NonFiniteState("non-finite reference rate")
@@ -180,8 +201,8 @@ class StackedPrimitiveLaw:
 
 def stacked_references(kin: ZeroMomentumKinematics, state: State, t0: float, t1: float,
                        prims: list[Primitive], *, speed: float, knot_dt: float,
-                       rtol: float = REFERENCE_RTOL, atol: float = REFERENCE_ATOL
-                       ) -> list[Reference] | None:
+                       rtol: float = REFERENCE_RTOL, atol: float = REFERENCE_ATOL,
+                       blend_from: Primitive | None = None) -> list[Reference] | None:
     """Every primitive's zero-momentum reference from ``state`` over [t0, t1], side by side.
 
     The references :func:`~reactionless.planning.primitives.primitive_reference` integrates
@@ -190,9 +211,10 @@ def stacked_references(kin: ZeroMomentumKinematics, state: State, t0: float, t1:
     lone references to the integration tolerance. A lane whose primitive degenerates is
     stopped there and integrated alone, with the lone reference's stop event. None if the
     run fails (a singular base block, a non-finite rate); the caller then integrates them
-    one by one.
+    one by one. ``blend_from``: the previous primitive, blended from as in
+    :func:`~reactionless.planning.primitives.primitive_reference`.
     """
-    law = StackedPrimitiveLaw(kin, prims, speed)
+    law = StackedPrimitiveLaw(kin, prims, speed, blend_from=blend_from, t0=t0)
     y0 = kin.initial_vector(state)
     knots = knot_times(t0, t1, knot_dt)
     settings = IntegratorSettings(method="dop853", rtol=rtol, atol=atol)
@@ -210,7 +232,8 @@ def stacked_references(kin: ZeroMomentumKinematics, state: State, t0: float, t1:
     return [Reference(kin, knots.copy(), traj.Y[:, k].copy(), Yd[:, k].copy(), "completed",
                       "reference reached its end") if not traj.stopped[k]
             else primitive_reference(kin.model, state, t0, t1, prims[k], speed=speed,
-                                     knot_dt=knot_dt, kin=kin, rtol=rtol, atol=atol)
+                                     knot_dt=knot_dt, kin=kin, rtol=rtol, atol=atol,
+                                     blend_from=blend_from)
             for k in range(P)]
 
 

@@ -2,8 +2,8 @@
 
 At each planning step (Algorithm 1, steps 2-5) every primitive is evolved in full
 dynamics over the window ``dt``: its desired joint motion is the kinematic integral of
-the primitive's rates from the current joint angles, tracked by the PD law (14) from the
-current state. For each primitive the time ``t*`` in the window at which the end-effector
+the primitive's rates from the current joint angles, tracked by the run's law (computed
+torque, or the PD law (14)) from the current state. For each primitive the time ``t*`` in the window at which the end-effector
 is closest to the goal is found, and the primitive with the smallest such distance is
 chosen; the next step starts from that primitive's state at ``t*`` (NOTES.md). The run
 stops when the end-effector is within the capture tolerance (``captured``), when no
@@ -19,7 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 import pydantic
 
-from reactionless.control import PDController
+from reactionless.control import COMPUTED_TORQUE
 from reactionless.dynamics import end_effector_position
 from reactionless.model.robot import FloatingBaseModel, State
 from reactionless.planning.base import RunContext, StrategyParams, register
@@ -34,7 +34,14 @@ from reactionless.planning.targets import (
     ee_distance,
     target_vector,
 )
-from reactionless.simulation import PRIMITIVE, Q_REF, IntegratorSettings, SimulationResult, simulate
+from reactionless.simulation import (
+    PRIMITIVE,
+    Q_REF,
+    IntegratorSettings,
+    SimulationResult,
+    output_times,
+    simulate,
+)
 from reactionless.simulation.integrators import NonFiniteState
 
 DEFAULT_PRIMITIVE_SPEED = 0.4  # rad/s, |zeta_dot| of eq. (13)
@@ -75,6 +82,19 @@ class HdcParams(StrategyParams):
     preselect: int = pydantic.Field(DEFAULT_PRESELECT, ge=1)
 
 
+@dataclass(frozen=True)
+class KinematicRun:
+    """A candidate's screen without dynamics: its reference's samples (computed torque).
+
+    ``t`` (N,) sample times, s; ``status`` ``"captured"`` where the reference's
+    end-effector comes within the capture radius (the samples end there), else
+    ``"completed"``.
+    """
+
+    t: np.ndarray
+    status: str
+
+
 @dataclass
 class Candidate:
     """One primitive evolved over a window.
@@ -84,7 +104,7 @@ class Candidate:
     """
 
     primitive: Primitive
-    result: SimulationResult
+    result: SimulationResult | KinematicRun
     distance: np.ndarray
     q_ref: np.ndarray
     usable: int = -1
@@ -170,7 +190,11 @@ class Window:
     tolerance : float
         Capture radius, m.
     ctx : RunContext
-        Gains, integrator and sampling of the runs.
+        Tracking law, gains, integrator and sampling of the runs.
+    previous : Primitive or None
+        The primitive that ran up to ``t0``. With computed torque every candidate's rates
+        blend from its rates over :data:`~reactionless.planning.primitives.BLEND_TIME`
+        (the reference's accelerations enter the torques: no step in the rates).
     """
 
     model: FloatingBaseModel
@@ -181,11 +205,18 @@ class Window:
     speed: float
     tolerance: float
     ctx: RunContext
+    previous: Primitive | None = None
+
+    @property
+    def blend_from(self) -> Primitive | None:
+        """The primitive the references blend from (computed torque only), or None."""
+        return self.previous if self.ctx.tracking == COMPUTED_TORQUE else None
 
     def reference(self, primitive: Primitive, *, kin=None):
         """The primitive's zero-momentum reference over the window (knots: ctx.output_dt)."""
         return primitive_reference(self.model, self.state, self.t0, self.t1, primitive,
-                                   speed=self.speed, knot_dt=self.ctx.output_dt, kin=kin)
+                                   speed=self.speed, knot_dt=self.ctx.output_dt, kin=kin,
+                                   blend_from=self.blend_from)
 
     def evolve(self, primitive: Primitive, reference=None) -> Candidate:
         """Evolve one primitive over the window, alone (with its capture event).
@@ -196,7 +227,7 @@ class Window:
         model, ctx = self.model, self.ctx
         ref = reference or self.reference(primitive)
         result = simulate(model, self.state, duration=self.t1 - self.t0, t0=self.t0,
-                          controller=PDController(ref.joint, ctx.kp, ctx.kd),
+                          controller=ctx.controller(model, ref.joint, ref.joint_state),
                           integrator=ctx.integrator, output_dt=ctx.output_dt,
                           stop_conditions=[capture_condition(model, self.target, self.tolerance)],
                           stop_statuses=["captured"])
@@ -208,15 +239,18 @@ class Window:
         """Evolve every primitive over the window.
 
         References side by side (:func:`~reactionless.planning.batch.stacked_references`);
-        without a :class:`Screen` and with DOP853 the candidates too, at
-        :func:`screen_settings`, marked ``batched`` for :meth:`confirm`; otherwise one by one.
+        without a :class:`Screen` and with DOP853 the candidates are screened, marked
+        ``batched`` for :meth:`confirm`: with PD in full dynamics side by side at
+        :func:`screen_settings`, with computed torque on their references alone
+        (:meth:`kinematic_screen`: that law tracks them to its integration error);
+        otherwise one by one.
         """
         model, state, ctx = self.model, self.state, self.ctx
         if len(prims) < MIN_BATCH:
             return [self.evolve(p) for p in prims]
         kin = ZeroMomentumKinematics(model, state)
         refs = stacked_references(kin, state, self.t0, self.t1, prims, speed=self.speed,
-                                  knot_dt=ctx.output_dt)
+                                  knot_dt=ctx.output_dt, blend_from=self.blend_from)
         if refs is None:  # a singular base block or a non-finite rate somewhere
             refs = [self.reference(p, kin=kin) for p in prims]
 
@@ -225,6 +259,8 @@ class Window:
 
         if screen is not None or ctx.integrator.method != "dop853":
             return one_by_one()
+        if ctx.tracking == COMPUTED_TORQUE:
+            return [self.kinematic_screen(p, ref, kin) for p, ref in zip(prims, refs, strict=True)]
         try:
             runs = screen_candidates(model, state, self.t0, self.t1, refs, kp=ctx.kp,
                                      kd=ctx.kd, integrator=screen_settings(ctx.integrator),
@@ -235,6 +271,25 @@ class Window:
         return [Candidate(p, run, ee_distance(run, self.target), ref.joint_angles(run.t),
                           batched=True, reference=ref)
                 for p, ref, run in zip(prims, refs, runs, strict=True)]
+
+    def kinematic_screen(self, primitive: Primitive, ref, kin) -> Candidate:
+        """A candidate ranked on its reference: the end-effector's distance at the samples.
+
+        The samples of a lone run (every ``ctx.output_dt``); a reference that ended early
+        is held at its last configuration. Ends at the first sample within the capture
+        radius (status ``captured``).
+        """
+        t = output_times(self.t0, self.t1 - self.t0, self.ctx.output_dt)
+        k = np.minimum(np.searchsorted(ref.t, t - 1e-9), len(ref.t) - 1)
+        Y = ref.y[k]
+        distance = np.linalg.norm(kin.terms(Y).ee - self.target, axis=1)
+        inside = np.nonzero(distance <= self.tolerance)[0]
+        status = "completed"
+        if len(inside):
+            t, distance, Y, status = (t[: inside[0] + 1], distance[: inside[0] + 1],
+                                      Y[: inside[0] + 1], "captured")
+        return Candidate(primitive, KinematicRun(t, status), distance, Y[:, kin.na:],
+                         batched=True, reference=ref)
 
     def confirm(self, cands: list[Candidate]) -> Candidate:
         """Re-run alone the screened candidates that could be the choice; choose among them.
@@ -314,9 +369,10 @@ def hdc_search(model: FloatingBaseModel, initial: State, target: np.ndarray, *, 
     decisions: list[dict] = []
     status = "timeout"
     lo, hi = progress_span
+    previous: Primitive | None = None
     while t < t_limit - 1e-9:
         t_end = min(t + window, t_limit)
-        win = Window(model, state, t, t_end, target, speed, tolerance, ctx)
+        win = Window(model, state, t, t_end, target, speed, tolerance, ctx, previous)
         pool = prims
         if preselect is not None and len(prims) > preselect:
             pool = win.preselect(prims, preselect)
@@ -345,6 +401,7 @@ def hdc_search(model: FloatingBaseModel, initial: State, target: np.ndarray, *, 
         ctx.say(f"t = {t:.2f} s: {best.primitive.label} chosen, distance "
                 f"{best.best_distance:.4f} m at t* = {part.t[-1]:.2f} s")
         state, t, d_now = part.final_state, float(part.t[-1]), best.best_distance
+        previous = best.primitive
         ctx.report(lo + (hi - lo) * (t - t0) / (t_limit - t0), f"HDC t={t:.1f}s d={d_now:.3f}m")
         # Captured: the capture event fired, or a sample between two integrator steps came
         # within the tolerance (the event only sees sign changes at step ends).

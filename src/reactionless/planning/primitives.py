@@ -29,7 +29,7 @@ from reactionless.planning.reference import (
     integrate_reference,
 )
 
-__all__ = ["DEGENERATE_FRACTION", "Primitive", "degenerate_margin", "degenerate_margins",
+__all__ = ["BLEND_TIME", "DEGENERATE_FRACTION", "Primitive", "blend_weight", "degenerate_margin", "degenerate_margins",
            "null_direction", "primitive_rates", "primitive_reference", "primitives"]
 
 
@@ -78,6 +78,21 @@ def primitive_rates(Hbm: np.ndarray, primitive: Primitive, speed: float,
                                  degenerate=degenerate)
 
 
+#: Time over which a window's primitive takes over from the previous one's rates, s
+#: (:func:`blend_weight`; computed-torque runs only).
+BLEND_TIME = 0.5
+
+
+def blend_weight(t, t0: float, duration: float):
+    """Smoothstep ``3 s^2 - 2 s^3`` of ``s = (t - t0) / duration`` clipped to [0, 1].
+
+    The new primitive's share of the joint rates at ``t`` (s, a float or an array) in a
+    switch that starts at ``t0``: C1, so the reference's accelerations stay continuous.
+    """
+    s = np.clip((np.asarray(t, dtype=float) - t0) / duration, 0.0, 1.0)
+    return s * s * (3.0 - 2.0 * s)
+
+
 #: A primitive's reference stops where its null direction's norm ``|c|`` falls to this
 #: fraction of ``||H~bm||_F^m`` (the largest a minor can be): there ``H~bm^a`` is about to
 #: lose rank, the unit direction ``c / |c|`` turns ever faster and flips where ``c = 0``.
@@ -111,18 +126,28 @@ def degenerate_margins(Hbm: np.ndarray, joints: np.ndarray):
 
 def primitive_reference(model, state, t0: float, t1: float, primitive: Primitive, *,
                         speed: float, knot_dt: float, kin=None, rtol: float = REFERENCE_RTOL,
-                        atol: float = REFERENCE_ATOL):
+                        atol: float = REFERENCE_ATOL, blend_from: Primitive | None = None):
     """The zero-momentum reference of ``primitive`` from ``state`` over [t0, t1] (s).
 
     Knots every ``knot_dt`` s, DOP853 at ``rtol``, ``atol``; ``speed`` is ``|zeta_dot|`` of
     eq. (13), rad/s. The reference ends (status ``"degenerate"``, held from there on) where
     :func:`degenerate_margin` falls to zero; a primitive degenerate at the start does not move.
+
+    With ``blend_from`` (the primitive that ran before ``t0``) the rates start as that
+    primitive's and become this one's over :data:`BLEND_TIME` (:func:`blend_weight`). Both
+    are null-space rates of the same configuration, so the blend is exactly reactionless.
     """
     kin = kin or ZeroMomentumKinematics(model, state)
     y0 = kin.initial_vector(state)
+    if blend_from == primitive:
+        blend_from = None
 
     def law(t, y, terms):
-        return primitive_rates(terms.Hbm, primitive, speed)
+        rates = primitive_rates(terms.Hbm, primitive, speed)
+        if blend_from is None or t >= t0 + BLEND_TIME:
+            return rates
+        w = float(blend_weight(t, t0, BLEND_TIME))
+        return w * rates + (1.0 - w) * primitive_rates(terms.Hbm, blend_from, speed)
 
     def degenerate(t, y, terms):
         return degenerate_margin(terms.Hbm, primitive)

@@ -54,12 +54,26 @@ class Reference:
         """``(q_d, qd_d)`` (n,) rad and rad/s at time ``t`` (s); held outside the knots.
 
         Before the first knot the start (angles and rates), after the last the end angles
-        at rest: :func:`spline_values` of :attr:`coefficients`.
+        at rest (at the last knot itself its angles and rates): :func:`spline_values` of
+        :attr:`coefficients`.
         """
         qq = spline_values(self._knot_list, self.coefficients, t, self.hold_start,
                            self.hold_end)
         n = self._n
         return qq[:n], qq[n:]
+
+    def joint_state(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(q_d, qd_d, qdd_d)`` (n,) rad, rad/s and rad/s^2 at time ``t`` (s).
+
+        The C2 quintic Hermite reference of :attr:`full_coefficients` (the knots' angles
+        and rates as :meth:`joint`'s cubic, which agrees with it to the interpolation
+        error; accelerations continuous, for laws that feed them forward). Held outside
+        the knots as :meth:`joint`, with zero acceleration.
+        """
+        qq = spline_values(self._knot_list, self.full_coefficients, t, self.hold_start_full,
+                           self.hold_end_full)
+        n = self._n
+        return qq[:n], qq[n : 2 * n], qq[2 * n :]
 
     def joint_angles(self, times: np.ndarray) -> np.ndarray:
         """Reference joint angles (len(times), n) rad at many times (s), as :meth:`joint`."""
@@ -88,6 +102,52 @@ class Reference:
         return np.ascontiguousarray(np.concatenate([value, rate], axis=2))
 
     @cached_property
+    def knot_accelerations(self) -> np.ndarray:
+        """Joint accelerations (N, n) rad/s^2 at the knots: second-order differences of the
+        law's rates there (``np.gradient``; zero for a single knot)."""
+        rates = self.yd[:, self.kin.na :]
+        if len(self.t) < 2:
+            return np.zeros_like(rates)
+        return np.gradient(rates, self.t, axis=0, edge_order=2 if len(self.t) > 2 else 1)
+
+    @cached_property
+    def full_coefficients(self) -> np.ndarray:
+        """Power-basis coefficients (N - 1, 6, 3n) of the C2 reference of :meth:`joint_state`.
+
+        On interval ``k``, ``[q_d, qd_d, qdd_d] = [1, u, ..., u^5] @ full_coefficients[k]``
+        (rad, rad/s, rad/s^2): the quintic Hermite polynomial through the knots' angles,
+        rates and :attr:`knot_accelerations`, and its two derivatives.
+        """
+        na = self.kin.na
+        p0, p1 = self.y[:-1, na:], self.y[1:, na:]
+        v0, v1 = self.yd[:-1, na:], self.yd[1:, na:]
+        acc = self.knot_accelerations
+        a0, a1 = acc[:-1], acc[1:]
+        h = np.diff(self.t)[:, None]
+        # In s = u / h: the residuals of the quadratic start at s = 1 (value, rate, accel.)
+        r0 = p1 - p0 - v0 * h - 0.5 * a0 * h**2
+        r1 = (v1 - v0 - a0 * h) * h
+        r2 = (a1 - a0) * h**2
+        c3 = (10 * r0 - 4 * r1 + 0.5 * r2) / h**3
+        c4 = (-15 * r0 + 7 * r1 - r2) / h**4
+        c5 = (6 * r0 - 3 * r1 + 0.5 * r2) / h**5
+        zero = np.zeros_like(c3)
+        value = np.stack([p0, v0, 0.5 * a0, c3, c4, c5], axis=1)
+        rate = np.stack([v0, a0, 3 * c3, 4 * c4, 5 * c5, zero], axis=1)
+        accel = np.stack([a0, 6 * c3, 12 * c4, 20 * c5, zero, zero], axis=1)
+        return np.ascontiguousarray(np.concatenate([value, rate, accel], axis=2))
+
+    @cached_property
+    def hold_start_full(self) -> np.ndarray:
+        """``[q_d, qd_d, 0]`` (3n,) held before the first knot."""
+        return np.concatenate([self.hold_start, np.zeros(self._n)])
+
+    @cached_property
+    def hold_end_full(self) -> np.ndarray:
+        """``[q_d, 0, 0]`` (3n,) held after the last knot."""
+        return np.concatenate([self.hold_end, np.zeros(self._n)])
+
+    @cached_property
     def _n(self) -> int:
         return self.y.shape[1] - self.kin.na
 
@@ -103,28 +163,32 @@ class Reference:
 
     @cached_property
     def hold_end(self) -> np.ndarray:
-        """``[q_d, 0]`` (2n,) held after the last knot."""
+        """``[q_d, 0]`` (2n,) held after the last knot (the end time itself has its rate)."""
         return np.concatenate([self.y[-1, self.kin.na :], np.zeros(self._n)])
+
+
+_POWERS = np.arange(8.0)
 
 
 def spline_values(knots, coefficients: np.ndarray, times, start: np.ndarray, end: np.ndarray,
                   t_end=None, lanes: np.ndarray | None = None) -> np.ndarray:
     """Piecewise cubics in the power basis at ``times``, held before and after the knots.
 
-    On interval ``k`` the value is ``[1, u, u^2, u^3] @ coefficients[k]`` with
+    On interval ``k`` the value is ``[1, u, u^2, ...] @ coefficients[k]`` with
     ``u = t - knots[k]`` (:attr:`Reference.coefficients`); at ``t <= knots[0]`` it is
-    ``start``, at ``t >= t_end`` it is ``end``.
+    ``start``, at ``t > t_end`` it is ``end`` (at ``t_end`` itself the last interval's
+    cubic: a reference's end time has its last knot's rates).
 
     Parameters
     ----------
     knots : sequence of float (N,)
         Increasing knot times, s, shared by every spline (a list is fastest for one time).
-    coefficients : ndarray (N - 1, 4, m), or (B, N - 1, 4, m) with ``lanes``
-        One spline, or ``B`` splines on the same knots.
+    coefficients : ndarray (N - 1, d, m), or (B, N - 1, d, m) with ``lanes``
+        One spline, or ``B`` splines on the same knots; ``d`` powers (4: cubic, 6: quintic).
     times : float or ndarray (L,)
         Evaluation times, s.
     start, end : ndarray (m,), or (B, m) with ``lanes``
-        Values held before the first knot and from ``t_end`` on.
+        Values held before the first knot and after ``t_end``.
     t_end : float or ndarray (B,), optional
         Where each spline's hold begins, s (default: the last knot). A spline that ends
         between two knots has its last interval's coefficients on the interval it ends in.
@@ -137,13 +201,15 @@ def spline_values(knots, coefficients: np.ndarray, times, start: np.ndarray, end
         A new array.
     """
     if lanes is None and isinstance(times, float):
-        if times >= (knots[-1] if t_end is None else t_end):
+        if times > (knots[-1] if t_end is None else t_end):
             return end.copy()
         if times <= knots[0]:  # (with one knot every time is before or after)
             return start.copy()
-        k = bisect_right(knots, times) - 1
+        k = min(bisect_right(knots, times), len(knots) - 1) - 1
         u = times - knots[k]
-        return np.array((1.0, u, u * u, u * u * u)) @ coefficients[k]
+        if coefficients.shape[-2] == 4:
+            return np.array((1.0, u, u * u, u * u * u)) @ coefficients[k]
+        return u ** _POWERS[: coefficients.shape[-2]] @ coefficients[k]
     t = np.asarray(times, dtype=float)
     if t.ndim == 0:
         return spline_values(knots, coefficients, float(t), start=start, end=end,
@@ -151,16 +217,19 @@ def spline_values(knots, coefficients: np.ndarray, times, start: np.ndarray, end
     knots = np.asarray(knots, dtype=float)
     m = len(knots) - 1
     if m < 1:  # one knot: held everywhere
-        return np.where((t >= knots[0])[:, None], end if lanes is None else end[lanes],
+        return np.where((t > knots[0])[:, None], end if lanes is None else end[lanes],
                         start if lanes is None else start[lanes])
     k = np.searchsorted(knots, t, side="right") - 1
     np.minimum(np.maximum(k, 0, out=k), m - 1, out=k)
     u = t - knots[k]
-    powers = np.stack((np.ones_like(u), u, u * u, u * u * u), axis=1)[:, None, :]  # (L, 1, 4)
+    if coefficients.shape[-2] == 4:
+        powers = np.stack((np.ones_like(u), u, u * u, u * u * u), axis=1)[:, None, :]  # (L,1,4)
+    else:
+        powers = (u[:, None] ** _POWERS[: coefficients.shape[-2]])[:, None, :]
     C = coefficients[k] if lanes is None else coefficients[lanes, k]  # (L, 4, m)
     out = np.matmul(powers, C)[:, 0]  # row by row the product one time takes
     t_stop = knots[-1] if t_end is None else (t_end if lanes is None else t_end[lanes])
-    after = t >= t_stop
+    after = t > t_stop
     if after.any():
         out[after] = end if lanes is None else end[lanes[after]]
     before = t <= knots[0]

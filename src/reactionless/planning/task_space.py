@@ -288,7 +288,7 @@ def run_gjm(model, initial, params: GjmParams, ctx: RunContext):
         v = quintic.desired_velocity(t, terms.ee, params.position_gain)
         return np.linalg.pinv(terms.Jg[rows]) @ v
 
-    plan = Plan(kin, y0, law, 0.0, params.duration + params.settle_time)
+    plan = Plan(kin, y0, law, 0.0, params.duration + params.settle_time, reactionless=False)
     result = plan_and_track(model, initial, plan, ctx, target=target,
                             tolerance=params.capture_tolerance)
     return finish(result, target=target, tolerance=params.capture_tolerance,

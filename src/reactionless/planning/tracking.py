@@ -4,7 +4,8 @@ A :class:`Plan` is a planner's joint-rate law from a start state over a time spa
 its stop conditions; :meth:`Plan.reference` integrates it into a kinematic
 :class:`~reactionless.planning.reference.Reference` (zero momentum, so exactly
 reactionless for a reactionless law). :func:`plan_and_track` integrates the reference,
-tracks it with the PD law (14) in the floating-base dynamics of eq. (1), stops at capture
+tracks it with the run's law (computed torque, or PD (14): ``RunContext.tracking``) in the
+floating-base dynamics of eq. (1), stops at capture
 when there is a target, and sets the run's status from the plan and the run:
 
 1. ``captured``: the end-effector came within the tolerance of the target;
@@ -21,7 +22,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from reactionless.control import PDController
 from reactionless.model.robot import FloatingBaseModel, State
 from reactionless.planning.base import RunContext
 from reactionless.planning.kinematics import ZeroMomentumKinematics
@@ -56,6 +56,9 @@ class Plan:
     failed_status : str
         The reference's status when its integration fails (task space: ``"singular"``, the
         plan ran into ``S = 0`` faster than its event could see).
+    reactionless : bool
+        Whether the law's rates are reactionless (GJM's are not): computed torque keeps
+        the base still only on a reactionless plan.
     """
 
     kin: ZeroMomentumKinematics
@@ -65,6 +68,7 @@ class Plan:
     t1: float
     events: Sequence[tuple] = ()
     failed_status: str = "failed"
+    reactionless: bool = True
 
     def reference(self, *, knot_dt: float, rtol: float = REFERENCE_RTOL,
                   atol: float = REFERENCE_ATOL) -> Reference:
@@ -106,7 +110,8 @@ def plan_and_track(model: FloatingBaseModel, initial: State, plan: Plan, ctx: Ru
     """
     ref = reference if reference is not None else plan.reference(knot_dt=ctx.output_dt)
     result = track(model, initial, ref, t0=plan.t0, ctx=ctx, target=target,
-                   tolerance=tolerance, breakpoints=breakpoints)
+                   tolerance=tolerance, breakpoints=breakpoints,
+                   reactionless=plan.reactionless)
     if result.status == "captured":
         return result.with_(message=f"captured at t = {result.t[-1]:.3f} s")
     if ref.status == "singular":
@@ -120,8 +125,12 @@ def plan_and_track(model: FloatingBaseModel, initial: State, plan: Plan, ctx: Ru
 
 def track(model: FloatingBaseModel, initial: State, ref: Reference, *, t0: float,
           ctx: RunContext, target: np.ndarray | None = None, tolerance: float | None = None,
-          breakpoints: Sequence[float] = ()) -> SimulationResult:
-    """PD-track ``ref`` from ``initial`` at ``t0`` (s) to its end, or to capture.
+          breakpoints: Sequence[float] = (), reactionless: bool = True) -> SimulationResult:
+    """Track ``ref`` from ``initial`` at ``t0`` (s) to its end, or to capture.
+
+    The tracking law is the context's (:meth:`RunContext.controller`: computed torque or
+    PD (14)); ``reactionless`` says whether ``ref`` is (computed torque keeps the base
+    still only then).
 
     A reference that ends at ``t0`` gives the one-sample run of the start. With a
     ``target``, a start within ``tolerance`` is captured there: the stop condition only
@@ -135,7 +144,8 @@ def track(model: FloatingBaseModel, initial: State, ref: Reference, *, t0: float
     duration = ref.t_end - t0
     at_start = inside or duration <= 0
     result = simulate(model, initial, duration=ctx.output_dt if at_start else duration, t0=t0,
-                      controller=PDController(ref.joint, ctx.kp, ctx.kd),
+                      controller=ctx.controller(model, ref.joint, ref.joint_state,
+                                                reactionless=reactionless),
                       integrator=ctx.integrator, output_dt=ctx.output_dt,
                       stop_conditions=stops, stop_statuses=statuses, breakpoints=breakpoints)
     if at_start:

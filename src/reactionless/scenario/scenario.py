@@ -167,7 +167,9 @@ class Scenario:
         control = _control(parsed.control, parsed.model, model, source)
         simulation = {k: v for k, v in parsed.simulation.model_dump().items() if v is not None}
         resolved = {"model": model_table, "initial": initial_table, "strategy": strategy_table,
-                    "control": control.model_dump(), "simulation": simulation}
+                    "control": {k: v for k, v in control.model_dump().items()
+                                if v is not None},
+                    "simulation": simulation}
         return cls(source, model, initial, kind, params, control, parsed.simulation, resolved)
 
     def updated(self, changes: dict) -> Scenario:
@@ -227,7 +229,8 @@ class Scenario:
                 log: Callable[[str], None] | None = None) -> RunContext:
         """Build the :class:`RunContext` of this scenario, with optional hooks."""
         return RunContext(  # a list of gains becomes a per-joint array
-            kp=self.control.kp, kd=self.control.kd, duration=self.simulation.duration,
+            kp=self.control.kp, kd=self.control.kd, tracking=self.control.tracking,
+            max_torque=self.control.max_torque, duration=self.simulation.duration,
             output_dt=self.simulation.output_dt, integrator=_integrator(self.simulation),
             progress=progress, log=log)
 
@@ -371,14 +374,14 @@ def _control(spec: ControlSection, model_spec: ModelSection, model: FloatingBase
     """
     kp0, kd0 = _default_gains(model_spec.builtin)
     gains = {"kp": spec.kp if spec.kp is not None else kp0,
-             "kd": spec.kd if spec.kd is not None else kd0}
+             "kd": spec.kd if spec.kd is not None else kd0, "max_torque": spec.max_torque}
     for name, value in gains.items():
         if isinstance(value, list) and len(value) != model.n:
             raise ScenarioError(
                 f"{source}: control.{name}: expected one number or {model.n} numbers (one per "
                 f"joint of '{model.name}'), got {len(value)}"
             )
-    return ControlSection.model_validate(gains)
+    return ControlSection.model_validate({**gains, "tracking": spec.tracking})
 
 
 def _initial_state(model: FloatingBaseModel, spec: InitialSection, source: str):

@@ -6,8 +6,9 @@ A scenario file has five tables::
     [initial]     q (required), qd, base_position, base_yaw | base_quaternion,
                   base_linear_velocity, base_angular_velocity
     [strategy]    kind = NAME and that strategy's own parameters
-    [control]     kp, kd: a number or one per joint (optional; defaults: the built-in
-                  model's own gains, else 49 and 14, eq. 14)
+    [control]     tracking ("computed-torque" | "pd"), kp, kd (PD gains: a number or
+                  one per joint; defaults: the built-in model's own, else 49 and 14,
+                  eq. 14), max_torque (N m, a number or one per joint; optional)
     [simulation]  duration, output_dt, integrator, rtol, atol, step, max_step (optional)
 
 Values are checked strictly (a number must be a TOML number, not a string or a boolean)
@@ -142,7 +143,7 @@ GainField = Annotated[float | list[float] | None, pydantic.BeforeValidator(_gain
 
 
 class ControlSection(Section):
-    """``[control]``: PD gains of eq. (14).
+    """``[control]``: the tracking law, PD gains of eq. (14), torque limits.
 
     Each gain is one positive number for every joint or a list of ``n`` positive numbers,
     one per joint (the size is checked once the model is loaded). A gain left out takes the
@@ -156,10 +157,19 @@ class ControlSection(Section):
         Proportional gain, N m/rad.
     kd : float or list of float (n,), optional
         Derivative gain, N m s/rad.
+    tracking : {"computed-torque", "pd"}
+        The tracking law of the reference-based strategies: computed torque that keeps the
+        base still (default; acceleration gains 49 1/s^2 and 14 1/s on every joint, see
+        :mod:`reactionless.control.computed_torque`) or the paper's PD (14) with ``kp``,
+        ``kd``.
+    max_torque : float or list of float (n,), optional
+        Joint torque limits, N m, for both laws; absent: the URDF's effort limits.
     """
 
     kp: GainField = None
     kd: GainField = None
+    tracking: Literal["computed-torque", "pd"] = "computed-torque"
+    max_torque: GainField = None
 
 
 class SimulationSection(Section):

@@ -21,7 +21,10 @@ from reactionless.math.rotations import normalise_quaternion, pose_rate
 from reactionless.model.robot import SPATIAL, FloatingBaseModel, State
 from reactionless.simulation.integrators import NonFiniteState
 
-#: A joint-space controller: ``(t, q (n,), qd (n,)) -> tau (n,)``, SI units.
+#: A joint-space controller: ``(t, q (n,), qd (n,)) -> tau (n,)``, SI units. A controller
+#: that needs the whole state (the base too) has instead a method
+#: ``torques_at_state(t, qp (nq,), vp (nv,)) -> tau (n,)`` taking Pinocchio's configuration
+#: (unit quaternion) and velocity; :class:`ForwardSystem` calls that one when present.
 Controller = Callable[[float, np.ndarray, np.ndarray], np.ndarray]
 
 
@@ -96,7 +99,8 @@ class ForwardSystem(_System):
     ----------
     model : FloatingBaseModel
     controller : callable
-        ``(t, q, qd) -> tau``, see :data:`Controller`.
+        ``(t, q, qd) -> tau``, or an object with ``torques_at_state(t, qp, vp)``, see
+        :data:`Controller`.
     base_wrench : array_like (nb,), optional
         Constant force and moment on the base origin, inertial frame.
     ee_wrench : array_like (6,), optional
@@ -107,6 +111,7 @@ class ForwardSystem(_System):
                  ee_wrench=None):
         super().__init__(model)
         self.controller = controller
+        self.full_state = getattr(controller, "torques_at_state", None)
         self.nq, self.nv = self.pm.nq, self.pm.nv
         self.base_wrench = None if base_wrench is None else as_vector(base_wrench, model.nb,
                                                                       "base_wrench")
@@ -122,6 +127,9 @@ class ForwardSystem(_System):
     def torques(self, t: float, y: np.ndarray) -> np.ndarray:
         """The controller's joint torques (n,) at ``(t, y)``."""
         nq, nqb, nb = self.nq, self.nqb, self.nb
+        if self.full_state is not None:
+            qp = renormalised(y[:nq]) if self.spatial else y[:nq]
+            return np.asarray(self.full_state(t, qp, y[nq:]), dtype=float)
         return np.asarray(self.controller(t, y[nqb:nq], y[nq + nb :]), dtype=float)
 
     def external_forces(self, qp: np.ndarray) -> np.ndarray | None:
@@ -156,12 +164,15 @@ class ForwardSystem(_System):
         nq, nb = self.nq, self.nb
         vp = y[nq:]
         f = self._f
-        f[nb:] = self.controller(t, y[self.nqb : nq], y[nq + nb :])
         if self.spatial:
             qp = y[:nq].copy()
             normalise_quaternion(qp[3:7])
         else:
             qp = y[:nq]
+        if self.full_state is None:
+            f[nb:] = self.controller(t, y[self.nqb : nq], y[nq + nb :])
+        else:
+            f[nb:] = self.full_state(t, qp, vp)
         if not self.ext_free:
             f = f + self.external_forces(qp)
         out = np.empty(nq + self.nv)
