@@ -18,7 +18,7 @@ from reactionless.planning import RunContext, run_strategy
 PAPER_Q0 = [-1.3, 2.9, 2.6]  # rad
 TARGET = [2.8, -0.5]  # m
 KP, KD = 49.0, 14.0
-CTX = RunContext(kp=KP, kd=KD, output_dt=0.05)
+CTX = RunContext(tracking="pd", kp=KP, kd=KD, output_dt=0.05)
 
 
 @pytest.fixture(scope="module")

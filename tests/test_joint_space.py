@@ -18,7 +18,7 @@ from reactionless.planning import RunContext, run_strategy
 PAPER_Q0 = [-1.3, 2.9, 2.6]  # rad
 SPATIAL_Q0 = [0.3, 0.5, -0.4, 1.0, 0.2, 0.6, -0.3]  # rad, away from the stretched arm
 KP, KD = 49.0, 14.0
-CTX = RunContext(kp=KP, kd=KD, output_dt=0.05, duration=15.0)  # 10 s profile + 5 s settle
+CTX = RunContext(tracking="pd", kp=KP, kd=KD, output_dt=0.05, duration=15.0)  # 10 s profile + 5 s settle
 OMEGA_TOL = 1e-12  # rad/s
 
 
@@ -96,7 +96,7 @@ def test_partition_stops_where_H_bm_d_loses_rank(planar):
     r = run_strategy(planar, start, "joint-space",
                      {"method": "partition", "independent": [1, 3], "q_final": [-1.3, 0.0],
                       "duration": 10.0, "singularity_threshold": threshold},
-                     RunContext(kp=KP, kd=KD, output_dt=0.05))
+                     RunContext(tracking="pd", kp=KP, kd=KD, output_dt=0.05))
     assert r.status == "singular"
     assert "H~bm^d lost rank" in r.message
     t_sing = r.info["singular_time_s"]
@@ -109,7 +109,7 @@ def test_partition_stops_where_H_bm_d_loses_rank(planar):
 
 def test_partition_on_the_spatial_arm_is_reactionless():
     model = builtin_model("satellite-7dof")
-    ctx = RunContext.for_model(model, output_dt=0.05, duration=6.0)
+    ctx = RunContext.for_model(model, tracking="pd", output_dt=0.05, duration=6.0)
     start = model.state(SPATIAL_Q0)
     q_final = np.add(SPATIAL_Q0[3:], 0.3).tolist()
     r = run_strategy(model, start, "joint-space",

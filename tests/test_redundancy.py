@@ -161,7 +161,7 @@ def test_strategies_hand_the_option_to_the_task_space_stage(arm, monkeypatch, ki
     with pytest.raises(Stop):
         run_strategy(arm, arm.state(SINGULAR_Q0), kind,
                      {"target": SINGULAR_TARGET, "redundancy": "smallest-singular-value",
-                      "redundancy_gain": 0.5}, RunContext())
+                      "redundancy_gain": 0.5}, RunContext(tracking="pd"))
     assert seen["redundancy"] == "smallest-singular-value"
     assert seen["redundancy_gain"] == 0.5
 

@@ -136,7 +136,7 @@ def test_predictor_keeps_the_primitive_full_dynamics_would_choose(arm):
     from reactionless.planning.hdc import Window
 
     kp, kd = map(np.array, default_gains("satellite-7dof"))
-    ctx = RunContext(kp=kp, kd=kd, output_dt=0.05)
+    ctx = RunContext(tracking="pd", kp=kp, kd=kd, output_dt=0.05)
     s0 = arm.state([0.3, 0.7, -0.4, 1.3, 0.5, 0.8, 0.2])
     target = end_effector_position(arm, s0) + np.array([0.3, 0.0, 0.4])
     prims = primitives(7, 3)
@@ -160,7 +160,7 @@ def pair_runs(arm):
     from reactionless.planning import RunContext, run_strategy
 
     kp, kd = map(np.array, default_gains("satellite-7dof"))
-    ctx = RunContext(kp=kp, kd=kd, output_dt=0.05)
+    ctx = RunContext(tracking="pd", kp=kp, kd=kd, output_dt=0.05)
     s0 = arm.state(PAIR_Q0)
     common = {"target": PAIR_TARGET, "capture_tolerance": 0.01}
     gjm = run_strategy(arm, s0, "gjm", {**common, "duration": 20.0}, ctx)

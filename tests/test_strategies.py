@@ -31,7 +31,7 @@ from reactionless.planning.task_space import TaskSpaceSettings, task_space_plan
 
 PAPER_Q0 = [-1.3, 2.9, 2.6]  # rad
 TARGET = [2.8, -0.5]  # m
-CTX = RunContext(output_dt=0.05)
+CTX = RunContext(tracking="pd", output_dt=0.05)
 PAPER_SPEED = 0.4  # rad/s, |zeta_dot| of eq. (13) for hdc and hybrid
 TOL = 0.01  # m, the default capture tolerance
 

@@ -239,7 +239,7 @@ def test_hdc_candidate_agrees_with_the_plain_candidate():
     model = builtin_model("paper-planar3")
     s0 = model.state(PAPER_Q0)
     target = np.array([2.8, -0.5, 0.0])
-    ctx = RunContext()
+    ctx = RunContext(tracking="pd")
     win = Window(model, s0, 0.0, 2.0, target=target, speed=0.4, tolerance=0.01, ctx=ctx)
     for p in primitives(3, 1):
         fast = win.evolve(p)
@@ -298,7 +298,7 @@ def test_batched_screen_ranks_as_the_one_by_one_candidates(name):
     model = builtin_model(name)
     s0 = start(model)
     kp, kd = gains(model)
-    ctx = RunContext(kp=kp, kd=kd)
+    ctx = RunContext(tracking="pd", kp=kp, kd=kd)
     target = end_effector_position(model, s0) + (np.array([0.3, -0.2, 0.0]) if name ==
                                                  "paper-planar3" else np.array([0.2, 0, 0.2]))
     prims = primitives(model.n, model.m)[:6]

@@ -10,6 +10,7 @@ body-local free-flyer coordinates; this module converts at the boundary.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 import pinocchio as pin
@@ -66,10 +67,21 @@ def _base_velocity_derivative_term(model: FloatingBaseModel, state: State) -> np
     return out
 
 
+@lru_cache(maxsize=16)
+def _lower(nv: int) -> tuple[np.ndarray, np.ndarray]:
+    """Indices of the strictly lower triangle of an (nv, nv) matrix."""
+    return np.tril_indices(nv, -1)
+
+
 def _mass_and_bias(model: FloatingBaseModel, qp, vp, data) -> tuple[np.ndarray, np.ndarray]:
-    """Pinocchio's full (symmetric) mass matrix and bias vector, body-local base coordinates."""
-    M = pin.crba(model.pin_model, data, qp)
-    return np.triu(M) + np.triu(M, 1).T, pin.nonLinearEffects(model.pin_model, data, qp, vp).copy()
+    """Pinocchio's full (symmetric) mass matrix and bias vector, body-local base coordinates.
+
+    CRBA fills the upper triangle; the lower one is copied from it.
+    """
+    M = pin.crba(model.pin_model, data, qp).copy()
+    lower = _lower(M.shape[0])
+    M[lower] = M.T[lower]
+    return M, pin.nonLinearEffects(model.pin_model, data, qp, vp).copy()
 
 
 def pinocchio_mass_and_bias(model: FloatingBaseModel, qp: np.ndarray, vp: np.ndarray, *,

@@ -124,14 +124,25 @@ def paper_setup(model: str) -> PaperSetup:
 #: The strategies of the experiment: output folder / metrics key -> strategy kind.
 STRATEGY_KINDS = {"hdc": "hdc", "task_space": "task-space", "hybrid": "hybrid", "gjm": "gjm"}
 
+#: The paper's figures and claims use its PD law (14); the same four runs are repeated with
+#: the default tracking law, under these keys (suffix ``-ct``).
+PAPER_TRACKING = "pd"
+DEFAULT_TRACKING = "computed-torque"
+CT_SUFFIX = "-ct"
+
 #: Each run's share of the experiment's progress (about its share of the wall time); the
 #: runs start in this order, the longest first.
-RUN_WEIGHTS = {"hdc": 0.4, "task_space": 0.1, "hybrid": 0.35, "gjm": 0.05}
+RUN_WEIGHTS = {"hdc": 0.1, "task_space": 0.03, "hybrid": 0.1, "gjm": 0.02,
+               "hdc-ct": 0.2, "task_space-ct": 0.1, "hybrid-ct": 0.35, "gjm-ct": 0.1}
 
 
 def paper_scenarios(model: str = "paper-planar3", *, overrides: dict | None = None,
-                    setup: PaperSetup | None = None) -> dict[str, Scenario]:
+                    setup: PaperSetup | None = None, computed_torque: bool = False
+                    ) -> dict[str, Scenario]:
     """The four scenarios of the experiment, keyed as in :data:`STRATEGY_KINDS`.
+
+    They track with the paper's PD law (14) (``[control] tracking = "pd"``); with
+    ``computed_torque`` the same four follow with the default law, keyed ``KEY-ct``.
 
     Parameters
     ----------
@@ -159,10 +170,12 @@ def paper_scenarios(model: str = "paper-planar3", *, overrides: dict | None = No
                    "task_space_duration": setup.hybrid[1], **hdc, **watched},
         "gjm": {"kind": "gjm", **common, "duration": p["gjm_duration"], **tracked},
     }
-    return {key: Scenario.from_dict({  # no [control]: the model's own gains
+    laws = [("", PAPER_TRACKING)] + ([(CT_SUFFIX, DEFAULT_TRACKING)] if computed_torque else [])
+    return {key + suffix: Scenario.from_dict({  # [control]: the model's own gains
         "model": {"builtin": model}, "initial": {"q": list(setup.start)}, "strategy": strategy,
-        "simulation": {"output_dt": setup.output_dt}}, source=f"paper:{key}")
-        for key, strategy in strategies.items()}
+        "control": {"tracking": law}, "simulation": {"output_dt": setup.output_dt}},
+        source=f"paper:{key + suffix}")
+        for suffix, law in laws for key, strategy in strategies.items()}
 
 
 @dataclass
@@ -205,7 +218,7 @@ def run_paper(out_dir: str | Path, *, model: str = "paper-planar3", overrides: d
     start = time.perf_counter()
     setup = setup or paper_setup(model)
     params = {**OUR_PARAMETERS, **setup.parameters, **(overrides or {})}
-    scenarios = paper_scenarios(model, overrides=overrides, setup=setup)
+    scenarios = paper_scenarios(model, overrides=overrides, setup=setup, computed_torque=True)
     longest = sorted(scenarios, key=lambda key: -RUN_WEIGHTS.get(key, 0.0))
     with atomic_directory(out_dir) as tmp:
         results, paths = run_scenarios_with_figures(
@@ -215,7 +228,8 @@ def run_paper(out_dir: str | Path, *, model: str = "paper-planar3", overrides: d
         results = {key: results[key] for key in scenarios}
         claims = evaluate_claims(results, target=setup.target)
         wall = time.perf_counter() - start
-        document = {key: result.metrics for key, result in results.items()}
+        document = {key: {**result.metrics, "controller": _controller(result)}
+                    for key, result in results.items()}
         document["claims"] = claims
         document["settings"] = _settings(model, setup, params, scenarios, results)
         document["wall_time_s"] = wall
@@ -228,6 +242,11 @@ def run_paper(out_dir: str | Path, *, model: str = "paper-planar3", overrides: d
         progress(1.0, "done")
     written = [Path(out_dir) / path.name for path in paths]
     return PaperRun(Path(out_dir), results, claims, document, written, wall)
+
+
+def _controller(result: SimulationResult) -> str:
+    """The tracking law a run used (``"pd"`` or ``"computed-torque"``)."""
+    return result.settings["control"]["law"]
 
 
 def _target_3d(target) -> np.ndarray:
@@ -437,6 +456,7 @@ def _ratio(a, b):
 
 # ---------------------------------------------------------------------- summary
 _ROWS = [
+    ("controller", "controller", "{}"),
     ("status", "status", "{}"), ("captured", "captured", "{}"),
     ("capture time [s]", "capture_time_s", "{:.2f}"),
     ("final error [m]", "final_position_error_m", "{:.4f}"),
@@ -502,7 +522,8 @@ def _metrics_table(results: dict[str, SimulationResult]) -> list[str]:
     keys = list(results)
     lines = ["| metric | " + " | ".join(keys) + " |", "|---|" + "---|" * len(keys)]
     for label, name, fmt in _ROWS:
-        cells = [_fmt(results[k].metrics.get(name), fmt) for k in keys]
+        cells = [_fmt(_controller(results[k]) if name == "controller"
+                      else results[k].metrics.get(name), fmt) for k in keys]
         lines.append(f"| {label} | " + " | ".join(cells) + " |")
     return lines
 

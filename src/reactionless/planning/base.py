@@ -148,7 +148,8 @@ class RunContext:
             out = {"law": COMPUTED_TORQUE, "kp_1_s2": self.ct_kp, "kd_1_s": self.ct_kd,
                    "k_w_1_s": self.k_w}
         limits = None if model is None else self.torque_limits(model)
-        out["max_torque_nm"] = None if limits is None else limits.tolist()
+        if limits is not None:
+            out["max_torque_nm"] = limits.tolist()
         return out
 
     def describe(self, model: FloatingBaseModel | None = None) -> dict:
