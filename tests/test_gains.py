@@ -50,7 +50,7 @@ def error_of(data) -> str:
 def test_builtin_defaults_apply_without_a_control_table():
     kp, kd = default_gains("satellite-7dof")
     s = Scenario.from_dict(arm_dict())
-    assert s.resolved()["control"] == {"kp": kp, "kd": kd}
+    assert s.resolved()["control"] == {"kp": kp, "kd": kd, "tracking": "computed-torque"}
     ctx = s.context()
     np.testing.assert_array_equal(ctx.kp, kp)
     np.testing.assert_array_equal(ctx.kd, kd)
@@ -58,7 +58,8 @@ def test_builtin_defaults_apply_without_a_control_table():
                                 "initial": {"q": [-1.3, 2.9, 2.6]},
                                 "strategy": {"kind": "joint-trajectory",
                                              "q_final": [-1.2, 2.9, 2.6], "duration": 0.2}})
-    assert paper.resolved()["control"] == {"kp": 49.0, "kd": 14.0}
+    assert paper.resolved()["control"] == {"kp": 49.0, "kd": 14.0,
+                                           "tracking": "computed-torque"}
     assert paper.context().kp == 49.0 and isinstance(paper.context().kp, float)
 
 
@@ -66,8 +67,8 @@ def test_a_gain_left_out_takes_the_model_default_and_ints_become_floats():
     s = Scenario.from_dict(arm_dict(kp=[100, 100, 50, 50, 5, 5, 1]))
     assert s.resolved()["control"]["kp"] == [100.0, 100.0, 50.0, 50.0, 5.0, 5.0, 1.0]
     assert s.resolved()["control"]["kd"] == default_gains("satellite-7dof")[1]
-    assert Scenario.from_dict(arm_dict(kp=3, kd=2)).resolved()["control"] == {"kp": 3.0,
-                                                                                 "kd": 2.0}
+    assert Scenario.from_dict(arm_dict(kp=3, kd=2)).resolved()["control"] == {
+        "kp": 3.0, "kd": 2.0, "tracking": "computed-torque"}
 
 
 BAD = {
@@ -125,4 +126,4 @@ def test_run_context_checks_the_gain_size():
     with pytest.raises(ScenarioError, match=r"control\.kp: expected one number or 7 numbers"):
         run_strategy(builtin_model("satellite-7dof"), builtin_model("satellite-7dof").state(Q7),
                      "joint-trajectory", {"q_final": Q7, "duration": 0.1}, ctx)
-    assert RunContext(kp=[1.0] * 7).describe()["control"]["kp"] == [1.0] * 7
+    assert RunContext(kp=[1.0] * 7, tracking="pd").describe()["control"]["kp"] == [1.0] * 7

@@ -10,6 +10,7 @@
 """
 
 import dataclasses
+import json
 import os
 
 import numpy as np
@@ -120,7 +121,14 @@ def short_papers(tmp_path_factory):
 
 def test_two_workers_write_what_one_process_writes(short_papers):
     (one, two), _ = short_papers
-    assert list(two.results) == list(one.results) == ["hdc", "task_space", "hybrid", "gjm"]
+    keys = ["hdc", "task_space", "hybrid", "gjm"]
+    assert list(two.results) == list(one.results) == keys + [f"{k}-ct" for k in keys]
+    metrics = json.loads((one.out_dir / "metrics.json").read_text())
+    for key in keys:  # the paper's runs with its PD (14), then with the default law
+        assert metrics[key]["controller"] == "pd"
+        assert metrics[f"{key}-ct"]["controller"] == "computed-torque"
+    assert "| controller | pd | pd | pd | pd | computed-torque |" in (
+        one.out_dir / "summary.md").read_text()
     names = [p.name for p in one.figures]
     assert [p.name for p in two.figures] == names
     assert names == [spec.filename for spec in PAPER_FIGURES] + [COMPARISON_FILENAME]
@@ -150,7 +158,7 @@ def test_progress_and_log_for_one_worker_and_two(short_papers):
         assert "figures" in messages
     # in this process every run also reports as it goes, and logs its decisions
     assert len(one.progress) > len(two.progress)
-    assert one.log[0] == "--- hdc (hdc)"
+    assert one.log[0] == "--- hybrid-ct (hybrid)"  # the longest first
     assert {"--- task_space (task-space)", "--- hybrid (hybrid)", "--- gjm (gjm)"} <= set(
         one.log)
     assert len(one.log) > 4

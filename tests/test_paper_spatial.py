@@ -33,7 +33,7 @@ def test_the_seven_dof_experiment_uses_the_documented_pair():
         assert r["initial"]["q"] == PAIR_Q0
         assert r["strategy"]["target"] == PAIR_TARGET
         assert r["strategy"]["capture_tolerance"] == 0.01
-        assert r["control"] == {"kp": kp, "kd": kd}
+        assert r["control"] == {"kp": kp, "kd": kd, "tracking": "pd"}  # the paper's (14)
         assert r["simulation"]["output_dt"] == 0.05
     hybrid = scenarios["hybrid"].resolved()["strategy"]
     assert (hybrid["hdc_duration"], hybrid["task_space_duration"]) == (15.0, 10.0)
@@ -43,7 +43,7 @@ def test_the_seven_dof_experiment_uses_the_documented_pair():
     # the paper robot keeps the paper's settings
     planar = paper_scenarios()["hybrid"].resolved()
     assert planar["initial"]["q"] == [-1.3, 2.9, 2.6]
-    assert planar["control"] == {"kp": 49.0, "kd": 14.0}
+    assert planar["control"] == {"kp": 49.0, "kd": 14.0, "tracking": "pd"}
     assert planar["simulation"]["output_dt"] == 0.01
 
 

@@ -90,7 +90,7 @@ def test_defaults_are_filled_in():
         "base_linear_velocity": [0.0, 0.0, 0.0],
         "base_angular_velocity": [0.0, 0.0, 0.0],
     }
-    assert r["control"] == {"kp": 49.0, "kd": 14.0}
+    assert r["control"] == {"kp": 49.0, "kd": 14.0, "tracking": "computed-torque"}
     assert r["simulation"]["integrator"] == "dop853"
     assert r["simulation"]["max_step"] == math.inf
     assert "duration" not in r["simulation"]  # the strategy's own duration applies

@@ -32,6 +32,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
+from scipy.linalg.lapack import dposv
 
 from reactionless.control.saturation import saturate
 from reactionless.dynamics.eom import (
@@ -75,7 +76,8 @@ def reactionless_accelerations(a_des: np.ndarray, G: np.ndarray, g: np.ndarray,
     r = G @ a_des + g + k_w * w_b
     if G.shape[0] == 1:  # planar: one row
         return a_des - G[0] * (r[0] / (G[0] @ G[0]))
-    return a_des - G.T @ np.linalg.solve(G @ G.T, r)
+    _, x, _ = dposv(G @ G.T, r)
+    return a_des - G.T @ x
 
 
 @dataclass

@@ -14,6 +14,7 @@ from functools import lru_cache
 
 import numpy as np
 import pinocchio as pin
+from scipy.linalg.lapack import dposv
 
 from reactionless.dynamics.kinematics import _LWA
 from reactionless.math import as_vector
@@ -212,8 +213,12 @@ def free_base_acceleration_map(M: np.ndarray, c: np.ndarray, nb: int
     (nb,), in the base coordinates of ``M`` (nb + n, nb + n) and ``c`` (nb + n,) (see
     :func:`free_base_solve`, which evaluates it).
     """
-    X = -np.linalg.solve(M[:nb, :nb], np.column_stack([M[:nb, nb:], c[:nb]]))
-    return X[:, :-1], X[:, -1]
+    rhs = np.empty((nb, M.shape[0] - nb + 1))
+    rhs[:, :-1], rhs[:, -1] = M[:nb, nb:], c[:nb]
+    _, X, info = dposv(M[:nb, :nb], rhs)  # H_b is symmetric positive definite
+    if info != 0:
+        raise np.linalg.LinAlgError(f"the base inertia H_b is not positive definite ({info})")
+    return -X[:, :-1], -X[:, -1]
 
 
 def free_base_inverse_dynamics(model: FloatingBaseModel, state: State, qdd, *, data=None
