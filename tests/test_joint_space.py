@@ -18,7 +18,8 @@ from reactionless.planning import RunContext, run_strategy
 PAPER_Q0 = [-1.3, 2.9, 2.6]  # rad
 SPATIAL_Q0 = [0.3, 0.5, -0.4, 1.0, 0.2, 0.6, -0.3]  # rad, away from the stretched arm
 KP, KD = 49.0, 14.0
-CTX = RunContext(tracking="pd", kp=KP, kd=KD, output_dt=0.05, duration=15.0)  # 10 s profile + 5 s settle
+# 10 s profile + 5 s settle
+CTX = RunContext(tracking="pd", kp=KP, kd=KD, output_dt=0.05, duration=15.0)
 OMEGA_TOL = 1e-12  # rad/s
 
 

@@ -31,7 +31,7 @@ def _run(q_final, duration=2.0):
     model = builtin_model("paper-planar3")
     return run_strategy(
         model, model.state(Q0), "joint-trajectory",
-        {"q_final": q_final, "duration": duration}, RunContext(tracking="pd", output_dt=0.05),
+        {"q_final": q_final, "duration": duration}, RunContext(output_dt=0.05),
     )
 
 
@@ -73,7 +73,7 @@ def spatial_run():
     return run_strategy(
         model, model.state(q0), "joint-trajectory",
         {"q_final": [0.2, 0.7, 0.1, 1.1, 0.1, 0.4, 0.1], "duration": 0.3},
-        RunContext(tracking="pd", output_dt=0.05),
+        RunContext(output_dt=0.05),
     )
 
 

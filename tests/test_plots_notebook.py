@@ -36,7 +36,7 @@ from reactionless.planning import RunContext, run_strategy
 
 model = builtin_model("paper-planar3")
 result = run_strategy(model, model.state([-1.3, 2.9, 2.6]), "joint-trajectory",
-                      {"q_final": [-0.9, 2.3, 2.1], "duration": 1.0}, RunContext(tracking="pd", output_dt=0.1))
+                      {"q_final": [-0.9, 2.3, 2.1], "duration": 1.0}, RunContext(output_dt=0.1))
 n = len(result.t)
 result = result.with_(series={**result.series, "singularity_index": np.linspace(9.0, 6.0, n),
                               "primitive": np.resize([1, -2], n)})
@@ -133,7 +133,7 @@ def test_spatial_model_plots(tmp_path):
     state = model.state(np.zeros(model.n))
     res = run_strategy(model, state, "joint-trajectory",
                        {"q_final": np.full(model.n, 0.2).tolist(), "duration": 0.5},
-                       RunContext(tracking="pd", output_dt=0.1))
+                       RunContext(output_dt=0.1))
     for kind in ("path", "joints", "torques", "base_angular_velocity"):
         assert _png_size(res.plot(kind)._repr_png_())[0] > 200
     assert len(res.plot("path", three_d=True).axes) == 2

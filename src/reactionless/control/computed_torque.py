@@ -54,8 +54,9 @@ JointMotionReference = Callable[[float], tuple[np.ndarray, np.ndarray, np.ndarra
 
 def reactionless_accelerations(a_des: np.ndarray, G: np.ndarray, g: np.ndarray,
                                w_b: np.ndarray, k_w: float) -> np.ndarray:
-    """The joint accelerations (n,) closest to ``a_des`` with base angular acceleration
-    ``-k_w w_b``.
+    """The joint accelerations (n,) closest to ``a_des`` that turn the base as ``-k_w w_b``.
+
+    The base angular acceleration ``G a + g`` is made ``-k_w w_b``.
 
     ``a = a_des - G^+ (G a_des + g + k_w w_b)``, ``G^+ = G^T (G G^T)^-1`` (``G`` full row
     rank).

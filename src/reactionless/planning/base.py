@@ -122,8 +122,10 @@ class RunContext:
             self.log(message)
 
     def torque_limits(self, model: FloatingBaseModel):
-        """The run's joint torque limits (n,) N m, or None (:func:`~reactionless.control.
-        torque_limits` of ``max_torque``)."""
+        """The run's joint torque limits (n,) N m, or None.
+
+        :func:`~reactionless.control.torque_limits` of ``max_torque``.
+        """
         return torque_limits(model, self.max_torque)
 
     def controller(self, model: FloatingBaseModel, joint, joint_state, *,

@@ -3,10 +3,10 @@
 At each planning step (Algorithm 1, steps 2-5) every primitive is evolved in full
 dynamics over the window ``dt``: its desired joint motion is the kinematic integral of
 the primitive's rates from the current joint angles, tracked by the run's law (computed
-torque, or the PD law (14)) from the current state. For each primitive the time ``t*`` in the window at which the end-effector
-is closest to the goal is found, and the primitive with the smallest such distance is
-chosen; the next step starts from that primitive's state at ``t*`` (NOTES.md). The run
-stops when the end-effector is within the capture tolerance (``captured``), when no
+torque, or the PD law (14)) from the current state. For each primitive the time ``t*`` in
+the window at which the end-effector is closest to the goal is found, and the primitive
+with the smallest such distance is chosen; the next step starts from that primitive's
+state at ``t*`` (NOTES.md). The run stops when the end-effector is within the capture tolerance (``captured``), when no
 primitive brings it closer by at least ``min_progress`` (``stalled``: the limitation the
 paper names), or at the time limit (``timeout``).
 """

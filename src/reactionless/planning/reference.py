@@ -103,8 +103,11 @@ class Reference:
 
     @cached_property
     def knot_accelerations(self) -> np.ndarray:
-        """Joint accelerations (N, n) rad/s^2 at the knots: second-order differences of the
-        law's rates there (``np.gradient``; zero for a single knot)."""
+        """Joint accelerations (N, n) rad/s^2 at the knots.
+
+        Second-order differences of the law's rates there (``np.gradient``; zero for a
+        single knot).
+        """
         rates = self.yd[:, self.kin.na :]
         if len(self.t) < 2:
             return np.zeros_like(rates)
