@@ -6,9 +6,10 @@ the primitive's rates from the current joint angles, tracked by the run's law (c
 torque, or the PD law (14)) from the current state. For each primitive the time ``t*`` in
 the window at which the end-effector is closest to the goal is found, and the primitive
 with the smallest such distance is chosen; the next step starts from that primitive's
-state at ``t*`` (NOTES.md). The run stops when the end-effector is within the capture tolerance (``captured``), when no
-primitive brings it closer by at least ``min_progress`` (``stalled``: the limitation the
-paper names), or at the time limit (``timeout``).
+state at ``t*`` (NOTES.md). The run stops when the end-effector is within the capture
+tolerance (``captured``), when no primitive brings it closer by at least
+``min_progress`` (``stalled``: the limitation the paper names), or at the time limit
+(``timeout``).
 """
 
 from __future__ import annotations
