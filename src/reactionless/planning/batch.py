@@ -25,6 +25,7 @@ from reactionless.dynamics.eom import free_floating_joint_inertia
 from reactionless.model.robot import SPATIAL, FloatingBaseModel, State
 from reactionless.planning.kinematics import ZeroMomentumKinematics
 from reactionless.planning.primitives import (
+    AT_REST,
     BLEND_TIME,
     Primitive,
     blend_weight,
@@ -186,8 +187,9 @@ class StackedPrimitiveLaw:
         if prev is not None and float(np.min(t)) < self.t0 + BLEND_TIME:
             L = len(lanes)
             w = np.where(self.blending[lanes], blend_weight(t, self.t0, BLEND_TIME), 1.0)
-            qd0 = primitive_joint_rates(terms.Hbm, np.tile(prev.joints, (L, 1)),
-                                        np.full(L, float(prev.sign)), self.speed)
+            qd0 = (np.zeros_like(qd) if prev == AT_REST else
+                   primitive_joint_rates(terms.Hbm, np.tile(prev.joints, (L, 1)),
+                                         np.full(L, float(prev.sign)), self.speed))
             qd = w[:, None] * qd + (1.0 - w)[:, None] * qd0
         out = kin.rate(Y, qd, terms)
         if not math.isfinite(out.sum()):

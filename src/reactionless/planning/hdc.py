@@ -27,7 +27,7 @@ from reactionless.planning.base import RunContext, StrategyParams, register
 from reactionless.planning.batch import MIN_BATCH, screen_candidates, stacked_references
 from reactionless.planning.common import finish, singularity_series
 from reactionless.planning.kinematics import ZeroMomentumKinematics
-from reactionless.planning.primitives import Primitive, primitive_reference, primitives
+from reactionless.planning.primitives import AT_REST, Primitive, primitive_reference, primitives
 from reactionless.planning.targets import (
     DEFAULT_CAPTURE_TOLERANCE,
     capture_condition,
@@ -193,9 +193,10 @@ class Window:
     ctx : RunContext
         Tracking law, gains, integrator and sampling of the runs.
     previous : Primitive or None
-        The primitive that ran up to ``t0``. With computed torque every candidate's rates
-        blend from its rates over :data:`~reactionless.planning.primitives.BLEND_TIME`
-        (the reference's accelerations enter the torques: no step in the rates).
+        The primitive that ran up to ``t0`` (None: the first window). With computed torque
+        every candidate's rates blend from its rates (from zero at a start at rest) over
+        :data:`~reactionless.planning.primitives.BLEND_TIME` (the reference's
+        accelerations enter the torques: no step in the rates).
     """
 
     model: FloatingBaseModel
@@ -210,8 +211,16 @@ class Window:
 
     @property
     def blend_from(self) -> Primitive | None:
-        """The primitive the references blend from (computed torque only), or None."""
-        return self.previous if self.ctx.tracking == COMPUTED_TORQUE else None
+        """The primitive the references blend from (computed torque only), or None.
+
+        :data:`~reactionless.planning.primitives.AT_REST` in a first window that starts
+        with the joints at rest.
+        """
+        if self.ctx.tracking != COMPUTED_TORQUE:
+            return None
+        if self.previous is None:
+            return AT_REST if not np.any(self.state.qd) else None
+        return self.previous
 
     def reference(self, primitive: Primitive, *, kin=None):
         """The primitive's zero-momentum reference over the window (knots: ctx.output_dt)."""

@@ -29,7 +29,7 @@ from reactionless.planning.reference import (
     integrate_reference,
 )
 
-__all__ = ["BLEND_TIME", "DEGENERATE_FRACTION", "Primitive", "blend_weight", "degenerate_margin",
+__all__ = ["AT_REST", "BLEND_TIME", "DEGENERATE_FRACTION", "Primitive", "blend_start_rates", "blend_weight", "degenerate_margin",
            "degenerate_margins", "null_direction", "primitive_rates", "primitive_reference",
            "primitives"]
 
@@ -94,6 +94,17 @@ def blend_weight(t, t0: float, duration: float):
     return s * s * (3.0 - 2.0 * s)
 
 
+#: What a blend starts from when the arm is at rest: no primitive, zero rates.
+AT_REST = Primitive(0, 0, ())
+
+
+def blend_start_rates(Hbm: np.ndarray, blend_from: Primitive, speed: float) -> np.ndarray:
+    """The rates (n,) a blend starts from: ``blend_from``'s at ``H~bm`` (m, n), or zero."""
+    if blend_from == AT_REST:
+        return np.zeros(Hbm.shape[-1])
+    return primitive_rates(Hbm, blend_from, speed)
+
+
 #: A primitive's reference stops where its null direction's norm ``|c|`` falls to this
 #: fraction of ``||H~bm||_F^m`` (the largest a minor can be): there ``H~bm^a`` is about to
 #: lose rank, the unit direction ``c / |c|`` turns ever faster and flips where ``c = 0``.
@@ -134,9 +145,10 @@ def primitive_reference(model, state, t0: float, t1: float, primitive: Primitive
     eq. (13), rad/s. The reference ends (status ``"degenerate"``, held from there on) where
     :func:`degenerate_margin` falls to zero; a primitive degenerate at the start does not move.
 
-    With ``blend_from`` (the primitive that ran before ``t0``) the rates start as that
-    primitive's and become this one's over :data:`BLEND_TIME` (:func:`blend_weight`). Both
-    are null-space rates of the same configuration, so the blend is exactly reactionless.
+    With ``blend_from`` (the primitive that ran before ``t0``, or :data:`AT_REST`) the rates
+    start as that primitive's (or zero) and become this one's over :data:`BLEND_TIME`
+    (:func:`blend_weight`). Both are null-space rates of the same configuration, so the
+    blend is exactly reactionless.
     """
     kin = kin or ZeroMomentumKinematics(model, state)
     y0 = kin.initial_vector(state)
@@ -148,7 +160,7 @@ def primitive_reference(model, state, t0: float, t1: float, primitive: Primitive
         if blend_from is None or t >= t0 + BLEND_TIME:
             return rates
         w = float(blend_weight(t, t0, BLEND_TIME))
-        return w * rates + (1.0 - w) * primitive_rates(terms.Hbm, blend_from, speed)
+        return w * rates + (1.0 - w) * blend_start_rates(terms.Hbm, blend_from, speed)
 
     def degenerate(t, y, terms):
         return degenerate_margin(terms.Hbm, primitive)
