@@ -29,9 +29,9 @@ from reactionless.planning.reference import (
     integrate_reference,
 )
 
-__all__ = ["AT_REST", "BLEND_TIME", "DEGENERATE_FRACTION", "Primitive", "blend_start_rates", "blend_weight", "degenerate_margin",
-           "degenerate_margins", "null_direction", "primitive_rates", "primitive_reference",
-           "primitives"]
+__all__ = ["AT_REST", "BLEND_TIME", "DEGENERATE_FRACTION", "Primitive", "blend_start_rates",
+           "blend_weight", "degenerate_margin", "degenerate_margins", "null_direction",
+           "primitive_rates", "primitive_reference", "primitives"]
 
 
 @dataclass(frozen=True)
