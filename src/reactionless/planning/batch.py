@@ -19,7 +19,7 @@ import math
 import numpy as np
 import pinocchio as pin
 
-from reactionless.control import pd_torques
+from reactionless.control import pd_torques, saturate
 from reactionless.dynamics import equations_of_motion, primitive_joint_rates
 from reactionless.dynamics.eom import free_floating_joint_inertia
 from reactionless.model.robot import SPATIAL, FloatingBaseModel, State
@@ -82,15 +82,19 @@ class BatchForwardSystem:
     kp, kd : float or ndarray (n,)
     threads : int
         Threads of ``abaInParallel``.
+    max_torque : ndarray (n,) or None
+        Torque limits, N m, as the lone runs' (:class:`~reactionless.control.PDController`).
     """
 
-    def __init__(self, model: FloatingBaseModel, references, kp, kd, *, threads: int = 1):
+    def __init__(self, model: FloatingBaseModel, references, kp, kd, *, threads: int = 1,
+                 max_torque: np.ndarray | None = None):
         self.model, self.pm, self.B = model, model.pin_model, len(references)
         self.nq, self.nv = self.pm.nq, self.pm.nv
         self.nx = self.nq + self.nv
         self.nb, self.nqb, self.n = model.nb, model.nq_base, model.n
         self.spatial = model.kind == SPATIAL
         self.kp, self.kd = np.asarray(kp, dtype=float), np.asarray(kd, dtype=float)
+        self.max_torque = max_torque
         knots = max((r.t for r in references), key=len)
         if len(knots) < 2:
             raise ValueError("batched references need two knots or more")
@@ -129,8 +133,8 @@ class BatchForwardSystem:
     def tracking_torques(self, ref: np.ndarray, Y: np.ndarray) -> np.ndarray:
         """PD torques (14), (..., n), for references ``[q_d, qd_d]`` (..., 2n), states (..., nx)."""
         n, nq, nqb, nb = self.n, self.nq, self.nqb, self.nb
-        return pd_torques(self.kp, self.kd, ref[..., :n], ref[..., n:], Y[..., nqb:nq],
-                          Y[..., nq + nb :])
+        return saturate(pd_torques(self.kp, self.kd, ref[..., :n], ref[..., n:],
+                                   Y[..., nqb:nq], Y[..., nq + nb :]), self.max_torque)
 
     def __call__(self, t: np.ndarray, Y: np.ndarray, lanes: np.ndarray) -> np.ndarray:
         """``Ydot`` (L, nx) of candidates ``lanes`` (L,) at times ``t`` (L,), states (L, nx).
@@ -241,6 +245,7 @@ def stacked_references(kin: ZeroMomentumKinematics, state: State, t0: float, t1:
 
 def screen_candidates(model: FloatingBaseModel, state: State, t0: float, t1: float,
                       references: list, *, kp, kd, integrator: IntegratorSettings,
+                      max_torque: np.ndarray | None = None,
                       output_dt: float, target: np.ndarray, tolerance: float,
                       stiff: bool | None = None) -> list[SimulationResult]:
     """Evolve every reference's PD tracking from ``state`` over [t0, t1] in one run.
@@ -253,7 +258,8 @@ def screen_candidates(model: FloatingBaseModel, state: State, t0: float, t1: flo
     ``stiff`` chooses the integrator: BDF on all lanes (True), DOP853 lane by lane (False:
     each lane's samples are then its lone run's), or by :data:`STIFF_SPAN` (None).
     """
-    system = BatchForwardSystem(model, references, kp, kd, threads=LANE_THREADS)
+    system = BatchForwardSystem(model, references, kp, kd, threads=LANE_THREADS,
+                                max_torque=max_torque)
     qp, vp = model.to_pinocchio(state)
     Y0 = np.tile(np.concatenate([qp, vp]), (system.B, 1))
     settings = IntegratorSettings(method="dop853", rtol=integrator.rtol, atol=integrator.atol,

@@ -274,6 +274,7 @@ class Window:
         try:
             runs = screen_candidates(model, state, self.t0, self.t1, refs, kp=ctx.kp,
                                      kd=ctx.kd, integrator=screen_settings(ctx.integrator),
+                                     max_torque=ctx.torque_limits(model),
                                      output_dt=ctx.output_dt, target=self.target,
                                      tolerance=self.tolerance)
         except (ValueError, NonFiniteState):  # references of unequal knots, a diverging lane
