@@ -358,27 +358,9 @@ def inspect_model(model: FloatingBaseModel, q=None) -> ModelSummary:
 
 
 def arm_reach(model: FloatingBaseModel, state: State | None = None) -> float:
-    """Sum of the segment lengths (m) from the first joint to the end-effector.
-
-    The segments join consecutive joint origins along the chain that carries the
-    end-effector, then the last joint to the end-effector frame. For revolute joints this
-    does not depend on the configuration; with prismatic joints it is the reach at
-    ``state`` (default: the neutral state).
-    """
-    state = state or model.neutral_state()
-    pm, data = model.pin_model, model.create_data()
-    qp, _ = model.to_pinocchio(state)
-    pin.framesForwardKinematics(pm, data, qp)
-    chain = []
-    joint = pm.frames[model.ee_frame_id].parentJoint
-    while joint > 1:  # joint 1 is the base
-        chain.append(joint)
-        joint = pm.parents[joint]
-    if not chain:
-        return 0.0
-    points = [data.oMi[j].translation for j in reversed(chain)]
-    points.append(data.oMf[model.ee_frame_id].translation)
-    return float(sum(np.linalg.norm(b - a) for a, b in zip(points[:-1], points[1:], strict=True)))
+    """Sum of the segment lengths (m) from the first joint to the end-effector
+    (:meth:`~reactionless.model.FloatingBaseModel.reach`)."""
+    return model.reach(state)
 
 
 def _bodies(model: FloatingBaseModel) -> tuple[BodyInertia, tuple[BodyInertia, ...]]:

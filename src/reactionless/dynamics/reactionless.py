@@ -1,5 +1,9 @@
 """The reactionless constraint and the Generalized Jacobian: eq. (3)-(8), (12)-(13), (15)-(18).
 
+Besides ``S`` of eq. (18) (kg m^2 for the planar robot, so its scale is the arm's), the
+scale-free :func:`normalised_singularity_index` (in [0, 1]) measures the same thing on any
+arm.
+
 Every function here assumes what the paper assumes: the system starts at rest, so the
 total linear and angular momentum are zero, and the base velocity is the one momentum
 conservation imposes on the joint rates. Base velocities are mixed (inertial frame).
@@ -242,6 +246,60 @@ def task_singularity_index(model: FloatingBaseModel, Hbm: np.ndarray, Jg: np.nda
     :func:`coupling_to_task`: a float, or (K,); 0 where ``J_g`` is singular.
     """
     return singularity_index(coupling_to_task(Hbm, Jg)[..., dependent_rows(model)])
+
+
+def normalised_singularity_index(Hbh: np.ndarray, dependent: np.ndarray, length: float):
+    """Scale-free singularity measure of ``H~bh`` (eq. 5), in [0, 1]: a float, or (K,).
+
+    ``M = [H~bh^d, L H~bh^i]`` (m, k): the independent (linear-velocity) columns of
+    ``H~bh`` (kg m) weighted by the arm's characteristic length ``L`` (m,
+    :attr:`~reactionless.model.FloatingBaseModel.characteristic_length`), so that every
+    entry is in kg m^2. The measure is
+
+        ``( sqrt(det(H~bh^d H~bh^d^T)) / prod_i ||row_i(M)|| ) ^ (1 / m)``,
+
+    ``S`` of eq. (18) (:func:`singularity_index`) over the product of ``M``'s row norms,
+    at most 1 by Hadamard's inequality, and its m-th root so that it is a factor per
+    reactionless constraint (one for a planar arm, three for a spatial one: without the
+    root a spatial arm's value would be about the cube of a planar one's). Scaling every
+    mass and inertia by ``a`` and every length by ``b`` scales ``M`` by ``a b^2`` as a
+    whole, so the measure does not change; it is 0 exactly where ``S`` is 0 (and where
+    ``J_g`` is singular). For one constraint it is ``1 / sqrt(1 + (L w / v)^2)`` with
+    ``w / v`` the largest end-effector angular rate (16) a unit linear speed demands.
+
+    Parameters
+    ----------
+    Hbh : ndarray (m, k) or (K, m, k)
+        ``H~bh`` of :func:`coupling_to_task` (NaN where ``J_g`` is singular).
+    dependent : ndarray of int (m,)
+        Its dependent (angular-velocity) columns; the others are independent.
+    length : float
+        ``L``, m (> 0).
+    """
+    dependent = np.asarray(dependent)
+    m = Hbh.shape[-2]
+    S = singularity_index(Hbh[..., dependent])
+    weights = np.full(Hbh.shape[-1], float(length))
+    weights[dependent] = 1.0
+    rows = np.sqrt(np.einsum("...ij,...ij->...i", Hbh, Hbh * weights**2))
+    scale = np.prod(rows, axis=-1)
+    if Hbh.ndim == 2:
+        ok = S > 0.0 and math.isfinite(scale)
+        return float(min(S / scale, 1.0) ** (1.0 / m)) if ok else 0.0
+    ratio = np.zeros(len(S))
+    np.divide(S, scale, out=ratio, where=(S > 0.0) & np.isfinite(scale))
+    return np.minimum(ratio, 1.0) ** (1.0 / m)
+
+
+def task_normalised_singularity_index(model: FloatingBaseModel, Hbm: np.ndarray,
+                                      Jg: np.ndarray):
+    """:func:`normalised_singularity_index` from ``H~bm`` (m, n) / (K, m, n) and ``J_g``.
+
+    ``L`` is the model's :attr:`~reactionless.model.FloatingBaseModel.characteristic_length`.
+    A float in [0, 1], or (K,); 0 where ``S`` of eq. (18) is 0.
+    """
+    return normalised_singularity_index(coupling_to_task(Hbm, Jg), dependent_rows(model),
+                                        model.characteristic_length)
 
 
 @dataclass(frozen=True)

@@ -43,6 +43,7 @@ PAPER_HYBRID = (10.0, 10.0)  # s, HDC stage then task-space stage
 OUR_PARAMETERS = {
     "primitive_speed": 0.4,  # rad/s, |zeta_dot| of eq. (13)
     "capture_tolerance": 0.01,  # m
+    "singularity_measure": "S",  # the paper's eq. (18), not the scale-free default
     "singularity_threshold": 5.0,  # S of eq. (18), kg m^2
     "max_joint_rate": 2.0,  # rad/s, second singularity watch
     "position_gain": 1.0,  # 1/s, drift feedback on the planned end-effector position
@@ -151,7 +152,8 @@ def paper_scenarios(model: str = "paper-planar3", *, overrides: dict | None = No
     common = {"target": list(setup.target), **pick("capture_tolerance")}
     hdc = {"window": setup.window, **pick("primitive_speed")}
     tracked = pick("position_gain", "settle_time")
-    watched = {**pick("singularity_threshold", "max_joint_rate"), **tracked}
+    watched = {**pick("singularity_measure", "singularity_threshold", "max_joint_rate"),
+               **tracked}
     strategies = {
         "hdc": {"kind": "hdc", **common, **hdc, "max_time": p["hdc_max_time"]},
         "task_space": {"kind": "task-space", **common, "duration": setup.task_space_T, **watched},
@@ -330,8 +332,19 @@ def _steps_shorten(m: Measured) -> bool:
 
 
 def _singular_near_25_s(m: Measured) -> bool:
-    t = m.ts.get("singular_time_s")
+    t = m.ts.get("plan_stop_time_s")
     return t is not None and abs(t - 25.0) <= 5.0
+
+
+#: The plan's stops that claim 2 counts as running into the singularity: its S below the
+#: threshold, or its joint-rate watch (the rates of eq. 16 grow without bound as S -> 0).
+SINGULAR_STOPS = ("singular", "rate_limit")
+
+
+def _plan_numbers(m: Measured) -> dict:
+    return {"status": m.ts["status"], "plan_stop_time_s": m.ts.get("plan_stop_time_s"),
+            "plan_final_singularity_index": m.ts.get("plan_final_singularity_index"),
+            "singularity_threshold": m.ts.get("singularity_threshold")}
 
 
 def _captures(run: str, *extra: str) -> Check:
@@ -374,13 +387,17 @@ CLAIMS: tuple[Claim, ...] = (
     Claim("2_task_space", (
         "Task-space control from the same start runs into a singularity (S -> 0) at about "
         "25 s of a 30 s plan, with torques growing without bound."), (
-        Check("stops at a singular configuration",
+        Check("the plan stops at the singularity (its S below the threshold, status "
+              "singular) or on the joint-rate watch guarding it (rate_limit)",
+              lambda m: m.ts["status"] in SINGULAR_STOPS,
+              _plan_numbers),
+        Check("the plan's S is below the threshold where it stops",
               lambda m: m.ts["status"] == "singular",
-              lambda m: {"status": m.ts["status"],
-                         "singular_time_s": m.ts.get("singular_time_s")}),
+              _plan_numbers),
         Check("at about 25 s (within 5 s)",
               _singular_near_25_s,
-              lambda m: {"singular_time_s": m.ts.get("singular_time_s"), "paper_time_s": 25.0}),
+              lambda m: {"plan_stop_time_s": m.ts.get("plan_stop_time_s"),
+                         "paper_time_s": 25.0}),
     )),
     Claim("3_hybrid", (
         "The hybrid reaches the target, keeps S away from zero, gives continuous torques, "
@@ -448,6 +465,7 @@ _ROWS = [
     ("max torque jump [N m]", "max_torque_jump_nm", "{:.3g}"),
     ("min singularity index S", "min_singularity_index", "{:.3g}"),
     ("singular at [s]", "singular_time_s", "{:.2f}"),
+    ("plan stopped at [s]", "plan_stop_time_s", "{:.2f}"),
     ("primitive switches", "primitive_switches", "{}"), ("simulated [s]", "duration_s", "{:.2f}"),
     ("wall time, planning and simulation [s]", "wall_time_s", "{:.2f}"),
 ]

@@ -226,8 +226,11 @@ def model_default_gains(model: FloatingBaseModel) -> _Gains:
     """Default PD gains ``(kp, kd)`` of a model object.
 
     :func:`default_gains` for a built-in model (the object :func:`builtin_model` returns),
-    the paper's 49 / 14 for any other model.
+    the paper's 49 / 14 for any other model. A copy of a built-in model with other joint
+    limits (:meth:`~reactionless.model.FloatingBaseModel.with_limits`) keeps its gains.
     """
-    if _CACHE.get(model.name) is model:
+    cached = _CACHE.get(model.name)
+    if cached is model or (cached is not None and cached.urdf == model.urdf
+                           and cached.kind == model.kind):  # also a copy with other limits
         return default_gains(model.name)
     return PAPER_KP, PAPER_KD

@@ -33,6 +33,10 @@ from reactionless.model.urdf import prepare_urdf
 PLANAR = "planar"
 SPATIAL = "spatial"
 
+#: A URDF position or rate bound this large (or larger) is no bound (continuous joints
+#: are prepared with +-1e10).
+_UNBOUNDED = 1e9
+
 
 @dataclass(frozen=True)
 class State:
@@ -93,6 +97,11 @@ class FloatingBaseModel:
         Name of the base (satellite) link.
     urdf : str
         The URDF text the model was built from (after pre-processing).
+    limits : tuple or None
+        Joint position limits ``((lo, hi), ...)`` rad (n pairs) replacing the URDF's, or
+        None (see :attr:`joint_limits`, :meth:`with_limits`).
+    rate_limits : tuple or None
+        Joint rate limits (n,) rad/s replacing the URDF's, or None.
     """
 
     name: str
@@ -102,6 +111,8 @@ class FloatingBaseModel:
     base_link: str
     urdf: str = field(repr=False)
     source: str = ""
+    limits: tuple | None = field(default=None, repr=False)
+    rate_limits: tuple | None = field(default=None, repr=False)
 
     # ------------------------------------------------------------------ construction
     @classmethod
@@ -204,6 +215,103 @@ class FloatingBaseModel:
     def angular_rows(self) -> np.ndarray:
         """Indices (m,) of the constrained angular-momentum components in a 6-vector."""
         return np.array([5]) if self.kind == PLANAR else np.array([3, 4, 5])
+
+    # ------------------------------------------------------------------ limits, size
+    @cached_property
+    def joint_limits(self) -> tuple[np.ndarray, np.ndarray]:
+        """Joint position limits ``(lower, upper)``, each (n,) rad (m for prismatic).
+
+        From :attr:`limits` when set, else the URDF's (Pinocchio's
+        ``lowerPositionLimit`` / ``upperPositionLimit``); ``-inf`` / ``+inf`` where a joint
+        is unbounded (a ``continuous`` joint, or a bound of magnitude 1e9 or more). Read-only.
+        """
+        if self.limits is not None:
+            lower, upper = (np.array(v, dtype=float) for v in zip(*self.limits, strict=True))
+        else:
+            pm, nqb = self.pin_model, self.nq_base
+            lower = np.array(pm.lowerPositionLimit[nqb:], dtype=float)
+            upper = np.array(pm.upperPositionLimit[nqb:], dtype=float)
+            lower[~(lower > -_UNBOUNDED)] = -np.inf
+            upper[~(upper < _UNBOUNDED)] = np.inf
+        lower.flags.writeable = upper.flags.writeable = False
+        return lower, upper
+
+    @cached_property
+    def joint_rate_limits(self) -> np.ndarray:
+        """Joint rate limits (n,) rad/s (m/s), ``inf`` where none: :attr:`rate_limits`, else
+        the URDF's ``velocity`` (Pinocchio's ``velocityLimit``). Read-only."""
+        if self.rate_limits is not None:
+            out = np.array(self.rate_limits, dtype=float)
+        else:
+            out = np.array(self.pin_model.velocityLimit[self.nb :], dtype=float)
+            out[~(out < _UNBOUNDED)] = np.inf
+        out.flags.writeable = False
+        return out
+
+    @property
+    def has_joint_limits(self) -> bool:
+        """Whether any joint has a finite position limit."""
+        lower, upper = self.joint_limits
+        return bool(np.isfinite(lower).any() or np.isfinite(upper).any())
+
+    def with_limits(self, joint_limits=None, joint_rate_limits=None) -> FloatingBaseModel:
+        """A copy with position limits ``[[lo, hi], ...]`` (n pairs, rad) and/or rate
+        limits (n,) rad/s replacing the URDF's (None: keep the current ones).
+
+        Raises
+        ------
+        ModelError
+            Not one pair per joint, a NaN, ``lo >= hi``, or a rate limit not > 0.
+        """
+        changes = {}
+        if joint_limits is not None:
+            pairs = np.asarray(joint_limits, dtype=float)
+            if pairs.shape != (self.n, 2) or np.isnan(pairs).any():
+                raise ModelError(f"joint_limits: expected {self.n} pairs [lower, upper] (one "
+                                 f"per joint), got {np.shape(joint_limits)}")
+            bad = np.nonzero(~(pairs[:, 0] < pairs[:, 1]))[0]
+            if len(bad):
+                raise ModelError(f"joint_limits[{bad[0]}]: lower {pairs[bad[0], 0]} must be "
+                                 f"below upper {pairs[bad[0], 1]}")
+            changes["limits"] = tuple((float(lo), float(hi)) for lo, hi in pairs)
+        if joint_rate_limits is not None:
+            rates = np.asarray(joint_rate_limits, dtype=float)
+            if rates.shape != (self.n,) or not (rates > 0).all():
+                raise ModelError(f"joint_rate_limits: expected {self.n} numbers > 0 (one per "
+                                 f"joint), got {np.asarray(joint_rate_limits).tolist()}")
+            changes["rate_limits"] = tuple(float(r) for r in rates)
+        return replace(self, **changes) if changes else self
+
+    def reach(self, state: State | None = None) -> float:
+        """Sum of the segment lengths (m) from the first joint to the end-effector.
+
+        The segments join consecutive joint origins along the chain that carries the
+        end-effector, then the last joint to the end-effector frame. For revolute joints
+        this does not depend on the configuration; with prismatic joints it is the reach
+        at ``state`` (default: the neutral state).
+        """
+        state = state or self.neutral_state()
+        pm, data = self.pin_model, self.create_data()
+        qp, _ = self.to_pinocchio(state)
+        pin.framesForwardKinematics(pm, data, qp)
+        chain = []
+        joint = pm.frames[self.ee_frame_id].parentJoint
+        while joint > 1:  # joint 1 is the base
+            chain.append(joint)
+            joint = pm.parents[joint]
+        if not chain:
+            return 0.0
+        points = [data.oMi[j].translation for j in reversed(chain)]
+        points.append(data.oMf[self.ee_frame_id].translation)
+        return float(sum(np.linalg.norm(b - a)
+                         for a, b in zip(points[:-1], points[1:], strict=True)))
+
+    @cached_property
+    def characteristic_length(self) -> float:
+        """The arm's length scale ``L``, m: its :meth:`reach` at the neutral state (1 m if
+        that is 0). Weights the linear-velocity columns of the normalised singularity
+        measure (:func:`~reactionless.dynamics.normalised_singularity_index`)."""
+        return self.reach() or 1.0
 
     # ------------------------------------------------------------------ states
     def state(self, q, *, qd=None, base_position=None, base_quaternion=None,

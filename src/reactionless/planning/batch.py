@@ -24,6 +24,7 @@ from reactionless.dynamics import equations_of_motion, primitive_joint_rates
 from reactionless.dynamics.eom import free_floating_joint_inertia
 from reactionless.model.robot import SPATIAL, FloatingBaseModel, State
 from reactionless.planning.kinematics import ZeroMomentumKinematics
+from reactionless.planning.common import joint_limit_event
 from reactionless.planning.primitives import Primitive, degenerate_margins, primitive_reference
 from reactionless.planning.reference import (
     REFERENCE_ATOL,
@@ -156,8 +157,10 @@ class StackedPrimitiveLaw:
     the law does not depend on time).
     """
 
-    def __init__(self, kin: ZeroMomentumKinematics, prims: list[Primitive], speed: float):
+    def __init__(self, kin: ZeroMomentumKinematics, prims: list[Primitive], speed: float,
+                 limit=None):
         self.kin = kin
+        self.limit = limit  # a joint_limit_event's function, or None
         self.P = len(prims)
         self.joints = np.array([p.joints for p in prims], dtype=int)
         self.signs = np.array([p.sign for p in prims], dtype=float)
@@ -174,8 +177,12 @@ class StackedPrimitiveLaw:
         return out
 
     def margins(self, t: np.ndarray, Y: np.ndarray, lanes: np.ndarray) -> np.ndarray:
-        """:func:`~reactionless.planning.primitives.degenerate_margin` (L,) of the lanes."""
-        return degenerate_margins(self.kin.terms(Y, jacobian=False).Hbm, self.joints[lanes])
+        """:func:`~reactionless.planning.primitives.degenerate_margin` (L,) of the lanes,
+        or where smaller (only its sign matters) the distance to a joint limit, rad."""
+        out = degenerate_margins(self.kin.terms(Y, jacobian=False).Hbm, self.joints[lanes])
+        if self.limit is not None:
+            out = np.minimum(out, self.limit(0.0, Y, None))
+        return out
 
 
 def stacked_references(kin: ZeroMomentumKinematics, state: State, t0: float, t1: float,
@@ -190,9 +197,10 @@ def stacked_references(kin: ZeroMomentumKinematics, state: State, t0: float, t1:
     lone references to the integration tolerance. A lane whose primitive degenerates is
     stopped there and integrated alone, with the lone reference's stop event. None if the
     run fails (a singular base block, a non-finite rate); the caller then integrates them
-    one by one.
+    one by one. A lane that reaches a joint limit is stopped and integrated alone too.
     """
-    law = StackedPrimitiveLaw(kin, prims, speed)
+    limit = joint_limit_event(kin.model, state.q, kin.na)
+    law = StackedPrimitiveLaw(kin, prims, speed, None if limit is None else limit[0])
     y0 = kin.initial_vector(state)
     knots = knot_times(t0, t1, knot_dt)
     settings = IntegratorSettings(method="dop853", rtol=rtol, atol=atol)

@@ -118,8 +118,8 @@ class Screen:
     Attributes
     ----------
     s_floor : float
-        A candidate's window is cut where its singularity index (18) first falls below
-        this (0: no cut).
+        A candidate's window is cut where its singularity index (18) (with ``normalised``:
+        the scale-free measure) first falls below this (0: no cut).
     accept : callable or None
         ``accept(state, t) -> bool``; states it accepts rank before all others. Each
         candidate is checked at its ``t*`` and every ``every`` seconds along its window.
@@ -130,6 +130,7 @@ class Screen:
     s_floor: float = 0.0
     accept: Callable[[State, float], bool] | None = None
     every: float = 1.0
+    normalised: bool = False
 
 
 #: Tolerance (rtol = atol) of the side-by-side screen, unless the run's own is looser. The
@@ -364,7 +365,8 @@ def choose(cands: list[Candidate], screen: Screen | None = None) -> Candidate:
     """
     if screen is not None and screen.s_floor > 0:
         for cand in cands:
-            S = singularity_series(cand.result.model, cand.result)
+            S = singularity_series(cand.result.model, cand.result,
+                                   normalised=screen.normalised)
             low = np.nonzero(S < screen.s_floor)[0]
             if len(low):
                 cand.usable = max(int(low[0]) - 1, 0)

@@ -15,7 +15,13 @@ import numpy as np
 import pydantic
 
 from reactionless.planning.base import RunContext, StrategyParams, register
-from reactionless.planning.common import DEFAULT_MAX_JOINT_RATE, finish
+from reactionless.planning.common import (
+    DEFAULT_MAX_JOINT_RATE,
+    NORMALISED,
+    SINGULARITY_MEASURES,
+    finish,
+    singularity_threshold,
+)
 from reactionless.planning.hdc import (
     DEFAULT_PRESELECT,
     DEFAULT_PRIMITIVE_SPEED,
@@ -33,7 +39,7 @@ from reactionless.planning.redundancy import (
 from reactionless.planning.targets import DEFAULT_CAPTURE_TOLERANCE, check_reachable, target_vector
 from reactionless.planning.task_space import (
     DEFAULT_POSITION_GAIN,
-    DEFAULT_SINGULARITY_THRESHOLD,
+    DEFAULT_SINGULARITY_MEASURE,
     TaskSpaceSettings,
     task_space_plan,
     task_space_stage,
@@ -45,7 +51,8 @@ class HybridParams(StrategyParams):
     """Parameters of ``hybrid`` (see :class:`HdcParams` and :class:`TaskSpaceParams`).
 
     ``redundancy`` and ``redundancy_gain`` apply to the task-space stage and to the screen's
-    check of it.
+    check of it; ``singularity_measure`` and ``singularity_threshold`` (None: the measure's
+    default) to the task-space stage and to the screen's cut of the HDC windows.
     """
 
     target: list[float]
@@ -57,7 +64,8 @@ class HybridParams(StrategyParams):
     capture_tolerance: float = pydantic.Field(DEFAULT_CAPTURE_TOLERANCE, gt=0)
     min_progress: float = pydantic.Field(1e-3, ge=0)
     preselect: int = pydantic.Field(DEFAULT_PRESELECT, ge=1)
-    singularity_threshold: float = pydantic.Field(DEFAULT_SINGULARITY_THRESHOLD, ge=0)
+    singularity_measure: Literal[SINGULARITY_MEASURES] = DEFAULT_SINGULARITY_MEASURE  # type: ignore[valid-type]
+    singularity_threshold: float | None = pydantic.Field(None, ge=0)
     position_gain: float = pydantic.Field(DEFAULT_POSITION_GAIN, ge=0)
     max_joint_rate: float = pydantic.Field(DEFAULT_MAX_JOINT_RATE, gt=0)
     screen_singular: bool = True
@@ -73,11 +81,13 @@ def run_hybrid(model, initial, params: HybridParams, ctx: RunContext):
     check_reachable(model, initial, target)
     check_redundancy(model, params.redundancy)
     tol = params.capture_tolerance
+    threshold = singularity_threshold(params.singularity_measure, params.singularity_threshold)
     stage2_settings = TaskSpaceSettings(
         T=params.task_space_duration, settle=params.settle_time,
-        threshold=params.singularity_threshold, gain=params.position_gain,
+        threshold=threshold, gain=params.position_gain,
         max_joint_rate=params.max_joint_rate, continue_motion=params.smooth_transition,
-        redundancy=params.redundancy, redundancy_gain=params.redundancy_gain)
+        redundancy=params.redundancy, redundancy_gain=params.redundancy_gain,
+        measure=params.singularity_measure)
     check_settings = replace(stage2_settings, settle=0.0)
 
     def accept(state, t):
@@ -86,7 +96,8 @@ def run_hybrid(model, initial, params: HybridParams, ctx: RunContext):
                               rtol=1e-7)
         return ref.status == "completed"
 
-    screen = (Screen(s_floor=params.singularity_threshold, accept=accept)
+    screen = (Screen(s_floor=threshold, accept=accept,
+                     normalised=params.singularity_measure == NORMALISED)
               if params.screen_singular else None)
     stage1 = hdc_search(model, initial, target, t0=0.0, t_limit=params.hdc_duration,
                         window=params.window, speed=params.primitive_speed, tolerance=tol,
@@ -96,7 +107,8 @@ def run_hybrid(model, initial, params: HybridParams, ctx: RunContext):
             "planning_steps": len(stage1.decisions), "primitive_sequence": stage1.decisions,
             "primitive_speed_rad_s": params.primitive_speed, "window_s": params.window,
             "hdc_stage_status": stage1.status,
-            "singularity_threshold": params.singularity_threshold}
+            "singularity_measure": params.singularity_measure,
+            "singularity_threshold": threshold}
     parts: list[SimulationResult] = []
     state, t_switch = initial, 0.0
     if stage1.result is not None:

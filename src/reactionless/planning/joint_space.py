@@ -4,7 +4,9 @@
 (DOR = n - m of them, 1-based numbers) follow a point-to-point profile to their
 ``q_final`` values; the dependent joints follow
 ``qd^d = -H~bm^d^{-1} H~bm^i qd^i``. When ``H~bm^d`` loses rank (``|det|`` below
-``singularity_threshold``) the run stops with status ``singular``.
+``singularity_threshold``) the run stops with status ``singular``; where a planned joint
+rate exceeds ``max_joint_rate`` with ``rate_limit``; where a (dependent) joint reaches a
+position limit with ``joint_limit``. A ``q_final`` outside the limits is refused.
 
 ``method = "pseudo-inverse"``: a desired motion of all joints (profile to ``q_final``, n
 values) is projected onto the reaction null space, ``qd = (E - H~bm^+ H~bm) qd_des``, as in
@@ -31,7 +33,13 @@ from reactionless.dynamics.reactionless import (
 from reactionless.errors import ScenarioError
 from reactionless.math import as_vector
 from reactionless.planning.base import RunContext, StrategyParams, register
-from reactionless.planning.common import DEFAULT_MAX_JOINT_RATE, finish, rate_limit_event
+from reactionless.planning.common import (
+    DEFAULT_MAX_JOINT_RATE,
+    check_within_limits,
+    finish,
+    joint_limit_event,
+    rate_limit_event,
+)
 from reactionless.planning.kinematics import ZeroMomentumKinematics
 from reactionless.planning.targets import DEFAULT_CAPTURE_TOLERANCE, target_vector
 from reactionless.planning.tracking import Plan, plan_and_track
@@ -54,7 +62,8 @@ class JointSpaceParams(StrategyParams):
     singularity_threshold : float
         Stop when ``|det H~bm^d|`` falls below this (partition).
     max_joint_rate : float
-        Stop (status ``singular``) when a planned joint rate exceeds this, rad/s.
+        Stop (status ``rate_limit``) when a planned joint rate exceeds this, rad/s (or the
+        model's joint rate limit where smaller).
     target : list of float or None
         A point to report the end-effector's distance to (no effect on the motion).
     """
@@ -90,6 +99,7 @@ def run_joint_space(model, initial, params: JointSpaceParams, ctx: RunContext):
     if params.method == "partition":
         part = _partition(model, params)
         qf = as_vector(params.q_final, len(part.independent), "strategy.q_final")
+        check_within_limits(model, qf, "strategy.q_final", part.independent)
         profile = PointToPoint(initial.q[part.independent], qf, params.duration, params.profile)
 
         def law(t, y, terms):
@@ -103,13 +113,17 @@ def run_joint_space(model, initial, params: JointSpaceParams, ctx: RunContext):
         info = {"independent_joints": [int(j) + 1 for j in part.independent]}
     else:
         qf = as_vector(params.q_final, model.n, "strategy.q_final")
+        check_within_limits(model, qf, "strategy.q_final")
         profile = PointToPoint(np.array(initial.q), qf, params.duration, params.profile)
 
         def law(t, y, terms):
             return null_space_projector(terms.Hbm) @ profile(t)[1]
 
         info = {}
-    events.append(rate_limit_event(law, params.max_joint_rate))
+    events.append(rate_limit_event(law, params.max_joint_rate, model))
+    limit = joint_limit_event(model, initial.q, kin.na)
+    if limit is not None:
+        events.append(limit)
     T = ctx.duration or params.duration
     plan = Plan(kin, y0, law, 0.0, T, tuple(events))
     result = plan_and_track(model, initial, plan, ctx, breakpoints=[params.duration])

@@ -4,7 +4,9 @@ This is the motion of ReDySim's examples: ``q(t)`` from the initial joints to ``
 along a ``cycloidal`` (or ``quintic``) profile over ``duration`` seconds, then held.
 With ``tracking = "prescribed"`` the joints follow the profile exactly and the base floats
 (inverse dynamics gives the torques); with ``"pd"`` the PD law tracks it in forward
-dynamics.
+dynamics. A ``q_final`` outside the model's joint limits is refused; the profile runs
+monotonically from the start to it, so a start within the limits keeps the reference
+within them (the metrics report the tracked joints' margin).
 """
 
 from __future__ import annotations
@@ -17,6 +19,7 @@ import pydantic
 from reactionless.control import PDController, PointToPoint
 from reactionless.math import as_vector
 from reactionless.planning.base import RunContext, StrategyParams, register
+from reactionless.planning.common import check_within_limits, joint_limit_metrics
 from reactionless.simulation import Q_REF, simulate
 
 
@@ -44,6 +47,7 @@ class JointTrajectoryParams(StrategyParams):
 def run_joint_trajectory(model, initial, params: JointTrajectoryParams, ctx: RunContext):
     """Run ``joint-trajectory`` (see module docstring)."""
     q_final = as_vector(params.q_final, model.n, "strategy.q_final")
+    check_within_limits(model, q_final, "strategy.q_final")
     profile = PointToPoint(np.array(initial.q), q_final, params.duration, params.profile)
     duration = ctx.duration or params.duration
     common = dict(duration=duration, integrator=ctx.integrator, output_dt=ctx.output_dt,
@@ -60,4 +64,5 @@ def run_joint_trajectory(model, initial, params: JointTrajectoryParams, ctx: Run
         result = simulate(model, initial, controller=PDController(reference, ctx.kp, ctx.kd),
                           **common)
     q_ref = np.array([profile(t)[0] for t in result.t])
-    return result.with_(series={**result.series, Q_REF: q_ref})
+    return result.with_(series={**result.series, Q_REF: q_ref},
+                        info={**result.info, **joint_limit_metrics(model, result.q)})

@@ -21,6 +21,7 @@ from itertools import combinations
 import numpy as np
 
 from reactionless.dynamics.reactionless import null_direction, primitive_joint_rates
+from reactionless.planning.common import joint_limit_event
 from reactionless.planning.kinematics import ZeroMomentumKinematics
 from reactionless.planning.reference import (
     REFERENCE_ATOL,
@@ -116,7 +117,10 @@ def primitive_reference(model, state, t0: float, t1: float, primitive: Primitive
 
     Knots every ``knot_dt`` s, DOP853 at ``rtol``, ``atol``; ``speed`` is ``|zeta_dot|`` of
     eq. (13), rad/s. The reference ends (status ``"degenerate"``, held from there on) where
-    :func:`degenerate_margin` falls to zero; a primitive degenerate at the start does not move.
+    :func:`degenerate_margin` falls to zero, and (status ``"joint_limit"``) where a joint
+    reaches a position limit of the model (HDC then evaluates the other primitives: one
+    that stops at once brings no progress); a primitive degenerate at the start does not
+    move.
     """
     kin = kin or ZeroMomentumKinematics(model, state)
     y0 = kin.initial_vector(state)
@@ -130,6 +134,9 @@ def primitive_reference(model, state, t0: float, t1: float, primitive: Primitive
     if degenerate(t0, y0, kin.terms(y0)) <= 0.0:
         return Reference(kin, np.array([t0]), y0[None, :], np.zeros((1, len(y0))),
                          "degenerate", f"the primitive is degenerate at t = {t0:.4g} s")
+    events = [(degenerate, "degenerate", "the primitive's null direction degenerates")]
+    limit = joint_limit_event(model, state.q, kin.na)
+    if limit is not None:
+        events.append(limit)
     return integrate_reference(kin, y0, law, t0, t1, knot_dt=knot_dt, rtol=rtol, atol=atol,
-                               events=[(degenerate, "degenerate",
-                                        "the primitive's null direction degenerates")])
+                               events=events)

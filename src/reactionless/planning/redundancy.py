@@ -38,7 +38,7 @@ so it changes these measures by 1-50 % per radian (README, "Using the redundancy
 
 Near a singularity of ``J_g`` these measures (both built on ``J_g^+``) vary sharply
 along the free direction, and a gradient flow onto such a ridge is stiff: the adaptive
-integrator of the plan creeps. The plan therefore stops (status ``singular``) when the
+integrator of the plan creeps. The plan therefore stops (status ``stalled``) when the
 option has been evaluated more than :data:`STALL_CALLS_PER_S` times per planned second
 (at least :data:`STALL_CALLS_MIN`), which the smooth plans seen reach less than half of.
 """
@@ -196,7 +196,7 @@ class SpareMotion:
         """A reference stop event: the plan has evaluated the option too often since ``t0``.
 
         More than ``max(STALL_CALLS_MIN, STALL_CALLS_PER_S * (t - t0))`` evaluations: the
-        gradient flow has turned stiff near a singular configuration (status ``singular``).
+        gradient flow has turned stiff near a singular configuration (status ``stalled``).
         """
 
         def stalled(t, y, terms):
@@ -207,7 +207,7 @@ class SpareMotion:
                 self.t_stall = t
             return 1.0 if self.t_stall is None else self.t_stall - t
 
-        return (stalled, "singular",
+        return (stalled, "stalled",
                 "the redundancy step stalled the plan near a singular configuration")
 
 

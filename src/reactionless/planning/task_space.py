@@ -5,8 +5,10 @@ quintic (17) from the current end-effector position to the target in ``T`` secon
 small position feedback ``position_gain`` that removes integration drift); its angular
 velocity ``omega`` is dependent, ``omega = -H~bh^d^{-1} H~bh^i v`` (16), so the motion is
 reactionless; joint rates follow from ``qd = J_g^{-1} [v; omega]`` (4), tracked by PD (14).
-The singularity index ``S`` (18) is watched along the plan: when it falls below
-``singularity_threshold`` the run stops cleanly with status ``singular`` and its time.
+A singularity measure is watched along the plan (``singularity_measure``: the scale-free
+``"normalised"`` one by default, or ``"S"`` of eq. 18): when it falls below
+``singularity_threshold`` the run stops cleanly with status ``singular`` and its time; the
+joint-rate watch stops it with ``rate_limit``, a joint position limit with ``joint_limit``.
 On a redundant arm ``redundancy`` adds joint rates along the free directions of
 ``[J_g,v; H~bm]`` that climb a measure of the distance to the singularity (see
 :mod:`reactionless.planning.redundancy`); the motion stays exactly reactionless.
@@ -30,16 +32,22 @@ from reactionless.dynamics.reactionless import (
     coupling_to_task,
     partitioned_rates,
     singularity_index,
-    task_singularity_index,
 )
 from reactionless.model.robot import FloatingBaseModel, State
 from reactionless.planning.base import RunContext, StrategyParams, register
 from reactionless.planning.common import (
     DEFAULT_MAX_JOINT_RATE,
+    PAPER_S,
+    SINGULARITY_MEASURES,
     dependent_rows,
     finish,
     independent_rows,
+    joint_limit_event,
+    joint_limit_metrics,
+    measure_of,
+    plan_singularity_series,
     rate_limit_event,
+    singularity_threshold,
 )
 from reactionless.planning.kinematics import KinematicTerms, ZeroMomentumKinematics
 from reactionless.planning.redundancy import (
@@ -53,9 +61,10 @@ from reactionless.planning.redundancy import (
 from reactionless.planning.reference import REFERENCE_RTOL, Reference
 from reactionless.planning.targets import DEFAULT_CAPTURE_TOLERANCE, check_reachable, target_vector
 from reactionless.planning.tracking import Plan, plan_and_track
-from reactionless.simulation import SimulationResult
+from reactionless.simulation import PLAN_SINGULARITY_INDEX, SimulationResult
 
 DEFAULT_SINGULARITY_THRESHOLD = 5.0  # kg m^2 (S of eq. 18 for the planar robot)
+DEFAULT_SINGULARITY_MEASURE = "normalised"
 DEFAULT_POSITION_GAIN = 1.0  # 1/s
 
 
@@ -72,12 +81,17 @@ class TaskSpaceParams(StrategyParams):
         Extra time after ``T`` for PD to settle onto the target, s.
     capture_tolerance : float
         Capture radius, m.
-    singularity_threshold : float
-        Stop with status ``singular`` when ``S`` (18) falls below this.
+    singularity_measure : {"normalised", "S"}
+        The measure watched: the scale-free one (in [0, 1],
+        :func:`~reactionless.dynamics.normalised_singularity_index`) or ``S`` of eq. (18).
+    singularity_threshold : float or None
+        Stop with status ``singular`` when the measure falls below this (None: the
+        measure's default, 0.01 normalised or 5 kg m^2 for ``S``; 0: no watch).
     position_gain : float
         Feedback gain on the planned end-effector position, 1/s (0: pure eq. 17).
     max_joint_rate : float
-        Stop with status ``singular`` when a planned joint rate exceeds this, rad/s.
+        Stop with status ``rate_limit`` when a planned joint rate exceeds this, rad/s (or
+        the model's joint rate limit where smaller).
     redundancy : str
         ``"none"`` (eq. 16 alone) or a measure of
         :data:`~reactionless.planning.redundancy.REDUNDANCY_MEASURES` that the arm's free
@@ -90,7 +104,8 @@ class TaskSpaceParams(StrategyParams):
     duration: float = pydantic.Field(30.0, gt=0)
     settle_time: float = pydantic.Field(5.0, ge=0)
     capture_tolerance: float = pydantic.Field(DEFAULT_CAPTURE_TOLERANCE, gt=0)
-    singularity_threshold: float = pydantic.Field(DEFAULT_SINGULARITY_THRESHOLD, ge=0)
+    singularity_measure: Literal[SINGULARITY_MEASURES] = DEFAULT_SINGULARITY_MEASURE  # type: ignore[valid-type]
+    singularity_threshold: float | None = pydantic.Field(None, ge=0)
     position_gain: float = pydantic.Field(DEFAULT_POSITION_GAIN, ge=0)
     max_joint_rate: float = pydantic.Field(DEFAULT_MAX_JOINT_RATE, gt=0)
     redundancy: Literal[REDUNDANCY_CHOICES] = NONE  # type: ignore[valid-type]
@@ -157,12 +172,14 @@ class TaskSpaceSettings:
     settle : float
         Time the plan runs on after the quintic ends, s.
     threshold : float
-        The plan stops (``"singular"``) where ``S`` (18) falls below this (0: no watch).
+        The plan stops (``"singular"``) where its singularity measure falls below this
+        (0: no watch).
     gain : float
         Position feedback gain of the desired velocity, 1/s.
     max_joint_rate : float
-        The plan also stops where a planned joint rate exceeds this, rad/s: near
-        ``S = 0`` the rates grow without bound.
+        The plan stops (``"rate_limit"``) where a planned joint rate exceeds this, rad/s
+        (or the model's rate limit where smaller): near ``S = 0`` the rates grow without
+        bound. A joint position limit stops it with ``"joint_limit"``.
     continue_motion : bool
         Start the quintic with the end-effector velocity that the current joint rates give
         (``xdot_I = J_g qd``), so that a stage following another one continues its motion
@@ -172,6 +189,8 @@ class TaskSpaceSettings:
         :func:`~reactionless.planning.redundancy.spare_motion` (the watches see the sum).
     redundancy_gain : float
         Its gain, rad/s.
+    measure : {"S", "normalised"}
+        The singularity measure ``threshold`` applies to (``"S"``, eq. 18, unless set).
     """
 
     T: float
@@ -182,10 +201,12 @@ class TaskSpaceSettings:
     continue_motion: bool = False
     redundancy: str = NONE
     redundancy_gain: float = DEFAULT_REDUNDANCY_GAIN
+    measure: str = PAPER_S
 
     def info(self) -> dict:
         """The settings as a result's ``info`` entries."""
-        out = {"singularity_threshold": self.threshold, "position_gain_1_s": self.gain,
+        out = {"singularity_measure": self.measure,
+               "singularity_threshold": self.threshold, "position_gain_1_s": self.gain,
                "task_space_duration_s": self.T, "settle_time_s": self.settle,
                "max_joint_rate_rad_s": self.max_joint_rate}
         if self.redundancy != NONE:
@@ -197,9 +218,10 @@ def task_space_law(model: FloatingBaseModel, initial: State, target: np.ndarray,
                    settings: TaskSpaceSettings, *, t0: float) -> Plan:
     """The task-space plan (eq. 15-17) from ``initial`` at ``t0`` (s) to ``target`` (3,) m.
 
-    Its reference ends with status ``"singular"`` where ``S`` falls below
-    ``settings.threshold`` or where a planned joint rate exceeds
-    ``settings.max_joint_rate`` (see :class:`TaskSpaceSettings`).
+    Its reference ends with status ``"singular"`` where the singularity measure falls
+    below ``settings.threshold``, ``"rate_limit"`` where a planned joint rate exceeds
+    ``settings.max_joint_rate`` and ``"joint_limit"`` where a joint reaches a position
+    limit (see :class:`TaskSpaceSettings`).
     """
     ts = settings
     kin = ZeroMomentumKinematics(model, initial)
@@ -219,11 +241,16 @@ def task_space_law(model: FloatingBaseModel, initial: State, target: np.ndarray,
         return qd if spare is None else qd + spare(t, y, terms)
 
     def singular(t, y, terms):
-        return task_singularity_index(model, terms.Hbm, terms.Jg) - ts.threshold
+        return measure_of(model, terms, ts.measure) - ts.threshold
 
-    events = [rate_limit_event(law, ts.max_joint_rate)]
+    events = [rate_limit_event(law, ts.max_joint_rate, model)]
     if ts.threshold > 0:
-        events.insert(0, (singular, "singular", f"singularity index S below {ts.threshold}"))
+        what = ("singularity index S" if ts.measure == PAPER_S
+                else "normalised singularity measure")
+        events.insert(0, (singular, "singular", f"{what} below {ts.threshold}"))
+    limit = joint_limit_event(model, initial.q, kin.na)
+    if limit is not None:
+        events.append(limit)
     if spare is not None:
         events.append(spare.stall_event(t0))
     return Plan(kin, y0, law, t0, t0 + ts.T + ts.settle, tuple(events),
@@ -247,15 +274,22 @@ def task_space_stage(model: FloatingBaseModel, initial: State, target: np.ndarra
     """Plan (eq. 15-17) and PD-track a task-space motion from ``initial`` at ``t0`` (s).
 
     Returns the tracked run (``captured`` within ``tolerance`` m of ``target``,
-    ``singular`` or ``timeout``) and its ``info`` entries.
+    ``singular``, ``rate_limit``, ``joint_limit``, ``stalled`` or ``timeout``) with the
+    series :data:`~reactionless.simulation.PLAN_SINGULARITY_INDEX` (``S`` of the plan),
+    and its ``info`` entries (``plan_min_singularity_index``, ``plan_final_singularity_index``:
+    the plan's ``S`` over the run and where it ended).
     """
     plan = task_space_law(model, initial, target, settings, t0=t0)
     ref = plan.reference(knot_dt=ctx.output_dt, rtol=REFERENCE_RTOL, atol=REFERENCE_RTOL)
     result = plan_and_track(model, initial, plan, ctx, target=target, tolerance=tolerance,
                             reference=ref)
-    info = settings.info()
-    if "singular_time_s" in result.info:
-        info["singular_time_s"] = result.info["singular_time_s"]
+    S_knots, S_plan = plan_singularity_series(model, ref, result.t)
+    info = {**settings.info(), "plan_min_singularity_index": float(S_knots.min()),
+            "plan_final_singularity_index": float(S_knots[-1])}
+    for key in ("singular_time_s", "plan_stop_time_s"):
+        if key in result.info:
+            info[key] = result.info[key]
+    result = result.with_(series={**result.series, PLAN_SINGULARITY_INDEX: S_plan})
     return result, info
 
 
@@ -266,9 +300,11 @@ def run_task_space(model, initial, params: TaskSpaceParams, ctx: RunContext):
     check_reachable(model, initial, target)
     check_redundancy(model, params.redundancy)
     settings = TaskSpaceSettings(
-        T=params.duration, settle=params.settle_time, threshold=params.singularity_threshold,
+        T=params.duration, settle=params.settle_time,
+        threshold=singularity_threshold(params.singularity_measure, params.singularity_threshold),
         gain=params.position_gain, max_joint_rate=params.max_joint_rate,
-        redundancy=params.redundancy, redundancy_gain=params.redundancy_gain)
+        redundancy=params.redundancy, redundancy_gain=params.redundancy_gain,
+        measure=params.singularity_measure)
     result, info = task_space_stage(model, initial, target, settings, t0=0.0,
                                     tolerance=params.capture_tolerance, ctx=ctx)
     return finish(result, target=target, tolerance=params.capture_tolerance, info=info)
@@ -289,8 +325,13 @@ def run_gjm(model, initial, params: GjmParams, ctx: RunContext):
         return np.linalg.pinv(terms.Jg[rows]) @ v
 
     plan = Plan(kin, y0, law, 0.0, params.duration + params.settle_time)
+    ref = plan.reference(knot_dt=ctx.output_dt)
     result = plan_and_track(model, initial, plan, ctx, target=target,
-                            tolerance=params.capture_tolerance)
+                            tolerance=params.capture_tolerance, reference=ref)
+    # the baseline runs through its limits: its metrics say so, also of the plan
+    plan_limits = joint_limit_metrics(model, ref.y[:, kin.na :])
     return finish(result, target=target, tolerance=params.capture_tolerance,
                   info={"position_gain_1_s": params.position_gain,
-                        "task_space_duration_s": params.duration})
+                        "task_space_duration_s": params.duration,
+                        "plan_joint_limits_violated": plan_limits["joint_limits_violated"]})
+

@@ -8,8 +8,11 @@ tracks it with the PD law (14) in the floating-base dynamics of eq. (1), stops a
 when there is a target, and sets the run's status from the plan and the run:
 
 1. ``captured``: the end-effector came within the tolerance of the target;
-2. ``singular``: the plan itself stopped at a singular configuration (its reference ends
-   there; ``info["singular_time_s"]`` says when);
+2. the plan's own stop (its reference ends there; ``info["plan_stop_time_s"]`` says when):
+   ``singular`` where its singularity measure fell below its threshold (also
+   ``info["singular_time_s"]``), ``rate_limit`` where a planned joint rate exceeded its
+   bound, ``joint_limit`` where a joint reached a position limit, ``stalled`` where the
+   plan stopped making progress;
 3. ``timeout``: a target was not reached by the end of the reference;
 4. otherwise the run's own status (``completed``, or ``failed``).
 """
@@ -34,6 +37,9 @@ from reactionless.planning.reference import (
 )
 from reactionless.planning.targets import capture_condition
 from reactionless.simulation import Q_REF, SimulationResult, simulate
+
+#: Reference statuses that end a run with that status (:func:`plan_and_track`).
+PLAN_STOPS = ("singular", "rate_limit", "joint_limit", "stalled")
 
 
 @dataclass(frozen=True)
@@ -101,17 +107,20 @@ def plan_and_track(model: FloatingBaseModel, initial: State, plan: Plan, ctx: Ru
     Returns
     -------
     SimulationResult
-        With the series :data:`~reactionless.simulation.Q_REF`; ``info["singular_time_s"]``
-        for a plan that stopped singular.
+        With the series :data:`~reactionless.simulation.Q_REF`; ``info["plan_stop_time_s"]``
+        for a plan that stopped early (and ``info["singular_time_s"]`` for ``singular``).
     """
     ref = reference if reference is not None else plan.reference(knot_dt=ctx.output_dt)
     result = track(model, initial, ref, t0=plan.t0, ctx=ctx, target=target,
                    tolerance=tolerance, breakpoints=breakpoints)
     if result.status == "captured":
         return result.with_(message=f"captured at t = {result.t[-1]:.3f} s")
-    if ref.status == "singular":
-        return result.with_(status="singular", message=f"singular: {ref.message}",
-                            info={**result.info, "singular_time_s": float(ref.t_end)})
+    if ref.status in PLAN_STOPS:
+        info = {**result.info, "plan_stop_time_s": float(ref.t_end)}
+        if ref.status == "singular":
+            info["singular_time_s"] = float(ref.t_end)
+        return result.with_(status=ref.status, message=f"{ref.status}: {ref.message}",
+                            info=info)
     if target is not None:
         return result.with_(status="timeout", message=f"not within {tolerance} m of the "
                             f"target by t = {result.t[-1]:.2f} s")

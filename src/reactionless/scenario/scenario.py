@@ -299,7 +299,22 @@ def _without_kind(table: dict) -> dict:
 
 
 def _load_model(spec: ModelSection, source: str, base_dir: Path) -> tuple[FloatingBaseModel, dict]:
-    """Build the model of ``[model]`` and its resolved table."""
+    """Build the model of ``[model]`` (with its joint limits) and its resolved table."""
+    model, table = _load_arm(spec, source, base_dir)
+    for key in ("joint_limits", "joint_rate_limits"):
+        value = getattr(spec, key)
+        if value is None:
+            continue
+        try:
+            model = model.with_limits(**{key: value})
+        except ModelError as exc:
+            raise ScenarioError(f"{source}: model.{exc}") from None
+        table[key] = value
+    return model, table
+
+
+def _load_arm(spec: ModelSection, source: str, base_dir: Path) -> tuple[FloatingBaseModel, dict]:
+    """Build the arm of ``[model]`` and its resolved table (without the limits)."""
     if (spec.builtin is None) == (spec.urdf is None):
         names = ", ".join(sorted(BUILTIN_MODELS))
         what = "not both" if spec.builtin is not None else "one is required"

@@ -2,7 +2,8 @@
 
 A scenario file has five tables::
 
-    [model]       builtin = NAME, or urdf = PATH (+ kind, base_link, end_effector)
+    [model]       builtin = NAME, or urdf = PATH (+ kind, base_link, end_effector);
+                  joint_limits, joint_rate_limits (optional, override the URDF's)
     [initial]     q (required), qd, base_position, base_yaw | base_quaternion,
                   base_linear_velocity, base_angular_velocity
     [strategy]    kind = NAME and that strategy's own parameters
@@ -36,7 +37,8 @@ from reactionless.simulation import (
 )
 from reactionless.simulation.integrators import DEFAULT_RK4_STEP
 
-#: Fields where an infinite value is meaningful (an unbounded adaptive step).
+#: Fields where an infinite value is meaningful (an unbounded adaptive step; also every
+#: entry of ``model.joint_limits`` and ``model.joint_rate_limits``, an open bound).
 INFINITY_ALLOWED = {("simulation", "max_step")}
 
 Positive = Annotated[float, pydantic.Field(gt=0, allow_inf_nan=False)]
@@ -66,6 +68,11 @@ class ModelSection(Section):
     end_effector : str, optional
         End-effector link or frame of a URDF model (default: the last link of the longest
         chain).
+    joint_limits : list of [lower, upper], optional
+        Joint position limits, rad, one pair per joint (``-inf`` / ``inf`` for an open
+        side), replacing the URDF's; checked against the model (``lower < upper``).
+    joint_rate_limits : list of float, optional
+        Joint rate limits (n,) rad/s (> 0, ``inf`` for none), replacing the URDF's.
     """
 
     builtin: str | None = None
@@ -73,6 +80,8 @@ class ModelSection(Section):
     kind: Literal["planar", "spatial"] | None = None
     base_link: str | None = None
     end_effector: str | None = None
+    joint_limits: list[list[float]] | None = None
+    joint_rate_limits: list[float] | None = None
 
 
 class InitialSection(Section):
@@ -234,7 +243,8 @@ def normalize(value, loc: tuple = ()):
     if isinstance(value, np.generic):
         value = value.item()
     if isinstance(value, float) and not math.isfinite(value):
-        if math.isnan(value) or loc not in INFINITY_ALLOWED:
+        limit = loc[:2] in (("model", "joint_limits"), ("model", "joint_rate_limits"))
+        if math.isnan(value) or not (loc in INFINITY_ALLOWED or limit):
             raise ScenarioError(
                 f"{field_path(loc)}: {value} is not allowed (numbers must be finite)"
             )

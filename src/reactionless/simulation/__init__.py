@@ -9,9 +9,11 @@ from reactionless.simulation.integrators import (
     integrate,
 )
 from reactionless.simulation.result import (
+    PLAN_SINGULARITY_INDEX,
     PRIMITIVE,
     Q_REF,
     SINGULARITY_INDEX,
+    SINGULARITY_MEASURE,
     SimulationResult,
     provenance,
 )
@@ -22,6 +24,8 @@ __all__ = [
     "PRIMITIVE",
     "Q_REF",
     "SINGULARITY_INDEX",
+    "SINGULARITY_MEASURE",
+    "PLAN_SINGULARITY_INDEX",
     "DEFAULT_ATOL",
     "DEFAULT_INTEGRATOR",
     "DEFAULT_OUTPUT_DT",

@@ -47,6 +47,8 @@ def provenance() -> dict:
 Q_REF = "q_ref"  # reference joint angles (N, n), rad
 PRIMITIVE = "primitive"  # signed number of the active HDC primitive (N,), 0 outside HDC
 SINGULARITY_INDEX = "singularity_index"  # S of eq. (18) at each sample (N,)
+SINGULARITY_MEASURE = "singularity_measure"  # the scale-free measure at each sample (N,)
+PLAN_SINGULARITY_INDEX = "plan_singularity_index"  # S of the plan's reference (N,)
 
 #: Series derived from the raw samples, with their per-sample shape ("n" = joints).
 MIXED_SERIES = ("base_position", "base_quaternion", "base_linear_velocity",
