@@ -25,6 +25,7 @@ from reactionless.dynamics import (
     kinematic_pass,
     momentum_base_map,
     reaction_null_space,
+    task_normalised_singularity_index,
     task_singularity_index,
 )
 from reactionless.errors import ModelError
@@ -191,6 +192,12 @@ class ModelSummary:
         ``H~bh`` of eq. (5); None where ``J_g`` is singular.
     singularity_index : float
         ``S`` of eq. (18) (0 where ``J_g`` is singular).
+    joint_limits : ndarray (n, 2)
+        Position limits ``[lower, upper]`` per joint, rad (``-inf`` / ``inf``: unbounded).
+    joint_rate_limits : ndarray (n,)
+        Rate limits, rad/s (``inf``: none).
+    singularity_measure : float
+        The scale-free singularity measure in [0, 1] (0 where ``S`` is 0).
     """
 
     name: str
@@ -215,6 +222,9 @@ class ModelSummary:
     Jg: np.ndarray
     Hbh: np.ndarray | None
     singularity_index: float
+    joint_limits: np.ndarray = None
+    joint_rate_limits: np.ndarray = None
+    singularity_measure: float = 0.0
 
     # ------------------------------------------------------------------ views
     def to_dict(self) -> dict:
@@ -236,11 +246,14 @@ class ModelSummary:
                 for p in self.primitives
             ],
             "reach_m": self.reach,
+            "joint_limits_rad": self.joint_limits,  # unbounded sides as None
+            "joint_rate_limits_rad_s": self.joint_rate_limits,
             "configuration": {
                 "q_rad": self.q, "base": "at rest at the origin",
                 "ee_position_m": self.ee_position, "task_rows": list(self.task_rows),
                 "Hbm": self.Hbm, "reaction_null_space": self.null_space, "Jg": self.Jg,
                 "Hbh": self.Hbh, "singularity_index": self.singularity_index,
+                "singularity_measure": self.singularity_measure,
             },
         }
         return jsonable(out)
@@ -256,6 +269,7 @@ class ModelSummary:
             f"reach {_num(self.reach)} m (segment lengths from the first joint to the "
             "end-effector)",
             f"total mass {_num(self.total_mass)} kg",
+            *_limit_lines(self.joint_names, self.joint_limits, self.joint_rate_limits),
             "",
             "bodies: mass kg, CoM m and inertia about the CoM kg m^2 (in the joint frame)",
         ]
@@ -300,6 +314,8 @@ class ModelSummary:
                 _matrix(self.Hbh),
             ]
         lines.append(f"  singularity index S = {_num(self.singularity_index)}, eq. (18)")
+        lines.append(f"  normalised singularity measure = {_num(self.singularity_measure)} "
+                     "(scale-free, in [0, 1])")
         return "\n".join(lines)
 
 
@@ -336,6 +352,7 @@ def inspect_model(model: FloatingBaseModel, q=None) -> ModelSummary:
     if not np.all(np.isfinite(Hbh)):
         Hbh = None
     S = task_singularity_index(model, Hbm, Jg)
+    N = task_normalised_singularity_index(model, Hbm, Jg)
 
     summaries = [
         PrimitiveSummary(prim.label, tuple(j + 1 for j in prim.joints),
@@ -353,7 +370,8 @@ def inspect_model(model: FloatingBaseModel, q=None) -> ModelSummary:
         ee_position=end_effector_position(model, state, data=data),
         task_rows=TASK_ROW_NAMES[model.kind], Hbm=Hbm,
         null_space=reaction_null_space(model, at), Jg=Jg, Hbh=Hbh,
-        singularity_index=float(S),
+        singularity_index=float(S), joint_limits=np.stack(model.joint_limits, axis=1),
+        joint_rate_limits=np.array(model.joint_rate_limits), singularity_measure=float(N),
     )
 
 
@@ -361,6 +379,19 @@ def arm_reach(model: FloatingBaseModel, state: State | None = None) -> float:
     """Sum of the segment lengths (m) from the first joint to the end-effector
     (:meth:`~reactionless.model.FloatingBaseModel.reach`)."""
     return model.reach(state)
+
+
+def _limit_lines(names, limits, rates) -> list[str]:
+    """The joint limits of :meth:`ModelSummary.to_text`, one line per joint."""
+    if limits is None:
+        return []
+    if not np.isfinite(limits).any() and not np.isfinite(rates).any():
+        return ["joint limits: none (every joint unbounded)"]
+    lines = ["joint limits: position rad [lower, upper], rate rad/s"]
+    width = max(len(name) for name in names)
+    for name, (lo, hi), rate in zip(names, limits, rates, strict=True):
+        lines.append(f"  {name:<{width}}  [{_num(lo)}, {_num(hi)}]  rate {_num(rate)}")
+    return lines
 
 
 def _bodies(model: FloatingBaseModel) -> tuple[BodyInertia, tuple[BodyInertia, ...]]:

@@ -79,8 +79,10 @@ class HdcParams(StrategyParams):
 class Candidate:
     """One primitive evolved over a window.
 
-    ``usable`` is the last sample the planner may stop at (a screen can cut a window short);
-    ``best_index`` is Algorithm 1's ``t*`` within ``[0, usable]``.
+    ``usable`` is the last sample the planner may stop at (a screen can cut a window short;
+    so does a joint limit: the window ends before the tracked joints pass one, where the
+    reference stopped at the limit and the arm overshoots it); ``best_index`` is
+    Algorithm 1's ``t*`` within ``[0, usable]``.
     """
 
     primitive: Primitive
@@ -96,6 +98,14 @@ class Candidate:
     def __post_init__(self):
         if self.usable < 0:
             self.usable = len(self.distance) - 1
+        model = self.result.model
+        if model.has_joint_limits and len(self.result.t):
+            q = self.result.q
+            lower, upper = model.joint_limits
+            lower, upper = np.minimum(lower, q[0]), np.maximum(upper, q[0])  # a start past one
+            out = np.nonzero(((q < lower) | (q > upper)).any(axis=1))[0]
+            if len(out):
+                self.usable = min(self.usable, max(int(out[0]) - 1, 0))
         self.settle_best()
 
     def settle_best(self) -> None:

@@ -39,7 +39,12 @@ from reactionless.plots._common import (
     stage_switch_times,
 )
 from reactionless.simulation import SimulationResult
-from reactionless.simulation.result import PRIMITIVE, Q_REF, SINGULARITY_INDEX
+from reactionless.simulation.result import (
+    PLAN_SINGULARITY_INDEX,
+    PRIMITIVE,
+    Q_REF,
+    SINGULARITY_INDEX,
+)
 
 EE_COLOR, BASE_COLOR, ARM_COLOR, ALERT_COLOR = "C0", "C1", "0.55", "C3"
 
@@ -228,8 +233,10 @@ def draw_singularity_index(
 ) -> None:
     """Draw the singularity index ``S`` of eq. (18), ``series["singularity_index"]``.
 
-    The threshold (``threshold`` or the one the result records) and the singular time are
-    marked.
+    ``S`` of the tracked states, and of the plan (``series["plan_singularity_index"]``,
+    dashed) where the run has it. The threshold (``threshold``, or the one the result
+    records when its watched measure is ``S``), the singular time and a plan's other stop
+    (``rate_limit``, ``joint_limit``) are marked.
 
     For the planar robot with omega dependent, ``S = |H~bh^d|`` has units of kg m^2.
 
@@ -239,10 +246,17 @@ def draw_singularity_index(
         If the result has no ``singularity_index`` series of its length.
     """
     s = series_1d(result, SINGULARITY_INDEX).astype(float)
-    ax.plot(result.t, s, color="C0", lw=1.6, label="$S$")
-    thr = as_float(threshold) if threshold is not None else as_float(
-        find_setting(result, THRESHOLD_KEYS)
-    )
+    ax.plot(result.t, s, color="C0", lw=1.6, label="$S$ (tracked)")
+    plan = result.series.get(PLAN_SINGULARITY_INDEX)
+    if plan is not None and len(plan) == len(result.t):
+        ax.plot(result.t, np.asarray(plan, dtype=float), color="C1", lw=1.3, ls="--",
+                label="$S$ (plan)")
+    thr = as_float(threshold)
+    if threshold is None and result.info.get("singularity_measure", "S") == "S":
+        thr = as_float(find_setting(result, THRESHOLD_KEYS))
+    stop = as_float(result.info.get("plan_stop_time_s"))
+    if stop is not None and result.status in ("rate_limit", "joint_limit"):
+        ax.axvline(stop, color="0.3", ls="--", lw=1.0, label=f"{result.status} at {stop:.2f} s")
     if thr is not None:
         ax.axhline(thr, color=ALERT_COLOR, ls=":", lw=1.2, label=f"threshold {thr:g}")
     ts = singular_time(result)
