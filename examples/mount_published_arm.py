@@ -137,16 +137,6 @@ def mount_on_satellite(arm_urdf: str, *, root_link: str, mount_xyz, bus_mass: fl
     return header + "\n" + ET.tostring(robot, encoding="unicode") + "\n"
 
 
-def joint_limits(urdf_text: str, names: list[str]) -> np.ndarray:
-    """Lower and upper limits (n, 2) rad of the named joints, from the URDF."""
-    joints = {j.get("name"): j for j in ET.fromstring(urdf_text).findall("joint")}
-    out = []
-    for name in names:
-        limit = joints[name].find("limit")
-        out.append((float(limit.get("lower")), float(limit.get("upper"))))
-    return np.array(out)
-
-
 def suggested_gains(scenario: Scenario) -> tuple[np.ndarray, np.ndarray]:
     """``49 I_i``, ``14 I_i`` at the start: the paper's 7 rad/s loop scaled to each joint."""
     inertia = np.diag(equations_of_motion(scenario.model, scenario.initial).H_m)
@@ -182,17 +172,17 @@ def main(argv=None) -> int:
             "gjm": scenario.with_strategy("gjm", {
                 "target": scenario.resolved()["strategy"]["target"],
                 "duration": scenario.resolved()["strategy"]["duration"]})}
-    limits = joint_limits(text, list(model.joint_names))
     summary = {}
     for key, sc in runs.items():
         result = sc.run()
         write_run(result, sc, args.out / key)
         m = result.metrics
-        inside = bool(np.all((result.q >= limits[:, 0]) & (result.q <= limits[:, 1])))
+        inside = not m["joint_limits_violated"]  # the URDF's limits, on the model
         summary[key] = {k: m.get(k) for k in (
             "status", "captured", "capture_time_s", "final_position_error_m",
             "base_attitude_change_rad", "max_base_angular_velocity_rad_s",
-            "max_abs_torque_nm", "min_singularity_index")}
+            "max_abs_torque_nm", "min_singularity_index", "min_singularity_measure",
+            "joint_limit_margin_rad")}
         summary[key]["within_joint_limits"] = inside
     summary["attitude_ratio_gjm_over_task_space"] = (
         summary["gjm"]["base_attitude_change_rad"]

@@ -42,6 +42,7 @@ def main(argv: list[str]) -> int:
         "hybrid": run_strategy(model, start, "hybrid", {
             **common, "hdc_duration": 10.0, "task_space_duration": 10.0, "window": 5.0,
             "primitive_speed": ours["primitive_speed"],
+            "singularity_measure": ours["singularity_measure"],
             "singularity_threshold": ours["singularity_threshold"],
             "max_joint_rate": ours["max_joint_rate"],
         }, ctx),

@@ -37,7 +37,9 @@ def holding():
                      "primitive_switches": 5, "max_torque_jump_nm": 4.0,
                      "max_base_angular_velocity_change_rad_s": 0.02},
                     info={"primitive_sequence": steps([5.0, 4.0, 1.0, 0.5])}),
-        "task_space": Fake({"status": "singular", "singular_time_s": 24.0}),
+        "task_space": Fake({"status": "singular", "singular_time_s": 24.0,
+                            "plan_stop_time_s": 24.0, "plan_final_singularity_index": 5.0,
+                            "singularity_threshold": 5.0}),
         "hybrid": Fake({"captured": True, "status": "captured", "capture_time_s": 18.7,
                         "final_position_error_m": 0.009, "min_singularity_index": 8.0,
                         "singularity_threshold": 5.0, "max_torque_jump_nm": 1.0,
@@ -79,7 +81,8 @@ FAILURES = [
     ("1_hdc", 2, set_steps([0.5, 1.0, 4.0, 5.0])),  # steps get longer
     ("1_hdc", 2, set_steps([])),  # no planning step at all
     ("2_task_space", 0, set_metric("task_space", "status", "timeout")),
-    ("2_task_space", 1, set_metric("task_space", "singular_time_s", 12.75)),
+    ("2_task_space", 1, set_metric("task_space", "plan_final_singularity_index", 26.0)),
+    ("2_task_space", 2, set_metric("task_space", "plan_stop_time_s", 12.75)),
     ("3_hybrid", 0, set_metric("hybrid", "captured", False)),
     ("3_hybrid", 1, set_metric("hybrid", "min_singularity_index", 4.9)),
     ("3_hybrid", 3, set_metric("hybrid", "max_base_angular_velocity_change_rad_s", 0.0121)),
@@ -112,7 +115,8 @@ def test_hybrid_torques_no_smoother_than_hdcs_fail_two_claims():
 
 def test_a_three_dimensional_target_and_the_boundaries():
     results = copy.deepcopy(holding())
-    results["task_space"].metrics["singular_time_s"] = 20.0  # exactly 5 s early: holds
+    results["task_space"].metrics["plan_stop_time_s"] = 20.0  # exactly 5 s early: holds
+    results["task_space"].metrics["status"] = "rate_limit"  # the watch guarding S: holds
     results["hybrid"].metrics["max_base_angular_velocity_change_rad_s"] = 0.012  # 0.6
     claims = evaluate_claims(results, target=[2.8, -0.5, 0.0])
     assert all(c["holds"] for c in claims.values())

@@ -167,14 +167,14 @@ def test_strategies_hand_the_option_to_the_task_space_stage(arm, monkeypatch, ki
 
 
 def test_a_stiff_option_stops_the_plan_instead_of_creeping(arm):
-    """The stall guard: past its evaluation budget the plan ends with status singular."""
+    """The stall guard: past its evaluation budget the plan ends with status stalled."""
     s = arm.state(SINGULAR_Q0)
     kin = ZeroMomentumKinematics(arm, s)
     motion = spare_motion(arm, kin, "singularity-index", 1.0)
     stalled, label, words = motion.stall_event(t0=2.0)
     y = kin.initial_vector(s)
     terms = kin.terms(y)
-    assert label == "singular" and "stalled" in words
+    assert label == "stalled" and "stalled" in words
     motion.calls = 3999
     assert stalled(2.5, y, terms) > 0
     assert stalled(14.0, y, terms) > 0  # 4800 allowed by then

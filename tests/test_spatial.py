@@ -166,7 +166,8 @@ def pair_runs(arm):
     gjm = run_strategy(arm, s0, "gjm", {**common, "duration": 20.0}, ctx)
     hybrid = run_strategy(arm, s0, "hybrid", {
         **common, "hdc_duration": 15.0, "task_space_duration": 10.0,
-        "singularity_threshold": 10.0, "primitive_speed": 0.2, "preselect": 6}, ctx)
+        "singularity_measure": "S", "singularity_threshold": 10.0, "primitive_speed": 0.2,
+        "preselect": 6}, ctx)
     return gjm, hybrid
 
 

@@ -3,8 +3,9 @@
 Runs start from the paper's ``phi = [-1.3, 2.9, 2.6]`` rad towards ``x = [2.8, -0.5]`` m and
 are sampled every 0.05 s; each expensive run happens once per session (module fixtures).
 
-* task-space (eq. 15-18) reports ``singular`` with its time, without NaN or exception,
-  also with the S watch switched off or the joint-rate watch loosened;
+* task-space (eq. 15-18) reports its stop (``rate_limit`` on the paper's run, ``singular``
+  on S alone) with its time, without NaN or exception, also with the S watch switched off
+  or the joint-rate watch loosened;
 * Algorithm 1, step 5, on hand-made candidates (plain rule, an S floor, an accept screen),
   on the robot for one short window, and its stops (``stalled``, ``captured``);
 * hdc switches primitives and does not capture; gjm captures but turns the base; hybrid
@@ -61,7 +62,7 @@ def gjm(model, start):
 
 @pytest.fixture(scope="module")
 def task_space(model, start):
-    return run(model, start, "task-space", duration=30.0)
+    return run(model, start, "task-space", duration=30.0, singularity_measure="S")
 
 
 @pytest.fixture(scope="module")
@@ -71,7 +72,7 @@ def hdc(model, start):
 
 @pytest.fixture(scope="module")
 def hybrid(model, start):
-    return run(model, start, "hybrid", primitive_speed=PAPER_SPEED)
+    return run(model, start, "hybrid", primitive_speed=PAPER_SPEED, singularity_measure="S")
 
 
 def assert_finite(result):
@@ -92,16 +93,21 @@ def max_omega(result, t_max=np.inf):
 
 
 # ---------------------------------------------------------------------- task space
-def test_task_space_from_the_paper_start_reports_singular_with_its_time(task_space):
+def test_task_space_from_the_paper_start_reports_its_rate_watch_with_its_time(task_space):
+    """The paper's run (S of eq. 18, threshold 5) stops on its joint-rate watch, where the
+    plan's S is still far above 5: status ``rate_limit``, not ``singular``."""
     r = task_space
-    assert r.status == "singular"
-    t_sing = r.info["singular_time_s"]
-    assert t_sing is not None and np.isfinite(t_sing) and 0.0 < t_sing < 30.0
-    assert r.t[-1] == pytest.approx(t_sing)
-    assert "singular" in r.message
+    assert r.status == "rate_limit"
+    t_stop = r.info["plan_stop_time_s"]
+    assert t_stop is not None and np.isfinite(t_stop) and 0.0 < t_stop < 30.0
+    assert r.info["singular_time_s"] is None
+    assert r.t[-1] == pytest.approx(t_stop)
+    assert "joint rate exceeds" in r.message
+    assert r.info["plan_final_singularity_index"] > 2 * r.info["singularity_threshold"]
     assert not r.metrics["captured"]
     assert_finite(r)
     assert len(r.series["singularity_index"]) == len(r.t)
+    assert len(r.series["plan_singularity_index"]) == len(r.t)
 
 
 def test_the_task_space_stop_is_just_before_S_reaches_its_threshold(model, start, task_space):
@@ -114,7 +120,7 @@ def test_the_task_space_stop_is_just_before_S_reaches_its_threshold(model, start
                                  max_joint_rate=1e3)
     ref = task_space_plan(model, start, target, settings, t0=0.0, knot_dt=0.05)
     assert ref.status == "singular" and "singularity index" in ref.message
-    t_sing = task_space.info["singular_time_s"]
+    t_sing = task_space.info["plan_stop_time_s"]
     assert 0.0 < ref.t_end - t_sing < 0.2
     kin = ZeroMomentumKinematics(model, start)
     assert singularity_of(model, kin.terms(ref.y[-1])) == pytest.approx(threshold, rel=1e-6)
@@ -123,23 +129,27 @@ def test_the_task_space_stop_is_just_before_S_reaches_its_threshold(model, start
 
 
 def test_task_space_with_the_S_event_reports_that_time(model, start, task_space):
-    r = run(model, start, "task-space", duration=30.0, max_joint_rate=1e3)
+    r = run(model, start, "task-space", duration=30.0, max_joint_rate=1e3,
+            singularity_measure="S")
     assert r.status == "singular" and "singularity index S below" in r.message
-    assert r.info["singular_time_s"] > task_space.info["singular_time_s"]
+    assert r.info["singular_time_s"] > task_space.info["plan_stop_time_s"]
     assert r.info["singular_time_s"] < 30.0
     assert_finite(r)
 
 
 @pytest.mark.parametrize("max_joint_rate", [2.0, 1e9])
 def test_task_space_without_the_S_watch_still_ends_cleanly(model, start, max_joint_rate):
-    """threshold = 0 switches the S event off: the joint-rate watch (or, with that
-    loosened too, the integrator giving up near S = 0) still ends the run as singular."""
+    """threshold = 0 switches the S event off: the joint-rate watch (``rate_limit``) or,
+    with that loosened too, the integrator giving up at S = 0 (``singular``) still ends
+    the run cleanly."""
     r = run(model, start, "task-space", duration=30.0, singularity_threshold=0.0,
             max_joint_rate=max_joint_rate)
-    assert r.status == "singular"
-    assert 0.0 < r.info["singular_time_s"] < 30.0
+    assert 0.0 < r.info["plan_stop_time_s"] < 30.0
     if max_joint_rate == 2.0:
-        assert "joint rate exceeds" in r.message
+        assert r.status == "rate_limit" and "joint rate exceeds" in r.message
+    else:
+        assert r.status == "singular"
+        assert r.info["singular_time_s"] == r.info["plan_stop_time_s"]
     assert_finite(r)
 
 
@@ -183,7 +193,7 @@ def test_choose_takes_the_smallest_closest_approach():
 
 
 def test_choose_with_an_S_floor_cuts_a_window(monkeypatch):
-    monkeypatch.setattr(hdc_module, "singularity_series", lambda model, res: res.S)
+    monkeypatch.setattr(hdc_module, "singularity_series", lambda model, res, **kw: res.S)
     cands = three_candidates(S_b=[9.0, 9.0, 0.1, 9.0, 9.0])
     for c in cands:
         if c.result.S is None:
@@ -319,7 +329,7 @@ def test_reactionless_strategies_keep_the_base_still_where_gjm_does_not(
     window or stage with a jump in joint rate, stay below it by smaller factors (hdc's
     spikes are the paper's claim 1)."""
     w_gjm = max_omega(gjm)
-    assert max_omega(task_space, task_space.info["singular_time_s"] - 1.0) < 0.1 * w_gjm
+    assert max_omega(task_space, task_space.info["plan_stop_time_s"] - 1.0) < 0.1 * w_gjm
     assert max_omega(hybrid) < 0.3 * w_gjm
     assert max_omega(hdc) < 0.7 * w_gjm
     att = gjm.metrics["base_attitude_change_rad"]
@@ -337,7 +347,7 @@ REGRESSION = {
                "max_base_angular_velocity_change_rad_s": 7.2344e-3},
     "gjm": {"capture_time_s": 18.434, "base_attitude_change_rad": 0.15777},
     "hdc": {"final_position_error_m": 0.33324, "duration_s": 14.85},
-    "task-space": {"singular_time_s": 12.750},
+    "task-space": {"plan_stop_time_s": 12.750},
 }
 REGRESSION_RTOL = 1e-4
 

@@ -341,6 +341,11 @@ def _singular_near_25_s(m: Measured) -> bool:
 SINGULAR_STOPS = ("singular", "rate_limit")
 
 
+def _plan_S_at_threshold(m: Measured) -> bool:
+    S, threshold = m.ts.get("plan_final_singularity_index"), m.ts.get("singularity_threshold")
+    return S is not None and threshold is not None and S <= threshold * (1 + 1e-6)
+
+
 def _plan_numbers(m: Measured) -> dict:
     return {"status": m.ts["status"], "plan_stop_time_s": m.ts.get("plan_stop_time_s"),
             "plan_final_singularity_index": m.ts.get("plan_final_singularity_index"),
@@ -391,8 +396,8 @@ CLAIMS: tuple[Claim, ...] = (
               "singular) or on the joint-rate watch guarding it (rate_limit)",
               lambda m: m.ts["status"] in SINGULAR_STOPS,
               _plan_numbers),
-        Check("the plan's S is below the threshold where it stops",
-              lambda m: m.ts["status"] == "singular",
+        Check("the plan's S is at (or below) the threshold where it stops",
+              _plan_S_at_threshold,
               _plan_numbers),
         Check("at about 25 s (within 5 s)",
               _singular_near_25_s,
