@@ -99,7 +99,7 @@ class Candidate:
         if self.usable < 0:
             self.usable = len(self.distance) - 1
         model = self.result.model
-        if model.has_joint_limits and len(self.result.t):
+        if model is not None and model.has_joint_limits and len(self.result.t):
             q = self.result.q
             lower, upper = model.joint_limits
             lower, upper = np.minimum(lower, q[0]), np.maximum(upper, q[0])  # a start past one
