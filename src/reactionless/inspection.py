@@ -376,8 +376,10 @@ def inspect_model(model: FloatingBaseModel, q=None) -> ModelSummary:
 
 
 def arm_reach(model: FloatingBaseModel, state: State | None = None) -> float:
-    """Sum of the segment lengths (m) from the first joint to the end-effector
-    (:meth:`~reactionless.model.FloatingBaseModel.reach`)."""
+    """Sum of the segment lengths (m) from the first joint to the end-effector.
+
+    :meth:`~reactionless.model.FloatingBaseModel.reach`.
+    """
     return model.reach(state)
 
 

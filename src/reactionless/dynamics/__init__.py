@@ -41,8 +41,8 @@ __all__ = [
     "coupling_inertia", "coupling_to_task", "dependent_rows", "end_effector_jacobian",
     "end_effector_pose", "end_effector_position", "equations_of_motion", "forward_dynamics",
     "free_base_inverse_dynamics", "generalized_forces", "generalized_jacobian", "independent_rows",
-    "kinematic_pass", "momentum", "momentum_base_map", "normalised_singularity_index", "null_direction", "null_space_projector",
-    "partitioned_rates", "primitive_joint_rates", "reaction_null_space", "singularity_index",
-    "task_coupling", "task_normalised_singularity_index", "task_singularity_index",
-    "task_rows",
+    "kinematic_pass", "momentum", "momentum_base_map", "normalised_singularity_index",
+    "null_direction", "null_space_projector", "partitioned_rates", "primitive_joint_rates",
+    "reaction_null_space", "singularity_index", "task_coupling",
+    "task_normalised_singularity_index", "task_singularity_index", "task_rows",
 ]

@@ -238,8 +238,11 @@ class FloatingBaseModel:
 
     @cached_property
     def joint_rate_limits(self) -> np.ndarray:
-        """Joint rate limits (n,) rad/s (m/s), ``inf`` where none: :attr:`rate_limits`, else
-        the URDF's ``velocity`` (Pinocchio's ``velocityLimit``). Read-only."""
+        """Joint rate limits (n,) rad/s (m/s), ``inf`` where none.
+
+        :attr:`rate_limits`, else the URDF's ``velocity`` (Pinocchio's ``velocityLimit``).
+        Read-only.
+        """
         if self.rate_limits is not None:
             out = np.array(self.rate_limits, dtype=float)
         else:
@@ -255,8 +258,10 @@ class FloatingBaseModel:
         return bool(np.isfinite(lower).any() or np.isfinite(upper).any())
 
     def with_limits(self, joint_limits=None, joint_rate_limits=None) -> FloatingBaseModel:
-        """A copy with position limits ``[[lo, hi], ...]`` (n pairs, rad) and/or rate
-        limits (n,) rad/s replacing the URDF's (None: keep the current ones).
+        """A copy with other position and/or rate limits.
+
+        ``joint_limits``: ``[[lo, hi], ...]`` (n pairs, rad); ``joint_rate_limits``: (n,)
+        rad/s; each replaces the URDF's (None: keep the current ones).
 
         Raises
         ------
@@ -308,9 +313,12 @@ class FloatingBaseModel:
 
     @cached_property
     def characteristic_length(self) -> float:
-        """The arm's length scale ``L``, m: its :meth:`reach` at the neutral state (1 m if
-        that is 0). Weights the linear-velocity columns of the normalised singularity
-        measure (:func:`~reactionless.dynamics.normalised_singularity_index`)."""
+        """The arm's length scale ``L``, m.
+
+        Its :meth:`reach` at the neutral state (1 m if that is 0). Weights the
+        linear-velocity columns of the normalised singularity measure
+        (:func:`~reactionless.dynamics.normalised_singularity_index`).
+        """
         return self.reach() or 1.0
 
     # ------------------------------------------------------------------ states

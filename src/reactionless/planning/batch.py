@@ -23,8 +23,8 @@ from reactionless.control import pd_torques
 from reactionless.dynamics import equations_of_motion, primitive_joint_rates
 from reactionless.dynamics.eom import free_floating_joint_inertia
 from reactionless.model.robot import SPATIAL, FloatingBaseModel, State
-from reactionless.planning.kinematics import ZeroMomentumKinematics
 from reactionless.planning.common import joint_limit_event
+from reactionless.planning.kinematics import ZeroMomentumKinematics
 from reactionless.planning.primitives import Primitive, degenerate_margins, primitive_reference
 from reactionless.planning.reference import (
     REFERENCE_ATOL,
@@ -177,8 +177,10 @@ class StackedPrimitiveLaw:
         return out
 
     def margins(self, t: np.ndarray, Y: np.ndarray, lanes: np.ndarray) -> np.ndarray:
-        """:func:`~reactionless.planning.primitives.degenerate_margin` (L,) of the lanes,
-        or where smaller (only its sign matters) the distance to a joint limit, rad."""
+        """:func:`~reactionless.planning.primitives.degenerate_margin` (L,) of the lanes.
+
+        Or, where smaller (only the sign matters), the distance to a joint limit, rad.
+        """
         out = degenerate_margins(self.kin.terms(Y, jacobian=False).Hbm, self.joints[lanes])
         if self.limit is not None:
             out = np.minimum(out, self.limit(0.0, Y, None))

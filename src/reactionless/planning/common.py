@@ -23,7 +23,8 @@ from reactionless.simulation import SINGULARITY_INDEX, SINGULARITY_MEASURE, Simu
 __all__ = ["DEFAULT_MAX_JOINT_RATE", "DEFAULT_SINGULARITY_THRESHOLDS", "NORMALISED",
            "PAPER_S", "SINGULARITY_MEASURES", "check_within_limits", "dependent_rows", "finish",
            "independent_rows", "joint_limit_event", "joint_limit_metrics", "measure_of",
-           "normalised_singularity_of", "plan_singularity_series", "rate_limit_event", "singularity_of",
+           "normalised_singularity_of", "plan_singularity_series", "rate_limit_event",
+           "singularity_of",
            "singularity_series", "singularity_threshold"]
 
 DEFAULT_MAX_JOINT_RATE = 2.0  # rad/s
@@ -44,8 +45,10 @@ LIMIT_SLACK = 1e-9
 
 
 def singularity_threshold(measure: str, threshold: float | None) -> float:
-    """``threshold``, or the default of ``measure`` (:data:`DEFAULT_SINGULARITY_THRESHOLDS`)
-    when None."""
+    """``threshold``, or the default of ``measure`` when None.
+
+    The defaults are :data:`DEFAULT_SINGULARITY_THRESHOLDS`.
+    """
     return DEFAULT_SINGULARITY_THRESHOLDS[measure] if threshold is None else float(threshold)
 
 
@@ -91,8 +94,10 @@ def joint_limit_event(model: FloatingBaseModel, q0: np.ndarray, na: int) -> tupl
 
 
 def joint_limit_margins(model: FloatingBaseModel, q: np.ndarray) -> np.ndarray:
-    """Distance to the nearest limit, (K,) rad, of joint angles ``q`` (K, n) (or (n,) -> ()):
-    negative where a joint is beyond one, ``inf`` without limits."""
+    """Distance to the nearest limit, (K,) rad, of joint angles ``q`` (K, n).
+
+    (A float for ``q`` (n,).) Negative where a joint is beyond one, ``inf`` without limits.
+    """
     lower, upper = model.joint_limits
     q = np.asarray(q, dtype=float)
     return np.min(np.minimum(q - lower, upper - q), axis=-1)
@@ -113,8 +118,10 @@ def joint_limit_metrics(model: FloatingBaseModel, q_series: np.ndarray) -> dict:
 
 def check_within_limits(model: FloatingBaseModel, q: np.ndarray, name: str,
                         joints: np.ndarray | None = None) -> None:
-    """Raise :class:`ScenarioError` (one line naming ``name``) if joint angles ``q`` (rad)
-    of ``joints`` (0-based, default all) are outside the model's position limits."""
+    """Raise :class:`ScenarioError` if joint angles ``q`` are outside the position limits.
+
+    ``q`` (rad) of ``joints`` (0-based, default all); the one-line message names ``name``.
+    """
     lower, upper = model.joint_limits
     idx = np.arange(model.n) if joints is None else np.asarray(joints)
     q = np.asarray(q, dtype=float)
@@ -133,8 +140,11 @@ def singularity_of(model: FloatingBaseModel, terms: KinematicTerms):
 
 
 def normalised_singularity_of(model: FloatingBaseModel, terms: KinematicTerms):
-    """The scale-free singularity measure in [0, 1] at ``terms``: a float, or (K,) for
-    stacked terms (:func:`~reactionless.dynamics.task_normalised_singularity_index`)."""
+    """The scale-free singularity measure in [0, 1] at ``terms``.
+
+    A float, or (K,) for stacked terms
+    (:func:`~reactionless.dynamics.task_normalised_singularity_index`).
+    """
     return task_normalised_singularity_index(model, terms.Hbm, terms.Jg)
 
 
@@ -147,8 +157,10 @@ def measure_of(model: FloatingBaseModel, terms: KinematicTerms, measure: str):
 
 def singularity_series(model: FloatingBaseModel, result: SimulationResult, *,
                        normalised: bool = False) -> np.ndarray:
-    """``S`` (N,) of eq. (18) at every sampled state of a run, all samples at once (with
-    ``normalised``: the scale-free measure, :func:`normalised_singularity_of`)."""
+    """``S`` (N,) of eq. (18) at every sampled state of a run, all samples at once.
+
+    With ``normalised``: the scale-free measure (:func:`normalised_singularity_of`).
+    """
     kin = ZeroMomentumKinematics(model, result.state(0))
     Y = kin.initial_vectors(result.base_quaternion, result.q)
     terms = kin.terms(Y)
@@ -158,16 +170,18 @@ def singularity_series(model: FloatingBaseModel, result: SimulationResult, *,
 
 def plan_singularity_series(model: FloatingBaseModel, ref, times: np.ndarray
                             ) -> tuple[np.ndarray, np.ndarray]:
-    """``S`` of eq. (18) of a plan: at its reference's knots (N_knots,), and mapped to the
-    sample times ``times`` (N,) s (linear between knots, held outside them)."""
+    """``S`` of eq. (18) of a plan's reference ``ref``.
+
+    At its knots (N_knots,), and mapped to the sample times ``times`` (N,) s (linear
+    between knots, held outside them).
+    """
     S = np.atleast_1d(singularity_of(model, ref.kin.terms(ref.y)))
     return S, np.interp(np.asarray(times, dtype=float), ref.t, S)
 
 
 def finish(result: SimulationResult, *, target: np.ndarray | None, tolerance: float, info: dict,
            status: str | None = None, message: str | None = None) -> SimulationResult:
-    """A copy of a run's result with the singularity series, target and joint-limit
-    metrics and ``info``.
+    """A copy of a run's result with the singularity series, metrics and ``info``.
 
     Series :data:`~reactionless.simulation.SINGULARITY_INDEX` (``S`` of eq. 18) and
     :data:`~reactionless.simulation.SINGULARITY_MEASURE` (the scale-free measure) of the
