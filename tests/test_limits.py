@@ -287,3 +287,24 @@ def test_no_reactionless_strategy_leaves_the_joint_limits(model, start, reach, a
         r = run_strategy(tight, tight.state(q0), kind, params(target, q_final), ctx)
         _within(r, lower, upper, 1e-6)
         assert r.metrics["joint_limit_margin_rad"] >= -TRACKING_SLACK, kind
+
+
+def test_figure_8_draws_the_plans_S_next_to_the_tracked_one(model):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from reactionless.plots.result import draw_singularity_index
+
+    r = task_space(model, singularity_measure="S")  # the paper's run: stops on rate_limit
+    fig, ax = plt.subplots()
+    draw_singularity_index(ax, r)
+    lines = {ln.get_label(): ln for ln in ax.get_lines()}
+    np.testing.assert_array_equal(lines["$S$ (plan)"].get_ydata(),
+                                  r.series["plan_singularity_index"])
+    np.testing.assert_array_equal(lines["$S$ (tracked)"].get_ydata(),
+                                  r.series["singularity_index"])
+    assert f"rate_limit at {r.info['plan_stop_time_s']:.2f} s" in lines
+    assert "threshold 5" in lines
+    plt.close(fig)

@@ -246,9 +246,10 @@ def draw_singularity_index(
         If the result has no ``singularity_index`` series of its length.
     """
     s = series_1d(result, SINGULARITY_INDEX).astype(float)
-    ax.plot(result.t, s, color="C0", lw=1.6, label="$S$ (tracked)")
     plan = result.series.get(PLAN_SINGULARITY_INDEX)
-    if plan is not None and len(plan) == len(result.t):
+    has_plan = plan is not None and len(plan) == len(result.t)
+    ax.plot(result.t, s, color="C0", lw=1.6, label="$S$ (tracked)" if has_plan else "$S$")
+    if has_plan:
         ax.plot(result.t, np.asarray(plan, dtype=float), color="C1", lw=1.3, ls="--",
                 label="$S$ (plan)")
     thr = as_float(threshold)
