@@ -1,6 +1,9 @@
 """Built-in robots, generated as URDF text.
 
 They load through the same path as a user's URDF (and can be handed to MuJoCo unchanged).
+Both are unbounded (no joint position or rate limits): NOTES.md gives the paper robot
+none, and ``satellite-7dof``'s documented results were measured without them; give limits
+with :meth:`~reactionless.model.FloatingBaseModel.with_limits` or ``[model] joint_limits``.
 
 ``paper-planar3``
     The paper's 3-link planar arm on a 500 kg satellite (parameters from the ReDySim

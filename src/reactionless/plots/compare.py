@@ -118,7 +118,7 @@ def compare_results(
         ax_path.plot(ee[:, 0], ee[:, 1], color=c, lw=1.6, label=name)
         ax_path.plot(base[:, 0], base[:, 1], color=c, lw=1.2, ls="--", label=f"_{name} base")
         ax_path.plot(ee[-1, 0], ee[-1, 1], "s", color=c, ms=5, label=f"_{name} end")
-        if r.status == "singular":
+        if r.status in ("singular", "rate_limit", "joint_limit"):
             ax_path.plot(ee[-1, 0], ee[-1, 1], "x", color=c, ms=9, mew=2, label=f"_{name} sing")
         w = r.base_angular_velocity
         w_plot = w[:, 2] if planar else np.linalg.norm(w, axis=1)

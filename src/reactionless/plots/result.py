@@ -119,9 +119,9 @@ def draw_path(
     for ts in stage_switch_times(result):
         x, y = (np.interp(ts, result.t, ee[:, i]) for i in (0, 1))
         ax.plot(x, y, "D", color="0.2", ms=6, label="stage switch", zorder=4)
-    if result.status == "singular":
+    if result.status in ("singular", "rate_limit", "joint_limit"):
         ax.plot(ee[-1, 0], ee[-1, 1], "x", color=ALERT_COLOR, ms=10, mew=2,
-                label="singular (stopped)", zorder=5)
+                label=f"{result.status} (stopped)", zorder=5)
     goal = resolve_target(result, target)
     if goal is not None:
         ax.plot(goal[0], goal[1], label="target", zorder=5, **TARGET_STYLE)

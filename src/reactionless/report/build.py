@@ -338,7 +338,7 @@ def _verdict(holds: bool) -> str:
 
 def _status_badge(status: str) -> str:
     good = {"completed", "captured"}
-    bad = {"failed", "singular", "stalled"}
+    bad = {"failed", "singular", "rate_limit", "joint_limit", "stalled"}
     kind = "ok" if status in good else "bad" if status in bad else "info"
     return badge(status or "unknown", kind)
 
