@@ -1,6 +1,9 @@
 """Built-in robots, generated as URDF text.
 
 They load through the same path as a user's URDF (and can be handed to MuJoCo unchanged).
+Both are unbounded (no joint position or rate limits): NOTES.md gives the paper robot
+none, and ``satellite-7dof``'s documented results were measured without them; give limits
+with :meth:`~reactionless.model.FloatingBaseModel.with_limits` or ``[model] joint_limits``.
 
 ``paper-planar3``
     The paper's 3-link planar arm on a 500 kg satellite (parameters from the ReDySim
@@ -226,8 +229,11 @@ def model_default_gains(model: FloatingBaseModel) -> _Gains:
     """Default PD gains ``(kp, kd)`` of a model object.
 
     :func:`default_gains` for a built-in model (the object :func:`builtin_model` returns),
-    the paper's 49 / 14 for any other model.
+    the paper's 49 / 14 for any other model. A copy of a built-in model with other joint
+    limits (:meth:`~reactionless.model.FloatingBaseModel.with_limits`) keeps its gains.
     """
-    if _CACHE.get(model.name) is model:
+    cached = _CACHE.get(model.name)
+    if cached is model or (cached is not None and cached.urdf == model.urdf
+                           and cached.kind == model.kind):  # also a copy with other limits
         return default_gains(model.name)
     return PAPER_KP, PAPER_KD

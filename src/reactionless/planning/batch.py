@@ -23,6 +23,7 @@ from reactionless.control import pd_torques, saturate
 from reactionless.dynamics import equations_of_motion, primitive_joint_rates
 from reactionless.dynamics.eom import free_floating_joint_inertia
 from reactionless.model.robot import SPATIAL, FloatingBaseModel, State
+from reactionless.planning.common import joint_limit_event
 from reactionless.planning.kinematics import ZeroMomentumKinematics
 from reactionless.planning.primitives import (
     AT_REST,
@@ -168,8 +169,10 @@ class StackedPrimitiveLaw:
     """
 
     def __init__(self, kin: ZeroMomentumKinematics, prims: list[Primitive], speed: float,
-                 *, blend_from: Primitive | None = None, t0: float = 0.0):
+                 *, blend_from: Primitive | None = None, t0: float = 0.0,
+                 limit=None):
         self.kin = kin
+        self.limit = limit  # a joint_limit_event's function, or None
         self.P = len(prims)
         self.joints = np.array([p.joints for p in prims], dtype=int)
         self.signs = np.array([p.sign for p in prims], dtype=float)
@@ -201,8 +204,14 @@ class StackedPrimitiveLaw:
         return out
 
     def margins(self, t: np.ndarray, Y: np.ndarray, lanes: np.ndarray) -> np.ndarray:
-        """:func:`~reactionless.planning.primitives.degenerate_margin` (L,) of the lanes."""
-        return degenerate_margins(self.kin.terms(Y, jacobian=False).Hbm, self.joints[lanes])
+        """:func:`~reactionless.planning.primitives.degenerate_margin` (L,) of the lanes.
+
+        Or, where smaller (only the sign matters), the distance to a joint limit, rad.
+        """
+        out = degenerate_margins(self.kin.terms(Y, jacobian=False).Hbm, self.joints[lanes])
+        if self.limit is not None:
+            out = np.minimum(out, self.limit(0.0, Y, None))
+        return out
 
 
 def stacked_references(kin: ZeroMomentumKinematics, state: State, t0: float, t1: float,
@@ -218,9 +227,12 @@ def stacked_references(kin: ZeroMomentumKinematics, state: State, t0: float, t1:
     stopped there and integrated alone, with the lone reference's stop event. None if the
     run fails (a singular base block, a non-finite rate); the caller then integrates them
     one by one. ``blend_from``: the previous primitive, blended from as in
-    :func:`~reactionless.planning.primitives.primitive_reference`.
+    :func:`~reactionless.planning.primitives.primitive_reference`. A lane that reaches a
+    joint limit is stopped and integrated alone too.
     """
-    law = StackedPrimitiveLaw(kin, prims, speed, blend_from=blend_from, t0=t0)
+    limit = joint_limit_event(kin.model, state.q, kin.na)
+    law = StackedPrimitiveLaw(kin, prims, speed, blend_from=blend_from, t0=t0,
+                              limit=None if limit is None else limit[0])
     y0 = kin.initial_vector(state)
     knots = knot_times(t0, t1, knot_dt)
     settings = IntegratorSettings(method="dop853", rtol=rtol, atol=atol)

@@ -100,8 +100,10 @@ class KinematicRun:
 class Candidate:
     """One primitive evolved over a window.
 
-    ``usable`` is the last sample the planner may stop at (a screen can cut a window short);
-    ``best_index`` is Algorithm 1's ``t*`` within ``[0, usable]``.
+    ``usable`` is the last sample the planner may stop at (a screen can cut a window short;
+    so does a joint limit: the window ends before the tracked joints pass one, where the
+    reference stopped at the limit and the arm overshoots it); ``best_index`` is
+    Algorithm 1's ``t*`` within ``[0, usable]``.
     """
 
     primitive: Primitive
@@ -117,6 +119,14 @@ class Candidate:
     def __post_init__(self):
         if self.usable < 0:
             self.usable = len(self.distance) - 1
+        model = self.result.model
+        if model is not None and model.has_joint_limits and len(self.result.t):
+            q = self.result.q
+            lower, upper = model.joint_limits
+            lower, upper = np.minimum(lower, q[0]), np.maximum(upper, q[0])  # a start past one
+            out = np.nonzero(((q < lower) | (q > upper)).any(axis=1))[0]
+            if len(out):
+                self.usable = min(self.usable, max(int(out[0]) - 1, 0))
         self.settle_best()
 
     def settle_best(self) -> None:
@@ -139,8 +149,8 @@ class Screen:
     Attributes
     ----------
     s_floor : float
-        A candidate's window is cut where its singularity index (18) first falls below
-        this (0: no cut).
+        A candidate's window is cut where its singularity index (18) (with ``normalised``:
+        the scale-free measure) first falls below this (0: no cut).
     accept : callable or None
         ``accept(state, t) -> bool``; states it accepts rank before all others. Each
         candidate is checked at its ``t*`` and every ``every`` seconds along its window.
@@ -151,6 +161,7 @@ class Screen:
     s_floor: float = 0.0
     accept: Callable[[State, float], bool] | None = None
     every: float = 1.0
+    normalised: bool = False
 
 
 #: Tolerance (rtol = atol) of the side-by-side screen, unless the run's own is looser. The
@@ -432,7 +443,8 @@ def choose(cands: list[Candidate], screen: Screen | None = None) -> Candidate:
     """
     if screen is not None and screen.s_floor > 0:
         for cand in cands:
-            S = singularity_series(cand.result.model, cand.result)
+            S = singularity_series(cand.result.model, cand.result,
+                                   normalised=screen.normalised)
             low = np.nonzero(S < screen.s_floor)[0]
             if len(low):
                 cand.usable = max(int(low[0]) - 1, 0)

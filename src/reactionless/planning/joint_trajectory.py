@@ -6,7 +6,9 @@ With ``tracking = "prescribed"`` the joints follow the profile exactly and the b
 (inverse dynamics gives the torques); with ``"pd"`` the PD law tracks it in forward
 dynamics, with ``"computed-torque"`` computed torque (the profile's accelerations fed
 forward; the profile is not reactionless, so the base is left to react). This strategy's
-own ``tracking`` replaces ``[control] tracking``.
+own ``tracking`` replaces ``[control] tracking``. A ``q_final`` outside the model's joint
+limits is refused; the profile runs monotonically from the start to it, so a start within
+the limits keeps the reference within them (the metrics report the tracked joints' margin).
 """
 
 from __future__ import annotations
@@ -20,6 +22,7 @@ import pydantic
 from reactionless.control import PointToPoint
 from reactionless.math import as_vector
 from reactionless.planning.base import RunContext, StrategyParams, register
+from reactionless.planning.common import check_within_limits, joint_limit_metrics
 from reactionless.simulation import Q_REF, simulate
 
 
@@ -49,6 +52,7 @@ class JointTrajectoryParams(StrategyParams):
 def run_joint_trajectory(model, initial, params: JointTrajectoryParams, ctx: RunContext):
     """Run ``joint-trajectory`` (see module docstring)."""
     q_final = as_vector(params.q_final, model.n, "strategy.q_final")
+    check_within_limits(model, q_final, "strategy.q_final")
     profile = PointToPoint(np.array(initial.q), q_final, params.duration, params.profile)
     duration = ctx.duration or params.duration
     common = dict(duration=duration, integrator=ctx.integrator, output_dt=ctx.output_dt,
@@ -67,4 +71,5 @@ def run_joint_trajectory(model, initial, params: JointTrajectoryParams, ctx: Run
         result = simulate(model, initial, controller=controller,
                           settings={"control": law.describe_control(model)}, **common)
     q_ref = np.array([profile(t)[0] for t in result.t])
-    return result.with_(series={**result.series, Q_REF: q_ref})
+    return result.with_(series={**result.series, Q_REF: q_ref},
+                        info={**result.info, **joint_limit_metrics(model, result.q)})
