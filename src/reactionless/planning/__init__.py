@@ -1,6 +1,7 @@
 """Planning and control strategies (Sec. III-IV of the paper), behind one registry."""
 
 from reactionless.planning import (  # noqa: F401  (each module registers its strategy)
+    capture,
     hdc,
     hybrid,
     joint_space,
