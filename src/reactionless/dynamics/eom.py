@@ -10,9 +10,11 @@ body-local free-flyer coordinates; this module converts at the boundary.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 import pinocchio as pin
+from scipy.linalg.lapack import dposv
 
 from reactionless.dynamics.kinematics import _LWA
 from reactionless.math import as_vector
@@ -66,10 +68,32 @@ def _base_velocity_derivative_term(model: FloatingBaseModel, state: State) -> np
     return out
 
 
+@lru_cache(maxsize=16)
+def _lower(nv: int) -> tuple[np.ndarray, np.ndarray]:
+    """Indices of the strictly lower triangle of an (nv, nv) matrix."""
+    return np.tril_indices(nv, -1)
+
+
 def _mass_and_bias(model: FloatingBaseModel, qp, vp, data) -> tuple[np.ndarray, np.ndarray]:
-    """Pinocchio's full (symmetric) mass matrix and bias vector, body-local base coordinates."""
-    M = pin.crba(model.pin_model, data, qp)
-    return np.triu(M) + np.triu(M, 1).T, pin.nonLinearEffects(model.pin_model, data, qp, vp).copy()
+    """Pinocchio's full (symmetric) mass matrix and bias vector, body-local base coordinates.
+
+    CRBA fills the upper triangle; the lower one is copied from it.
+    """
+    M = pin.crba(model.pin_model, data, qp).copy()
+    lower = _lower(M.shape[0])
+    M[lower] = M.T[lower]
+    return M, pin.nonLinearEffects(model.pin_model, data, qp, vp).copy()
+
+
+def pinocchio_mass_and_bias(model: FloatingBaseModel, qp: np.ndarray, vp: np.ndarray, *,
+                            data) -> tuple[np.ndarray, np.ndarray]:
+    """Eq. (1)'s full mass matrix (nv, nv) and bias (nv,) in Pinocchio's coordinates.
+
+    ``qp`` (nq,) with a unit quaternion, ``vp`` (nv,) (body-local base twist for a spatial
+    base); ``data`` from ``model.create_data()``. CRBA (symmetrised) and
+    ``nonLinearEffects``.
+    """
+    return _mass_and_bias(model, qp, vp, data)
 
 
 def equations_of_motion(model: FloatingBaseModel, state: State, *, data=None) -> EquationsOfMotion:
@@ -146,7 +170,8 @@ def forward_dynamics(model: FloatingBaseModel, state: State, tau, **external
     return a[: model.nb].copy(), a[model.nb :].copy()
 
 
-def free_base_solve(M: np.ndarray, c: np.ndarray, qdd: np.ndarray, nb: int
+def free_base_solve(M: np.ndarray, c: np.ndarray, qdd: np.ndarray, nb: int, *,
+                    base_map: tuple[np.ndarray, np.ndarray] | None = None
                     ) -> tuple[np.ndarray, np.ndarray]:
     """The base rows of eq. (1) with no base wrench, solved for a given ``qdd``.
 
@@ -164,6 +189,8 @@ def free_base_solve(M: np.ndarray, c: np.ndarray, qdd: np.ndarray, nb: int
         Joint accelerations, rad/s^2.
     nb : int
         Number of base coordinates.
+    base_map : (ndarray (nb, n), ndarray (nb,)), optional
+        :func:`free_base_acceleration_map` of ``M``, ``c`` when the caller has it already.
 
     Returns
     -------
@@ -172,9 +199,26 @@ def free_base_solve(M: np.ndarray, c: np.ndarray, qdd: np.ndarray, nb: int
     tau : ndarray (n,)
         Joint torques that realise ``qdd``, N m.
     """
-    a_b = -np.linalg.solve(M[:nb, :nb], M[:nb, nb:] @ qdd + c[:nb])
+    A, b = base_map if base_map is not None else free_base_acceleration_map(M, c, nb)
+    a_b = A @ qdd + b
     tau = M[nb:, :nb] @ a_b + M[nb:, nb:] @ qdd + c[nb:]
     return a_b, tau
+
+
+def free_base_acceleration_map(M: np.ndarray, c: np.ndarray, nb: int
+                               ) -> tuple[np.ndarray, np.ndarray]:
+    """The base rows of eq. (1) with no base wrench as an affine map of ``qdd``.
+
+    ``xdd_b = A qdd + b`` with ``A = -H_b^{-1} H_bm`` (nb, n) and ``b = -H_b^{-1} c_b``
+    (nb,), in the base coordinates of ``M`` (nb + n, nb + n) and ``c`` (nb + n,) (see
+    :func:`free_base_solve`, which evaluates it).
+    """
+    rhs = np.empty((nb, M.shape[0] - nb + 1))
+    rhs[:, :-1], rhs[:, -1] = M[:nb, nb:], c[:nb]
+    _, X, info = dposv(M[:nb, :nb], rhs)  # H_b is symmetric positive definite
+    if info != 0:
+        raise np.linalg.LinAlgError(f"the base inertia H_b is not positive definite ({info})")
+    return -X[:, :-1], -X[:, -1]
 
 
 def free_base_inverse_dynamics(model: FloatingBaseModel, state: State, qdd, *, data=None
