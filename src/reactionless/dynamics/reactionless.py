@@ -145,7 +145,16 @@ def null_space_projector(Hbm: np.ndarray) -> np.ndarray:
 
     ``Hbm`` (m, k) or (K, m, k); ``(E - H^+ H) zeta_dot`` is eq. (13)'s joint rate.
     """
-    return np.eye(Hbm.shape[-1]) - np.linalg.pinv(Hbm) @ Hbm
+    H = np.asarray(Hbm, dtype=float)
+    Ht = np.swapaxes(H, -1, -2)
+    try:  # full row rank (every configuration off the coupling's own singularities):
+        # H^+ = H^T (H H^T)^-1, one small solve instead of an SVD
+        X = np.linalg.solve(H @ Ht, H)
+    except np.linalg.LinAlgError:
+        return np.eye(H.shape[-1]) - np.linalg.pinv(H) @ H
+    if not np.all(np.isfinite(X)):
+        return np.eye(H.shape[-1]) - np.linalg.pinv(H) @ H
+    return np.eye(H.shape[-1]) - Ht @ X
 
 
 @cache

@@ -56,6 +56,7 @@ DEFAULT_STEPS = 24
 DEFAULT_RESTARTS = 8
 DEFAULT_LIMIT_MARGIN = 0.05  # rad
 FD_STEP = 1e-6
+RATE_MARGIN = 1.03
 
 
 class CaptureParams(StrategyParams):
@@ -318,8 +319,9 @@ def plan_capture(model: FloatingBaseModel, initial: State, target, params: Captu
             break
     miss, C = best
     _, _, peak = search.paths(C[None])
-    T = float(max(params.min_duration,
-                  np.max(peak[0] / joint_rate_bounds(model, params.max_joint_rate))))
+    # the RK4 stages sample the rates: 3 % covers what falls between them
+    T = float(max(params.min_duration, RATE_MARGIN * np.max(
+        peak[0] / joint_rate_bounds(model, params.max_joint_rate))))
     plan = Plan(kin, y0, search.law(C, t0, T), t0, t0 + T)
     C, miss = _polish(plan, search, C, goal, tol, ctx)
     plan = Plan(kin, y0, search.law(C, t0, T), t0, t0 + T + params.settle_time)

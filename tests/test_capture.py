@@ -1,0 +1,85 @@
+"""Strategy ``capture``: a searched reactionless path, tracked with the base still."""
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from reactionless.dynamics.reactionless import coupling_inertia
+from reactionless.dynamics.pipeline import kinematic_pass
+from reactionless.model import builtin_model
+from reactionless.planning import parse_params, run_strategy
+from reactionless.planning.capture import (
+    FixedTarget,
+    path_basis,
+    plan_capture,
+    reactionless_rates,
+)
+from reactionless.planning.kinematics import ZeroMomentumKinematics
+
+PAPER_START = np.array([-1.3, 2.9, 2.6])
+
+
+@pytest.fixture(scope="module")
+def paper():
+    return builtin_model("paper-planar3")
+
+
+def reachable_target(model, start, q_goal):
+    """The zero-momentum end-effector position at ``q_goal`` with the base attitude kept."""
+    kin = ZeroMomentumKinematics(model, start)
+    y = kin.initial_vector(start)
+    y[kin.na:] = q_goal
+    return kin.terms(y).ee
+
+
+def test_path_basis_rests_at_both_ends():
+    for h in (0, 1, 3):
+        assert np.allclose(path_basis(0.0, h), 0.0) and np.allclose(path_basis(1.0, h), 0.0)
+        eps = 1e-6  # zero slope at the ends: the plan starts and stops without a rate step
+        assert np.allclose(path_basis(eps, h) / eps, 0.0, atol=1e-4)
+        assert np.allclose(path_basis(1 - eps, h) / eps, 0.0, atol=1e-4)
+
+
+@settings(max_examples=20, deadline=None)
+@given(st.lists(st.floats(-3, 3), min_size=3, max_size=3),
+       st.lists(st.floats(-2, 2), min_size=3, max_size=3))
+def test_reactionless_rates_lie_in_the_null_space(q, w):
+    model = builtin_model("paper-planar3")
+    Hbm = coupling_inertia(model, kinematic_pass(model, model.state(q)))
+    qd = reactionless_rates(Hbm, np.array(w))
+    assert np.abs(Hbm @ qd).max() < 1e-12 * max(1.0, np.abs(Hbm).max() * np.abs(w).max())
+    # and it is the closest such rate: w - qd is orthogonal to the null space
+    assert abs((np.array(w) - qd) @ qd) < 1e-10
+
+
+def test_plan_ends_on_the_target_and_is_reactionless(paper):
+    start = paper.state(PAPER_START)
+    goal = reachable_target(paper, start, np.array([0.4, -1.9, 1.2]))
+    params = parse_params("capture", {"target": goal[:2].tolist()})
+    found = plan_capture(paper, start, FixedTarget(goal), params)
+    assert found.found and found.miss_m < params.capture_tolerance / 100
+    ref = found.plan.reference(knot_dt=0.05)
+    end = found.plan.kin.terms(ref.y[-1]).ee
+    assert np.linalg.norm(end - goal) < params.capture_tolerance / 100
+    # the reference's base attitude (integrated from B qd) does not move
+    assert np.abs(ref.y[:, 0] - ref.y[0, 0]).max() < 1e-9
+    # the planned rates never exceed the bound that set the duration
+    assert np.abs(ref.yd[:, 1:]).max() <= params.max_joint_rate
+    # a pure function of its inputs and seed
+    again = plan_capture(paper, start, FixedTarget(goal), params)
+    assert np.array_equal(again.coefficients, found.coefficients)
+
+
+@pytest.mark.parametrize("q_goal", [[0.4, -1.9, 1.2], [2.6, 1.0, -2.2]])
+def test_capture_in_full_dynamics_keeps_the_base_still(paper, q_goal):
+    start = paper.state(PAPER_START)
+    goal = reachable_target(paper, start, np.array(q_goal))
+    result = run_strategy(paper, start, "capture", {"target": goal[:2].tolist()})
+    gjm = run_strategy(paper, start, "gjm", {"target": goal[:2].tolist()})
+    m, g = result.metrics, gjm.metrics
+    assert result.status == "captured" and m["captured"]
+    assert m["base_attitude_change_rad"] < 1e-6
+    if g["captured"]:
+        assert m["base_attitude_change_rad"] * 100 < g["base_attitude_change_rad"]
+    assert m["path_found"] and m["planned_miss_m"] < 1e-4
