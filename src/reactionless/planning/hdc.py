@@ -119,7 +119,8 @@ class Candidate:
     def __post_init__(self):
         if self.usable < 0:
             self.usable = len(self.distance) - 1
-        model = self.result.model
+        model = getattr(self.result, "model", None)  # a kinematic screen's run has none:
+        # its reference already stops at a limit
         if model is not None and model.has_joint_limits and len(self.result.t):
             q = self.result.q
             lower, upper = model.joint_limits
