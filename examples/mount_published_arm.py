@@ -30,19 +30,23 @@ next to it. Afterwards
 scenario from the command line. A few seconds.
 
 To mount another arm, change :data:`ARM`: the URDF inside the package, the link to bolt
-onto the bus, and where.
+onto the bus, and where. The wrapping is :mod:`reactionless.model.published`
+(``published_urdf``, ``mount_on_satellite``), which ``benchmarks/arms.py`` uses too.
 """
 
 import argparse
 import json
 import sys
-import xml.etree.ElementTree as ET
-from importlib import metadata
 from pathlib import Path
 
 import numpy as np
 
 from reactionless.dynamics import equations_of_motion
+from reactionless.model.published import (
+    mount_on_satellite,
+    published_urdf,
+    urdf_joint_limits,
+)
 from reactionless.scenario import Scenario, write_run
 
 HERE = Path(__file__).resolve().parent
@@ -61,92 +65,6 @@ ARM = {
 BUS_MASS, BUS_EDGE = 250.0, 1.0
 
 
-def published_urdf(relative: str) -> Path:
-    """Path of a URDF shipped by the installed ``example-robot-data`` package.
-
-    The pip wheel installs its robots under ``cmeel.prefix/share/example-robot-data/robots``
-    (no Python module); older releases had an ``example_robot_data`` module with the model
-    folder. Raises ``FileNotFoundError`` when neither is there.
-    """
-    candidates = []
-    try:
-        dist = metadata.distribution("example-robot-data")
-        candidates.append(Path(dist.locate_file(
-            "cmeel.prefix/share/example-robot-data/robots")) / relative)
-    except metadata.PackageNotFoundError:
-        pass
-    try:
-        from example_robot_data.path import EXAMPLE_ROBOT_DATA_MODEL_DIR
-        candidates.append(Path(EXAMPLE_ROBOT_DATA_MODEL_DIR) / relative)
-    except ImportError:
-        pass
-    for path in candidates:
-        if path.is_file():
-            return path
-    raise FileNotFoundError(
-        f"{relative} not found: install the package example-robot-data "
-        "(pip install example-robot-data)"
-    )
-
-
-def mount_on_satellite(arm_urdf: str, *, root_link: str, mount_xyz, bus_mass: float,
-                       bus_edge: float) -> str:
-    """Wrap an arm's URDF text into a satellite URDF: root link ``bus`` + fixed mount joint.
-
-    Visual and collision elements, joint ``dynamics``, ``safety_controller``,
-    ``calibration`` and ``mimic`` elements are removed; prismatic joints (a gripper's
-    fingers) become fixed. Inertial data, joint axes, origins and limits stay as published.
-    """
-    robot = ET.fromstring(arm_urdf)
-    if robot.tag != "robot":
-        raise ValueError("not a URDF: the root element is not <robot>")
-    if root_link not in {link.get("name") for link in robot.findall("link")}:
-        raise ValueError(f"the arm has no link '{root_link}'")
-    for link in robot.findall("link"):
-        for child in link.findall("visual") + link.findall("collision"):
-            link.remove(child)
-    for joint in robot.findall("joint"):
-        for tag in ("dynamics", "safety_controller", "calibration", "mimic"):
-            for child in joint.findall(tag):
-                joint.remove(child)
-        if joint.get("type") == "prismatic":
-            joint.set("type", "fixed")
-            for tag in ("axis", "limit"):
-                for child in joint.findall(tag):
-                    joint.remove(child)
-    for child in list(robot):
-        if child.tag not in ("link", "joint"):  # transmissions, gazebo tags, materials
-            robot.remove(child)
-    inertia = bus_mass * bus_edge**2 / 6.0
-    bus = ET.Element("link", name="bus")
-    inertial = ET.SubElement(bus, "inertial")
-    ET.SubElement(inertial, "origin", xyz="0 0 0", rpy="0 0 0")
-    ET.SubElement(inertial, "mass", value=f"{bus_mass}")
-    ET.SubElement(inertial, "inertia", ixx=f"{inertia}", iyy=f"{inertia}", izz=f"{inertia}",
-                  ixy="0", ixz="0", iyz="0")
-    mount = ET.Element("joint", name="bus_to_panda", type="fixed")
-    ET.SubElement(mount, "parent", link="bus")
-    ET.SubElement(mount, "child", link=root_link)
-    ET.SubElement(mount, "origin", xyz=" ".join(f"{v}" for v in mount_xyz), rpy="0 0 0")
-    robot.insert(0, mount)
-    robot.insert(0, bus)
-    robot.set("name", f"{robot.get('name', 'arm')}_on_satellite")
-    ET.indent(robot)
-    header = (f"<!-- Written by examples/mount_published_arm.py from example-robot-data's "
-              f"{ARM['urdf']}: a {bus_mass:g} kg bus, meshes and joint dynamics stripped. -->")
-    return header + "\n" + ET.tostring(robot, encoding="unicode") + "\n"
-
-
-def joint_limits(urdf_text: str, names: list[str]) -> np.ndarray:
-    """Lower and upper limits (n, 2) rad of the named joints, from the URDF."""
-    joints = {j.get("name"): j for j in ET.fromstring(urdf_text).findall("joint")}
-    out = []
-    for name in names:
-        limit = joints[name].find("limit")
-        out.append((float(limit.get("lower")), float(limit.get("upper"))))
-    return np.array(out)
-
-
 def suggested_gains(scenario: Scenario) -> tuple[np.ndarray, np.ndarray]:
     """``49 I_i``, ``14 I_i`` at the start: the paper's 7 rad/s loop scaled to each joint."""
     inertia = np.diag(equations_of_motion(scenario.model, scenario.initial).H_m)
@@ -162,7 +80,8 @@ def main(argv=None) -> int:
     source = published_urdf(ARM["urdf"])
     print(f"published arm: {source}")
     text = mount_on_satellite(source.read_text(), root_link=ARM["root_link"],
-                              mount_xyz=ARM["mount_xyz"], bus_mass=BUS_MASS, bus_edge=BUS_EDGE)
+                              mount_xyz=ARM["mount_xyz"], bus_mass=BUS_MASS, bus_edge=BUS_EDGE,
+                              source=f"example-robot-data's {ARM['urdf']}")
     urdf_path = args.scenario.resolve().parent / URDF_NAME
     urdf_path.write_text(text)
     print(f"satellite URDF: {urdf_path}")
@@ -182,7 +101,7 @@ def main(argv=None) -> int:
             "gjm": scenario.with_strategy("gjm", {
                 "target": scenario.resolved()["strategy"]["target"],
                 "duration": scenario.resolved()["strategy"]["duration"]})}
-    limits = joint_limits(text, list(model.joint_names))
+    limits = urdf_joint_limits(text, list(model.joint_names))
     summary = {}
     for key, sc in runs.items():
         result = sc.run()

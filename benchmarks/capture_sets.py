@@ -1,0 +1,451 @@
+"""Seeded benchmark sets of capture cases, run through the project's strategies.
+
+A case is a start configuration (at rest, the base at the origin, identity attitude) and a
+target point. :func:`cases` draws them, for one arm of ``benchmarks/arms.py``, as a pure
+function of (arm, seed, count): case ``i`` uses the generator of child ``i`` of
+``numpy.random.SeedSequence(seed)`` (so a smaller count gives a prefix of a larger one).
+
+* **Start.** Cases 0, 3, 6, ... start from the arm's documented starts in turn; the
+  others from a configuration drawn uniformly within the joint limits (each limit pulled
+  in by :data:`LIMIT_MARGIN` of its range; unlimited joints within +-pi).
+* **Target.** A goal configuration drawn the same way; the target is where the
+  end-effector is at that configuration with the base attitude unchanged and the system
+  CoM where it starts (zero momentum:
+  ``ZeroMomentumKinematics(model, start).terms([start attitude, q_goal]).ee``), so a
+  reactionless motion to it exists in principle (the drawn configuration is one).
+* **Well posed.** A draw is kept when the target is at least :data:`MIN_DISTANCE` m from
+  the start end-effector; the goal's end-effector lies outside the bus box (grown by
+  :data:`BUS_CLEARANCE` m, in the base frame; the arm's links are not checked against the
+  bus: no collision model); and at the start and at the goal the position rows of the
+  generalized Jacobian ``J_g`` (4) have a smallest singular value of at least
+  :data:`MIN_SIGMA` m/rad (not at a kinematic singularity). Otherwise the case draws
+  again from its own generator (at most :data:`MAX_DRAWS` times).
+
+The runner runs every (case, strategy) with ``run_strategy(model, start, kind,
+{"target": target})``: the strategy's default parameters and the model's default gains
+and integrator (no setting per case), on a process pool::
+
+    python benchmarks/capture_sets.py [--arms A,B,...] [--strategies gjm,hybrid,capture]
+        [--count N] [--seed S] [--workers 2] [--out benchmarks/results/capture]
+
+It writes ``cases.csv`` (one row per run, :data:`COLUMNS`), ``summary.json`` and
+``summary.md`` (per arm and strategy: captures; for each strategy other than ``gjm``, its
+captures within joint limits among gjm's captures, the base-attitude ratio gjm / S on the
+cases both captured, the wall time, and the goals of :data:`GOALS`). A strategy that is not
+registered is skipped with one line; a run that raises gives a row with status ``error``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import subprocess
+import sys
+import time
+from concurrent.futures import as_completed
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from arms import FIXED_ARMS, Arm, arm  # noqa: E402
+
+from reactionless import __version__  # noqa: E402
+from reactionless.dynamics import kinematic_pass  # noqa: E402
+from reactionless.errors import ScenarioError  # noqa: E402
+from reactionless.experiments.parallel import executor  # noqa: E402
+from reactionless.model import PLANAR  # noqa: E402
+from reactionless.planning import STRATEGIES, run_strategy  # noqa: E402
+from reactionless.planning.kinematics import ZeroMomentumKinematics  # noqa: E402
+from reactionless.simulation import provenance  # noqa: E402
+
+#: Smallest distance from the start end-effector to the target, m.
+MIN_DISTANCE = 0.1
+#: Fraction of each joint's range kept clear at both limits when drawing configurations.
+LIMIT_MARGIN = 0.05
+#: Clearance of the target from the bus box, m.
+BUS_CLEARANCE = 0.05
+#: Smallest singular value of J_g's position rows at the start and at the goal, m/rad.
+MIN_SIGMA = 0.02
+#: Draws per case before giving up.
+MAX_DRAWS = 500
+#: Every third case starts from a documented start.
+DOCUMENTED_EVERY = 3
+#: Tolerance on the joint limits when checking a run, rad.
+LIMIT_TOLERANCE = 1e-9
+
+DEFAULT_ARMS = (*FIXED_ARMS, "random6-s1", "planar3-s1")
+DEFAULT_STRATEGIES = ("gjm", "hybrid", "capture")
+DEFAULT_OUT = Path("benchmarks/results/capture")
+BASELINE = "gjm"
+
+#: The goals of a strategy S against gjm, per arm: captures within joint limits among
+#: gjm's captures (%), base attitude ratio gjm / S (median and worst), median wall time
+#: (s) on the paper robot and on 7-joint arms.
+GOALS = {"captures_of_gjm_pct": 90.0, "attitude_ratio": 100.0,
+         "median_wall_time_s": {"paper-planar3": 5.0, "7-joint": 20.0}}
+
+#: Columns of ``cases.csv``, in order.
+COLUMNS = ("arm", "case_id", "seed", "start_q", "target", "strategy", "status", "captured",
+           "capture_time_s", "base_attitude_change_rad", "joint_limits_violated",
+           "max_abs_torque_nm", "wall_time_s", "target_distance_m", "final_position_error_m",
+           "message")
+
+
+@dataclass(frozen=True)
+class Case:
+    """One capture case.
+
+    Attributes
+    ----------
+    arm : str
+        The arm's name (:func:`arms.arm`).
+    case_id : str
+        ``{arm}-s{seed}-{index:03d}``.
+    seed : int
+        The root seed of the set; the case's generator is child ``index`` of it.
+    index : int
+    start_q : tuple of float (n,)
+        Start joint angles, rad (at rest, base at the origin, identity attitude).
+    start_kind : str
+        ``documented`` or ``random``.
+    goal_q : tuple of float (n,)
+        The configuration the target was drawn from, rad.
+    target : tuple of float (3,)
+        Target point, m, inertial frame (z = 0 for a planar arm).
+    distance_m : float
+        Distance from the start end-effector to the target, m.
+    """
+
+    arm: str
+    case_id: str
+    seed: int
+    index: int
+    start_q: tuple[float, ...]
+    start_kind: str
+    goal_q: tuple[float, ...]
+    target: tuple[float, float, float]
+    distance_m: float
+
+
+def _draw(rng: np.random.Generator, limits: np.ndarray) -> np.ndarray:
+    """A configuration (n,) uniform within ``limits`` (n, 2) pulled in by the margin."""
+    span = limits[:, 1] - limits[:, 0]
+    return rng.uniform(limits[:, 0] + LIMIT_MARGIN * span, limits[:, 1] - LIMIT_MARGIN * span)
+
+
+def _position_sigma(a: Arm, terms) -> float:
+    """Smallest singular value of ``J_g``'s position rows (2 planar, 3 spatial), m/rad."""
+    rows = 2 if a.model.kind == PLANAR else 3
+    return float(np.linalg.svd(terms.Jg[:rows], compute_uv=False).min())
+
+
+def _outside_bus(a: Arm, kin: ZeroMomentumKinematics, y: np.ndarray) -> bool:
+    """Whether the end-effector at reference ``y`` lies outside the bus box grown by
+    :data:`BUS_CLEARANCE` (in the base frame; the cases' base attitude is the identity)."""
+    offset = kinematic_pass(a.model, kin.configuration(y)).ee  # the base at the origin
+    return bool(np.any(np.abs(offset) > a.bus_half_extents + BUS_CLEARANCE))
+
+
+def draw_case(a: Arm, seed: int, index: int, child: np.random.SeedSequence) -> Case:
+    """Case ``index`` of arm ``a`` from its generator ``child`` (see the module docstring).
+
+    Raises
+    ------
+    ScenarioError
+        If no well-posed case is found in :data:`MAX_DRAWS` draws.
+    """
+    rng = np.random.default_rng(child)
+    limits, model = a.sampling_limits, a.model
+    for _ in range(MAX_DRAWS):
+        if index % DOCUMENTED_EVERY == 0:
+            start_q, kind = a.starts[(index // DOCUMENTED_EVERY) % len(a.starts)], "documented"
+        else:
+            start_q, kind = _draw(rng, limits), "random"
+        goal_q = _draw(rng, limits)
+        start = model.state(start_q)
+        kin = ZeroMomentumKinematics(model, start)
+        y0 = kin.initial_vector(start)
+        y = np.concatenate([y0[: kin.na], goal_q])
+        t0, t1 = kin.terms(y0), kin.terms(y)
+        target = np.array(t1.ee, dtype=float)
+        if model.kind == PLANAR:
+            target[2] = 0.0
+        distance = float(np.linalg.norm(target - t0.ee))
+        if (distance >= MIN_DISTANCE and _outside_bus(a, kin, y)
+                and min(_position_sigma(a, t0), _position_sigma(a, t1)) >= MIN_SIGMA):
+            return Case(a.name, f"{a.name}-s{seed}-{index:03d}", int(seed), index,
+                        tuple(float(x) for x in start_q), kind,
+                        tuple(float(x) for x in goal_q), tuple(float(x) for x in target),
+                        distance)
+    raise ScenarioError(f"{a.name}: no well-posed case {index} of seed {seed} in {MAX_DRAWS} "
+                        "draws")
+
+
+def cases(arm_or_name: Arm | str, *, seed: int, count: int) -> list[Case]:
+    """``count`` seeded capture cases of an arm (a pure function of arm, seed and count).
+
+    Raises
+    ------
+    ScenarioError
+        If ``count`` is negative or a case cannot be drawn.
+    """
+    if count < 0:
+        raise ScenarioError(f"count must be at least 0, not {count}")
+    a = arm(arm_or_name) if isinstance(arm_or_name, str) else arm_or_name
+    children = np.random.SeedSequence(int(seed)).spawn(count)
+    return [draw_case(a, seed, i, child) for i, child in enumerate(children)]
+
+
+# ---------------------------------------------------------------------- one run
+def joint_limits_violated(a: Arm, q: np.ndarray) -> bool:
+    """Whether joint samples ``q`` (N, n) rad leave the arm's limits (by > 1e-9 rad)."""
+    lo, hi = a.limits[:, 0] - LIMIT_TOLERANCE, a.limits[:, 1] + LIMIT_TOLERANCE
+    return bool(np.any((q < lo) | (q > hi)))
+
+
+def _one_line(exc: BaseException) -> str:
+    text = str(exc).strip().splitlines()
+    return f"{type(exc).__name__}: {text[0] if text else ''}"
+
+
+def run_case(case: Case, strategy: str) -> dict:
+    """Run one (case, strategy) with the strategy's defaults; one row of ``cases.csv``.
+
+    ``wall_time_s`` is the run's own (``run_strategy``: planning and simulation); a run
+    that raises gives status ``error``, the message, and the time until it raised.
+    """
+    row = {"arm": case.arm, "case_id": case.case_id, "seed": case.seed,
+           "start_q": json.dumps([round(x, 6) for x in case.start_q]),
+           "target": json.dumps([round(x, 6) for x in case.target]), "strategy": strategy,
+           "target_distance_m": case.distance_m}
+    started = time.perf_counter()
+    try:
+        a = arm(case.arm)
+        result = run_strategy(a.model, a.model.state(case.start_q), strategy,
+                              {"target": list(case.target)})
+        m = result.metrics
+    except Exception as exc:  # any failure of one run is a row, the others run on
+        row.update({"status": "error", "captured": False, "capture_time_s": None,
+                    "base_attitude_change_rad": None, "joint_limits_violated": None,
+                    "max_abs_torque_nm": None, "final_position_error_m": None,
+                    "wall_time_s": time.perf_counter() - started, "message": _one_line(exc)})
+        return row
+    violated = m.get("joint_limits_violated")
+    if violated is None:
+        violated = joint_limits_violated(a, result.q)
+    row.update({"status": m["status"], "captured": bool(m.get("captured", False)),
+                "capture_time_s": m.get("capture_time_s"),
+                "base_attitude_change_rad": m["base_attitude_change_rad"],
+                "joint_limits_violated": bool(violated),
+                "max_abs_torque_nm": m["max_abs_torque_nm"],
+                "final_position_error_m": m.get("final_position_error_m"),
+                "wall_time_s": m.get("wall_time_s", time.perf_counter() - started),
+                "message": (m.get("message") or "").splitlines()[0] if m.get("message") else ""})
+    return row
+
+
+# ---------------------------------------------------------------------- summary
+def _median(values) -> float | None:
+    return float(np.median(values)) if len(values) else None
+
+
+def _cost_goal(arm_name: str, n: int) -> float | None:
+    goals = GOALS["median_wall_time_s"]
+    if arm_name in goals:
+        return goals[arm_name]
+    return goals["7-joint"] if n == 7 else None
+
+
+def compare(rows: list[dict], strategy: str, *, arm_name: str, n: int) -> dict:
+    """Strategy ``strategy`` against gjm on one arm's rows: the figures and the goals."""
+    by = {(r["case_id"], r["strategy"]): r for r in rows}
+    ids = sorted({r["case_id"] for r in rows})
+    gjm = [i for i in ids if (i, BASELINE) in by and by[i, BASELINE]["captured"]]
+    mine = [by[i, strategy] for i in ids if (i, strategy) in by]
+    ok = [i for i in gjm if (i, strategy) in by and by[i, strategy]["captured"]
+          and not by[i, strategy]["joint_limits_violated"]]
+    ratios = []
+    for i in ids:
+        g, s = by.get((i, BASELINE)), by.get((i, strategy))
+        if g and s and g["captured"] and s["captured"]:
+            ratios.append(g["base_attitude_change_rad"]
+                          / max(s["base_attitude_change_rad"], np.finfo(float).tiny))
+    walls = [r["wall_time_s"] for r in mine if r["status"] != "error"]
+    out = {"gjm_captures": len(gjm),
+           "captures_of_gjm": len(ok),
+           "captures_of_gjm_pct": 100.0 * len(ok) / len(gjm) if gjm else None,
+           "both_captured": len(ratios),
+           "attitude_ratio_median": _median(ratios),
+           "attitude_ratio_worst": float(min(ratios)) if ratios else None}
+    goal_cost = _cost_goal(arm_name, n)
+    out["goals"] = {
+        "captures_of_gjm": (None if out["captures_of_gjm_pct"] is None
+                            else out["captures_of_gjm_pct"] >= GOALS["captures_of_gjm_pct"]),
+        "attitude_ratio_median": (None if not ratios
+                                  else out["attitude_ratio_median"] >= GOALS["attitude_ratio"]),
+        "attitude_ratio_worst": (None if not ratios
+                                 else out["attitude_ratio_worst"] >= GOALS["attitude_ratio"]),
+        "median_wall_time": (None if goal_cost is None or not walls
+                             else _median(walls) < goal_cost),
+    }
+    out["median_wall_time_goal_s"] = goal_cost
+    return out
+
+
+def summarise(rows: list[dict], strategies: list[str]) -> dict:
+    """Per arm and strategy: counts, and for S != gjm the comparison (:func:`compare`)."""
+    arms_out = {}
+    for arm_name in sorted({r["arm"] for r in rows}):
+        mine = [r for r in rows if r["arm"] == arm_name]
+        n = arm(arm_name).n
+        entry = {"n": n, "cases": len({r["case_id"] for r in mine}), "strategies": {}}
+        for s in strategies:
+            srows = [r for r in mine if r["strategy"] == s]
+            stats = {"runs": len(srows), "captured": sum(bool(r["captured"]) for r in srows),
+                     "captured_within_limits": sum(bool(r["captured"])
+                                                   and not r["joint_limits_violated"]
+                                                   for r in srows),
+                     "errors": sum(r["status"] == "error" for r in srows),
+                     "statuses": {st: sum(r["status"] == st for r in srows)
+                                  for st in sorted({r["status"] for r in srows})}}
+            walls = [r["wall_time_s"] for r in srows if r["status"] != "error"]
+            stats["wall_time_median_s"] = _median(walls)
+            stats["wall_time_max_s"] = float(max(walls)) if walls else None
+            if s != BASELINE and BASELINE in strategies:
+                stats.update(compare(mine, s, arm_name=arm_name, n=n))
+            entry["strategies"][s] = stats
+        arms_out[arm_name] = entry
+    return arms_out
+
+
+def _fmt(value, spec: str = ".3g") -> str:
+    if value is None:
+        return "-"
+    if isinstance(value, bool):
+        return "yes" if value else "no"
+    return format(value, spec)
+
+
+def markdown(summary: dict) -> str:
+    """``summary.md``: one table row per arm and strategy."""
+    head = ("| arm | strategy | runs | captured (in limits) | errors | of gjm's captures | "
+            "attitude gjm/S median | worst | wall median [s] | max [s] | goals met |")
+    lines = [f"# Capture sets: seed {summary['settings']['seed']}, "
+             f"{summary['settings']['count']} cases per arm", "",
+             f"reactionless {summary['version']}, commit {summary['git_commit']}; "
+             f"strategies {', '.join(summary['settings']['strategies'])}"
+             + (f" (skipped: {', '.join(summary['skipped'])})" if summary["skipped"] else ""),
+             "", head, "|" + "---|" * 11]
+    for arm_name, entry in summary["arms"].items():
+        for s, st in entry["strategies"].items():
+            pct = "-"
+            if st.get("captures_of_gjm_pct") is not None:
+                pct = (f"{st['captures_of_gjm']}/{st['gjm_captures']} "
+                       f"({st['captures_of_gjm_pct']:.0f} %)")
+            goals = st.get("goals")
+            met = "-" if not goals else ", ".join(
+                f"{k}: {_fmt(v)}" for k, v in goals.items() if v is not None) or "-"
+            lines.append(
+                f"| {arm_name} | {s} | {st['runs']} | {st['captured']} "
+                f"({st['captured_within_limits']}) | {st['errors']} | {pct} | "
+                f"{_fmt(st.get('attitude_ratio_median'))} | "
+                f"{_fmt(st.get('attitude_ratio_worst'))} | "
+                f"{_fmt(st.get('wall_time_median_s'), '.2f')} | "
+                f"{_fmt(st.get('wall_time_max_s'), '.2f')} | {met} |")
+    return "\n".join(lines) + "\n"
+
+
+def git_commit() -> str:
+    """The repository's commit (``+dirty`` with uncommitted changes), or ``unknown``."""
+    root = Path(__file__).resolve().parents[1]
+    try:
+        head = subprocess.run(["git", "rev-parse", "HEAD"], cwd=root, capture_output=True,
+                              text=True, check=True).stdout.strip()
+        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"],
+                               cwd=root, capture_output=True, text=True, check=True).stdout
+    except (OSError, subprocess.CalledProcessError):
+        return "unknown"
+    return head + ("+dirty" if dirty.strip() else "")
+
+
+# ---------------------------------------------------------------------- runner
+def run_sets(arm_names, strategies, *, count: int, seed: int, workers: int,
+             progress: bool = True) -> tuple[list[dict], list[str]]:
+    """Every (case, strategy) of the arms on ``workers`` processes; (rows, skipped kinds)."""
+    skipped = [s for s in strategies if s not in STRATEGIES]
+    for s in skipped:
+        print(f"strategy '{s}' is not registered in this tree: skipped", file=sys.stderr)
+    kinds = [s for s in strategies if s in STRATEGIES]
+    tasks = [(c, s) for name in arm_names for c in cases(name, seed=seed, count=count)
+             for s in kinds]
+    rows = []
+    from tqdm import tqdm
+
+    pool = executor(min(workers, max(len(tasks), 1)))
+    with pool:
+        futures = [pool.submit(run_case, c, s) for c, s in tasks]
+        for future in tqdm(as_completed(futures), total=len(futures), disable=not progress,
+                           desc="capture sets", unit="run"):
+            rows.append(future.result())
+    rows.sort(key=lambda r: (r["arm"], r["case_id"], r["strategy"]))
+    return rows, skipped
+
+
+def write_outputs(out: Path, rows: list[dict], summary: dict, case_list: list[Case]) -> None:
+    """``cases.csv``, ``summary.json``, ``summary.md`` into ``out``."""
+    out.mkdir(parents=True, exist_ok=True)
+    with open(out / "cases.csv", "w", newline="") as fh:
+        writer = csv.DictWriter(fh, fieldnames=COLUMNS)
+        writer.writeheader()
+        for r in rows:
+            writer.writerow({k: ("" if r.get(k) is None else r.get(k)) for k in COLUMNS})
+    summary = {**summary, "cases": [asdict(c) for c in case_list]}
+    (out / "summary.json").write_text(json.dumps(summary, indent=2, default=float))
+    (out / "summary.md").write_text(markdown(summary))
+
+
+def _names(text: str) -> list[str]:
+    return [x.strip() for x in text.split(",") if x.strip()]
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--arms", type=_names, default=list(DEFAULT_ARMS),
+                        help="comma-separated arm names (benchmarks/arms.py)")
+    parser.add_argument("--strategies", type=_names, default=list(DEFAULT_STRATEGIES))
+    parser.add_argument("--count", type=int, default=12, help="cases per arm")
+    parser.add_argument("--seed", type=int, default=0, help="root seed of the sets")
+    parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--out", type=Path, default=DEFAULT_OUT)
+    parser.add_argument("--quiet", action="store_true", help="no progress bar")
+    args = parser.parse_args(argv)
+    try:
+        case_list = [c for name in args.arms
+                     for c in cases(name, seed=args.seed, count=args.count)]
+    except Exception as exc:  # an unknown arm, a missing package: one line
+        print(f"error: {_one_line(exc)}", file=sys.stderr)
+        return 2
+    started = time.perf_counter()
+    rows, skipped = run_sets(args.arms, args.strategies, count=args.count, seed=args.seed,
+                             workers=args.workers, progress=not args.quiet)
+    kinds = [s for s in args.strategies if s not in skipped]
+    summary = {"version": __version__, "git_commit": git_commit(), "versions": provenance(),
+               "settings": {"arms": args.arms, "strategies": kinds, "count": args.count,
+                            "seed": args.seed, "workers": args.workers,
+                            "min_distance_m": MIN_DISTANCE, "limit_margin": LIMIT_MARGIN,
+                            "bus_clearance_m": BUS_CLEARANCE, "min_sigma_m": MIN_SIGMA,
+                            "run_settings": "strategy defaults, the model's default gains"},
+               "skipped": skipped, "goals": GOALS,
+               "wall_time_s": time.perf_counter() - started,
+               "arms": summarise(rows, kinds)}
+    write_outputs(args.out, rows, summary, case_list)
+    print((args.out / "summary.md").read_text())
+    print(f"outputs in {args.out} ({summary['wall_time_s']:.0f} s)")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
