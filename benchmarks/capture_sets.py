@@ -211,11 +211,13 @@ def _one_line(exc: BaseException) -> str:
     return f"{type(exc).__name__}: {text[0] if text else ''}"
 
 
-def run_case(case: Case, strategy: str) -> dict:
+def run_case(case: Case, strategy: str, params: dict | None = None) -> dict:
     """Run one (case, strategy) with the strategy's defaults; one row of ``cases.csv``.
 
-    ``wall_time_s`` is the run's own (``run_strategy``: planning and simulation); a run
-    that raises gives status ``error``, the message, and the time until it raised.
+    ``params`` adds strategy parameters to the target (the runner gives none: every run at
+    the strategy's defaults). ``wall_time_s`` is the run's own (``run_strategy``: planning
+    and simulation); a run that raises gives status ``error``, the message, and the time
+    until it raised.
     """
     row = {"arm": case.arm, "case_id": case.case_id, "seed": case.seed,
            "start_q": json.dumps([round(x, 6) for x in case.start_q]),
@@ -225,7 +227,7 @@ def run_case(case: Case, strategy: str) -> dict:
     try:
         a = arm(case.arm)
         result = run_strategy(a.model, a.model.state(case.start_q), strategy,
-                              {"target": list(case.target)})
+                              {"target": list(case.target), **(params or {})})
         m = result.metrics
     except Exception as exc:  # any failure of one run is a row, the others run on
         row.update({"status": "error", "captured": False, "capture_time_s": None,

@@ -1,4 +1,5 @@
-"""The five speed targets of "Speed close to a compiled engine, at equal accuracy", in one run.
+"""The speed targets (five of "Speed close to a compiled engine, at equal accuracy", and the
+capture cost), in one run.
 
 Run from the repository root::
 
@@ -35,6 +36,11 @@ each reached. The targets:
    median of three repeats, each running both ways one right after the other), next to
    the machine's own speed-up for as many CPU-bound numpy tasks of the same length
    (``machine_speedup``: what any program gets from the cores at that moment).
+6. The cost of the ``capture`` strategy: its median wall time (``run_strategy`` at its
+   defaults, the model's default gains) over the first :data:`CAPTURE_COUNT` cases of the
+   seeded capture set (``capture_sets.cases``, seed :data:`CAPTURE_SEED`) of
+   ``paper-planar3`` (goal < 5 s) and of ``satellite-7dof`` (goal < 20 s). Skipped with a
+   note while no strategy ``capture`` is registered.
 
 Times are medians of repeats (``time.perf_counter``); the machine is shared, so compare
 the ratios of one run rather than absolute figures across runs.
@@ -78,6 +84,9 @@ MJ_STEPS = (1e-4, 1.25e-4, 2e-4, 2.5e-4, 4e-4, 5e-4, 8e-4, 1e-3, 1.25e-3, 2e-3, 
 #: DOP853 tolerances tried (rtol = atol), loosest first.
 TOLERANCES = (1e-5, 3e-6, 1e-6, 3e-7, 1e-7, 3e-8, 1e-8, 3e-9, 1e-9, 1e-10)
 CHAINS = (3, 7, 14, 28)
+#: Target 6: cases per model, the set's seed, and the goals (median wall time, s).
+CAPTURE_COUNT, CAPTURE_SEED = 6, 0
+CAPTURE_GOALS = {"paper-planar3": 5.0, "satellite-7dof": 20.0}
 
 
 # ---------------------------------------------------------------------- target 1
@@ -417,6 +426,26 @@ def campaign(count: int, repeats: int = 3) -> dict:
             "failures": failures}
 
 
+# ---------------------------------------------------------------------- target 6
+def capture_cost(count: int) -> dict:
+    """Target 6: median wall time of ``capture`` on the seeded sets (or why it is skipped)."""
+    from capture_sets import cases, run_case
+
+    from reactionless.planning import STRATEGIES
+
+    if "capture" not in STRATEGIES:
+        return {"skipped": "no strategy 'capture' is registered in this tree"}
+    out = {}
+    for name, goal in CAPTURE_GOALS.items():
+        rows = [run_case(c, "capture") for c in cases(name, seed=CAPTURE_SEED, count=count)]
+        walls = [r["wall_time_s"] for r in rows if r["status"] != "error"]
+        out[name] = {"median_s": float(np.median(walls)) if walls else None,
+                     "max_s": float(max(walls)) if walls else None, "goal_s": goal,
+                     "runs": len(rows), "captured": sum(r["captured"] for r in rows),
+                     "errors": [r["message"] for r in rows if r["status"] == "error"]}
+    return out
+
+
 # ---------------------------------------------------------------------- the table
 def table(res: dict) -> str:
     rows = [("target", "goal", "ours", "peer", "ratio", "accuracy, ours", "accuracy, peer",
@@ -471,6 +500,7 @@ def table(res: dict) -> str:
                  f"the machine's own speed-up for as many CPU-bound tasks of the same length: "
                  f"{k['machine_speedup']:.2f}x",
                  "yes" if speedup >= 1.6 else "no"))
+    rows.extend(capture_rows(res.get("capture")))
     widths = [max(len(str(row[i])) for row in rows) for i in range(len(rows[0]))]
     lines = []
     for j, row in enumerate(rows):
@@ -479,6 +509,24 @@ def table(res: dict) -> str:
         if j == 0:
             lines.append("|" + "|".join("-" * (w + 2) for w in widths) + "|")
     return "\n".join(lines)
+
+
+def capture_rows(c: dict | None) -> list[tuple]:
+    """Table rows of target 6 (none when it was not run)."""
+    if c is None:
+        return []
+    if "skipped" in c:
+        return [("6. capture cost (paper-planar3, satellite-7dof)", "< 5 s, < 20 s",
+                 f"skipped: {c['skipped']}", "-", "-", "-", "-", "-")]
+    rows = []
+    for name, r in c.items():
+        median = "-" if r["median_s"] is None else f"{r['median_s']:.2f} s"
+        met = "-" if r["median_s"] is None else ("yes" if r["median_s"] < r["goal_s"] else "no")
+        rows.append((f"6. capture cost, {name}, {r['runs']} seeded cases", f"< {r['goal_s']:g} s",
+                     f"{median} median (max {r['max_s'] or float('nan'):.2f} s)", "-", "-",
+                     f"{r['captured']}/{r['runs']} captured, {len(r['errors'])} errors", "-",
+                     met))
+    return rows
 
 
 def notes(res: dict) -> str:
@@ -506,7 +554,8 @@ def main(argv=None) -> int:
     parser.add_argument("--quick", action="store_true", help="fewer repeats and candidates")
     parser.add_argument("--json", type=Path, help="also write the figures to this file")
     parser.add_argument("--skip", nargs="*", default=[],
-                        choices=["closed_loop", "paper", "hdc", "chains", "campaign"])
+                        choices=["closed_loop", "paper", "hdc", "chains", "campaign",
+                                 "capture"])
     args = parser.parse_args(argv)
     repeats, calls = (3, 300) if args.quick else (7, 2000)
     import mujoco
@@ -523,6 +572,7 @@ def main(argv=None) -> int:
         "hdc": lambda: hdc_step(10 if args.quick else 70),
         "chains": lambda: chains(repeats, calls),
         "campaign": lambda: campaign(4, 1) if args.quick else campaign(8),
+        "capture": lambda: capture_cost(2 if args.quick else CAPTURE_COUNT),
     }
     for key, step in steps.items():
         if key in args.skip:
@@ -530,11 +580,13 @@ def main(argv=None) -> int:
         start = time.perf_counter()
         res[key] = step()
         print(f"  {key}: {time.perf_counter() - start:.1f} s", file=sys.stderr, flush=True)
-    if not args.skip:
+    if all(key in res for key in ("closed_loop", "paper", "hdc", "chains", "campaign")):
         print()
         print(table(res))
         print()
         print(notes(res))
+    elif "capture" in res:
+        print("\n" + "\n".join(" | ".join(row) for row in capture_rows(res["capture"])))
     if args.json:
         args.json.write_text(json.dumps(res, indent=2, default=float))
     print(f"\nload average at the end {os.getloadavg()[0]:.2f}")

@@ -1,0 +1,214 @@
+"""benchmarks/arms.py and benchmarks/capture_sets.py: the arms, the seeded cases, one row.
+
+The targets are checked with Pinocchio directly (base placed so that the system CoM is where
+it starts, attitude unchanged), not with the ZeroMomentumKinematics the generator uses.
+"""
+
+import sys
+from importlib import metadata
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+BENCH = Path(__file__).resolve().parents[1] / "benchmarks"
+sys.path.insert(0, str(BENCH))
+try:
+    import arms
+    import capture_sets as cs
+finally:
+    sys.path.remove(str(BENCH))
+
+try:
+    metadata.distribution("example-robot-data")
+    HAVE_ERD = True
+except metadata.PackageNotFoundError:
+    HAVE_ERD = False
+
+ARMS = ["paper-planar3", "satellite-7dof", "anthro6-850kg", "random5-s3", "random7-s4",
+        "planar4-s2"]
+
+
+def _placed(model, q, base_quat, com0):
+    """Pinocchio configuration with joints q, base attitude base_quat, system CoM at com0."""
+    pm, data = model.pin_model, model.create_data()
+    qp = pin.neutral(pm)
+    qp[model.nq_base:] = q
+    if model.kind == "planar":
+        qp[2] = 2 * np.arctan2(base_quat[2], base_quat[3])
+    else:
+        qp[3:7] = base_quat
+    com = pin.centerOfMass(pm, data, qp)
+    rows = 2 if model.kind == "planar" else 3
+    qp[:rows] += (com0 - com)[:rows]
+    return qp
+
+
+def _ee(model, qp):
+    data = model.create_data()
+    pin.framesForwardKinematics(model.pin_model, data, qp)
+    return data.oMf[model.ee_frame_id].translation.copy(), data.oMi[1]
+
+
+def test_cases_are_a_pure_function_of_arm_seed_and_count():
+    a = cs.cases("paper-planar3", seed=11, count=5)
+    assert a == cs.cases("paper-planar3", seed=11, count=5)
+    assert cs.cases("paper-planar3", seed=11, count=3) == a[:3]
+    other = cs.cases("paper-planar3", seed=12, count=5)
+    assert all(x.target != y.target for x, y in zip(a, other, strict=True))
+    assert len({c.case_id for c in a}) == 5
+    kinds = [c.start_kind for c in a]
+    assert kinds == ["documented", "random", "random", "documented", "random"]
+    assert a[0].start_q == tuple(arms.arm("paper-planar3").starts[0])
+
+
+@pytest.mark.parametrize("name", ARMS)
+def test_targets_are_reachable_well_posed_and_far_enough(name):
+    arm = arms.arm(name)
+    model = arm.model
+    for case in cs.cases(name, seed=5, count=4):
+        lo, hi = arm.limits[:, 0], arm.limits[:, 1]
+        for q in (np.array(case.start_q), np.array(case.goal_q)):
+            assert np.all(q > lo) and np.all(q < hi)
+        start = model.state(case.start_q)
+        qp0, _ = model.to_pinocchio(start)
+        com0 = pin.centerOfMass(model.pin_model, model.create_data(), qp0)
+        ee0, _ = _ee(model, qp0)
+        # the configuration it was drawn from puts the end-effector on the target with the
+        # CoM fixed and the base attitude unchanged
+        qp = _placed(model, np.array(case.goal_q), start.base_quaternion, com0)
+        ee, base = _ee(model, qp)
+        np.testing.assert_allclose(ee, case.target, atol=1e-9)
+        np.testing.assert_allclose(base.rotation, np.eye(3), atol=1e-12)
+        distance = np.linalg.norm(ee - ee0)
+        assert distance >= cs.MIN_DISTANCE
+        assert distance == pytest.approx(case.distance_m, abs=1e-9)
+        local = base.rotation.T @ (ee - base.translation)
+        assert np.any(np.abs(local) > arm.bus_half_extents + cs.BUS_CLEARANCE)
+        if model.kind == "planar":
+            assert case.target[2] == 0.0
+
+
+def _bodies(model):
+    return list(model.pin_model.inertias)[1:]
+
+
+@pytest.mark.parametrize("make,n", [(arms.random_arm, 5), (arms.random_arm, 6),
+                                    (arms.random_arm, 7), (arms.random_planar_arm, 3),
+                                    (arms.random_planar_arm, 4)])
+def test_random_arms_are_valid_models_and_differ_by_seed(make, n):
+    a, b = make(0, n), make(1, n)
+    assert make(0, n).model.urdf == a.model.urdf  # seeded
+    assert a.model.urdf != b.model.urdf
+    for arm in (a, b):
+        model, pm = arm.model, arm.model.pin_model
+        assert model.n == n
+        bodies = _bodies(model)
+        assert 100.0 <= bodies[0].mass <= 2000.0
+        for body in bodies:
+            assert body.mass > 0
+            moments = np.linalg.eigvalsh(body.inertia)
+            assert moments.min() > 0
+            for i in range(3):  # triangle inequality of the principal moments
+                assert moments[i] <= moments[(i + 1) % 3] + moments[(i + 2) % 3] + 1e-12
+        assert np.all(arm.limits[:, 0] < arm.limits[:, 1])
+        assert np.all(np.abs(arm.limits) < 3.2)
+        assert np.all(pm.effortLimit[model.nb:] > 0) and np.all(pm.velocityLimit[model.nb:] > 0)
+        # links 0.2-1.0 m between consecutive joints
+        lengths = [np.linalg.norm(pm.jointPlacements[j].translation)
+                   for j in range(3, pm.njoints)]
+        assert all(0.2 - 1e-9 <= x <= 1.0 + 1e-9 for x in lengths)
+        # a usable arm: the generalized Jacobian's position rows have full rank at a start
+        case = cs.cases(arm, seed=0, count=1)[0]
+        assert case.distance_m >= cs.MIN_DISTANCE
+    masses_a = [x.mass for x in _bodies(a.model)]
+    masses_b = [x.mass for x in _bodies(b.model)]
+    assert masses_a != masses_b
+
+
+def test_anthropomorphic_arm_on_its_850_kg_bus():
+    arm = arms.arm("anthro6-850kg")
+    model, pm = arm.model, arm.model.pin_model
+    assert (model.kind, model.n) == ("spatial", 6)
+    assert _bodies(model)[0].mass == pytest.approx(850.0)  # bus and both panels
+    axes = []
+    for j in range(2, pm.njoints):
+        axis = pm.joints[j].shortname()
+        axes.append(axis[-1].lower())
+    assert axes == ["z", "y", "y", "z", "y", "z"]  # yaw, pitch, pitch, roll, pitch, roll
+    assert np.all(pm.effortLimit[model.nb:] > 0) and np.all(pm.velocityLimit[model.nb:] > 0)
+    assert np.all(arm.limits[:, 0] < arm.limits[:, 1]) and np.all(np.abs(arm.limits) < 3.2)
+
+
+@pytest.mark.skipif(not HAVE_ERD, reason="example-robot-data (the Panda's URDF) not installed")
+def test_panda_is_mounted_as_the_example_mounts_it():
+    arm = arms.arm("panda-bus")
+    assert (arm.model.n, arm.model.base_link, arm.model.ee_frame) == (7, "bus", "panda_hand_tcp")
+    assert np.all(arm.limits[:, 1] - arm.limits[:, 0] < 2 * np.pi)
+    assert np.all((arm.starts[0] > arm.limits[:, 0]) & (arm.starts[0] < arm.limits[:, 1]))
+
+
+def test_unknown_arm_and_bad_sizes_are_typed_errors():
+    from reactionless.errors import ModelError, ScenarioError
+
+    with pytest.raises(ModelError, match="unknown arm"):
+        arms.arm("no-such-arm")
+    with pytest.raises(ModelError, match="5..7"):
+        arms.random_arm(0, 4)
+    with pytest.raises(ScenarioError, match="count"):
+        cs.cases("paper-planar3", seed=0, count=-1)
+
+
+def test_joint_limit_check():
+    arm = arms.arm("planar4-s2")
+    q = np.tile(arm.limits.mean(axis=1), (3, 1))
+    assert not cs.joint_limits_violated(arm, q)
+    q[1, 2] = arm.limits[2, 1] + 1e-6
+    assert cs.joint_limits_violated(arm, q)
+
+
+def test_one_gjm_run_gives_a_complete_row():
+    case = min(cs.cases("paper-planar3", seed=0, count=6), key=lambda c: c.distance_m)
+    row = cs.run_case(case, "gjm", {"duration": 5.0})  # a shorter quintic: a faster test
+    assert set(cs.COLUMNS) <= set(row)
+    assert row["status"] != "error", row["message"]
+    assert isinstance(row["captured"], bool) and isinstance(row["joint_limits_violated"], bool)
+    if row["captured"]:
+        assert 0 < row["capture_time_s"] <= 10.0
+        assert row["final_position_error_m"] < 0.05
+    assert row["base_attitude_change_rad"] > 0  # gjm is not reactionless
+    assert row["max_abs_torque_nm"] > 0 and row["wall_time_s"] > 0
+    bad = cs.run_case(case, "no-such-strategy")
+    assert bad["status"] == "error" and "no-such-strategy" in bad["message"]
+    assert "\n" not in bad["message"]
+
+
+def test_unregistered_strategy_is_skipped(capsys):
+    rows, skipped = cs.run_sets(["paper-planar3"], ["no-such-strategy"], count=1, seed=0,
+                                workers=1, progress=False)
+    assert rows == [] and skipped == ["no-such-strategy"]
+    assert "no-such-strategy" in capsys.readouterr().err
+
+
+def _row(case_id, strategy, captured, attitude, wall=1.0, violated=False):
+    return {"arm": "paper-planar3", "case_id": case_id, "strategy": strategy,
+            "status": "captured" if captured else "timeout", "captured": captured,
+            "base_attitude_change_rad": attitude, "joint_limits_violated": violated,
+            "wall_time_s": wall}
+
+
+def test_summary_compares_against_gjm_on_the_same_cases():
+    rows = [_row("a", "gjm", True, 0.1), _row("a", "x", True, 1e-4, wall=2.0),
+            _row("b", "gjm", True, 0.2), _row("b", "x", True, 1e-2, wall=6.0, violated=True),
+            _row("c", "gjm", False, 0.3), _row("c", "x", True, 1e-5, wall=4.0)]
+    out = cs.summarise(rows, ["gjm", "x"])["paper-planar3"]["strategies"]
+    x = out["x"]
+    assert (out["gjm"]["captured"], x["captured"], x["captured_within_limits"]) == (2, 3, 2)
+    assert x["captures_of_gjm"] == 1 and x["captures_of_gjm_pct"] == pytest.approx(50.0)
+    ratios = [0.1 / 1e-4, 0.2 / 1e-2]  # the cases both captured
+    assert x["attitude_ratio_median"] == pytest.approx(np.median(ratios))
+    assert x["attitude_ratio_worst"] == pytest.approx(min(ratios))
+    assert x["wall_time_median_s"] == pytest.approx(4.0)
+    assert x["goals"] == {"captures_of_gjm": False, "attitude_ratio_median": True,
+                          "attitude_ratio_worst": False, "median_wall_time": True}
