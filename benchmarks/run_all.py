@@ -3,7 +3,7 @@ capture cost), in one run.
 
 Run from the repository root::
 
-    python benchmarks/run_all.py            # about 3 minutes on the 2-core dev machine
+    python benchmarks/run_all.py            # a few minutes on the 2-core dev machine
     python benchmarks/run_all.py --quick    # fewer repeats and candidates (smoke test)
     python benchmarks/run_all.py --json bench.json   # also write the figures as JSON
 
