@@ -212,3 +212,31 @@ def test_summary_compares_against_gjm_on_the_same_cases():
     assert x["wall_time_median_s"] == pytest.approx(4.0)
     assert x["goals"] == {"captures_of_gjm": False, "attitude_ratio_median": True,
                           "attitude_ratio_worst": False, "median_wall_time": True}
+
+
+def test_run_all_capture_target_skips_without_the_strategy_and_reports_with_it(monkeypatch):
+    from reactionless.planning import STRATEGIES
+
+    sys.path.insert(0, str(BENCH))
+    try:
+        import run_all
+    finally:
+        sys.path.remove(str(BENCH))
+    monkeypatch.delitem(STRATEGIES, "capture", raising=False)
+    skipped = run_all.capture_cost(1)
+    assert "skipped" in skipped and "skipped" in run_all.capture_rows(skipped)[0][2]
+    monkeypatch.setitem(STRATEGIES, "capture", STRATEGIES["gjm"])
+    seen = []
+
+    def fake_run(case, strategy):
+        seen.append((case.arm, strategy))
+        wall = 1.0 + len(seen)
+        return {"status": "captured", "captured": True, "wall_time_s": wall, "message": ""}
+
+    monkeypatch.setattr(cs, "run_case", fake_run)
+    out = run_all.capture_cost(2)
+    assert seen == [("paper-planar3", "capture")] * 2 + [("satellite-7dof", "capture")] * 2
+    assert out["paper-planar3"]["median_s"] == pytest.approx(2.5)
+    assert out["satellite-7dof"]["max_s"] == pytest.approx(5.0)
+    rows = run_all.capture_rows(out)
+    assert [row[-1] for row in rows] == ["yes", "yes"]
