@@ -247,6 +247,14 @@ def _random_limit(rng: np.random.Generator, k: int, n: int) -> tuple[float, floa
     return lower, upper, effort, rng.uniform(0.8, 3.0)
 
 
+def _random_link(rng: np.random.Generator) -> tuple[float, float, float, float]:
+    """(length 0.2-1.0 m, mass ``L * (8-25 kg/m) + (0.5-4 kg)``, cylinder radius
+    0.03-0.1 m, CoM at 30-70 % of the length) of one random link."""
+    length = rng.uniform(0.2, 1.0)
+    mass = length * rng.uniform(8.0, 25.0) + rng.uniform(0.5, 4.0)
+    return length, mass, rng.uniform(0.03, 0.1), rng.uniform(0.3, 0.7)
+
+
 def _random_axes(rng: np.random.Generator, n: int) -> list[str]:
     """Joint axes in the link frames (links along z): yaw first, never two rolls in a row
     (two rolls about one line would be one joint)."""
@@ -280,10 +288,7 @@ def random_arm_urdf(seed: int, n: int) -> tuple[str, np.ndarray]:
         mount, rpy = (offset[0] * size[0], offset[1] * size[1], size[2] / 2), (0, 0, 0)
     segments = []
     for k, axis in enumerate(_random_axes(rng, n), start=1):
-        length = rng.uniform(0.2, 1.0)
-        link_mass = length * rng.uniform(8.0, 25.0) + rng.uniform(0.5, 4.0)
-        segments.append((axis, length, link_mass, rng.uniform(0.03, 0.1), rng.uniform(0.3, 0.7),
-                         _random_limit(rng, k, n)))
+        segments.append((axis, *_random_link(rng), _random_limit(rng, k, n)))
     ee = (rng.uniform(0.0, 0.1), 0.0, segments[-1][1])
     return _serial_urdf(f"random{n}-s{seed}", bus, mount, rpy, segments, ee), size
 
@@ -303,9 +308,7 @@ def random_planar_arm_urdf(seed: int, n: int) -> tuple[str, np.ndarray]:
              f'<link name="bus">{_inertial(mass, (0, 0, 0), box_inertia(mass, size))}</link>']
     parent, xyz = "bus", (size[0] / 2, rng.uniform(-0.3, 0.3) * size[1], 0.0)
     for k in range(1, n + 1):
-        length = rng.uniform(0.2, 1.0)
-        link_mass = length * rng.uniform(8.0, 25.0) + rng.uniform(0.5, 4.0)
-        radius, frac = rng.uniform(0.03, 0.1), rng.uniform(0.3, 0.7)
+        length, link_mass, radius, frac = _random_link(rng)
         along, side, _ = cylinder_inertia(link_mass, length, radius)
         parts.append(_joint(f"joint{k}", "revolute", parent, f"link{k}", xyz,
                             limit=_random_limit(rng, k, n)))
@@ -325,25 +328,24 @@ def _random_starts(limits: np.ndarray, seed: int, n: int, family: int):
     return [mid + half * rng.uniform(-1, 1, size=n) for _ in range(2)]
 
 
+def _random(kind: str, name: str, urdf: tuple[str, np.ndarray], seed: int, n: int,
+            family: int) -> Arm:
+    text, size = urdf
+    model = FloatingBaseModel.from_urdf(text, kind=kind, base_link="bus", end_effector="ee",
+                                        name=name)
+    starts = _random_starts(model_limits(model), seed, n, family)
+    return _arm(name, model, starts, size / 2, f"random {n}-joint {kind} arm, seed {seed}")
+
+
 def random_arm(seed: int, n: int) -> Arm:
     """The random spatial arm ``random{n}-s{seed}``, n = 5..7 (see :func:`random_arm_urdf`)."""
-    text, size = random_arm_urdf(seed, n)
-    name = f"random{n}-s{seed}"
-    model = FloatingBaseModel.from_urdf(text, kind="spatial", base_link="bus",
-                                        end_effector="ee", name=name)
-    starts = _random_starts(model_limits(model), seed, n, 1)
-    return _arm(name, model, starts, size / 2, f"random {n}-joint spatial arm, seed {seed}")
+    return _random("spatial", f"random{n}-s{seed}", random_arm_urdf(seed, n), seed, n, 1)
 
 
 def random_planar_arm(seed: int, n: int) -> Arm:
     """The random planar arm ``planar{n}-s{seed}``, n = 3..4 (see
     :func:`random_planar_arm_urdf`)."""
-    text, size = random_planar_arm_urdf(seed, n)
-    name = f"planar{n}-s{seed}"
-    model = FloatingBaseModel.from_urdf(text, kind="planar", base_link="bus",
-                                        end_effector="ee", name=name)
-    starts = _random_starts(model_limits(model), seed, n, 2)
-    return _arm(name, model, starts, size / 2, f"random {n}-joint planar arm, seed {seed}")
+    return _random("planar", f"planar{n}-s{seed}", random_planar_arm_urdf(seed, n), seed, n, 2)
 
 
 # ---------------------------------------------------------------------- registry

@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from reactionless.errors import ModelError
+from reactionless.model.urdf import _parse_robot
 
 
 def published_urdf(relative: str) -> Path:
@@ -71,12 +72,7 @@ def mount_on_satellite(arm_urdf: str, *, root_link: str, mount_xyz, bus_mass: fl
     ModelError
         If the text is not a URDF or has no link ``root_link``.
     """
-    try:
-        robot = ET.fromstring(arm_urdf)
-    except ET.ParseError as exc:
-        raise ModelError(f"{source}: not valid XML ({exc})") from None
-    if robot.tag != "robot":
-        raise ModelError(f"{source}: not a URDF (the root element is not <robot>)")
+    robot = _parse_robot(arm_urdf, source)
     if root_link not in {link.get("name") for link in robot.findall("link")}:
         raise ModelError(f"{source}: the arm has no link '{root_link}'")
     for link in robot.findall("link"):
