@@ -240,3 +240,34 @@ def test_run_all_capture_target_skips_without_the_strategy_and_reports_with_it(m
     assert out["satellite-7dof"]["max_s"] == pytest.approx(5.0)
     rows = run_all.capture_rows(out)
     assert [row[-1] for row in rows] == ["yes", "yes"]
+
+
+def test_mount_on_satellite_wraps_any_arm_and_rejects_bad_text():
+    from reactionless import FloatingBaseModel
+    from reactionless.errors import ModelError
+    from reactionless.model.published import mount_on_satellite, urdf_joint_limits
+
+    arm = ('<robot name="toy"><link name="root"/><link name="a"><inertial><mass value="2"/>'
+           '<inertia ixx="0.1" iyy="0.1" izz="0.1" ixy="0" ixz="0" iyz="0"/></inertial>'
+           '<visual><geometry><box size="1 1 1"/></geometry></visual></link>'
+           '<link name="finger"><inertial><mass value="0.1"/><inertia ixx="0.001" '
+           'iyy="0.001" izz="0.001" ixy="0" ixz="0" iyz="0"/></inertial></link>'
+           '<joint name="j1" type="revolute"><parent link="root"/><child link="a"/>'
+           '<axis xyz="0 0 1"/><limit lower="-1" upper="2" effort="5" velocity="1"/>'
+           '<dynamics damping="3"/></joint>'
+           '<joint name="f" type="prismatic"><parent link="a"/><child link="finger"/>'
+           '<axis xyz="1 0 0"/><limit lower="0" upper="0.04" effort="5" velocity="1"/></joint>'
+           '<transmission name="t"/></robot>')
+    text = mount_on_satellite(arm, root_link="root", mount_xyz=(0, 0, 0.5), bus_mass=300.0,
+                              bus_edge=1.2)
+    assert "<visual" not in text and "<dynamics" not in text and "transmission" not in text
+    model = FloatingBaseModel.from_urdf(text, base_link="bus", end_effector="finger")
+    assert model.n == 1  # the prismatic finger is frozen
+    bus = model.pin_model.inertias[1]
+    assert bus.mass == pytest.approx(300.0)
+    np.testing.assert_allclose(np.diag(bus.inertia), 300.0 * 1.2**2 / 6)
+    np.testing.assert_allclose(urdf_joint_limits(text, ["j1"]), [[-1.0, 2.0]])
+    for bad, match in (("<robot", "not valid XML"), ("<a/>", "not a URDF"), (arm, "no link")):
+        with pytest.raises(ModelError, match=match):
+            mount_on_satellite(bad, root_link="nowhere" if bad is arm else "root",
+                               mount_xyz=(0, 0, 0), bus_mass=1.0, bus_edge=1.0)
