@@ -5,8 +5,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from reactionless.dynamics.reactionless import coupling_inertia
 from reactionless.dynamics.pipeline import kinematic_pass
+from reactionless.dynamics.reactionless import coupling_inertia
 from reactionless.model import builtin_model
 from reactionless.planning import parse_params, run_strategy
 from reactionless.planning.capture import (

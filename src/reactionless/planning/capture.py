@@ -52,7 +52,7 @@ from reactionless.planning.tracking import Plan, plan_and_track
 
 DEFAULT_CAPTURE_RATE = 0.5  # rad/s, largest planned joint rate
 DEFAULT_HARMONICS = 2
-DEFAULT_STEPS = 24
+DEFAULT_STEPS = 12
 DEFAULT_RESTARTS = 8
 DEFAULT_LIMIT_MARGIN = 0.05  # rad
 FD_STEP = 1e-6
@@ -208,42 +208,69 @@ class Search:
         over = np.maximum(nodes - self.upper, 0.0) + np.maximum(self.lower - nodes, 0.0)
         return np.concatenate([miss, over.transpose(1, 0, 2).reshape(len(C), -1)], axis=1)
 
-    def solve(self, goal: np.ndarray, C0: np.ndarray, *, tol: float, iterations: int = 30
+    def solve(self, goal: np.ndarray, C0: np.ndarray, *, tol: float, iterations: int = 40
               ) -> tuple[np.ndarray, float]:
-        """Trust-region Gauss-Newton from ``C0`` (n, K); returns ``(C, |residual|)``."""
+        """Trust-region Gauss-Newton from ``C0`` (n, K); returns ``(C, |residual|)``.
+
+        Minimum-norm steps within a radius on ``C``; the Jacobian by finite differences
+        (every perturbed path side by side), kept up to date between them by Broyden's
+        rank-one update (one path per iteration) and recomputed after a rejected step.
+        """
         x = C0.ravel().copy()
         p = len(x)
 
-        def evaluate(x):
+        def residual(x):
+            return self.residuals(x.reshape(1, *self.shape), goal)[0]
+
+        def jacobian(x):
             R = self.residuals(np.vstack([x, x + FD_STEP * np.eye(p)]).reshape(-1, *self.shape),
                                goal)
             return R[0], (R[1:] - R[0]).T / FD_STEP
 
-        r, J = evaluate(x)
-        radius = 1.0
+        r, J = jacobian(x)
+        fresh, radius = True, 1.0
         for _ in range(iterations):
             norm = np.linalg.norm(r)
-            if norm < tol:
+            if norm < tol or radius < 1e-8:
                 break
             step = -np.linalg.lstsq(J, r, rcond=None)[0]
             length = np.linalg.norm(step)
             if length > radius:
                 step *= radius / length
             predicted = norm - np.linalg.norm(r + J @ step)
-            r_new, J_new = evaluate(x + step)
+            r_new = residual(x + step)
             ratio = (norm - np.linalg.norm(r_new)) / max(predicted, 1e-300)
+            J = J + np.outer(r_new - r - J @ step, step) / (step @ step)  # Broyden
+            fresh = False
             if ratio > 0.1:
-                x, r, J = x + step, r_new, J_new
+                x, r = x + step, r_new
             if ratio > 0.75 and length >= 0.99 * radius:
                 radius *= 2.0
             elif ratio < 0.25:
                 radius *= 0.3
-            if radius < 1e-8:
-                break
+                if not fresh:
+                    r, J = jacobian(x)
+                    fresh = True
         return x.reshape(self.shape), float(np.linalg.norm(r))
 
+    def continuation(self, goal: np.ndarray, *, tol: float, stages: int = 4
+                     ) -> tuple[np.ndarray, float]:
+        """:meth:`solve` for goals moved from the start's end-effector to ``goal`` in stages.
+
+        Each stage starts from the previous stage's coefficients; returns the last stage's.
+        """
+        start = self.paths(np.zeros((1, *self.shape)))[0][0]
+        C = np.zeros(self.shape)
+        miss = np.inf
+        for k in range(1, stages + 1):
+            C, miss = self.solve(start + (goal - start) * k / stages, C, tol=tol)
+        return C, miss
+
     def law(self, C: np.ndarray, t0: float, T: float):
-        """The plan's law in time: ``qd = (E - H~bm^+ H~bm) b(s) C phi(s) / T``, ``s = (t - t0) / T``."""
+        """The plan's law in time, ``s = (t - t0) / T``.
+
+        ``qd = (E - H~bm^+ H~bm) b(s) C phi(s) / T`` (n,) rad/s.
+        """
         C = np.asarray(C, dtype=float)
 
         def law(t, y, terms):
@@ -268,20 +295,13 @@ class CapturePlan:
 
 def joint_bounds(model: FloatingBaseModel, margin: float) -> tuple[np.ndarray, np.ndarray]:
     """Joint position limits (n,) rad shrunk by ``margin``; +-inf where the model has none."""
-    limits = getattr(model, "joint_limits", None)
-    if limits is None:
-        return np.full(model.n, -np.inf), np.full(model.n, np.inf)
-    lower, upper = (np.asarray(v, dtype=float) for v in limits)
+    lower, upper = model.joint_limits
     return lower + margin, upper - margin
 
 
 def joint_rate_bounds(model: FloatingBaseModel, rate: float) -> np.ndarray:
     """Per-joint rate bound (n,) rad/s: ``rate``, or the model's rate limit where lower."""
-    limits = getattr(model, "joint_rate_limits", None)
-    out = np.full(model.n, float(rate))
-    if limits is not None:
-        out = np.minimum(out, np.asarray(limits, dtype=float))
-    return out
+    return np.minimum(np.full(model.n, float(rate)), model.joint_rate_limits)
 
 
 def plan_capture(model: FloatingBaseModel, initial: State, target, params: CaptureParams,
@@ -307,9 +327,13 @@ def plan_capture(model: FloatingBaseModel, initial: State, target, params: Captu
     tried = 0
     for attempt in range(params.restarts + 1):
         tried += 1
-        C0 = np.zeros(search.shape) if attempt == 0 else rng.normal(
-            0.0, 0.5 * attempt ** 0.5, search.shape)
-        C, miss = search.solve(goal, C0, tol=tol)
+        if attempt == 0:  # the zero motion, then a continuation along the way to the goal
+            C, miss = search.solve(goal, np.zeros(search.shape), tol=tol)
+            if miss >= tol:
+                C, miss = search.continuation(goal, tol=tol)
+        else:
+            C, miss = search.solve(goal, rng.normal(0.0, 0.5 * attempt ** 0.5, search.shape),
+                                   tol=tol)
         if ctx is not None:
             ctx.say(f"capture search start {attempt}: planned miss {miss:.2e} m")
             ctx.report(0.6 * (attempt + 1) / (params.restarts + 1), "searching a path")
