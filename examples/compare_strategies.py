@@ -40,7 +40,8 @@ def main(argv: list[str]) -> int:
     out = Path(argv[0]) if argv else DEFAULT_OUT
     model = builtin_model("paper-planar3")
     start = model.state(START)
-    ctx = RunContext(kp=49.0, kd=14.0, output_dt=0.02)  # coarser sampling than the paper's
+    # the paper's PD (14); coarser sampling than the paper's
+    ctx = RunContext(kp=49.0, kd=14.0, tracking="pd", output_dt=0.02)
     runs = {}
     for kind, params in STRATEGIES.items():
         runs[kind.replace("-", "_")] = run_strategy(

@@ -33,7 +33,7 @@ def main(argv: list[str]) -> int:
     out = Path(argv[0]) if argv else DEFAULT_OUT
     model = builtin_model("paper-planar3")
     start = model.state(PAPER_START)  # base at rest at the origin
-    ctx = RunContext(kp=49.0, kd=14.0, output_dt=0.01)
+    ctx = RunContext(kp=49.0, kd=14.0, tracking="pd", output_dt=0.01)  # the paper's eq. (14)
     ours = OUR_PARAMETERS  # what the paper leaves out: primitive speed, tolerances ...
     common = {"target": PAPER_TARGET, "capture_tolerance": ours["capture_tolerance"],
               "position_gain": ours["position_gain"], "settle_time": ours["settle_time"]}

@@ -93,7 +93,7 @@ def test_reactionless_run_captures_and_turns_the_bus_far_less_than_gjm(mounted):
     assert ts["base_attitude_change_rad"] < 1e-4
     assert summary["attitude_ratio_gjm_over_task_space"] > 100.0
     metrics = json.loads((out / "task_space" / "metrics.json").read_text())
-    assert metrics["settings"]["control"]["kp"][6] == pytest.approx(0.32732)
+    assert metrics["settings"]["scenario"]["control"]["kp"][6] == pytest.approx(0.32732)
 
 
 def test_task_space_law_leaves_the_bus_still(mounted):

@@ -343,9 +343,10 @@ def test_paper_strategies_agree_with_the_one_by_one_path(monkeypatch):
     model = builtin_model("paper-planar3")
     s0 = model.state(PAPER_Q0)
     params = {"target": [2.8, -0.5], "capture_tolerance": 0.01, "max_time": 20.0}
-    fast = run_strategy(model, s0, "hdc", params)
+    ctx = RunContext.for_model(model, tracking="pd")  # the side-by-side PD screen
+    fast = run_strategy(model, s0, "hdc", params, ctx)
     one_by_one(monkeypatch)
-    slow = run_strategy(model, s0, "hdc", params)
+    slow = run_strategy(model, s0, "hdc", params, ctx)
     seq_f, seq_s = fast.info["primitive_sequence"], slow.info["primitive_sequence"]
     assert [d["primitive"] for d in seq_f] == [d["primitive"] for d in seq_s]
     for a, b in zip(seq_f, seq_s, strict=True):

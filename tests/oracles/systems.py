@@ -109,13 +109,16 @@ def prescribed_rhs(model: FloatingBaseModel, profile, t: float, y: np.ndarray) -
 
 
 def reference_joint(ref, t: float) -> tuple[np.ndarray, np.ndarray]:
-    """``(q_d, qd_d)`` of a Reference at ``t``: the cubic Hermite formula, held outside."""
+    """``(q_d, qd_d)`` of a Reference at ``t``: the cubic Hermite formula, held outside.
+
+    At the last knot itself its angles and rates; at rest only after it.
+    """
     na, knots = ref.kin.na, ref.t
-    if t >= knots[-1]:
+    if t > knots[-1]:
         return ref.y[-1, na:].copy(), np.zeros(ref.y.shape[1] - na)
     if t <= knots[0]:
         return ref.y[0, na:].copy(), ref.yd[0, na:].copy()
-    k = int(np.searchsorted(knots, t, side="right")) - 1
+    k = min(int(np.searchsorted(knots, t, side="right")), len(knots) - 1) - 1
     y, yd = ref.y, ref.yd
     return cubic_hermite(knots[k], y[k, na:], yd[k, na:], knots[k + 1], y[k + 1, na:],
                          yd[k + 1, na:], t)

@@ -132,8 +132,8 @@ CT_SUFFIX = "-ct"
 
 #: Each run's share of the experiment's progress (about its share of the wall time); the
 #: runs start in this order, the longest first.
-RUN_WEIGHTS = {"hdc": 0.1, "task_space": 0.03, "hybrid": 0.1, "gjm": 0.02,
-               "hdc-ct": 0.2, "task_space-ct": 0.1, "hybrid-ct": 0.35, "gjm-ct": 0.1}
+RUN_WEIGHTS = {"hdc": 0.08, "task_space": 0.03, "hybrid": 0.08, "gjm": 0.02,
+               "hdc-ct": 0.2, "task_space-ct": 0.1, "hybrid-ct": 0.3, "gjm-ct": 0.09}
 
 
 def paper_scenarios(model: str = "paper-planar3", *, overrides: dict | None = None,
