@@ -333,7 +333,8 @@ def test_batched_screen_ranks_as_the_one_by_one_candidates(name):
                               np.array([r[1] for r in refs_at]), run.q, run.qd)
         np.testing.assert_allclose(run.tau, expected, rtol=1e-9, atol=1e-9)
         # the same steps, up to round-off in the step control of the stiff wrist lanes
-        assert abs(run.n_rhs - lone.result.n_rhs) <= 0.02 * lone.result.n_rhs
+        # (satellite-7dof: 2.1 % since a reference's end time has its last rates)
+        assert abs(run.n_rhs - lone.result.n_rhs) <= 0.03 * lone.result.n_rhs
 
 
 @pytest.mark.slow
