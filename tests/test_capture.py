@@ -83,3 +83,35 @@ def test_capture_in_full_dynamics_keeps_the_base_still(paper, q_goal):
     if g["captured"]:
         assert m["base_attitude_change_rad"] * 100 < g["base_attitude_change_rad"]
     assert m["path_found"] and m["planned_miss_m"] < 1e-4
+
+
+def test_a_target_outside_the_limits_reach_is_stalled_within_the_limits(paper):
+    start = paper.state(PAPER_START)
+    # every joint within 0.3 rad of the start: the target, 2 rad away in every joint, cannot
+    # be reached (the arm can still reach it without limits, so it is not refused upfront)
+    tight = paper.with_limits(joint_limits=[[q - 0.3, q + 0.3] for q in PAPER_START])
+    goal = reachable_target(paper, start, PAPER_START - 2.0)
+    result = run_strategy(tight, tight.state(PAPER_START), "capture",
+                          {"target": goal[:2].tolist(), "restarts": 2})
+    m = result.metrics
+    assert result.status == "stalled" and "no reactionless path" in result.message
+    assert not m["path_found"] and not m["captured"]
+    assert not m["joint_limits_violated"] and m["joint_limit_margin_rad"] > 0
+    assert m["base_attitude_change_rad"] < 1e-6
+
+
+@settings(max_examples=3, deadline=None, derandomize=True)
+@given(st.lists(st.floats(-0.6, 0.6), min_size=3, max_size=3))
+def test_capture_plans_stay_within_the_limits(dq):
+    model = builtin_model("paper-planar3").with_limits(
+        joint_limits=[[q - 0.8, q + 0.8] for q in PAPER_START])
+    start = model.state(PAPER_START)
+    goal = reachable_target(model, start, PAPER_START + np.array(dq))
+    if np.linalg.norm(goal - reachable_target(model, start, PAPER_START)) < 0.05:
+        return
+    params = parse_params("capture", {"target": goal[:2].tolist(), "restarts": 3})
+    found = plan_capture(model, start, FixedTarget(goal), params)
+    ref = found.plan.reference(knot_dt=0.05)
+    lower, upper = model.joint_limits
+    q = ref.y[:, 1:]
+    assert (q >= lower - 1e-9).all() and (q <= upper + 1e-9).all()

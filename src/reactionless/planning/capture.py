@@ -29,7 +29,8 @@ directly instead of growing it greedily (HDC) or along a straight line (task spa
   (:func:`~reactionless.planning.tracking.plan_and_track`).
 
 Statuses: ``captured``; ``stalled`` when no path of the family reaches the target (the
-closest one found is run and reported); otherwise the tracking's own.
+closest one found is run, stopping at a joint limit if it meets one, and reported);
+otherwise the tracking's own.
 
 A target is a :class:`Target`: a position (and velocity) over time. The planner aims at
 the target's position at the arrival time; a fixed point is :class:`FixedTarget`.
@@ -45,7 +46,7 @@ import pydantic
 from reactionless.dynamics.reactionless import null_space_projector
 from reactionless.model.robot import FloatingBaseModel, State
 from reactionless.planning.base import RunContext, StrategyParams, register
-from reactionless.planning.common import finish, independent_rows
+from reactionless.planning.common import finish, independent_rows, joint_limit_event
 from reactionless.planning.kinematics import ZeroMomentumKinematics
 from reactionless.planning.targets import DEFAULT_CAPTURE_TOLERANCE, check_reachable, target_vector
 from reactionless.planning.tracking import Plan, plan_and_track
@@ -348,7 +349,9 @@ def plan_capture(model: FloatingBaseModel, initial: State, target, params: Captu
         peak[0] / joint_rate_bounds(model, params.max_joint_rate))))
     plan = Plan(kin, y0, search.law(C, t0, T), t0, t0 + T)
     C, miss = _polish(plan, search, C, goal, tol, ctx)
-    plan = Plan(kin, y0, search.law(C, t0, T), t0, t0 + T + params.settle_time)
+    limit = joint_limit_event(model, initial.q, kin.na)  # a plan that misses stops there
+    plan = Plan(kin, y0, search.law(C, t0, T), t0, t0 + T + params.settle_time,
+                () if limit is None else (limit,))
     return CapturePlan(plan, C, miss, bool(miss < 10 * tol), T, tried, search.evaluations)
 
 
@@ -392,6 +395,8 @@ def run_capture(model, initial, params: CaptureParams, ctx: RunContext):
         status = "stalled"
         message = (f"no reactionless path to the target found: the closest planned end point "
                    f"misses it by {found.miss_m:.3g} m")
+        if result.status == "joint_limit":
+            message += f" (and that plan stops at a joint limit at t = {result.t[-1]:.2f} s)"
     ctx.report(1.0, "capture done")
     return finish(result, target=point, tolerance=tol, info=info, status=status,
                   message=message)
