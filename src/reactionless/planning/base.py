@@ -39,6 +39,10 @@ from reactionless.model.robot import FloatingBaseModel, State
 from reactionless.simulation import DEFAULT_OUTPUT_DT, IntegratorSettings, SimulationResult
 
 
+#: Knot spacing of computed-torque references, s (see :attr:`RunContext.knot_dt`).
+CT_KNOT_DT = 0.2
+
+
 class StrategyParams(pydantic.BaseModel):
     """Base schema of a strategy's parameters (unknown keys are errors)."""
 
@@ -127,6 +131,18 @@ class RunContext:
         :func:`~reactionless.control.torque_limits` of ``max_torque``.
         """
         return torque_limits(model, self.max_torque)
+
+    @property
+    def knot_dt(self) -> float:
+        """Knot spacing (s) of the references this context tracks.
+
+        PD (14) sees the reference's rates only: its knots are the output samples. Computed
+        torque feeds the reference's accelerations forward, whose third derivative jumps at
+        every knot, and the integrator has to resolve each jump: its references have knots
+        :data:`CT_KNOT_DT` apart (or the output interval, if longer). The knots are exact
+        points of the plan's DOP853 integral either way.
+        """
+        return self.output_dt if self.tracking == PD else max(self.output_dt, CT_KNOT_DT)
 
     def controller(self, model: FloatingBaseModel, joint, joint_state, *,
                    reactionless: bool = True):

@@ -235,9 +235,9 @@ class Window:
         return self.previous
 
     def reference(self, primitive: Primitive, *, kin=None):
-        """The primitive's zero-momentum reference over the window (knots: ctx.output_dt)."""
+        """The primitive's zero-momentum reference over the window (knots: ctx.knot_dt)."""
         return primitive_reference(self.model, self.state, self.t0, self.t1, primitive,
-                                   speed=self.speed, knot_dt=self.ctx.output_dt, kin=kin,
+                                   speed=self.speed, knot_dt=self.ctx.knot_dt, kin=kin,
                                    blend_from=self.blend_from)
 
     def evolve(self, primitive: Primitive, reference=None) -> Candidate:
@@ -272,7 +272,7 @@ class Window:
             return [self.evolve(p) for p in prims]
         kin = ZeroMomentumKinematics(model, state)
         refs = stacked_references(kin, state, self.t0, self.t1, prims, speed=self.speed,
-                                  knot_dt=ctx.output_dt, blend_from=self.blend_from)
+                                  knot_dt=ctx.knot_dt, blend_from=self.blend_from)
         if refs is None:  # a singular base block or a non-finite rate somewhere
             refs = [self.reference(p, kin=kin) for p in prims]
 

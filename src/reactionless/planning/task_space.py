@@ -280,7 +280,7 @@ def task_space_stage(model: FloatingBaseModel, initial: State, target: np.ndarra
     the plan's ``S`` over the run and where it ended).
     """
     plan = task_space_law(model, initial, target, settings, t0=t0)
-    ref = plan.reference(knot_dt=ctx.output_dt, rtol=REFERENCE_RTOL, atol=REFERENCE_RTOL)
+    ref = plan.reference(knot_dt=ctx.knot_dt, rtol=REFERENCE_RTOL, atol=REFERENCE_RTOL)
     result = plan_and_track(model, initial, plan, ctx, target=target, tolerance=tolerance,
                             reference=ref)
     S_knots, S_plan = plan_singularity_series(model, ref, result.t)
@@ -325,7 +325,7 @@ def run_gjm(model, initial, params: GjmParams, ctx: RunContext):
         return np.linalg.pinv(terms.Jg[rows]) @ v
 
     plan = Plan(kin, y0, law, 0.0, params.duration + params.settle_time, reactionless=False)
-    ref = plan.reference(knot_dt=ctx.output_dt)
+    ref = plan.reference(knot_dt=ctx.knot_dt)
     result = plan_and_track(model, initial, plan, ctx, target=target,
                             tolerance=params.capture_tolerance, reference=ref)
     # the baseline runs through its limits: its metrics say so, also of the plan

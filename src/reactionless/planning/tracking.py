@@ -25,6 +25,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from reactionless.control import PD
 from reactionless.model.robot import FloatingBaseModel, State
 from reactionless.planning.base import RunContext
 from reactionless.planning.kinematics import ZeroMomentumKinematics
@@ -99,7 +100,7 @@ def plan_and_track(model: FloatingBaseModel, initial: State, plan: Plan, ctx: Ru
         The state at ``plan.t0`` (mixed base velocity, inertial frame).
     plan : Plan
     ctx : RunContext
-        Gains of (14), integrator, sampling (the reference's knots are ``ctx.output_dt``
+        Gains of (14), integrator, sampling (the reference's knots are ``ctx.knot_dt``
         apart).
     target : ndarray (3,), optional
         End-effector goal, m, inertial frame: the run stops within ``tolerance`` (m) of it.
@@ -114,7 +115,7 @@ def plan_and_track(model: FloatingBaseModel, initial: State, plan: Plan, ctx: Ru
         With the series :data:`~reactionless.simulation.Q_REF`; ``info["plan_stop_time_s"]``
         for a plan that stopped early (and ``info["singular_time_s"]`` for ``singular``).
     """
-    ref = reference if reference is not None else plan.reference(knot_dt=ctx.output_dt)
+    ref = reference if reference is not None else plan.reference(knot_dt=ctx.knot_dt)
     result = track(model, initial, ref, t0=plan.t0, ctx=ctx, target=target,
                    tolerance=tolerance, breakpoints=breakpoints,
                    reactionless=plan.reactionless)
@@ -152,6 +153,9 @@ def track(model: FloatingBaseModel, initial: State, ref: Reference, *, t0: float
         inside = capture(t0, initial) <= 0.0
     duration = ref.t_end - t0
     at_start = inside or duration <= 0
+    if ctx.tracking != PD:  # computed torque feeds the spline's accelerations forward: the
+        # motion is smooth between knots only, so the integrator restarts at each knot
+        breakpoints = sorted({*breakpoints, *ref.t[1:-1].tolist()})
     result = simulate(model, initial, duration=ctx.output_dt if at_start else duration, t0=t0,
                       controller=ctx.controller(model, ref.joint, ref.joint_state,
                                                 reactionless=reactionless),
