@@ -78,8 +78,8 @@ MUTATIONS = [
     ),
     Mutation(
         "src/reactionless/dynamics/reactionless.py",
-        "return np.eye(Hbm.shape[-1]) - np.linalg.pinv(Hbm) @ Hbm",
-        "return np.eye(Hbm.shape[-1]) + np.linalg.pinv(Hbm) @ Hbm",
+        "return np.eye(H.shape[-1]) - Ht @ X",
+        "return np.eye(H.shape[-1]) + Ht @ X",
         ("tests/test_joint_space.py::test_pseudo_inverse_reference_is_reactionless",),
         "null_space_projector (eq. 13): E + H^+ H instead of E - H^+ H",
     ),

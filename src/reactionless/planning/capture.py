@@ -349,7 +349,11 @@ def plan_capture(model: FloatingBaseModel, initial: State, target, params: Captu
         peak[0] / joint_rate_bounds(model, params.max_joint_rate))))
     plan = Plan(kin, y0, search.law(C, t0, T), t0, t0 + T)
     C, miss = _polish(plan, search, C, goal, tol, ctx)
-    limit = joint_limit_event(model, initial.q, kin.na)  # a plan that misses stops there
+    # a plan that misses stops at the limits less the margin: the tracked arm, braking
+    # from the plan's rate, stays within the limits themselves
+    inner = model.has_joint_limits and bool(np.all(lower < upper))
+    limit = joint_limit_event(model.with_limits(joint_limits=np.column_stack([lower, upper]))
+                              if inner else model, initial.q, kin.na)
     plan = Plan(kin, y0, search.law(C, t0, T), t0, t0 + T + params.settle_time,
                 () if limit is None else (limit,))
     return CapturePlan(plan, C, miss, bool(miss < 10 * tol), T, tried, search.evaluations)
