@@ -38,7 +38,6 @@ from reactionless.model import model_default_gains
 from reactionless.model.robot import FloatingBaseModel, State
 from reactionless.simulation import DEFAULT_OUTPUT_DT, IntegratorSettings, SimulationResult
 
-
 #: Knot spacing of computed-torque references, s (see :attr:`RunContext.knot_dt`).
 CT_KNOT_DT = 0.2
 
