@@ -199,7 +199,7 @@ GENERATED_URDF_EXAMPLES = {"panda_on_satellite.toml"}
 )
 def test_examples_load(path):
     s = Scenario.from_toml(path)
-    assert s.kind == "joint-trajectory"
+    assert s.kind in ("joint-trajectory", "capture")
     assert Scenario.from_dict(s.resolved()).resolved() == s.resolved()
 
 
