@@ -39,6 +39,7 @@ the target's position at the arrival time; a fixed point is :class:`FixedTarget`
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Protocol
 
 import numpy as np
 import pydantic
@@ -114,8 +115,14 @@ class FixedTarget:
         return np.zeros(3)
 
 
-#: A target: anything with ``position(t) -> (3,)`` m and ``velocity(t) -> (3,)`` m/s.
-Target = FixedTarget
+class Target(Protocol):
+    """A target: its position (3,) m and velocity (3,) m/s, inertial frame, at time t (s)."""
+
+    def position(self, t: float) -> np.ndarray:
+        """Position (3,) m at time ``t`` (s)."""
+
+    def velocity(self, t: float) -> np.ndarray:
+        """Velocity (3,) m/s at time ``t`` (s)."""
 
 
 def _bump(s):
@@ -305,8 +312,9 @@ def joint_rate_bounds(model: FloatingBaseModel, rate: float) -> np.ndarray:
     return np.minimum(np.full(model.n, float(rate)), model.joint_rate_limits)
 
 
-def plan_capture(model: FloatingBaseModel, initial: State, target, params: CaptureParams,
-                 *, t0: float = 0.0, ctx: RunContext | None = None) -> CapturePlan:
+def plan_capture(model: FloatingBaseModel, initial: State, target: Target | np.ndarray,
+                 params: CaptureParams, *, t0: float = 0.0,
+                 ctx: RunContext | None = None) -> CapturePlan:
     """Search a reactionless path from ``initial`` to ``target`` (see the module docstring).
 
     ``target`` is a :class:`Target` (or a point (3,) m, inertial frame); ``initial`` must be
@@ -314,7 +322,7 @@ def plan_capture(model: FloatingBaseModel, initial: State, target, params: Captu
     with the end-effector on the target's position at the end of the plan (``found``) or
     as close as the search came.
     """
-    if not isinstance(target, FixedTarget):
+    if not hasattr(target, "position"):  # a point
         target = FixedTarget(np.asarray(target, dtype=float))
     kin = ZeroMomentumKinematics(model, initial)
     y0 = kin.initial_vector(initial)
