@@ -11,10 +11,13 @@ from reactionless.model import builtin_model
 from reactionless.planning import parse_params, run_strategy
 from reactionless.planning.capture import (
     FixedTarget,
-    path_basis,
+    Transcription,
+    joint_bounds,
     plan_capture,
     reactionless_rates,
+    smoothstep,
 )
+from reactionless.planning.common import independent_rows
 from reactionless.planning.kinematics import ZeroMomentumKinematics
 
 PAPER_START = np.array([-1.3, 2.9, 2.6])
@@ -33,12 +36,33 @@ def reachable_target(model, start, q_goal):
     return kin.terms(y).ee
 
 
-def test_path_basis_rests_at_both_ends():
-    for h in (0, 1, 3):
-        assert np.allclose(path_basis(0.0, h), 0.0) and np.allclose(path_basis(1.0, h), 0.0)
-        eps = 1e-6  # zero slope at the ends: the plan starts and stops without a rate step
-        assert np.allclose(path_basis(eps, h) / eps, 0.0, atol=1e-4)
-        assert np.allclose(path_basis(1 - eps, h) / eps, 0.0, atol=1e-4)
+def test_smoothstep_rests_at_both_ends():
+    assert smoothstep(0.0) == 0.0 and smoothstep(1.0) == 1.0
+    eps = 1e-6  # zero slope at the ends: the plan starts and stops without a rate step
+    assert smoothstep(eps) / eps < 1e-9 and (1 - smoothstep(1 - eps)) / eps < 1e-9
+
+
+def test_transcription_jacobian_matches_its_residuals(paper):
+    """The sparse Jacobian against central differences of the residuals (limits on)."""
+    model = paper.with_limits(joint_limits=[[q - 2.0, q + 2.0] for q in PAPER_START])
+    start = model.state(PAPER_START)
+    kin = ZeroMomentumKinematics(model, start)
+    lower, upper = joint_bounds(model, 0.05)
+    path = Transcription(kin, kin.initial_vector(start), independent_rows(model), lower,
+                         upper, knots=6)
+    rng = np.random.default_rng(3)
+    z = path.unknowns(PAPER_START + rng.normal(0, 0.5, (6, 3)))
+    goal = np.array([1.0, 2.0, 0.0])
+    for smoothing in (0.0, 0.1):
+        J = path.jacobian(z, smoothing).toarray()
+        h = 1e-6
+        num = np.column_stack([(path.residuals(z + h * e, goal, smoothing)
+                                - path.residuals(z - h * e, goal, smoothing)) / (2 * h)
+                               for e in np.eye(len(z))])
+        assert np.abs(J - num).max() < 1e-4 * max(1.0, np.abs(num).max())
+    # every knot within the limits less the margin, whatever the unknowns
+    Q = path.joints(rng.normal(0, 30, len(z)))
+    assert (Q >= lower - 1e-12).all() and (Q <= upper + 1e-12).all()
 
 
 @settings(max_examples=20, deadline=None)
@@ -68,7 +92,8 @@ def test_plan_ends_on_the_target_and_is_reactionless(paper):
     assert np.abs(ref.yd[:, 1:]).max() <= params.max_joint_rate
     # a pure function of its inputs and seed
     again = plan_capture(paper, start, FixedTarget(goal), params)
-    assert np.array_equal(again.coefficients, found.coefficients)
+    assert np.array_equal(again.knots, found.knots)
+    assert np.array_equal(again.correction, found.correction)
 
 
 @pytest.mark.parametrize("q_goal", [[0.4, -1.9, 1.2], [2.6, 1.0, -2.2]])

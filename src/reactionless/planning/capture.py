@@ -8,27 +8,32 @@ whose reactionless fields bracket-generate. A target is therefore capturable whe
 arm configuration puts the end-effector there. This strategy searches for such a path
 directly instead of growing it greedily (HDC) or along a straight line (task space):
 
-* **Path family.** In normalised time ``s`` in [0, 1] the joints move as
-  ``dq/ds = (E - H~bm^+ H~bm)(q) w(s)`` (eq. 13's projector, so every path of the family is
-  exactly reactionless), with ``w(s) = b(s) C phi(s)``: a bump ``b(s) = 30 s^2 (1 - s)^2``
-  (rest, and zero acceleration, at both ends) times a constant and ``harmonics`` sine and
-  cosine pairs per joint (the oscillating terms produce the Lie-bracket motions that reach
-  directions the fields do not span). ``C`` (n, 1 + 2 harmonics) are the unknowns.
-* **Shooting.** The end-effector at ``s = 1`` (zero momentum: CoM fixed, base attitude
-  unchanged) must be the target; joint limits, with a margin, are penalised at the nodes.
-  A trust-region Gauss-Newton iteration on ``C`` (minimum-norm steps, a Jacobian by finite
-  differences with every perturbed path integrated side by side by RK4 in ``s``) from the
-  zero motion, then from seeded random motions of growing size, until the end-effector
-  misses the target by less than ``tolerance / 100``.
+* **Transcription.** The path is ``K`` (``knots``) equal steps of normalised time ``s``;
+  the unknowns are the joint angles at the knots, and each step satisfies eq. (3) at its
+  midpoint, ``H~bm(q_{k-1/2}) (q_k - q_{k-1}) = 0``, with the end-effector at the last knot
+  on the target (zero momentum: CoM fixed, base attitude unchanged). Limited joints are
+  written ``q = c + r tanh z``, so that the path stays within the limits less
+  ``limit_margin``. The end configuration is free: any arm configuration on the target.
+* **Search.** Levenberg-Marquardt on those residuals (a sparse Jacobian by finite
+  differences: one stack of configurations per iteration), from the straight line in
+  joint space to the goal configuration nearest the start, then from seeded starts with
+  loops (``restarts``), until the end-effector misses the target by less than
+  ``capture_tolerance / 1000`` and eq. (3) holds to :data:`COUPLING_TOL` on every step.
+  Straight lines are seldom reactionless; the iteration bends them into the loops that a
+  non-integrable distribution needs (the Lie-bracket motions).
+* **Law.** The plan integrates ``dq/ds = (E - H~bm^+ H~bm)(q) w`` (eq. 13's projector, so
+  its rates are exactly reactionless) with ``w`` the tangent of the cubic spline through
+  the knots, traversed with a quintic smoothstep (rest, and zero acceleration, at both
+  ends), a pull back onto that spline, and a correction along a bump that a few Newton
+  steps set so that the integrated end point is on the target (:class:`PathLaw`).
 * **Timing.** The path does not depend on how fast it is run: the duration ``T`` is the
   shortest that keeps every planned joint rate within ``max_joint_rate`` (and the model's
   rate limits), at least ``min_duration``.
-* **Reference and tracking.** The chosen ``C`` is integrated in time with the project's
-  DOP853 (:class:`~reactionless.planning.tracking.Plan`), polished by a few Newton steps on
-  that accurate end point, and tracked in full dynamics by the run's controller
-  (:func:`~reactionless.planning.tracking.plan_and_track`).
+* **Reference and tracking.** The law is integrated in time with the project's DOP853
+  (:class:`~reactionless.planning.tracking.Plan`) and tracked in full dynamics by the
+  run's controller (:func:`~reactionless.planning.tracking.plan_and_track`).
 
-Statuses: ``captured``; ``stalled`` when no path of the family reaches the target (the
+Statuses: ``captured``; ``stalled`` when no path reaching the target was found (the
 closest one found is run, stopping at a joint limit if it meets one, and reported);
 otherwise the tracking's own.
 
@@ -43,6 +48,10 @@ from typing import Protocol
 
 import numpy as np
 import pydantic
+import scipy.sparse as sp
+from scipy.interpolate import make_interp_spline
+from scipy.optimize import least_squares
+from scipy.sparse.linalg import spsolve
 
 from reactionless.dynamics.reactionless import null_space_projector
 from reactionless.model.robot import FloatingBaseModel, State
@@ -53,9 +62,13 @@ from reactionless.planning.targets import DEFAULT_CAPTURE_TOLERANCE, check_reach
 from reactionless.planning.tracking import Plan, plan_and_track
 
 DEFAULT_CAPTURE_RATE = 0.5  # rad/s, largest planned joint rate
-DEFAULT_HARMONICS = 2
-DEFAULT_STEPS = 12
-DEFAULT_RESTARTS = 8
+DEFAULT_KNOTS = 48
+DEFAULT_STEPS = 96
+DEFAULT_RESTARTS = 6
+DEFAULT_ITERATIONS = 150
+COUPLING_TOL = 1e-10  # rad, largest scaled residual of eq. (3) on a step of the path
+SMOOTHING = 1e-2  # weight of the penalty on bends in the search's first stage
+PATH_GAIN = 10.0  # per unit s, pull of the law back onto the transcribed path
 DEFAULT_LIMIT_MARGIN = 0.05  # rad
 FD_STEP = 1e-6
 RATE_MARGIN = 1.03
@@ -76,12 +89,14 @@ class CaptureParams(StrategyParams):
         Shortest plan, s.
     settle_time : float
         Time tracked after the plan ends, s.
-    harmonics : int
-        Sine/cosine pairs per joint in the path family (0: a bump per joint only).
+    knots : int
+        Steps of the path's transcription.
     steps : int
-        RK4 steps in ``s`` of the search's paths.
+        RK4 steps in ``s`` when the plan's end point is polished (at least twice
+        ``knots``).
     restarts : int
-        Random starts of the search after the zero motion.
+        Starts of the search after the first (the straight line to the nearest goal
+        configuration).
     seed : int
         Seed of the random starts (the search is deterministic for a seed).
     limit_margin : float
@@ -93,8 +108,8 @@ class CaptureParams(StrategyParams):
     max_joint_rate: float = pydantic.Field(DEFAULT_CAPTURE_RATE, gt=0)
     min_duration: float = pydantic.Field(5.0, gt=0)
     settle_time: float = pydantic.Field(2.0, ge=0)
-    harmonics: int = pydantic.Field(DEFAULT_HARMONICS, ge=0, le=6)
-    steps: int = pydantic.Field(DEFAULT_STEPS, ge=4, le=400)
+    knots: int = pydantic.Field(DEFAULT_KNOTS, ge=4, le=1000)
+    steps: int = pydantic.Field(DEFAULT_STEPS, ge=4, le=4000)
     restarts: int = pydantic.Field(DEFAULT_RESTARTS, ge=0, le=100)
     seed: int = 0
     limit_margin: float = pydantic.Field(DEFAULT_LIMIT_MARGIN, ge=0)
@@ -130,13 +145,6 @@ def _bump(s):
     return 30.0 * s * s * (1.0 - s) ** 2
 
 
-def path_basis(s: float, harmonics: int) -> np.ndarray:
-    """``b(s) phi(s)`` (1 + 2 harmonics,): the bump times 1, sin, cos of 2 pi k s."""
-    k = np.arange(1, harmonics + 1)
-    wave = np.concatenate([[1.0], np.sin(2 * np.pi * k * s), np.cos(2 * np.pi * k * s)])
-    return _bump(s) * wave
-
-
 def reactionless_rates(Hbm: np.ndarray, w: np.ndarray) -> np.ndarray:
     """``(E - H~bm^+ H~bm) w``: the reactionless part of joint rates ``w``, eq. (13).
 
@@ -146,21 +154,35 @@ def reactionless_rates(Hbm: np.ndarray, w: np.ndarray) -> np.ndarray:
     return P @ w if w.ndim == 1 else np.einsum("lij,lj->li", P, w)
 
 
+def smoothstep(s):
+    """``10 s^3 - 15 s^4 + 6 s^5``: 0 to 1 with zero slope and curvature at both ends."""
+    return s * s * s * (10.0 + s * (-15.0 + 6.0 * s))
+
+
 @dataclass
-class Search:
-    """Shooting over the path family from one start (see the module docstring).
+class Transcription:
+    """The reactionless path problem transcribed on ``knots`` equal steps of ``s`` in [0, 1].
+
+    Unknowns are the joint angles ``q_1 .. q_K`` at the knots (``q_0`` is the start); a
+    limited joint is written ``q = c + r tanh(z)`` so that every iterate stays within its
+    limits less the margin. Residuals, all zero on a solution:
+
+    * ``H~bm(q_{k-1/2}) (q_k - q_{k-1}) / |H~bm(q_0)|`` (K m,), rad: eq. (3) at each step's
+      midpoint (the midpoint rule), scaled by the coupling at the start;
+    * ``10 (p_E(q_K) - p_target) / reach`` (rows,): the end-effector on the target
+      (zero momentum: CoM fixed, base attitude unchanged).
 
     Attributes
     ----------
     kin : ZeroMomentumKinematics
-        Zero-momentum kinematics of the start.
     y0 : ndarray (na + n,)
         Start reference vector ``[attitude, q]``.
     rows : ndarray of int
-        End-effector rows constrained (x, y for a planar model; x, y, z).
+        End-effector rows constrained.
     lower, upper : ndarray (n,)
-        Joint limits, rad, with the margin applied (+-inf where none).
-    harmonics, steps : int
+        Joint limits, rad, margin applied (+-inf where none).
+    knots : int
+        Steps ``K`` of the transcription.
     """
 
     kin: ZeroMomentumKinematics
@@ -168,36 +190,261 @@ class Search:
     rows: np.ndarray
     lower: np.ndarray
     upper: np.ndarray
-    harmonics: int = DEFAULT_HARMONICS
-    steps: int = DEFAULT_STEPS
+    knots: int = DEFAULT_KNOTS
     evaluations: int = field(default=0, init=False)
 
+    def __post_init__(self):
+        na = self.kin.na
+        self.q0 = np.asarray(self.y0[na:], dtype=float)
+        # a start within the margin keeps its own value as the bound
+        lo, hi = np.minimum(self.lower, self.q0), np.maximum(self.upper, self.q0)
+        self.limited = np.isfinite(lo) & np.isfinite(hi) & (hi > lo)
+        lo, hi = np.where(self.limited, lo, -1.0), np.where(self.limited, hi, 1.0)
+        self.centre = np.where(self.limited, 0.5 * (lo + hi), 0.0)
+        self.half = np.where(self.limited, 0.5 * (hi - lo), 1.0)
+        self.m = self._coupling(self.q0[None]).shape[1]
+        self.scale = 1.0 / max(np.linalg.norm(self._coupling(self.q0[None])[0]), 1e-300)
+        self.reach = max(self.kin.model.reach(), 0.1)
+
     @property
-    def shape(self) -> tuple[int, int]:
-        """Shape (n, 1 + 2 harmonics) of the coefficients ``C``."""
-        return (len(self.y0) - self.kin.na, 1 + 2 * self.harmonics)
+    def n(self) -> int:
+        """Joints."""
+        return len(self.q0)
 
-    def paths(self, C: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """RK4 in ``s`` of L paths side by side.
+    def _stack(self, Q: np.ndarray) -> np.ndarray:
+        Y = np.empty((len(Q), len(self.y0)))
+        Y[:, : self.kin.na] = self.y0[: self.kin.na]
+        Y[:, self.kin.na:] = Q
+        self.evaluations += len(Q)
+        return Y
 
-        ``C`` (L, n, K). Returns the end-effector at ``s = 1`` (L, 3) m, the joint angles
-        at the nodes (steps + 1, L, n) rad, and the largest ``|dq/ds|`` per joint (L, n).
+    def _coupling(self, Q: np.ndarray) -> np.ndarray:
+        return self.kin.terms(self._stack(Q), jacobian=False).Hbm
+
+    def end_effector(self, Q: np.ndarray) -> np.ndarray:
+        """End-effector positions (L, 3) m at joint angles ``Q`` (L, n), attitude kept."""
+        return self.kin.terms(self._stack(Q)).ee
+
+    def joints(self, z: np.ndarray) -> np.ndarray:
+        """Knot angles (K + 1, n) rad, the start first, of unknowns ``z`` (K n,)."""
+        Z = z.reshape(self.knots, self.n)
+        Q = np.where(self.limited, self.centre + self.half * np.tanh(Z), Z)
+        return np.vstack([self.q0, Q])
+
+    def unknowns(self, Q: np.ndarray) -> np.ndarray:
+        """Unknowns (K n,) of knot angles ``Q`` (K, n) rad (clipped inside the limits)."""
+        u = np.clip((Q - self.centre) / self.half, -1 + 1e-9, 1 - 1e-9)
+        return np.where(self.limited, np.arctanh(u), Q).ravel()
+
+    def residuals(self, z: np.ndarray, goal: np.ndarray, smoothing: float = 0.0
+                  ) -> np.ndarray:
+        """Residuals (K m + rows [+ (K - 1) n],) of unknowns ``z`` (see the class docstring).
+
+        With ``smoothing`` > 0, then ``smoothing K (d_k - d_{k-1})`` (rad) for the steps
+        ``d_k = q_k - q_{k-1}``: a penalty on bends.
         """
-        kin, na = self.kin, self.kin.na
-        L = len(C)
-        Y = np.tile(self.y0, (L, 1))
-        h = 1.0 / self.steps
-        nodes = [Y[:, na:].copy()]
-        peak = np.zeros((L, C.shape[1]))
+        Q = self.joints(z)
+        D = np.diff(Q, axis=0)
+        H = self._coupling(0.5 * (Q[1:] + Q[:-1]))
+        c = np.einsum("kij,kj->ki", H, D).ravel() * self.scale
+        e = (self.end_effector(Q[-1:])[0] - goal)[self.rows] * (10.0 / self.reach)
+        if smoothing > 0:
+            return np.concatenate([c, e, smoothing * self.knots * np.diff(D, axis=0).ravel()])
+        return np.concatenate([c, e])
+
+    def jacobian(self, z: np.ndarray, smoothing: float = 0.0) -> sp.csr_matrix:
+        """Jacobian of :meth:`residuals` (rows of it, K n), sparse (forward differences)."""
+        K, n, m = self.knots, self.n, self.m
+        Z = z.reshape(K, n)
+        Q = self.joints(z)
+        D = np.diff(Q, axis=0)
+        M = 0.5 * (Q[1:] + Q[:-1])
+        eye = FD_STEP * np.eye(n)
+        H = self._coupling(np.concatenate([M[None], M[None] + eye[:, None, :]]).reshape(-1, n))
+        H = H.reshape(n + 1, K, m, n)
+        G = np.einsum("jkab,kb->kaj", (H[1:] - H[0]) / FD_STEP, D)  # d(H d)/d(midpoint)
+        this, prev = (H[0] + 0.5 * G) * self.scale, (-H[0] + 0.5 * G) * self.scale
+        dq = np.where(self.limited, self.half / np.cosh(Z) ** 2, 1.0)  # dq/dz (K, n)
+        rows = np.arange(K * m).reshape(K, m)
+        r_idx = np.broadcast_to(rows[:, :, None], (K, m, n))
+        c_idx = np.broadcast_to((np.arange(K) * n)[:, None, None] + np.arange(n), (K, m, n))
+        parts = [(r_idx, c_idx, this * dq[:, None, :]),
+                 (r_idx[1:], c_idx[:-1], prev[1:] * dq[:-1, None, :])]
+        qK = Q[-1]
+        E = self.end_effector(np.vstack([qK, qK + eye]))
+        Je = ((E[1:] - E[0]).T / FD_STEP)[self.rows] * (10.0 / self.reach) * dq[-1]
+        nr = len(self.rows)
+        parts.append((np.broadcast_to((K * m + np.arange(nr))[:, None], (nr, n)),
+                      np.broadcast_to((K - 1) * n + np.arange(n), (nr, n)), Je))
+        data = np.concatenate([v.ravel() for _, _, v in parts])
+        ij = (np.concatenate([r.ravel() for r, _, _ in parts]),
+              np.concatenate([c.ravel() for _, c, _ in parts]))
+        G = sp.csr_matrix((data, ij), shape=(K * m + nr, K * n))
+        if smoothing <= 0:
+            return G
+        # second differences of [q_0, Q]: q_0 is fixed
+        D2 = sp.diags([np.ones(K), -2 * np.ones(K + 1), np.ones(K)], [-1, 0, 1],
+                      shape=(K + 1, K + 1))
+        S = sp.kron(D2.tocsr()[1:K, 1:], sp.identity(n)) @ sp.diags(dq.ravel())
+        return sp.vstack([G, smoothing * K * S]).tocsr()
+
+    def solve(self, goal: np.ndarray, Q0: np.ndarray, *, tol: float,
+              iterations: int = DEFAULT_ITERATIONS) -> tuple[np.ndarray, float, float]:
+        """Solve from knot angles ``Q0`` (K, n) rad, in two stages of :meth:`descend`.
+
+        First with a penalty on bends (:data:`SMOOTHING`) and plain damping: the path
+        finds its way to the target as a smooth curve (the midpoint rule alone also admits
+        zig-zags, solutions of the steps that no smooth path is near). Then without the
+        penalty, damping steps in the norm of the path's differences: the smooth path is
+        made exact. Returns the knot angles (K + 1, n) rad, the end-effector miss (m) and
+        the largest scaled coupling residual (rad).
+        """
+        z = self.descend(self.unknowns(Q0), goal, tol=tol, iterations=iterations // 2,
+                         smoothing=SMOOTHING)
+        z = self.descend(z, goal, tol=tol, iterations=iterations, smooth_steps=True)
+        K, m = self.knots, self.m
+        g = self.residuals(z, goal)
+        return (self.joints(z), float(np.linalg.norm(g[K * m:]) * self.reach / 10.0),
+                float(np.abs(g[: K * m]).max()))
+
+    def descend(self, z: np.ndarray, goal: np.ndarray, *, tol: float, iterations: int,
+                smoothing: float = 0.0, smooth_steps: bool = False) -> np.ndarray:
+        """Levenberg-Marquardt on :meth:`residuals` from unknowns ``z`` (K n,).
+
+        Steps ``(G^T G + mu M) dz = -G^T g`` (sparse solve), ``mu`` adapted by the ratio
+        of actual to predicted decrease; ``M`` the identity, or with ``smooth_steps`` the
+        Gram matrix of the steps' differences (plus a little identity). Stops when the
+        end-effector is within ``tol`` (m) and eq. (3) within :data:`COUPLING_TOL`.
+        """
+        K, m, n = self.knots, self.m, self.n
+        g = self.residuals(z, goal, smoothing)
+        f, mu = g @ g, 1e-2
+        if smooth_steps:
+            D = sp.diags([np.ones(K * n), -np.ones((K - 1) * n)], [0, -n], shape=(K * n, K * n))
+            M = ((D.T @ D) * K + 1e-3 * sp.identity(K * n)).tocsc()
+        else:
+            M = sp.identity(K * n, format="csc")
+        for _ in range(iterations):
+            if (np.abs(g[: K * m]).max() < COUPLING_TOL
+                    and np.linalg.norm(g[K * m: K * m + len(self.rows)]) * self.reach / 10 < tol):
+                break
+            G = self.jacobian(z, smoothing)
+            A, b = (G.T @ G).tocsc(), G.T @ g
+            while mu < 1e10:
+                step = spsolve(A + mu * M, -b)
+                g_new = self.residuals(z + step, goal, smoothing)
+                f_new = g_new @ g_new
+                predicted = f - np.sum((g + G @ step) ** 2)
+                ratio = (f - f_new) / max(predicted, 1e-300)
+                if ratio > 1e-4:
+                    z, g, f = z + step, g_new, f_new
+                    mu = max(mu * (0.2 if ratio > 0.75 else 0.7), 1e-12)
+                    break
+                mu *= 4.0
+            else:
+                break
+        return z
+
+
+def goal_configuration(path: Transcription, goal: np.ndarray, q_start: np.ndarray
+                       ) -> np.ndarray:
+    """Joint angles (n,) rad near ``q_start`` that put the end-effector on ``goal``.
+
+    Bounded least squares (scipy's trust-region reflective) on the end-effector miss with
+    a small pull towards ``q_start``, within the limits less the margin, attitude kept.
+    """
+    lo = np.where(path.limited, path.centre - path.half, -np.inf)
+    hi = np.where(path.limited, path.centre + path.half, np.inf)
+    x0 = np.clip(q_start, lo + 1e-9 * path.half, hi - 1e-9 * path.half)
+
+    def miss(q):
+        e = (path.end_effector(q[None])[0] - goal)[path.rows] * (10.0 / path.reach)
+        return np.concatenate([e, 1e-3 * (q - q_start)])
+
+    return least_squares(miss, x0, bounds=(lo, hi), method="trf").x
+
+
+def initial_paths(path: Transcription, goal: np.ndarray, rng: np.random.Generator,
+                  attempt: int) -> np.ndarray:
+    """Knot angles (K, n) rad to start the search from on ``attempt`` (0, 1, ...).
+
+    Attempt 0: the straight line in joint space to the goal configuration nearest the
+    start. Later attempts: to the goal configuration nearest a random draw (within the
+    limits), with loops of random size added (sine and cosine waves of 1 to 3 cycles,
+    amplitude growing with the attempt): loops are what a reactionless path needs to
+    reach directions the null space does not span.
+    """
+    n = path.n
+    if attempt == 0:
+        q_goal = goal_configuration(path, goal, path.q0)
+    else:
+        draw = np.where(path.limited, path.centre + path.half * rng.uniform(-1, 1, n),
+                        path.q0 + rng.uniform(-np.pi, np.pi, n))
+        q_goal = goal_configuration(path, goal, draw)
+    s = np.linspace(0.0, 1.0, path.knots + 1)[1:, None]
+    Q = path.q0 + (q_goal - path.q0) * s
+    if attempt > 0:
+        amplitude = 0.3 * attempt ** 0.5
+        for cycles in (1, 2, 3):
+            a, b = rng.normal(0.0, amplitude / cycles, (2, n))
+            Q = Q + np.sin(2 * np.pi * cycles * s) * a + (1 - np.cos(2 * np.pi * cycles * s)) * b
+    return Q
+
+
+@dataclass
+class PathLaw:
+    """The reactionless joint-rate law along a transcribed path.
+
+    With ``sigma = smoothstep(s)`` and ``S`` the cubic spline through the knots,
+    ``dq/ds = (E - H~bm^+ H~bm)(q) [sigma'(s) (S'(sigma) + k (S(sigma) - q)) + b(s) C]``:
+    the path's tangent, a pull back onto it (``k`` = :data:`PATH_GAIN`) and a correction
+    ``C`` (n,) along the bump ``b``, all projected onto the reaction null space (eq. 13),
+    so that every rate is exactly reactionless; zero rate and acceleration at both ends.
+
+    Attributes
+    ----------
+    spline : scipy.interpolate.BSpline
+        ``S(sigma)`` (n,) rad through the knot angles.
+    C : ndarray (n,)
+        Correction, rad per unit ``s``.
+    """
+
+    spline: object
+    C: np.ndarray
+
+    def __post_init__(self):
+        self.tangent = self.spline.derivative()
+
+    def rates(self, Hbm: np.ndarray, q: np.ndarray, s: float, C: np.ndarray | None = None
+              ) -> np.ndarray:
+        """``dq/ds`` (L, n) at ``s`` for joint angles ``q`` (L, n), ``Hbm`` (L, m, n).
+
+        ``C`` (L, n) overrides the correction per lane.
+        """
+        sigma, ds = smoothstep(s), _bump(s)
+        w = ds * (self.tangent(sigma) + PATH_GAIN * (self.spline(sigma) - q))
+        w = w + _bump(s) * (self.C if C is None else C)
+        return reactionless_rates(Hbm, w)
+
+    def lanes(self, kin: ZeroMomentumKinematics, y0: np.ndarray, C: np.ndarray, steps: int
+              ) -> tuple[np.ndarray, np.ndarray]:
+        """RK4 in ``s`` of the law for corrections ``C`` (L, n) side by side.
+
+        Returns the end-effector at ``s = 1`` (L, 3) m and the largest ``|dq/ds|`` per
+        joint (L, n).
+        """
+        na = kin.na
+        Y = np.tile(y0, (len(C), 1))
+        peak = np.zeros(C.shape)
+        h = 1.0 / steps
 
         def rate(Yk, s):
-            qd = reactionless_rates(kin.terms(Yk, jacobian=False).Hbm,
-                                    C @ path_basis(s, self.harmonics))
+            Hbm = kin.terms(Yk, jacobian=False).Hbm
             out = np.zeros_like(Yk)
-            out[:, na:] = qd
+            out[:, na:] = self.rates(Hbm, Yk[:, na:], s, C)
             return out
 
-        for i in range(self.steps):
+        for i in range(steps):
             s = i * h
             k1 = rate(Y, s)
             k2 = rate(Y + 0.5 * h * k1, s + 0.5 * h)
@@ -205,95 +452,42 @@ class Search:
             k4 = rate(Y + h * k3, s + h)
             np.maximum(peak, np.abs(k2[:, na:]), out=peak)
             Y = Y + (h / 6.0) * (k1 + 2 * k2 + 2 * k3 + k4)
-            nodes.append(Y[:, na:].copy())
-        self.evaluations += L
-        return kin.terms(Y).ee, np.array(nodes), peak
+        return kin.terms(Y).ee, peak
 
-    def residuals(self, C: np.ndarray, goal: np.ndarray) -> np.ndarray:
-        """Residuals (L, R): end-effector miss (m), then limit excess at the nodes (rad)."""
-        ee, nodes, _ = self.paths(C)
-        miss = ee[:, self.rows] - goal[self.rows]
-        over = np.maximum(nodes - self.upper, 0.0) + np.maximum(self.lower - nodes, 0.0)
-        return np.concatenate([miss, over.transpose(1, 0, 2).reshape(len(C), -1)], axis=1)
-
-    def solve(self, goal: np.ndarray, C0: np.ndarray, *, tol: float, iterations: int = 40
-              ) -> tuple[np.ndarray, float]:
-        """Trust-region Gauss-Newton from ``C0`` (n, K); returns ``(C, |residual|)``.
-
-        Minimum-norm steps within a radius on ``C``; the Jacobian by finite differences
-        (every perturbed path side by side), kept up to date between them by Broyden's
-        rank-one update (one path per iteration) and recomputed after a rejected step.
-        """
-        x = C0.ravel().copy()
-        p = len(x)
-
-        def residual(x):
-            return self.residuals(x.reshape(1, *self.shape), goal)[0]
-
-        def jacobian(x):
-            R = self.residuals(np.vstack([x, x + FD_STEP * np.eye(p)]).reshape(-1, *self.shape),
-                               goal)
-            return R[0], (R[1:] - R[0]).T / FD_STEP
-
-        r, J = jacobian(x)
-        fresh, radius = True, 1.0
-        for _ in range(iterations):
-            norm = np.linalg.norm(r)
-            if norm < tol or radius < 1e-8:
-                break
-            step = -np.linalg.lstsq(J, r, rcond=None)[0]
-            length = np.linalg.norm(step)
-            if length > radius:
-                step *= radius / length
-            predicted = norm - np.linalg.norm(r + J @ step)
-            r_new = residual(x + step)
-            ratio = (norm - np.linalg.norm(r_new)) / max(predicted, 1e-300)
-            J = J + np.outer(r_new - r - J @ step, step) / (step @ step)  # Broyden
-            fresh = False
-            if ratio > 0.1:
-                x, r = x + step, r_new
-            if ratio > 0.75 and length >= 0.99 * radius:
-                radius *= 2.0
-            elif ratio < 0.25:
-                radius *= 0.3
-                if not fresh:
-                    r, J = jacobian(x)
-                    fresh = True
-        return x.reshape(self.shape), float(np.linalg.norm(r))
-
-    def continuation(self, goal: np.ndarray, *, tol: float, stages: int = 4
-                     ) -> tuple[np.ndarray, float]:
-        """:meth:`solve` for goals moved from the start's end-effector to ``goal`` in stages.
-
-        Each stage starts from the previous stage's coefficients; returns the last stage's.
-        """
-        start = self.paths(np.zeros((1, *self.shape)))[0][0]
-        C = np.zeros(self.shape)
-        miss = np.inf
-        for k in range(1, stages + 1):
-            C, miss = self.solve(start + (goal - start) * k / stages, C, tol=tol)
-        return C, miss
-
-    def law(self, C: np.ndarray, t0: float, T: float):
-        """The plan's law in time, ``s = (t - t0) / T``.
-
-        ``qd = (E - H~bm^+ H~bm) b(s) C phi(s) / T`` (n,) rad/s.
-        """
-        C = np.asarray(C, dtype=float)
+    def law(self, t0: float, T: float):
+        """The plan's law in time, ``s = (t - t0) / T``: ``qd = (dq/ds) / T`` (n,) rad/s."""
 
         def law(t, y, terms):
             s = min(max((t - t0) / T, 0.0), 1.0)
-            return reactionless_rates(terms.Hbm, C @ path_basis(s, self.harmonics)) / T
+            return self.rates(terms.Hbm[None], y[None, -len(self.C):], s)[0] / T
 
         return law
 
 
 @dataclass(frozen=True)
 class CapturePlan:
-    """The outcome of the search: the plan and what it took."""
+    """The outcome of the search: the plan and what it took.
+
+    Attributes
+    ----------
+    plan : Plan
+    knots : ndarray (K + 1, n)
+        The transcribed path's joint angles, rad, the start first.
+    correction : ndarray (n,)
+        The law's correction ``C`` (:class:`PathLaw`), rad per unit ``s``.
+    miss_m : float
+        Distance of the plan's end-effector at its end from the target, m.
+    found : bool
+        Whether the plan ends within ``capture_tolerance / 10`` of the target.
+    duration_s : float
+    starts_tried : int
+    paths_evaluated : int
+        Configurations at which ``H~bm`` or the end-effector were evaluated.
+    """
 
     plan: Plan
-    coefficients: np.ndarray
+    knots: np.ndarray
+    correction: np.ndarray
     miss_m: float
     found: bool
     duration_s: float
@@ -312,6 +506,32 @@ def joint_rate_bounds(model: FloatingBaseModel, rate: float) -> np.ndarray:
     return np.minimum(np.full(model.n, float(rate)), model.joint_rate_limits)
 
 
+def search_path(path: Transcription, goal: np.ndarray, params: CaptureParams,
+                ctx: RunContext | None = None) -> tuple[np.ndarray, float, int]:
+    """Knot angles (K + 1, n) rad of a reactionless path to ``goal``; (knots, miss, starts).
+
+    Levenberg-Marquardt (:meth:`Transcription.solve`) from the starts of
+    :func:`initial_paths` in turn (seeded by ``params.seed``) until one solves; the
+    closest otherwise.
+    """
+    rng = np.random.default_rng(params.seed)
+    tol = params.capture_tolerance / 1000.0
+    best = None
+    for attempt in range(params.restarts + 1):
+        Q, miss, coupling = path.solve(goal, initial_paths(path, goal, rng, attempt), tol=tol)
+        solved = miss < tol and coupling < COUPLING_TOL
+        if ctx is not None:
+            ctx.say(f"capture search start {attempt}: miss {miss:.2e} m, coupling residual "
+                    f"{coupling:.1e} rad")
+            ctx.report(0.6 * (attempt + 1) / (params.restarts + 1), "searching a path")
+        score = (not solved, coupling + miss)
+        if best is None or score < best[0]:
+            best = (score, Q, miss)
+        if solved:
+            break
+    return best[1], best[2], attempt + 1
+
+
 def plan_capture(model: FloatingBaseModel, initial: State, target: Target | np.ndarray,
                  params: CaptureParams, *, t0: float = 0.0,
                  ctx: RunContext | None = None) -> CapturePlan:
@@ -327,66 +547,53 @@ def plan_capture(model: FloatingBaseModel, initial: State, target: Target | np.n
     kin = ZeroMomentumKinematics(model, initial)
     y0 = kin.initial_vector(initial)
     lower, upper = joint_bounds(model, params.limit_margin)
-    search = Search(kin, y0, independent_rows(model), lower, upper, params.harmonics,
-                    params.steps)
+    path = Transcription(kin, y0, independent_rows(model), lower, upper, params.knots)
     goal = target.position(t0)
-    tol = params.capture_tolerance / 100.0
-    rng = np.random.default_rng(params.seed)
-    best = (np.inf, np.zeros(search.shape))
-    tried = 0
-    for attempt in range(params.restarts + 1):
-        tried += 1
-        if attempt == 0:  # the zero motion, then a continuation along the way to the goal
-            C, miss = search.solve(goal, np.zeros(search.shape), tol=tol)
-            if miss >= tol:
-                C, miss = search.continuation(goal, tol=tol)
-        else:
-            C, miss = search.solve(goal, rng.normal(0.0, 0.5 * attempt ** 0.5, search.shape),
-                                   tol=tol)
-        if ctx is not None:
-            ctx.say(f"capture search start {attempt}: planned miss {miss:.2e} m")
-            ctx.report(0.6 * (attempt + 1) / (params.restarts + 1), "searching a path")
-        if miss < best[0]:
-            best = (miss, C)
-        if miss < tol:
-            break
-    miss, C = best
-    _, _, peak = search.paths(C[None])
+    knots, _, tried = search_path(path, goal, params, ctx)
+    spline = make_interp_spline(np.linspace(0.0, 1.0, len(knots)), knots, k=3)
+    law = PathLaw(spline, np.zeros(model.n))
+    steps = max(params.steps, 2 * params.knots)
+    law.C, miss, peak = _polish(law, kin, y0, goal, path.rows, params, steps, ctx)
     # the RK4 stages sample the rates: 3 % covers what falls between them
     T = float(max(params.min_duration, RATE_MARGIN * np.max(
-        peak[0] / joint_rate_bounds(model, params.max_joint_rate))))
-    plan = Plan(kin, y0, search.law(C, t0, T), t0, t0 + T)
-    C, miss = _polish(plan, search, C, goal, tol, ctx)
-    # a plan that misses stops at the limits less the margin: the tracked arm, braking
-    # from the plan's rate, stays within the limits themselves
+        peak / joint_rate_bounds(model, params.max_joint_rate))))
+    # a plan stops at the limits less the margin: the tracked arm, braking from the plan's
+    # rate, stays within the limits themselves
     inner = model.has_joint_limits and bool(np.all(lower < upper))
     limit = joint_limit_event(model.with_limits(joint_limits=np.column_stack([lower, upper]))
                               if inner else model, initial.q, kin.na)
-    plan = Plan(kin, y0, search.law(C, t0, T), t0, t0 + T + params.settle_time,
+    plan = Plan(kin, y0, law.law(t0, T), t0, t0 + T + params.settle_time,
                 () if limit is None else (limit,))
-    return CapturePlan(plan, C, miss, bool(miss < 10 * tol), T, tried, search.evaluations)
+    found = bool(miss < params.capture_tolerance / 10.0)
+    return CapturePlan(plan, knots, law.C.copy(), miss, found, T, tried,
+                       path.evaluations)
 
 
-def _polish(plan: Plan, search: Search, C: np.ndarray, goal: np.ndarray, tol: float,
-            ctx: RunContext | None, rounds: int = 3) -> tuple[np.ndarray, float]:
-    """Newton steps on the accurate end point (the plan's DOP853 reference), RK4 Jacobian."""
-    rows = search.rows
-    p = C.size
-    X = np.vstack([C.ravel(), C.ravel() + FD_STEP * np.eye(p)]).reshape(-1, *search.shape)
-    ee = search.paths(X)[0]
+def _polish(law: PathLaw, kin: ZeroMomentumKinematics, y0: np.ndarray, goal: np.ndarray,
+            rows: np.ndarray, params: CaptureParams, steps: int, ctx: RunContext | None,
+            rounds: int = 4) -> tuple[np.ndarray, float, np.ndarray]:
+    """Newton steps on the law's correction ``C`` until its end point is on ``goal``.
+
+    The end point of the law integrated by RK4 in ``s`` (``steps``), the Jacobian by
+    finite differences on the correction (every perturbed law side by side) at the first
+    round. Returns ``(C, miss (m), peak |dq/ds| (n,))``.
+    """
+    n = len(law.C)
+    C = law.C.copy()
+    ee, peak = law.lanes(kin, y0, np.vstack([C, C + FD_STEP * np.eye(n)]), steps)
     J = ((ee[1:] - ee[0]).T / FD_STEP)[rows]
-    miss = np.inf
+    r = (ee[0] - goal)[rows]
+    peak = peak[0]
     for _ in range(rounds):
-        ref = Plan(plan.kin, plan.y0, search.law(C, plan.t0, plan.t1 - plan.t0), plan.t0,
-                   plan.t1).reference(knot_dt=(plan.t1 - plan.t0) / 50.0, rtol=1e-9, atol=1e-9)
-        r = (plan.kin.terms(ref.y[-1]).ee - goal)[rows]
         miss = float(np.linalg.norm(r))
         if ctx is not None:
             ctx.say(f"capture plan end point misses by {miss:.2e} m")
-        if miss < tol / 10.0:
+        if miss < params.capture_tolerance / 1000.0:
             break
-        C = C - np.linalg.lstsq(J, r, rcond=None)[0].reshape(C.shape)
-    return C, miss
+        C = C - np.linalg.lstsq(J, r, rcond=None)[0]
+        ee, peaks = law.lanes(kin, y0, C[None], steps)
+        r, peak = (ee[0] - goal)[rows], peaks[0]
+    return C, float(np.linalg.norm(r)), peak
 
 
 @register("capture", CaptureParams,
@@ -400,7 +607,7 @@ def run_capture(model, initial, params: CaptureParams, ctx: RunContext):
     result = plan_and_track(model, initial, found.plan, ctx, target=point, tolerance=tol)
     info = {"planned_miss_m": found.miss_m, "path_found": found.found,
             "plan_duration_s": found.duration_s, "search_starts": found.starts_tried,
-            "search_paths": found.paths_evaluated, "harmonics": params.harmonics,
+            "search_evaluations": found.paths_evaluated, "knots": params.knots,
             "max_joint_rate_rad_s": params.max_joint_rate}
     status = message = None
     if not found.found and result.status != "captured":
