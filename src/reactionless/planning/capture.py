@@ -21,11 +21,12 @@ directly instead of growing it greedily (HDC) or along a straight line (task spa
   ``capture_tolerance / 1000`` and eq. (3) holds to :data:`COUPLING_TOL` on every step.
   Straight lines are seldom reactionless; the iteration bends them into the loops that a
   non-integrable distribution needs (the Lie-bracket motions).
-* **Law.** The plan integrates ``dq/ds = (E - H~bm^+ H~bm)(q) w`` (eq. 13's projector, so
-  its rates are exactly reactionless) with ``w`` the tangent of the cubic spline through
-  the knots, traversed with a quintic smoothstep (rest, and zero acceleration, at both
-  ends), a pull back onto that spline, and a correction along a bump that a few Newton
-  steps set so that the integrated end point is on the target (:class:`PathLaw`).
+* **Law.** The plan integrates rates in the reaction null space (eq. 13's projector, so
+  they are exactly reactionless) that make the end-effector follow the path's own
+  end-effector curve and the joints the path's cubic spline where the end-effector leaves
+  them free, traversed with a quintic smoothstep (rest, and zero acceleration, at both
+  ends): :class:`PathLaw`. What the midpoint rule leaves of eq. (3) between the knots
+  therefore does not add up to a miss at the end.
 * **Timing.** The path does not depend on how fast it is run: the duration ``T`` is the
   shortest that keeps every planned joint rate within ``max_joint_rate`` (and the model's
   rate limits), at least ``min_duration``.
@@ -57,18 +58,20 @@ from reactionless.dynamics.reactionless import null_space_projector
 from reactionless.model.robot import FloatingBaseModel, State
 from reactionless.planning.base import RunContext, StrategyParams, register
 from reactionless.planning.common import finish, independent_rows, joint_limit_event
-from reactionless.planning.kinematics import ZeroMomentumKinematics
+from reactionless.planning.kinematics import KinematicTerms, ZeroMomentumKinematics
+from reactionless.planning.reference import integrate_reference
 from reactionless.planning.targets import DEFAULT_CAPTURE_TOLERANCE, check_reachable, target_vector
 from reactionless.planning.tracking import Plan, plan_and_track
 
 DEFAULT_CAPTURE_RATE = 0.5  # rad/s, largest planned joint rate
 DEFAULT_KNOTS = 48
-DEFAULT_STEPS = 96
+DEFAULT_SAMPLES = 200
 DEFAULT_RESTARTS = 6
 DEFAULT_ITERATIONS = 150
 COUPLING_TOL = 1e-10  # rad, largest scaled residual of eq. (3) on a step of the path
 SMOOTHING = 1e-2  # weight of the penalty on bends in the search's first stage
 PATH_GAIN = 10.0  # per unit s, pull of the law back onto the transcribed path
+DAMPING = 1e-3  # damped least squares of the law's end-effector rows, times the reach
 DEFAULT_LIMIT_MARGIN = 0.05  # rad
 FD_STEP = 1e-6
 RATE_MARGIN = 1.03
@@ -91,9 +94,9 @@ class CaptureParams(StrategyParams):
         Time tracked after the plan ends, s.
     knots : int
         Steps of the path's transcription.
-    steps : int
-        RK4 steps in ``s`` when the plan's end point is polished (at least twice
-        ``knots``).
+    samples : int
+        Samples of ``s`` at which the planned rates are checked against
+        ``max_joint_rate``.
     restarts : int
         Starts of the search after the first (the straight line to the nearest goal
         configuration).
@@ -109,7 +112,7 @@ class CaptureParams(StrategyParams):
     min_duration: float = pydantic.Field(5.0, gt=0)
     settle_time: float = pydantic.Field(2.0, ge=0)
     knots: int = pydantic.Field(DEFAULT_KNOTS, ge=4, le=1000)
-    steps: int = pydantic.Field(DEFAULT_STEPS, ge=4, le=4000)
+    samples: int = pydantic.Field(DEFAULT_SAMPLES, ge=10, le=100_000)
     restarts: int = pydantic.Field(DEFAULT_RESTARTS, ge=0, le=100)
     seed: int = 0
     limit_margin: float = pydantic.Field(DEFAULT_LIMIT_MARGIN, ge=0)
@@ -395,73 +398,86 @@ def initial_paths(path: Transcription, goal: np.ndarray, rng: np.random.Generato
 class PathLaw:
     """The reactionless joint-rate law along a transcribed path.
 
-    With ``sigma = smoothstep(s)`` and ``S`` the cubic spline through the knots,
-    ``dq/ds = (E - H~bm^+ H~bm)(q) [sigma'(s) (S'(sigma) + k (S(sigma) - q)) + b(s) C]``:
-    the path's tangent, a pull back onto it (``k`` = :data:`PATH_GAIN`) and a correction
-    ``C`` (n,) along the bump ``b``, all projected onto the reaction null space (eq. 13),
-    so that every rate is exactly reactionless; zero rate and acceleration at both ends.
+    With ``sigma = smoothstep(s)`` (rest, and zero acceleration, at both ends), ``S`` the
+    cubic spline through the knots and ``p(sigma)`` the end-effector along it, the law asks
+    the end-effector (position rows) for ``v = sigma'(s) (p'(sigma) + k_p (p(sigma) - p_E))``
+    and the joints for ``w = sigma'(s) (S'(sigma) + k_q (S(sigma) - q))``, both within the
+    reaction null space (eq. 13's projector ``P``)::
+
+        dq/ds = P w + (J_g P)^T (J_g P (J_g P)^T + lambda^2 E)^-1 (v - J_g P w)
+
+    (``J_g`` of eq. 4; damped least squares, ``lambda`` = :data:`DAMPING` x reach). Every
+    rate is reactionless (``(J_g P)^T = P J_g^T``); the end-effector follows the path's own
+    end-effector curve, so that what the midpoint rule leaves of eq. (3) along the path
+    does not add up to a miss at the end; the joints follow the path where the end-effector
+    leaves them free. ``k_p``, ``k_q`` = :data:`PATH_GAIN` per unit ``s``.
 
     Attributes
     ----------
     spline : scipy.interpolate.BSpline
         ``S(sigma)`` (n,) rad through the knot angles.
-    C : ndarray (n,)
-        Correction, rad per unit ``s``.
+    ee : scipy.interpolate.BSpline
+        ``p(sigma)`` (rows,) m, the end-effector along ``S``.
+    reach : float
+        Length scale of the damping, m.
     """
 
     spline: object
-    C: np.ndarray
+    ee: object
+    reach: float
 
     def __post_init__(self):
-        self.tangent = self.spline.derivative()
+        self.tangent, self.ee_tangent = self.spline.derivative(), self.ee.derivative()
 
-    def rates(self, Hbm: np.ndarray, q: np.ndarray, s: float, C: np.ndarray | None = None
-              ) -> np.ndarray:
-        """``dq/ds`` (L, n) at ``s`` for joint angles ``q`` (L, n), ``Hbm`` (L, m, n).
+    def rates(self, terms, q: np.ndarray, s: float) -> np.ndarray:
+        """``dq/ds`` (L, n) at ``s`` for joint angles ``q`` (L, n).
 
-        ``C`` (L, n) overrides the correction per lane.
+        ``terms``: the :class:`~reactionless.planning.kinematics.KinematicTerms` of the L
+        configurations (``Hbm`` (L, m, n), ``Jg``, ``ee`` (L, 3)).
         """
         sigma, ds = smoothstep(s), _bump(s)
-        w = ds * (self.tangent(sigma) + PATH_GAIN * (self.spline(sigma) - q))
-        w = w + _bump(s) * (self.C if C is None else C)
-        return reactionless_rates(Hbm, w)
+        P = null_space_projector(terms.Hbm)
+        nr = self.ee.c.shape[-1]
+        rows = slice(0, nr)
+        w = np.einsum("lij,lj->li", P, ds * (self.tangent(sigma)
+                                             + PATH_GAIN * (self.spline(sigma) - q)))
+        v = ds * (self.ee_tangent(sigma) + PATH_GAIN * (self.ee(sigma) - terms.ee[:, rows]))
+        A = terms.Jg[:, rows, :] @ P
+        At = np.swapaxes(A, 1, 2)
+        gram = A @ At + (DAMPING * self.reach) ** 2 * np.eye(nr)
+        correction = np.linalg.solve(gram, (v - np.einsum("lij,lj->li", A, w))[..., None])
+        return w + (At @ correction)[..., 0]
 
-    def lanes(self, kin: ZeroMomentumKinematics, y0: np.ndarray, C: np.ndarray, steps: int
-              ) -> tuple[np.ndarray, np.ndarray]:
-        """RK4 in ``s`` of the law for corrections ``C`` (L, n) side by side.
+    def profile(self, kin: ZeroMomentumKinematics, y0: np.ndarray, samples: int
+                ) -> tuple[np.ndarray, np.ndarray]:
+        """The law integrated in ``s`` from ``y0`` (the project's DOP853 reference).
 
-        Returns the end-effector at ``s = 1`` (L, 3) m and the largest ``|dq/ds|`` per
-        joint (L, n).
+        Returns the end-effector at ``s = 1`` (3,) m and the largest ``|dq/ds|`` (n,) at
+        ``samples`` + 1 even samples of ``s``.
         """
-        na = kin.na
-        Y = np.tile(y0, (len(C), 1))
-        peak = np.zeros(C.shape)
-        h = 1.0 / steps
-
-        def rate(Yk, s):
-            Hbm = kin.terms(Yk, jacobian=False).Hbm
-            out = np.zeros_like(Yk)
-            out[:, na:] = self.rates(Hbm, Yk[:, na:], s, C)
-            return out
-
-        for i in range(steps):
-            s = i * h
-            k1 = rate(Y, s)
-            k2 = rate(Y + 0.5 * h * k1, s + 0.5 * h)
-            k3 = rate(Y + 0.5 * h * k2, s + 0.5 * h)
-            k4 = rate(Y + h * k3, s + h)
-            np.maximum(peak, np.abs(k2[:, na:]), out=peak)
-            Y = Y + (h / 6.0) * (k1 + 2 * k2 + 2 * k3 + k4)
-        return kin.terms(Y).ee, peak
+        ref = integrate_reference(kin, y0, self.law(0.0, 1.0), 0.0, 1.0,
+                                  knot_dt=1.0 / samples, rtol=1e-8, atol=1e-9)
+        return kin.terms(ref.y[-1]).ee, np.abs(ref.yd[:, kin.na:]).max(axis=0)
 
     def law(self, t0: float, T: float):
         """The plan's law in time, ``s = (t - t0) / T``: ``qd = (dq/ds) / T`` (n,) rad/s."""
 
         def law(t, y, terms):
             s = min(max((t - t0) / T, 0.0), 1.0)
-            return self.rates(terms.Hbm[None], y[None, -len(self.C):], s)[0] / T
+            stacked = KinematicTerms(Hbm=terms.Hbm[None], Jg=terms.Jg[None], B=terms.B[None],
+                                     ee=terms.ee[None])
+            return self.rates(stacked, y[None, -self.spline.c.shape[-1]:], s)[0] / T
 
         return law
+
+
+def path_law(path: Transcription, knots: np.ndarray) -> PathLaw:
+    """The :class:`PathLaw` of knot angles (K + 1, n) rad of ``path``."""
+    s = np.linspace(0.0, 1.0, len(knots))
+    spline = make_interp_spline(s, knots, k=3)
+    fine = np.linspace(0.0, 1.0, 4 * (len(knots) - 1) + 1)
+    ee = path.end_effector(spline(fine))[:, path.rows]
+    return PathLaw(spline, make_interp_spline(fine, ee, k=3), path.reach)
 
 
 @dataclass(frozen=True)
@@ -473,8 +489,6 @@ class CapturePlan:
     plan : Plan
     knots : ndarray (K + 1, n)
         The transcribed path's joint angles, rad, the start first.
-    correction : ndarray (n,)
-        The law's correction ``C`` (:class:`PathLaw`), rad per unit ``s``.
     miss_m : float
         Distance of the plan's end-effector at its end from the target, m.
     found : bool
@@ -487,7 +501,6 @@ class CapturePlan:
 
     plan: Plan
     knots: np.ndarray
-    correction: np.ndarray
     miss_m: float
     found: bool
     duration_s: float
@@ -550,11 +563,12 @@ def plan_capture(model: FloatingBaseModel, initial: State, target: Target | np.n
     path = Transcription(kin, y0, independent_rows(model), lower, upper, params.knots)
     goal = target.position(t0)
     knots, _, tried = search_path(path, goal, params, ctx)
-    spline = make_interp_spline(np.linspace(0.0, 1.0, len(knots)), knots, k=3)
-    law = PathLaw(spline, np.zeros(model.n))
-    steps = max(params.steps, 2 * params.knots)
-    law.C, miss, peak = _polish(law, kin, y0, goal, path.rows, params, steps, ctx)
-    # the RK4 stages sample the rates: 3 % covers what falls between them
+    law = path_law(path, knots)
+    end, peak = law.profile(kin, y0, params.samples)
+    miss = float(np.linalg.norm((end - goal)[path.rows]))
+    if ctx is not None:
+        ctx.say(f"capture plan end point misses by {miss:.2e} m")
+    # the samples miss the peaks that fall between them: 3 % covers it
     T = float(max(params.min_duration, RATE_MARGIN * np.max(
         peak / joint_rate_bounds(model, params.max_joint_rate))))
     # a plan stops at the limits less the margin: the tracked arm, braking from the plan's
@@ -565,35 +579,7 @@ def plan_capture(model: FloatingBaseModel, initial: State, target: Target | np.n
     plan = Plan(kin, y0, law.law(t0, T), t0, t0 + T + params.settle_time,
                 () if limit is None else (limit,))
     found = bool(miss < params.capture_tolerance / 10.0)
-    return CapturePlan(plan, knots, law.C.copy(), miss, found, T, tried,
-                       path.evaluations)
-
-
-def _polish(law: PathLaw, kin: ZeroMomentumKinematics, y0: np.ndarray, goal: np.ndarray,
-            rows: np.ndarray, params: CaptureParams, steps: int, ctx: RunContext | None,
-            rounds: int = 4) -> tuple[np.ndarray, float, np.ndarray]:
-    """Newton steps on the law's correction ``C`` until its end point is on ``goal``.
-
-    The end point of the law integrated by RK4 in ``s`` (``steps``), the Jacobian by
-    finite differences on the correction (every perturbed law side by side) at the first
-    round. Returns ``(C, miss (m), peak |dq/ds| (n,))``.
-    """
-    n = len(law.C)
-    C = law.C.copy()
-    ee, peak = law.lanes(kin, y0, np.vstack([C, C + FD_STEP * np.eye(n)]), steps)
-    J = ((ee[1:] - ee[0]).T / FD_STEP)[rows]
-    r = (ee[0] - goal)[rows]
-    peak = peak[0]
-    for _ in range(rounds):
-        miss = float(np.linalg.norm(r))
-        if ctx is not None:
-            ctx.say(f"capture plan end point misses by {miss:.2e} m")
-        if miss < params.capture_tolerance / 1000.0:
-            break
-        C = C - np.linalg.lstsq(J, r, rcond=None)[0]
-        ee, peaks = law.lanes(kin, y0, C[None], steps)
-        r, peak = (ee[0] - goal)[rows], peaks[0]
-    return C, float(np.linalg.norm(r)), peak
+    return CapturePlan(plan, knots, miss, found, T, tried, path.evaluations)
 
 
 @register("capture", CaptureParams,
