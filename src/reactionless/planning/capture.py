@@ -66,12 +66,14 @@ from reactionless.planning.tracking import Plan, plan_and_track
 DEFAULT_CAPTURE_RATE = 0.5  # rad/s, largest planned joint rate
 DEFAULT_KNOTS = 48
 DEFAULT_SAMPLES = 200
-DEFAULT_RESTARTS = 6
+DEFAULT_RESTARTS = 3
 DEFAULT_ITERATIONS = 150
+STALL_ITERATIONS = 15
 COUPLING_TOL = 1e-10  # rad, largest scaled residual of eq. (3) on a step of the path
 SMOOTHING = 1e-2  # weight of the penalty on bends in the search's first stage
 PATH_GAIN = 10.0  # per unit s, pull of the law back onto the transcribed path
 DAMPING = 1e-3  # damped least squares of the law's end-effector rows, times the reach
+SINGULAR_BAND = 0.05  # times the reach: below it, the law's damping grows
 DEFAULT_LIMIT_MARGIN = 0.05  # rad
 FD_STEP = 1e-6
 RATE_MARGIN = 1.03
@@ -243,8 +245,9 @@ class Transcription:
                   ) -> np.ndarray:
         """Residuals (K m + rows [+ (K - 1) n],) of unknowns ``z`` (see the class docstring).
 
-        With ``smoothing`` > 0, then ``smoothing K (d_k - d_{k-1})`` (rad) for the steps
-        ``d_k = q_k - q_{k-1}``: a penalty on bends.
+        With ``smoothing`` > 0, then ``smoothing K (d_k - d_{k-1})`` and
+        ``smoothing sqrt(K) d_k`` (rad) for the steps ``d_k = q_k - q_{k-1}``: penalties on
+        bends and on length.
         """
         Q = self.joints(z)
         D = np.diff(Q, axis=0)
@@ -252,7 +255,9 @@ class Transcription:
         c = np.einsum("kij,kj->ki", H, D).ravel() * self.scale
         e = (self.end_effector(Q[-1:])[0] - goal)[self.rows] * (10.0 / self.reach)
         if smoothing > 0:
-            return np.concatenate([c, e, smoothing * self.knots * np.diff(D, axis=0).ravel()])
+            K = self.knots
+            return np.concatenate([c, e, smoothing * K * np.diff(D, axis=0).ravel(),
+                                   smoothing * np.sqrt(K) * D.ravel()])
         return np.concatenate([c, e])
 
     def jacobian(self, z: np.ndarray, smoothing: float = 0.0) -> sp.csr_matrix:
@@ -288,19 +293,22 @@ class Transcription:
         # second differences of [q_0, Q]: q_0 is fixed
         D2 = sp.diags([np.ones(K), -2 * np.ones(K + 1), np.ones(K)], [-1, 0, 1],
                       shape=(K + 1, K + 1))
-        S = sp.kron(D2.tocsr()[1:K, 1:], sp.identity(n)) @ sp.diags(dq.ravel())
-        return sp.vstack([G, smoothing * K * S]).tocsr()
+        D1 = sp.diags([np.ones(K), -np.ones(K - 1)], [0, -1], shape=(K, K))
+        chain = sp.diags(dq.ravel())
+        S2 = sp.kron(D2.tocsr()[1:K, 1:], sp.identity(n)) @ chain
+        S1 = sp.kron(D1, sp.identity(n)) @ chain
+        return sp.vstack([G, smoothing * K * S2, smoothing * np.sqrt(K) * S1]).tocsr()
 
     def solve(self, goal: np.ndarray, Q0: np.ndarray, *, tol: float,
               iterations: int = DEFAULT_ITERATIONS) -> tuple[np.ndarray, float, float]:
         """Solve from knot angles ``Q0`` (K, n) rad, in two stages of :meth:`descend`.
 
-        First with a penalty on bends (:data:`SMOOTHING`) and plain damping: the path
-        finds its way to the target as a smooth curve (the midpoint rule alone also admits
-        zig-zags, solutions of the steps that no smooth path is near). Then without the
-        penalty, damping steps in the norm of the path's differences: the smooth path is
-        made exact. Returns the knot angles (K + 1, n) rad, the end-effector miss (m) and
-        the largest scaled coupling residual (rad).
+        First with penalties on bends and length (:data:`SMOOTHING`) and plain damping:
+        the path finds its way to the target as a short smooth curve (the midpoint rule
+        alone also admits zig-zags, solutions of the steps that no smooth path is near).
+        Then without the penalties, damping steps in the norm of the path's differences:
+        the smooth path is made exact. Returns the knot angles (K + 1, n) rad, the
+        end-effector miss (m) and the largest scaled coupling residual (rad).
         """
         z = self.descend(self.unknowns(Q0), goal, tol=tol, iterations=iterations // 2,
                          smoothing=SMOOTHING)
@@ -317,7 +325,8 @@ class Transcription:
         Steps ``(G^T G + mu M) dz = -G^T g`` (sparse solve), ``mu`` adapted by the ratio
         of actual to predicted decrease; ``M`` the identity, or with ``smooth_steps`` the
         Gram matrix of the steps' differences (plus a little identity). Stops when the
-        end-effector is within ``tol`` (m) and eq. (3) within :data:`COUPLING_TOL`.
+        end-effector is within ``tol`` (m) and eq. (3) within :data:`COUPLING_TOL`, or when
+        :data:`STALL_ITERATIONS` iterations took less than 10 % off the squared residual.
         """
         K, m, n = self.knots, self.m, self.n
         g = self.residuals(z, goal, smoothing)
@@ -327,10 +336,14 @@ class Transcription:
             M = ((D.T @ D) * K + 1e-3 * sp.identity(K * n)).tocsc()
         else:
             M = sp.identity(K * n, format="csc")
+        history = []
         for _ in range(iterations):
             if (np.abs(g[: K * m]).max() < COUPLING_TOL
                     and np.linalg.norm(g[K * m: K * m + len(self.rows)]) * self.reach / 10 < tol):
                 break
+            history.append(f)
+            if len(history) > STALL_ITERATIONS and f > 0.9 * history[-STALL_ITERATIONS - 1]:
+                break  # stalled: less than 10 % in the last iterations
             G = self.jacobian(z, smoothing)
             A, b = (G.T @ G).tocsc(), G.T @ g
             while mu < 1e10:
@@ -406,7 +419,9 @@ class PathLaw:
 
         dq/ds = P w + (J_g P)^T (J_g P (J_g P)^T + lambda^2 E)^-1 (v - J_g P w)
 
-    (``J_g`` of eq. 4; damped least squares, ``lambda`` = :data:`DAMPING` x reach). Every
+    (``J_g`` of eq. 4; damped least squares, ``lambda`` = :data:`DAMPING` x reach, growing
+    to :data:`SINGULAR_BAND` x reach where the smallest singular value of ``J_g P`` falls
+    below that band). Every
     rate is reactionless (``(J_g P)^T = P J_g^T``); the end-effector follows the path's own
     end-effector curve, so that what the midpoint rule leaves of eq. (3) along the path
     does not add up to a miss at the end; the joints follow the path where the end-effector
@@ -444,7 +459,13 @@ class PathLaw:
         v = ds * (self.ee_tangent(sigma) + PATH_GAIN * (self.ee(sigma) - terms.ee[:, rows]))
         A = terms.Jg[:, rows, :] @ P
         At = np.swapaxes(A, 1, 2)
-        gram = A @ At + (DAMPING * self.reach) ** 2 * np.eye(nr)
+        gram = A @ At
+        # damping grows where J_g P nears a singularity (smallest singular value below
+        # SINGULAR_BAND x reach): the correction stays bounded there
+        low = np.linalg.eigvalsh(gram)[:, 0]
+        band = (SINGULAR_BAND * self.reach) ** 2
+        damping = (DAMPING * self.reach) ** 2 + np.maximum(band - low, 0.0)
+        gram = gram + damping[:, None, None] * np.eye(nr)
         correction = np.linalg.solve(gram, (v - np.einsum("lij,lj->li", A, w))[..., None])
         return w + (At @ correction)[..., 0]
 
@@ -520,29 +541,44 @@ def joint_rate_bounds(model: FloatingBaseModel, rate: float) -> np.ndarray:
 
 
 def search_path(path: Transcription, goal: np.ndarray, params: CaptureParams,
-                ctx: RunContext | None = None) -> tuple[np.ndarray, float, int]:
-    """Knot angles (K + 1, n) rad of a reactionless path to ``goal``; (knots, miss, starts).
+                ctx: RunContext | None = None
+                ) -> tuple[np.ndarray, PathLaw, float, np.ndarray, int]:
+    """A reactionless path to ``goal``: (knots (K + 1, n), law, miss (m), peak, starts).
 
     Levenberg-Marquardt (:meth:`Transcription.solve`) from the starts of
-    :func:`initial_paths` in turn (seeded by ``params.seed``) until one solves; the
-    closest otherwise.
+    :func:`initial_paths` in turn (seeded by ``params.seed``); a solved transcription's
+    law is integrated (:meth:`PathLaw.profile`), and the first whose end-effector ends
+    within ``capture_tolerance / 10`` of the goal is kept; the closest otherwise. ``peak``
+    (n,) is the law's largest ``|dq/ds|``.
     """
+    kin, y0 = path.kin, path.y0
     rng = np.random.default_rng(params.seed)
     tol = params.capture_tolerance / 1000.0
     best = None
     for attempt in range(params.restarts + 1):
         Q, miss, coupling = path.solve(goal, initial_paths(path, goal, rng, attempt), tol=tol)
         solved = miss < tol and coupling < COUPLING_TOL
-        if ctx is not None:
-            ctx.say(f"capture search start {attempt}: miss {miss:.2e} m, coupling residual "
-                    f"{coupling:.1e} rad")
-            ctx.report(0.6 * (attempt + 1) / (params.restarts + 1), "searching a path")
-        score = (not solved, coupling + miss)
-        if best is None or score < best[0]:
-            best = (score, Q, miss)
+        law = path_law(path, Q)
         if solved:
+            end, peak = law.profile(kin, y0, params.samples)
+            miss = float(np.linalg.norm((end - goal)[path.rows]))
+        else:
+            peak = np.full(path.n, np.inf)
+        if ctx is not None:
+            ctx.say(f"capture search start {attempt}: transcription "
+                    f"{'solved' if solved else 'not solved'} (coupling residual "
+                    f"{coupling:.1e} rad), its law ends {miss:.2e} m from the target")
+            ctx.report(0.6 * (attempt + 1) / (params.restarts + 1), "searching a path")
+        score = (not solved, miss)
+        if best is None or score < best[0]:
+            best = (score, Q, law, miss, peak)
+        if solved and miss < params.capture_tolerance / 10.0:
             break
-    return best[1], best[2], attempt + 1
+    _, Q, law, miss, peak = best
+    if not np.all(np.isfinite(peak)):  # no start solved: the closest law, run as it is
+        end, peak = law.profile(kin, y0, params.samples)
+        miss = float(np.linalg.norm((end - goal)[path.rows]))
+    return Q, law, miss, peak, attempt + 1
 
 
 def plan_capture(model: FloatingBaseModel, initial: State, target: Target | np.ndarray,
@@ -562,12 +598,7 @@ def plan_capture(model: FloatingBaseModel, initial: State, target: Target | np.n
     lower, upper = joint_bounds(model, params.limit_margin)
     path = Transcription(kin, y0, independent_rows(model), lower, upper, params.knots)
     goal = target.position(t0)
-    knots, _, tried = search_path(path, goal, params, ctx)
-    law = path_law(path, knots)
-    end, peak = law.profile(kin, y0, params.samples)
-    miss = float(np.linalg.norm((end - goal)[path.rows]))
-    if ctx is not None:
-        ctx.say(f"capture plan end point misses by {miss:.2e} m")
+    knots, law, miss, peak, tried = search_path(path, goal, params, ctx)
     # the samples miss the peaks that fall between them: 3 % covers it
     T = float(max(params.min_duration, RATE_MARGIN * np.max(
         peak / joint_rate_bounds(model, params.max_joint_rate))))
