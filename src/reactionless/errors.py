@@ -25,3 +25,15 @@ class ShapeError(ReactionlessError, ValueError):
 
 class PlanningError(ReactionlessError):
     """A planner was asked for something it cannot do (for instance an unreachable target)."""
+
+
+def did_you_mean(word: str, known) -> str:
+    """``" (did you mean 'NAME'?)"`` for the entry of ``known`` nearest to ``word``, or ``""``.
+
+    Nearness is :func:`difflib.get_close_matches` (ratio at least 0.6), so a typo such as
+    ``profil`` finds ``profile`` and an unrelated word finds nothing.
+    """
+    import difflib
+
+    matches = difflib.get_close_matches(str(word), [str(k) for k in known], n=1)
+    return f" (did you mean '{matches[0]}'?)" if matches else ""

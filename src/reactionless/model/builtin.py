@@ -24,7 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-from reactionless.errors import ModelError
+from reactionless.errors import ModelError, did_you_mean
 from reactionless.model.robot import PLANAR, SPATIAL, FloatingBaseModel
 
 
@@ -185,7 +185,8 @@ def builtin_model(name: str) -> FloatingBaseModel:
     """
     if name not in BUILTIN_MODELS:
         raise ModelError(
-            f"unknown model '{name}'; built-in models are: {', '.join(sorted(BUILTIN_MODELS))}"
+            f"unknown model '{name}'{did_you_mean(name, BUILTIN_MODELS)}; built-in models "
+            f"are: {', '.join(sorted(BUILTIN_MODELS))}"
         )
     if name not in _CACHE:
         entry = BUILTIN_MODELS[name]

@@ -33,7 +33,7 @@ from reactionless.control import (
     saturation_summary,
     torque_limits,
 )
-from reactionless.errors import ScenarioError
+from reactionless.errors import ScenarioError, did_you_mean
 from reactionless.model import model_default_gains
 from reactionless.model.robot import FloatingBaseModel, State
 from reactionless.simulation import DEFAULT_OUTPUT_DT, IntegratorSettings, SimulationResult
@@ -211,14 +211,20 @@ def parse_params(kind: str, raw: dict, *, where: str = "strategy") -> StrategyPa
         names the field.
     """
     if kind not in STRATEGIES:
-        raise ScenarioError(f"{where}.kind: unknown strategy '{kind}'; "
+        raise ScenarioError(f"{where}.kind: unknown strategy '{kind}'"
+                            f"{did_you_mean(kind, STRATEGIES)}; "
                             f"known: {', '.join(sorted(STRATEGIES))}")
     try:
         return STRATEGIES[kind].params.model_validate(raw)
     except pydantic.ValidationError as exc:
         err = exc.errors()[0]
         loc = ".".join(str(p) for p in err["loc"])
-        raise ScenarioError(f"{where}.{loc}: {err['msg']}") from None
+        message = err["msg"]
+        if err["type"] == "extra_forbidden":
+            known = list(STRATEGIES[kind].params.model_fields)
+            message = (f"unknown key{did_you_mean(err['loc'][-1], known)} "
+                       f"(allowed: {', '.join(known)})")
+        raise ScenarioError(f"{where}.{loc}: {message}") from None
 
 
 def run_strategy(model: FloatingBaseModel, initial: State, kind: str,

@@ -28,7 +28,7 @@ import numpy as np
 import pydantic
 from pydantic_core import PydanticCustomError
 
-from reactionless.errors import ScenarioError
+from reactionless.errors import ScenarioError, did_you_mean
 from reactionless.simulation import (
     DEFAULT_ATOL,
     DEFAULT_INTEGRATOR,
@@ -272,7 +272,8 @@ def describe_validation_error(exc: pydantic.ValidationError, schema: type[pydant
         what = f"missing section [{loc[-1]}]" if len(loc) == 1 else "missing required key"
     elif kind == "extra_forbidden":
         allowed = _allowed_keys(schema, tuple(err["loc"][:-1]))
-        what = "unknown key" + (f" (allowed: {', '.join(allowed)})" if allowed else "")
+        what = "unknown key" + (did_you_mean(loc[-1], allowed) if allowed else "")
+        what += f" (allowed: {', '.join(allowed)})" if allowed else ""
     else:
         what = err["msg"][:1].lower() + err["msg"][1:]
         value = err.get("input")
