@@ -40,6 +40,7 @@ import importlib
 import json
 import os
 import sys
+import time
 from collections.abc import Callable, Iterable, Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass
@@ -178,6 +179,7 @@ def main(argv: list[str] | None = None, *, freeze: bool = True) -> int:
     int
         The exit code (0, 1 or 2; see the module docstring).
     """
+    started = time.perf_counter() - (_process_age() if argv is None else 0.0)
     parser = build_parser()
     try:
         args = parser.parse_args(argv)
@@ -185,6 +187,7 @@ def main(argv: list[str] | None = None, *, freeze: bool = True) -> int:
         return _fail(str(exc))
     except SystemExit as exc:  # --help and --version
         return exc.code if isinstance(exc.code, int) else EXIT_OK
+    args.started = started
     try:
         load_modules(args.loads, freeze=freeze)
         return args.handler(args)
@@ -198,6 +201,22 @@ def main(argv: list[str] | None = None, *, freeze: bool = True) -> int:
     except KeyboardInterrupt:
         _fail("interrupted")
         return 130
+
+
+def _process_age() -> float:
+    """Seconds since this process started (Linux ``/proc``; 0 where unknown).
+
+    The console script's total wall time then counts the interpreter's start and the
+    imports before :func:`main` too.
+    """
+    try:
+        with open("/proc/self/stat") as fh:
+            start_ticks = int(fh.read().rsplit(")", 1)[1].split()[19])
+        with open("/proc/uptime") as fh:
+            uptime = float(fh.read().split()[0])
+        return max(0.0, uptime - start_ticks / os.sysconf("SC_CLK_TCK"))
+    except (OSError, ValueError, IndexError):
+        return 0.0
 
 
 def _fail(message: str) -> int:
@@ -281,14 +300,21 @@ def cmd_run(args: argparse.Namespace) -> int:
         result = scenario.run(progress=progress, log=_stderr_log if args.verbose else None)
     out = write_run(result, scenario, args.out)
     if not args.quiet:
-        simulated = float(result.t[-1] - result.t[0]) if len(result.t) else 0.0
-        print(f"{result.status}: {simulated:.6g} s simulated in {result.wall_time_s:.3g} s "
-              f"wall time; outputs in {out}")
+        print(_run_summary(result, time.perf_counter() - args.started, out))
     if args.animate:
         _animate(out, quiet=args.quiet)
     if args.report:
         _report(out, quiet=args.quiet)
     return EXIT_RUN_FAILED if result.status == "failed" else EXIT_OK
+
+
+def _run_summary(result, total_s: float, out: Path) -> str:
+    """The one line after a run: status, simulated time (truncated?), total and simulation
+    wall times (s), the output folder."""
+    simulated = float(result.t[-1] - result.t[0]) if len(result.t) else 0.0
+    cut = " (truncated by simulation.duration)" if result.info.get("truncated") else ""
+    return (f"{result.status}: {simulated:.6g} s simulated{cut}; wall time {total_s:.3g} s "
+            f"in total, {result.wall_time_s:.3g} s simulating; outputs in {out}")
 
 
 @command(

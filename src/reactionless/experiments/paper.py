@@ -543,12 +543,22 @@ def _model_paragraph(model: str, setup: PaperSetup) -> str:
 def _metrics_table(results: dict[str, SimulationResult]) -> list[str]:
     """The table of :data:`_ROWS`, one column per strategy (Markdown lines)."""
     keys = list(results)
-    lines = ["| metric | " + " | ".join(keys) + " |", "|---|" + "---|" * len(keys)]
+
+    def row(cells) -> str:
+        return "| " + " | ".join(markdown_cell(c) for c in cells) + " |"
+
+    lines = [row(["metric", *keys]), "|---|" + "---|" * len(keys)]
     for label, name, fmt in _ROWS:
         cells = [_fmt(_controller(results[k]) if name == "controller"
                       else results[k].metrics.get(name), fmt) for k in keys]
-        lines.append(f"| {label} | " + " | ".join(cells) + " |")
+        lines.append(row([label, *cells]))
     return lines
+
+
+def markdown_cell(text) -> str:
+    """``text`` as one Markdown table cell: backslashes and pipes escaped, one line."""
+    one_line = " ".join(str(text).split())
+    return one_line.replace("\\", "\\\\").replace("|", "\\|")
 
 
 def _claim_lines(claims: dict) -> list[str]:

@@ -47,6 +47,17 @@ class StrategyParams(pydantic.BaseModel):
 
     model_config = pydantic.ConfigDict(extra="forbid", frozen=True)
 
+    def planned_duration(self) -> float | None:
+        """The time the strategy plans to run, s, before any ``simulation.duration``.
+
+        Its ``duration`` (plus ``settle_time``) by default; None when it is known only
+        after planning. A run cut shorter is reported ``truncated``.
+        """
+        duration = getattr(self, "duration", None)
+        if duration is None:
+            return None
+        return float(duration) + float(getattr(self, "settle_time", 0.0))
+
 
 @dataclass(frozen=True)
 class RunContext:
@@ -263,6 +274,15 @@ def run_strategy(model: FloatingBaseModel, initial: State, kind: str,
         settings.setdefault(key, value)
     info = {**result.info, "wall_time_s": time.perf_counter() - start}
     message = result.message
+    planned = params.planned_duration()
+    if planned is None and "plan_duration_s" in info:
+        planned = float(info["plan_duration_s"]) + float(getattr(params, "settle_time", 0.0))
+    info["truncated"] = bool(ctx.duration is not None and planned is not None
+                             and ctx.duration < planned and len(result.t)
+                             and result.t[-1] >= ctx.duration - 1e-9)
+    if info["truncated"]:
+        message += (f"; truncated: simulation.duration {ctx.duration:g} s is shorter than "
+                    f"the strategy's {planned:g} s")
     if settings["control"].get("law") != "prescribed":
         saturation = saturation_summary(result.t, result.tau, limits)
         info.update(saturation)

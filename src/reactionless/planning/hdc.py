@@ -82,6 +82,10 @@ class HdcParams(StrategyParams):
     min_progress: float = pydantic.Field(1e-3, ge=0)
     preselect: int = pydantic.Field(DEFAULT_PRESELECT, ge=1)
 
+    def planned_duration(self) -> float:
+        """HDC's time budget ``max_time``, s."""
+        return float(self.max_time)
+
 
 @dataclass(frozen=True)
 class KinematicRun:

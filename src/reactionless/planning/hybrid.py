@@ -73,6 +73,10 @@ class HybridParams(StrategyParams):
     redundancy: Literal[REDUNDANCY_CHOICES] = NONE  # type: ignore[valid-type]
     redundancy_gain: float = pydantic.Field(DEFAULT_REDUNDANCY_GAIN, ge=0)
 
+    def planned_duration(self) -> float:
+        """Both stages and the settling time, s."""
+        return float(self.hdc_duration + self.task_space_duration + self.settle_time)
+
 
 @register("hybrid", HybridParams, "HDC to get close, then task-space control (Sec. IV)")
 def run_hybrid(model, initial, params: HybridParams, ctx: RunContext):

@@ -121,7 +121,8 @@ def plan_and_track(model: FloatingBaseModel, initial: State, plan: Plan, ctx: Ru
                    reactionless=plan.reactionless)
     if result.status == "captured":
         return result.with_(message=f"captured at t = {result.t[-1]:.3f} s")
-    if ref.status in PLAN_STOPS:
+    cut = ctx.duration is not None and ctx.duration < ref.t_end  # before the plan's stop
+    if ref.status in PLAN_STOPS and not cut:
         info = {**result.info, "plan_stop_time_s": float(ref.t_end)}
         if ref.status == "singular":
             info["singular_time_s"] = float(ref.t_end)
@@ -151,7 +152,8 @@ def track(model: FloatingBaseModel, initial: State, ref: Reference, *, t0: float
         capture = capture_condition(model, target, tolerance)
         stops, statuses = [capture], ["captured"]
         inside = capture(t0, initial) <= 0.0
-    duration = ref.t_end - t0
+    t_end = ref.t_end if ctx.duration is None else min(ref.t_end, ctx.duration)
+    duration = t_end - t0
     at_start = inside or duration <= 0
     if ctx.tracking != PD:  # computed torque feeds the spline's accelerations forward: the
         # motion is smooth between knots only, so the integrator restarts at each knot
