@@ -309,8 +309,11 @@ def cmd_run(args: argparse.Namespace) -> int:
 
 
 def _run_summary(result, total_s: float, out: Path) -> str:
-    """The one line after a run: status, simulated time (truncated?), total and simulation
-    wall times (s), the output folder."""
+    """The one line after a run: status, simulated time, total and simulation wall times.
+
+    ``total_s``: the command's wall time, s; a run cut short by ``simulation.duration``
+    says so.
+    """
     simulated = float(result.t[-1] - result.t[0]) if len(result.t) else 0.0
     cut = " (truncated by simulation.duration)" if result.info.get("truncated") else ""
     return (f"{result.status}: {simulated:.6g} s simulated{cut}; wall time {total_s:.3g} s "
