@@ -445,6 +445,8 @@ def _numbers(text: str) -> list[float]:
     arg("--base-link", metavar="LINK", help="URDF only: the satellite link (default the root)"),
     arg("--end-effector", metavar="FRAME",
         help="URDF only: end-effector link or frame (default the last link of the longest chain)"),
+    arg("--allow-massless", action="store_true",
+        help="URDF only: accept a moving link without <inertial> (default: an error)"),
     arg("--json", action="store_true", help="print one JSON document instead of text"),
     loads=("reactionless.inspection",),
 )
@@ -453,7 +455,7 @@ def cmd_inspect(args: argparse.Namespace) -> int:
     from reactionless.inspection import inspect_model, resolve_model
 
     model = resolve_model(args.model, kind=args.kind, base_link=args.base_link,
-                          end_effector=args.end_effector)
+                          end_effector=args.end_effector, allow_massless=args.allow_massless)
     q = None if args.q is None else [x for group in args.q for x in group]
     summary = inspect_model(model, q)
     print(json.dumps(summary.to_dict(), indent=2) if args.json else summary.to_text())

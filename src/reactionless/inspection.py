@@ -54,6 +54,7 @@ def resolve_model(
     kind: str | None = None,
     base_link: str | None = None,
     end_effector: str | None = None,
+    allow_massless: bool = False,
 ) -> FloatingBaseModel:
     """Return the model a user names: a built-in model name or a URDF file path.
 
@@ -66,6 +67,8 @@ def resolve_model(
     base_link, end_effector : str, optional
         For a URDF: the satellite link and the end-effector link or frame (defaults: the
         URDF root, the last link of the longest chain).
+    allow_massless : bool
+        For a URDF: accept a moving link without mass (noted).
 
     Raises
     ------
@@ -88,7 +91,8 @@ def resolve_model(
         what = "is a directory" if path.is_dir() else "is neither a built-in model nor a file"
         raise ModelError(f"{text}: {what}; give a URDF file or one of: {names}")
     return FloatingBaseModel.from_urdf(
-        path, kind=kind or "spatial", base_link=base_link, end_effector=end_effector
+        path, kind=kind or "spatial", base_link=base_link, end_effector=end_effector,
+        allow_massless=allow_massless,
     )
 
 
@@ -225,6 +229,7 @@ class ModelSummary:
     joint_limits: np.ndarray = None
     joint_rate_limits: np.ndarray = None
     singularity_measure: float = 0.0
+    notes: tuple[str, ...] = ()
 
     # ------------------------------------------------------------------ views
     def to_dict(self) -> dict:
@@ -248,6 +253,7 @@ class ModelSummary:
             "reach_m": self.reach,
             "joint_limits_rad": self.joint_limits,  # unbounded sides as None
             "joint_rate_limits_rad_s": self.joint_rate_limits,
+            "notes": list(self.notes),
             "configuration": {
                 "q_rad": self.q, "base": "at rest at the origin",
                 "ee_position_m": self.ee_position, "task_rows": list(self.task_rows),
@@ -270,6 +276,7 @@ class ModelSummary:
             "end-effector)",
             f"total mass {_num(self.total_mass)} kg",
             *_limit_lines(self.joint_names, self.joint_limits, self.joint_rate_limits),
+            *(f"note: {note}" for note in self.notes),
             "",
             "bodies: mass kg, CoM m and inertia about the CoM kg m^2 (in the joint frame)",
         ]
@@ -372,6 +379,7 @@ def inspect_model(model: FloatingBaseModel, q=None) -> ModelSummary:
         null_space=reaction_null_space(model, at), Jg=Jg, Hbh=Hbh,
         singularity_index=float(S), joint_limits=np.stack(model.joint_limits, axis=1),
         joint_rate_limits=np.array(model.joint_rate_limits), singularity_measure=float(N),
+        notes=tuple(model.notes),
     )
 
 

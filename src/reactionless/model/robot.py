@@ -102,6 +102,9 @@ class FloatingBaseModel:
         None (see :attr:`joint_limits`, :meth:`with_limits`).
     rate_limits : tuple or None
         Joint rate limits (n,) rad/s replacing the URDF's, or None.
+    notes : tuple of str
+        What the URDF loader read differently from urdfdom (joints without limits made
+        unbounded, massless bodies allowed); shown by ``inspect`` and in a run's settings.
     """
 
     name: str
@@ -113,12 +116,13 @@ class FloatingBaseModel:
     source: str = ""
     limits: tuple | None = field(default=None, repr=False)
     rate_limits: tuple | None = field(default=None, repr=False)
+    notes: tuple[str, ...] = field(default=(), repr=False)
 
     # ------------------------------------------------------------------ construction
     @classmethod
     def from_urdf(cls, path_or_text: str | Path, *, kind: str = SPATIAL,
                   base_link: str | None = None, end_effector: str | None = None,
-                  name: str | None = None) -> FloatingBaseModel:
+                  name: str | None = None, allow_massless: bool = False) -> FloatingBaseModel:
         """Build a model from a URDF file (or URDF text) on a free-floating base.
 
         Parameters
@@ -134,16 +138,22 @@ class FloatingBaseModel:
             A link or frame name; defaults to the last link of the longest chain.
         name : str, optional
             Model name used in results; defaults to the file name.
+        allow_massless : bool
+            Accept a moving link without ``<inertial>`` (noted in :attr:`notes`).
 
         Raises
         ------
         ModelError
-            If the file is missing or malformed, or a named link/frame does not exist.
+            If the file is missing or malformed, a named link/frame does not exist, a
+            link's inertial data is not physical or a moving link has no mass (see
+            :func:`~reactionless.model.urdf.prepare_urdf`), or a planar model has a joint
+            that does not move the arm in the base's x-y plane.
         """
         text, source = _read_urdf(path_or_text)
         if kind not in (PLANAR, SPATIAL):
             raise ModelError(f"model kind must be 'planar' or 'spatial', not '{kind}'")
-        prepared = prepare_urdf(text, base_link=base_link, source=source)
+        prepared = prepare_urdf(text, base_link=base_link, source=source,
+                                allow_massless=allow_massless)
         if kind == PLANAR:
             root_joint = pin.JointModelComposite()
             root_joint.addJoint(pin.JointModelPX())
@@ -161,9 +171,12 @@ class FloatingBaseModel:
             frames = sorted({f.name for f in pmodel.frames if f.name != "universe"})
             raise ModelError(f"{source}: end-effector '{ee}' not found; frames are {frames}")
         model = cls(name=name or source, kind=kind, pin_model=pmodel, ee_frame=ee,
-                    base_link=prepared.base_link, urdf=prepared.xml, source=source)
+                    base_link=prepared.base_link, urdf=prepared.xml, source=source,
+                    notes=prepared.notes)
         if model.n == 0:
             raise ModelError(f"{source}: the arm has no movable joint")
+        if kind == PLANAR:
+            _check_planar(model, source)
         return model
 
     def create_data(self) -> pin.Data:
@@ -240,14 +253,14 @@ class FloatingBaseModel:
     def joint_rate_limits(self) -> np.ndarray:
         """Joint rate limits (n,) rad/s (m/s), ``inf`` where none.
 
-        :attr:`rate_limits`, else the URDF's ``velocity`` (Pinocchio's ``velocityLimit``).
-        Read-only.
+        :attr:`rate_limits`, else the URDF's ``velocity`` (Pinocchio's ``velocityLimit``;
+        0, as some published URDFs write, is no limit, as MuJoCo reads it). Read-only.
         """
         if self.rate_limits is not None:
             out = np.array(self.rate_limits, dtype=float)
         else:
             out = np.array(self.pin_model.velocityLimit[self.nb :], dtype=float)
-            out[~(out < _UNBOUNDED)] = np.inf
+            out[~((out > 0) & (out < _UNBOUNDED))] = np.inf  # a URDF velocity of 0: none
         out.flags.writeable = False
         return out
 
@@ -419,6 +432,29 @@ class FloatingBaseModel:
     def neutral_state(self) -> State:
         """The state with all joints at zero and the base at rest at the origin."""
         return self.state(np.zeros(self.n))
+
+
+def _check_planar(model: FloatingBaseModel, source: str, tol: float = 1e-9) -> None:
+    """Raise :class:`ModelError` naming the first joint that moves the arm off the x-y plane.
+
+    At the neutral configuration, each arm joint's motion (its column of the world-aligned
+    joint Jacobian) must be a rotation about an axis along the base's z (no linear
+    velocity along z) or a translation in the x-y plane. With every revolute axis along z
+    the arm stays in its plane in every configuration.
+    """
+    pm, data = model.pin_model, model.create_data()
+    q0 = pin.neutral(pm)
+    pin.computeJointJacobians(pm, data, q0)
+    for joint in range(2, pm.njoints):
+        J = pin.getJointJacobian(pm, data, joint, pin.LOCAL_WORLD_ALIGNED)
+        for col in range(pm.idx_vs[joint], pm.idx_vs[joint] + pm.nvs[joint]):
+            v, w = J[:3, col], J[3:, col]
+            if abs(w[0]) > tol or abs(w[1]) > tol or abs(v[2]) > tol:
+                axis = w if np.linalg.norm(w) > tol else v
+                raise ModelError(
+                    f"{source}: kind 'planar': joint '{pm.names[joint]}' moves the arm out of "
+                    f"the base's x-y plane (axis {np.round(axis, 6).tolist()} in the base "
+                    "frame; a planar arm's joints rotate about z)")
 
 
 def _vector_or_zero(value, size: int, name: str) -> np.ndarray:

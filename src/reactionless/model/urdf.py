@@ -7,17 +7,33 @@ and a base link chosen by name, so the XML is prepared here:
 * the model keeps only the subtree below the chosen base link (links above it, such as a
   ``world`` dummy link, are dropped);
 * ``continuous`` joints become ``revolute`` joints with unbounded limits;
-* joint types other than revolute, continuous, prismatic and fixed are rejected.
+* a revolute or prismatic joint without ``<limit>`` (or whose ``<limit>`` has
+  ``lower == upper``, both 0 when absent) is unbounded, as MuJoCo reads it (urdfdom rejects
+  the first and fixes the second at that value); each such joint gets a note
+  (:attr:`PreparedUrdf.notes`);
+* joint types other than revolute, continuous, prismatic and fixed are rejected;
+* every ``<inertial>`` is checked (a finite mass >= 0, an inertia tensor that is positive
+  definite, or zero for a point mass, and whose principal moments satisfy the triangle
+  inequality ``I1 + I2 >= I3``), and every moving body (the child link of a revolute or
+  prismatic joint with the links fixed to it) must have mass unless ``allow_massless``.
 """
 
 from __future__ import annotations
 
+import math
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
+
+import numpy as np
 
 from reactionless.errors import ModelError
 
 _ALLOWED_JOINTS = {"revolute", "continuous", "prismatic", "fixed"}
+_MOVING = {"revolute", "continuous", "prismatic"}
+
+#: Relative tolerance (of the inertia's trace) of the positive-definiteness and triangle
+#: inequality checks: round-off in a published tensor's digits is not an error.
+INERTIA_RTOL = 1e-6
 
 
 @dataclass(frozen=True)
@@ -34,15 +50,20 @@ class PreparedUrdf:
         The last link of the longest chain from the base (default end-effector).
     link_names : tuple of str
         Every link of the kept subtree.
+    notes : tuple of str
+        What the loader read differently from urdfdom (a joint without limits made
+        unbounded, a massless body allowed), one sentence each.
     """
 
     xml: str
     base_link: str
     leaf_link: str
     link_names: tuple[str, ...]
+    notes: tuple[str, ...] = ()
 
 
-def prepare_urdf(text: str, *, base_link: str | None = None, source: str = "URDF") -> PreparedUrdf:
+def prepare_urdf(text: str, *, base_link: str | None = None, source: str = "URDF",
+                 allow_massless: bool = False) -> PreparedUrdf:
     """Parse and rewrite URDF ``text`` so that ``base_link`` is the root.
 
     Parameters
@@ -53,12 +74,16 @@ def prepare_urdf(text: str, *, base_link: str | None = None, source: str = "URDF
         The satellite body. Defaults to the URDF's root link.
     source : str
         Name used in error messages (the file name).
+    allow_massless : bool
+        Accept a moving body without mass (noted) instead of refusing it.
 
     Raises
     ------
     ModelError
-        If the XML does not parse, is not a URDF, names an unknown base link, or uses an
-        unsupported joint type.
+        If the XML does not parse, is not a URDF, names an unknown base link, uses an
+        unsupported joint type, has a bad ``<inertial>`` (negative or non-finite mass, an
+        inertia that is not positive definite or violates the triangle inequality), or a
+        moving body without mass (unless ``allow_massless``); the message names the link.
     """
     root = _parse_robot(text, source)
     links = {el.get("name"): el for el in root.findall("link")}
@@ -74,18 +99,25 @@ def prepare_urdf(text: str, *, base_link: str | None = None, source: str = "URDF
         raise ModelError(f"{source}: base link '{base_link}' not found; links are {sorted(links)}")
     kept_links, kept_joints, depth = _subtree(base_link, children, source)
 
+    for name in kept_links:
+        check_inertial(links[name], source)
+    notes = _massless_bodies(links, kept_joints, children, source, allow_massless)
     out = ET.Element("robot", {"name": root.get("name", "robot")})
     for name in kept_links:
         out.append(links[name])
     for j in kept_joints:
         if j.get("type") == "continuous":
             _make_unbounded_revolute(j)
+        elif j.get("type") in _MOVING and _unbounded(j):
+            _make_unbounded(j)
+            notes.append(f"joint '{j.get('name')}' has no position limits in the URDF: "
+                         "unbounded (as MuJoCo reads it)")
         out.append(j)
     # Deepest link along actuated joints; ties go to the link listed last in the file.
     order = {name: i for i, name in enumerate(links)}
     leaf = max(kept_links, key=lambda name: (depth[name], order[name]))
     return PreparedUrdf(xml=ET.tostring(out, encoding="unicode"), base_link=base_link,
-                        leaf_link=leaf, link_names=tuple(kept_links))
+                        leaf_link=leaf, link_names=tuple(kept_links), notes=tuple(notes))
 
 
 def _parse_robot(text: str, source: str) -> ET.Element:
@@ -158,9 +190,30 @@ def _check_joint(joint: ET.Element, source: str) -> None:
         raise ModelError(f"{source}: joint '{joint.get('name')}' is a mimic joint (unsupported)")
 
 
+def _unbounded(joint: ET.Element) -> bool:
+    """Whether a revolute or prismatic ``joint`` gives no position range.
+
+    No ``<limit>``, one without ``lower`` and ``upper``, or ``lower == upper`` (urdfdom
+    would fix the joint there; MuJoCo leaves it unlimited).
+    """
+    limit = joint.find("limit")
+    if limit is None:
+        return True
+    lower, upper = limit.get("lower", "0"), limit.get("upper", "0")
+    try:
+        return float(lower) == float(upper)
+    except ValueError:
+        return False  # Pinocchio reports the bad number
+
+
 def _make_unbounded_revolute(joint: ET.Element) -> None:
     """Turn a ``continuous`` joint into a ``revolute`` one with limits of +-1e10 (in place)."""
     joint.set("type", "revolute")
+    _make_unbounded(joint)
+
+
+def _make_unbounded(joint: ET.Element) -> None:
+    """Give ``joint`` position limits of +-1e10 and, where absent, effort and velocity 1e10."""
     limit = joint.find("limit")
     if limit is None:
         limit = ET.SubElement(joint, "limit")
@@ -168,3 +221,96 @@ def _make_unbounded_revolute(joint: ET.Element) -> None:
     limit.set("upper", "1e10")
     for key in ("effort", "velocity"):
         limit.set(key, limit.get(key, "1e10"))
+
+
+# ---------------------------------------------------------------------- inertial data
+def _number(element: ET.Element, key: str, link: str, source: str) -> float:
+    """Attribute ``key`` of ``element`` as a float (0 if absent); :class:`ModelError` else."""
+    text = element.get(key, "0")
+    try:
+        return float(text)
+    except ValueError:
+        raise ModelError(f"{source}: link '{link}': <{element.tag}> {key}='{text}' is not a "
+                         "number") from None
+
+
+def link_mass_inertia(link: ET.Element, source: str = "URDF") -> tuple[float, np.ndarray] | None:
+    """Mass (kg) and inertia tensor (3, 3) kg m^2 about the CoM of a ``<link>``, or None.
+
+    None when the link has no ``<inertial>``; a missing ``<mass>`` or ``<inertia>`` reads
+    as zero (as urdfdom does).
+    """
+    inertial = link.find("inertial")
+    if inertial is None:
+        return None
+    name = link.get("name")
+    mass_el = inertial.find("mass")
+    mass = 0.0 if mass_el is None else _number(mass_el, "value", name, source)
+    el = inertial.find("inertia")
+    if el is None:
+        return mass, np.zeros((3, 3))
+    v = {k: _number(el, k, name, source) for k in ("ixx", "iyy", "izz", "ixy", "ixz", "iyz")}
+    tensor = np.array([[v["ixx"], v["ixy"], v["ixz"]], [v["ixy"], v["iyy"], v["iyz"]],
+                       [v["ixz"], v["iyz"], v["izz"]]])
+    return mass, tensor
+
+
+def check_inertial(link: ET.Element, source: str = "URDF") -> None:
+    """Raise :class:`ModelError` naming ``link`` if its ``<inertial>`` is not physical.
+
+    Refused: a negative or non-finite mass or inertia entry; an inertia tensor (3, 3)
+    kg m^2 that is not positive definite (a zero tensor, a point mass, is accepted); one
+    whose principal moments violate the triangle inequality ``I1 + I2 >= I3``. Both
+    inequalities allow :data:`INERTIA_RTOL` of the trace.
+    """
+    read = link_mass_inertia(link, source)
+    if read is None:
+        return
+    mass, tensor = read
+    where = f"{source}: link '{link.get('name')}'"
+    if not (math.isfinite(mass) and np.isfinite(tensor).all()):
+        raise ModelError(f"{where}: the mass and inertia must be finite numbers")
+    if mass < 0:
+        raise ModelError(f"{where}: negative mass {mass:g} kg")
+    if not tensor.any():
+        return
+    moments = np.linalg.eigvalsh(tensor)
+    tol = INERTIA_RTOL * abs(float(np.trace(tensor)))
+    if moments[0] <= tol:
+        raise ModelError(f"{where}: the inertia tensor is not positive definite (principal "
+                         f"moments {', '.join(f'{m:.4g}' for m in moments)} kg m^2)")
+    if moments[0] + moments[1] < moments[2] - tol:
+        raise ModelError(f"{where}: the inertia violates the triangle inequality (principal "
+                         f"moments {', '.join(f'{m:.4g}' for m in moments)} kg m^2: "
+                         f"{moments[0]:.4g} + {moments[1]:.4g} < {moments[2]:.4g})")
+
+
+def _massless_bodies(links: dict[str, ET.Element], kept_joints: list[ET.Element],
+                     children: dict[str, list[ET.Element]], source: str,
+                     allow_massless: bool) -> list[str]:
+    """Notes for the moving bodies without mass; :class:`ModelError` for the first one.
+
+    A moving body is the child link of a revolute, continuous or prismatic joint together
+    with every link fixed to it. With ``allow_massless`` each massless one is a note.
+    """
+    notes = []
+    for joint in kept_joints:
+        if joint.get("type") not in _MOVING:
+            continue
+        child = joint.find("child").get("link")
+        body, stack = [], [child]
+        while stack:
+            name = stack.pop()
+            body.append(name)
+            stack += [j.find("child").get("link") for j in children[name]
+                      if j.get("type") == "fixed"]
+        mass = sum((link_mass_inertia(links[name], source) or (0.0, None))[0] for name in body)
+        if mass > 0:
+            continue
+        what = (f"link '{child}' (moved by joint '{joint.get('name')}') has no <inertial> "
+                "mass")
+        if not allow_massless:
+            raise ModelError(f"{source}: {what}; give it an <inertial> or allow a massless "
+                             "link explicitly (allow_massless)")
+        notes.append(f"{what}: massless (allow_massless)")
+    return notes

@@ -278,7 +278,8 @@ class Scenario:
         ctx.say(f"run ended: {result.status} ({result.message})")
         return result.with_(settings={
             **result.settings, "scenario": self.resolved(), "scenario_source": self.source,
-            "model_sha256": hashlib.sha256(self.model.urdf.encode()).hexdigest()})
+            "model_sha256": hashlib.sha256(self.model.urdf.encode()).hexdigest(),
+            "model_notes": list(self.model.notes)})
 
 
 def load_scenario(path: str | Path) -> Scenario:
@@ -324,7 +325,7 @@ def _load_arm(spec: ModelSection, source: str, base_dir: Path) -> tuple[Floating
         raise ScenarioError(f"{source}: model: give builtin = NAME ({names}) or urdf = PATH, "
                             f"{what}")
     if spec.builtin is not None:
-        for key in ("kind", "base_link", "end_effector"):
+        for key in ("kind", "base_link", "end_effector", "allow_massless"):
             if getattr(spec, key) is not None:
                 raise ScenarioError(
                     f"{source}: model.{key}: only for a urdf model; the built-in model "
@@ -346,7 +347,8 @@ def _load_arm(spec: ModelSection, source: str, base_dir: Path) -> tuple[Floating
 
     def build(end_effector):
         return FloatingBaseModel.from_urdf(path, kind=kind, base_link=spec.base_link,
-                                           end_effector=end_effector)
+                                           end_effector=end_effector,
+                                           allow_massless=bool(spec.allow_massless))
 
     try:
         model = build(spec.end_effector)
@@ -362,8 +364,11 @@ def _load_arm(spec: ModelSection, source: str, base_dir: Path) -> tuple[Floating
             except ModelError:
                 pass
         raise ScenarioError(f"{source}: model.{field}: {exc}") from None
-    return model, {"urdf": str(path), "kind": kind, "base_link": model.base_link,
-                   "end_effector": model.ee_frame}
+    table = {"urdf": str(path), "kind": kind, "base_link": model.base_link,
+             "end_effector": model.ee_frame}
+    if spec.allow_massless:
+        table["allow_massless"] = True
+    return model, table
 
 
 def _link_names(path: Path) -> list[str] | None:

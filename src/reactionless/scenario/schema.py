@@ -74,6 +74,8 @@ class ModelSection(Section):
         side), replacing the URDF's; checked against the model (``lower < upper``).
     joint_rate_limits : list of float, optional
         Joint rate limits (n,) rad/s (> 0, ``inf`` for none), replacing the URDF's.
+    allow_massless : bool, optional
+        A URDF model's moving links may lack ``<inertial>`` (default: an error).
     """
 
     builtin: str | None = None
@@ -83,6 +85,7 @@ class ModelSection(Section):
     end_effector: str | None = None
     joint_limits: list[list[float]] | None = None
     joint_rate_limits: list[float] | None = None
+    allow_massless: bool | None = None
 
 
 class InitialSection(Section):
