@@ -41,6 +41,7 @@ import json
 import os
 import sys
 import time
+import warnings
 from collections.abc import Callable, Iterable, Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass
@@ -190,7 +191,7 @@ def main(argv: list[str] | None = None, *, freeze: bool = True) -> int:
     args.started = started
     try:
         load_modules(args.loads, freeze=freeze)
-        return args.handler(args)
+        return _without_warnings(args)
     except ReactionlessError as exc:
         return _fail(str(exc))
     except BrokenPipeError:  # stdout closed early, as by `reactionless models | head -1`
@@ -217,6 +218,23 @@ def _process_age() -> float:
         return max(0.0, uptime - start_ticks / os.sysconf("SC_CLK_TCK"))
     except (OSError, ValueError, IndexError):
         return 0.0
+
+
+def _without_warnings(args: argparse.Namespace) -> int:
+    """Run the command with Python and numpy warnings kept off the terminal.
+
+    A warning (an overflow inside numpy on absurd input, a library's deprecation) is not
+    the command's output: the results and the exit code say what happened. With
+    ``--verbose`` each one is logged as one line ``reactionless: warning: ...``.
+    """
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        try:
+            return args.handler(args)
+        finally:
+            if getattr(args, "verbose", False):
+                for w in {(w.category.__name__, str(w.message)) for w in caught}:
+                    print(f"{PROG}: warning: {w[0]}: {w[1]}", file=sys.stderr)
 
 
 def _fail(message: str) -> int:

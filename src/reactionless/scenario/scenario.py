@@ -33,6 +33,7 @@ from reactionless.model import (
     default_gains,
 )
 from reactionless.planning import STRATEGIES, RunContext, StrategyParams, parse_params, run_strategy
+from reactionless.scenario.budget import check_budget
 from reactionless.scenario.schema import (
     ControlSection,
     InitialSection,
@@ -165,6 +166,7 @@ class Scenario:
         except ValueError as exc:
             raise ScenarioError(f"{source}: simulation: {exc}") from None
         control = _control(parsed.control, parsed.model, model, source)
+        _check_budget(model, initial, params, control, parsed.simulation, source)
         simulation = {k: v for k, v in parsed.simulation.model_dump().items() if v is not None}
         resolved = {"model": model_table, "initial": initial_table, "strategy": strategy_table,
                     "control": {k: v for k, v in control.model_dump().items()
@@ -433,6 +435,19 @@ def _initial_state(model: FloatingBaseModel, spec: InitialSection, source: str):
     table["base_linear_velocity"] = base["base_linear_velocity"] or [0.0, 0.0, 0.0]
     table["base_angular_velocity"] = base["base_angular_velocity"] or [0.0, 0.0, 0.0]
     return state, {k: list(v) if isinstance(v, list) else v for k, v in table.items()}
+
+
+def _check_budget(model: FloatingBaseModel, initial: State, params: StrategyParams,
+                  control: ControlSection, sim: SimulationSection, source: str) -> None:
+    """:func:`~reactionless.scenario.budget.check_budget` with the scenario's settings."""
+    duration = sim.duration if sim.duration is not None else params.planned_duration()
+    law = getattr(params, "tracking", None) or control.tracking
+    try:
+        check_budget(model, initial, duration=duration, output_dt=sim.output_dt,
+                     method=sim.integrator, step=sim.step, max_step=sim.max_step, law=law,
+                     kp=control.kp, kd=control.kd)
+    except ScenarioError as exc:
+        raise ScenarioError(f"{source}: {exc}") from None
 
 
 def _integrator(sim: SimulationSection) -> IntegratorSettings:

@@ -46,6 +46,14 @@ Positive = Annotated[float, pydantic.Field(gt=0, allow_inf_nan=False)]
 NonNegative = Annotated[float, pydantic.Field(ge=0, allow_inf_nan=False)]
 Finite = Annotated[float, pydantic.Field(allow_inf_nan=False)]
 
+#: Largest magnitude of a start-state entry (rad, rad/s, m, m/s): a start of 1e300 is not a
+#: state, and its arithmetic overflows.
+MAX_STATE_MAGNITUDE = 1e6
+
+#: A start-state entry: finite and at most :data:`MAX_STATE_MAGNITUDE` in magnitude.
+StateValue = Annotated[float, pydantic.Field(allow_inf_nan=False, ge=-MAX_STATE_MAGNITUDE,
+                                             le=MAX_STATE_MAGNITUDE)]
+
 
 class Section(pydantic.BaseModel):
     """A table of the scenario file: strict types, no unknown keys, immutable."""
@@ -105,15 +113,17 @@ class InitialSection(Section):
         ``W_quat_B``, scalar last ``(qx, qy, qz, qw)``.
     base_linear_velocity, base_angular_velocity : list of float (3,), optional
         Mixed base twist in the inertial frame, m/s and rad/s (default zero).
+
+    Every entry is finite and at most :data:`MAX_STATE_MAGNITUDE` in magnitude.
     """
 
-    q: list[Finite]
-    qd: list[Finite] | None = None
-    base_position: list[Finite] | None = None
-    base_yaw: Finite | None = None
-    base_quaternion: list[Finite] | None = None
-    base_linear_velocity: list[Finite] | None = None
-    base_angular_velocity: list[Finite] | None = None
+    q: list[StateValue]
+    qd: list[StateValue] | None = None
+    base_position: list[StateValue] | None = None
+    base_yaw: StateValue | None = None
+    base_quaternion: list[StateValue] | None = None
+    base_linear_velocity: list[StateValue] | None = None
+    base_angular_velocity: list[StateValue] | None = None
 
 
 def _gain(value):
@@ -195,7 +205,8 @@ class SimulationSection(Section):
         Sampling interval of ``trajectory.csv``, s.
     integrator : {"dop853", "rk45", "rk4"}
     rtol, atol : float
-        Tolerances of the adaptive integrators.
+        Tolerances of the adaptive integrators (``rtol`` at least 1e-13, about 500 times
+        the float64 round-off).
     step : float
         Step of ``rk4``, s.
     max_step : float
@@ -205,7 +216,7 @@ class SimulationSection(Section):
     duration: Positive | None = None
     output_dt: Positive = DEFAULT_OUTPUT_DT
     integrator: Literal[INTEGRATORS] = DEFAULT_INTEGRATOR  # type: ignore[valid-type]
-    rtol: Positive = DEFAULT_RTOL
+    rtol: Annotated[float, pydantic.Field(ge=1e-13, allow_inf_nan=False)] = DEFAULT_RTOL
     atol: Positive = DEFAULT_ATOL
     step: Positive = DEFAULT_RK4_STEP
     max_step: Annotated[float, pydantic.Field(gt=0)] = math.inf
