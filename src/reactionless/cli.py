@@ -302,7 +302,10 @@ def _stderr_log(message: str) -> None:
     "run one scenario file and write trajectory.csv, metrics.json and "
     "scenario.resolved.toml",
     arg("scenario", type=Path, metavar="SCENARIO", help="scenario file (TOML)"),
-    out_dir_arg("output directory (created; an earlier run's directory is replaced)"),
+    out_dir_arg("output directory (created; an earlier run's directory is replaced, unless "
+                "it holds files the run did not write)"),
+    arg("--force", action="store_true",
+        help="replace an earlier run's directory even when it holds other files"),
     arg("--animate", action="store_true",
         help="also write DIR/animation.gif (see 'reactionless animate')"),
     *RUN_OUTPUT,
@@ -310,13 +313,14 @@ def _stderr_log(message: str) -> None:
 )
 def cmd_run(args: argparse.Namespace) -> int:
     """``reactionless run``: validate everything, run, then write the outputs atomically."""
-    from reactionless.scenario import Scenario, check_output_dir, write_run
+    from reactionless.scenario import RUN_FOLDER_FILES, Scenario, check_output_dir, write_run
 
     scenario = Scenario.from_toml(args.scenario)
-    check_output_dir(args.out)  # refuse a bad --out before a long run, not after
+    # refuse a bad --out before a long run, not after
+    check_output_dir(args.out, own=RUN_FOLDER_FILES, force=args.force)
     with _progress_bar(scenario.kind, quiet=args.quiet) as progress:
         result = scenario.run(progress=progress, log=_stderr_log if args.verbose else None)
-    out = write_run(result, scenario, args.out)
+    out = write_run(result, scenario, args.out, force=args.force)
     if not args.quiet:
         print(_run_summary(result, time.perf_counter() - args.started, out))
     if args.animate:

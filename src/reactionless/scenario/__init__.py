@@ -9,8 +9,10 @@ simulation settings; :class:`Scenario` validates it completely before anything r
 
 from reactionless.scenario.output import (
     METRICS_FILE,
+    MODEL_FILE,
     RESOLVED_FILE,
     RUN_FILES,
+    RUN_FOLDER_FILES,
     TRAJECTORY_FILE,
     OutputError,
     atomic_directory,
@@ -33,7 +35,9 @@ __all__ = [
     "ANIMATION_FORMATS",
     "METRICS_FILE",
     "RESOLVED_FILE",
+    "MODEL_FILE",
     "RUN_FILES",
+    "RUN_FOLDER_FILES",
     "TRAJECTORY_FILE",
     "Animation",
     "LoadedRun",

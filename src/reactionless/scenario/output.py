@@ -9,6 +9,9 @@ A run directory holds three files:
 ``scenario.resolved.toml``
     The scenario with every default filled in (:meth:`Scenario.to_toml`); running it
     repeats the run.
+``model.urdf``
+    For a URDF model, a copy of the URDF; the resolved scenario names it relatively, so
+    the folder can be moved or copied to another machine and run again.
 
 Directories are written atomically: the files go into a hidden sibling directory that is
 renamed into place only when everything has been written, so a failure leaves no partial
@@ -18,6 +21,7 @@ of run sub-directories too (each :func:`write_run` inside it is atomic as well).
 
 from __future__ import annotations
 
+import fnmatch
 import os
 import secrets
 import shutil
@@ -35,23 +39,34 @@ if TYPE_CHECKING:
 TRAJECTORY_FILE = "trajectory.csv"
 METRICS_FILE = "metrics.json"
 RESOLVED_FILE = "scenario.resolved.toml"
+MODEL_FILE = "model.urdf"
 RUN_FILES = (TRAJECTORY_FILE, METRICS_FILE, RESOLVED_FILE)
+
+#: Every file a run folder gets from ``reactionless`` (the run, ``--animate``,
+#: ``--report``): anything else in it is the user's, and replacing the folder needs
+#: ``force``.
+RUN_FOLDER_FILES = (*RUN_FILES, MODEL_FILE, "report.html", "animation.gif", "animation.mp4",
+                    "animation-vs-*.gif", "animation-vs-*.mp4")
 
 
 class OutputError(ReactionlessError):
     """An output directory cannot be written (for instance it holds unrelated files)."""
 
 
-def check_output_dir(out_dir: str | Path, *, marker: str = METRICS_FILE) -> Path:
+def check_output_dir(out_dir: str | Path, *, marker: str = METRICS_FILE,
+                     own: tuple[str, ...] | None = None, force: bool = False) -> Path:
     """Check, before any work, that ``out_dir`` can receive outputs; return it absolute.
 
     A directory may be replaced only if it is empty or holds ``marker`` (that is, it is
     an earlier output of the same kind); anything else is refused rather than deleted.
+    With ``own`` (file-name patterns, such as :data:`RUN_FOLDER_FILES`), an earlier output
+    that also holds other files is refused too, unless ``force``.
 
     Raises
     ------
     OutputError
-        If ``out_dir`` is a file, the file-system root, or a directory of other content.
+        If ``out_dir`` is a file, the file-system root, a directory of other content, or an
+        earlier output with files it did not write (without ``force``).
     """
     out = Path(os.path.abspath(out_dir))
     if not out.name:
@@ -65,11 +80,22 @@ def check_output_dir(out_dir: str | Path, *, marker: str = METRICS_FILE) -> Path
             f"{out_dir}: exists and is not an earlier output (no {marker}); "
             "choose another --out or remove it"
         )
+    if own is not None and not force and out.is_dir():
+        foreign = sorted(p.name for p in out.iterdir()
+                         if not any(fnmatch.fnmatch(p.name, pattern) for pattern in own))
+        if foreign:
+            raise OutputError(
+                f"{out_dir}: holds files a run did not write ({', '.join(foreign[:3])}"
+                f"{', ...' if len(foreign) > 3 else ''}); replacing it would delete them: "
+                "choose another --out, move them, or pass --force"
+            )
     return out
 
 
 @contextmanager
-def atomic_directory(out_dir: str | Path, *, marker: str = METRICS_FILE) -> Iterator[Path]:
+def atomic_directory(out_dir: str | Path, *, marker: str = METRICS_FILE,
+                     own: tuple[str, ...] | None = None, force: bool = False
+                     ) -> Iterator[Path]:
     """Yield a temporary directory that becomes ``out_dir`` when the block succeeds.
 
     The temporary directory is a hidden sibling of ``out_dir`` (same file system, so the
@@ -83,20 +109,21 @@ def atomic_directory(out_dir: str | Path, *, marker: str = METRICS_FILE) -> Iter
         The directory to create or replace.
     marker : str
         The file that identifies a replaceable earlier output.
+    own, force : see :func:`check_output_dir`.
 
     Raises
     ------
     OutputError
         If ``out_dir`` may not be replaced.
     """
-    out = check_output_dir(out_dir, marker=marker)
+    out = check_output_dir(out_dir, marker=marker, own=own, force=force)
     created: list[Path] = []
     tmp = None
     try:
         _make_parents(out.parent, created)
         tmp = _fresh_sibling(out, "tmp")
         yield tmp
-        check_output_dir(out_dir, marker=marker)
+        check_output_dir(out_dir, marker=marker, own=own, force=force)
         _move_into_place(tmp, out)
     except BaseException:
         if tmp is not None:
@@ -109,8 +136,11 @@ def atomic_directory(out_dir: str | Path, *, marker: str = METRICS_FILE) -> Iter
         raise
 
 
-def write_run(result: SimulationResult, scenario: Scenario, out_dir: str | Path) -> Path:
+def write_run(result: SimulationResult, scenario: Scenario, out_dir: str | Path, *,
+              force: bool = False) -> Path:
     """Write ``trajectory.csv``, ``metrics.json`` and ``scenario.resolved.toml`` atomically.
+
+    A URDF model's file is copied to ``model.urdf``, which the resolved scenario names.
 
     Parameters
     ----------
@@ -120,15 +150,20 @@ def write_run(result: SimulationResult, scenario: Scenario, out_dir: str | Path)
         The scenario that produced it (anything with a ``to_toml()`` method).
     out_dir : str or Path
         Target directory; created (with its parents), or replaced if it holds an earlier
-        run.
+        run and nothing else (:data:`RUN_FOLDER_FILES`), or whatever else with ``force``.
 
     Returns
     -------
     Path
         ``out_dir``, absolute.
     """
-    with atomic_directory(out_dir) as tmp:
-        (tmp / RESOLVED_FILE).write_text(scenario.to_toml())
+    with atomic_directory(out_dir, own=RUN_FOLDER_FILES, force=force) as tmp:
+        urdf = getattr(scenario, "urdf_text", None)
+        if urdf is not None:
+            (tmp / MODEL_FILE).write_text(urdf)
+            (tmp / RESOLVED_FILE).write_text(scenario.to_toml(urdf=MODEL_FILE))
+        else:
+            (tmp / RESOLVED_FILE).write_text(scenario.to_toml())
         result.to_json(tmp / METRICS_FILE)
         result.to_csv(tmp / TRAJECTORY_FILE)
     return Path(os.path.abspath(out_dir))

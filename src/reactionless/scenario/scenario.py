@@ -73,6 +73,9 @@ class Scenario:
         PD gains, resolved: every gain is set (the model's default where the file has none).
     simulation : SimulationSection
         Duration, sampling, integrator.
+    urdf_text : str or None
+        A URDF model's file as read (None for a built-in model); ``write_run`` copies it
+        into the run folder as ``model.urdf``.
     """
 
     source: str
@@ -83,6 +86,7 @@ class Scenario:
     control: ControlSection
     simulation: SimulationSection
     _resolved: dict = field(repr=False)
+    urdf_text: str | None = field(default=None, repr=False)
 
     # ------------------------------------------------------------------ construction
     @classmethod
@@ -172,7 +176,9 @@ class Scenario:
                     "control": {k: v for k, v in control.model_dump().items()
                                 if v is not None},
                     "simulation": simulation}
-        return cls(source, model, initial, kind, params, control, parsed.simulation, resolved)
+        urdf_text = _read_text(model_table["urdf"]) if "urdf" in model_table else None
+        return cls(source, model, initial, kind, params, control, parsed.simulation, resolved,
+                   urdf_text)
 
     def updated(self, changes: dict) -> Scenario:
         """Return a new scenario with some fields changed, validated again.
@@ -216,16 +222,24 @@ class Scenario:
         """
         return copy.deepcopy(self._resolved)
 
-    def to_toml(self) -> str:
-        """Return the text of ``scenario.resolved.toml``: :meth:`resolved` and a header."""
+    def to_toml(self, *, urdf: str | None = None) -> str:
+        """Return the text of ``scenario.resolved.toml``: :meth:`resolved` and a header.
+
+        ``urdf``: the path written for ``model.urdf`` instead of the absolute one (a run
+        folder's own copy, ``"model.urdf"``).
+        """
         from reactionless import __version__
+
+        tables = self.resolved()
+        if urdf is not None and "urdf" in tables["model"]:
+            tables["model"]["urdf"] = urdf
 
         header = (
             f"# Resolved scenario, written by reactionless {__version__} from {self.source!r}.\n"
             "# Every default is filled in: `reactionless run THIS_FILE --out DIR` repeats "
             "the run.\n\n"
         )
-        return header + tomli_w.dumps(self._resolved)
+        return header + tomli_w.dumps(tables)
 
     def context(self, *, progress: Callable[[float, str], None] | None = None,
                 log: Callable[[str], None] | None = None) -> RunContext:
@@ -327,7 +341,7 @@ def _load_arm(spec: ModelSection, source: str, base_dir: Path) -> tuple[Floating
         raise ScenarioError(f"{source}: model: give builtin = NAME ({names}) or urdf = PATH, "
                             f"{what}")
     if spec.builtin is not None:
-        for key in ("kind", "base_link", "end_effector", "allow_massless"):
+        for key in ("kind", "base_link", "end_effector", "allow_massless", "made_by"):
             if getattr(spec, key) is not None:
                 raise ScenarioError(
                     f"{source}: model.{key}: only for a urdf model; the built-in model "
@@ -344,7 +358,8 @@ def _load_arm(spec: ModelSection, source: str, base_dir: Path) -> tuple[Floating
         path = base_dir / path
     path = path.resolve()
     if not path.is_file():
-        raise ScenarioError(f"{source}: model.urdf: file not found: {path}")
+        hint = f"; {spec.made_by} writes it" if spec.made_by else ""
+        raise ScenarioError(f"{source}: model.urdf: file not found: {path}{hint}")
     kind = spec.kind or SPATIAL
 
     def build(end_effector):
@@ -370,7 +385,17 @@ def _load_arm(spec: ModelSection, source: str, base_dir: Path) -> tuple[Floating
              "end_effector": model.ee_frame}
     if spec.allow_massless:
         table["allow_massless"] = True
+    if spec.made_by:
+        table["made_by"] = spec.made_by
     return model, table
+
+
+def _read_text(path: str) -> str | None:
+    """The text of the file at ``path``, or None if it cannot be read."""
+    try:
+        return Path(path).read_text()
+    except (OSError, UnicodeDecodeError):
+        return None
 
 
 def _link_names(path: Path) -> list[str] | None:

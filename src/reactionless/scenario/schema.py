@@ -84,6 +84,8 @@ class ModelSection(Section):
         Joint rate limits (n,) rad/s (> 0, ``inf`` for none), replacing the URDF's.
     allow_massless : bool, optional
         A URDF model's moving links may lack ``<inertial>`` (default: an error).
+    made_by : str, optional
+        The command that writes a generated URDF (named in the error when it is missing).
     """
 
     builtin: str | None = None
@@ -94,6 +96,7 @@ class ModelSection(Section):
     joint_limits: list[list[float]] | None = None
     joint_rate_limits: list[float] | None = None
     allow_massless: bool | None = None
+    made_by: str | None = None
 
 
 class InitialSection(Section):
