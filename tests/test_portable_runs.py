@@ -1,4 +1,4 @@
-"""Run folders travel: their own model.urdf, a relative reference, and nothing of the user's lost."""
+"""Run folders travel: their own model.urdf, a relative path to it, the user's files kept."""
 
 import shutil
 import tomllib
