@@ -371,8 +371,12 @@ def test_write_run_replaces_an_earlier_run(tmp_path, short_run):
     s, result = short_run
     out = tmp_path / "run"
     write_run(result, s, out)
+    write_run(result, s, out)  # an earlier run of its own files only
     (out / "stale.txt").write_text("old")
-    write_run(result, s, out)
+    with pytest.raises(OutputError, match="holds files a run did not write"):
+        write_run(result, s, out)  # the user's file is not deleted without force
+    assert (out / "stale.txt").read_text() == "old"
+    write_run(result, s, out, force=True)
     assert sorted(p.name for p in out.iterdir()) == sorted(RUN_FILES)
     assert sorted(p.name for p in tmp_path.iterdir()) == ["run"]
 

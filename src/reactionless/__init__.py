@@ -4,12 +4,6 @@ Layers (each imports only those below it): ``math`` < ``model`` < ``dynamics`` <
 ``metrics`` < ``control`` < ``simulation`` < ``planning`` < ``plots`` < ``scenario`` < ``cli``.
 """
 
-from importlib.metadata import PackageNotFoundError, version
-
-try:
-    __version__ = version("reactionless")
-except PackageNotFoundError:  # running from a source tree without installation
-    __version__ = "0.0.0+source"
 
 from reactionless.errors import (
     ModelError,
@@ -18,7 +12,30 @@ from reactionless.errors import (
     ScenarioError,
     ShapeError,
 )
-from reactionless.model import FloatingBaseModel, State, builtin_model
+
+#: Names of the package loaded on first use (Pinocchio takes a second to import, and the
+#: command line handles signals before it loads: ``reactionless.interrupts``).
+_LAZY = {"FloatingBaseModel": "reactionless.model", "State": "reactionless.model",
+         "builtin_model": "reactionless.model"}
+
+
+def __getattr__(name: str):
+    """``__version__``, ``FloatingBaseModel`` and the other :data:`_LAZY` names, on first use."""
+    if name == "__version__":
+        from importlib.metadata import PackageNotFoundError, version
+
+        try:
+            value = version("reactionless")
+        except PackageNotFoundError:  # running from a source tree without installation
+            value = "0.0.0+source"
+    elif name in _LAZY:
+        import importlib
+
+        value = getattr(importlib.import_module(_LAZY[name]), name)
+    else:
+        raise AttributeError(f"module 'reactionless' has no attribute '{name}'")
+    globals()[name] = value
+    return value
 
 __all__ = [
     "FloatingBaseModel",

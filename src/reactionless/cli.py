@@ -23,7 +23,8 @@ Commands
 
 Exit codes: 0 success; 1 the run finished with status ``failed`` (its outputs are still
 written); 2 bad input (usage, scenario, model, output directory), reported as one line
-``reactionless: error: ...`` on stderr, with nothing written.
+``reactionless: error: ...`` on stderr, with nothing written; 130 interrupted (SIGINT or
+SIGTERM: the line ``reactionless: interrupted``, nothing half-written).
 
 Adding a command is one decorated function: ``@command(name, help, *arguments,
 loads=(...))`` where each argument is :func:`arg` with
@@ -34,22 +35,28 @@ the command needs (imported by :func:`main` with the garbage collector paused, s
 
 from __future__ import annotations
 
-import argparse
-import gc
-import importlib
-import json
-import os
 import sys
-import time
-import warnings
-from collections.abc import Callable, Iterable, Iterator
-from contextlib import contextmanager
-from dataclasses import dataclass
-from pathlib import Path
 
-from reactionless import __version__
-from reactionless.errors import ReactionlessError
-from reactionless.model import BUILTIN_MODELS, builtin_model  # loaded by the package
+from reactionless import interrupts
+
+if interrupts.is_console_script(sys.argv[0]):  # handle signals while everything loads
+    interrupts.exit_on_signal()
+
+import argparse  # noqa: E402 (the imports below come after the signal handlers)
+import gc  # noqa: E402
+import importlib  # noqa: E402
+import json  # noqa: E402
+import os  # noqa: E402
+import time  # noqa: E402
+import warnings  # noqa: E402
+from collections.abc import Callable, Iterable, Iterator  # noqa: E402
+from contextlib import contextmanager  # noqa: E402
+from dataclasses import dataclass  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+from reactionless import __version__  # noqa: E402
+from reactionless.errors import ReactionlessError  # noqa: E402
+from reactionless.model import BUILTIN_MODELS, builtin_model  # noqa: E402
 
 PROG = "reactionless"
 EXIT_OK = 0
@@ -175,12 +182,31 @@ def main(argv: list[str] | None = None, *, freeze: bool = True) -> int:
     that goes on long after the command and makes much cyclic garbage before it may pass
     ``freeze=False``.
 
+    A SIGINT or SIGTERM ends the command (:mod:`reactionless.interrupts`): the line
+    ``reactionless: interrupted`` on stderr, the workers killed, no output half-written,
+    exit code 130. Without ``argv`` (the console script) the process may end with
+    ``os._exit``.
+
     Returns
     -------
     int
-        The exit code (0, 1 or 2; see the module docstring).
+        The exit code (0, 1, 2 or 130; see the module docstring).
     """
-    started = time.perf_counter() - (_process_age() if argv is None else 0.0)
+    console = argv is None  # the process is this command's: it may end it with os._exit
+    with interrupts.handling_signals(hard=console):
+        try:
+            return _main(argv, freeze=freeze, console=console)
+        except KeyboardInterrupt:  # a signal (interrupts.Interrupted) or Ctrl-C
+            interrupts.kill_children()
+            interrupts.print_line()
+            if console:
+                os._exit(interrupts.EXIT_INTERRUPTED)
+            return interrupts.EXIT_INTERRUPTED
+
+
+def _main(argv: list[str] | None, *, freeze: bool, console: bool) -> int:
+    """:func:`main` inside the signal handlers."""
+    started = time.perf_counter() - (_process_age() if console else 0.0)
     parser = build_parser()
     try:
         args = parser.parse_args(argv)
@@ -199,9 +225,6 @@ def main(argv: list[str] | None = None, *, freeze: bool = True) -> int:
         return EXIT_OK
     except OSError as exc:
         return _fail(_describe_os_error(exc))
-    except KeyboardInterrupt:
-        _fail("interrupted")
-        return 130
 
 
 def _process_age() -> float:

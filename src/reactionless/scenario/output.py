@@ -49,6 +49,17 @@ RUN_FOLDER_FILES = (*RUN_FILES, MODEL_FILE, "report.html", "animation.gif", "ani
                     "animation-vs-*.gif", "animation-vs-*.mp4")
 
 
+#: Temporary folders of the :func:`atomic_directory` blocks running in this process.
+_PENDING: set[Path] = set()
+
+
+def discard_pending() -> None:
+    """Remove every temporary folder of a running :func:`atomic_directory` (a hard exit)."""
+    for tmp in list(_PENDING):
+        shutil.rmtree(tmp, ignore_errors=True)
+        _PENDING.discard(tmp)
+
+
 class OutputError(ReactionlessError):
     """An output directory cannot be written (for instance it holds unrelated files)."""
 
@@ -122,6 +133,7 @@ def atomic_directory(out_dir: str | Path, *, marker: str = METRICS_FILE,
     try:
         _make_parents(out.parent, created)
         tmp = _fresh_sibling(out, "tmp")
+        _PENDING.add(tmp)
         yield tmp
         check_output_dir(out_dir, marker=marker, own=own, force=force)
         _move_into_place(tmp, out)
@@ -134,6 +146,8 @@ def atomic_directory(out_dir: str | Path, *, marker: str = METRICS_FILE,
             except OSError:
                 break
         raise
+    finally:
+        _PENDING.discard(tmp)
 
 
 def write_run(result: SimulationResult, scenario: Scenario, out_dir: str | Path, *,

@@ -1,0 +1,108 @@
+"""SIGINT and SIGTERM at random moments: one line, exit 130, no worker left, nothing half-written.
+
+The command runs as the console script does (``main()`` without arguments, its
+``sys.argv[0]`` the script's name) in a session of its own; the signal goes to the command
+(once, or twice in a row) at a random moment after the interpreter has started, from the
+modules' loading to the pool's workers running. Afterwards no process of the session may
+be left, the output folder must be absent (or a complete earlier output) and no temporary
+folder may remain beside it.
+"""
+
+import os
+import random
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+import reactionless
+
+EXAMPLES = Path(__file__).parents[1] / "examples" / "scenarios"
+
+#: The console script's start: a marker once the interpreter runs, then the CLI.
+CONSOLE = ("import os, sys; sys.argv[0] = 'reactionless'; os.write(1, b'started\\n'); "
+           "from reactionless.cli import main; sys.exit(main())")
+
+TRIES = 8
+#: Generous bound on "ends within 2 s" (a loaded 2-core machine).
+END_WITHIN_S = 4.0
+
+
+def _session_processes(session: int) -> list[int]:
+    """Live processes whose session id is ``session`` (Linux /proc)."""
+    out = []
+    for name in os.listdir("/proc"):
+        if not name.isdigit():
+            continue
+        try:
+            with open(f"/proc/{name}/stat") as fh:
+                fields = fh.read().rsplit(")", 1)[1].split()
+        except OSError:
+            continue
+        if int(fields[4]) == session and fields[0] != "Z":
+            out.append(int(name))
+    return out
+
+
+def _commands(tmp: Path) -> list[list[str]]:
+    for k in (1, 2):
+        shutil.copy(EXAMPLES / "paper_capture.toml", tmp / f"capture{k}.toml")
+    run_toml = tmp / "run.toml"
+    run_toml.write_text((EXAMPLES / "paper_joint_trajectory_pd.toml").read_text())
+    out = tmp / "out"
+    return [["paper", "--out", str(out), "--no-figures"],
+            ["campaign", str(tmp / "capture1.toml"), str(tmp / "capture2.toml"), "--out",
+             str(out), "--workers", "2"],
+            ["paper", "--out", str(out)],
+            ["run", str(run_toml), "--out", str(out)]]
+
+
+@pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="needs Linux /proc")
+def test_a_signal_at_any_moment_ends_the_command_cleanly(tmp_path):
+    rng = random.Random(12)
+    env = {**os.environ, "PYTHONPATH": str(Path(reactionless.__file__).parents[1])}
+    commands = _commands(tmp_path)
+    outcomes = []
+    for k in range(TRIES):
+        argv = commands[k % len(commands)]
+        out = tmp_path / "out"
+        shutil.rmtree(out, ignore_errors=True)
+        proc = subprocess.Popen([sys.executable, "-c", CONSOLE, *argv], stdout=subprocess.PIPE,
+                                stderr=subprocess.PIPE, env=env, start_new_session=True,
+                                cwd=tmp_path)
+        try:
+            assert proc.stdout.readline() == b"started\n"
+            time.sleep(rng.uniform(0.35 * k, 0.35 * (k + 1)))  # 0 .. 2.8 s, spread out
+            sig = rng.choice([signal.SIGINT, signal.SIGTERM])
+            twice = rng.random() < 0.4
+            sent = time.monotonic()
+            proc.send_signal(sig)
+            if twice:
+                time.sleep(0.05)
+                proc.send_signal(sig)
+            _, err = proc.communicate(timeout=30)
+            took = time.monotonic() - sent
+        finally:
+            if proc.poll() is None:
+                os.killpg(proc.pid, signal.SIGKILL)
+                proc.wait()
+        left = _session_processes(proc.pid)
+        for pid in left:
+            os.kill(pid, signal.SIGKILL)
+        what = (argv[0], sig.name, twice, proc.returncode, round(took, 2), err.decode())
+        outcomes.append(what)
+        assert left == [], what
+        assert [p.name for p in tmp_path.iterdir() if p.name.startswith(".")] == [], what
+        if proc.returncode == 0:  # the command ended before the signal: a whole output
+            assert (out / "metrics.json").is_file() or (out / "index.json").is_file(), what
+            continue
+        assert proc.returncode == 130, what
+        assert err.decode() == "reactionless: interrupted\n", what
+        assert took < END_WITHIN_S, what
+        assert not out.exists(), what  # nothing half-written
+    interrupted = [o for o in outcomes if o[3] == 130]
+    assert len(interrupted) >= TRIES - 2, outcomes
