@@ -117,7 +117,8 @@ def test_run_from_urdf_scenario(tmp_path, capsys):
     code, _, err = run_cli(capsys, "run", path, "--out", tmp_path / "out", "--quiet")
     assert code == 0, err
     resolved = tomllib.loads((tmp_path / "out" / "scenario.resolved.toml").read_text())
-    assert resolved["model"]["urdf"] == str((tmp_path / "arm.urdf").resolve())
+    assert resolved["model"]["urdf"] == "model.urdf"  # the run folder's own copy
+    assert (tmp_path / "out" / "model.urdf").read_text() == (tmp_path / "arm.urdf").read_text()
 
 
 def test_quiet_prints_nothing(tmp_path, capsys):
