@@ -243,8 +243,19 @@ BAD = {
     "zero output_dt": (dict(simulation={"output_dt": 0.0}), "simulation.output_dt"),
     "unknown integrator": (dict(simulation={"integrator": "euler"}), "simulation.integrator"),
     "unknown simulation key": (dict(simulation={"duraton": 1.0}),
-                               "simulation.duraton: unknown key (allowed: duration,"),
+                               "simulation.duraton: unknown key (did you mean 'duration'?) "
+                               "(allowed: duration,"),
     "unknown section": (dict(extras={"a": 1}), "extras: unknown key (allowed: model,"),
+    "misspelt section": (dict(simulaton={"duration": 1.0}),
+                         "simulaton: unknown key (did you mean 'simulation'?)"),
+    "misspelt strategy key": (dict(strategy={**base_dict()["strategy"], "profil": "quintic"}),
+                              "strategy.profil: unknown key (did you mean 'profile'?)"),
+    "misspelt control key": (dict(control={"kpp": 3.0}),
+                             "control.kpp: unknown key (did you mean 'kp'?)"),
+    "misspelt strategy kind": (dict(strategy={"kind": "hybird"}),
+                               "unknown strategy 'hybird' (did you mean 'hybrid'?)"),
+    "misspelt model name": (dict(model={"builtin": "paper-planar"}),
+                            "unknown model 'paper-planar' (did you mean 'paper-planar3'?)"),
     "unknown model key": (dict(model={"builtin": "paper-planar3", "colour": "red"}),
                           "model.colour: unknown key"),
     "string for number": (dict(control={"kp": "49"}), "control.kp: input should be a valid number"),
@@ -360,8 +371,12 @@ def test_write_run_replaces_an_earlier_run(tmp_path, short_run):
     s, result = short_run
     out = tmp_path / "run"
     write_run(result, s, out)
+    write_run(result, s, out)  # an earlier run of its own files only
     (out / "stale.txt").write_text("old")
-    write_run(result, s, out)
+    with pytest.raises(OutputError, match="holds files a run did not write"):
+        write_run(result, s, out)  # the user's file is not deleted without force
+    assert (out / "stale.txt").read_text() == "old"
+    write_run(result, s, out, force=True)
     assert sorted(p.name for p in out.iterdir()) == sorted(RUN_FILES)
     assert sorted(p.name for p in tmp_path.iterdir()) == ["run"]
 

@@ -23,7 +23,8 @@ Commands
 
 Exit codes: 0 success; 1 the run finished with status ``failed`` (its outputs are still
 written); 2 bad input (usage, scenario, model, output directory), reported as one line
-``reactionless: error: ...`` on stderr, with nothing written.
+``reactionless: error: ...`` on stderr, with nothing written; 130 interrupted (SIGINT or
+SIGTERM: the line ``reactionless: interrupted``, nothing half-written).
 
 Adding a command is one decorated function: ``@command(name, help, *arguments,
 loads=(...))`` where each argument is :func:`arg` with
@@ -34,20 +35,28 @@ the command needs (imported by :func:`main` with the garbage collector paused, s
 
 from __future__ import annotations
 
-import argparse
-import gc
-import importlib
-import json
-import os
 import sys
-from collections.abc import Callable, Iterable, Iterator
-from contextlib import contextmanager
-from dataclasses import dataclass
-from pathlib import Path
 
-from reactionless import __version__
-from reactionless.errors import ReactionlessError
-from reactionless.model import BUILTIN_MODELS, builtin_model  # loaded by the package
+from reactionless import interrupts
+
+if interrupts.is_console_script(sys.argv[0]):  # handle signals while everything loads
+    interrupts.exit_on_signal()
+
+import argparse  # noqa: E402 (the imports below come after the signal handlers)
+import gc  # noqa: E402
+import importlib  # noqa: E402
+import json  # noqa: E402
+import os  # noqa: E402
+import time  # noqa: E402
+import warnings  # noqa: E402
+from collections.abc import Callable, Iterable, Iterator  # noqa: E402
+from contextlib import contextmanager  # noqa: E402
+from dataclasses import dataclass  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+from reactionless import __version__  # noqa: E402
+from reactionless.errors import ReactionlessError  # noqa: E402
+from reactionless.model import BUILTIN_MODELS, builtin_model  # noqa: E402
 
 PROG = "reactionless"
 EXIT_OK = 0
@@ -173,11 +182,31 @@ def main(argv: list[str] | None = None, *, freeze: bool = True) -> int:
     that goes on long after the command and makes much cyclic garbage before it may pass
     ``freeze=False``.
 
+    A SIGINT or SIGTERM ends the command (:mod:`reactionless.interrupts`): the line
+    ``reactionless: interrupted`` on stderr, the workers killed, no output half-written,
+    exit code 130. Without ``argv`` (the console script) the process may end with
+    ``os._exit``.
+
     Returns
     -------
     int
-        The exit code (0, 1 or 2; see the module docstring).
+        The exit code (0, 1, 2 or 130; see the module docstring).
     """
+    console = argv is None  # the process is this command's: it may end it with os._exit
+    with interrupts.handling_signals(hard=console):
+        try:
+            return _main(argv, freeze=freeze, console=console)
+        except KeyboardInterrupt:  # a signal (interrupts.Interrupted) or Ctrl-C
+            interrupts.kill_children()
+            interrupts.print_line()
+            if console:
+                os._exit(interrupts.EXIT_INTERRUPTED)
+            return interrupts.EXIT_INTERRUPTED
+
+
+def _main(argv: list[str] | None, *, freeze: bool, console: bool) -> int:
+    """:func:`main` inside the signal handlers."""
+    started = time.perf_counter() - (_process_age() if console else 0.0)
     parser = build_parser()
     try:
         args = parser.parse_args(argv)
@@ -185,9 +214,10 @@ def main(argv: list[str] | None = None, *, freeze: bool = True) -> int:
         return _fail(str(exc))
     except SystemExit as exc:  # --help and --version
         return exc.code if isinstance(exc.code, int) else EXIT_OK
+    args.started = started
     try:
         load_modules(args.loads, freeze=freeze)
-        return args.handler(args)
+        return _without_warnings(args)
     except ReactionlessError as exc:
         return _fail(str(exc))
     except BrokenPipeError:  # stdout closed early, as by `reactionless models | head -1`
@@ -195,9 +225,39 @@ def main(argv: list[str] | None = None, *, freeze: bool = True) -> int:
         return EXIT_OK
     except OSError as exc:
         return _fail(_describe_os_error(exc))
-    except KeyboardInterrupt:
-        _fail("interrupted")
-        return 130
+
+
+def _process_age() -> float:
+    """Seconds since this process started (Linux ``/proc``; 0 where unknown).
+
+    The console script's total wall time then counts the interpreter's start and the
+    imports before :func:`main` too.
+    """
+    try:
+        with open("/proc/self/stat") as fh:
+            start_ticks = int(fh.read().rsplit(")", 1)[1].split()[19])
+        with open("/proc/uptime") as fh:
+            uptime = float(fh.read().split()[0])
+        return max(0.0, uptime - start_ticks / os.sysconf("SC_CLK_TCK"))
+    except (OSError, ValueError, IndexError):
+        return 0.0
+
+
+def _without_warnings(args: argparse.Namespace) -> int:
+    """Run the command with Python and numpy warnings kept off the terminal.
+
+    A warning (an overflow inside numpy on absurd input, a library's deprecation) is not
+    the command's output: the results and the exit code say what happened. With
+    ``--verbose`` each one is logged as one line ``reactionless: warning: ...``.
+    """
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        try:
+            return args.handler(args)
+        finally:
+            if getattr(args, "verbose", False):
+                for w in {(w.category.__name__, str(w.message)) for w in caught}:
+                    print(f"{PROG}: warning: {w[0]}: {w[1]}", file=sys.stderr)
 
 
 def _fail(message: str) -> int:
@@ -265,7 +325,10 @@ def _stderr_log(message: str) -> None:
     "run one scenario file and write trajectory.csv, metrics.json and "
     "scenario.resolved.toml",
     arg("scenario", type=Path, metavar="SCENARIO", help="scenario file (TOML)"),
-    out_dir_arg("output directory (created; an earlier run's directory is replaced)"),
+    out_dir_arg("output directory (created; an earlier run's directory is replaced, unless "
+                "it holds files the run did not write)"),
+    arg("--force", action="store_true",
+        help="replace an earlier run's directory even when it holds other files"),
     arg("--animate", action="store_true",
         help="also write DIR/animation.gif (see 'reactionless animate')"),
     *RUN_OUTPUT,
@@ -273,22 +336,33 @@ def _stderr_log(message: str) -> None:
 )
 def cmd_run(args: argparse.Namespace) -> int:
     """``reactionless run``: validate everything, run, then write the outputs atomically."""
-    from reactionless.scenario import Scenario, check_output_dir, write_run
+    from reactionless.scenario import RUN_FOLDER_FILES, Scenario, check_output_dir, write_run
 
     scenario = Scenario.from_toml(args.scenario)
-    check_output_dir(args.out)  # refuse a bad --out before a long run, not after
+    # refuse a bad --out before a long run, not after
+    check_output_dir(args.out, own=RUN_FOLDER_FILES, force=args.force)
     with _progress_bar(scenario.kind, quiet=args.quiet) as progress:
         result = scenario.run(progress=progress, log=_stderr_log if args.verbose else None)
-    out = write_run(result, scenario, args.out)
+    out = write_run(result, scenario, args.out, force=args.force)
     if not args.quiet:
-        simulated = float(result.t[-1] - result.t[0]) if len(result.t) else 0.0
-        print(f"{result.status}: {simulated:.6g} s simulated in {result.wall_time_s:.3g} s "
-              f"wall time; outputs in {out}")
+        print(_run_summary(result, time.perf_counter() - args.started, out))
     if args.animate:
         _animate(out, quiet=args.quiet)
     if args.report:
         _report(out, quiet=args.quiet)
     return EXIT_RUN_FAILED if result.status == "failed" else EXIT_OK
+
+
+def _run_summary(result, total_s: float, out: Path) -> str:
+    """The one line after a run: status, simulated time, total and simulation wall times.
+
+    ``total_s``: the command's wall time, s; a run cut short by ``simulation.duration``
+    says so.
+    """
+    simulated = float(result.t[-1] - result.t[0]) if len(result.t) else 0.0
+    cut = " (truncated by simulation.duration)" if result.info.get("truncated") else ""
+    return (f"{result.status}: {simulated:.6g} s simulated{cut}; wall time {total_s:.3g} s "
+            f"in total, {result.wall_time_s:.3g} s simulating; outputs in {out}")
 
 
 @command(
@@ -416,6 +490,8 @@ def _numbers(text: str) -> list[float]:
     arg("--base-link", metavar="LINK", help="URDF only: the satellite link (default the root)"),
     arg("--end-effector", metavar="FRAME",
         help="URDF only: end-effector link or frame (default the last link of the longest chain)"),
+    arg("--allow-massless", action="store_true",
+        help="URDF only: accept a moving link without <inertial> (default: an error)"),
     arg("--json", action="store_true", help="print one JSON document instead of text"),
     loads=("reactionless.inspection",),
 )
@@ -424,7 +500,7 @@ def cmd_inspect(args: argparse.Namespace) -> int:
     from reactionless.inspection import inspect_model, resolve_model
 
     model = resolve_model(args.model, kind=args.kind, base_link=args.base_link,
-                          end_effector=args.end_effector)
+                          end_effector=args.end_effector, allow_massless=args.allow_massless)
     q = None if args.q is None else [x for group in args.q for x in group]
     summary = inspect_model(model, q)
     print(json.dumps(summary.to_dict(), indent=2) if args.json else summary.to_text())

@@ -33,7 +33,7 @@ from reactionless.control import (
     saturation_summary,
     torque_limits,
 )
-from reactionless.errors import ScenarioError
+from reactionless.errors import ScenarioError, did_you_mean
 from reactionless.model import model_default_gains
 from reactionless.model.robot import FloatingBaseModel, State
 from reactionless.simulation import DEFAULT_OUTPUT_DT, IntegratorSettings, SimulationResult
@@ -46,6 +46,17 @@ class StrategyParams(pydantic.BaseModel):
     """Base schema of a strategy's parameters (unknown keys are errors)."""
 
     model_config = pydantic.ConfigDict(extra="forbid", frozen=True)
+
+    def planned_duration(self) -> float | None:
+        """The time the strategy plans to run, s, before any ``simulation.duration``.
+
+        Its ``duration`` (plus ``settle_time``) by default; None when it is known only
+        after planning. A run cut shorter is reported ``truncated``.
+        """
+        duration = getattr(self, "duration", None)
+        if duration is None:
+            return None
+        return float(duration) + float(getattr(self, "settle_time", 0.0))
 
 
 @dataclass(frozen=True)
@@ -211,14 +222,20 @@ def parse_params(kind: str, raw: dict, *, where: str = "strategy") -> StrategyPa
         names the field.
     """
     if kind not in STRATEGIES:
-        raise ScenarioError(f"{where}.kind: unknown strategy '{kind}'; "
+        raise ScenarioError(f"{where}.kind: unknown strategy '{kind}'"
+                            f"{did_you_mean(kind, STRATEGIES)}; "
                             f"known: {', '.join(sorted(STRATEGIES))}")
     try:
         return STRATEGIES[kind].params.model_validate(raw)
     except pydantic.ValidationError as exc:
         err = exc.errors()[0]
         loc = ".".join(str(p) for p in err["loc"])
-        raise ScenarioError(f"{where}.{loc}: {err['msg']}") from None
+        message = err["msg"]
+        if err["type"] == "extra_forbidden":
+            known = list(STRATEGIES[kind].params.model_fields)
+            message = (f"unknown key{did_you_mean(err['loc'][-1], known)} "
+                       f"(allowed: {', '.join(known)})")
+        raise ScenarioError(f"{where}.{loc}: {message}") from None
 
 
 def run_strategy(model: FloatingBaseModel, initial: State, kind: str,
@@ -257,6 +274,15 @@ def run_strategy(model: FloatingBaseModel, initial: State, kind: str,
         settings.setdefault(key, value)
     info = {**result.info, "wall_time_s": time.perf_counter() - start}
     message = result.message
+    planned = params.planned_duration()
+    if planned is None and "plan_duration_s" in info:
+        planned = float(info["plan_duration_s"]) + float(getattr(params, "settle_time", 0.0))
+    info["truncated"] = bool(ctx.duration is not None and planned is not None
+                             and ctx.duration < planned and len(result.t)
+                             and result.t[-1] >= ctx.duration - 1e-9)
+    if info["truncated"]:
+        message += (f"; truncated: simulation.duration {ctx.duration:g} s is shorter than "
+                    f"the strategy's {planned:g} s")
     if settings["control"].get("law") != "prescribed":
         saturation = saturation_summary(result.t, result.tau, limits)
         info.update(saturation)

@@ -33,6 +33,7 @@ from reactionless.model import (
     default_gains,
 )
 from reactionless.planning import STRATEGIES, RunContext, StrategyParams, parse_params, run_strategy
+from reactionless.scenario.budget import check_budget
 from reactionless.scenario.schema import (
     ControlSection,
     InitialSection,
@@ -72,6 +73,9 @@ class Scenario:
         PD gains, resolved: every gain is set (the model's default where the file has none).
     simulation : SimulationSection
         Duration, sampling, integrator.
+    urdf_text : str or None
+        A URDF model's file as read (None for a built-in model); ``write_run`` copies it
+        into the run folder as ``model.urdf``.
     """
 
     source: str
@@ -82,6 +86,7 @@ class Scenario:
     control: ControlSection
     simulation: SimulationSection
     _resolved: dict = field(repr=False)
+    urdf_text: str | None = field(default=None, repr=False)
 
     # ------------------------------------------------------------------ construction
     @classmethod
@@ -165,12 +170,15 @@ class Scenario:
         except ValueError as exc:
             raise ScenarioError(f"{source}: simulation: {exc}") from None
         control = _control(parsed.control, parsed.model, model, source)
+        _check_budget(model, initial, params, control, parsed.simulation, source)
         simulation = {k: v for k, v in parsed.simulation.model_dump().items() if v is not None}
         resolved = {"model": model_table, "initial": initial_table, "strategy": strategy_table,
                     "control": {k: v for k, v in control.model_dump().items()
                                 if v is not None},
                     "simulation": simulation}
-        return cls(source, model, initial, kind, params, control, parsed.simulation, resolved)
+        urdf_text = _read_text(model_table["urdf"]) if "urdf" in model_table else None
+        return cls(source, model, initial, kind, params, control, parsed.simulation, resolved,
+                   urdf_text)
 
     def updated(self, changes: dict) -> Scenario:
         """Return a new scenario with some fields changed, validated again.
@@ -214,16 +222,24 @@ class Scenario:
         """
         return copy.deepcopy(self._resolved)
 
-    def to_toml(self) -> str:
-        """Return the text of ``scenario.resolved.toml``: :meth:`resolved` and a header."""
+    def to_toml(self, *, urdf: str | None = None) -> str:
+        """Return the text of ``scenario.resolved.toml``: :meth:`resolved` and a header.
+
+        ``urdf``: the path written for ``model.urdf`` instead of the absolute one (a run
+        folder's own copy, ``"model.urdf"``).
+        """
         from reactionless import __version__
+
+        tables = self.resolved()
+        if urdf is not None and "urdf" in tables["model"]:
+            tables["model"]["urdf"] = urdf
 
         header = (
             f"# Resolved scenario, written by reactionless {__version__} from {self.source!r}.\n"
             "# Every default is filled in: `reactionless run THIS_FILE --out DIR` repeats "
             "the run.\n\n"
         )
-        return header + tomli_w.dumps(self._resolved)
+        return header + tomli_w.dumps(tables)
 
     def context(self, *, progress: Callable[[float, str], None] | None = None,
                 log: Callable[[str], None] | None = None) -> RunContext:
@@ -278,7 +294,8 @@ class Scenario:
         ctx.say(f"run ended: {result.status} ({result.message})")
         return result.with_(settings={
             **result.settings, "scenario": self.resolved(), "scenario_source": self.source,
-            "model_sha256": hashlib.sha256(self.model.urdf.encode()).hexdigest()})
+            "model_sha256": hashlib.sha256(self.model.urdf.encode()).hexdigest(),
+            "model_notes": list(self.model.notes)})
 
 
 def load_scenario(path: str | Path) -> Scenario:
@@ -324,7 +341,7 @@ def _load_arm(spec: ModelSection, source: str, base_dir: Path) -> tuple[Floating
         raise ScenarioError(f"{source}: model: give builtin = NAME ({names}) or urdf = PATH, "
                             f"{what}")
     if spec.builtin is not None:
-        for key in ("kind", "base_link", "end_effector"):
+        for key in ("kind", "base_link", "end_effector", "allow_massless", "made_by"):
             if getattr(spec, key) is not None:
                 raise ScenarioError(
                     f"{source}: model.{key}: only for a urdf model; the built-in model "
@@ -341,12 +358,14 @@ def _load_arm(spec: ModelSection, source: str, base_dir: Path) -> tuple[Floating
         path = base_dir / path
     path = path.resolve()
     if not path.is_file():
-        raise ScenarioError(f"{source}: model.urdf: file not found: {path}")
+        hint = f"; {spec.made_by} writes it" if spec.made_by else ""
+        raise ScenarioError(f"{source}: model.urdf: file not found: {path}{hint}")
     kind = spec.kind or SPATIAL
 
     def build(end_effector):
         return FloatingBaseModel.from_urdf(path, kind=kind, base_link=spec.base_link,
-                                           end_effector=end_effector)
+                                           end_effector=end_effector,
+                                           allow_massless=bool(spec.allow_massless))
 
     try:
         model = build(spec.end_effector)
@@ -362,8 +381,21 @@ def _load_arm(spec: ModelSection, source: str, base_dir: Path) -> tuple[Floating
             except ModelError:
                 pass
         raise ScenarioError(f"{source}: model.{field}: {exc}") from None
-    return model, {"urdf": str(path), "kind": kind, "base_link": model.base_link,
-                   "end_effector": model.ee_frame}
+    table = {"urdf": str(path), "kind": kind, "base_link": model.base_link,
+             "end_effector": model.ee_frame}
+    if spec.allow_massless:
+        table["allow_massless"] = True
+    if spec.made_by:
+        table["made_by"] = spec.made_by
+    return model, table
+
+
+def _read_text(path: str) -> str | None:
+    """The text of the file at ``path``, or None if it cannot be read."""
+    try:
+        return Path(path).read_text()
+    except (OSError, UnicodeDecodeError):
+        return None
 
 
 def _link_names(path: Path) -> list[str] | None:
@@ -428,6 +460,19 @@ def _initial_state(model: FloatingBaseModel, spec: InitialSection, source: str):
     table["base_linear_velocity"] = base["base_linear_velocity"] or [0.0, 0.0, 0.0]
     table["base_angular_velocity"] = base["base_angular_velocity"] or [0.0, 0.0, 0.0]
     return state, {k: list(v) if isinstance(v, list) else v for k, v in table.items()}
+
+
+def _check_budget(model: FloatingBaseModel, initial: State, params: StrategyParams,
+                  control: ControlSection, sim: SimulationSection, source: str) -> None:
+    """:func:`~reactionless.scenario.budget.check_budget` with the scenario's settings."""
+    duration = sim.duration if sim.duration is not None else params.planned_duration()
+    law = getattr(params, "tracking", None) or control.tracking
+    try:
+        check_budget(model, initial, duration=duration, output_dt=sim.output_dt,
+                     method=sim.integrator, step=sim.step, max_step=sim.max_step, law=law,
+                     kp=control.kp, kd=control.kd)
+    except ScenarioError as exc:
+        raise ScenarioError(f"{source}: {exc}") from None
 
 
 def _integrator(sim: SimulationSection) -> IntegratorSettings:

@@ -28,7 +28,7 @@ import numpy as np
 import pydantic
 from pydantic_core import PydanticCustomError
 
-from reactionless.errors import ScenarioError
+from reactionless.errors import ScenarioError, did_you_mean
 from reactionless.simulation import (
     DEFAULT_ATOL,
     DEFAULT_INTEGRATOR,
@@ -45,6 +45,14 @@ INFINITY_ALLOWED = {("simulation", "max_step")}
 Positive = Annotated[float, pydantic.Field(gt=0, allow_inf_nan=False)]
 NonNegative = Annotated[float, pydantic.Field(ge=0, allow_inf_nan=False)]
 Finite = Annotated[float, pydantic.Field(allow_inf_nan=False)]
+
+#: Largest magnitude of a start-state entry (rad, rad/s, m, m/s): a start of 1e300 is not a
+#: state, and its arithmetic overflows.
+MAX_STATE_MAGNITUDE = 1e6
+
+#: A start-state entry: finite and at most :data:`MAX_STATE_MAGNITUDE` in magnitude.
+StateValue = Annotated[float, pydantic.Field(allow_inf_nan=False, ge=-MAX_STATE_MAGNITUDE,
+                                             le=MAX_STATE_MAGNITUDE)]
 
 
 class Section(pydantic.BaseModel):
@@ -74,6 +82,10 @@ class ModelSection(Section):
         side), replacing the URDF's; checked against the model (``lower < upper``).
     joint_rate_limits : list of float, optional
         Joint rate limits (n,) rad/s (> 0, ``inf`` for none), replacing the URDF's.
+    allow_massless : bool, optional
+        A URDF model's moving links may lack ``<inertial>`` (default: an error).
+    made_by : str, optional
+        The command that writes a generated URDF (named in the error when it is missing).
     """
 
     builtin: str | None = None
@@ -83,6 +95,8 @@ class ModelSection(Section):
     end_effector: str | None = None
     joint_limits: list[list[float]] | None = None
     joint_rate_limits: list[float] | None = None
+    allow_massless: bool | None = None
+    made_by: str | None = None
 
 
 class InitialSection(Section):
@@ -102,15 +116,17 @@ class InitialSection(Section):
         ``W_quat_B``, scalar last ``(qx, qy, qz, qw)``.
     base_linear_velocity, base_angular_velocity : list of float (3,), optional
         Mixed base twist in the inertial frame, m/s and rad/s (default zero).
+
+    Every entry is finite and at most :data:`MAX_STATE_MAGNITUDE` in magnitude.
     """
 
-    q: list[Finite]
-    qd: list[Finite] | None = None
-    base_position: list[Finite] | None = None
-    base_yaw: Finite | None = None
-    base_quaternion: list[Finite] | None = None
-    base_linear_velocity: list[Finite] | None = None
-    base_angular_velocity: list[Finite] | None = None
+    q: list[StateValue]
+    qd: list[StateValue] | None = None
+    base_position: list[StateValue] | None = None
+    base_yaw: StateValue | None = None
+    base_quaternion: list[StateValue] | None = None
+    base_linear_velocity: list[StateValue] | None = None
+    base_angular_velocity: list[StateValue] | None = None
 
 
 def _gain(value):
@@ -192,7 +208,8 @@ class SimulationSection(Section):
         Sampling interval of ``trajectory.csv``, s.
     integrator : {"dop853", "rk45", "rk4"}
     rtol, atol : float
-        Tolerances of the adaptive integrators.
+        Tolerances of the adaptive integrators (``rtol`` at least 1e-13, about 500 times
+        the float64 round-off).
     step : float
         Step of ``rk4``, s.
     max_step : float
@@ -202,7 +219,7 @@ class SimulationSection(Section):
     duration: Positive | None = None
     output_dt: Positive = DEFAULT_OUTPUT_DT
     integrator: Literal[INTEGRATORS] = DEFAULT_INTEGRATOR  # type: ignore[valid-type]
-    rtol: Positive = DEFAULT_RTOL
+    rtol: Annotated[float, pydantic.Field(ge=1e-13, allow_inf_nan=False)] = DEFAULT_RTOL
     atol: Positive = DEFAULT_ATOL
     step: Positive = DEFAULT_RK4_STEP
     max_step: Annotated[float, pydantic.Field(gt=0)] = math.inf
@@ -272,7 +289,8 @@ def describe_validation_error(exc: pydantic.ValidationError, schema: type[pydant
         what = f"missing section [{loc[-1]}]" if len(loc) == 1 else "missing required key"
     elif kind == "extra_forbidden":
         allowed = _allowed_keys(schema, tuple(err["loc"][:-1]))
-        what = "unknown key" + (f" (allowed: {', '.join(allowed)})" if allowed else "")
+        what = "unknown key" + (did_you_mean(loc[-1], allowed) if allowed else "")
+        what += f" (allowed: {', '.join(allowed)})" if allowed else ""
     else:
         what = err["msg"][:1].lower() + err["msg"][1:]
         value = err.get("input")
