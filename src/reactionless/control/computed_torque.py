@@ -32,6 +32,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
+import pinocchio as pin
 from scipy.linalg.lapack import dposv
 
 from reactionless.control.saturation import saturate
@@ -73,11 +74,20 @@ def reactionless_accelerations(a_des: np.ndarray, G: np.ndarray, g: np.ndarray,
         Base angular velocity, rad/s, in the same frame as ``G``'s rows.
     k_w : float
         Decay rate, 1/s.
+
+    Every array may have a leading axis of K systems (``a_des`` (K, n), ``G`` (K, m, n),
+    ...; the result (K, n)).
     """
+    if G.ndim == 3:  # K systems
+        r = np.einsum("kij,kj->ki", G, a_des) + g + k_w * w_b
+        x = np.linalg.solve(G @ G.transpose(0, 2, 1), r[..., None])
+        return a_des - (G.transpose(0, 2, 1) @ x)[..., 0]
+    if G.shape[0] == 1:  # planar: one row, the rest in floats
+        row = G[0]
+        r = float(row @ a_des) + float(g[0]) + k_w * float(w_b[0])
+        return a_des - row * (r / float(row @ row))
     r = G @ a_des + g + k_w * w_b
-    if G.shape[0] == 1:  # planar: one row
-        return a_des - G[0] * (r[0] / (G[0] @ G[0]))
-    _, x, _ = dposv(G @ G.T, r)
+    _, x, _ = dposv(G @ G.T, r, overwrite_b=True)
     return a_des - G.T @ x
 
 
@@ -117,20 +127,67 @@ class ComputedTorqueController:
     def __post_init__(self):
         model = self.model
         self.data = self.data or model.create_data()
+        self._pm = model.pin_model
         self._nqb, self._nb, self._n = model.nq_base, model.nb, model.n
         self._ang = slice(3, 6) if model.kind == SPATIAL else slice(2, 3)
+
+    def _joint_accelerations(self, t: float, qp: np.ndarray, vp: np.ndarray, M: np.ndarray,
+                             c: np.ndarray) -> tuple[np.ndarray, tuple]:
+        """Steps 1-2: the joint accelerations (n,) rad/s^2 and the base map ``(A, b)``.
+
+        ``M`` (nv, nv) needs only its upper triangle (CRBA's), ``c`` (nv,) the bias.
+        """
+        nb = self._nb
+        if np.ndim(t) == 0:
+            q_r, qd_r, qdd_r = self.reference(t)
+        else:
+            q_r, qd_r, qdd_r = (np.array(x) for x in zip(*map(self.reference, t), strict=True))
+        a = qdd_r + self.kd * (qd_r - vp[..., nb:]) + self.kp * (q_r - qp[..., self._nqb:])
+        A, b = free_base_acceleration_map(M, c, nb)
+        if self.reactionless:
+            ang = self._ang
+            a = reactionless_accelerations(a, A[..., ang, :], b[..., ang], vp[..., ang],
+                                           self.k_w)
+        return a, (A, b)
 
     def torques_at_state(self, t: float, qp: np.ndarray, vp: np.ndarray) -> np.ndarray:
         """Joint torques (n,) N m at time ``t`` (s), Pinocchio state ``qp`` (nq,), ``vp`` (nv,).
 
         ``qp`` must have a unit quaternion (spatial base).
         """
-        nqb, nb = self._nqb, self._nb
-        q_r, qd_r, qdd_r = self.reference(t)
-        a_des = qdd_r + self.kd * (qd_r - vp[nb:]) + self.kp * (q_r - qp[nqb:])
         M, c = pinocchio_mass_and_bias(self.model, qp, vp, data=self.data)
-        A, b = free_base_acceleration_map(M, c, nb)
-        if self.reactionless:
-            ang = self._ang
-            a_des = reactionless_accelerations(a_des, A[ang], b[ang], vp[ang], self.k_w)
-        return saturate(free_base_solve(M, c, a_des, nb, base_map=(A, b))[1], self.max_torque)
+        a, base_map = self._joint_accelerations(t, qp, vp, M, c)
+        return saturate(free_base_solve(M, c, a, self._nb, base_map=base_map)[1],
+                        self.max_torque)
+
+    def torques_at_states(self, t: np.ndarray, qp: np.ndarray, vp: np.ndarray) -> np.ndarray:
+        """:meth:`torques_at_state` at K states at once: ``t`` (K,) s, ``qp`` (K, nq), ``vp``
+        (K, nv); torques (K, n) N m (the samples of a run)."""
+        M, c = pinocchio_mass_and_bias(self.model, qp, vp, data=self.data)
+        a, base_map = self._joint_accelerations(np.asarray(t, dtype=float), qp, vp, M, c)
+        return saturate(free_base_solve(M, c, a, self._nb, base_map=base_map)[1],
+                        self.max_torque)
+
+    def accelerations_at_state(self, t: float, qp: np.ndarray, vp: np.ndarray
+                               ) -> np.ndarray | None:
+        """Pinocchio's acceleration (nv,) under this law at ``(t, qp, vp)``, or None.
+
+        What forward dynamics (ABA) of :meth:`torques_at_state`'s torques returns, without
+        the torques: the joint accelerations of step 2 and the base's that eq. (1)'s base
+        rows give for them (``A a + b``, :func:`~reactionless.dynamics.eom.
+        free_base_acceleration_map`; base body-local for a spatial model), rad/s^2 and
+        m/s^2. None where a torque limit clips the torques: then only ABA of the clipped
+        torques tells the motion.
+        """
+        nb = self._nb
+        out = np.empty(nb + self._n)
+        if self.max_torque is None:  # the torques are not needed: CRBA's upper triangle
+            M = pin.crba(self._pm, self.data, qp)  # is all the base map reads
+            c = pin.nonLinearEffects(self._pm, self.data, qp, vp)
+            out[nb:], (A, b) = self._joint_accelerations(t, qp, vp, M, c)
+            out[:nb] = A @ out[nb:] + b
+            return out
+        M, c = pinocchio_mass_and_bias(self.model, qp, vp, data=self.data)
+        out[nb:], base_map = self._joint_accelerations(t, qp, vp, M, c)
+        out[:nb], tau = free_base_solve(M, c, out[nb:], nb, base_map=base_map)
+        return None if np.any(np.abs(tau) > self.max_torque) else out

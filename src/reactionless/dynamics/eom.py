@@ -91,9 +91,19 @@ def pinocchio_mass_and_bias(model: FloatingBaseModel, qp: np.ndarray, vp: np.nda
 
     ``qp`` (nq,) with a unit quaternion, ``vp`` (nv,) (body-local base twist for a spatial
     base); ``data`` from ``model.create_data()``. CRBA (symmetrised) and
-    ``nonLinearEffects``.
+    ``nonLinearEffects``. For a stack of K states, ``qp`` (K, nq) and ``vp`` (K, nv), the
+    matrices (K, nv, nv) and biases (K, nv).
     """
-    return _mass_and_bias(model, qp, vp, data)
+    if qp.ndim == 1:
+        return _mass_and_bias(model, qp, vp, data)
+    pm, nv = model.pin_model, vp.shape[-1]
+    M, c = np.empty((len(qp), nv, nv)), np.empty((len(qp), nv))
+    for k, (qk, vk) in enumerate(zip(qp, vp, strict=True)):
+        M[k] = pin.crba(pm, data, qk)
+        c[k] = pin.nonLinearEffects(pm, data, qk, vk)
+    lower = _lower(nv)
+    M[:, lower[0], lower[1]] = M[:, lower[1], lower[0]]
+    return M, c
 
 
 def equations_of_motion(model: FloatingBaseModel, state: State, *, data=None) -> EquationsOfMotion:
@@ -198,10 +208,17 @@ def free_base_solve(M: np.ndarray, c: np.ndarray, qdd: np.ndarray, nb: int, *,
         In the coordinates of ``M`` and ``c``.
     tau : ndarray (n,)
         Joint torques that realise ``qdd``, N m.
+
+    Every array may have a leading axis of K systems (``M`` (K, nv, nv), ``c`` (K, nv),
+    ``qdd`` (K, n); the results (K, nb), (K, n)).
     """
     A, b = base_map if base_map is not None else free_base_acceleration_map(M, c, nb)
-    a_b = A @ qdd + b
-    tau = M[nb:, :nb] @ a_b + M[nb:, nb:] @ qdd + c[nb:]
+    if M.ndim == 2:
+        a_b = A @ qdd + b
+        return a_b, M[nb:, :nb] @ a_b + M[nb:, nb:] @ qdd + c[nb:]
+    a_b = np.einsum("kij,kj->ki", A, qdd) + b
+    tau = (np.einsum("kij,kj->ki", M[:, nb:, :nb], a_b)
+           + np.einsum("kij,kj->ki", M[:, nb:, nb:], qdd) + c[:, nb:])
     return a_b, tau
 
 
@@ -211,14 +228,22 @@ def free_base_acceleration_map(M: np.ndarray, c: np.ndarray, nb: int
 
     ``xdd_b = A qdd + b`` with ``A = -H_b^{-1} H_bm`` (nb, n) and ``b = -H_b^{-1} c_b``
     (nb,), in the base coordinates of ``M`` (nb + n, nb + n) and ``c`` (nb + n,) (see
-    :func:`free_base_solve`, which evaluates it).
+    :func:`free_base_solve`, which evaluates it). Only the upper triangle of ``M`` is read
+    (CRBA's output as it is). ``A`` and ``b`` are views of one (nb, n + 1) array. For K
+    systems, ``M`` (K, nv, nv) symmetric and ``c`` (K, nv): ``A`` (K, nb, n), ``b`` (K, nb).
     """
+    if M.ndim == 3:  # K systems: one stacked solve (their M symmetric)
+        rhs = np.concatenate([M[:, :nb, nb:], c[:, :nb, None]], axis=2)
+        X = -np.linalg.solve(M[:, :nb, :nb], rhs)
+        return X[..., :-1], X[..., -1]
     rhs = np.empty((nb, M.shape[0] - nb + 1))
-    rhs[:, :-1], rhs[:, -1] = M[:nb, nb:], c[:nb]
-    _, X, info = dposv(M[:nb, :nb], rhs)  # H_b is symmetric positive definite
+    np.negative(M[:nb, nb:], out=rhs[:, :-1])
+    np.negative(c[:nb], out=rhs[:, -1])
+    # H_b is symmetric positive definite; dposv reads its upper triangle (CRBA's) only
+    _, X, info = dposv(M[:nb, :nb], rhs, overwrite_b=True)
     if info != 0:
         raise np.linalg.LinAlgError(f"the base inertia H_b is not positive definite ({info})")
-    return -X[:, :-1], -X[:, -1]
+    return X[:, :-1], X[:, -1]
 
 
 def free_base_inverse_dynamics(model: FloatingBaseModel, state: State, qdd, *, data=None

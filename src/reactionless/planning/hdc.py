@@ -35,6 +35,7 @@ from reactionless.planning.targets import (
     ee_distance,
     target_vector,
 )
+from reactionless.planning.tracking import tracking_breakpoints
 from reactionless.simulation import (
     PRIMITIVE,
     Q_REF,
@@ -252,7 +253,8 @@ class Window:
                           controller=ctx.controller(model, ref.joint, ref.joint_state),
                           integrator=ctx.integrator, output_dt=ctx.output_dt,
                           stop_conditions=[capture_condition(model, self.target, self.tolerance)],
-                          stop_statuses=["captured"])
+                          stop_statuses=["captured"],
+                          breakpoints=tracking_breakpoints(ctx, ref))
         return Candidate(primitive, result, ee_distance(result, self.target),
                          ref.joint_angles(result.t))
 

@@ -68,7 +68,9 @@ class Reference:
         The C2 quintic Hermite reference of :attr:`full_coefficients` (the knots' angles
         and rates as :meth:`joint`'s cubic, which agrees with it to the interpolation
         error; accelerations continuous, for laws that feed them forward). Held outside
-        the knots as :meth:`joint`, with zero acceleration.
+        the knots as :meth:`joint`, with the first knot's acceleration up to the first
+        knot (so that the start itself has the acceleration the motion starts with) and
+        zero acceleration after the last.
         """
         qq = spline_values(self._knot_list, self.full_coefficients, t, self.hold_start_full,
                            self.hold_end_full)
@@ -142,8 +144,8 @@ class Reference:
 
     @cached_property
     def hold_start_full(self) -> np.ndarray:
-        """``[q_d, qd_d, 0]`` (3n,) held before the first knot."""
-        return np.concatenate([self.hold_start, np.zeros(self._n)])
+        """``[q_d, qd_d, qdd_d]`` (3n,) of the first knot, held up to it."""
+        return np.concatenate([self.hold_start, self.knot_accelerations[0]])
 
     @cached_property
     def hold_end_full(self) -> np.ndarray:

@@ -153,16 +153,29 @@ def track(model: FloatingBaseModel, initial: State, ref: Reference, *, t0: float
         inside = capture(t0, initial) <= 0.0
     duration = ref.t_end - t0
     at_start = inside or duration <= 0
-    if ctx.tracking != PD:  # computed torque feeds the spline's accelerations forward: the
-        # motion is smooth between knots only, so the integrator restarts at each knot
-        breakpoints = sorted({*breakpoints, *ref.t[1:-1].tolist()})
     result = simulate(model, initial, duration=ctx.output_dt if at_start else duration, t0=t0,
                       controller=ctx.controller(model, ref.joint, ref.joint_state,
                                                 reactionless=reactionless),
                       integrator=ctx.integrator, output_dt=ctx.output_dt,
-                      stop_conditions=stops, stop_statuses=statuses, breakpoints=breakpoints)
+                      stop_conditions=stops, stop_statuses=statuses,
+                      breakpoints=tracking_breakpoints(ctx, ref, breakpoints))
     if at_start:
         result = result.head(0)
         if inside:
             result = result.with_(status="captured")
     return result.with_(series={**result.series, Q_REF: ref.joint_angles(result.t)})
+
+
+def tracking_breakpoints(ctx: RunContext, ref: Reference, breakpoints: Sequence[float] = ()
+                         ) -> list[float]:
+    """Where the integrator restarts while ``ref`` is tracked with ``ctx``'s law, s.
+
+    ``breakpoints`` and, under computed torque, every interior knot of ``ref``: that law
+    feeds the spline's accelerations forward, whose derivative jumps at each knot, so the
+    closed loop is smooth between knots only (stepping across one costs DOP853 dozens of
+    rejected steps).
+    """
+    if ctx.tracking == PD:
+        return sorted(breakpoints)
+    return sorted({*breakpoints, *ref.t[1:-1].tolist()})
+

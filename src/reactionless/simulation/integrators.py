@@ -171,7 +171,11 @@ def integrate(
         quaternion); adaptive methods apply it only to their output samples.
     breakpoints : sequence of float
         Times (s) where the right-hand side is not smooth (a reference profile ends, a
-        stage changes); integration restarts there instead of stepping across.
+        stage changes, a spline's knot); integration restarts there instead of stepping
+        across. DOP853 restarts with the step size the previous piece would have taken
+        next (the right-hand side is smooth again after the breakpoint; a step too long is
+        rejected and shrunk as any other), not with a fresh initial-step estimate, which
+        starts orders of magnitude smaller and grows tenfold a step at most.
 
     Returns
     -------
@@ -179,6 +183,7 @@ def integrate(
         ``status`` is ``"completed"``, ``"event"`` (with ``event_index``) or ``"failed"``.
     """
     counter = [0]
+    step_size = [None]  # DOP853: the step the last piece would have taken next, s
 
     def counted(t, y):
         counter[0] += 1
@@ -187,8 +192,12 @@ def integrate(
     def piece(y_start, times):
         if settings.method == "rk4":
             return _rk4(counted, y_start, times, settings.step, events, project)
-        method = _dop853 if settings.method == "dop853" else _scipy
-        t, y, status, message, event_index = method(counted, y_start, times, settings, events)
+        if settings.method == "dop853":
+            t, y, status, message, event_index, step_size[0] = _dop853(
+                counted, y_start, times, settings, events, h_start=step_size[0])
+        else:
+            t, y, status, message, event_index = _scipy(counted, y_start, times, settings,
+                                                        events)
         if project is not None:
             y = np.array([project(row) for row in y]).reshape(y.shape)
         return t, y, status, message, event_index
@@ -238,7 +247,7 @@ def _scipy(rhs, y0, t_out, settings, events):
     return t, y, "completed", "reached the final time", None
 
 
-def _dop853(rhs, y0, t_out, settings, events):
+def _dop853(rhs, y0, t_out, settings, events, h_start=None):
     """DOP853 on one system, from the steps of :mod:`~reactionless.simulation.dop853`.
 
     The method of ``scipy.integrate.solve_ivp(method="DOP853")`` (the same tables,
@@ -248,32 +257,43 @@ def _dop853(rhs, y0, t_out, settings, events):
     A loop of its own rather than one lane of
     :func:`~reactionless.simulation.lanes.integrate_lanes` (benchmarks/PROFILES.md).
 
+    ``h_start`` (s), if given, is the first step to try instead of
+    :func:`~reactionless.simulation.dop853.initial_step`'s estimate (a restart at a
+    breakpoint, :func:`integrate`).
+
     Returns
     -------
     tuple
-        ``(t, y, status, message, event_index)``: times (N,) s, states (N, d).
+        ``(t, y, status, message, event_index, h_next)``: times (N,) s, states (N, d), and
+        the step (s) the integration would have taken next (None if it took none): the
+        last step's proposal, or the step it was cut from to end at ``t_out[-1]``, if
+        longer.
     """
     rtol, atol, max_step = settings.rtol, settings.atol, settings.max_step
     t, t_end = float(t_out[0]), float(t_out[-1])
     y = np.array(y0, dtype=float)
     n = len(y)
     if len(t_out) == 1 or t_end <= t:
-        return t_out[:1], y[None, :], "completed", "reached the final time", None
+        return t_out[:1], y[None, :], "completed", "reached the final time", None, h_start
     K = np.empty((dop853.N_STAGES_EXTENDED, n))
     try:
         K[0] = rhs(t, y)
-        h_abs = float(dop853.initial_step(rhs, t, y, K[0], t_end, rtol=rtol, atol=atol,
-                                          max_step=max_step))
+        h_abs = (float(h_start) if h_start is not None else
+                 float(dop853.initial_step(rhs, t, y, K[0], t_end, rtol=rtol, atol=atol,
+                                           max_step=max_step)))
     except NonFiniteState as exc:
-        return t_out[:1], y[None, :], "failed", str(exc), None
+        return t_out[:1], y[None, :], "failed", str(exc), None, None
+    h_next = None
     ts, ys = [], []
     k_out = 0
     values = [float(ev(t, y)) for ev in events]
     status, message, event_index = "completed", "reached the final time", None
     try:
         while True:
+            h_tried = h_abs
             t_new, h, y_new, f_new, h_abs = _accepted_step(rhs, t, y, h_abs, t_end, K,
                                                            settings)
+            h_next = max(h_abs, h_tried) if t_new >= t_end else h_abs
             # ------------------------------------------------ dense output, events, samples
             F = None
             t_stop = t_new
@@ -306,11 +326,11 @@ def _dop853(rhs, y0, t_out, settings, events):
             if t >= t_end:
                 break
     except NonFiniteState as exc:
-        return t_out[:1], np.array(y0, dtype=float)[None, :], "failed", str(exc), None
+        return t_out[:1], np.array(y0, dtype=float)[None, :], "failed", str(exc), None, None
     except _StepTooSmall:
         status, message = "failed", "Required step size is less than spacing between numbers."
     return (np.array(ts, dtype=float), np.array(ys).reshape(len(ts), n), status, message,
-            event_index)
+            event_index, h_next)
 
 
 def _accepted_step(rhs, t, y, h_abs, t_end, K, settings):

@@ -145,6 +145,10 @@ class _ForwardCase:
     def samples(self, t, Y):
         """Pinocchio configurations (N, nq), velocities (N, nv) and torques (N, n)."""
         nq = self.system.nq
+        stacked = getattr(self.system.controller, "torques_at_states", None)
+        if stacked is not None and len(t):
+            Q = renormalised(Y[:, :nq]) if self.system.spatial else Y[:, :nq]
+            return Y[:, :nq], Y[:, nq:], np.asarray(stacked(t, Q, Y[:, nq:]), dtype=float)
         taus = np.array([self.system.torques(tk, y) for tk, y in zip(t, Y, strict=True)])
         return Y[:, :nq], Y[:, nq:], taus
 

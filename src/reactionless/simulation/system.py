@@ -24,7 +24,10 @@ from reactionless.simulation.integrators import NonFiniteState
 #: A joint-space controller: ``(t, q (n,), qd (n,)) -> tau (n,)``, SI units. A controller
 #: that needs the whole state (the base too) has instead a method
 #: ``torques_at_state(t, qp (nq,), vp (nv,)) -> tau (n,)`` taking Pinocchio's configuration
-#: (unit quaternion) and velocity; :class:`ForwardSystem` calls that one when present.
+#: (unit quaternion) and velocity; :class:`ForwardSystem` calls that one when present. A
+#: controller that knows the motion its torques give (computed torque) may also have
+#: ``accelerations_at_state(t, qp, vp) -> vdot (nv,) or None``, Pinocchio's acceleration
+#: that ABA of its torques would return (None where it cannot tell: ABA is then run).
 Controller = Callable[[float, np.ndarray, np.ndarray], np.ndarray]
 
 
@@ -112,6 +115,7 @@ class ForwardSystem(_System):
         super().__init__(model)
         self.controller = controller
         self.full_state = getattr(controller, "torques_at_state", None)
+        self.motion = getattr(controller, "accelerations_at_state", None)
         self.nq, self.nv = self.pm.nq, self.pm.nv
         self.base_wrench = None if base_wrench is None else as_vector(base_wrench, model.nb,
                                                                       "base_wrench")
@@ -154,7 +158,8 @@ class ForwardSystem(_System):
 
         The controller's torques and the external wrenches' generalized forces into
         ``aba`` at the configuration with a unit quaternion; the configuration rate from
-        :func:`configuration_rate`.
+        :func:`configuration_rate`. Without external wrenches, a controller's own
+        ``accelerations_at_state`` (:data:`Controller`) replaces ``aba`` where it answers.
 
         Raises
         ------
@@ -169,14 +174,18 @@ class ForwardSystem(_System):
             normalise_quaternion(qp[3:7])
         else:
             qp = y[:nq]
-        if self.full_state is None:
-            f[nb:] = self.controller(t, y[self.nqb : nq], y[nq + nb :])
-        else:
-            f[nb:] = self.full_state(t, qp, vp)
-        if not self.ext_free:
-            f = f + self.external_forces(qp)
         out = np.empty(nq + self.nv)
-        out[nq:] = pin.aba(self.pm, self.data, qp, vp, f)
+        a = self.motion(t, qp, vp) if self.motion is not None and self.ext_free else None
+        if a is not None:
+            out[nq:] = a
+        else:
+            if self.full_state is None:
+                f[nb:] = self.controller(t, y[self.nqb : nq], y[nq + nb :])
+            else:
+                f[nb:] = self.full_state(t, qp, vp)
+            if not self.ext_free:
+                f = f + self.external_forces(qp)
+            out[nq:] = pin.aba(self.pm, self.data, qp, vp, f)
         configuration_rate(qp, vp, spatial=self.spatial, out=out)
         if not math.isfinite(out.sum()) and not np.all(np.isfinite(out)):
             raise NonFiniteState(f"non-finite state derivative at t = {t:.6g} s")
