@@ -161,8 +161,11 @@ class ComputedTorqueController:
                         self.max_torque)
 
     def torques_at_states(self, t: np.ndarray, qp: np.ndarray, vp: np.ndarray) -> np.ndarray:
-        """:meth:`torques_at_state` at K states at once: ``t`` (K,) s, ``qp`` (K, nq), ``vp``
-        (K, nv); torques (K, n) N m (the samples of a run)."""
+        """:meth:`torques_at_state` at K states at once (the samples of a run).
+
+        ``t`` (K,) s, ``qp`` (K, nq) with unit quaternions, ``vp`` (K, nv); torques (K, n)
+        N m.
+        """
         M, c = pinocchio_mass_and_bias(self.model, qp, vp, data=self.data)
         a, base_map = self._joint_accelerations(np.asarray(t, dtype=float), qp, vp, M, c)
         return saturate(free_base_solve(M, c, a, self._nb, base_map=base_map)[1],
