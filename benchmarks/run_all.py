@@ -25,7 +25,13 @@ each reached. The targets:
    ``MujocoOracle.simulate_pd`` with its set-up (the model compiled once, outside).
 2. ``reactionless paper`` at default settings (the command, interpreter start-up
    included; the median of three runs), next to the same experiments in one process
-   (``run_paper(workers=1)``).
+   (``run_paper(workers=1)``), goal < 5 s; and its first run after installation
+   ("cold", goal < 10 s): an empty matplotlib configuration folder (``MPLCONFIGDIR``:
+   matplotlib builds its font cache) and no bytecode of the package (as after
+   ``pip install -e .``, which compiles none of it). The bytecode's share is measured
+   apart: the command with the package's bytecode cached (``PYTHONPYCACHEPREFIX``, one
+   run to write it, then one timed) against the warm figure, which compiles the package
+   on every run where ``PYTHONDONTWRITEBYTECODE`` is set (as on the development machine).
 3. One HDC planning step of ``satellite-7dof`` (70 candidates, 5 s window, full
    dynamics, its per-joint default gains) as ``hdc_search`` takes it: the side-by-side
    screen of all candidates and the contenders evolved alone, next to the 70 candidates
@@ -224,15 +230,26 @@ def closed_loop(name: str, repeats: int) -> dict:
 
 
 # ---------------------------------------------------------------------- target 2
+def _paper_command(out: str, env: dict | None = None) -> float:
+    """Wall time (s) of one ``reactionless paper --out OUT --quiet``."""
+    start = time.perf_counter()
+    subprocess.run(["reactionless", "paper", "--out", out, "--quiet"], check=True,
+                   env=None if env is None else {**os.environ, **env})
+    return time.perf_counter() - start
+
+
 def paper(quick: bool) -> dict:
-    """Target 2: ``reactionless paper`` as a command (median of 3), next to one process."""
+    """Target 2: ``reactionless paper`` warm (median of 3) and cold, next to one process."""
     with tempfile.TemporaryDirectory() as tmp:
-        times = []
-        for k in range(1 if quick else 3):
-            start = time.perf_counter()
-            subprocess.run(["reactionless", "paper", "--out", f"{tmp}/par{k}", "--quiet"],
-                           check=True)
-            times.append(time.perf_counter() - start)
+        # cold first: a fresh font cache, the package's bytecode not cached
+        cold = _paper_command(f"{tmp}/cold", {"MPLCONFIGDIR": f"{tmp}/mpl",
+                                              "PYTHONDONTWRITEBYTECODE": "1"})
+        times = [_paper_command(f"{tmp}/par{k}") for k in range(1 if quick else 3)]
+        cached = {"PYTHONPYCACHEPREFIX": f"{tmp}/pyc", "PYTHONDONTWRITEBYTECODE": ""}
+        bytecode = None
+        if not quick:
+            _paper_command(f"{tmp}/pyc0", cached)  # writes the bytecode
+            bytecode = _paper_command(f"{tmp}/pyc1", cached)
         code = ("from reactionless.experiments import run_paper; "
                 f"run_paper({tmp + '/ser'!r}, workers=1)")
         start = time.perf_counter()
@@ -246,6 +263,7 @@ def paper(quick: bool) -> dict:
 
         same = table(f"{tmp}/par0") == table(f"{tmp}/ser")
     return {"command_s": float(np.median(times)), "command_runs_s": times,
+            "cold_s": cold, "bytecode_cached_s": bytecode,
             "serial_s": t_serial, "summary_identical": same}
 
 
@@ -470,6 +488,12 @@ def table(res: dict) -> str:
                  f"{p['command_s'] / p['serial_s']:.2f}x",
                  "summary.md " + ("identical" if p["summary_identical"] else "DIFFERS"),
                  "(the reference)", "yes" if p["command_s"] < 5 else "no"))
+    cached = ("-" if p.get("bytecode_cached_s") is None
+              else f"{p['bytecode_cached_s']:.2f} s with the package's bytecode cached")
+    rows.append(("2. `reactionless paper`, first run after install (cold)", "< 10 s",
+                 f"{p['cold_s']:.2f} s (fresh font cache, no bytecode)", cached,
+                 f"{p['cold_s'] / p['command_s']:.2f}x warm", "-", "-",
+                 "yes" if p["cold_s"] < 10 else "no"))
     h = res["hdc"]
     scale = h["scale_to_70"]
     est = "" if scale == 1 else f" (x{scale:g} of {h['candidates']})"

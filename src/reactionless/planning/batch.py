@@ -29,6 +29,7 @@ from reactionless.planning.primitives import (
     AT_REST,
     BLEND_TIME,
     Primitive,
+    blend_breakpoints,
     blend_weight,
     degenerate_margins,
     primitive_reference,
@@ -47,6 +48,11 @@ from reactionless.simulation.system import configuration_rate, renormalised
 
 #: Fewest candidates worth stacking.
 MIN_BATCH = 2
+#: A side-by-side reference lane stops where its primitive's null direction ``|c|`` falls
+#: to this fraction of its size at the start (its lone reference, with the stop event at
+#: :data:`~reactionless.planning.primitives.DEGENERATE_FRACTION`, then takes it on): near
+#: a degeneracy a lane needs several times the steps of all the others together.
+EARLY_DEGENERATE_FRACTION = 0.1
 #: Threads of ``abaInParallel`` for the side-by-side candidates (benchmarks/PROFILES.md).
 LANE_THREADS = 1
 
@@ -178,6 +184,7 @@ class StackedPrimitiveLaw:
         self.signs = np.array([p.sign for p in prims], dtype=float)
         self.speed = speed
         self.blend_from, self.t0 = blend_from, t0
+        self.start_size = None  # |c| of each lane at the start, for margins' early stop
         if blend_from is not None:  # lanes of the previous primitive itself do not blend
             self.blending = np.array([p != blend_from for p in prims])
 
@@ -206,9 +213,19 @@ class StackedPrimitiveLaw:
     def margins(self, t: np.ndarray, Y: np.ndarray, lanes: np.ndarray) -> np.ndarray:
         """:func:`~reactionless.planning.primitives.degenerate_margin` (L,) of the lanes.
 
-        Or, where smaller (only the sign matters), the distance to a joint limit, rad.
+        Or, where smaller (only the sign matters), ``|c|`` less
+        :data:`EARLY_DEGENERATE_FRACTION` of its size at the start (a lane is stopped well
+        before its primitive degenerates, where its steps start to shrink: the lone run
+        with its stop event that follows takes it to the end anyway), or the distance to a
+        joint limit, rad.
         """
-        out = degenerate_margins(self.kin.terms(Y, jacobian=False).Hbm, self.joints[lanes])
+        Hbm = self.kin.terms(Y, jacobian=False).Hbm
+        joints = self.joints[lanes]
+        out = degenerate_margins(Hbm, joints)
+        if self.start_size is not None:
+            early = (degenerate_margins(Hbm, joints, fraction=0.0)
+                     - EARLY_DEGENERATE_FRACTION * self.start_size[lanes])
+            out = np.minimum(out, early)
         if self.limit is not None:
             out = np.minimum(out, self.limit(0.0, Y, None))
         return out
@@ -234,10 +251,13 @@ def stacked_references(kin: ZeroMomentumKinematics, state: State, t0: float, t1:
     law = StackedPrimitiveLaw(kin, prims, speed, blend_from=blend_from, t0=t0,
                               limit=None if limit is None else limit[0])
     y0 = kin.initial_vector(state)
+    Hbm0 = kin.terms(y0, jacobian=False).Hbm
+    law.start_size = degenerate_margins(np.tile(Hbm0, (law.P, 1, 1)), law.joints, fraction=0.0)
     knots = knot_times(t0, t1, knot_dt)
     settings = IntegratorSettings(method="dop853", rtol=rtol, atol=atol)
     try:
-        traj = integrate_lanes(law, np.tile(y0, (law.P, 1)), knots, settings, stop=law.margins)
+        traj = integrate_lanes(law, np.tile(y0, (law.P, 1)), knots, settings, stop=law.margins,
+                               breakpoints=blend_breakpoints(t0, blend_from))
         N, P, na_n = traj.Y.shape
         whole = np.nonzero(~traj.stopped)[0]
         Yd = np.full_like(traj.Y, np.nan)

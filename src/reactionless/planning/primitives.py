@@ -30,7 +30,8 @@ from reactionless.planning.reference import (
     integrate_reference,
 )
 
-__all__ = ["AT_REST", "BLEND_TIME", "DEGENERATE_FRACTION", "Primitive", "blend_start_rates",
+__all__ = ["AT_REST", "BLEND_TIME", "DEGENERATE_FRACTION", "Primitive", "blend_breakpoints",
+           "blend_start_rates",
            "blend_weight", "degenerate_margin", "degenerate_margins", "null_direction",
            "primitive_rates", "primitive_reference", "primitives"]
 
@@ -121,20 +122,21 @@ def degenerate_margin(Hbm: np.ndarray, primitive: Primitive) -> float:
     return degenerate_margins(Hbm, primitive.joints)
 
 
-def degenerate_margins(Hbm: np.ndarray, joints: np.ndarray):
+def degenerate_margins(Hbm: np.ndarray, joints: np.ndarray, *,
+                       fraction: float = DEGENERATE_FRACTION):
     """:func:`degenerate_margin` of ``H~bm`` (m, n) or (K, m, n), kg m^2.
 
     ``joints`` (m + 1,) or (K, m + 1): the actuated joints (0-based), per configuration for
-    a stack. Returns a float or (K,).
+    a stack. Returns a float or (K,). ``fraction`` replaces :data:`DEGENERATE_FRACTION`.
     """
     if Hbm.ndim == 2:
         c = null_direction(Hbm[:, list(joints)])
         m = Hbm.shape[0]
-        return float(np.linalg.norm(c)) - DEGENERATE_FRACTION * float(np.linalg.norm(Hbm)) ** m
+        return float(np.linalg.norm(c)) - fraction * float(np.linalg.norm(Hbm)) ** m
     K, m, _ = Hbm.shape
     c = null_direction(np.swapaxes(Hbm[np.arange(K)[:, None], :, joints], 1, 2))
     H_norm = np.sqrt(np.einsum("kij,kij->k", Hbm, Hbm))
-    return np.sqrt(np.einsum("ij,ij->i", c, c)) - DEGENERATE_FRACTION * H_norm**m
+    return np.sqrt(np.einsum("ij,ij->i", c, c)) - fraction * H_norm**m
 
 
 def primitive_reference(model, state, t0: float, t1: float, primitive: Primitive, *,
@@ -177,4 +179,12 @@ def primitive_reference(model, state, t0: float, t1: float, primitive: Primitive
     if limit is not None:
         events.append(limit)
     return integrate_reference(kin, y0, law, t0, t1, knot_dt=knot_dt, rtol=rtol, atol=atol,
-                               events=events)
+                               events=events, breakpoints=blend_breakpoints(t0, blend_from))
+
+
+def blend_breakpoints(t0: float, blend_from: Primitive | None) -> list[float]:
+    """Where a reference from ``t0`` (s) is not smooth: the end of its blend, if it has one.
+
+    The blend's weight (:func:`blend_weight`) has a jump in its second derivative there.
+    """
+    return [] if blend_from is None else [t0 + BLEND_TIME]

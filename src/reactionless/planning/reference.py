@@ -251,8 +251,8 @@ def knot_times(t0: float, t1: float, knot_dt: float) -> np.ndarray:
 
 def integrate_reference(kin: ZeroMomentumKinematics, y0: np.ndarray, law: Law, t0: float,
                         t1: float, *, knot_dt: float = 0.01, events: Sequence[tuple] = (),
-                        rtol: float = REFERENCE_RTOL, atol: float = REFERENCE_ATOL
-                        ) -> Reference:
+                        rtol: float = REFERENCE_RTOL, atol: float = REFERENCE_ATOL,
+                        breakpoints: Sequence[float] = ()) -> Reference:
     """Integrate ``ydot = [attitude rate, law(t, y)]`` from ``t0`` to ``t1`` (s).
 
     Parameters
@@ -265,6 +265,8 @@ def integrate_reference(kin: ZeroMomentumKinematics, y0: np.ndarray, law: Law, t
         stop event (the law is never evaluated past a terminal event).
     events : sequence of (callable, label[, description])
         Terminal stop conditions with the status to report (and words for the message).
+    breakpoints : sequence of float
+        Times (s) where the law is not smooth (the integration restarts there).
 
     Returns
     -------
@@ -279,7 +281,7 @@ def integrate_reference(kin: ZeroMomentumKinematics, y0: np.ndarray, law: Law, t
     stops = [lambda t, y, ev=ev: ev(t, y, kin.terms(y)) for ev, *_ in events]
     settings = IntegratorSettings(method="dop853", rtol=rtol, atol=atol)
     traj = integrate(rhs, np.asarray(y0, dtype=float), knot_times(t0, t1, knot_dt), settings,
-                     events=stops)
+                     events=stops, breakpoints=breakpoints)
     t, Y = traj.t, traj.y
     status, message = "completed", "reference reached its end"
     if traj.status == "event":

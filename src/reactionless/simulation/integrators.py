@@ -9,6 +9,7 @@ requested output times, stopping early at a terminal event (a scalar function of
 from __future__ import annotations
 
 import functools
+import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
@@ -257,9 +258,10 @@ def _dop853(rhs, y0, t_out, settings, events, h_start=None):
     A loop of its own rather than one lane of
     :func:`~reactionless.simulation.lanes.integrate_lanes` (benchmarks/PROFILES.md).
 
-    ``h_start`` (s), if given, is the first step to try instead of
+    ``h_start`` (s), if given, sizes the first step instead of
     :func:`~reactionless.simulation.dop853.initial_step`'s estimate (a restart at a
-    breakpoint, :func:`integrate`).
+    breakpoint, :func:`integrate`): the interval divided into equal steps no longer than
+    ``h_start``, so that the piece does not end with a short step.
 
     Returns
     -------
@@ -278,9 +280,11 @@ def _dop853(rhs, y0, t_out, settings, events, h_start=None):
     K = np.empty((dop853.N_STAGES_EXTENDED, n))
     try:
         K[0] = rhs(t, y)
-        h_abs = (float(h_start) if h_start is not None else
-                 float(dop853.initial_step(rhs, t, y, K[0], t_end, rtol=rtol, atol=atol,
-                                           max_step=max_step)))
+        if h_start is None:
+            h_abs = float(dop853.initial_step(rhs, t, y, K[0], t_end, rtol=rtol, atol=atol,
+                                              max_step=max_step))
+        else:  # a restart: the piece in equal steps no longer than h_start (no short last step)
+            h_abs = (t_end - t) / math.ceil((t_end - t) / min(float(h_start), max_step) - 1e-9)
     except NonFiniteState as exc:
         return t_out[:1], y[None, :], "failed", str(exc), None, None
     h_next = None

@@ -34,8 +34,8 @@ def _lanes_trajectory(t_out, Y, lane_rhs, n_calls, stopped) -> Trajectory:
 
 
 def integrate_lanes(rhs: LaneRhs, Y0: np.ndarray, t_out: np.ndarray,
-                    settings: IntegratorSettings, *, stop: LaneRhs | None = None
-                    ) -> Trajectory:
+                    settings: IntegratorSettings, *, stop: LaneRhs | None = None,
+                    breakpoints=()) -> Trajectory:
     """Integrate ``B`` independent systems ``y_b' = f_b(t, y_b)`` and sample at ``t_out``.
 
     Parameters
@@ -53,6 +53,10 @@ def integrate_lanes(rhs: LaneRhs, Y0: np.ndarray, t_out: np.ndarray,
         ``stop(t, Y, lanes) -> (L,)``: a lane whose value is zero or negative at the end
         of an accepted step stops there (no root is sought: the caller re-runs such a lane
         with an event if it needs the exact point).
+    breakpoints : sequence of float
+        Times (s) where the right-hand side is not smooth: every lane restarts there, as
+        in :func:`~reactionless.simulation.integrators.integrate` (with the step it would
+        have taken next).
 
     Returns
     -------
@@ -67,8 +71,50 @@ def integrate_lanes(rhs: LaneRhs, Y0: np.ndarray, t_out: np.ndarray,
     LaneStepTooSmall
         A lane's step fell below the spacing of floating-point numbers.
     """
-    rtol, atol, max_step = settings.rtol, settings.atol, settings.max_step
     t_out = np.asarray(t_out, dtype=float)
+    cuts = sorted(b for b in breakpoints if t_out[0] < b < t_out[-1])
+    if not cuts:
+        return _lanes_piece(rhs, Y0, t_out, settings, stop)[0]
+    Y = np.array(Y0, dtype=float)
+    B, d = Y.shape
+    out = np.full((len(t_out), B, d), np.nan)
+    out[0] = Y
+    lane_rhs, n_calls = np.zeros(B, dtype=int), 0
+    stopped, h = np.zeros(B, dtype=bool), None
+    edges = [float(t_out[0]), *cuts, float(t_out[-1])]
+    for a, b in zip(edges[:-1], edges[1:], strict=True):
+        live = np.nonzero(~stopped)[0]
+        if len(live) == 0:
+            break
+        times = np.concatenate([[a], t_out[(t_out > a) & (t_out < b)], [b]])
+
+        def sub(fun, live=live):
+            return None if fun is None else (lambda t, Yl, lanes: fun(t, Yl, live[lanes]))
+
+        piece, h_next = _lanes_piece(sub(rhs), Y[live], times, settings, sub(stop),
+                                     None if h is None else h[live])
+        rows = np.searchsorted(t_out, times)
+        keep = (rows < len(t_out)) & (t_out[np.minimum(rows, len(t_out) - 1)] == times)
+        keep[0] = False
+        out[np.ix_(rows[keep], live)] = piece.Y[keep]
+        Y[live] = piece.Y[-1]
+        stopped[live[piece.stopped]] = True
+        lane_rhs[live] += piece.lane_rhs
+        n_calls += piece.n_calls
+        h = np.zeros(B) if h is None else h
+        h[live] = h_next
+    return _lanes_trajectory(t_out, out, lane_rhs, n_calls, stopped)
+
+
+def _lanes_piece(rhs: LaneRhs, Y0: np.ndarray, t_out: np.ndarray,
+                 settings: IntegratorSettings, stop: LaneRhs | None,
+                 h_start: np.ndarray | None = None) -> tuple[Trajectory, np.ndarray]:
+    """:func:`integrate_lanes` without breakpoints; also each lane's next step (B,) s.
+
+    ``h_start`` (B,) s, if given, sizes the first steps instead of the initial-step
+    estimate: each lane's interval in equal steps no longer than its entry.
+    """
+    rtol, atol, max_step = settings.rtol, settings.atol, settings.max_step
     Y = np.array(Y0, dtype=float)
     B, d = Y.shape
     t0, t_end = float(t_out[0]), float(t_out[-1])
@@ -76,13 +122,21 @@ def integrate_lanes(rhs: LaneRhs, Y0: np.ndarray, t_out: np.ndarray,
     out[0] = Y
     stopped = np.zeros(B, dtype=bool)
     if len(t_out) == 1 or t_end <= t0:
-        return _lanes_trajectory(t_out, out, np.zeros(B, dtype=int), 0, stopped)
+        return (_lanes_trajectory(t_out, out, np.zeros(B, dtype=int), 0, stopped),
+                np.zeros(B) if h_start is None else h_start)
     all_lanes = np.arange(B)
     F = rhs(np.full(B, t0), Y, all_lanes)
-    h = dop853.initial_step(lambda t, y: rhs(t, y, all_lanes), np.full(B, t0), Y, F, t_end,
-                            rtol=rtol, atol=atol, max_step=max_step)
-    n_rhs = np.full(B, 2, dtype=int)
-    n_calls = 2
+    if h_start is None:
+        h = dop853.initial_step(lambda t, y: rhs(t, y, all_lanes), np.full(B, t0), Y, F, t_end,
+                                rtol=rtol, atol=atol, max_step=max_step)
+        n_rhs = np.full(B, 2, dtype=int)
+        n_calls = 2
+    else:
+        span = t_end - t0
+        h = span / np.ceil(span / np.minimum(h_start, max_step) - 1e-9)
+        n_rhs = np.ones(B, dtype=int)
+        n_calls = 1
+    h_next = h.copy()
     t = np.full(B, t0)
     k_out = np.ones(B, dtype=int)  # next output sample of each lane
     rejected = np.zeros(B, dtype=bool)
@@ -106,6 +160,7 @@ def integrate_lanes(rhs: LaneRhs, Y0: np.ndarray, t_out: np.ndarray,
         n_calls += n_stages
         n_rhs[A] += n_stages
         error = dop853.error_norm(KA, yA, y_new, hA, rtol=rtol, atol=atol)
+        h_tried = h[A]
         h[A], ok = dop853.step_control(hA, error, rejected[A])
         rejected[A] = ~ok
         if not ok.any():
@@ -125,12 +180,14 @@ def integrate_lanes(rhs: LaneRhs, Y0: np.ndarray, t_out: np.ndarray,
         Y[lanes] = y_new[acc]
         F[lanes] = f_new[acc]
         t[lanes] = t_new[acc]
-        active[lanes[t_new[acc] >= t_end]] = False
+        done = t_new[acc] >= t_end
+        h_next[lanes] = np.where(done, np.maximum(h[lanes], h_tried[acc]), h[lanes])
+        active[lanes[done]] = False
         if stop is not None:
             ended = lanes[np.asarray(stop(t_new[acc], y_new[acc], lanes)) <= 0.0]
             stopped[ended] = True
             active[ended] = False
-    return _lanes_trajectory(t_out, out, n_rhs, n_calls, stopped)
+    return _lanes_trajectory(t_out, out, n_rhs, n_calls, stopped), h_next
 
 
 def _samples(rhs, KA, sel, lanes, t_old, y_old, h, y_new, f_new, k_from, k_to, t_out, out):
