@@ -87,14 +87,35 @@ def kinematic_pass(model: FloatingBaseModel, configuration, *, data=None, jacobi
         qp[..., 3:7] = normalised_quaternion(qp[..., 3:7])
     if qp.ndim == 1:
         return _pass_at(model, data, qp, jacobian, spatial)
-    K, nv = len(qp), model.pin_model.nv
+    pm, fid = model.pin_model, model.ee_frame_id
+    K, nv = len(qp), pm.nv
     out = KinematicPass(Ag=np.empty((K, 6, nv)), J=np.empty((K, 6, nv)) if jacobian else None,
                         ee=np.empty((K, 3)) if jacobian else None, com=np.empty((K, 3)))
-    for k, qk in enumerate(qp):
-        for stacked, value in zip(out, _pass_at(model, data, qk, jacobian, spatial), strict=True):
-            if stacked is not None:
-                stacked[k] = value
+    Rt = np.empty((K, 3, 3)) if spatial else None
+    for k, qk in enumerate(qp):  # the Pinocchio calls of _pass_at, written into the stack
+        out.Ag[k] = pin.computeCentroidalMap(pm, data, qk)
+        out.com[k] = data.com[0]
+        if jacobian:
+            pin.computeJointJacobians(pm, data, qk)
+            out.J[k] = pin.getFrameJacobian(pm, data, fid, _LWA)
+            out.ee[k] = pin.updateFramePlacement(pm, data, fid).translation
+        if spatial:
+            Rt[k] = data.oMi[1].rotation.T
+    if spatial:
+        _to_mixed(out.Ag, Rt[:, None])
+        if jacobian:
+            _to_mixed(out.J, Rt[:, None])
     return out
+
+
+def _to_mixed(M: np.ndarray, Rt: np.ndarray) -> None:
+    """Body-local base columns of ``M`` (..., 6, nv) to the mixed convention, in place.
+
+    ``M[:, :3] R^T`` and ``M[:, 3:6] R^T``, with ``Rt`` (..., 3, 3) the transposed base
+    rotation ``R``.
+    """
+    lead = M.shape[:-2]
+    M[..., :6] = (M[..., :6].reshape(*lead, 6, 2, 3) @ Rt).reshape(*lead, 6, 6)
 
 
 def _pass_at(model, data, qp, jacobian: bool, spatial: bool) -> KinematicPass:
@@ -107,9 +128,9 @@ def _pass_at(model, data, qp, jacobian: bool, spatial: bool) -> KinematicPass:
         J = pin.getFrameJacobian(pm, data, fid, _LWA)
         ee = pin.updateFramePlacement(pm, data, fid).translation.copy()
     com = data.com[0].copy()
-    if spatial:  # body-local base columns -> mixed: M[:, :3] R^T, M[:, 3:6] R^T
+    if spatial:
         Rt = data.oMi[1].rotation.T
-        Ag[:, :6] = (Ag[:, :6].reshape(6, 2, 3) @ Rt).reshape(6, 6)
+        _to_mixed(Ag, Rt)
         if jacobian:
-            J[:, :6] = (J[:, :6].reshape(6, 2, 3) @ Rt).reshape(6, 6)
+            _to_mixed(J, Rt)
     return KinematicPass(Ag=Ag, J=J, ee=ee, com=com)
