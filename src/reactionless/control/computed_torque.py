@@ -138,7 +138,7 @@ class ComputedTorqueController:
         ``M`` (nv, nv) needs only its upper triangle (CRBA's), ``c`` (nv,) the bias.
         """
         nb = self._nb
-        if np.ndim(t) == 0:
+        if isinstance(t, float | int):
             q_r, qd_r, qdd_r = self.reference(t)
         else:
             q_r, qd_r, qdd_r = (np.array(x) for x in zip(*map(self.reference, t), strict=True))

@@ -65,7 +65,8 @@ def quintic_velocity(t: float, T: float, x_start, x_goal, v_start=0.0, v_goal=0.
     ``xdot_F``) after ``T``.
     """
     xI, xF = np.asarray(x_start, float), np.asarray(x_goal, float)
-    vI, vF = np.broadcast_to(v_start, xI.shape), np.broadcast_to(v_goal, xI.shape)
+    vI = v_start if np.ndim(v_start) else np.full(xI.shape, float(v_start))
+    vF = v_goal if np.ndim(v_goal) else np.full(xI.shape, float(v_goal))
     if t >= T:
         return xF + (t - T) * vF, np.array(vF, dtype=float)
     u = max(t, 0.0) / T
@@ -74,6 +75,7 @@ def quintic_velocity(t: float, T: float, x_start, x_goal, v_start=0.0, v_goal=0.
     b = 10 * v - (6 * vI + 4 * vF)
     c = -15 * v + (8 * vI + 7 * vF)
     d = 6 * v - (3 * vI + 3 * vF)
-    vel = a + 3 * b * u**2 + 4 * c * u**3 + 5 * d * u**4
-    pos = xI + T * (a * u + b * u**3 + c * u**4 + d * u**5)
+    u2, u3 = u * u, u * u * u
+    vel = a + (3 * u2) * b + (4 * u3) * c + (5 * u2 * u2) * d
+    pos = xI + T * (a * u + b * u3 + c * (u3 * u) + d * (u3 * u2))
     return pos, vel

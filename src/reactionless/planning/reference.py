@@ -212,8 +212,11 @@ def spline_values(knots, coefficients: np.ndarray, times, start: np.ndarray, end
             return start.copy()
         k = min(bisect_right(knots, times), len(knots) - 1) - 1
         u = times - knots[k]
+        u2 = u * u
         if coefficients.shape[-2] == 4:
-            return np.array((1.0, u, u * u, u * u * u)) @ coefficients[k]
+            return np.array((1.0, u, u2, u2 * u)) @ coefficients[k]
+        if coefficients.shape[-2] == 6:
+            return np.array((1.0, u, u2, u2 * u, u2 * u2, u2 * u2 * u)) @ coefficients[k]
         return u ** _POWERS[: coefficients.shape[-2]] @ coefficients[k]
     t = np.asarray(times, dtype=float)
     if t.ndim == 0:
