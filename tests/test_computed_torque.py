@@ -160,3 +160,44 @@ def test_computed_torque_rhs_stays_on_the_integrator_tolerance():
     run = track(model, start, ref, t0=0.0, ctx=ctx)
     assert np.abs(run.q - ref.joint_angles(run.t)).max() < 1e-5
     assert attitude_change(run.base_quaternion) < 1e-7
+
+
+@pytest.mark.parametrize("name", list(CASES))
+@pytest.mark.parametrize("limit", [None, 3.0])
+def test_the_laws_accelerations_are_abas_of_its_torques(name, limit):
+    """``accelerations_at_state`` (the right-hand side without ABA) equals ABA of
+    ``torques_at_state``'s torques; None where a limit clips them; the stacked sample
+    torques equal the one-by-one ones."""
+    import pinocchio as pin
+
+    model, start = _start(name)
+    number, duration = CASES[name]
+    ctx = RunContext.for_model(model, max_torque=limit)
+    ref = primitive_reference(model, start, 0.0, duration, primitives(model.n, model.m)[number],
+                              speed=0.4, knot_dt=ctx.knot_dt)
+    law = ctx.controller(model, ref.joint, ref.joint_state)
+    rng = np.random.default_rng(3)
+    qp0, vp0 = model.to_pinocchio(start)
+    data = model.create_data()
+    times, Q, V, clipped = [], [], [], 0
+    for k in range(12):
+        qp = qp0.copy()
+        qp[model.nq_base:] += rng.normal(scale=0.05, size=model.n)
+        vp = vp0 + rng.normal(scale=0.2 * (1 + 3 * (k % 2)), size=len(vp0))
+        t = float(rng.uniform(0.0, duration))
+        tau = law.torques_at_state(t, qp, vp)
+        f = np.zeros(len(vp))
+        f[model.nb:] = tau
+        aba = pin.aba(model.pin_model, data, qp, vp, f)
+        fast = law.accelerations_at_state(t, qp, vp)
+        if limit is not None and np.any(np.abs(tau) >= limit):
+            assert fast is None
+            clipped += 1
+        else:
+            np.testing.assert_allclose(fast, aba, rtol=0, atol=1e-10 * (1 + np.abs(aba).max()))
+        times.append(t), Q.append(qp), V.append(vp)
+    stacked = law.torques_at_states(np.array(times), np.array(Q), np.array(V))
+    one = np.array([law.torques_at_state(t, q, v) for t, q, v in zip(times, Q, V, strict=True)])
+    np.testing.assert_allclose(stacked, one, rtol=0, atol=1e-10 * (1 + np.abs(one).max()))
+    if limit is not None:
+        assert clipped > 0

@@ -236,3 +236,50 @@ def test_integrate_lanes_stiff_follows_the_closed_forms():
         explicit = integrate_lanes(rhs, Y0, t_out, settings)
         np.testing.assert_allclose(explicit.Y[:, b, 0], exact(b, t_out), rtol=0, atol=1e-6)
     assert stiff.n_calls < explicit.n_calls / 5
+
+
+def test_restarts_at_breakpoints_follow_the_solution_in_even_steps():
+    """A right-hand side whose forcing has a kink at each breakpoint: the restarted run
+    follows the closed form to the tolerance, and restarting with the step the previous
+    piece would have taken next costs fewer evaluations than a fresh start in each."""
+    cuts = [0.5, 1.0, 1.5]
+
+    def fun(t, y):  # y' = -y + sum_c max(t - c, 0)
+        return np.array([-y[0] + sum(max(t - c, 0.0) for c in cuts)])
+
+    def exact(t):
+        out = np.exp(-t)
+        for c in cuts:
+            out += np.where(t >= c, (t - c) - 1.0 + np.exp(-(t - c)), 0.0)
+        return out
+
+    t_out = np.linspace(0.0, 2.0, 41)
+    settings = IntegratorSettings(rtol=1e-10, atol=1e-10)
+    counted, calls = counting(fun)
+    traj = integrate(counted, np.array([1.0]), t_out, settings, breakpoints=cuts)
+    np.testing.assert_allclose(traj.y[:, 0], exact(t_out), rtol=0, atol=1e-9)
+    fresh = 0
+    for a, b in zip([0.0, *cuts], [*cuts, 2.0], strict=True):
+        c2, n2 = counting(fun)
+        integrate(c2, np.array([1.0]), np.linspace(a, b, 11), settings)
+        fresh += n2[0]
+    assert calls[0] < fresh
+
+
+def test_lanes_restart_at_breakpoints_as_a_lone_run_does():
+    """Lanes with a breakpoint: each lane's samples equal its lone run's (same
+    breakpoints) to round-off, with its evaluations (to one dense output, 3, or 1 %)."""
+    rates = np.array([0.5, 2.0, 8.0])
+
+    def rhs(t, Y, lanes):
+        return -rates[lanes, None] * Y + np.maximum(t - 0.7, 0.0)[:, None]
+
+    Y0 = np.ones((3, 1))
+    t_out = np.linspace(0.0, 2.0, 21)
+    settings = IntegratorSettings(rtol=1e-10, atol=1e-10)
+    traj = integrate_lanes(rhs, Y0, t_out, settings, breakpoints=[0.7])
+    for b in range(3):
+        lone = integrate(lambda t, y, b=b: rhs(np.array([t]), y[None], np.array([b]))[0],
+                         Y0[b], t_out, settings, breakpoints=[0.7])
+        np.testing.assert_allclose(traj.Y[:, b], lone.y, rtol=0, atol=1e-12)
+        assert abs(traj.lane_rhs[b] - lone.n_rhs) <= max(3, 0.01 * lone.n_rhs)
