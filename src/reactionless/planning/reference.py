@@ -68,7 +68,9 @@ class Reference:
         The C2 quintic Hermite reference of :attr:`full_coefficients` (the knots' angles
         and rates as :meth:`joint`'s cubic, which agrees with it to the interpolation
         error; accelerations continuous, for laws that feed them forward). Held outside
-        the knots as :meth:`joint`, with zero acceleration.
+        the knots as :meth:`joint`, with the first knot's acceleration up to the first
+        knot (so that the start itself has the acceleration the motion starts with) and
+        zero acceleration after the last.
         """
         qq = spline_values(self._knot_list, self.full_coefficients, t, self.hold_start_full,
                            self.hold_end_full)
@@ -142,8 +144,8 @@ class Reference:
 
     @cached_property
     def hold_start_full(self) -> np.ndarray:
-        """``[q_d, qd_d, 0]`` (3n,) held before the first knot."""
-        return np.concatenate([self.hold_start, np.zeros(self._n)])
+        """``[q_d, qd_d, qdd_d]`` (3n,) of the first knot, held up to it."""
+        return np.concatenate([self.hold_start, self.knot_accelerations[0]])
 
     @cached_property
     def hold_end_full(self) -> np.ndarray:
@@ -210,8 +212,11 @@ def spline_values(knots, coefficients: np.ndarray, times, start: np.ndarray, end
             return start.copy()
         k = min(bisect_right(knots, times), len(knots) - 1) - 1
         u = times - knots[k]
+        u2 = u * u
         if coefficients.shape[-2] == 4:
-            return np.array((1.0, u, u * u, u * u * u)) @ coefficients[k]
+            return np.array((1.0, u, u2, u2 * u)) @ coefficients[k]
+        if coefficients.shape[-2] == 6:
+            return np.array((1.0, u, u2, u2 * u, u2 * u2, u2 * u2 * u)) @ coefficients[k]
         return u ** _POWERS[: coefficients.shape[-2]] @ coefficients[k]
     t = np.asarray(times, dtype=float)
     if t.ndim == 0:
@@ -249,8 +254,8 @@ def knot_times(t0: float, t1: float, knot_dt: float) -> np.ndarray:
 
 def integrate_reference(kin: ZeroMomentumKinematics, y0: np.ndarray, law: Law, t0: float,
                         t1: float, *, knot_dt: float = 0.01, events: Sequence[tuple] = (),
-                        rtol: float = REFERENCE_RTOL, atol: float = REFERENCE_ATOL
-                        ) -> Reference:
+                        rtol: float = REFERENCE_RTOL, atol: float = REFERENCE_ATOL,
+                        breakpoints: Sequence[float] = ()) -> Reference:
     """Integrate ``ydot = [attitude rate, law(t, y)]`` from ``t0`` to ``t1`` (s).
 
     Parameters
@@ -263,6 +268,8 @@ def integrate_reference(kin: ZeroMomentumKinematics, y0: np.ndarray, law: Law, t
         stop event (the law is never evaluated past a terminal event).
     events : sequence of (callable, label[, description])
         Terminal stop conditions with the status to report (and words for the message).
+    breakpoints : sequence of float
+        Times (s) where the law is not smooth (the integration restarts there).
 
     Returns
     -------
@@ -277,7 +284,7 @@ def integrate_reference(kin: ZeroMomentumKinematics, y0: np.ndarray, law: Law, t
     stops = [lambda t, y, ev=ev: ev(t, y, kin.terms(y)) for ev, *_ in events]
     settings = IntegratorSettings(method="dop853", rtol=rtol, atol=atol)
     traj = integrate(rhs, np.asarray(y0, dtype=float), knot_times(t0, t1, knot_dt), settings,
-                     events=stops)
+                     events=stops, breakpoints=breakpoints)
     t, Y = traj.t, traj.y
     status, message = "completed", "reference reached its end"
     if traj.status == "event":
