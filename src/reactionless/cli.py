@@ -20,6 +20,12 @@ Commands
     Write ``DIR/report.html`` for a run directory or a paper output: one self-contained
     page (scenario, provenance, metrics, figures, animation; the paper's claims). ``run``
     and ``paper`` take ``--report`` to write it straight after.
+``reactionless sweep SWEEP --out DIR [--workers N] [--scheduler ADDRESS|local] [--keep ...]``
+    Run the scenarios a sweep file generates, in chunks on a local process pool or a Dask
+    cluster, into ``DIR/chunks/*.parquet`` and ``DIR/results.parquet``; resumable.
+``reactionless sweep-report DIR``
+    Write ``DIR/sweep_report.html``: success rate and metrics against the axes, the worst
+    runs with their scenarios (``DIR/worst/``).
 
 Exit codes: 0 success; 1 the run finished with status ``failed`` (its outputs are still
 written); 2 bad input (usage, scenario, model, output directory), reported as one line
@@ -391,6 +397,90 @@ def cmd_campaign(args: argparse.Namespace) -> int:
         for e in done.entries:
             print(f"  {e.name:<24} {e.status:<9} {e.error}")
     return EXIT_RUN_FAILED if done.failures else EXIT_OK
+
+
+# ---------------------------------------------------------------------- sweeps
+@command(
+    "sweep",
+    "run the scenarios a sweep file generates (a base scenario and grid, random or Sobol "
+    "axes) in chunks, on local processes or a Dask cluster: DIR/chunks/NNNNN.parquet, "
+    "DIR/results.parquet; re-running on the same DIR resumes it",
+    arg("sweep", type=Path, metavar="SWEEP", help="sweep file (TOML)"),
+    out_dir_arg("sweep directory (created; the same sweep's directory is resumed)"),
+    arg("--workers", type=int, metavar="N",
+        help="local processes, or the workers of --scheduler local (default: one per core)"),
+    arg("--scheduler", metavar="ADDRESS",
+        help="a Dask scheduler (tcp://HOST:PORT), or 'local' for a Dask LocalCluster"),
+    arg("--keep", action="append", default=[], choices=("trajectories",),
+        help="trajectories: also write every run's folder into DIR/runs/"),
+    QUIET,
+    loads=("reactionless.experiments.sweep", "pyarrow.parquet"),
+)
+def cmd_sweep(args: argparse.Namespace) -> int:
+    """``reactionless sweep``: :func:`reactionless.experiments.sweep.run_sweep`."""
+    from reactionless.experiments.sweep import run_sweep
+    from reactionless.scenario.sweep import Sweep
+
+    if args.workers is not None and args.workers < 1:
+        raise ReactionlessError(f"--workers must be at least 1, got {args.workers}")
+    sweep = Sweep.from_toml(args.sweep)
+    with _runs_bar(sweep.count, quiet=args.quiet) as progress:
+        done = run_sweep(sweep, args.out, workers=args.workers, scheduler=args.scheduler,
+                         keep=tuple(args.keep), progress=progress)
+    if not args.quiet:
+        statuses = ", ".join(f"{s} {n}" for s, n in sorted(done.statuses.items()))
+        print(f"sweep {sweep.name}: {done.runs} runs in {done.chunks} chunks "
+              f"({done.chunks_skipped} already there; the others on {done.where}) in "
+              f"{done.wall_time_s:.1f} s; "
+              f"{statuses}; results in {done.results}")
+    return EXIT_OK
+
+
+@contextmanager
+def _runs_bar(total: int, *, quiet: bool):
+    """A tqdm bar of runs done, with failures, errors, rate and ETA.
+
+    Fed by the yielded ``progress(done, total, failures, errors)``; None when quiet or
+    when stderr is not a terminal.
+    """
+    if quiet or not _stderr_is_terminal():
+        yield None
+        return
+    from tqdm import tqdm
+
+    with tqdm(total=total, desc="sweep", unit="run", file=sys.stderr, leave=False,
+              smoothing=0.1) as bar:
+
+        first = [True]
+
+        def progress(done: int, _total: int, failures: int, errors: int) -> None:
+            if first[0]:  # runs of chunks written before: not in the rate
+                first[0] = False
+                bar.initial = bar.n = done
+            else:
+                bar.update(done - bar.n)
+            bar.set_postfix_str(f"failures {failures}, errors {errors}", refresh=True)
+
+        yield progress
+
+
+@command(
+    "sweep-report",
+    "write DIR/sweep_report.html for a sweep directory: success rate and metric quantiles "
+    "against each axis (line plots, heat maps for pairs of axes), the worst runs with "
+    "their scenarios to rerun (DIR/worst/RUN.toml)",
+    arg("directory", type=Path, metavar="DIR", help="a 'reactionless sweep' output"),
+    QUIET,
+    loads=("reactionless.report.sweep",),
+)
+def cmd_sweep_report(args: argparse.Namespace) -> int:
+    """``reactionless sweep-report``: :func:`reactionless.report.sweep.write_sweep_report`."""
+    from reactionless.report.sweep import write_sweep_report
+
+    path = write_sweep_report(args.directory)
+    if not args.quiet:
+        print(f"sweep report: {path} ({path.stat().st_size / 1e6:.2g} MB)")
+    return EXIT_OK
 
 
 # ---------------------------------------------------------------------- inspect, animate
