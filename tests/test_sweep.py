@@ -24,13 +24,14 @@ from reactionless.scenario.sweep import SWEEP_RESOLVED_FILE, Sweep
 SRC = str(Path(reactionless.__file__).resolve().parents[1])
 EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "sweeps" / "capture_workspace.toml"
 
-#: 200 tiny runs of the paper robot: a 0.2 s prescribed joint trajectory each. A grid axis
-#: (10 values) times 20 samples of a normal axis (spawn_key seeding) and a Sobol axis.
+#: 200 tiny runs of the paper robot: a 0.2 s prescribed joint trajectory each (two RK4
+#: steps, ~10 ms). A grid axis (10 values) times 20 samples of a normal axis (spawn_key
+#: seeding) and a Sobol axis; 40 chunks of 5 runs.
 SWEEP = """\
 name = "tiny"
 seed = 20261216
 samples = 20
-chunk_runs = 10
+chunk_runs = 5
 
 [scenario.model]
 builtin = "paper-planar3"
@@ -44,6 +45,8 @@ tracking = "prescribed"
 [scenario.simulation]
 duration = 0.2
 output_dt = 0.1
+integrator = "rk4"
+step = 0.1
 
 [[axis]]
 key = "strategy.q_final[0]"
@@ -168,9 +171,10 @@ def test_the_example_study_covers_the_reachable_workspace_with_both_strategies()
 
 
 # ---------------------------------------------------------------------- runs
-def test_a_run_that_raises_is_an_error_row_and_dask_local_cluster_runs_it(tmp_path):
+def test_a_run_that_raises_is_an_error_row(tmp_path, dask_cluster):
     text = """\
 seed = 1
+chunk_runs = 1
 [scenario.model]
 builtin = "paper-planar3"
 [scenario.initial]
@@ -186,13 +190,13 @@ key = "strategy.target[0]"
 values = [2.0, 9.0]
 """
     sweep = Sweep.from_toml(write(tmp_path, text))
-    done = run_sweep(sweep, tmp_path / "out", scheduler="local", workers=2)
+    done = run_sweep(sweep, tmp_path / "out", scheduler=dask_cluster)
     df = pd.read_parquet(tmp_path / "out" / RESULTS_FILE)
     assert df["run_id"].tolist() == [0, 1]
     assert df["status"].tolist()[1] == "error"
     assert "beyond the arm's reach" in df["error"][1]
     assert df["status"][0] != "error" and df["error"][0] == ""
-    assert done.errors == 1 and "LocalCluster" in done.where
+    assert done.errors == 1 and dask_cluster in done.where
 
 
 def test_a_changed_sweep_is_refused_for_an_existing_folder(local_run, capsys):
@@ -216,7 +220,7 @@ def _free_port() -> int:
         return s.getsockname()[1]
 
 
-@pytest.fixture
+@pytest.fixture(scope="module")
 def dask_cluster():
     """A real ``dask scheduler`` and two ``dask worker`` processes on localhost."""
     from distributed import Client
@@ -236,13 +240,9 @@ def dask_cluster():
             client.wait_for_workers(2, timeout=120)
         yield address
     finally:
-        for p in reversed(procs):
-            p.terminate()
         for p in procs:
-            try:
-                p.wait(timeout=20)
-            except subprocess.TimeoutExpired:
-                p.kill()
+            p.kill()
+            p.wait()
 
 
 def test_a_dask_cluster_gives_the_rows_of_one_local_worker(local_run, dask_cluster):
@@ -252,7 +252,7 @@ def test_a_dask_cluster_gives_the_rows_of_one_local_worker(local_run, dask_clust
                "--quiet") == 0
     ids = pd.read_parquet(out / RESULTS_FILE)["run_id"].tolist()
     assert ids == list(range(200))  # none missing, none twice
-    assert len(list((out / "chunks").glob("*.parquet"))) == 20
+    assert len(list((out / "chunks").glob("*.parquet"))) == 40
     expected = rows(local)
     assert (expected["status"] == "completed").all()
     assert expected["initial.q[1]"].nunique() == 200
@@ -270,15 +270,15 @@ def test_a_sweep_killed_half_way_resumes_to_the_rows_of_an_uninterrupted_run(loc
                             start_new_session=True)
     try:
         deadline = time.monotonic() + 120
-        while len(list(chunks.glob("*.parquet"))) < 10 and proc.poll() is None:
+        while len(list(chunks.glob("*.parquet"))) < 20 and proc.poll() is None:
             assert time.monotonic() < deadline
-            time.sleep(0.02)
+            time.sleep(0.005)
     finally:
         os.killpg(proc.pid, signal.SIGKILL)
         proc.wait()
     assert proc.returncode == -signal.SIGKILL
     kept = {p.name: p.stat().st_mtime_ns for p in chunks.glob("*.parquet")}
-    assert 10 <= len(kept) < 20 and not (out / RESULTS_FILE).exists()
+    assert 20 <= len(kept) < 40 and not (out / RESULTS_FILE).exists()
     assert cli("sweep", folder / "sweep.toml", "--out", out, "--workers", 2, "--quiet") == 0
     assert {p.name: p.stat().st_mtime_ns for p in chunks.glob("*.parquet")
             if p.name in kept} == kept  # the chunks written before were not run again

@@ -33,24 +33,26 @@ from pathlib import Path
 
 from reactionless.errors import ReactionlessError
 from reactionless.experiments.parallel import executor, worker_count
-from reactionless.scenario import OutputError, write_run
-from reactionless.scenario.sweep import SWEEP_RESOLVED_FILE, Sweep
+from reactionless.scenario import OutputError
+from reactionless.scenario.sweep import (
+    ERROR,
+    SUCCESS,
+    SWEEP_RESOLVED_FILE,
+    Sweep,
+    run_chunk,
+    run_row,
+)
 
 CHUNKS_DIR = "chunks"
 RESULTS_FILE = "results.parquet"
 RUNS_DIR = "runs"
 KEEP_OPTIONS = ("trajectories",)
-#: Statuses that count as a success in the progress bar and the report.
-SUCCESS = ("captured", "completed")
-ERROR = "error"
 #: Times a chunk whose worker died is run again before its runs become error rows.
 RETRIES = 2
 #: Seconds of work a chunk aims at when its size is chosen from a first run.
 CHUNK_SECONDS = 10.0
 #: Chunks per worker at least (so that the work spreads when runs are few).
 CHUNKS_PER_WORKER = 4
-#: Metrics that are not columns (the columns of their own come first).
-_NOT_COLUMNS = ("status", "message", "wall_time_s")
 
 
 @dataclass
@@ -179,50 +181,6 @@ def chunk_bounds(count: int, chunk_runs: int) -> list[tuple[int, int]]:
 def chunk_path(out: Path, k: int, chunks: int) -> Path:
     """``DIR/chunks/NNNNN.parquet`` (at least five digits)."""
     return out / CHUNKS_DIR / f"{k:0{max(5, len(str(chunks - 1)))}d}.parquet"
-
-
-def run_chunk(doc: dict, sha256: str, start: int, stop: int,
-              keep_dir: str | None = None) -> list[dict]:
-    """Run the runs ``start .. stop - 1`` of the resolved sweep ``doc``: one row each.
-
-    A module-level function (a worker process or a Dask worker imports it by name). A run
-    that raises is a row with status ``error`` and its message; nothing else is caught.
-    """
-    sweep = _worker_sweep(doc, sha256)
-    return [run_row(sweep, i, keep_dir) for i in range(start, stop)]
-
-
-def run_row(sweep: Sweep, i: int, keep_dir: str | None = None) -> dict:
-    """Run ``i`` of ``sweep`` as one row: run id, axis values, status, metrics, wall time.
-
-    Columns: ``run_id``, the axis columns (:meth:`Sweep.columns`), ``status``,
-    ``message``, every scalar metric of the run, ``wall_time_s`` (building and running the
-    scenario in the worker, s) and ``error`` (empty unless the run raised).
-    """
-    begin = time.perf_counter()
-    row: dict = {"run_id": i, **sweep.columns(i)}
-    try:
-        scenario = sweep.scenario(i)
-        result = scenario.run()
-        if keep_dir is not None:
-            width = max(6, len(str(sweep.count - 1)))
-            write_run(result, scenario, Path(keep_dir) / f"{i:0{width}d}")
-    except Exception as exc:  # a row of its own: the chunk goes on
-        text = str(exc).splitlines()[0] if str(exc) else ""
-        message = text if isinstance(exc, ReactionlessError) else (
-            f"{type(exc).__name__}: {text}" if text else type(exc).__name__)
-        row.update(status=ERROR, message=message)
-        row["wall_time_s"] = time.perf_counter() - begin
-        row["error"] = message
-        return row
-    metrics = result.metrics
-    row.update(status=result.status, message=str(metrics.get("message", "")))
-    for key, value in metrics.items():
-        if key not in _NOT_COLUMNS and key not in row and _scalar(value):
-            row[key] = value
-    row["wall_time_s"] = time.perf_counter() - begin
-    row["error"] = ""
-    return row
 
 
 def write_table(rows: list[dict], path: Path) -> None:
@@ -509,28 +467,11 @@ def _chunk_size(sweep: Sweep, slots: int) -> int:
 
 
 # ---------------------------------------------------------------------- helpers
-_WORKER_SWEEPS: dict[str, Sweep] = {}
-
-
-def _worker_sweep(doc: dict, sha256: str) -> Sweep:
-    """The :class:`Sweep` of a resolved document, built once per process."""
-    sweep = _WORKER_SWEEPS.get(sha256)
-    if sweep is None:
-        sweep = Sweep.from_dict(doc, source=str(doc.get("name", "sweep")))
-        _WORKER_SWEEPS.clear()
-        _WORKER_SWEEPS[sha256] = sweep
-    return sweep
-
-
 def _report(progress: Progress | None, counts: Counter, total: int) -> None:
     if progress is not None:
         done = sum(counts.values())
         failures = sum(n for s, n in counts.items() if s not in SUCCESS)
         progress(done, total, failures, counts.get(ERROR, 0))
-
-
-def _scalar(value) -> bool:
-    return value is None or isinstance(value, bool | int | float | str)
 
 
 def _atomic_parquet(table, path: Path, pq) -> None:

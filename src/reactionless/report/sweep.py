@@ -28,13 +28,12 @@ from reactionless.report.markup import badge, code_block, esc, image, page, tag
 from reactionless.report.markup import table as html_table
 from reactionless.report.values import metric_name
 from reactionless.scenario import Scenario
-from reactionless.scenario.sweep import SWEEP_RESOLVED_FILE, Sweep
+from reactionless.scenario.sweep import SUCCESS, SWEEP_RESOLVED_FILE, Sweep
 
 SWEEP_REPORT_FILE = "sweep_report.html"
 WORST_DIR = "worst"
 RESULTS_FILE = "results.parquet"
 CHUNKS_DIR = "chunks"
-SUCCESS = ("captured", "completed")
 #: Metrics summarised against the axes, when the runs report them.
 SWEEP_METRICS = ("base_attitude_change_rad", "final_position_error_m", "capture_time_s",
                  "max_abs_torque_nm", "wall_time_s")

@@ -40,6 +40,7 @@ import hashlib
 import json
 import math
 import re
+import time
 import tomllib
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -51,12 +52,18 @@ import numpy as np
 import pydantic
 import tomli_w
 
-from reactionless.errors import ScenarioError
+from reactionless.errors import ReactionlessError, ScenarioError
+from reactionless.scenario.output import write_run
 from reactionless.scenario.scenario import Scenario
 from reactionless.scenario.schema import describe_validation_error, normalize
 
 #: The resolved sweep in an output folder (``reactionless sweep``).
 SWEEP_RESOLVED_FILE = "sweep.resolved.toml"
+#: Statuses that count as a success (progress bar, report); a run that raised.
+SUCCESS = ("captured", "completed")
+ERROR = "error"
+#: Metrics that are not columns of a row (the columns of their own come first).
+_NOT_COLUMNS = ("status", "message", "wall_time_s")
 #: The tables of a scenario an axis may reach into.
 SECTIONS = ("model", "initial", "strategy", "control", "simulation")
 GRID, RANDOM, SOBOL = "grid", "random", "sobol"
@@ -409,6 +416,69 @@ def load_sweep(path: str | Path) -> Sweep:
     sweep = Sweep.from_toml(path)
     sweep.validate()
     return sweep
+
+
+# ---------------------------------------------------------------------- running runs
+def run_chunk(doc: dict, sha256: str, start: int, stop: int,
+              keep_dir: str | None = None) -> list[dict]:
+    """Run the runs ``start .. stop - 1`` of the resolved sweep ``doc``: one row each.
+
+    A module-level function (a worker process or a Dask worker imports it by name). A run
+    that raises is a row with status ``error`` and its message; nothing else is caught.
+    """
+    sweep = _worker_sweep(doc, sha256)
+    return [run_row(sweep, i, keep_dir) for i in range(start, stop)]
+
+
+def run_row(sweep: Sweep, i: int, keep_dir: str | None = None) -> dict:
+    """Run ``i`` of ``sweep`` as one row: run id, axis values, status, metrics, wall time.
+
+    Columns: ``run_id``, the axis columns (:meth:`Sweep.columns`), ``status``,
+    ``message``, every scalar metric of the run, ``wall_time_s`` (building and running the
+    scenario in the worker, s) and ``error`` (empty unless the run raised).
+    """
+    begin = time.perf_counter()
+    row: dict = {"run_id": i, **sweep.columns(i)}
+    try:
+        scenario = sweep.scenario(i)
+        result = scenario.run()
+        if keep_dir is not None:
+            width = max(6, len(str(sweep.count - 1)))
+            write_run(result, scenario, Path(keep_dir) / f"{i:0{width}d}")
+    except Exception as exc:  # a row of its own: the chunk goes on
+        text = str(exc).splitlines()[0] if str(exc) else ""
+        message = text if isinstance(exc, ReactionlessError) else (
+            f"{type(exc).__name__}: {text}" if text else type(exc).__name__)
+        row.update(status=ERROR, message=message)
+        row["wall_time_s"] = time.perf_counter() - begin
+        row["error"] = message
+        return row
+    metrics = result.metrics
+    row.update(status=result.status, message=str(metrics.get("message", "")))
+    for key, value in metrics.items():
+        if key not in _NOT_COLUMNS and key not in row and _scalar(value):
+            row[key] = value
+    row["wall_time_s"] = time.perf_counter() - begin
+    row["error"] = ""
+    return row
+
+
+_WORKER_SWEEPS: dict[str, Sweep] = {}
+
+
+def _worker_sweep(doc: dict, sha256: str) -> Sweep:
+    """The :class:`Sweep` of a resolved document, built once per process."""
+    sweep = _WORKER_SWEEPS.get(sha256)
+    if sweep is None:
+        sweep = Sweep.from_dict(doc, source=str(doc.get("name", "sweep")))
+        _WORKER_SWEEPS.clear()
+        _WORKER_SWEEPS[sha256] = sweep
+    return sweep
+
+
+def _scalar(value) -> bool:
+    return value is None or isinstance(value, bool | int | float | str)
+
 
 
 # ---------------------------------------------------------------------- helpers
