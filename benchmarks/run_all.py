@@ -42,6 +42,18 @@ each reached. The targets:
    ``paper-planar3`` (goal < 5 s) and of ``satellite-7dof`` (goal < 20 s). Skipped with a
    note while no strategy ``capture`` is registered.
 
+7. Sweep overhead (``reactionless sweep``): :data:`OVERHEAD_RUNS` short runs (a 1 s
+   PD joint trajectory of ``paper-planar3`` each, :data:`OVERHEAD_SWEEP`) in one process,
+   through the local pool of 2 workers and through a Dask ``LocalCluster`` of 2 workers
+   (its start included), each a whole ``run_sweep`` (validation, chunks, Parquet files,
+   the merged table). Goals: the speed-up within 10 % (pool) and 20 % (Dask) of the
+   machine's own two-process speed-up for a CPU-bound loop measured in the same run
+   (``machine_speedup``); the per-run overhead is ``(wall - serial / machine speed-up) /
+   runs``.
+8. Sweep memory: :data:`MEMORY_RUNS` trivial runs (0.01 s each) through the local pool, in
+   a fresh process: its peak resident memory (goal < 500 MB, the workers not counted) and
+   the results table read back with pandas.
+
 Times are medians of repeats (``time.perf_counter``); the machine is shared, so compare
 the ratios of one run rather than absolute figures across runs.
 """
@@ -446,6 +458,106 @@ def capture_cost(count: int) -> dict:
     return out
 
 
+# ---------------------------------------------------------------------- targets 7, 8
+OVERHEAD_RUNS = 2000
+MEMORY_RUNS = 100_000
+#: A sweep of short runs: ``{runs}`` PD joint trajectories of 1 s (``{duration}``) from the
+#: paper's start, to a final first joint drawn uniformly.
+OVERHEAD_SWEEP = """
+name = "overhead"
+seed = 1
+samples = {runs}
+chunk_runs = {chunk}
+[scenario.model]
+builtin = "paper-planar3"
+[scenario.initial]
+q = [-1.3, 2.9, 2.6]
+[scenario.strategy]
+kind = "joint-trajectory"
+q_final = [-1.2, 2.8, 2.5]
+duration = {duration}
+tracking = "{tracking}"
+[scenario.simulation]
+duration = {duration}
+output_dt = {output_dt}
+{integrator}
+[[axis]]
+key = "strategy.q_final[0]"
+distribution = "uniform"
+low = -1.5
+high = -1.0
+"""
+
+
+def sweep_overhead(runs: int) -> dict:
+    """Target 7: the same sweep in one process, on the local pool and on Dask's LocalCluster."""
+    from reactionless.experiments.sweep import run_sweep
+    from reactionless.scenario.sweep import Sweep
+
+    out = {"runs": runs}
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp, "overhead.toml")
+        path.write_text(OVERHEAD_SWEEP.format(runs=runs, chunk=max(1, runs // 40), duration=1.0,
+                                              tracking="pd", output_dt=0.01, integrator=""))
+        tables = {}
+        for name, options in (("serial", {"workers": 1}), ("pool", {"workers": 2}),
+                              ("dask", {"workers": 2, "scheduler": "local"})):
+            start = time.perf_counter()
+            done = run_sweep(Sweep.from_toml(path), Path(tmp, name), **options)
+            out[f"{name}_s"] = time.perf_counter() - start
+            out[f"{name}_chunks"] = done.chunks
+            tables[name] = pd_rows(Path(tmp, name))
+        out["identical_rows"] = all(tables[k].equals(tables["serial"]) for k in tables)
+    out["machine_speedup"] = machine_speedup(8, min(out["serial_s"] / 8, 3.0))
+    for name, goal in (("pool", 0.9), ("dask", 0.8)):
+        speedup = out["serial_s"] / out[f"{name}_s"]
+        out[f"{name}_speedup"] = speedup
+        out[f"{name}_goal"] = goal * out["machine_speedup"]
+        ideal = out["serial_s"] / out["machine_speedup"]
+        out[f"{name}_overhead_ms"] = (out[f"{name}_s"] - ideal) / runs * 1e3
+    out["serial_per_run_ms"] = out["serial_s"] / runs * 1e3
+    return out
+
+
+def pd_rows(folder: Path):
+    """The results table without its wall-time columns (these differ run to run)."""
+    import pandas as pd
+
+    df = pd.read_parquet(folder / "results.parquet")
+    return df.drop(columns=["wall_time_s", "sim_wall_time_s"])
+
+
+MEMORY_SCRIPT = """
+import resource, sys, time
+from pathlib import Path
+from reactionless.experiments.sweep import run_sweep
+from reactionless.scenario.sweep import Sweep
+start = time.perf_counter()
+done = run_sweep(Sweep.from_toml(sys.argv[1]), sys.argv[2], workers=2)
+wall = time.perf_counter() - start
+peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+import pandas as pd
+df = pd.read_parquet(Path(sys.argv[2]) / "results.parquet")
+print(peak, wall, len(df), int(df["run_id"].is_unique), int((df["status"] == "completed").sum()),
+      done.chunks)
+"""
+
+
+def sweep_memory(runs: int) -> dict:
+    """Target 8: a sweep of ``runs`` trivial runs; the parent's peak memory, in a fresh process."""
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp, "memory.toml")
+        path.write_text(OVERHEAD_SWEEP.format(
+            runs=runs, chunk=max(1, runs // 200), duration=0.01, tracking="prescribed",
+            output_dt=0.01, integrator='integrator = "rk4"\nstep = 0.01'))
+        done = subprocess.run([sys.executable, "-c", MEMORY_SCRIPT, str(path),
+                               str(Path(tmp, "out"))], check=True, capture_output=True,
+                              text=True)
+    peak, wall, rows, unique, completed, chunks = done.stdout.split()[-6:]
+    return {"runs": runs, "peak_mb": float(peak), "wall_s": float(wall), "rows": int(rows),
+            "unique_ids": bool(int(unique)), "completed": int(completed), "chunks": int(chunks)}
+
+
 # ---------------------------------------------------------------------- the table
 def table(res: dict) -> str:
     rows = [("target", "goal", "ours", "peer", "ratio", "accuracy, ours", "accuracy, peer",
@@ -501,6 +613,7 @@ def table(res: dict) -> str:
                  f"{k['machine_speedup']:.2f}x",
                  "yes" if speedup >= 1.6 else "no"))
     rows.extend(capture_rows(res.get("capture")))
+    rows.extend(sweep_rows(res))
     widths = [max(len(str(row[i])) for row in rows) for i in range(len(rows[0]))]
     lines = []
     for j, row in enumerate(rows):
@@ -526,6 +639,31 @@ def capture_rows(c: dict | None) -> list[tuple]:
                      f"{median} median (max {r['max_s'] or float('nan'):.2f} s)", "-", "-",
                      f"{r['captured']}/{r['runs']} captured, {len(r['errors'])} errors", "-",
                      met))
+    return rows
+
+
+def sweep_rows(res: dict) -> list[tuple]:
+    """Table rows of targets 7 and 8 (those that ran)."""
+    rows = []
+    o = res.get("sweep_overhead")
+    if o is not None:
+        for name, what, margin in (("pool", "local pool", "10 %"),
+                                   ("dask", "Dask LocalCluster", "20 %")):
+            rows.append((
+                f"7. sweep, {o['runs']} 1 s runs, {what} of 2 workers",
+                f"within {margin} of the machine's 2-process speed-up",
+                f"{o[name + '_s']:.1f} s, {o[name + '_speedup']:.2f}x",
+                f"{o['serial_s']:.1f} s in one process ({o['serial_per_run_ms']:.1f} ms/run)",
+                f"{o[name + '_overhead_ms']:.2f} ms/run overhead",
+                "rows " + ("identical" if o["identical_rows"] else "DIFFER"),
+                f"machine's own speed-up {o['machine_speedup']:.2f}x",
+                "yes" if o[name + "_speedup"] >= o[name + "_goal"] else "no"))
+    m = res.get("sweep_memory")
+    if m is not None:
+        rows.append((f"8. sweep memory, {m['runs']} trivial runs, local pool", "< 500 MB",
+                     f"{m['peak_mb']:.0f} MB peak (parent)", f"{m['wall_s']:.0f} s",
+                     "-", f"{m['rows']} rows read by pandas, ids unique: {m['unique_ids']}",
+                     f"{m['chunks']} chunks", "yes" if m["peak_mb"] < 500 else "no"))
     return rows
 
 
@@ -555,7 +693,7 @@ def main(argv=None) -> int:
     parser.add_argument("--json", type=Path, help="also write the figures to this file")
     parser.add_argument("--skip", nargs="*", default=[],
                         choices=["closed_loop", "paper", "hdc", "chains", "campaign",
-                                 "capture"])
+                                 "capture", "sweep_overhead", "sweep_memory"])
     args = parser.parse_args(argv)
     repeats, calls = (3, 300) if args.quick else (7, 2000)
     import mujoco
@@ -573,6 +711,8 @@ def main(argv=None) -> int:
         "chains": lambda: chains(repeats, calls),
         "campaign": lambda: campaign(4, 1) if args.quick else campaign(8),
         "capture": lambda: capture_cost(2 if args.quick else CAPTURE_COUNT),
+        "sweep_overhead": lambda: sweep_overhead(200 if args.quick else OVERHEAD_RUNS),
+        "sweep_memory": lambda: sweep_memory(2000 if args.quick else MEMORY_RUNS),
     }
     for key, step in steps.items():
         if key in args.skip:
@@ -585,8 +725,10 @@ def main(argv=None) -> int:
         print(table(res))
         print()
         print(notes(res))
-    elif "capture" in res:
-        print("\n" + "\n".join(" | ".join(row) for row in capture_rows(res["capture"])))
+    else:
+        rows = capture_rows(res.get("capture")) + sweep_rows(res)
+        if rows:
+            print("\n" + "\n".join(" | ".join(row) for row in rows))
     if args.json:
         args.json.write_text(json.dumps(res, indent=2, default=float))
     print(f"\nload average at the end {os.getloadavg()[0]:.2f}")

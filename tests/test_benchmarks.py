@@ -24,7 +24,7 @@ def test_run_all_quick(tmp_path, capsys):
         sys.path.remove(str(BENCH))
     out = tmp_path / "bench.json"
     assert run_all.main(["--quick", "--skip", "paper", "campaign", "capture",
-                         "--json", str(out)]) == 0
+                         "sweep_overhead", "sweep_memory", "--json", str(out)]) == 0
     res = json.loads(out.read_text())
     for r in res["closed_loop"]:
         assert r["ours_error"] <= run_all.ERROR_GOAL and r["ours_drift"] <= run_all.DRIFT_GOAL
