@@ -1,6 +1,7 @@
 """Sweeps: generated scenarios, chunked runs on a local pool or a real Dask cluster,
 resumable after SIGKILL, one Parquet table, and the sweep report."""
 
+import json
 import os
 import signal
 import socket
@@ -15,6 +16,7 @@ import pandas as pd
 import pytest
 
 import reactionless
+import reactionless.scenario.sweep as sweep_module
 from reactionless.cli import main
 from reactionless.errors import ScenarioError
 from reactionless.experiments.sweep import RESULTS_FILE, run_sweep
@@ -212,6 +214,51 @@ def test_a_changed_sweep_is_refused_for_an_existing_folder(local_run, capsys):
     assert {p: p.stat().st_mtime_ns for p in out.rglob("*") if p.suffix != ".parquet"
             or p.parent.name == "chunks"} == {p: t for p, t in before.items()
                                                if p.name != RESULTS_FILE}
+
+
+def _tiny(folder: Path, runs: int) -> Sweep:
+    """The first ``runs`` grid values of the 200-run sweep, without its random axes."""
+    text = SWEEP.split("[[axis]]")[0].replace("samples = 20\n", "")
+    text = text.replace("chunk_runs = 5", "chunk_runs = 2")
+    values = [-1.4, -1.3, -1.2, -1.1, -1.0, -0.9, -0.8, -0.7][:runs]
+    return Sweep.from_toml(write(folder, text + f"""
+[[axis]]
+key = "strategy.q_final[0]"
+values = {values}
+""", "tiny.toml"))
+
+
+def test_keep_trajectories_writes_each_run_as_reactionless_run_does(tmp_path):
+    run_sweep(_tiny(tmp_path, 3), tmp_path / "out", workers=1, keep=("trajectories",))
+    df = pd.read_parquet(tmp_path / "out" / RESULTS_FILE)
+    for i, row in df.iterrows():
+        run = tmp_path / "out" / "runs" / f"{i:06d}"
+        metrics = json.loads((run / "metrics.json").read_text())
+        assert metrics["base_attitude_change_rad"] == row["base_attitude_change_rad"]
+        assert (run / "trajectory.csv").is_file()
+        assert Scenario.from_toml(run / "scenario.resolved.toml").resolved() == \
+            Scenario.from_dict(_tiny(tmp_path, 3).scenario_dict(i)).resolved()
+
+
+def _dies_once(doc, sha256, start, stop, keep_dir=None):
+    """``run_chunk`` whose worker process dies the first time it runs runs 2..3."""
+    marker = Path(os.environ["SWEEP_TEST_MARKER"])
+    if start == 2 and not marker.exists():
+        marker.write_text("died")
+        os._exit(1)
+    return sweep_module.run_chunk(doc, sha256, start, stop, keep_dir)
+
+
+def test_a_worker_that_dies_loses_its_chunk_only_which_runs_again(tmp_path, monkeypatch):
+    from reactionless.experiments import sweep as runner
+
+    monkeypatch.setenv("SWEEP_TEST_MARKER", str(tmp_path / "marker"))
+    monkeypatch.setattr(runner, "run_chunk", _dies_once)
+    done = run_sweep(_tiny(tmp_path, 8), tmp_path / "out", workers=2)
+    assert (tmp_path / "marker").read_text() == "died"
+    df = pd.read_parquet(tmp_path / "out" / RESULTS_FILE)
+    assert df["run_id"].tolist() == list(range(8))
+    assert (df["status"] == "completed").all() and done.errors == 0
 
 
 def _free_port() -> int:
