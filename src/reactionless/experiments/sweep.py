@@ -22,7 +22,6 @@ from __future__ import annotations
 
 import math
 import os
-import secrets
 import time
 from collections import Counter, deque
 from collections.abc import Callable, Iterator
@@ -39,8 +38,10 @@ from reactionless.scenario.sweep import (
     SUCCESS,
     SWEEP_RESOLVED_FILE,
     Sweep,
+    read_recorded,
     run_chunk,
     run_row,
+    write_atomically,
 )
 
 CHUNKS_DIR = "chunks"
@@ -399,12 +400,7 @@ def _check_folder(out: Path, sweep: Sweep) -> int | None:
     if not resolved.is_file():
         raise OutputError(f"{out}: exists and is not a sweep folder (no {SWEEP_RESOLVED_FILE});"
                           " choose another --out or remove it")
-    import tomllib
-
-    try:
-        recorded = tomllib.loads(resolved.read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
-        raise OutputError(f"{resolved}: cannot read ({exc})") from None
+    recorded = read_recorded(out, OutputError)
     if recorded.get("sha256") != sweep.sha256:
         raise OutputError(
             f"{out}: holds another sweep (sha256 {str(recorded.get('sha256'))[:12]}, this "
@@ -425,7 +421,7 @@ def _start_folder(out: Path, sweep: Sweep, chunk_runs: int, *, fresh: bool) -> N
     """
     (out / CHUNKS_DIR).mkdir(parents=True, exist_ok=True)
     if fresh:
-        _atomic_text(out / SWEEP_RESOLVED_FILE, sweep.to_toml(chunk_runs=chunk_runs))
+        write_atomically(out / SWEEP_RESOLVED_FILE, sweep.to_toml(chunk_runs=chunk_runs))
     for stale in (out / CHUNKS_DIR).glob(".*.tmp-*"):
         stale.unlink(missing_ok=True)
 
@@ -475,20 +471,8 @@ def _report(progress: Progress | None, counts: Counter, total: int) -> None:
 
 
 def _atomic_parquet(table, path: Path, pq) -> None:
-    tmp = path.with_name(f".{path.name}.tmp-{secrets.token_hex(4)}")
-    try:
-        pq.write_table(table, tmp)
-        os.replace(tmp, path)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
+    import pyarrow as pa
 
-
-def _atomic_text(path: Path, text: str) -> None:
-    tmp = path.with_name(f".{path.name}.tmp-{secrets.token_hex(4)}")
-    try:
-        tmp.write_text(text, encoding="utf-8")
-        os.replace(tmp, path)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
+    sink = pa.BufferOutputStream()
+    pq.write_table(table, sink)
+    write_atomically(path, sink.getvalue().to_pybytes())

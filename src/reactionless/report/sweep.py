@@ -14,9 +14,6 @@ from __future__ import annotations
 
 import itertools
 import math
-import os
-import secrets
-import tomllib
 from pathlib import Path
 
 import numpy as np
@@ -28,7 +25,13 @@ from reactionless.report.markup import badge, code_block, esc, image, page, tag
 from reactionless.report.markup import table as html_table
 from reactionless.report.values import metric_name
 from reactionless.scenario import Scenario
-from reactionless.scenario.sweep import SUCCESS, SWEEP_RESOLVED_FILE, Sweep
+from reactionless.scenario.sweep import (
+    SUCCESS,
+    SWEEP_RESOLVED_FILE,
+    Sweep,
+    read_recorded,
+    write_atomically,
+)
 
 SWEEP_REPORT_FILE = "sweep_report.html"
 WORST_DIR = "worst"
@@ -68,7 +71,7 @@ def write_sweep_report(directory: str | Path, *, worst: int = WORST_COUNT) -> Pa
     worst_rows = worst_runs(df, worst)
     files = _write_worst(folder, sweep, worst_rows)
     text = sweep_report(folder, sweep, df, worst_rows, files, partial=partial)
-    return _atomic_write(folder / SWEEP_REPORT_FILE, text)
+    return write_atomically(folder / SWEEP_REPORT_FILE, text)
 
 
 def load_sweep_results(folder: Path):
@@ -79,19 +82,12 @@ def load_sweep_results(folder: Path):
     """
     import pandas as pd
 
-    resolved = folder / SWEEP_RESOLVED_FILE
     if not folder.is_dir():
         raise SweepReportError(f"{folder}: no such directory")
-    if not resolved.is_file():
-        raise SweepReportError(f"{folder}: not a sweep folder (no {SWEEP_RESOLVED_FILE}); write "
-                               "one with 'reactionless sweep SWEEP --out DIR'")
-    try:
-        doc = tomllib.loads(resolved.read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
-        raise SweepReportError(f"{resolved}: cannot read ({exc})") from None
+    doc = read_recorded(folder, SweepReportError)
     for key in ("sha256", "chunk_runs"):
         doc.pop(key, None)
-    sweep = Sweep.from_dict(doc, source=str(resolved))
+    sweep = Sweep.from_dict(doc, source=str(folder / SWEEP_RESOLVED_FILE))
     results = folder / RESULTS_FILE
     if results.is_file():
         return sweep, pd.read_parquet(results), False
@@ -377,7 +373,7 @@ def _write_worst(folder: Path, sweep: Sweep, worst_rows) -> dict[int, Path]:
         scenario = Scenario.from_dict(sweep.scenario_dict(int(i)),
                                       source=f"{sweep.name} run {i}")
         path = folder / WORST_DIR / f"run-{int(i):0{width}d}.toml"
-        out[int(i)] = _atomic_write(path, scenario.to_toml())
+        out[int(i)] = write_atomically(path, scenario.to_toml())
     return out
 
 
@@ -392,12 +388,3 @@ def _show(value) -> str:
     return str(value)
 
 
-def _atomic_write(path: Path, text: str) -> Path:
-    tmp = path.with_name(f".{path.name}.tmp-{secrets.token_hex(4)}")
-    try:
-        tmp.write_text(text, encoding="utf-8")
-        os.replace(tmp, path)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
-    return path.resolve()

@@ -39,7 +39,9 @@ import copy
 import hashlib
 import json
 import math
+import os
 import re
+import secrets
 import time
 import tomllib
 from collections.abc import Callable
@@ -98,7 +100,7 @@ class SweepFile(pydantic.BaseModel):
     name: str = "sweep"
     base: str | None = None
     scenario: dict[str, Any] | None = None
-    seed: int = 0
+    seed: int = pydantic.Field(default=0, ge=0)
     samples: int | None = pydantic.Field(default=None, ge=1)
     chunk_runs: int | None = pydantic.Field(default=None, ge=1)
     sha256: str | None = None
@@ -409,6 +411,38 @@ class Sweep:
         names = ", ".join(a.name for a in named)
         shown = "; ".join(f"{a.key} = {_short(values[a.key])}" for a in named)
         return f"{self.source}: {names}: run {i} ({shown}): {what}"
+
+
+def read_recorded(folder: Path, error: type[ReactionlessError] = ScenarioError) -> dict:
+    """The tables of ``folder / sweep.resolved.toml`` (with ``sha256`` and ``chunk_runs``).
+
+    Raises
+    ------
+    ReactionlessError
+        ``error``, naming the file, if it is missing or cannot be read.
+    """
+    path = folder / SWEEP_RESOLVED_FILE
+    if not path.is_file():
+        raise error(f"{folder}: not a sweep folder (no {SWEEP_RESOLVED_FILE})")
+    try:
+        return tomllib.loads(path.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
+        raise error(f"{path}: cannot read ({exc})") from None
+
+
+def write_atomically(path: Path, data: str | bytes) -> Path:
+    """Write ``data`` to ``path`` through a renamed temporary next to it; return ``path``."""
+    tmp = path.with_name(f".{path.name}.tmp-{secrets.token_hex(4)}")
+    try:
+        if isinstance(data, bytes):
+            tmp.write_bytes(data)
+        else:
+            tmp.write_text(data, encoding="utf-8")
+        os.replace(tmp, path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+    return path
 
 
 def load_sweep(path: str | Path) -> Sweep:
