@@ -276,7 +276,7 @@ def dask_cluster(scheduler: str, workers: int | None = None) -> Iterator[DaskExe
         if scheduler == "local":
             cluster = distributed.LocalCluster(
                 n_workers=worker_count(workers, 10**9), threads_per_worker=1, processes=True,
-                dashboard_address=None)
+                dashboard_address=":0")  # a free port: never a clash with another
             client = distributed.Client(cluster)
         else:
             client = distributed.Client(scheduler, timeout="10s")
