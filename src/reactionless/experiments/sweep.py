@@ -20,6 +20,7 @@ status ``error``).
 
 from __future__ import annotations
 
+import logging
 import math
 import os
 import time
@@ -276,6 +277,7 @@ def dask_cluster(scheduler: str, workers: int | None = None) -> Iterator[DaskExe
         if scheduler == "local":
             cluster = distributed.LocalCluster(
                 n_workers=worker_count(workers, 10**9), threads_per_worker=1, processes=True,
+                silence_logs=logging.ERROR,  # no warnings from the nannies as it closes
                 dashboard_address=":0")  # a free port: never a clash with another
             client = distributed.Client(cluster)
         else:
