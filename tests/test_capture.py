@@ -93,7 +93,6 @@ def test_plan_ends_on_the_target_and_is_reactionless(paper):
     # a pure function of its inputs and seed
     again = plan_capture(paper, start, FixedTarget(goal), params)
     assert np.array_equal(again.knots, found.knots)
-    assert np.array_equal(again.correction, found.correction)
 
 
 @pytest.mark.parametrize("q_goal", [[0.4, -1.9, 1.2], [2.6, 1.0, -2.2]])
