@@ -50,6 +50,31 @@ _BASE_SIZES = {"base_position": 3, "base_quaternion": 4, "base_linear_velocity":
                "base_angular_velocity": 3}
 
 
+def read_toml(path: str | Path, what: str) -> dict:
+    """The TOML file at ``path`` as nested dicts; ``what`` names it in errors ("scenario").
+
+    Raises
+    ------
+    ScenarioError
+        If the file is missing, a directory, unreadable, not UTF-8 or not TOML; one line
+        naming the file.
+    """
+    source, path = str(path), Path(path)
+    try:
+        with path.open("rb") as fh:
+            return tomllib.load(fh)
+    except FileNotFoundError:
+        raise ScenarioError(f"{source}: {what} file not found") from None
+    except IsADirectoryError:
+        raise ScenarioError(f"{source}: is a directory, not a {what} file") from None
+    except OSError as exc:
+        raise ScenarioError(f"{source}: cannot read ({exc.strerror})") from None
+    except UnicodeDecodeError:
+        raise ScenarioError(f"{source}: not UTF-8 text") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise ScenarioError(f"{source}: not valid TOML ({exc})") from None
+
+
 @dataclass(frozen=True, eq=False)
 class Scenario:
     """A validated scenario, ready to run.
@@ -106,20 +131,7 @@ class Scenario:
         """
         source = str(path)
         path = Path(path)
-        try:
-            with path.open("rb") as fh:
-                data = tomllib.load(fh)
-        except FileNotFoundError:
-            raise ScenarioError(f"{source}: scenario file not found") from None
-        except IsADirectoryError:
-            raise ScenarioError(f"{source}: is a directory, not a scenario file") from None
-        except OSError as exc:
-            raise ScenarioError(f"{source}: cannot read ({exc.strerror})") from None
-        except UnicodeDecodeError:
-            raise ScenarioError(f"{source}: not UTF-8 text") from None
-        except tomllib.TOMLDecodeError as exc:
-            raise ScenarioError(f"{source}: not valid TOML ({exc})") from None
-        return cls.from_dict(data, source=source, base_dir=path.parent)
+        return cls.from_dict(read_toml(path, "scenario"), source=source, base_dir=path.parent)
 
     @classmethod
     def from_dict(cls, data: dict, *, source: str = "scenario",

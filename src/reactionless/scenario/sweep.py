@@ -56,7 +56,7 @@ import tomli_w
 
 from reactionless.errors import ReactionlessError, ScenarioError
 from reactionless.scenario.output import write_run
-from reactionless.scenario.scenario import Scenario
+from reactionless.scenario.scenario import Scenario, read_toml
 from reactionless.scenario.schema import describe_validation_error, normalize
 
 #: The resolved sweep in an output folder (``reactionless sweep``).
@@ -197,20 +197,7 @@ class Sweep:
             If the file cannot be read or is wrong; one line naming the file and the key.
         """
         source, path = str(path), Path(path)
-        try:
-            with path.open("rb") as fh:
-                data = tomllib.load(fh)
-        except FileNotFoundError:
-            raise ScenarioError(f"{source}: sweep file not found") from None
-        except IsADirectoryError:
-            raise ScenarioError(f"{source}: is a directory, not a sweep file") from None
-        except OSError as exc:
-            raise ScenarioError(f"{source}: cannot read ({exc.strerror})") from None
-        except UnicodeDecodeError:
-            raise ScenarioError(f"{source}: not UTF-8 text") from None
-        except tomllib.TOMLDecodeError as exc:
-            raise ScenarioError(f"{source}: not valid TOML ({exc})") from None
-        return cls.from_dict(data, source=source, base_dir=path.parent)
+        return cls.from_dict(read_toml(path, "sweep"), source=source, base_dir=path.parent)
 
     @classmethod
     def from_dict(cls, data: dict, *, source: str = "sweep",
