@@ -283,3 +283,14 @@ def test_lanes_restart_at_breakpoints_as_a_lone_run_does():
                          Y0[b], t_out, settings, breakpoints=[0.7])
         np.testing.assert_allclose(traj.Y[:, b], lone.y, rtol=0, atol=1e-12)
         assert abs(traj.lane_rhs[b] - lone.n_rhs) <= max(3, 0.01 * lone.n_rhs)
+
+
+def test_a_restart_on_a_piece_far_shorter_than_its_step_takes_one_step():
+    """A breakpoint a hair before the end: the last piece is one step, not a division by 0."""
+    from reactionless.simulation.integrators import _dop853
+
+    settings = IntegratorSettings(method="dop853", rtol=1e-10, atol=1e-12)
+    t, y, status, _, _, _ = _dop853(lambda t, y: -y, np.array([1.0]),
+                                    np.array([1.0, 1.0 + 1e-12]), settings, [], h_start=0.1)
+    assert status == "completed" and t[-1] == 1.0 + 1e-12
+    assert abs(y[-1, 0] - np.exp(-1e-12)) < 1e-15

@@ -284,7 +284,8 @@ def _dop853(rhs, y0, t_out, settings, events, h_start=None):
             h_abs = float(dop853.initial_step(rhs, t, y, K[0], t_end, rtol=rtol, atol=atol,
                                               max_step=max_step))
         else:  # a restart: the piece in equal steps no longer than h_start (no short last step)
-            h_abs = (t_end - t) / math.ceil((t_end - t) / min(float(h_start), max_step) - 1e-9)
+            pieces = math.ceil((t_end - t) / min(float(h_start), max_step) - 1e-9)
+            h_abs = (t_end - t) / max(pieces, 1)
     except NonFiniteState as exc:
         return t_out[:1], y[None, :], "failed", str(exc), None, None
     h_next = None
