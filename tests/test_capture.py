@@ -6,7 +6,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from reactionless.dynamics.pipeline import kinematic_pass
-from reactionless.dynamics.reactionless import coupling_inertia
+from reactionless.dynamics.reactionless import coupling_inertia, null_space_projector
 from reactionless.model import builtin_model
 from reactionless.planning import parse_params, run_strategy
 from reactionless.planning.capture import (
@@ -14,7 +14,6 @@ from reactionless.planning.capture import (
     Transcription,
     joint_bounds,
     plan_capture,
-    reactionless_rates,
     smoothstep,
 )
 from reactionless.planning.common import independent_rows
@@ -71,7 +70,7 @@ def test_transcription_jacobian_matches_its_residuals(paper):
 def test_reactionless_rates_lie_in_the_null_space(q, w):
     model = builtin_model("paper-planar3")
     Hbm = coupling_inertia(model, kinematic_pass(model, model.state(q)))
-    qd = reactionless_rates(Hbm, np.array(w))
+    qd = null_space_projector(Hbm) @ np.array(w)  # eq. (13), as the capture law projects
     assert np.abs(Hbm @ qd).max() < 1e-12 * max(1.0, np.abs(Hbm).max() * np.abs(w).max())
     # and it is the closest such rate: w - qd is orthogonal to the null space
     assert abs((np.array(w) - qd) @ qd) < 1e-10

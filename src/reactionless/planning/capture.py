@@ -150,15 +150,6 @@ def _bump(s):
     return 30.0 * s * s * (1.0 - s) ** 2
 
 
-def reactionless_rates(Hbm: np.ndarray, w: np.ndarray) -> np.ndarray:
-    """``(E - H~bm^+ H~bm) w``: the reactionless part of joint rates ``w``, eq. (13).
-
-    ``Hbm`` (m, n) or (L, m, n); ``w`` (n,) or (L, n) rad/s (or rad per unit ``s``).
-    """
-    P = null_space_projector(Hbm)
-    return P @ w if w.ndim == 1 else np.einsum("lij,lj->li", P, w)
-
-
 def smoothstep(s):
     """``10 s^3 - 15 s^4 + 6 s^5``: 0 to 1 with zero slope and curvature at both ends."""
     return s * s * s * (10.0 + s * (-15.0 + 6.0 * s))
