@@ -28,7 +28,8 @@ and integrator (no setting per case), on a process pool::
     python benchmarks/capture_sets.py [--arms A,B,...] [--strategies gjm,hybrid,capture]
         [--count N] [--seed S] [--workers 2] [--out benchmarks/results/capture]
 
-It writes ``cases.csv`` (one row per run, :data:`COLUMNS`), ``summary.json`` and
+Rows go to ``cases.partial.csv`` as runs finish; at the end it writes ``cases.csv`` (one
+row per run, :data:`COLUMNS`), ``summary.json`` and
 ``summary.md`` (per arm and strategy: captures; for each strategy other than ``gjm``, its
 captures within joint limits among gjm's captures, the base-attitude ratio gjm / S on the
 cases both captured, the wall time, and the goals of :data:`GOALS`). A strategy that is not
@@ -375,8 +376,13 @@ def git_commit() -> str:
 
 # ---------------------------------------------------------------------- runner
 def run_sets(arm_names, strategies, *, count: int, seed: int, workers: int,
-             progress: bool = True) -> tuple[list[dict], list[str]]:
-    """Every (case, strategy) of the arms on ``workers`` processes; (rows, skipped kinds)."""
+             progress: bool = True, partial: Path | None = None
+             ) -> tuple[list[dict], list[str]]:
+    """Every (case, strategy) of the arms on ``workers`` processes; (rows, skipped kinds).
+
+    With ``partial``, each row is appended to that CSV file as its run finishes (so a
+    long set stopped part-way keeps what it ran).
+    """
     skipped = [s for s in strategies if s not in STRATEGIES]
     for s in skipped:
         print(f"strategy '{s}' is not registered in this tree: skipped", file=sys.stderr)
@@ -387,13 +393,28 @@ def run_sets(arm_names, strategies, *, count: int, seed: int, workers: int,
     from tqdm import tqdm
 
     pool = executor(min(workers, max(len(tasks), 1)))
+    sink = writer = None
+    if partial is not None:
+        partial.parent.mkdir(parents=True, exist_ok=True)
+        sink = open(partial, "w", newline="")
+        writer = csv.DictWriter(sink, fieldnames=COLUMNS)
+        writer.writeheader()
     with pool:
         futures = [pool.submit(run_case, c, s) for c, s in tasks]
         for future in tqdm(as_completed(futures), total=len(futures), disable=not progress,
                            desc="capture sets", unit="run"):
             rows.append(future.result())
+            if writer is not None:
+                writer.writerow(_csv_row(rows[-1]))
+                sink.flush()
+    if sink is not None:
+        sink.close()
     rows.sort(key=lambda r: (r["arm"], r["case_id"], r["strategy"]))
     return rows, skipped
+
+
+def _csv_row(row: dict) -> dict:
+    return {k: ("" if row.get(k) is None else row.get(k)) for k in COLUMNS}
 
 
 def write_outputs(out: Path, rows: list[dict], summary: dict, case_list: list[Case]) -> None:
@@ -403,7 +424,7 @@ def write_outputs(out: Path, rows: list[dict], summary: dict, case_list: list[Ca
         writer = csv.DictWriter(fh, fieldnames=COLUMNS)
         writer.writeheader()
         for r in rows:
-            writer.writerow({k: ("" if r.get(k) is None else r.get(k)) for k in COLUMNS})
+            writer.writerow(_csv_row(r))
     summary = {**summary, "cases": [asdict(c) for c in case_list]}
     (out / "summary.json").write_text(json.dumps(summary, indent=2, default=float))
     (out / "summary.md").write_text(markdown(summary))
@@ -432,7 +453,8 @@ def main(argv=None) -> int:
         return 2
     started = time.perf_counter()
     rows, skipped = run_sets(args.arms, args.strategies, count=args.count, seed=args.seed,
-                             workers=args.workers, progress=not args.quiet)
+                             workers=args.workers, progress=not args.quiet,
+                             partial=args.out / "cases.partial.csv")
     kinds = [s for s in args.strategies if s not in skipped]
     summary = {"version": __version__, "git_commit": git_commit(), "versions": provenance(),
                "settings": {"arms": args.arms, "strategies": kinds, "count": args.count,
@@ -444,6 +466,7 @@ def main(argv=None) -> int:
                "wall_time_s": time.perf_counter() - started,
                "arms": summarise(rows, kinds)}
     write_outputs(args.out, rows, summary, case_list)
+    (args.out / "cases.partial.csv").unlink(missing_ok=True)
     print((args.out / "summary.md").read_text())
     print(f"outputs in {args.out} ({summary['wall_time_s']:.0f} s)")
     return 0
