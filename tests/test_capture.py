@@ -12,6 +12,7 @@ from reactionless.planning import parse_params, run_strategy
 from reactionless.planning.capture import (
     FixedTarget,
     Transcription,
+    initial_paths,
     joint_bounds,
     plan_capture,
     smoothstep,
@@ -62,6 +63,39 @@ def test_transcription_jacobian_matches_its_residuals(paper):
     # every knot within the limits less the margin, whatever the unknowns
     Q = path.joints(rng.normal(0, 30, len(z)))
     assert (Q >= lower - 1e-12).all() and (Q <= upper + 1e-12).all()
+
+
+def _spline_base_turn(kin, y0, Q):
+    """int |omega_base| ds (rad) along the cubic spline through knot angles Q (K + 1, n)."""
+    from scipy.interpolate import make_interp_spline
+
+    spline = make_interp_spline(np.linspace(0, 1, len(Q)), Q, k=3)
+    s = np.linspace(0, 1, 2001)
+    Y = np.tile(y0, (len(s), 1))
+    Y[:, kin.na:] = spline(s)
+    B = kin.terms(Y, jacobian=False).B[:, -1, :]  # planar: base yaw rate per joint rate
+    return np.trapezoid(np.abs(np.einsum("ki,ki->k", B, spline.derivative()(s))), s)
+
+
+def test_a_refined_transcription_is_reactionless_to_second_order(paper):
+    """Solved again on 4x the steps from its own spline, the path stays solved, and the
+    base turn that the spline between the knots leaves falls as the step squared."""
+    start = paper.state(PAPER_START)
+    kin = ZeroMomentumKinematics(paper, start)
+    y0 = kin.initial_vector(start)
+    goal = reachable_target(paper, start, np.array([2.6, 1.0, -2.2]))
+    lower, upper = joint_bounds(paper, 0.05)
+    path = Transcription(kin, y0, independent_rows(paper), lower, upper, knots=6)
+    Q, miss, coupling = path.solve(goal, initial_paths(path, goal, np.random.default_rng(0), 0),
+                                   tol=1e-6)
+    assert miss < 1e-6 and coupling < 1e-10
+    turns = [_spline_base_turn(kin, y0, Q)]
+    for knots in (24, 96):
+        fine = path.refined(knots)
+        Q, miss, coupling = fine.polish(goal, fine.resample(Q), tol=1e-6)
+        assert miss < 1e-6 and coupling < 1e-10 and len(Q) == knots + 1
+        turns.append(_spline_base_turn(kin, y0, Q))
+    assert turns[0] > 8 * turns[1] > 64 * turns[2]
 
 
 @settings(max_examples=20, deadline=None)

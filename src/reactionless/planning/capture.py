@@ -20,7 +20,10 @@ directly instead of growing it greedily (HDC) or along a straight line (task spa
   loops (``restarts``), until the end-effector misses the target by less than
   ``capture_tolerance / 1000`` and eq. (3) holds to :data:`COUPLING_TOL` on every step.
   Straight lines are seldom reactionless; the iteration bends them into the loops that a
-  non-integrable distribution needs (the Lie-bracket motions).
+  non-integrable distribution needs (the Lie-bracket motions). A solved path whose law
+  (below) misses the target is solved again on :data:`REFINE_FACTOR` times the steps
+  from its own spline (mesh refinement, up to :data:`MAX_KNOTS` steps): what the midpoint
+  rule leaves of eq. (3) between the knots falls with the square of the step.
 * **Law.** The plan integrates rates in the reaction null space (eq. 13's projector, so
   they are exactly reactionless) that make the end-effector follow the path's own
   end-effector curve and the joints the path's cubic spline where the end-effector leaves
@@ -77,6 +80,8 @@ SINGULAR_BAND = 0.05  # times the reach: below it, the law's damping grows
 DEFAULT_LIMIT_MARGIN = 0.05  # rad
 FD_STEP = 1e-6
 RATE_MARGIN = 1.03
+REFINE_FACTOR = 4  # a solved path whose law misses is solved again on this many times the steps
+MAX_KNOTS = 768  # steps of the finest transcription
 
 
 class CaptureParams(StrategyParams):
@@ -217,6 +222,32 @@ class Transcription:
     def _coupling(self, Q: np.ndarray) -> np.ndarray:
         return self.kin.terms(self._stack(Q), jacobian=False).Hbm
 
+    def refined(self, knots: int) -> "Transcription":
+        """The same problem on ``knots`` steps (its own count of evaluations)."""
+        return Transcription(self.kin, self.y0, self.rows, self.lower, self.upper, knots)
+
+    def resample(self, Q: np.ndarray) -> np.ndarray:
+        """Knot angles (K, n) rad of this transcription on the cubic spline through ``Q``.
+
+        ``Q`` (L + 1, n): knot angles of a path on L equal steps, the start first.
+        """
+        spline = make_interp_spline(np.linspace(0.0, 1.0, len(Q)), Q, k=3)
+        return spline(np.linspace(0.0, 1.0, self.knots + 1))[1:]
+
+    def polish(self, goal: np.ndarray, Q0: np.ndarray, *, tol: float,
+               iterations: int = DEFAULT_ITERATIONS) -> tuple[np.ndarray, float, float]:
+        """:meth:`solve`'s exact stage alone from knot angles ``Q0`` (K, n) rad: a path
+        solved on fewer steps, resampled (:meth:`resample`). Returns as :meth:`solve`."""
+        z = self.descend(self.unknowns(Q0), goal, tol=tol, iterations=iterations,
+                         smooth_steps=True)
+        return self._outcome(z, goal)
+
+    def _outcome(self, z: np.ndarray, goal: np.ndarray) -> tuple[np.ndarray, float, float]:
+        K, m = self.knots, self.m
+        g = self.residuals(z, goal)
+        return (self.joints(z), float(np.linalg.norm(g[K * m:]) * self.reach / 10.0),
+                float(np.abs(g[: K * m]).max()))
+
     def end_effector(self, Q: np.ndarray) -> np.ndarray:
         """End-effector positions (L, 3) m at joint angles ``Q`` (L, n), attitude kept."""
         return self.kin.terms(self._stack(Q)).ee
@@ -304,10 +335,7 @@ class Transcription:
         z = self.descend(self.unknowns(Q0), goal, tol=tol, iterations=iterations // 2,
                          smoothing=SMOOTHING)
         z = self.descend(z, goal, tol=tol, iterations=iterations, smooth_steps=True)
-        K, m = self.knots, self.m
-        g = self.residuals(z, goal)
-        return (self.joints(z), float(np.linalg.norm(g[K * m:]) * self.reach / 10.0),
-                float(np.abs(g[: K * m]).max()))
+        return self._outcome(z, goal)
 
     def descend(self, z: np.ndarray, goal: np.ndarray, *, tol: float, iterations: int,
                 smoothing: float = 0.0, smooth_steps: bool = False) -> np.ndarray:
@@ -533,43 +561,67 @@ def joint_rate_bounds(model: FloatingBaseModel, rate: float) -> np.ndarray:
 
 def search_path(path: Transcription, goal: np.ndarray, params: CaptureParams,
                 ctx: RunContext | None = None
-                ) -> tuple[np.ndarray, PathLaw, float, np.ndarray, int]:
-    """A reactionless path to ``goal``: (knots (K + 1, n), law, miss (m), peak, starts).
+                ) -> tuple[np.ndarray, PathLaw, float, np.ndarray, int, int]:
+    """A reactionless path to ``goal``.
 
     Levenberg-Marquardt (:meth:`Transcription.solve`) from the starts of
     :func:`initial_paths` in turn (seeded by ``params.seed``); a solved transcription's
-    law is integrated (:meth:`PathLaw.profile`), and the first whose end-effector ends
-    within ``capture_tolerance / 10`` of the goal is kept; the closest otherwise. ``peak``
-    (n,) is the law's largest ``|dq/ds|``.
+    law is integrated (:meth:`PathLaw.profile`). Where that law misses the goal by
+    ``capture_tolerance / 10`` or more (the midpoint rule's residual between the knots adds
+    up along a long path), the path is solved again on :data:`REFINE_FACTOR` times the
+    steps, from its own spline (:meth:`Transcription.polish`), up to :data:`MAX_KNOTS`
+    steps. The first path whose law ends within ``capture_tolerance / 10`` is kept; the
+    closest otherwise.
+
+    Returns the knot angles (K + 1, n) rad, the law, its miss (m), ``peak`` (n,) (the
+    law's largest ``|dq/ds|``), the starts tried and the configurations evaluated.
     """
     kin, y0 = path.kin, path.y0
     rng = np.random.default_rng(params.seed)
     tol = params.capture_tolerance / 1000.0
-    best = None
+    enough = params.capture_tolerance / 10.0
+    best, refined_evaluations = None, 0
+
+    def profile(p: Transcription, Q: np.ndarray):
+        law = path_law(p, Q)
+        end, peak = law.profile(kin, y0, params.samples)
+        return law, float(np.linalg.norm((end - goal)[p.rows])), peak
+
     for attempt in range(params.restarts + 1):
         Q, miss, coupling = path.solve(goal, initial_paths(path, goal, rng, attempt), tol=tol)
         solved = miss < tol and coupling < COUPLING_TOL
-        law = path_law(path, Q)
+        steps = path.knots
         if solved:
-            end, peak = law.profile(kin, y0, params.samples)
-            miss = float(np.linalg.norm((end - goal)[path.rows]))
+            law, miss, peak = profile(path, Q)
+            current = path
+            while miss >= enough and current.knots * REFINE_FACTOR <= MAX_KNOTS:
+                fine = current.refined(current.knots * REFINE_FACTOR)
+                Qf, miss_f, coupling_f = fine.polish(goal, fine.resample(Q), tol=tol)
+                fine_solved = miss_f < tol and coupling_f < COUPLING_TOL
+                if fine_solved:
+                    law_f, miss_f, peak_f = profile(fine, Qf)
+                refined_evaluations += fine.evaluations
+                if not fine_solved or miss_f >= miss:
+                    break
+                current, Q, law, miss, peak, steps = fine, Qf, law_f, miss_f, peak_f, fine.knots
         else:
-            peak = np.full(path.n, np.inf)
+            law, peak = path_law(path, Q), np.full(path.n, np.inf)
         if ctx is not None:
             ctx.say(f"capture search start {attempt}: transcription "
                     f"{'solved' if solved else 'not solved'} (coupling residual "
-                    f"{coupling:.1e} rad), its law ends {miss:.2e} m from the target")
+                    f"{coupling:.1e} rad), its law on {steps} steps ends {miss:.2e} m from "
+                    f"the target")
             ctx.report(0.6 * (attempt + 1) / (params.restarts + 1), "searching a path")
         score = (not solved, miss)
         if best is None or score < best[0]:
             best = (score, Q, law, miss, peak)
-        if solved and miss < params.capture_tolerance / 10.0:
+        if solved and miss < enough:
             break
     _, Q, law, miss, peak = best
     if not np.all(np.isfinite(peak)):  # no start solved: the closest law, run as it is
         end, peak = law.profile(kin, y0, params.samples)
         miss = float(np.linalg.norm((end - goal)[path.rows]))
-    return Q, law, miss, peak, attempt + 1
+    return Q, law, miss, peak, attempt + 1, path.evaluations + refined_evaluations
 
 
 def plan_capture(model: FloatingBaseModel, initial: State, target: Target | np.ndarray,
@@ -589,7 +641,7 @@ def plan_capture(model: FloatingBaseModel, initial: State, target: Target | np.n
     lower, upper = joint_bounds(model, params.limit_margin)
     path = Transcription(kin, y0, independent_rows(model), lower, upper, params.knots)
     goal = target.position(t0)
-    knots, law, miss, peak, tried = search_path(path, goal, params, ctx)
+    knots, law, miss, peak, tried, evaluations = search_path(path, goal, params, ctx)
     # the samples miss the peaks that fall between them: 3 % covers it
     T = float(max(params.min_duration, RATE_MARGIN * np.max(
         peak / joint_rate_bounds(model, params.max_joint_rate))))
@@ -601,7 +653,7 @@ def plan_capture(model: FloatingBaseModel, initial: State, target: Target | np.n
     plan = Plan(kin, y0, law.law(t0, T), t0, t0 + T + params.settle_time,
                 () if limit is None else (limit,))
     found = bool(miss < params.capture_tolerance / 10.0)
-    return CapturePlan(plan, knots, miss, found, T, tried, path.evaluations)
+    return CapturePlan(plan, knots, miss, found, T, tried, evaluations)
 
 
 @register("capture", CaptureParams,
@@ -616,6 +668,7 @@ def run_capture(model, initial, params: CaptureParams, ctx: RunContext):
     info = {"planned_miss_m": found.miss_m, "path_found": found.found,
             "plan_duration_s": found.duration_s, "search_starts": found.starts_tried,
             "search_evaluations": found.paths_evaluated, "knots": params.knots,
+            "path_steps": len(found.knots) - 1,
             "max_joint_rate_rad_s": params.max_joint_rate}
     status = message = None
     if not found.found and result.status != "captured":
