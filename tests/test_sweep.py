@@ -343,6 +343,10 @@ def test_the_sweep_report_shows_the_axes_and_the_worst_runs_rerun_as_recorded(lo
     for heading in ("Overview", "Against each axis", "Heat maps", "Worst runs"):
         assert f">{heading}</h2>" in page
     assert page.count("<img") == 3 + 2 * 2  # a line plot per axis, two heat-map pairs x 2
+    figures = sorted(p.name for p in (out / "figures").glob("*.png"))  # the heat maps as files
+    assert len(figures) == 2 * 2 and all(p.startswith("heatmap_") for p in figures)
+    assert sum(p.startswith("heatmap_success_") for p in figures) == 2
+    assert all((out / "figures" / p).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" for p in figures)
     assert "http://" not in page.replace("http://www.w3.org", "")
     df = pd.read_parquet(out / RESULTS_FILE)
     worst = sorted((out / "worst").glob("run-*.toml"))

@@ -7,13 +7,16 @@ heat maps of the success rate and of the median base attitude change over every 
 numeric axis columns (one panel per value of a text axis such as the strategy), and the
 worst runs (errors, then other failures, then the largest base attitude change) with
 their scenarios, which are also written to ``DIR/worst/run-NNNNNN.toml`` for
-``reactionless run``.
+``reactionless run``. Each heat map is also written as a PNG file,
+``DIR/figures/heatmap_{success,base_attitude}_X_Y.png`` (X, Y the axis columns), for papers
+and slides.
 """
 
 from __future__ import annotations
 
 import itertools
 import math
+import re
 from pathlib import Path
 
 import numpy as np
@@ -35,6 +38,7 @@ from reactionless.scenario.sweep import (
 
 SWEEP_REPORT_FILE = "sweep_report.html"
 WORST_DIR = "worst"
+FIGURES_DIR = "figures"
 RESULTS_FILE = "results.parquet"
 CHUNKS_DIR = "chunks"
 #: Metrics summarised against the axes, when the runs report them.
@@ -70,7 +74,12 @@ def write_sweep_report(directory: str | Path, *, worst: int = WORST_COUNT) -> Pa
     sweep, df, partial = load_sweep_results(folder)
     worst_rows = worst_runs(df, worst)
     files = _write_worst(folder, sweep, worst_rows)
-    text = sweep_report(folder, sweep, df, worst_rows, files, partial=partial)
+    figures: dict[str, bytes] = {}
+    text = sweep_report(folder, sweep, df, worst_rows, files, partial=partial, figures=figures)
+    if figures:
+        (folder / FIGURES_DIR).mkdir(exist_ok=True)
+        for name, data in figures.items():
+            write_atomically(folder / FIGURES_DIR / name, data)
     return write_atomically(folder / SWEEP_REPORT_FILE, text)
 
 
@@ -130,8 +139,11 @@ def axis_columns(sweep: Sweep, df, *, random: bool | None = None) -> list[str]:
 
 
 def sweep_report(folder: Path, sweep: Sweep, df, worst_rows, files: dict[int, Path], *,
-                 partial: bool) -> str:
-    """The HTML page (see the module docstring)."""
+                 partial: bool, figures: dict[str, bytes] | None = None) -> str:
+    """The HTML page (see the module docstring).
+
+    ``figures``, when given, receives each heat map's PNG by file name.
+    """
     success = df["status"].isin(SUCCESS)
     columns = axis_columns(sweep, df)
     binned = set(axis_columns(sweep, df, random=True))
@@ -157,7 +169,7 @@ def sweep_report(folder: Path, sweep: Sweep, df, worst_rows, files: dict[int, Pa
                    key=lambda p: (p[0] in binned) + (p[1] in binned))[:MAX_HEAT_MAPS]
     if pairs:
         sections.append(("heatmaps", "Heat maps", "".join(
-            _heat_maps(df, x, y, group, binned) for x, y in pairs)))
+            _heat_maps(df, x, y, group, binned, figures) for x, y in pairs)))
     sections += [
         ("worst", "Worst runs", _worst_part(df, worst_rows, files, columns)),
         ("sweep", "The sweep", code_block((folder / SWEEP_RESOLVED_FILE).read_text())),
@@ -268,10 +280,12 @@ def _line_figure(column: str, rows_data, metrics: list[str], split: bool, binned
     return _figure(fig, caption)
 
 
-def _heat_maps(df, x: str, y: str, group: str | None, binned: set[str]) -> str:
+def _heat_maps(df, x: str, y: str, group: str | None, binned: set[str],
+               figures: dict[str, bytes] | None = None) -> str:
     """Heat maps over ``(x, y)``: success rate, median base attitude change.
 
-    One panel per value of ``group``; a random axis column in quantile bins.
+    One panel per value of ``group``; a random axis column in quantile bins. Each PNG
+    also goes into ``figures`` (by file name) when given.
     """
     from matplotlib.colors import LogNorm
     from matplotlib.figure import Figure
@@ -280,12 +294,13 @@ def _heat_maps(df, x: str, y: str, group: str | None, binned: set[str]) -> str:
     yl, _ = _levels(df, y, HEAT_BINS if y in binned else None)
     frame = df.assign(_x=xl, _y=yl, _ok=df["status"].isin(SUCCESS).astype(float))
     values = sorted(frame[group].unique()) if group is not None else [None]
-    kinds = [("_ok", "success rate [%]")]
+    kinds = [("_ok", "success rate [%]", "success")]
     if "base_attitude_change_rad" in df:
-        kinds.append(("base_attitude_change_rad", "median base attitude change [rad]"))
+        kinds.append(("base_attitude_change_rad", "median base attitude change [rad]",
+                      "base_attitude"))
     xs, ys = _order(frame["_x"]), _order(frame["_y"])
     out = ""
-    for column, title in kinds:
+    for column, title, short in kinds:
         fig = Figure(figsize=(4.6 * len(values) + 1.0, 3.9))
         fig.subplots_adjust(left=0.1 / len(values), right=0.9, bottom=0.14, top=0.92,
                             wspace=0.3)
@@ -318,8 +333,16 @@ def _heat_maps(df, x: str, y: str, group: str | None, binned: set[str]) -> str:
             ax.set_title(f"{group} = {v}" if v is not None else title, fontsize=10)
         fig.colorbar(im, cax=fig.add_axes((0.92, 0.14, 0.015, 0.78)), label=title)
         caption = f"{title} over {x} and {y}" + (f", per {group}" if group else "")
-        out += _figure(fig, caption, full=True)
+        data = png_bytes(fig, dpi=DEFAULT_DPI)
+        out += image(data, "image/png", alt=caption, caption=caption, full=True)
+        if figures is not None:
+            figures[f"heatmap_{short}_{_file_part(x)}_{_file_part(y)}.png"] = data
     return out
+
+
+def _file_part(column: str) -> str:
+    """An axis column as part of a file name: ``strategy.target[0]`` -> ``strategy.target0``."""
+    return re.sub(r"[^A-Za-z0-9_.-]", "", column)
 
 
 def _ticks(ax, xs: list, ys: list) -> None:
@@ -338,9 +361,8 @@ def _order(levels) -> list:
         return sorted(unique, key=str)
 
 
-def _figure(fig, caption: str, *, full: bool = False) -> str:
-    return image(png_bytes(fig, dpi=DEFAULT_DPI), "image/png", alt=caption, caption=caption,
-                 full=full)
+def _figure(fig, caption: str) -> str:
+    return image(png_bytes(fig, dpi=DEFAULT_DPI), "image/png", alt=caption, caption=caption)
 
 
 # ---------------------------------------------------------------------- worst runs
