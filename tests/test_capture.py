@@ -123,6 +123,12 @@ def test_plan_ends_on_the_target_and_is_reactionless(paper):
     assert np.abs(ref.y[:, 0] - ref.y[0, 0]).max() < 1e-9
     # the planned rates never exceed the bound that set the duration
     assert np.abs(ref.yd[:, 1:]).max() <= params.max_joint_rate
+    # the reference the run tracks, from the profile in s without a second integration,
+    # is the plan integrated in time (to the profile's tolerance)
+    fast = found.reference(knot_dt=0.05)
+    assert np.allclose(fast.t, ref.t, rtol=0, atol=1e-12)
+    assert np.abs(fast.y - ref.y).max() < 1e-5 and np.abs(fast.yd - ref.yd).max() < 1e-5
+    assert np.abs(fast.y[:, 0] - fast.y[0, 0]).max() < 1e-12
     # a pure function of its inputs and seed
     again = plan_capture(paper, start, FixedTarget(goal), params)
     assert np.array_equal(again.knots, found.knots)

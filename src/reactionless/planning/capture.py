@@ -33,9 +33,12 @@ directly instead of growing it greedily (HDC) or along a straight line (task spa
 * **Timing.** The path does not depend on how fast it is run: the duration ``T`` is the
   shortest that keeps every planned joint rate within ``max_joint_rate`` (and the model's
   rate limits), at least ``min_duration``.
-* **Reference and tracking.** The law is integrated in time with the project's DOP853
-  (:class:`~reactionless.planning.tracking.Plan`) and tracked in full dynamics by the
-  run's controller (:func:`~reactionless.planning.tracking.plan_and_track`).
+* **Reference and tracking.** The law is integrated in ``s`` with the project's DOP853
+  (:meth:`PathLaw.profile`: the end point and the peak rates); that profile, rescaled to
+  time, is the reference (:meth:`CapturePlan.reference`; a plan that meets a joint limit
+  is integrated in time with its stop, :class:`~reactionless.planning.tracking.Plan`),
+  tracked in full dynamics by the run's controller
+  (:func:`~reactionless.planning.tracking.plan_and_track`).
 
 Statuses: ``captured``; ``stalled`` when no path reaching the target was found (the
 closest one found is run, stopping at a joint limit if it meets one, and reported);
@@ -53,7 +56,7 @@ from typing import Protocol
 import numpy as np
 import pydantic
 import scipy.sparse as sp
-from scipy.interpolate import make_interp_spline
+from scipy.interpolate import CubicHermiteSpline, make_interp_spline
 from scipy.optimize import least_squares
 from scipy.sparse.linalg import spsolve
 
@@ -62,7 +65,7 @@ from reactionless.model.robot import FloatingBaseModel, State
 from reactionless.planning.base import RunContext, StrategyParams, register
 from reactionless.planning.common import finish, independent_rows, joint_limit_event
 from reactionless.planning.kinematics import KinematicTerms, ZeroMomentumKinematics
-from reactionless.planning.reference import integrate_reference
+from reactionless.planning.reference import Reference, integrate_reference, knot_times
 from reactionless.planning.targets import DEFAULT_CAPTURE_TOLERANCE, check_reachable, target_vector
 from reactionless.planning.tracking import Plan, plan_and_track
 
@@ -82,6 +85,7 @@ FD_STEP = 1e-6
 RATE_MARGIN = 1.03
 REFINE_FACTOR = 4  # a solved path whose law misses is solved again on this many times the steps
 MAX_KNOTS = 768  # steps of the finest transcription
+PROFILE_RTOL, PROFILE_ATOL = 1e-8, 1e-9  # DOP853 on the law in s
 
 
 class CaptureParams(StrategyParams):
@@ -222,7 +226,7 @@ class Transcription:
     def _coupling(self, Q: np.ndarray) -> np.ndarray:
         return self.kin.terms(self._stack(Q), jacobian=False).Hbm
 
-    def refined(self, knots: int) -> "Transcription":
+    def refined(self, knots: int) -> Transcription:
         """The same problem on ``knots`` steps (its own count of evaluations)."""
         return Transcription(self.kin, self.y0, self.rows, self.lower, self.upper, knots)
 
@@ -236,8 +240,11 @@ class Transcription:
 
     def polish(self, goal: np.ndarray, Q0: np.ndarray, *, tol: float,
                iterations: int = DEFAULT_ITERATIONS) -> tuple[np.ndarray, float, float]:
-        """:meth:`solve`'s exact stage alone from knot angles ``Q0`` (K, n) rad: a path
-        solved on fewer steps, resampled (:meth:`resample`). Returns as :meth:`solve`."""
+        """:meth:`solve`'s exact stage alone, from knot angles ``Q0`` (K, n) rad.
+
+        ``Q0``: a path solved on fewer steps, resampled (:meth:`resample`). Returns as
+        :meth:`solve`.
+        """
         z = self.descend(self.unknowns(Q0), goal, tol=tol, iterations=iterations,
                          smooth_steps=True)
         return self._outcome(z, goal)
@@ -463,13 +470,14 @@ class PathLaw:
     def __post_init__(self):
         self.tangent, self.ee_tangent = self.spline.derivative(), self.ee.derivative()
 
-    def rates(self, terms, q: np.ndarray, s: float) -> np.ndarray:
-        """``dq/ds`` (L, n) at ``s`` for joint angles ``q`` (L, n).
+    def rates(self, terms, q: np.ndarray, s) -> np.ndarray:
+        """``dq/ds`` (L, n) at ``s`` (a float, or (L,)) for joint angles ``q`` (L, n).
 
         ``terms``: the :class:`~reactionless.planning.kinematics.KinematicTerms` of the L
         configurations (``Hbm`` (L, m, n), ``Jg``, ``ee`` (L, 3)).
         """
-        sigma, ds = smoothstep(s), _bump(s)
+        s = np.asarray(s, dtype=float)
+        sigma, ds = smoothstep(s), np.reshape(_bump(s), (-1, 1))
         P = null_space_projector(terms.Hbm)
         nr = self.ee.c.shape[-1]
         rows = slice(0, nr)
@@ -489,15 +497,32 @@ class PathLaw:
         return w + (At @ correction)[..., 0]
 
     def profile(self, kin: ZeroMomentumKinematics, y0: np.ndarray, samples: int
-                ) -> tuple[np.ndarray, np.ndarray]:
-        """The law integrated in ``s`` from ``y0`` (the project's DOP853 reference).
+                ) -> Reference:
+        """The law integrated in ``s`` over [0, 1] from ``y0``: the project's DOP853.
 
-        Returns the end-effector at ``s = 1`` (3,) m and the largest ``|dq/ds|`` (n,) at
-        ``samples`` + 1 even samples of ``s``.
+        A :class:`~reactionless.planning.reference.Reference` whose "time" is ``s``, with
+        ``samples`` + 1 even knots.
         """
-        ref = integrate_reference(kin, y0, self.law(0.0, 1.0), 0.0, 1.0,
-                                  knot_dt=1.0 / samples, rtol=1e-8, atol=1e-9)
-        return kin.terms(ref.y[-1]).ee, np.abs(ref.yd[:, kin.na:]).max(axis=0)
+        return integrate_reference(kin, y0, self.law(0.0, 1.0), 0.0, 1.0,
+                                   knot_dt=1.0 / samples, rtol=PROFILE_RTOL,
+                                   atol=PROFILE_ATOL)
+
+    def in_time(self, profile: Reference, t0: float, T: float, t1: float, knot_dt: float
+                ) -> Reference:
+        """The plan's reference in time from its :meth:`profile` (no second integration).
+
+        Knots every ``knot_dt`` s at most over ``[t0, t1]``; at each, ``y`` is the
+        profile's cubic Hermite interpolant at ``s = (t - t0) / T`` (held at ``s = 1``
+        after ``t0 + T``) and ``yd`` the law's rate there, ``(dq/ds) / T``: the reference
+        :meth:`law` integrated in time would give, to the profile's tolerance.
+        """
+        kin = profile.kin
+        t = knot_times(t0, t1, knot_dt)
+        s = np.clip((t - t0) / T, 0.0, 1.0)
+        Y = CubicHermiteSpline(profile.t, profile.y, profile.yd)(s)
+        terms = kin.terms(Y)
+        qd = self.rates(terms, Y[:, kin.na:], s) / T
+        return Reference(kin, t, Y, kin.rate(Y, qd, terms), profile.status, profile.message)
 
     def law(self, t0: float, T: float):
         """The plan's law in time, ``s = (t - t0) / T``: ``qd = (dq/ds) / T`` (n,) rad/s."""
@@ -537,6 +562,9 @@ class CapturePlan:
     starts_tried : int
     paths_evaluated : int
         Configurations at which ``H~bm`` or the end-effector were evaluated.
+    law : PathLaw
+    profile : Reference
+        The law integrated in ``s`` (:meth:`PathLaw.profile`).
     """
 
     plan: Plan
@@ -546,6 +574,20 @@ class CapturePlan:
     duration_s: float
     starts_tried: int
     paths_evaluated: int
+    law: PathLaw
+    profile: Reference
+
+    def reference(self, knot_dt: float) -> Reference:
+        """The plan's reference in time, knots at most ``knot_dt`` s apart.
+
+        From the profile (:meth:`PathLaw.in_time`, no second integration) when the profile
+        meets none of the plan's stops (a joint limit); otherwise the plan integrated in
+        time with its stops (:meth:`~reactionless.planning.tracking.Plan.reference`).
+        """
+        plan = self.plan
+        if all(np.all(stop(None, self.profile.y, None) > 0) for stop, *_ in plan.events):
+            return self.law.in_time(self.profile, plan.t0, self.duration_s, plan.t1, knot_dt)
+        return plan.reference(knot_dt=knot_dt)
 
 
 def joint_bounds(model: FloatingBaseModel, margin: float) -> tuple[np.ndarray, np.ndarray]:
@@ -561,20 +603,21 @@ def joint_rate_bounds(model: FloatingBaseModel, rate: float) -> np.ndarray:
 
 def search_path(path: Transcription, goal: np.ndarray, params: CaptureParams,
                 ctx: RunContext | None = None
-                ) -> tuple[np.ndarray, PathLaw, float, np.ndarray, int, int]:
+                ) -> tuple[np.ndarray, PathLaw, float, Reference, int, int]:
     """A reactionless path to ``goal``.
 
     Levenberg-Marquardt (:meth:`Transcription.solve`) from the starts of
     :func:`initial_paths` in turn (seeded by ``params.seed``); a solved transcription's
-    law is integrated (:meth:`PathLaw.profile`). Where that law misses the goal by
+    law is integrated in ``s`` (:meth:`PathLaw.profile`). Where that law misses the goal by
     ``capture_tolerance / 10`` or more (the midpoint rule's residual between the knots adds
     up along a long path), the path is solved again on :data:`REFINE_FACTOR` times the
     steps, from its own spline (:meth:`Transcription.polish`), up to :data:`MAX_KNOTS`
     steps. The first path whose law ends within ``capture_tolerance / 10`` is kept; the
     closest otherwise.
 
-    Returns the knot angles (K + 1, n) rad, the law, its miss (m), ``peak`` (n,) (the
-    law's largest ``|dq/ds|``), the starts tried and the configurations evaluated.
+    Returns the knot angles (K + 1, n) rad, the law, its miss (m), its profile (the
+    :class:`~reactionless.planning.reference.Reference` in ``s``), the starts tried and the
+    configurations evaluated.
     """
     kin, y0 = path.kin, path.y0
     rng = np.random.default_rng(params.seed)
@@ -584,28 +627,28 @@ def search_path(path: Transcription, goal: np.ndarray, params: CaptureParams,
 
     def profile(p: Transcription, Q: np.ndarray):
         law = path_law(p, Q)
-        end, peak = law.profile(kin, y0, params.samples)
-        return law, float(np.linalg.norm((end - goal)[p.rows])), peak
+        ref = law.profile(kin, y0, params.samples)
+        return law, float(np.linalg.norm((ref_end(ref) - goal)[p.rows])), ref
 
     for attempt in range(params.restarts + 1):
         Q, miss, coupling = path.solve(goal, initial_paths(path, goal, rng, attempt), tol=tol)
         solved = miss < tol and coupling < COUPLING_TOL
-        steps = path.knots
+        steps, ref = path.knots, None
         if solved:
-            law, miss, peak = profile(path, Q)
+            law, miss, ref = profile(path, Q)
             current = path
             while miss >= enough and current.knots * REFINE_FACTOR <= MAX_KNOTS:
                 fine = current.refined(current.knots * REFINE_FACTOR)
                 Qf, miss_f, coupling_f = fine.polish(goal, fine.resample(Q), tol=tol)
                 fine_solved = miss_f < tol and coupling_f < COUPLING_TOL
                 if fine_solved:
-                    law_f, miss_f, peak_f = profile(fine, Qf)
+                    law_f, miss_f, ref_f = profile(fine, Qf)
                 refined_evaluations += fine.evaluations
                 if not fine_solved or miss_f >= miss:
                     break
-                current, Q, law, miss, peak, steps = fine, Qf, law_f, miss_f, peak_f, fine.knots
+                current, Q, law, miss, ref, steps = fine, Qf, law_f, miss_f, ref_f, fine.knots
         else:
-            law, peak = path_law(path, Q), np.full(path.n, np.inf)
+            law = path_law(path, Q)
         if ctx is not None:
             ctx.say(f"capture search start {attempt}: transcription "
                     f"{'solved' if solved else 'not solved'} (coupling residual "
@@ -614,14 +657,19 @@ def search_path(path: Transcription, goal: np.ndarray, params: CaptureParams,
             ctx.report(0.6 * (attempt + 1) / (params.restarts + 1), "searching a path")
         score = (not solved, miss)
         if best is None or score < best[0]:
-            best = (score, Q, law, miss, peak)
+            best = (score, Q, law, miss, ref)
         if solved and miss < enough:
             break
-    _, Q, law, miss, peak = best
-    if not np.all(np.isfinite(peak)):  # no start solved: the closest law, run as it is
-        end, peak = law.profile(kin, y0, params.samples)
-        miss = float(np.linalg.norm((end - goal)[path.rows]))
-    return Q, law, miss, peak, attempt + 1, path.evaluations + refined_evaluations
+    _, Q, law, miss, ref = best
+    if ref is None:  # no start solved: the closest law, run as it is
+        ref = law.profile(kin, y0, params.samples)
+        miss = float(np.linalg.norm((ref_end(ref) - goal)[path.rows]))
+    return Q, law, miss, ref, attempt + 1, path.evaluations + refined_evaluations
+
+
+def ref_end(profile: Reference) -> np.ndarray:
+    """End-effector (3,) m at the end of a reference (zero momentum, attitude kept)."""
+    return profile.kin.terms(profile.y[-1]).ee
 
 
 def plan_capture(model: FloatingBaseModel, initial: State, target: Target | np.ndarray,
@@ -641,7 +689,8 @@ def plan_capture(model: FloatingBaseModel, initial: State, target: Target | np.n
     lower, upper = joint_bounds(model, params.limit_margin)
     path = Transcription(kin, y0, independent_rows(model), lower, upper, params.knots)
     goal = target.position(t0)
-    knots, law, miss, peak, tried, evaluations = search_path(path, goal, params, ctx)
+    knots, law, miss, profile, tried, evaluations = search_path(path, goal, params, ctx)
+    peak = np.abs(profile.yd[:, kin.na:]).max(axis=0)
     # the samples miss the peaks that fall between them: 3 % covers it
     T = float(max(params.min_duration, RATE_MARGIN * np.max(
         peak / joint_rate_bounds(model, params.max_joint_rate))))
@@ -653,7 +702,7 @@ def plan_capture(model: FloatingBaseModel, initial: State, target: Target | np.n
     plan = Plan(kin, y0, law.law(t0, T), t0, t0 + T + params.settle_time,
                 () if limit is None else (limit,))
     found = bool(miss < params.capture_tolerance / 10.0)
-    return CapturePlan(plan, knots, miss, found, T, tried, evaluations)
+    return CapturePlan(plan, knots, miss, found, T, tried, evaluations, law, profile)
 
 
 @register("capture", CaptureParams,
@@ -664,7 +713,8 @@ def run_capture(model, initial, params: CaptureParams, ctx: RunContext):
     check_reachable(model, initial, point)
     found = plan_capture(model, initial, FixedTarget(point), params, ctx=ctx)
     tol = params.capture_tolerance
-    result = plan_and_track(model, initial, found.plan, ctx, target=point, tolerance=tol)
+    result = plan_and_track(model, initial, found.plan, ctx, target=point, tolerance=tol,
+                            reference=found.reference(ctx.knot_dt))
     info = {"planned_miss_m": found.miss_m, "path_found": found.found,
             "plan_duration_s": found.duration_s, "search_starts": found.starts_tried,
             "search_evaluations": found.paths_evaluated, "knots": params.knots,
