@@ -481,20 +481,18 @@ class PathLaw:
         P = null_space_projector(terms.Hbm)
         nr = self.ee.c.shape[-1]
         rows = slice(0, nr)
-        w = np.einsum("lij,lj->li", P, ds * (self.tangent(sigma)
-                                             + PATH_GAIN * (self.spline(sigma) - q)))
+        w = (P @ (ds * (self.tangent(sigma) + PATH_GAIN * (self.spline(sigma) - q)))[..., None])
         v = ds * (self.ee_tangent(sigma) + PATH_GAIN * (self.ee(sigma) - terms.ee[:, rows]))
         A = terms.Jg[:, rows, :] @ P
         At = np.swapaxes(A, 1, 2)
-        gram = A @ At
         # damping grows where J_g P nears a singularity (smallest singular value below
         # SINGULAR_BAND x reach): the correction stays bounded there
-        low = np.linalg.eigvalsh(gram)[:, 0]
+        low, V = np.linalg.eigh(A @ At)
         band = (SINGULAR_BAND * self.reach) ** 2
-        damping = (DAMPING * self.reach) ** 2 + np.maximum(band - low, 0.0)
-        gram = gram + damping[:, None, None] * np.eye(nr)
-        correction = np.linalg.solve(gram, (v - np.einsum("lij,lj->li", A, w))[..., None])
-        return w + (At @ correction)[..., 0]
+        damping = (DAMPING * self.reach) ** 2 + np.maximum(band - low[:, :1], 0.0)
+        Vt = np.swapaxes(V, 1, 2)
+        correction = V @ ((Vt @ (v[..., None] - A @ w)) / (low + damping)[..., None])
+        return (w + At @ correction)[..., 0]
 
     def profile(self, kin: ZeroMomentumKinematics, y0: np.ndarray, samples: int
                 ) -> Reference:
@@ -505,7 +503,14 @@ class PathLaw:
         """
         return integrate_reference(kin, y0, self.law(0.0, 1.0), 0.0, 1.0,
                                    knot_dt=1.0 / samples, rtol=PROFILE_RTOL,
-                                   atol=PROFILE_ATOL)
+                                   atol=PROFILE_ATOL, stacked_law=self.stacked_law)
+
+    def stacked_law(self, s: np.ndarray, y: np.ndarray, terms) -> np.ndarray:
+        """:meth:`rates` on N states at once: ``dq/ds`` (N, n).
+
+        ``s`` (N,); ``y`` (N, na + n) reference vectors; ``terms`` their stacked terms.
+        """
+        return self.rates(terms, y[:, -self.spline.c.shape[-1]:], s)
 
     def in_time(self, profile: Reference, t0: float, T: float, t1: float, knot_dt: float
                 ) -> Reference:

@@ -255,7 +255,8 @@ def knot_times(t0: float, t1: float, knot_dt: float) -> np.ndarray:
 def integrate_reference(kin: ZeroMomentumKinematics, y0: np.ndarray, law: Law, t0: float,
                         t1: float, *, knot_dt: float = 0.01, events: Sequence[tuple] = (),
                         rtol: float = REFERENCE_RTOL, atol: float = REFERENCE_ATOL,
-                        breakpoints: Sequence[float] = ()) -> Reference:
+                        breakpoints: Sequence[float] = (),
+                        stacked_law: Law | None = None) -> Reference:
     """Integrate ``ydot = [attitude rate, law(t, y)]`` from ``t0`` to ``t1`` (s).
 
     Parameters
@@ -270,6 +271,9 @@ def integrate_reference(kin: ZeroMomentumKinematics, y0: np.ndarray, law: Law, t
         Terminal stop conditions with the status to report (and words for the message).
     breakpoints : sequence of float
         Times (s) where the law is not smooth (the integration restarts there).
+    stacked_law : callable, optional
+        The same law on many states at once, ``(t (N,), y (N, na + n), terms of the N)
+        -> qd_d (N, n)``: the knots' rates in one call instead of one per knot.
 
     Returns
     -------
@@ -296,5 +300,9 @@ def integrate_reference(kin: ZeroMomentumKinematics, y0: np.ndarray, law: Law, t
         status, message = "failed", traj.message
     if len(t) == 0:
         t, Y = np.array([t0]), np.asarray(y0, dtype=float)[None, :]
-    Yd = np.array([rhs(tk, yk) for tk, yk in zip(t, Y, strict=True)])
+    if stacked_law is None:
+        Yd = np.array([rhs(tk, yk) for tk, yk in zip(t, Y, strict=True)])
+    else:
+        terms = kin.terms(Y)
+        Yd = kin.rate(Y, stacked_law(t, Y, terms), terms)
     return Reference(kin, t, Y, Yd, status, message)
