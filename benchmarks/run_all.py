@@ -4,7 +4,8 @@ capture cost), in one run.
 Run from the repository root::
 
     python benchmarks/run_all.py            # a few minutes on the 2-core dev machine
-    python benchmarks/run_all.py --quick    # fewer repeats and candidates (smoke test)
+    python benchmarks/run_all.py --quick    # a reduced set: shorter runs, one repeat,
+                                            # fewer candidates (a smoke test, ~10 s)
     python benchmarks/run_all.py --json bench.json   # also write the figures as JSON
 
 It prints one table: each target, our figure, the peer's figure measured in the same run
@@ -23,6 +24,7 @@ each reached. The targets:
    ``simulate()`` with its set-up and recording (of the final state, as MuJoCo returns;
    the figure with 2001 recorded samples is printed too), and
    ``MujocoOracle.simulate_pd`` with its set-up (the model compiled once, outside).
+   ``--quick`` runs the same checks on 2 s runs (:data:`QUICK_DURATION`), timed once.
 2. ``reactionless paper`` at default settings (the command, interpreter start-up
    included; the median of three runs), next to the same experiments in one process
    (``run_paper(workers=1)``), goal < 5 s; and its first run after installation
@@ -94,9 +96,11 @@ from reactionless.simulation import ForwardSystem, IntegratorSettings, simulate 
 from reactionless.validation import MujocoOracle, PDGains  # noqa: E402
 
 DURATION = 20.0
+#: Target 1's simulated time in ``--quick`` mode, s (a smoke test of the same checks).
+QUICK_DURATION = 2.0
 ERROR_GOAL = 1e-6
 DRIFT_GOAL = 1e-9
-#: MuJoCo RK4 steps tried (each divides 20 s), s.
+#: MuJoCo RK4 steps tried (each divides 20 s and 2 s), s.
 MJ_STEPS = (1e-4, 1.25e-4, 2e-4, 2.5e-4, 4e-4, 5e-4, 8e-4, 1e-3, 1.25e-3, 2e-3, 2.5e-3, 4e-3,
             5e-3, 8e-3, 1e-2, 1.25e-2, 2e-2, 2.5e-2, 4e-2, 5e-2, 8e-2, 0.1)
 #: DOP853 tolerances tried (rtol = atol), loosest first.
@@ -120,8 +124,10 @@ def relative_drift(model, s0, s1, P_scale: float, L_scale: float) -> float:
     return float(max(np.linalg.norm(P1 - P0) / P_scale, np.linalg.norm(L1 - L0) / L_scale))
 
 
-def loosest_tolerance(name, model, s0, controller, ref) -> tuple:
+def loosest_tolerance(name, model, s0, controller, ref, duration: float = DURATION) -> tuple:
     """Our loosest DOP853 tolerance that reaches both accuracy goals of target 1.
+
+    ``duration`` is the simulated time, s.
 
     Returns ``(tol, settings, final error, drift, RHS evaluations of the final-only run)``.
     """
@@ -129,21 +135,27 @@ def loosest_tolerance(name, model, s0, controller, ref) -> tuple:
         # The drift over the whole run, from 2001 recorded samples (the final state and
         # the steps are the same with or without the samples: only the output differs).
         settings = IntegratorSettings(rtol=tol, atol=tol)
-        run = simulate(model, s0, duration=DURATION, controller=controller, integrator=settings)
+        run = simulate(model, s0, duration=duration, controller=controller, integrator=settings,
+                       output_dt=duration / 2000)
         err = final_error(run.final_state, ref)
         drift = run.metrics["momentum_drift_rel"]
         if err <= ERROR_GOAL and drift <= DRIFT_GOAL:
-            final_only = simulate(model, s0, duration=DURATION, controller=controller,
-                                  integrator=settings, output_dt=DURATION)
+            final_only = simulate(model, s0, duration=duration, controller=controller,
+                                  integrator=settings, output_dt=duration)
             return tol, settings, err, drift, final_only.n_rhs
     raise RuntimeError(f"{name}: no tolerance in the list reaches {ERROR_GOAL}")
 
 
-def closed_loop(name: str, repeats: int) -> dict:
-    """Target 1 for one model: MuJoCo's and our fastest settings at 1e-6, timed."""
+def closed_loop(name: str, repeats: int, duration: float = DURATION) -> dict:
+    """Target 1 for one model: MuJoCo's and our fastest settings at 1e-6, timed.
+
+    ``duration`` is the simulated time, s (:data:`DURATION`; ``--quick``:
+    :data:`QUICK_DURATION`).
+    """
     model, s0, goal, kp, kd, controller = pd_setup(name)
     tight = IntegratorSettings(rtol=1e-13, atol=1e-13)
-    ref_run = simulate(model, s0, duration=DURATION, controller=controller, integrator=tight)
+    ref_run = simulate(model, s0, duration=duration, controller=controller, integrator=tight,
+                       output_dt=duration / 2000)
     ref = ref_run.final_state
     P_scale = max(float(np.max(np.linalg.norm(ref_run.joint_linear_momentum, axis=1))), 1e-12)
     L_scale = max(float(np.max(np.linalg.norm(ref_run.coupling_momentum, axis=1))), 1e-12)
@@ -154,7 +166,7 @@ def closed_loop(name: str, repeats: int) -> dict:
         # The model is compiled once per step, outside the timing (ours is built once too).
         if h not in oracles:
             oracles[h] = MujocoOracle(model, timestep=h, pd_gains=PDGains(kp, kd))
-        return oracles[h].simulate_pd(s0, duration=DURATION, q_goal=goal)
+        return oracles[h].simulate_pd(s0, duration=duration, q_goal=goal)
 
     errors: dict[float, float] = {}
     drifts: dict[float, float] = {}
@@ -201,25 +213,27 @@ def closed_loop(name: str, repeats: int) -> dict:
     t_mj = median_time(time_mujoco, repeats)
     t_mj_err = median_time(time_mujoco_err, repeats)
 
-    ours = loosest_tolerance(name, model, s0, controller, ref)
+    ours = loosest_tolerance(name, model, s0, controller, ref, duration)
     tol, settings, err, drift, n_rhs = ours
 
     def time_ours():
-        simulate(model, s0, duration=DURATION, controller=controller, integrator=settings,
-                 output_dt=DURATION)
+        simulate(model, s0, duration=duration, controller=controller, integrator=settings,
+                 output_dt=duration)
 
     def time_ours_recorded():
-        simulate(model, s0, duration=DURATION, controller=controller, integrator=settings)
+        simulate(model, s0, duration=duration, controller=controller, integrator=settings,
+                 output_dt=duration / 2000)
 
     def time_plain():  # the test oracle: plain RHS, scipy's solve_ivp, per-sample recording
-        forward_run(model, s0, controller, duration=DURATION, integrator=settings,
-                    output_dt=DURATION)
+        forward_run(model, s0, controller, duration=duration, integrator=settings,
+                    output_dt=duration)
 
     t_ours = median_time(time_ours, repeats)
     t_rec = median_time(time_ours_recorded, max(1, repeats // 2))
     t_plain = median_time(time_plain, max(1, repeats // 2))
     return {
         "model": name,
+        "duration_s": duration,
         "mujoco_step_s": h,
         "mujoco_error": errors[h],
         "mujoco_drift": drifts[h],
@@ -583,7 +597,7 @@ def table(res: dict) -> str:
     for r in res["closed_loop"]:
         ratio = r["ours_s"] / r["mujoco_s"]
         rows.append((
-            f"1. 20 s PD run, {r['model']}, final state to 1e-6",
+            f"1. {r['duration_s']:g} s PD run, {r['model']}, final state to 1e-6",
             "<= 2x MuJoCo",
             f"{r['ours_s'] * 1e3:.1f} ms (DOP853 tol {r['ours_tolerance']:g}, "
             f"{r['ours_rhs']} RHS)",
@@ -695,7 +709,8 @@ def notes(res: dict) -> str:
     out = []
     for r in res["closed_loop"]:
         out.append(
-            f"- {r['model']}: with 2001 recorded samples (output_dt = 0.01 s) our run takes "
+            f"- {r['model']}: with 2001 recorded samples (output_dt = "
+            f"{r['duration_s'] / 2000:g} s) our run takes "
             f"{r['ours_recorded_s'] * 1e3:.1f} ms; the tests' plain oracle (plain RHS, "
             f"scipy's solve_ivp) "
             f"{r['ours_plain_s'] * 1e3:.1f} ms at the same tolerance; MuJoCo's next larger "
@@ -729,9 +744,10 @@ def main(argv=None) -> int:
           f"{os.getloadavg()[0]:.2f}", flush=True)
     res = {}
     steps = {
-        "closed_loop": lambda: [closed_loop(name, repeats) for name in SETUPS],
+        "closed_loop": lambda: [closed_loop(name, 1, QUICK_DURATION) if args.quick
+                                else closed_loop(name, repeats) for name in SETUPS],
         "paper": lambda: paper(args.quick),
-        "hdc": lambda: hdc_step(10 if args.quick else 70),
+        "hdc": lambda: hdc_step(6 if args.quick else 70),
         "chains": lambda: chains(repeats, calls),
         "campaign": lambda: campaign(4, 1) if args.quick else campaign(8),
         "capture": lambda: capture_cost(2 if args.quick else CAPTURE_COUNT),

@@ -443,9 +443,12 @@ def _screenshot(report: Path, work: Path, height: int = 2400) -> Image.Image:
 
 
 def _assert_not_blank(image: Image.Image) -> None:
-    pixels = np.asarray(image, dtype=np.int16)
+    pixels = np.asarray(image, dtype=np.int32)
     non_white = np.any(pixels < 235, axis=2).mean()
-    colours = len(np.unique(pixels.reshape(-1, 3), axis=0))
+    # distinct colours, each RGB packed into one int (np.unique(axis=0) on millions of rows
+    # took 15-20 s)
+    packed = (pixels[..., 0] << 16) | (pixels[..., 1] << 8) | pixels[..., 2]
+    colours = np.count_nonzero(np.bincount(packed.ravel(), minlength=1 << 24))
     assert non_white > 0.05 and colours > 100, (non_white, colours)
 
 
