@@ -104,10 +104,10 @@ class Hooks:
 @pytest.fixture(scope="module")
 def short_papers(tmp_path_factory):
     """A short variant of the paper robot's experiment, in one process and on two."""
-    short = dataclasses.replace(
-        PAPER_SETUPS["paper-planar3"], window=2.5, task_space_T=6.0, hybrid=(3.0, 3.0),
+    short = dataclasses.replace(  # (what is compared does not need the runs to get far)
+        PAPER_SETUPS["paper-planar3"], window=1.0, task_space_T=2.0, hybrid=(1.0, 1.0),
         output_dt=0.1,
-        parameters={"gjm_duration": 6.0, "hdc_max_time": 5.0, "settle_time": 1.0},
+        parameters={"gjm_duration": 2.0, "hdc_max_time": 2.0, "settle_time": 0.5},
     )
     root = tmp_path_factory.mktemp("papers")
     hooks = Hooks(), Hooks()

@@ -181,6 +181,24 @@ SCREEN_TOLERANCE = 1e-7
 CONFIRM_MARGIN = 1e-5
 
 
+#: A screen whose best candidate comes no closer to the goal than ``min_progress`` times
+#: this fraction decides alone that the planning step stalls (:func:`screen_stalls`).
+STALL_SCREEN_FRACTION = 0.5
+
+
+def screen_stalls(best: Candidate, d_now: float, min_progress: float) -> bool:
+    """Whether the screened ``best`` candidate shows that the planning step stalls.
+
+    True where it comes less than ``STALL_SCREEN_FRACTION * min_progress`` closer than
+    ``d_now`` (m): a lone run would have to come ``min_progress / 2`` closer than its
+    screen to make the progress the step needs, far beyond the screens' error (the paper
+    robot's screens are within 2e-4 m of the lone runs, benchmarks/PROFILES.md). The
+    lone runs would only be thrown away: a stalled step records nothing.
+    """
+    return (min_progress > 0
+            and best.best_distance > d_now - STALL_SCREEN_FRACTION * min_progress)
+
+
 def screen_settings(settings: IntegratorSettings) -> IntegratorSettings:
     """The integrator settings of a screen for a run integrated with ``settings``."""
     rtol, atol = max(settings.rtol, SCREEN_TOLERANCE), max(settings.atol, SCREEN_TOLERANCE)
@@ -304,13 +322,13 @@ class Window:
     def kinematic_screen(self, primitive: Primitive, ref, kin) -> Candidate:
         """A candidate ranked on its reference: the end-effector's distance at the samples.
 
-        The samples of a lone run (every ``ctx.output_dt``); a reference that ended early
-        is held at its last configuration. Ends at the first sample within the capture
-        radius (status ``captured``).
+        The samples of a lone run (every ``ctx.output_dt``), the reference interpolated
+        between its knots (:meth:`~reactionless.planning.reference.Reference.vectors`); a
+        reference that ended early is held at its last configuration. Ends at the first
+        sample within the capture radius (status ``captured``).
         """
         t = output_times(self.t0, self.t1 - self.t0, self.ctx.output_dt)
-        k = np.minimum(np.searchsorted(ref.t, t - 1e-9), len(ref.t) - 1)
-        Y = ref.y[k]
+        Y = ref.vectors(t)
         distance = np.linalg.norm(kin.terms(Y).ee - self.target, axis=1)
         inside = np.nonzero(distance <= self.tolerance)[0]
         status = "completed"
@@ -407,8 +425,8 @@ def hdc_search(model: FloatingBaseModel, initial: State, target: np.ndarray, *, 
             pool = win.preselect(prims, preselect)
         cands = win.evolve_all(pool, screen)
         best = choose(cands, screen)
-        if best.batched:  # the stacked screen ranked them: decide and record on lone runs
-            best = win.confirm(cands)
+        if best.batched and not screen_stalls(best, d_now, min_progress):
+            best = win.confirm(cands)  # the screen ranked them: decide and record on lone runs
         no_progress = best.best_distance > d_now - min_progress and not best.screened
         if no_progress or best.best_index == 0:
             if t_end < t + window - 1e-9:  # a window cut short by the time limit

@@ -17,6 +17,7 @@ from functools import cached_property
 
 import numpy as np
 
+from reactionless.math import cubic_hermite
 from reactionless.planning.kinematics import KinematicTerms, ZeroMomentumKinematics
 from reactionless.simulation import IntegratorSettings, integrate
 
@@ -76,6 +77,21 @@ class Reference:
                            self.hold_end_full)
         n = self._n
         return qq[:n], qq[n : 2 * n], qq[2 * n :]
+
+    def vectors(self, times: np.ndarray) -> np.ndarray:
+        """Reference vectors ``[attitude, q_d]`` (len(times), na + n) at many times (s).
+
+        The cubic Hermite through the knots' vectors and the law's rates there (the
+        attitude and the joints alike; the joints as :meth:`joint`'s spline), held at the
+        first knot before it and at the last knot after it.
+        """
+        t = np.asarray(times, dtype=float).reshape(-1)
+        if len(self.t) < 2:
+            return np.repeat(self.y[:1], len(t), axis=0)
+        k = np.clip(np.searchsorted(self.t, t, side="right") - 1, 0, len(self.t) - 2)
+        at = np.clip(t, self.t[0], self.t[-1])[:, None]
+        return cubic_hermite(self.t[k, None], self.y[k], self.yd[k], self.t[k + 1, None],
+                             self.y[k + 1], self.yd[k + 1], at)[0]
 
     def joint_angles(self, times: np.ndarray) -> np.ndarray:
         """Reference joint angles (len(times), n) rad at many times (s), as :meth:`joint`."""
