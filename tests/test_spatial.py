@@ -130,7 +130,11 @@ def test_spatial_closed_loop_matches_mujoco_at_the_default_gains(arm):
 
 # ---------------------------------------------------------------------- HDC in 3-D
 def test_predictor_keeps_the_primitive_full_dynamics_would_choose(arm):
-    """Over one 1 s window the kinematic predictor's 6 include the best of all 70."""
+    """Over one 1 s window the kinematic predictor's 6 include the best of all 70.
+
+    The best in full dynamics as ``hdc_search`` finds it: all 70 screened side by side,
+    the contenders confirmed alone (test_system_oracles.py: the same choice as all 70
+    evolved one by one)."""
     from reactionless.dynamics import end_effector_position
     from reactionless.planning import RunContext
     from reactionless.planning.hdc import Window
@@ -143,8 +147,7 @@ def test_predictor_keeps_the_primitive_full_dynamics_would_choose(arm):
     win = Window(arm, s0, 0.0, 1.0, target=target, speed=0.2, tolerance=0.01, ctx=ctx)
     kept = win.preselect(prims, 6)
     assert len(kept) == 6 and len(set(kept)) == 6
-    full = [win.evolve(p) for p in prims]
-    best = min(full, key=lambda c: c.best_distance)
+    best = win.confirm(win.evolve_all(prims))
     assert best.primitive in kept
 
 
