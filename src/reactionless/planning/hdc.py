@@ -15,7 +15,7 @@ tolerance (``captured``), when no primitive brings it closer by at least
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, fields, replace
 
 import numpy as np
 import pydantic
@@ -169,6 +169,21 @@ class Screen:
     every: float = 1.0
     normalised: bool = False
 
+    def memoized(self) -> Screen:
+        """The same screen, its ``accept`` asked once per state and time (then remembered)."""
+        if self.accept is None:
+            return self
+        accept, seen = self.accept, {}
+
+        def once(state: State, t: float) -> bool:
+            key = (float(t), *(np.asarray(getattr(state, f.name)).tobytes()
+                               for f in fields(state)))
+            if key not in seen:
+                seen[key] = accept(state, t)
+            return seen[key]
+
+        return replace(self, accept=once)
+
 
 #: Tolerance (rtol = atol) of the side-by-side screen, unless the run's own is looser. The
 #: screen only ranks the candidates; the contenders are re-run alone at the run's own
@@ -180,6 +195,12 @@ SCREEN_TOLERANCE = 1e-7
 #: integration error, and captured candidates tie at the capture radius.
 CONFIRM_MARGIN = 1e-5
 
+
+#: How far a computed-torque run's end-effector may be from its reference's at a sample, m:
+#: the bound a reference puts on its lone run's distances to the goal
+#: (:meth:`Window.evolve_accepted`). Measured on the paper's hybrid and HDC windows: within
+#: 2e-4 m (benchmarks/PROFILES.md).
+REFERENCE_DISTANCE_BOUND = 5e-3
 
 #: A screen whose best candidate comes no closer to the goal than ``min_progress`` times
 #: this fraction decides alone that the planning step stalls (:func:`screen_stalls`).
@@ -303,6 +324,8 @@ class Window:
         def one_by_one():
             return [self.evolve(p, ref) for p, ref in zip(prims, refs, strict=True)]
 
+        if screen is not None and screen.accept is not None and ctx.tracking == COMPUTED_TORQUE:
+            return self.evolve_accepted(prims, refs, kin, screen)
         if screen is not None or ctx.integrator.method != "dop853":
             return one_by_one()
         if ctx.tracking == COMPUTED_TORQUE:
@@ -318,6 +341,31 @@ class Window:
         return [Candidate(p, run, ee_distance(run, self.target), ref.joint_angles(run.t),
                           batched=True, reference=ref)
                 for p, ref, run in zip(prims, refs, runs, strict=True)]
+
+    def evolve_accepted(self, prims: list[Primitive], refs: list, kin, screen: Screen
+                        ) -> list[Candidate]:
+        """The candidates that ``choose(..., screen)`` could take, evolved alone.
+
+        Under computed torque a candidate's reference bounds its lone run: no sample comes
+        closer to the goal than the reference's closest approach less
+        :data:`REFERENCE_DISTANCE_BOUND`. Candidates are evolved in the order of that
+        bound; once the choice among those evolved is an accepted state (``screen.accept``)
+        closer than the next candidate's bound, no candidate left can be chosen (its
+        accepted states are all farther), and they are left out. Without an accepted state
+        every candidate is evolved (the plain rule ranks them all). ``screen`` should be
+        :meth:`Screen.memoized`: each choice asks it again about the states already seen.
+        """
+        bounds = [float(np.min(self.kinematic_screen(p, ref, kin).distance))
+                  - REFERENCE_DISTANCE_BOUND for p, ref in zip(prims, refs, strict=True)]
+        lone: dict[int, Candidate] = {}
+        for k in np.argsort(bounds, kind="stable"):
+            if lone:
+                best = choose([replace(c, usable=-1, best_index=0, screened=False)
+                               for c in lone.values()], screen)
+                if best.screened and bounds[k] > best.best_distance:
+                    break
+            lone[int(k)] = self.evolve(prims[k], refs[k])
+        return [lone[k] for k in sorted(lone)]
 
     def kinematic_screen(self, primitive: Primitive, ref, kin) -> Candidate:
         """A candidate ranked on its reference: the end-effector's distance at the samples.
@@ -423,8 +471,9 @@ def hdc_search(model: FloatingBaseModel, initial: State, target: np.ndarray, *, 
         pool = prims
         if preselect is not None and len(prims) > preselect:
             pool = win.preselect(prims, preselect)
-        cands = win.evolve_all(pool, screen)
-        best = choose(cands, screen)
+        step_screen = screen.memoized() if screen is not None else None
+        cands = win.evolve_all(pool, step_screen)
+        best = choose(cands, step_screen)
         if best.batched and not screen_stalls(best, d_now, min_progress):
             best = win.confirm(cands)  # the screen ranked them: decide and record on lone runs
         no_progress = best.best_distance > d_now - min_progress and not best.screened
