@@ -196,11 +196,12 @@ SCREEN_TOLERANCE = 1e-7
 CONFIRM_MARGIN = 1e-5
 
 
-#: How far a computed-torque run's end-effector may be from its reference's at a sample, m:
-#: the bound a reference puts on its lone run's distances to the goal
-#: (:meth:`Window.evolve_accepted`). Measured on the paper's hybrid and HDC windows: within
-#: 2e-4 m (benchmarks/PROFILES.md).
-REFERENCE_DISTANCE_BOUND = 5e-3
+#: How much closer to the goal a candidate's lone run may come than its screen shows, m:
+#: the bound a screen puts on the lone run's distances (:meth:`Window.evolve_accepted`).
+#: Measured: under computed torque (the reference itself) within 2.8e-4 m on the paper's
+#: hybrid windows, 1e-8 m on satellite-7dof's; the PD screen within 3e-8 m
+#: (benchmarks/PROFILES.md).
+SCREEN_DISTANCE_BOUND = 5e-3
 
 #: A screen whose best candidate comes no closer to the goal than ``min_progress`` times
 #: this fraction decides alone that the planning step stalls (:func:`screen_stalls`).
@@ -306,11 +307,12 @@ class Window:
         """Evolve every primitive over the window.
 
         References side by side (:func:`~reactionless.planning.batch.stacked_references`);
-        without a :class:`Screen` and with DOP853 the candidates are screened, marked
-        ``batched`` for :meth:`confirm`: with PD in full dynamics side by side at
+        with DOP853 the candidates are screened: with PD in full dynamics side by side at
         :func:`screen_settings`, with computed torque on their references alone
-        (:meth:`kinematic_screen`: that law tracks them to its integration error);
-        otherwise one by one.
+        (:meth:`kinematic_screen`: that law tracks them to its integration error). Without
+        a :class:`Screen` they are returned marked ``batched`` for :meth:`confirm`; with
+        one that has an ``accept`` rule, the ones it could choose are evolved alone
+        (:meth:`evolve_accepted`); otherwise every candidate is evolved alone.
         """
         model, state, ctx = self.model, self.state, self.ctx
         if len(prims) < MIN_BATCH:
@@ -324,39 +326,42 @@ class Window:
         def one_by_one():
             return [self.evolve(p, ref) for p, ref in zip(prims, refs, strict=True)]
 
-        if screen is not None and screen.accept is not None and ctx.tracking == COMPUTED_TORQUE:
-            return self.evolve_accepted(prims, refs, kin, screen)
-        if screen is not None or ctx.integrator.method != "dop853":
+        if ctx.integrator.method != "dop853" or (screen is not None and screen.accept is None):
             return one_by_one()
         if ctx.tracking == COMPUTED_TORQUE:
-            return [self.kinematic_screen(p, ref, kin) for p, ref in zip(prims, refs, strict=True)]
-        try:
-            runs = screen_candidates(model, state, self.t0, self.t1, refs, kp=ctx.kp,
-                                     kd=ctx.kd, integrator=screen_settings(ctx.integrator),
-                                     max_torque=ctx.torque_limits(model),
-                                     output_dt=ctx.output_dt, target=self.target,
-                                     tolerance=self.tolerance)
-        except (ValueError, NonFiniteState):  # references of unequal knots, a diverging lane
-            return one_by_one()
-        return [Candidate(p, run, ee_distance(run, self.target), ref.joint_angles(run.t),
-                          batched=True, reference=ref)
-                for p, ref, run in zip(prims, refs, runs, strict=True)]
+            screened = [self.kinematic_screen(p, ref, kin)
+                        for p, ref in zip(prims, refs, strict=True)]
+        else:
+            try:
+                runs = screen_candidates(model, state, self.t0, self.t1, refs, kp=ctx.kp,
+                                         kd=ctx.kd, integrator=screen_settings(ctx.integrator),
+                                         max_torque=ctx.torque_limits(model),
+                                         output_dt=ctx.output_dt, target=self.target,
+                                         tolerance=self.tolerance)
+            except (ValueError, NonFiniteState):  # references of unequal knots, a diverging lane
+                return one_by_one()
+            screened = [Candidate(p, run, ee_distance(run, self.target),
+                                  ref.joint_angles(run.t), batched=True, reference=ref)
+                        for p, ref, run in zip(prims, refs, runs, strict=True)]
+        if screen is not None:
+            return self.evolve_accepted(prims, refs, screened, screen)
+        return screened
 
-    def evolve_accepted(self, prims: list[Primitive], refs: list, kin, screen: Screen
-                        ) -> list[Candidate]:
+    def evolve_accepted(self, prims: list[Primitive], refs: list, screened: list[Candidate],
+                        screen: Screen) -> list[Candidate]:
         """The candidates that ``choose(..., screen)`` could take, evolved alone.
 
-        Under computed torque a candidate's reference bounds its lone run: no sample comes
-        closer to the goal than the reference's closest approach less
-        :data:`REFERENCE_DISTANCE_BOUND`. Candidates are evolved in the order of that
+        A candidate's screen (``screened``: its reference under computed torque, which
+        tracks it to ~1e-9 rad; the side-by-side PD run at :func:`screen_settings`) bounds
+        its lone run: no sample comes closer to the goal than the screen's closest approach
+        less :data:`SCREEN_DISTANCE_BOUND`. Candidates are evolved in the order of that
         bound; once the choice among those evolved is an accepted state (``screen.accept``)
         closer than the next candidate's bound, no candidate left can be chosen (its
         accepted states are all farther), and they are left out. Without an accepted state
         every candidate is evolved (the plain rule ranks them all). ``screen`` should be
         :meth:`Screen.memoized`: each choice asks it again about the states already seen.
         """
-        bounds = [float(np.min(self.kinematic_screen(p, ref, kin).distance))
-                  - REFERENCE_DISTANCE_BOUND for p, ref in zip(prims, refs, strict=True)]
+        bounds = [float(np.min(c.distance)) - SCREEN_DISTANCE_BOUND for c in screened]
         lone: dict[int, Candidate] = {}
         for k in np.argsort(bounds, kind="stable"):
             if lone:
