@@ -15,7 +15,7 @@ tolerance (``captured``), when no primitive brings it closer by at least
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, fields, replace
 
 import numpy as np
 import pydantic
@@ -169,6 +169,21 @@ class Screen:
     every: float = 1.0
     normalised: bool = False
 
+    def memoized(self) -> Screen:
+        """The same screen, its ``accept`` asked once per state and time (then remembered)."""
+        if self.accept is None:
+            return self
+        accept, seen = self.accept, {}
+
+        def once(state: State, t: float) -> bool:
+            key = (float(t), *(np.asarray(getattr(state, f.name)).tobytes()
+                               for f in fields(state)))
+            if key not in seen:
+                seen[key] = accept(state, t)
+            return seen[key]
+
+        return replace(self, accept=once)
+
 
 #: Tolerance (rtol = atol) of the side-by-side screen, unless the run's own is looser. The
 #: screen only ranks the candidates; the contenders are re-run alone at the run's own
@@ -179,6 +194,31 @@ SCREEN_TOLERANCE = 1e-7
 #: alone before the choice, m: the screen's distances differ from the lone runs' by its
 #: integration error, and captured candidates tie at the capture radius.
 CONFIRM_MARGIN = 1e-5
+
+
+#: How much closer to the goal a candidate's lone run may come than its screen shows, m:
+#: the bound a screen puts on the lone run's distances (:meth:`Window.evolve_accepted`).
+#: Measured: under computed torque (the reference itself) within 2.8e-4 m on the paper's
+#: hybrid windows, 1e-8 m on satellite-7dof's; the PD screen within 3e-8 m
+#: (benchmarks/PROFILES.md).
+SCREEN_DISTANCE_BOUND = 5e-3
+
+#: A screen whose best candidate comes no closer to the goal than ``min_progress`` times
+#: this fraction decides alone that the planning step stalls (:func:`screen_stalls`).
+STALL_SCREEN_FRACTION = 0.5
+
+
+def screen_stalls(best: Candidate, d_now: float, min_progress: float) -> bool:
+    """Whether the screened ``best`` candidate shows that the planning step stalls.
+
+    True where it comes less than ``STALL_SCREEN_FRACTION * min_progress`` closer than
+    ``d_now`` (m): a lone run would have to come ``min_progress / 2`` closer than its
+    screen to make the progress the step needs, far beyond the screens' error (the paper
+    robot's screens are within 2e-4 m of the lone runs, benchmarks/PROFILES.md). The
+    lone runs would only be thrown away: a stalled step records nothing.
+    """
+    return (min_progress > 0
+            and best.best_distance > d_now - STALL_SCREEN_FRACTION * min_progress)
 
 
 def screen_settings(settings: IntegratorSettings) -> IntegratorSettings:
@@ -267,11 +307,12 @@ class Window:
         """Evolve every primitive over the window.
 
         References side by side (:func:`~reactionless.planning.batch.stacked_references`);
-        without a :class:`Screen` and with DOP853 the candidates are screened, marked
-        ``batched`` for :meth:`confirm`: with PD in full dynamics side by side at
+        with DOP853 the candidates are screened: with PD in full dynamics side by side at
         :func:`screen_settings`, with computed torque on their references alone
-        (:meth:`kinematic_screen`: that law tracks them to its integration error);
-        otherwise one by one.
+        (:meth:`kinematic_screen`: that law tracks them to its integration error). Without
+        a :class:`Screen` they are returned marked ``batched`` for :meth:`confirm`; with
+        one that has an ``accept`` rule, the ones it could choose are evolved alone
+        (:meth:`evolve_accepted`); otherwise every candidate is evolved alone.
         """
         model, state, ctx = self.model, self.state, self.ctx
         if len(prims) < MIN_BATCH:
@@ -285,32 +326,62 @@ class Window:
         def one_by_one():
             return [self.evolve(p, ref) for p, ref in zip(prims, refs, strict=True)]
 
-        if screen is not None or ctx.integrator.method != "dop853":
+        if ctx.integrator.method != "dop853" or (screen is not None and screen.accept is None):
             return one_by_one()
         if ctx.tracking == COMPUTED_TORQUE:
-            return [self.kinematic_screen(p, ref, kin) for p, ref in zip(prims, refs, strict=True)]
-        try:
-            runs = screen_candidates(model, state, self.t0, self.t1, refs, kp=ctx.kp,
-                                     kd=ctx.kd, integrator=screen_settings(ctx.integrator),
-                                     max_torque=ctx.torque_limits(model),
-                                     output_dt=ctx.output_dt, target=self.target,
-                                     tolerance=self.tolerance)
-        except (ValueError, NonFiniteState):  # references of unequal knots, a diverging lane
-            return one_by_one()
-        return [Candidate(p, run, ee_distance(run, self.target), ref.joint_angles(run.t),
-                          batched=True, reference=ref)
-                for p, ref, run in zip(prims, refs, runs, strict=True)]
+            screened = [self.kinematic_screen(p, ref, kin)
+                        for p, ref in zip(prims, refs, strict=True)]
+        else:
+            try:
+                runs = screen_candidates(model, state, self.t0, self.t1, refs, kp=ctx.kp,
+                                         kd=ctx.kd, integrator=screen_settings(ctx.integrator),
+                                         max_torque=ctx.torque_limits(model),
+                                         output_dt=ctx.output_dt, target=self.target,
+                                         tolerance=self.tolerance)
+            except (ValueError, NonFiniteState):  # references of unequal knots, a diverging lane
+                return one_by_one()
+            screened = [Candidate(p, run, ee_distance(run, self.target),
+                                  ref.joint_angles(run.t), batched=True, reference=ref)
+                        for p, ref, run in zip(prims, refs, runs, strict=True)]
+        if screen is not None:
+            return self.evolve_accepted(prims, refs, screened, screen)
+        return screened
+
+    def evolve_accepted(self, prims: list[Primitive], refs: list, screened: list[Candidate],
+                        screen: Screen) -> list[Candidate]:
+        """The candidates that ``choose(..., screen)`` could take, evolved alone.
+
+        A candidate's screen (``screened``: its reference under computed torque, which
+        tracks it to ~1e-9 rad; the side-by-side PD run at :func:`screen_settings`) bounds
+        its lone run: no sample comes closer to the goal than the screen's closest approach
+        less :data:`SCREEN_DISTANCE_BOUND`. Candidates are evolved in the order of that
+        bound; once the choice among those evolved is an accepted state (``screen.accept``)
+        closer than the next candidate's bound, no candidate left can be chosen (its
+        accepted states are all farther), and they are left out. Without an accepted state
+        every candidate is evolved (the plain rule ranks them all). ``screen`` should be
+        :meth:`Screen.memoized`: each choice asks it again about the states already seen.
+        """
+        bounds = [float(np.min(c.distance)) - SCREEN_DISTANCE_BOUND for c in screened]
+        lone: dict[int, Candidate] = {}
+        for k in np.argsort(bounds, kind="stable"):
+            if lone:
+                best = choose([replace(c, usable=-1, best_index=0, screened=False)
+                               for c in lone.values()], screen)
+                if best.screened and bounds[k] > best.best_distance:
+                    break
+            lone[int(k)] = self.evolve(prims[k], refs[k])
+        return [lone[k] for k in sorted(lone)]
 
     def kinematic_screen(self, primitive: Primitive, ref, kin) -> Candidate:
         """A candidate ranked on its reference: the end-effector's distance at the samples.
 
-        The samples of a lone run (every ``ctx.output_dt``); a reference that ended early
-        is held at its last configuration. Ends at the first sample within the capture
-        radius (status ``captured``).
+        The samples of a lone run (every ``ctx.output_dt``), the reference interpolated
+        between its knots (:meth:`~reactionless.planning.reference.Reference.vectors`); a
+        reference that ended early is held at its last configuration. Ends at the first
+        sample within the capture radius (status ``captured``).
         """
         t = output_times(self.t0, self.t1 - self.t0, self.ctx.output_dt)
-        k = np.minimum(np.searchsorted(ref.t, t - 1e-9), len(ref.t) - 1)
-        Y = ref.y[k]
+        Y = ref.vectors(t)
         distance = np.linalg.norm(kin.terms(Y).ee - self.target, axis=1)
         inside = np.nonzero(distance <= self.tolerance)[0]
         status = "completed"
@@ -405,10 +476,11 @@ def hdc_search(model: FloatingBaseModel, initial: State, target: np.ndarray, *, 
         pool = prims
         if preselect is not None and len(prims) > preselect:
             pool = win.preselect(prims, preselect)
-        cands = win.evolve_all(pool, screen)
-        best = choose(cands, screen)
-        if best.batched:  # the stacked screen ranked them: decide and record on lone runs
-            best = win.confirm(cands)
+        step_screen = screen.memoized() if screen is not None else None
+        cands = win.evolve_all(pool, step_screen)
+        best = choose(cands, step_screen)
+        if best.batched and not screen_stalls(best, d_now, min_progress):
+            best = win.confirm(cands)  # the screen ranked them: decide and record on lone runs
         no_progress = best.best_distance > d_now - min_progress and not best.screened
         if no_progress or best.best_index == 0:
             if t_end < t + window - 1e-9:  # a window cut short by the time limit
