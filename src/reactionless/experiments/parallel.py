@@ -26,7 +26,6 @@ from concurrent.futures import (
 from functools import partial
 from pathlib import Path
 
-from reactionless.plots import COMPARISON_FILENAME, PAPER_FIGURES, paper_figures
 from reactionless.scenario import Scenario, write_run
 from reactionless.simulation import SimulationResult
 
@@ -114,6 +113,8 @@ COMPARISON_COST = 5.0
 
 def figure_cost(name: str) -> float:
     """Relative cost of drawing the paper figure ``name`` (a file name), for scheduling."""
+    from reactionless.plots import COMPARISON_FILENAME, PAPER_FIGURES
+
     if name == COMPARISON_FILENAME:
         return COMPARISON_COST
     kinds = {spec.filename: spec.kind for spec in PAPER_FIGURES}
@@ -197,6 +198,10 @@ def run_scenarios_with_figures(
         The results keyed like ``scenarios``, and the figure files in the order
         ``paper_figures`` writes them.
     """
+    # matplotlib only where figures are drawn: a sweep's or a campaign's workers never
+    # pay its import (about 3 s of a worker's start)
+    from reactionless.plots import COMPARISON_FILENAME, PAPER_FIGURES, paper_figures
+
     weights = weights or {}
     order = [spec.filename for spec in PAPER_FIGURES] + [COMPARISON_FILENAME]
     results: dict[str, SimulationResult] = {}
