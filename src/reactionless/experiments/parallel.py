@@ -199,7 +199,7 @@ def run_scenarios_with_figures(
         ``paper_figures`` writes them.
     """
     # matplotlib only where figures are drawn: a sweep's or a campaign's workers never
-    # pay its import (about 3 s of a worker's start)
+    # pay its import (about 1 s of a worker's start)
     from reactionless.plots import COMPARISON_FILENAME, PAPER_FIGURES, paper_figures
 
     weights = weights or {}

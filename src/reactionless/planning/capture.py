@@ -56,7 +56,7 @@ from typing import Protocol
 import numpy as np
 import pydantic
 import scipy.sparse as sp
-from scipy.interpolate import CubicHermiteSpline, make_interp_spline
+from scipy.interpolate import make_interp_spline
 from scipy.optimize import least_squares
 from scipy.sparse.linalg import spsolve
 
@@ -517,14 +517,15 @@ class PathLaw:
         """The plan's reference in time from its :meth:`profile` (no second integration).
 
         Knots every ``knot_dt`` s at most over ``[t0, t1]``; at each, ``y`` is the
-        profile's cubic Hermite interpolant at ``s = (t - t0) / T`` (held at ``s = 1``
+        profile's cubic Hermite interpolant at ``s = (t - t0) / T``
+        (:meth:`~reactionless.planning.reference.Reference.vectors`, held at ``s = 1``
         after ``t0 + T``) and ``yd`` the law's rate there, ``(dq/ds) / T``: the reference
         :meth:`law` integrated in time would give, to the profile's tolerance.
         """
         kin = profile.kin
         t = knot_times(t0, t1, knot_dt)
         s = np.clip((t - t0) / T, 0.0, 1.0)
-        Y = CubicHermiteSpline(profile.t, profile.y, profile.yd)(s)
+        Y = profile.vectors(s)
         terms = kin.terms(Y)
         qd = self.rates(terms, Y[:, kin.na:], s) / T
         return Reference(kin, t, Y, kin.rate(Y, qd, terms), profile.status, profile.message)
@@ -589,8 +590,9 @@ class CapturePlan:
         meets none of the plan's stops (a joint limit); otherwise the plan integrated in
         time with its stops (:meth:`~reactionless.planning.tracking.Plan.reference`).
         """
-        plan = self.plan
-        if all(np.all(stop(None, self.profile.y, None) > 0) for stop, *_ in plan.events):
+        plan, profile = self.plan, self.profile
+        t, terms = plan.t0 + self.duration_s * profile.t, profile.kin.terms(profile.y)
+        if all(np.all(stop(t, profile.y, terms) > 0) for stop, *_ in plan.events):
             return self.law.in_time(self.profile, plan.t0, self.duration_s, plan.t1, knot_dt)
         return plan.reference(knot_dt=knot_dt)
 
@@ -630,24 +632,25 @@ def search_path(path: Transcription, goal: np.ndarray, params: CaptureParams,
     enough = params.capture_tolerance / 10.0
     best, refined_evaluations = None, 0
 
-    def profile(p: Transcription, Q: np.ndarray):
-        law = path_law(p, Q)
+    def profile(law: PathLaw):  # the law in s and its end's miss (m)
         ref = law.profile(kin, y0, params.samples)
-        return law, float(np.linalg.norm((ref_end(ref) - goal)[p.rows])), ref
+        return float(np.linalg.norm((kin.terms(ref.y[-1]).ee - goal)[path.rows])), ref
 
     for attempt in range(params.restarts + 1):
         Q, miss, coupling = path.solve(goal, initial_paths(path, goal, rng, attempt), tol=tol)
         solved = miss < tol and coupling < COUPLING_TOL
         steps, ref = path.knots, None
         if solved:
-            law, miss, ref = profile(path, Q)
+            law = path_law(path, Q)
+            miss, ref = profile(law)
             current = path
             while miss >= enough and current.knots * REFINE_FACTOR <= MAX_KNOTS:
                 fine = current.refined(current.knots * REFINE_FACTOR)
                 Qf, miss_f, coupling_f = fine.polish(goal, fine.resample(Q), tol=tol)
                 fine_solved = miss_f < tol and coupling_f < COUPLING_TOL
                 if fine_solved:
-                    law_f, miss_f, ref_f = profile(fine, Qf)
+                    law_f = path_law(fine, Qf)
+                    miss_f, ref_f = profile(law_f)
                 refined_evaluations += fine.evaluations
                 if not fine_solved or miss_f >= miss:
                     break
@@ -667,14 +670,8 @@ def search_path(path: Transcription, goal: np.ndarray, params: CaptureParams,
             break
     _, Q, law, miss, ref = best
     if ref is None:  # no start solved: the closest law, run as it is
-        ref = law.profile(kin, y0, params.samples)
-        miss = float(np.linalg.norm((ref_end(ref) - goal)[path.rows]))
+        miss, ref = profile(law)
     return Q, law, miss, ref, attempt + 1, path.evaluations + refined_evaluations
-
-
-def ref_end(profile: Reference) -> np.ndarray:
-    """End-effector (3,) m at the end of a reference (zero momentum, attitude kept)."""
-    return profile.kin.terms(profile.y[-1]).ee
 
 
 def plan_capture(model: FloatingBaseModel, initial: State, target: Target | np.ndarray,
