@@ -64,6 +64,7 @@ from reactionless.dynamics.reactionless import null_space_projector
 from reactionless.model.robot import FloatingBaseModel, State
 from reactionless.planning.base import RunContext, StrategyParams, register
 from reactionless.planning.common import finish, independent_rows, joint_limit_event
+from reactionless.planning.gaits import steer
 from reactionless.planning.kinematics import KinematicTerms, ZeroMomentumKinematics
 from reactionless.planning.reference import Reference, integrate_reference, knot_times
 from reactionless.planning.targets import DEFAULT_CAPTURE_TOLERANCE, check_reachable, target_vector
@@ -83,8 +84,12 @@ SINGULAR_BAND = 0.05  # times the reach: below it, the law's damping grows
 DEFAULT_LIMIT_MARGIN = 0.05  # rad
 FD_STEP = 1e-6
 RATE_MARGIN = 1.03
+GAIT_SITES = 48  # random sites at which loop gaits are measured
+GAIT_GOALS = 8  # goal configurations paired with them
+DEFAULT_GAITS = 3  # loop gaits solved at most when no start reaches the target
 REFINE_FACTOR = 4  # a solved path whose law misses is solved again on this many times the steps
 MAX_KNOTS = 768  # steps of the finest transcription
+GAIT_MAX_KNOTS = 1536  # steps of the longest loop gait
 PROFILE_RTOL, PROFILE_ATOL = 1e-8, 1e-9  # DOP853 on the law in s
 
 
@@ -115,6 +120,9 @@ class CaptureParams(StrategyParams):
         Seed of the random starts (the search is deterministic for a seed).
     limit_margin : float
         Distance kept from the joint position limits, rad.
+    gaits : int
+        Loop gaits solved at most when no start reaches the target (0: none); see
+        :mod:`reactionless.planning.gaits`.
     """
 
     target: list[float]
@@ -127,6 +135,7 @@ class CaptureParams(StrategyParams):
     restarts: int = pydantic.Field(DEFAULT_RESTARTS, ge=0, le=100)
     seed: int = 0
     limit_margin: float = pydantic.Field(DEFAULT_LIMIT_MARGIN, ge=0)
+    gaits: int = pydantic.Field(DEFAULT_GAITS, ge=0, le=100)
 
 
 @dataclass(frozen=True)
@@ -619,59 +628,89 @@ def search_path(path: Transcription, goal: np.ndarray, params: CaptureParams,
     ``capture_tolerance / 10`` or more (the midpoint rule's residual between the knots adds
     up along a long path), the path is solved again on :data:`REFINE_FACTOR` times the
     steps, from its own spline (:meth:`Transcription.polish`), up to :data:`MAX_KNOTS`
-    steps. The first path whose law ends within ``capture_tolerance / 10`` is kept; the
-    closest otherwise.
+    steps. When no start gives a law within ``capture_tolerance / 10``, loop gaits
+    (:func:`reactionless.planning.gaits.steer`, ``params.gaits`` of them at most) give
+    knots that :meth:`Transcription.polish` makes exact: the loops make the motion the
+    null space does not contain. The first path whose law ends within
+    ``capture_tolerance / 10`` is kept; the closest otherwise.
 
     Returns the knot angles (K + 1, n) rad, the law, its miss (m), its profile (the
-    :class:`~reactionless.planning.reference.Reference` in ``s``), the starts tried and the
-    configurations evaluated.
+    :class:`~reactionless.planning.reference.Reference` in ``s``), the starts tried (gaits
+    included) and the configurations evaluated.
     """
     kin, y0 = path.kin, path.y0
     rng = np.random.default_rng(params.seed)
     tol = params.capture_tolerance / 1000.0
     enough = params.capture_tolerance / 10.0
-    best, refined_evaluations = None, 0
+    best, evaluations = None, [0]
 
     def profile(law: PathLaw):  # the law in s and its end's miss (m)
         ref = law.profile(kin, y0, params.samples)
         return float(np.linalg.norm((kin.terms(ref.y[-1]).ee - goal)[path.rows])), ref
 
-    for attempt in range(params.restarts + 1):
-        Q, miss, coupling = path.solve(goal, initial_paths(path, goal, rng, attempt), tol=tol)
-        solved = miss < tol and coupling < COUPLING_TOL
-        steps, ref = path.knots, None
+    def settle(current: Transcription, Q, solved):
+        """The law of knots ``Q`` of ``current``, refined while its law misses."""
+        law, miss, ref = path_law(current, Q), np.inf, None
         if solved:
-            law = path_law(path, Q)
             miss, ref = profile(law)
-            current = path
-            while miss >= enough and current.knots * REFINE_FACTOR <= MAX_KNOTS:
-                fine = current.refined(current.knots * REFINE_FACTOR)
-                Qf, miss_f, coupling_f = fine.polish(goal, fine.resample(Q), tol=tol)
-                fine_solved = miss_f < tol and coupling_f < COUPLING_TOL
-                if fine_solved:
-                    law_f = path_law(fine, Qf)
-                    miss_f, ref_f = profile(law_f)
-                refined_evaluations += fine.evaluations
-                if not fine_solved or miss_f >= miss:
-                    break
-                current, Q, law, miss, ref, steps = fine, Qf, law_f, miss_f, ref_f, fine.knots
-        else:
-            law = path_law(path, Q)
-        if ctx is not None:
-            ctx.say(f"capture search start {attempt}: transcription "
-                    f"{'solved' if solved else 'not solved'} (coupling residual "
-                    f"{coupling:.1e} rad), its law on {steps} steps ends {miss:.2e} m from "
-                    f"the target")
-            ctx.report(0.6 * (attempt + 1) / (params.restarts + 1), "searching a path")
+        while solved and miss >= enough and current.knots * REFINE_FACTOR <= MAX_KNOTS:
+            fine = current.refined(current.knots * REFINE_FACTOR)
+            Qf, miss_f, coupling_f = fine.polish(goal, fine.resample(Q), tol=tol)
+            evaluations[0] += fine.evaluations
+            if not (miss_f < tol and coupling_f < COUPLING_TOL):
+                break
+            law_f = path_law(fine, Qf)
+            miss_f, ref_f = profile(law_f)
+            if miss_f >= miss:
+                break
+            current, Q, law, miss, ref = fine, Qf, law_f, miss_f, ref_f
+        return Q, law, miss, ref, current.knots
+
+    def keep(Q, law, miss, ref, solved):
+        nonlocal best
         score = (not solved, miss)
         if best is None or score < best[0]:
             best = (score, Q, law, miss, ref)
-        if solved and miss < enough:
+        return solved and miss < enough
+
+    tried = 0
+    for attempt in range(params.restarts + 1):
+        tried += 1
+        Q, miss, coupling = path.solve(goal, initial_paths(path, goal, rng, attempt), tol=tol)
+        solved = miss < tol and coupling < COUPLING_TOL
+        Q, law, law_miss, ref, steps = settle(path, Q, solved)
+        if ctx is not None:
+            ctx.say(f"capture search start {attempt}: transcription "
+                    f"{'solved' if solved else 'not solved'} (coupling residual "
+                    f"{coupling:.1e} rad)"
+                    + (f", its law on {steps} steps ends {law_miss:.2e} m from the target"
+                       if solved else f", {miss:.2e} m from the target"))
+            ctx.report(0.5 * (attempt + 1) / (params.restarts + 1), "searching a path")
+        if keep(Q, law, law_miss if solved else miss, ref, solved):
             break
+    else:
+        if params.gaits > 0:
+            if ctx is not None:
+                ctx.report(0.55, "searching a loop gait")
+            knots = steer(path, rng, lambda q: goal_configuration(path, goal, q),
+                          sites=GAIT_SITES, goals=GAIT_GOALS, tries=params.gaits,
+                          max_knots=GAIT_MAX_KNOTS, say=None if ctx is None else ctx.say)
+            if knots is not None:
+                tried += 1
+                gait = path.refined(len(knots))
+                Q, miss, coupling = gait.polish(goal, knots, tol=tol)
+                evaluations[0] += gait.evaluations
+                solved = miss < tol and coupling < COUPLING_TOL
+                Q, law, law_miss, ref, steps = settle(gait, Q, solved)
+                if ctx is not None:
+                    ctx.say(f"capture loop gait on {steps} steps: "
+                            + (f"its law ends {law_miss:.2e} m from the target" if solved
+                               else f"not solved ({miss:.2e} m, coupling {coupling:.1e} rad)"))
+                keep(Q, law, law_miss if solved else miss, ref, solved)
     _, Q, law, miss, ref = best
     if ref is None:  # no start solved: the closest law, run as it is
         miss, ref = profile(law)
-    return Q, law, miss, ref, attempt + 1, path.evaluations + refined_evaluations
+    return Q, law, miss, ref, tried, path.evaluations + evaluations[0]
 
 
 def plan_capture(model: FloatingBaseModel, initial: State, target: Target | np.ndarray,

@@ -1,0 +1,285 @@
+"""Reactionless loop gaits: joint paths that reach what the null space alone does not.
+
+The reactionless joint rates at ``q`` are ``X(q) u``, ``X = P E`` with ``P`` eq. (13)'s
+projector onto the null space of ``H~bm`` (3) and ``E`` (n, k) an orthonormal basis of that
+null space at the loop's start (``k = n - m``, ``m`` the rows of eq. 3). A path that moves
+the joints straight towards a goal configuration within that distribution
+(:func:`approach`) ends where what is left of the way is normal to it: an ``m``-vector of
+"missing" joint motion. Where the distribution is not integrable, a closed loop of the
+inputs in the plane of ``(u_a, u_b)`` enclosing the area ``A`` moves the joints by
+``A [X_a, X_b] + O(A^1.5)`` (the Lie bracket) while every rate along it stays reactionless:
+the motion the null space cannot make directly, made by loops (the steering of Lafferriere
+and Sussmann by sinusoids, here by circles).
+
+A gait (:func:`steer`) is: approach a *site* (a configuration where the loops' effect
+is large), loop there with signed areas per plane, approach the goal configuration. The
+areas are found by Newton's method (finite-difference Jacobian, then Broyden updates) on
+the missing motion at the goal; a first estimate from the loops' measured effect per
+unit area at the site (:func:`loop_effects`) sets how many loops each plane needs (each
+at most :data:`LOOP_RADIUS` in the inputs, and within the joint limits). Sites and goal
+configurations are drawn at random (seeded); the cheapest pair by the estimated number of
+knots is tried first.
+
+Every step between two knots satisfies eq. (3) at its midpoint to the fixed point's
+tolerance (:func:`reactionless_steps`), so the knots are a start that
+:meth:`reactionless.planning.capture.Transcription.polish` makes exact. The price is
+length: on a nearly integrable distribution the loops' effect is small, and the gait
+long; :func:`steer` gives up beyond ``max_knots``.
+
+All angles are joint angles, rad; the base attitude and the system CoM are held (zero
+momentum), as in :class:`~reactionless.planning.kinematics.ZeroMomentumKinematics`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from reactionless.dynamics.reactionless import null_space_projector
+
+STEP = 0.08  # rad, largest joint step between two knots
+LOOP_RADIUS = 1.0  # rad, largest loop radius in the inputs
+PROBE_RADIUS = 0.2  # rad, loops that measure the effect per unit area
+SITE_SPREAD = 0.8  # sites are drawn within this fraction of each joint range about its centre
+PROBE_STEPS = 12
+FIXED_POINT_ITERATIONS = 3
+APPROACH_TOL = 1e-4  # rad, the approach stops when the projected way left is below it
+MAX_APPROACH_STEPS = 2000
+NEWTON_ITERATIONS = 12
+RESIDUAL_TOL = 1e-5  # rad, missing joint motion at the goal accepted
+
+
+def coupling(path, Q: np.ndarray) -> np.ndarray:
+    """``H~bm`` (L, m, n) at joint angles ``Q`` (L, n) of the transcription ``path``."""
+    return path._coupling(np.atleast_2d(Q))
+
+
+def reactionless_steps(path, Q: np.ndarray, D: np.ndarray) -> np.ndarray:
+    """Steps ``X`` (L, n) rad from ``Q`` (L, n) along ``D`` (L, n), reactionless at the midpoint.
+
+    ``X = P(Q + X / 2) D`` by :data:`FIXED_POINT_ITERATIONS` fixed-point iterations, so that
+    ``H~bm(Q + X / 2) X = 0`` (eq. 3 by the midpoint rule) up to the iteration's
+    remainder (each iteration multiplies it by about ``|X| |dP/dq| / 2``: 1e-7 of
+    ``|H~bm| |X|`` for steps of :data:`STEP` on the paper robot).
+    """
+    X = np.einsum("kij,kj->ki", null_space_projector(coupling(path, Q)), D)
+    for _ in range(FIXED_POINT_ITERATIONS):
+        X = np.einsum("kij,kj->ki", null_space_projector(coupling(path, Q + 0.5 * X)), D)
+    return X
+
+
+def null_basis(path, Q: np.ndarray) -> np.ndarray:
+    """Orthonormal bases (L, n, k) of the null space of ``H~bm`` at ``Q`` (L, n)."""
+    H = coupling(path, Q)
+    _, _, Vt = np.linalg.svd(H)
+    return np.swapaxes(Vt[:, H.shape[1]:, :], 1, 2)
+
+
+def normal_rows(path, Q: np.ndarray) -> np.ndarray:
+    """Orthonormal rows (L, m, n) spanning the row space of ``H~bm`` at ``Q`` (L, n).
+
+    ``R (q_goal - q)`` (m,) rad is the missing joint motion: the part of the way that
+    the reactionless distribution does not contain.
+    """
+    H = coupling(path, Q)
+    _, _, Vt = np.linalg.svd(H)
+    return Vt[:, : H.shape[1], :]
+
+
+def approach(path, q: np.ndarray, q_goal: np.ndarray) -> tuple[np.ndarray, list]:
+    """Move reactionlessly from ``q`` (n,) towards ``q_goal`` (n,), rad.
+
+    Steps of at most :data:`STEP` along the projection of the way left, until its
+    projection is below :data:`APPROACH_TOL`. Returns the end (n,) and the knots after
+    ``q``, a list of (n,).
+    """
+    knots = []
+    for _ in range(MAX_APPROACH_STEPS):
+        d = q_goal - q
+        x = null_space_projector(coupling(path, q)[0]) @ d
+        size = np.linalg.norm(x)
+        if size < APPROACH_TOL:
+            break
+        q = q + reactionless_steps(path, q[None], (d * min(1.0, STEP / size))[None])[0]
+        knots.append(q)
+    return q, knots
+
+
+def ring(radius: float, sign: float, count: int, step: float = STEP) -> np.ndarray:
+    """Input positions (N, 2) rad: out to ``(radius, 0)``, round the circle ``count`` times, back.
+
+    The circle about the origin turns anticlockwise for ``sign`` = +1 and encloses
+    ``count pi radius^2`` in all; the way out and the way back retrace each other. Points
+    at most ``step`` apart (at least :data:`PROBE_STEPS` on the circle).
+    """
+    out = max(1, int(np.ceil(radius / step)))
+    per = max(PROBE_STEPS, int(np.ceil(2.0 * np.pi * radius / step)))
+    theta = sign * np.linspace(0.0, 2.0 * np.pi * count, per * count + 1)
+    radial = np.linspace(0.0, radius, out + 1)
+    return np.concatenate([
+        np.column_stack([radial, np.zeros_like(radial)]),
+        radius * np.column_stack([np.cos(theta[1:]), np.sin(theta[1:])]),
+        np.column_stack([radial[-2::-1], np.zeros(out)]),
+    ])
+
+
+def loops(path, Q: np.ndarray, E: np.ndarray, plane: tuple[int, int], U: np.ndarray
+          ) -> np.ndarray:
+    """Knots (N - 1, L, n) of the input path ``U`` (N, 2) rad from each of ``Q`` (L, n).
+
+    The inputs ``U`` (e.g. :func:`ring`) are coordinates in the plane ``(a, b)`` of the
+    bases ``E`` (L, n, k); the joints follow ``X dU``, reactionless step by step
+    (:func:`reactionless_steps`).
+    """
+    a, b = plane
+    dU = np.diff(U, axis=0)
+    out = np.empty((len(dU), *Q.shape))
+    for i, (da, db) in enumerate(dU):
+        Q = Q + reactionless_steps(path, Q, da * E[:, :, a] + db * E[:, :, b])
+        out[i] = Q
+    return out
+
+
+def planes(k: int) -> list[tuple[int, int]]:
+    """The input planes ``(a, b)``, ``a < b < k``."""
+    return [(a, b) for a in range(k) for b in range(a + 1, k)]
+
+
+def loop_effects(path, Q: np.ndarray) -> np.ndarray:
+    """Missing motion per unit area (L, m, planes) of small loops at ``Q`` (L, n), rad/rad^2.
+
+    One :func:`ring` of :data:`PROBE_RADIUS` per plane of :func:`null_basis`, measured by
+    :func:`normal_rows` at its start: ``R [X_a, X_b]`` to first order.
+    """
+    E = null_basis(path, Q)
+    R = normal_rows(path, Q)
+    area = np.pi * PROBE_RADIUS ** 2
+    U = ring(PROBE_RADIUS, 1.0, 1)
+    cols = [np.einsum("kij,kj->ki", R, loops(path, Q, E, p, U)[-1] - Q) / area
+            for p in planes(E.shape[2])]
+    return np.stack(cols, axis=-1)
+
+
+@dataclass
+class Gait:
+    """A gait: approach ``site``, loop there, approach ``goal``.
+
+    Attributes
+    ----------
+    site, goal : ndarray (n,)
+        Joint angles, rad: where the loops are made; the goal configuration (the
+        end-effector on the target).
+    areas : ndarray (planes,)
+        Signed input area per plane, rad^2 (anticlockwise positive).
+    counts : list of int
+        Loops per plane (each of area ``areas / counts``, one :func:`ring`).
+    radius : float
+        Largest loop radius at the site, rad.
+    """
+
+    site: np.ndarray
+    goal: np.ndarray
+    areas: np.ndarray
+    counts: list
+    radius: float
+
+    def knots_estimate(self) -> int:
+        """Knots the loops take (the approaches left out)."""
+        return sum(len(ring(np.sqrt(abs(area) / count / np.pi), 1.0, count)) - 1
+                   for area, count in zip(self.areas, self.counts) if count)
+
+
+def walk(path, gait: Gait, areas: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Run ``gait`` with ``areas``: knots (K, n) rad and the missing motion at its goal (m,)."""
+    q, knots = approach(path, path.q0.copy(), gait.site)
+    E = null_basis(path, q[None])
+    for plane, area, count in zip(planes(E.shape[2]), areas, gait.counts):
+        if count == 0 or area == 0.0:
+            continue
+        # the basis carried along: projected at the current joints, signs kept
+        F, T = np.linalg.qr(null_space_projector(coupling(path, q)[0]) @ E[0])
+        E = (F * np.sign(np.diag(T)))[None]
+        U = ring(np.sqrt(abs(area) / count / np.pi), np.sign(area), count)
+        knots.extend(loops(path, q[None], E, plane, U)[:, 0])
+        q = knots[-1]
+    q, tail = approach(path, q, gait.goal)
+    knots.extend(tail)
+    R = normal_rows(path, gait.goal[None])[0]
+    return np.array(knots), R @ (gait.goal - q)
+
+
+def steer(path, rng: np.random.Generator, solve_goal, *,
+          sites: int, goals: int, tries: int, max_knots: int, say=None) -> np.ndarray | None:
+    """Knots (K, n) rad of a reactionless gait to a goal configuration, or None.
+
+    ``sites`` random sites and ``goals`` goal configurations (the first nearest the
+    start; ``solve_goal(q)`` the goal configuration nearest ``q``) are paired; the pairs
+    are ranked by the knots their loops need (estimated from :func:`loop_effects`), and
+    up to ``tries`` of those within ``max_knots`` are solved by Newton on the areas.
+    Returns the first whose missing motion falls below :data:`RESIDUAL_TOL`.
+    """
+    lo = np.where(path.limited, path.centre - path.half, -np.inf)
+    hi = np.where(path.limited, path.centre + path.half, np.inf)
+
+    def draw(scale):
+        return np.where(path.limited, path.centre + scale * path.half * rng.uniform(-1, 1, path.n),
+                        path.q0 + rng.uniform(-np.pi, np.pi, path.n))
+
+    goal_configs = [solve_goal(path.q0 if i == 0 else draw(1.0)) for i in range(goals)]
+    missing = []
+    for g in goal_configs:
+        q, _ = approach(path, path.q0.copy(), g)
+        missing.append(normal_rows(path, g[None])[0] @ (g - q))
+    S = np.array([draw(SITE_SPREAD) for _ in range(sites)])
+    effects = loop_effects(path, S)
+    room = np.min(np.where(path.limited, np.minimum(S - lo, hi - S), np.inf), axis=1)
+    radius = np.minimum(LOOP_RADIUS, 0.9 * room)
+    candidates = []
+    for i, site in enumerate(S):
+        pinv = np.linalg.pinv(effects[i], rcond=1e-6)
+        for g, r in zip(goal_configs, missing):
+            areas = pinv @ r
+            limit = np.pi * radius[i] ** 2
+            counts = [int(np.ceil(abs(a) / limit)) for a in areas]
+            gait = Gait(site, g, areas, counts, float(radius[i]))
+            candidates.append((gait.knots_estimate(), gait))
+    candidates.sort(key=lambda c: c[0])
+    for estimate, gait in [c for c in candidates if c[0] <= max_knots][:tries]:
+        knots = newton(path, gait, max_knots)
+        if say is not None:
+            say(f"capture loop gait ({sum(gait.counts)} loops, about {estimate} knots): "
+                f"{'found' if knots is not None else 'not found'}")
+        if knots is not None:
+            return knots
+    return None
+
+
+def newton(path, gait: Gait, max_knots: int) -> np.ndarray | None:
+    """Areas that close ``gait`` on its goal: knots (K, n) rad, or None.
+
+    Newton's method on the missing motion at the goal (m,) over the areas (planes,):
+    one finite-difference Jacobian, then Broyden's updates; the minimum-norm step.
+    """
+    areas = np.asarray(gait.areas, dtype=float).copy()
+    knots, r = walk(path, gait, areas)
+    J = None
+    for _ in range(NEWTON_ITERATIONS):
+        if np.linalg.norm(r) < RESIDUAL_TOL:
+            return knots if len(knots) <= max_knots else None
+        if len(knots) > max_knots or not np.all(np.isfinite(r)):
+            return None
+        if J is None:
+            J = np.empty((len(r), len(areas)))
+            for j in range(len(areas)):
+                h = 1e-3 * max(1.0, abs(areas[j]))
+                shifted = areas.copy()
+                shifted[j] += h
+                J[:, j] = (walk(path, gait, shifted)[1] - r) / h
+        step = -np.linalg.lstsq(J, r, rcond=1e-8)[0]
+        areas = areas + step
+        knots, r_new = walk(path, gait, areas)
+        J = J + np.outer(r_new - r - J @ step, step) / max(step @ step, 1e-300)
+        r = r_new
+    return knots if np.linalg.norm(r) < RESIDUAL_TOL and len(knots) <= max_knots else None
+

@@ -1,0 +1,131 @@
+"""Loop gaits: reactionless steps, rings, the Lie bracket they realise, and steering with them."""
+
+import numpy as np
+import pytest
+
+from reactionless.dynamics.reactionless import null_space_projector
+from reactionless.model import builtin_model
+from reactionless.planning.capture import (
+    Transcription,
+    goal_configuration,
+    joint_bounds,
+    path_law,
+)
+from reactionless.planning.common import independent_rows
+from reactionless.planning.gaits import (
+    PROBE_RADIUS,
+    STEP,
+    approach,
+    coupling,
+    loop_effects,
+    loops,
+    normal_rows,
+    null_basis,
+    reactionless_steps,
+    ring,
+    steer,
+)
+from reactionless.planning.kinematics import ZeroMomentumKinematics
+
+PAPER_START = np.array([-1.3, 2.9, 2.6])
+
+
+def transcription(model, q0, knots=8):
+    start = model.state(q0)
+    kin = ZeroMomentumKinematics(model, start)
+    lower, upper = joint_bounds(model, 0.05)
+    return Transcription(kin, kin.initial_vector(start), independent_rows(model), lower,
+                         upper, knots)
+
+
+@pytest.fixture(scope="module")
+def paper_path():
+    return transcription(builtin_model("paper-planar3"), PAPER_START)
+
+
+@pytest.mark.parametrize("radius,sign,count", [(0.3, 1.0, 1), (1.0, -1.0, 3), (0.05, 1.0, 2)])
+def test_a_ring_is_closed_and_encloses_count_circles(radius, sign, count):
+    U = ring(radius, sign, count)
+    assert np.array_equal(U[0], [0.0, 0.0]) and np.allclose(U[-1], 0.0, atol=1e-15)
+    assert np.linalg.norm(np.diff(U, axis=0), axis=1).max() <= STEP * (1 + 1e-12)
+    x, y = U[:, 0], U[:, 1]  # shoelace: the signed area of the polygon
+    area = 0.5 * np.sum(x[:-1] * y[1:] - x[1:] * y[:-1])
+    sides = max(12, np.ceil(2 * np.pi * radius / STEP))  # of the inscribed regular polygon
+    polygon = 0.5 * sides * radius ** 2 * np.sin(2 * np.pi / sides)
+    assert area == pytest.approx(sign * count * polygon, rel=1e-12)
+    assert polygon == pytest.approx(np.pi * radius ** 2, rel=0.05)
+
+
+def test_reactionless_steps_satisfy_eq3_at_their_midpoints(paper_path):
+    rng = np.random.default_rng(1)
+    Q = PAPER_START + rng.normal(0, 1.0, (20, 3))
+    D = rng.normal(0, 1.0, (20, 3))
+    D *= STEP / np.linalg.norm(D, axis=1, keepdims=True)
+    X = reactionless_steps(paper_path, Q, D)
+    H = coupling(paper_path, Q + 0.5 * X)
+    residual = np.abs(np.einsum("kij,kj->ki", H, X)).max()
+    assert residual < 1e-6 * np.abs(H).max() * STEP
+    # far below the plain projection at the step's start
+    plain = np.einsum("kij,kj->ki", null_space_projector(coupling(paper_path, Q)), D)
+    midway = coupling(paper_path, Q + 0.5 * plain)
+    assert residual < 1e-3 * np.abs(np.einsum("kij,kj->ki", midway, plain)).max()
+    # and each step is the projection of the asked one at its own midpoint
+    P = null_space_projector(H)
+    assert np.abs(X - np.einsum("kij,kj->ki", P, D)).max() < 1e-6 * STEP
+
+
+def test_a_small_loop_moves_the_joints_by_the_lie_bracket(paper_path):
+    """Round a ring of area A in the inputs, the joints move by A [X_a, X_b] + O(A^1.5):
+    the direction the null space does not contain, with every step reactionless."""
+    q = np.array([0.5, 2.0, 1.0])
+    E = null_basis(paper_path, q[None])[0]
+
+    def field(x, j):
+        return null_space_projector(coupling(paper_path, x[None])[0]) @ E[:, j]
+
+    h = 1e-6
+    D = [np.column_stack([(field(q + h * e, j) - field(q - h * e, j)) / (2 * h)
+                          for e in np.eye(3)]) for j in (0, 1)]
+    bracket = D[1] @ field(q, 0) - D[0] @ field(q, 1)
+    R = normal_rows(paper_path, q[None])[0]
+    assert np.linalg.norm(R @ bracket) > 0.05  # the paper robot's distribution is not integrable
+    errors = []
+    for radius in (0.04, 0.08):
+        U = ring(radius, 1.0, 1, step=radius / 8)
+        area = 0.5 * np.sum(U[:-1, 0] * U[1:, 1] - U[1:, 0] * U[:-1, 1])
+        moved = (loops(paper_path, q[None], E[None], (0, 1), U)[-1, 0] - q) / area
+        errors.append(np.linalg.norm(R @ (moved - bracket)))
+    assert errors[0] < 0.02 * np.linalg.norm(R @ bracket)
+    assert errors[1] > 1.5 * errors[0]  # first order in the radius
+    # loop_effects measures the same, once per plane
+    effect = loop_effects(paper_path, q[None])[0][:, 0]
+    assert np.linalg.norm(effect - R @ bracket) < 0.1 * np.linalg.norm(R @ bracket)
+    assert PROBE_RADIUS <= 0.2
+
+
+def test_a_gait_reaches_a_goal_configuration_off_the_start_leaf(paper_path):
+    """Steered by loops, the joints reach a goal configuration with the base still: the
+    knots polish into an exact reactionless path whose law ends on the target."""
+    path, kin = paper_path, paper_path.kin
+    q_goal = np.array([2.2, -0.6, 1.7])
+    y = path.y0.copy()
+    y[kin.na:] = q_goal
+    goal = kin.terms(y).ee
+    # the null space alone does not get there: approached directly, the joints stop with
+    # a large missing motion
+    end, _ = approach(path, path.q0.copy(), q_goal)
+    assert np.linalg.norm(normal_rows(path, q_goal[None])[0] @ (q_goal - end)) > 0.1
+    knots = steer(path, np.random.default_rng(0), lambda q: goal_configuration(path, goal, q),
+                  sites=8, goals=2, tries=2, max_knots=1500)
+    assert knots is not None
+    steps = np.diff(np.vstack([path.q0, knots]), axis=0)
+    mid = np.vstack([path.q0, knots])[:-1] + 0.5 * steps
+    H = coupling(path, mid)
+    assert np.abs(np.einsum("kij,kj->ki", H, steps)).max() < 1e-6 * np.abs(H).max()
+    fine = path.refined(len(knots))
+    Q, miss, residual = fine.polish(goal, knots, tol=1e-6)
+    assert miss < 1e-6 and residual < 1e-10
+    law = path_law(fine, Q)
+    ref = law.profile(kin, path.y0, 400)
+    assert np.linalg.norm((kin.terms(ref.y[-1]).ee - goal)[path.rows]) < 1e-3
+    assert np.abs(ref.y[:, 0] - ref.y[0, 0]).max() < 1e-9  # the base attitude never moves
