@@ -23,6 +23,7 @@ from reactionless.planning.gaits import (
     null_basis,
     reactionless_steps,
     ring,
+    ring_steps,
     steer,
 )
 from reactionless.planning.kinematics import ZeroMomentumKinematics
@@ -46,6 +47,7 @@ def paper_path():
 @pytest.mark.parametrize("radius,sign,count", [(0.3, 1.0, 1), (1.0, -1.0, 3), (0.05, 1.0, 2)])
 def test_a_ring_is_closed_and_encloses_count_circles(radius, sign, count):
     U = ring(radius, sign, count)
+    assert len(U) - 1 == ring_steps(radius, count)
     assert np.array_equal(U[0], [0.0, 0.0]) and np.allclose(U[-1], 0.0, atol=1e-15)
     assert np.linalg.norm(np.diff(U, axis=0), axis=1).max() <= STEP * (1 + 1e-12)
     x, y = U[:, 0], U[:, 1]  # shoelace: the signed area of the polygon

@@ -24,6 +24,14 @@ directly instead of growing it greedily (HDC) or along a straight line (task spa
   (below) misses the target is solved again on :data:`REFINE_FACTOR` times the steps
   from its own spline (mesh refinement, up to :data:`MAX_KNOTS` steps): what the midpoint
   rule leaves of eq. (3) between the knots falls with the square of the step.
+* **Loop gaits.** Where no start gets there (the goal configurations lie off the
+  reactionless leaf through the start, and the distribution is nearly integrable, so the
+  iteration's loops stay too small), :mod:`reactionless.planning.gaits` builds the
+  loops explicitly: approach a site where loops move the joints most, go round rings of
+  null-space inputs whose areas Newton's method sizes to make the motion the null space
+  lacks, approach the goal configuration; the knots, reactionless step by step, are
+  polished into an exact transcription (up to :data:`GAIT_MAX_KNOTS` steps). Such paths
+  are long: they trade duration for a base that stays still.
 * **Law.** The plan integrates rates in the reaction null space (eq. 13's projector, so
   they are exactly reactionless) that make the end-effector follow the path's own
   end-effector curve and the joints the path's cubic spline where the end-effector leaves
@@ -638,47 +646,13 @@ def search_path(path: Transcription, goal: np.ndarray, params: CaptureParams,
     :class:`~reactionless.planning.reference.Reference` in ``s``), the starts tried (gaits
     included) and the configurations evaluated.
     """
-    kin, y0 = path.kin, path.y0
-    rng = np.random.default_rng(params.seed)
-    tol = params.capture_tolerance / 1000.0
-    enough = params.capture_tolerance / 10.0
-    best, evaluations = None, [0]
-
-    def profile(law: PathLaw):  # the law in s and its end's miss (m)
-        ref = law.profile(kin, y0, params.samples)
-        return float(np.linalg.norm((kin.terms(ref.y[-1]).ee - goal)[path.rows])), ref
-
-    def settle(current: Transcription, Q, solved):
-        """The law of knots ``Q`` of ``current``, refined while its law misses."""
-        law, miss, ref = path_law(current, Q), np.inf, None
-        if solved:
-            miss, ref = profile(law)
-        while solved and miss >= enough and current.knots * REFINE_FACTOR <= MAX_KNOTS:
-            fine = current.refined(current.knots * REFINE_FACTOR)
-            Qf, miss_f, coupling_f = fine.polish(goal, fine.resample(Q), tol=tol)
-            evaluations[0] += fine.evaluations
-            if not (miss_f < tol and coupling_f < COUPLING_TOL):
-                break
-            law_f = path_law(fine, Qf)
-            miss_f, ref_f = profile(law_f)
-            if miss_f >= miss:
-                break
-            current, Q, law, miss, ref = fine, Qf, law_f, miss_f, ref_f
-        return Q, law, miss, ref, current.knots
-
-    def keep(Q, law, miss, ref, solved):
-        nonlocal best
-        score = (not solved, miss)
-        if best is None or score < best[0]:
-            best = (score, Q, law, miss, ref)
-        return solved and miss < enough
-
-    tried = 0
+    search = _Search(path, goal, params)
     for attempt in range(params.restarts + 1):
-        tried += 1
-        Q, miss, coupling = path.solve(goal, initial_paths(path, goal, rng, attempt), tol=tol)
-        solved = miss < tol and coupling < COUPLING_TOL
-        Q, law, law_miss, ref, steps = settle(path, Q, solved)
+        search.tried += 1
+        Q, miss, coupling = path.solve(goal, initial_paths(path, goal, search.rng, attempt),
+                                       tol=search.tol)
+        solved = miss < search.tol and coupling < COUPLING_TOL
+        Q, law, law_miss, ref, steps = search.settle(path, Q, solved)
         if ctx is not None:
             ctx.say(f"capture search start {attempt}: transcription "
                     f"{'solved' if solved else 'not solved'} (coupling residual "
@@ -686,31 +660,83 @@ def search_path(path: Transcription, goal: np.ndarray, params: CaptureParams,
                     + (f", its law on {steps} steps ends {law_miss:.2e} m from the target"
                        if solved else f", {miss:.2e} m from the target"))
             ctx.report(0.5 * (attempt + 1) / (params.restarts + 1), "searching a path")
-        if keep(Q, law, law_miss if solved else miss, ref, solved):
+        if search.keep(Q, law, law_miss if solved else miss, ref, solved):
             break
     else:
         if params.gaits > 0:
-            if ctx is not None:
-                ctx.report(0.55, "searching a loop gait")
-            knots = steer(path, rng, lambda q: goal_configuration(path, goal, q),
-                          sites=GAIT_SITES, goals=GAIT_GOALS, tries=params.gaits,
-                          max_knots=GAIT_MAX_KNOTS, say=None if ctx is None else ctx.say)
-            if knots is not None:
-                tried += 1
-                gait = path.refined(len(knots))
-                Q, miss, coupling = gait.polish(goal, knots, tol=tol)
-                evaluations[0] += gait.evaluations
-                solved = miss < tol and coupling < COUPLING_TOL
-                Q, law, law_miss, ref, steps = settle(gait, Q, solved)
-                if ctx is not None:
-                    ctx.say(f"capture loop gait on {steps} steps: "
-                            + (f"its law ends {law_miss:.2e} m from the target" if solved
-                               else f"not solved ({miss:.2e} m, coupling {coupling:.1e} rad)"))
-                keep(Q, law, law_miss if solved else miss, ref, solved)
-    _, Q, law, miss, ref = best
+            search.gait(ctx)
+    _, Q, law, miss, ref = search.best
     if ref is None:  # no start solved: the closest law, run as it is
-        miss, ref = profile(law)
-    return Q, law, miss, ref, tried, path.evaluations + evaluations[0]
+        miss, ref = search.profile(law)
+    return Q, law, miss, ref, search.tried, path.evaluations + search.evaluations
+
+
+class _Search:
+    """The state of :func:`search_path`: the best path so far and what it took."""
+
+    def __init__(self, path: Transcription, goal: np.ndarray, params: CaptureParams):
+        self.path, self.goal, self.params = path, goal, params
+        self.rng = np.random.default_rng(params.seed)
+        self.tol = params.capture_tolerance / 1000.0
+        self.enough = params.capture_tolerance / 10.0
+        self.best, self.evaluations, self.tried = None, 0, 0
+
+    def profile(self, law: PathLaw) -> tuple[float, Reference]:
+        """The law in ``s`` and its end's miss (m)."""
+        kin = self.path.kin
+        ref = law.profile(kin, self.path.y0, self.params.samples)
+        return float(np.linalg.norm((kin.terms(ref.y[-1]).ee - self.goal)[self.path.rows])), ref
+
+    def settle(self, current: Transcription, Q: np.ndarray, solved: bool):
+        """The law of knots ``Q`` of ``current``, refined while its law misses.
+
+        Returns the knots, the law, its miss (m; inf if not solved), its profile (None if
+        not solved) and the steps of the transcription it came from.
+        """
+        law, miss, ref = path_law(current, Q), np.inf, None
+        if solved:
+            miss, ref = self.profile(law)
+        while solved and miss >= self.enough and current.knots * REFINE_FACTOR <= MAX_KNOTS:
+            fine = current.refined(current.knots * REFINE_FACTOR)
+            Qf, miss_f, coupling_f = fine.polish(self.goal, fine.resample(Q), tol=self.tol)
+            self.evaluations += fine.evaluations
+            if not (miss_f < self.tol and coupling_f < COUPLING_TOL):
+                break
+            law_f = path_law(fine, Qf)
+            miss_f, ref_f = self.profile(law_f)
+            if miss_f >= miss:
+                break
+            current, Q, law, miss, ref = fine, Qf, law_f, miss_f, ref_f
+        return Q, law, miss, ref, current.knots
+
+    def keep(self, Q, law, miss, ref, solved) -> bool:
+        """Keep the path if it is the best so far; whether it is good enough to stop."""
+        score = (not solved, miss)
+        if self.best is None or score < self.best[0]:
+            self.best = (score, Q, law, miss, ref)
+        return solved and miss < self.enough
+
+    def gait(self, ctx: RunContext | None) -> None:
+        """Try the loop gaits of :func:`reactionless.planning.gaits.steer`."""
+        path, goal = self.path, self.goal
+        if ctx is not None:
+            ctx.report(0.55, "searching a loop gait")
+        knots = steer(path, self.rng, lambda q: goal_configuration(path, goal, q),
+                      sites=GAIT_SITES, goals=GAIT_GOALS, tries=self.params.gaits,
+                      max_knots=GAIT_MAX_KNOTS, say=None if ctx is None else ctx.say)
+        if knots is None:
+            return
+        self.tried += 1
+        gait = path.refined(len(knots))
+        Q, miss, coupling = gait.polish(goal, knots, tol=self.tol)
+        self.evaluations += gait.evaluations
+        solved = miss < self.tol and coupling < COUPLING_TOL
+        Q, law, law_miss, ref, steps = self.settle(gait, Q, solved)
+        if ctx is not None:
+            ctx.say(f"capture loop gait on {steps} steps: "
+                    + (f"its law ends {law_miss:.2e} m from the target" if solved
+                       else f"not solved ({miss:.2e} m, coupling {coupling:.1e} rad)"))
+        self.keep(Q, law, law_miss if solved else miss, ref, solved)
 
 
 def plan_capture(model: FloatingBaseModel, initial: State, target: Target | np.ndarray,

@@ -47,6 +47,7 @@ FIXED_POINT_ITERATIONS = 3
 APPROACH_TOL = 1e-4  # rad, the approach stops when the projected way left is below it
 MAX_APPROACH_STEPS = 2000
 NEWTON_ITERATIONS = 12
+STALL_CHECK = 4
 RESIDUAL_TOL = 1e-5  # rad, missing joint motion at the goal accepted
 
 
@@ -104,6 +105,12 @@ def approach(path, q: np.ndarray, q_goal: np.ndarray) -> tuple[np.ndarray, list]
         q = q + reactionless_steps(path, q[None], (d * min(1.0, STEP / size))[None])[0]
         knots.append(q)
     return q, knots
+
+
+def ring_steps(radius: float, count: int, step: float = STEP) -> int:
+    """Steps of :func:`ring` (its points less one)."""
+    return (2 * max(1, int(np.ceil(radius / step)))
+            + count * max(PROBE_STEPS, int(np.ceil(2.0 * np.pi * radius / step))))
 
 
 def ring(radius: float, sign: float, count: int, step: float = STEP) -> np.ndarray:
@@ -186,15 +193,19 @@ class Gait:
 
     def knots_estimate(self) -> int:
         """Knots the loops take (the approaches left out)."""
-        return sum(len(ring(np.sqrt(abs(area) / count / np.pi), 1.0, count)) - 1
-                   for area, count in zip(self.areas, self.counts) if count)
+        total = 0
+        for area, count in zip(self.areas, self.counts, strict=True):
+            if count:
+                r = np.sqrt(abs(area) / count / np.pi)
+                total += ring_steps(r, count)
+        return total
 
 
 def walk(path, gait: Gait, areas: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Run ``gait`` with ``areas``: knots (K, n) rad and the missing motion at its goal (m,)."""
     q, knots = approach(path, path.q0.copy(), gait.site)
     E = null_basis(path, q[None])
-    for plane, area, count in zip(planes(E.shape[2]), areas, gait.counts):
+    for plane, area, count in zip(planes(E.shape[2]), areas, gait.counts, strict=True):
         if count == 0 or area == 0.0:
             continue
         # the basis carried along: projected at the current joints, signs kept
@@ -238,10 +249,12 @@ def steer(path, rng: np.random.Generator, solve_goal, *,
     candidates = []
     for i, site in enumerate(S):
         pinv = np.linalg.pinv(effects[i], rcond=1e-6)
-        for g, r in zip(goal_configs, missing):
+        for g, r in zip(goal_configs, missing, strict=True):
             areas = pinv @ r
             limit = np.pi * radius[i] ** 2
-            counts = [int(np.ceil(abs(a) / limit)) for a in areas]
+            if not np.all(np.isfinite(areas)):
+                continue
+            counts = [int(min(np.ceil(abs(a) / limit), max_knots)) for a in areas]
             gait = Gait(site, g, areas, counts, float(radius[i]))
             candidates.append((gait.knots_estimate(), gait))
     candidates.sort(key=lambda c: c[0])
@@ -259,16 +272,19 @@ def newton(path, gait: Gait, max_knots: int) -> np.ndarray | None:
     """Areas that close ``gait`` on its goal: knots (K, n) rad, or None.
 
     Newton's method on the missing motion at the goal (m,) over the areas (planes,):
-    one finite-difference Jacobian, then Broyden's updates; the minimum-norm step.
+    one finite-difference Jacobian, then Broyden's updates; the minimum-norm step. Gives
+    up when the missing motion has not halved in :data:`STALL_CHECK` iterations.
     """
     areas = np.asarray(gait.areas, dtype=float).copy()
     knots, r = walk(path, gait, areas)
-    J = None
-    for _ in range(NEWTON_ITERATIONS):
+    first, J = np.linalg.norm(r), None
+    for iteration in range(NEWTON_ITERATIONS):
         if np.linalg.norm(r) < RESIDUAL_TOL:
             return knots if len(knots) <= max_knots else None
         if len(knots) > max_knots or not np.all(np.isfinite(r)):
             return None
+        if iteration >= STALL_CHECK and np.linalg.norm(r) > 0.5 * first:
+            return None  # not converging: the estimate was too far off
         if J is None:
             J = np.empty((len(r), len(areas)))
             for j in range(len(areas)):
