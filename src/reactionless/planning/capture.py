@@ -72,7 +72,7 @@ from reactionless.dynamics.reactionless import null_space_projector
 from reactionless.model.robot import FloatingBaseModel, State
 from reactionless.planning.base import RunContext, StrategyParams, register
 from reactionless.planning.common import finish, independent_rows, joint_limit_event
-from reactionless.planning.gaits import steer
+from reactionless.planning.gaits import planes, steer
 from reactionless.planning.kinematics import KinematicTerms, ZeroMomentumKinematics
 from reactionless.planning.reference import Reference, integrate_reference, knot_times
 from reactionless.planning.targets import DEFAULT_CAPTURE_TOLERANCE, check_reachable, target_vector
@@ -92,7 +92,7 @@ SINGULAR_BAND = 0.05  # times the reach: below it, the law's damping grows
 DEFAULT_LIMIT_MARGIN = 0.05  # rad
 FD_STEP = 1e-6
 RATE_MARGIN = 1.03
-GAIT_SITES = 48  # random sites at which loop gaits are measured
+GAIT_PROBES = 192  # probe rings of the loop gaits' sites: 192 / planes sites
 GAIT_GOALS = 8  # goal configurations paired with them
 DEFAULT_GAITS = 3  # loop gaits solved at most when no start reaches the target
 REFINE_FACTOR = 4  # a solved path whose law misses is solved again on this many times the steps
@@ -721,8 +721,9 @@ class _Search:
         path, goal = self.path, self.goal
         if ctx is not None:
             ctx.report(0.55, "searching a loop gait")
+        sites = max(8, GAIT_PROBES // max(1, len(planes(path.n - path.m))))
         knots = steer(path, self.rng, lambda q: goal_configuration(path, goal, q),
-                      sites=GAIT_SITES, goals=GAIT_GOALS, tries=self.params.gaits,
+                      sites=sites, goals=GAIT_GOALS, tries=self.params.gaits,
                       max_knots=GAIT_MAX_KNOTS, say=None if ctx is None else ctx.say)
         if knots is None:
             return
