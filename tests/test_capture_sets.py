@@ -271,3 +271,31 @@ def test_mount_on_satellite_wraps_any_arm_and_rejects_bad_text():
         with pytest.raises(ModelError, match=match):
             mount_on_satellite(bad, root_link="nowhere" if bad is arm else "root",
                                mount_xyz=(0, 0, 0), bus_mass=1.0, bus_edge=1.0)
+
+
+def test_a_loop_gait_captures_where_the_transcription_stalls():
+    """On the nearly integrable random planar arm, a seeded case whose goal configurations
+    lie off the start's reactionless leaf: the transcription's start does not solve; the
+    loop gait does, and its plan keeps the base attitude to round-off."""
+    from reactionless.planning import parse_params
+    from reactionless.planning.capture import FixedTarget, plan_capture
+
+    arm = arms.arm("planar3-s1")
+    case = cs.cases(arm, seed=0, count=3)[2]
+    start, goal = arm.model.state(case.start_q), np.array(case.target)
+
+    def plan(gaits):
+        params = parse_params("capture", {"target": list(case.target), "restarts": 0,
+                                          "gaits": gaits})
+        return plan_capture(arm.model, start, FixedTarget(goal), params), params
+
+    alone, _ = plan(0)
+    assert not alone.found and alone.miss_m > 0.1
+    found, params = plan(3)
+    assert found.found and found.starts_tried == 2
+    assert found.miss_m < params.capture_tolerance / 10
+    assert len(found.knots) - 1 > 48  # the loops: far more steps than the transcription's
+    y = found.profile.y
+    assert np.abs(y[:, 0] - y[0, 0]).max() < 1e-12
+    lower, upper = arm.model.joint_limits
+    assert np.all(found.profile.y[:, 1:] >= lower) and np.all(found.profile.y[:, 1:] <= upper)
