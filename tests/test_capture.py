@@ -15,6 +15,7 @@ from reactionless.planning.capture import (
     initial_paths,
     joint_bounds,
     plan_capture,
+    progress,
     smoothstep,
 )
 from reactionless.planning.common import independent_rows
@@ -40,6 +41,23 @@ def test_smoothstep_rests_at_both_ends():
     assert smoothstep(0.0) == 0.0 and smoothstep(1.0) == 1.0
     eps = 1e-6  # zero slope at the ends: the plan starts and stops without a rate step
     assert smoothstep(eps) / eps < 1e-9 and (1 - smoothstep(1 - eps)) / eps < 1e-9
+
+
+@pytest.mark.parametrize("ramp", [0.5, 0.2, 0.03])
+def test_progress_is_smooth_and_cruises_at_its_mean_rate(ramp):
+    s = np.linspace(0.0, 1.0, 200_001)
+    sigma, rate = progress(s, ramp)
+    assert sigma[0] == 0.0 and sigma[-1] == pytest.approx(1.0, abs=1e-15)
+    assert np.all(np.diff(sigma) >= 0)
+    h = s[1] - s[0]  # the rate is the progress' derivative, with no jump anywhere
+    assert np.abs(np.gradient(sigma, h)[1:-1] - rate[1:-1]).max() < 1e-6
+    assert np.abs(np.diff(rate)).max() < 1e-3
+    assert rate[0] == 0.0 and rate[-1] == 0.0  # rest at both ends
+    assert abs(rate[1] - rate[0]) / h < 1e-3 and abs(rate[-2] - rate[-1]) / h < 1e-3
+    peak = 1.875 if ramp >= 0.5 else 1.0 / (1.0 - ramp)
+    assert rate.max() == pytest.approx(peak, rel=1e-6)
+    if ramp >= 0.5:
+        assert np.array_equal(sigma, smoothstep(s))
 
 
 def test_transcription_jacobian_matches_its_residuals(paper):

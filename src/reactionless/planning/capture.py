@@ -35,8 +35,8 @@ directly instead of growing it greedily (HDC) or along a straight line (task spa
 * **Law.** The plan integrates rates in the reaction null space (eq. 13's projector, so
   they are exactly reactionless) that make the end-effector follow the path's own
   end-effector curve and the joints the path's cubic spline where the end-effector leaves
-  them free, traversed with a quintic smoothstep (rest, and zero acceleration, at both
-  ends): :class:`PathLaw`. What the midpoint rule leaves of eq. (3) between the knots
+  them free, traversed with a quintic smoothstep, or on a long path a smooth trapezoid
+  (rest, and zero acceleration, at both ends): :class:`PathLaw`. What the midpoint rule leaves of eq. (3) between the knots
   therefore does not add up to a miss at the end.
 * **Timing.** The path does not depend on how fast it is run: the duration ``T`` is the
   shortest that keeps every planned joint rate within ``max_joint_rate`` (and the model's
@@ -98,6 +98,7 @@ DEFAULT_GAITS = 3  # loop gaits solved at most when no start reaches the target
 REFINE_FACTOR = 4  # a solved path whose law misses is solved again on this many times the steps
 MAX_KNOTS = 768  # steps of the finest transcription
 GAIT_MAX_KNOTS = 1536  # steps of the longest loop gait
+RAMP_STEPS = 24  # steps of the path over which a long path's progress ramps up (and down)
 PROFILE_RTOL, PROFILE_ATOL = 1e-8, 1e-9  # DOP853 on the law in s
 
 
@@ -179,6 +180,31 @@ def _bump(s):
 def smoothstep(s):
     """``10 s^3 - 15 s^4 + 6 s^5``: 0 to 1 with zero slope and curvature at both ends."""
     return s * s * s * (10.0 + s * (-15.0 + 6.0 * s))
+
+
+def _smoothstep_integral(x):
+    """``int_0^x smoothstep``: ``2.5 x^4 - 3 x^5 + x^6``."""
+    return x ** 4 * (2.5 + x * (-3.0 + x))
+
+
+def progress(s, ramp: float = 0.5):
+    """``sigma(s)`` and ``sigma'(s)``: the path's progress, 0 to 1, over ``s`` in [0, 1].
+
+    ``ramp`` >= 0.5: :func:`smoothstep` (its rate peaks at 1.875). Below: the rate rises
+    as ``smoothstep(s / ramp)`` over the first ``ramp`` of ``s``, stays constant, and falls
+    symmetrically over the last (a smooth trapezoid, peak ``1 / (1 - ramp)``). Either way
+    the path starts and ends at rest with zero acceleration.
+    """
+    s = np.asarray(s, dtype=float)
+    if ramp >= 0.5:
+        return smoothstep(s), _bump(s)
+    c = 1.0 / (1.0 - ramp)
+    up, down = np.clip(s / ramp, 0.0, 1.0), np.clip((1.0 - s) / ramp, 0.0, 1.0)
+    rate = c * np.minimum(smoothstep(up), smoothstep(down))
+    sigma = np.where(s < ramp, c * ramp * _smoothstep_integral(up),
+                     np.where(s > 1.0 - ramp, 1.0 - c * ramp * _smoothstep_integral(down),
+                              c * (s - 0.5 * ramp)))
+    return sigma, rate
 
 
 @dataclass
@@ -454,7 +480,7 @@ def initial_paths(path: Transcription, goal: np.ndarray, rng: np.random.Generato
 class PathLaw:
     """The reactionless joint-rate law along a transcribed path.
 
-    With ``sigma = smoothstep(s)`` (rest, and zero acceleration, at both ends), ``S`` the
+    With ``sigma = sigma(s)`` (:func:`progress`: rest, and zero acceleration, at both ends), ``S`` the
     cubic spline through the knots and ``p(sigma)`` the end-effector along it, the law asks
     the end-effector (position rows) for ``v = sigma'(s) (p'(sigma) + k_p (p(sigma) - p_E))``
     and the joints for ``w = sigma'(s) (S'(sigma) + k_q (S(sigma) - q))``, both within the
@@ -478,11 +504,14 @@ class PathLaw:
         ``p(sigma)`` (rows,) m, the end-effector along ``S``.
     reach : float
         Length scale of the damping, m.
+    ramp : float
+        The progress law's ramp (:func:`progress`): 0.5 and above, the quintic smoothstep.
     """
 
     spline: object
     ee: object
     reach: float
+    ramp: float = 0.5
 
     def __post_init__(self):
         self.tangent, self.ee_tangent = self.spline.derivative(), self.ee.derivative()
@@ -494,7 +523,8 @@ class PathLaw:
         configurations (``Hbm`` (L, m, n), ``Jg``, ``ee`` (L, 3)).
         """
         s = np.asarray(s, dtype=float)
-        sigma, ds = smoothstep(s), np.reshape(_bump(s), (-1, 1))
+        sigma, ds = progress(s, self.ramp)
+        ds = np.reshape(ds, (-1, 1))
         P = null_space_projector(terms.Hbm)
         nr = self.ee.c.shape[-1]
         rows = slice(0, nr)
@@ -560,12 +590,18 @@ class PathLaw:
 
 
 def path_law(path: Transcription, knots: np.ndarray) -> PathLaw:
-    """The :class:`PathLaw` of knot angles (K + 1, n) rad of ``path``."""
+    """The :class:`PathLaw` of knot angles (K + 1, n) rad of ``path``.
+
+    Its progress ramps over :data:`RAMP_STEPS` steps of the path (the smoothstep on
+    paths of up to twice that): a long path cruises, at about its mean rate, instead of
+    peaking at 1.875 times it, and its duration is shorter by up to 45 %.
+    """
     s = np.linspace(0.0, 1.0, len(knots))
     spline = make_interp_spline(s, knots, k=3)
     fine = np.linspace(0.0, 1.0, 4 * (len(knots) - 1) + 1)
     ee = path.end_effector(spline(fine))[:, path.rows]
-    return PathLaw(spline, make_interp_spline(fine, ee, k=3), path.reach)
+    ramp = min(0.5, RAMP_STEPS / (len(knots) - 1))
+    return PathLaw(spline, make_interp_spline(fine, ee, k=3), path.reach, ramp)
 
 
 @dataclass(frozen=True)
