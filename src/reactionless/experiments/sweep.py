@@ -55,6 +55,16 @@ RETRIES = 2
 CHUNK_SECONDS = 10.0
 #: Chunks per worker at least (so that the work spreads when runs are few).
 CHUNKS_PER_WORKER = 4
+#: Dask settings of the workers of ``--scheduler local`` (a cluster at ``tcp://`` keeps its
+#: own). A chunk is a CPU-bound Python loop that holds the GIL; Dask's defaults wake other
+#: threads of the worker process that take it from the chunk: the statistical profiler
+#: (a look at every thread's stack each 10 ms) and the event-loop health check (each
+#: 20 ms). Measured on the 2-core machine, they cost the worker about 5-7 ms of CPU per
+#: 45 ms run beside the run itself; without them about 2 ms. Neither changes a result.
+LOCAL_DASK_CONFIG = {
+    "distributed.worker.profile.enabled": False,  # no task profiles on the dashboard
+    "distributed.admin.tick.interval": "1s",  # loop health checked each second (was 20 ms)
+}
 
 
 @dataclass
@@ -260,7 +270,7 @@ def dask_cluster(scheduler: str, workers: int | None = None) -> Iterator[DaskExe
     """Connect to a Dask scheduler (``tcp://HOST:PORT``) or start a ``LocalCluster``.
 
     ``scheduler = "local"`` starts ``workers`` worker processes (default: every core) of
-    one thread each, closed on exit.
+    one thread each, with :data:`LOCAL_DASK_CONFIG`, closed on exit.
 
     Raises
     ------
@@ -268,6 +278,7 @@ def dask_cluster(scheduler: str, workers: int | None = None) -> Iterator[DaskExe
         If ``distributed`` is not installed or the scheduler cannot be reached (10 s).
     """
     try:
+        import dask
         import distributed
     except ImportError:
         raise ReactionlessError("--scheduler: needs dask's distributed package "
@@ -275,10 +286,12 @@ def dask_cluster(scheduler: str, workers: int | None = None) -> Iterator[DaskExe
     cluster = None
     try:
         if scheduler == "local":
-            cluster = distributed.LocalCluster(
-                n_workers=worker_count(workers, 10**9), threads_per_worker=1, processes=True,
-                silence_logs=logging.ERROR,  # no warnings from the nannies as it closes
-                dashboard_address=":0")  # a free port: never a clash with another
+            with dask.config.set(LOCAL_DASK_CONFIG):  # the nannies hand it to their workers
+                cluster = distributed.LocalCluster(
+                    n_workers=worker_count(workers, 10**9), threads_per_worker=1,
+                    processes=True,
+                    silence_logs=logging.ERROR,  # no warnings from the nannies as it closes
+                    dashboard_address=":0")  # a free port: never a clash with another
             client = distributed.Client(cluster)
         else:
             client = distributed.Client(scheduler, timeout="10s")
