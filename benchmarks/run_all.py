@@ -53,11 +53,12 @@ each reached. The targets:
 7. Sweep overhead (``reactionless sweep``): :data:`OVERHEAD_RUNS` short runs (a 1 s
    PD joint trajectory of ``paper-planar3`` each, :data:`OVERHEAD_SWEEP`) in one process,
    through the local pool of 2 workers and through a Dask ``LocalCluster`` of 2 workers
-   (its start included), each a whole ``run_sweep`` (validation, chunks, Parquet files,
-   the merged table). Goals: the speed-up within 10 % (pool) and 20 % (Dask) of the
-   machine's own two-process speed-up for a CPU-bound loop measured in the same run
-   (``machine_speedup``); the per-run overhead is ``(wall - serial / machine speed-up) /
-   runs``.
+   (its start included), each the whole command in a fresh process (interpreter start,
+   imports, validation, chunks, Parquet files, the merged table). Goals: the speed-up
+   within 10 % (pool) and 20 % (Dask) of the machine's own two-process speed-up for a
+   CPU-bound loop measured in the same run (``machine_speedup``, the mean of its figures
+   right before and right after the three commands); the per-run overhead is ``(wall -
+   serial / machine speed-up) / runs``.
 8. Sweep memory: :data:`MEMORY_RUNS` trivial runs (0.01 s each) through the local pool, in
    a fresh process: its peak resident memory (goal < 500 MB, the workers not counted) and
    the results table read back with pandas.
@@ -521,26 +522,56 @@ high = -1.0
 """
 
 
+def _sweep_command(path: Path, out: Path, options: list[str]) -> tuple[float, float]:
+    """Wall and CPU time (s) of one ``reactionless sweep PATH --out OUT --quiet OPTIONS``.
+
+    A fresh interpreter each time (its start and imports included, as a user runs it); the
+    CPU time is the command's and that of every process it waited for (pool workers, Dask
+    workers and their nannies), from ``RUSAGE_CHILDREN``.
+    """
+    import resource
+
+    code = "import sys; from reactionless.cli import main; sys.exit(main())"
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
+    start = time.perf_counter()
+    subprocess.run([sys.executable, "-c", code, "sweep", str(path), "--out", str(out),
+                    "--quiet", *options], check=True)
+    wall = time.perf_counter() - start
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    cpu = (after.ru_utime + after.ru_stime) - (before.ru_utime + before.ru_stime)
+    return wall, cpu
+
+
 def sweep_overhead(runs: int) -> dict:
-    """Target 7: the same sweep in one process, on the local pool and on Dask's LocalCluster."""
-    from reactionless.experiments.sweep import run_sweep
-    from reactionless.scenario.sweep import Sweep
+    """Target 7: the same sweep in one process, on the local pool and on Dask's LocalCluster.
+
+    Each way is the ``reactionless sweep`` command in a fresh process (:func:`_sweep_command`),
+    so that the one-process baseline pays the same start and imports as the others. The
+    machine's 2-process speed-up is measured right before and right after the three
+    commands and the mean of the two is the reference (the load of a shared machine drifts
+    over the minutes the commands take).
+    """
+    import pyarrow.parquet as pq
 
     out = {"runs": runs}
     with tempfile.TemporaryDirectory() as tmp:
         path = Path(tmp, "overhead.toml")
         path.write_text(OVERHEAD_SWEEP.format(runs=runs, chunk=max(1, runs // 40), duration=1.0,
                                               tracking="pd", output_dt=0.01, integrator=""))
+        seconds_each = 3.0 if runs >= 1000 else 0.5
+        before = machine_speedup(8, seconds_each)
         tables = {}
-        for name, options in (("serial", {"workers": 1}), ("pool", {"workers": 2}),
-                              ("dask", {"workers": 2, "scheduler": "local"})):
-            start = time.perf_counter()
-            done = run_sweep(Sweep.from_toml(path), Path(tmp, name), **options)
-            out[f"{name}_s"] = time.perf_counter() - start
-            out[f"{name}_chunks"] = done.chunks
-            tables[name] = pd_rows(Path(tmp, name))
+        for name, options in (("serial", ["--workers", "1"]), ("pool", ["--workers", "2"]),
+                              ("dask", ["--workers", "2", "--scheduler", "local"])):
+            folder = Path(tmp, name)
+            out[f"{name}_s"], out[f"{name}_cpu_s"] = _sweep_command(path, folder, options)
+            out[f"{name}_chunks"] = len(list((folder / "chunks").glob("*.parquet")))
+            assert pq.read_metadata(folder / "results.parquet").num_rows == runs
+            tables[name] = pd_rows(folder)
         out["identical_rows"] = all(tables[k].equals(tables["serial"]) for k in tables)
-    out["machine_speedup"] = machine_speedup(8, min(out["serial_s"] / 8, 3.0))
+        after = machine_speedup(8, seconds_each)
+    out["machine_speedup_before"], out["machine_speedup_after"] = before, after
+    out["machine_speedup"] = (before + after) / 2
     for name, goal in (("pool", 0.9), ("dask", 0.8)):
         speedup = out["serial_s"] / out[f"{name}_s"]
         out[f"{name}_speedup"] = speedup
@@ -692,9 +723,11 @@ def sweep_rows(res: dict) -> list[tuple]:
                 f"within {margin} of the machine's 2-process speed-up",
                 f"{o[name + '_s']:.1f} s, {o[name + '_speedup']:.2f}x",
                 f"{o['serial_s']:.1f} s in one process ({o['serial_per_run_ms']:.1f} ms/run)",
-                f"{o[name + '_overhead_ms']:.2f} ms/run overhead",
+                f"{o[name + '_overhead_ms']:.2f} ms/run overhead, {o[name + '_cpu_s']:.1f} s CPU "
+                f"(one process {o['serial_cpu_s']:.1f} s)",
                 "rows " + ("identical" if o["identical_rows"] else "DIFFER"),
-                f"machine's own speed-up {o['machine_speedup']:.2f}x",
+                f"machine's own speed-up {o['machine_speedup']:.2f}x (before "
+                f"{o['machine_speedup_before']:.2f}x, after {o['machine_speedup_after']:.2f}x)",
                 "yes" if o[name + "_speedup"] >= o[name + "_goal"] else "no"))
     m = res.get("sweep_memory")
     if m is not None:
