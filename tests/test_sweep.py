@@ -306,6 +306,23 @@ def test_a_dask_cluster_gives_the_rows_of_one_local_worker(local_run, dask_clust
     pd.testing.assert_frame_equal(rows(out), expected)
 
 
+def test_a_local_dask_cluster_gives_the_same_rows_with_its_worker_settings(local_run):
+    import dask
+
+    from reactionless.experiments.sweep import LOCAL_DASK_CONFIG, dask_cluster
+
+    folder, local = local_run
+    here = {k: dask.config.get(k) for k in LOCAL_DASK_CONFIG}
+    out = folder / "dask-local"
+    assert cli("sweep", folder / "sweep.toml", "--out", out, "--scheduler", "local",
+               "--workers", 2, "--quiet") == 0
+    pd.testing.assert_frame_equal(rows(out), rows(local))
+    with dask_cluster("local", 1) as pool:
+        seen = pool.client.run(lambda: {k: dask.config.get(k) for k in LOCAL_DASK_CONFIG})
+    assert list(seen.values()) == [LOCAL_DASK_CONFIG]
+    assert {k: dask.config.get(k) for k in LOCAL_DASK_CONFIG} == here  # this process's own
+
+
 def test_a_sweep_killed_half_way_resumes_to_the_rows_of_an_uninterrupted_run(local_run):
     folder, local = local_run
     out = folder / "killed"
