@@ -308,6 +308,7 @@ def test_a_dask_cluster_gives_the_rows_of_one_local_worker(local_run, dask_clust
 
 def test_a_local_dask_cluster_gives_the_same_rows_with_its_worker_settings(local_run):
     import dask
+    import distributed  # noqa: F401  (its defaults in dask.config)
 
     from reactionless.experiments.sweep import LOCAL_DASK_CONFIG, dask_cluster
 
