@@ -59,8 +59,8 @@ CHUNKS_PER_WORKER = 4
 #: own). A chunk is a CPU-bound Python loop that holds the GIL; Dask's defaults wake other
 #: threads of the worker process that take it from the chunk: the statistical profiler
 #: (a look at every thread's stack each 10 ms) and the event-loop health check (each
-#: 20 ms). Measured on the 2-core machine, they cost the worker about 5-7 ms of CPU per
-#: 45 ms run beside the run itself; without them about 2 ms. Neither changes a result.
+#: 20 ms). Measured on the 2-core machine, they cost the worker 5-9 ms of CPU per 45 ms
+#: run beside the run itself; without them 1-3 ms. Neither changes a result.
 LOCAL_DASK_CONFIG = {
     "distributed.worker.profile.enabled": False,  # no task profiles on the dashboard
     "distributed.admin.tick.interval": "1s",  # loop health checked each second (was 20 ms)
