@@ -285,14 +285,13 @@ def test_a_loop_gait_captures_where_the_transcription_stalls():
     start, goal = arm.model.state(case.start_q), np.array(case.target)
 
     def plan(gaits):
-        params = parse_params("capture", {"target": list(case.target), "restarts": 0,
-                                          "gaits": gaits})
+        params = parse_params("capture", {"target": list(case.target), "gaits": gaits})
         return plan_capture(arm.model, start, FixedTarget(goal), params), params
 
     alone, _ = plan(0)
     assert not alone.found and alone.miss_m > 0.1
     found, params = plan(3)
-    assert found.found and found.starts_tried == 2
+    assert found.found and found.starts_tried == params.restarts + 2
     assert found.miss_m < params.capture_tolerance / 10
     assert len(found.knots) - 1 > 48  # the loops: far more steps than the transcription's
     y = found.profile.y

@@ -124,10 +124,15 @@ def test_a_gait_reaches_a_goal_configuration_off_the_start_leaf(paper_path):
     mid = np.vstack([path.q0, knots])[:-1] + 0.5 * steps
     H = coupling(path, mid)
     assert np.abs(np.einsum("kij,kj->ki", H, steps)).max() < 1e-6 * np.abs(H).max()
-    fine = path.refined(len(knots))
-    Q, miss, residual = fine.polish(goal, knots, tol=1e-6)
-    assert miss < 1e-6 and residual < 1e-10
-    law = path_law(fine, Q)
-    ref = law.profile(kin, path.y0, 400)
-    assert np.linalg.norm((kin.terms(ref.y[-1]).ee - goal)[path.rows]) < 1e-3
-    assert np.abs(ref.y[:, 0] - ref.y[0, 0]).max() < 1e-9  # the base attitude never moves
+    # polished on the gait's steps, then on 2x and 4x as many from its spline: each is an
+    # exact transcription, and its law's miss at the end falls as the step squared
+    misses = []
+    for factor in (1, 2, 4):
+        fine = path.refined(factor * len(knots))
+        start = knots if factor == 1 else fine.resample(np.vstack([path.q0, knots]))
+        Q, miss, residual = fine.polish(goal, start, tol=1e-6)
+        assert miss < 1e-6 and residual < 1e-10
+        ref = path_law(fine, Q).profile(kin, path.y0, 400)
+        misses.append(np.linalg.norm((kin.terms(ref.y[-1]).ee - goal)[path.rows]))
+        assert np.abs(ref.y[:, 0] - ref.y[0, 0]).max() < 1e-9  # the base attitude never moves
+    assert misses[0] > 3 * misses[1] > 9 * misses[2] and misses[2] < 1e-3

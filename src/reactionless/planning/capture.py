@@ -36,8 +36,8 @@ directly instead of growing it greedily (HDC) or along a straight line (task spa
   they are exactly reactionless) that make the end-effector follow the path's own
   end-effector curve and the joints the path's cubic spline where the end-effector leaves
   them free, traversed with a quintic smoothstep, or on a long path a smooth trapezoid
-  (rest, and zero acceleration, at both ends): :class:`PathLaw`. What the midpoint rule leaves of eq. (3) between the knots
-  therefore does not add up to a miss at the end.
+  (rest, and zero acceleration, at both ends): :class:`PathLaw`. What the midpoint rule
+  leaves of eq. (3) between the knots therefore does not add up to a miss at the end.
 * **Timing.** The path does not depend on how fast it is run: the duration ``T`` is the
   shortest that keeps every planned joint rate within ``max_joint_rate`` (and the model's
   rate limits), at least ``min_duration``.
@@ -480,8 +480,8 @@ def initial_paths(path: Transcription, goal: np.ndarray, rng: np.random.Generato
 class PathLaw:
     """The reactionless joint-rate law along a transcribed path.
 
-    With ``sigma = sigma(s)`` (:func:`progress`: rest, and zero acceleration, at both ends), ``S`` the
-    cubic spline through the knots and ``p(sigma)`` the end-effector along it, the law asks
+    With ``sigma = sigma(s)`` (:func:`progress`: rest, and zero acceleration, at both
+    ends), ``S`` the cubic spline through the knots and ``p(sigma)`` the end-effector along it, the law asks
     the end-effector (position rows) for ``v = sigma'(s) (p'(sigma) + k_p (p(sigma) - p_E))``
     and the joints for ``w = sigma'(s) (S'(sigma) + k_q (S(sigma) - q))``, both within the
     reaction null space (eq. 13's projector ``P``)::
@@ -707,6 +707,17 @@ def search_path(path: Transcription, goal: np.ndarray, params: CaptureParams,
     return Q, law, miss, ref, search.tried, path.evaluations + search.evaluations
 
 
+def refinement(knots: int) -> int:
+    """How many times the steps of a path on ``knots`` steps are refined: 1 for none.
+
+    :data:`REFINE_FACTOR` up to :data:`MAX_KNOTS` steps; a longer path (a loop gait) is
+    refined twice up to twice :data:`GAIT_MAX_KNOTS`.
+    """
+    if knots * REFINE_FACTOR <= MAX_KNOTS:
+        return REFINE_FACTOR
+    return 2 if knots * 2 <= 2 * GAIT_MAX_KNOTS else 1
+
+
 class _Search:
     """The state of :func:`search_path`: the best path so far and what it took."""
 
@@ -732,8 +743,8 @@ class _Search:
         law, miss, ref = path_law(current, Q), np.inf, None
         if solved:
             miss, ref = self.profile(law)
-        while solved and miss >= self.enough and current.knots * REFINE_FACTOR <= MAX_KNOTS:
-            fine = current.refined(current.knots * REFINE_FACTOR)
+        while solved and miss >= self.enough and refinement(current.knots) > 1:
+            fine = current.refined(current.knots * refinement(current.knots))
             Qf, miss_f, coupling_f = fine.polish(self.goal, fine.resample(Q), tol=self.tol)
             self.evaluations += fine.evaluations
             if not (miss_f < self.tol and coupling_f < COUPLING_TOL):

@@ -48,6 +48,7 @@ APPROACH_TOL = 1e-4  # rad, the approach stops when the projected way left is be
 MAX_APPROACH_STEPS = 2000
 NEWTON_ITERATIONS = 12
 STALL_CHECK = 4
+CLEARANCE = 0.02  # rad, kept by a gait's knots inside the path's limits
 RESIDUAL_TOL = 1e-5  # rad, missing joint motion at the goal accepted
 
 
@@ -224,8 +225,9 @@ def steer(path, rng: np.random.Generator, solve_goal, *,
           sites: int, goals: int, tries: int, max_knots: int, say=None) -> np.ndarray | None:
     """Knots (K, n) rad of a reactionless gait to a goal configuration, or None.
 
-    ``sites`` random sites and ``goals`` goal configurations (the first nearest the
-    start; ``solve_goal(q)`` the goal configuration nearest ``q``) are paired; the pairs
+    ``sites`` random sites (each where the approach from the start to a random draw ends,
+    within the limits) and ``goals`` goal configurations (the first nearest the start;
+    ``solve_goal(q)`` the goal configuration nearest ``q``) are paired; the pairs
     are ranked by the knots their loops need (estimated from :func:`loop_effects`), and
     up to ``tries`` of those within ``max_knots`` are solved by Newton on the areas.
     Returns the first whose missing motion falls below :data:`RESIDUAL_TOL`.
@@ -242,9 +244,14 @@ def steer(path, rng: np.random.Generator, solve_goal, *,
     for g in goal_configs:
         q, _ = approach(path, path.q0.copy(), g)
         missing.append(normal_rows(path, g[None])[0] @ (g - q))
-    S = np.array([draw(SITE_SPREAD) for _ in range(sites)])
+    # a site is where the approach to a drawn configuration ends: there the loops are made
+    S = np.array([approach(path, path.q0.copy(), draw(SITE_SPREAD))[0] for _ in range(sites)])
+    S = S[[within(path, q[None]) for q in S]]
+    if len(S) == 0:
+        return None
     effects = loop_effects(path, S)
-    room = np.min(np.where(path.limited, np.minimum(S - lo, hi - S), np.inf), axis=1)
+    room = np.min(np.where(path.limited, np.minimum(S - lo, hi - S) - CLEARANCE, np.inf),
+                  axis=1)
     radius = np.minimum(LOOP_RADIUS, 0.9 * room)
     candidates = []
     for i, site in enumerate(S):
@@ -273,14 +280,15 @@ def newton(path, gait: Gait, max_knots: int) -> np.ndarray | None:
 
     Newton's method on the missing motion at the goal (m,) over the areas (planes,):
     one finite-difference Jacobian, then Broyden's updates; the minimum-norm step. Gives
-    up when the missing motion has not halved in :data:`STALL_CHECK` iterations.
+    up when the missing motion has not halved in :data:`STALL_CHECK` iterations; a gait
+    whose knots do not stay :func:`within` the limits is refused.
     """
     areas = np.asarray(gait.areas, dtype=float).copy()
     knots, r = walk(path, gait, areas)
     first, J = np.linalg.norm(r), None
     for iteration in range(NEWTON_ITERATIONS):
         if np.linalg.norm(r) < RESIDUAL_TOL:
-            return knots if len(knots) <= max_knots else None
+            return knots if len(knots) <= max_knots and within(path, knots) else None
         if len(knots) > max_knots or not np.all(np.isfinite(r)):
             return None
         if iteration >= STALL_CHECK and np.linalg.norm(r) > 0.5 * first:
@@ -297,5 +305,17 @@ def newton(path, gait: Gait, max_knots: int) -> np.ndarray | None:
         knots, r_new = walk(path, gait, areas)
         J = J + np.outer(r_new - r - J @ step, step) / max(step @ step, 1e-300)
         r = r_new
-    return knots if np.linalg.norm(r) < RESIDUAL_TOL and len(knots) <= max_knots else None
+    closed = np.linalg.norm(r) < RESIDUAL_TOL and len(knots) <= max_knots
+    return knots if closed and within(path, knots) else None
+
+
+def within(path, knots: np.ndarray) -> bool:
+    """Whether every knot (K, n) rad keeps :data:`CLEARANCE` inside the path's limits.
+
+    The path's limits are the joint limits less the plan's margin; the clearance leaves
+    room for the law's corrections about the polished path (a plan stops at those limits).
+    """
+    lo = np.where(path.limited, path.centre - path.half + CLEARANCE, -np.inf)
+    hi = np.where(path.limited, path.centre + path.half - CLEARANCE, np.inf)
+    return bool(np.all((knots > lo) & (knots < hi)))
 
