@@ -483,7 +483,8 @@ class PathLaw:
     With ``sigma = sigma(s)`` (:func:`progress`: rest, and zero acceleration, at both
     ends), ``S`` the cubic spline through the knots and ``p(sigma)`` the end-effector
     along it, the law asks the end-effector (position rows) for
-    ``v = sigma'(s) (p'(sigma) + k_p (p(sigma) - p_E))`` and the joints for ``w = sigma'(s) (S'(sigma) + k_q (S(sigma) - q))``, both within the
+    ``v = sigma'(s) (p'(sigma) + k_p (p(sigma) - p_E))`` and the joints for
+    ``w = sigma'(s) (S'(sigma) + k_q (S(sigma) - q))``, both within the
     reaction null space (eq. 13's projector ``P``)::
 
         dq/ds = P w + (J_g P)^T (J_g P (J_g P)^T + lambda^2 E)^-1 (v - J_g P w)
