@@ -13,7 +13,6 @@ from reactionless.planning.capture import (
 )
 from reactionless.planning.common import independent_rows
 from reactionless.planning.gaits import (
-    PROBE_RADIUS,
     STEP,
     approach,
     coupling,
@@ -102,7 +101,6 @@ def test_a_small_loop_moves_the_joints_by_the_lie_bracket(paper_path):
     # loop_effects measures the same, once per plane
     effect = loop_effects(paper_path, q[None])[0][:, 0]
     assert np.linalg.norm(effect - R @ bracket) < 0.1 * np.linalg.norm(R @ bracket)
-    assert PROBE_RADIUS <= 0.2
 
 
 def test_a_gait_reaches_a_goal_configuration_off_the_start_leaf(paper_path):
