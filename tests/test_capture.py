@@ -179,6 +179,14 @@ def test_a_target_outside_the_limits_reach_is_stalled_within_the_limits(paper):
     assert not m["path_found"] and not m["captured"]
     assert not m["joint_limits_violated"] and m["joint_limit_margin_rad"] > 0
     assert m["base_attitude_change_rad"] < 1e-6
+    assert m["search_starts"] == 3 and not m["search_budget_spent"]
+    # a budget spent by the first start: no other start is begun, and the status says why
+    budget = run_strategy(tight, tight.state(PAPER_START), "capture",
+                          {"target": goal[:2].tolist(), "restarts": 2, "search_budget": 1})
+    b = budget.metrics
+    assert budget.status == "stalled" and "search_budget" in budget.message
+    assert b["search_starts"] == 1 and b["search_budget_spent"]
+    assert b["search_evaluations"] < m["search_evaluations"]
 
 
 @settings(max_examples=3, deadline=None, derandomize=True)

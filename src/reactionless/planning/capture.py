@@ -95,6 +95,7 @@ RATE_MARGIN = 1.03
 GAIT_PROBES = 192  # probe rings of the loop gaits' sites: 192 / planes sites
 GAIT_GOALS = 8  # goal configurations paired with them
 DEFAULT_GAITS = 3  # loop gaits solved at most when no start reaches the target
+DEFAULT_SEARCH_BUDGET = 2_000_000  # configurations evaluated by the search at most
 REFINE_FACTOR = 4  # a solved path whose law misses is solved again on this many times the steps
 MAX_KNOTS = 768  # steps of the finest transcription
 GAIT_MAX_KNOTS = 1536  # steps of the longest loop gait
@@ -132,6 +133,12 @@ class CaptureParams(StrategyParams):
     gaits : int
         Loop gaits solved at most when no start reaches the target (0: none); see
         :mod:`reactionless.planning.gaits`.
+    search_budget : int
+        Configurations whose kinematic terms the search evaluates at most (one
+        configuration of one transcription step, or of one gait step, is one). Past it,
+        no start or gait is begun and the best path so far is kept. It bounds the
+        search's time deterministically (the same result on every machine): 5-10
+        thousand configurations a second on one core, so the default is a few minutes.
     """
 
     target: list[float]
@@ -145,6 +152,7 @@ class CaptureParams(StrategyParams):
     seed: int = 0
     limit_margin: float = pydantic.Field(DEFAULT_LIMIT_MARGIN, ge=0)
     gaits: int = pydantic.Field(DEFAULT_GAITS, ge=0, le=100)
+    search_budget: int = pydantic.Field(DEFAULT_SEARCH_BUDGET, ge=1)
 
 
 @dataclass(frozen=True)
@@ -250,8 +258,8 @@ class Transcription:
         lo, hi = np.where(self.limited, lo, -1.0), np.where(self.limited, hi, 1.0)
         self.centre = np.where(self.limited, 0.5 * (lo + hi), 0.0)
         self.half = np.where(self.limited, 0.5 * (hi - lo), 1.0)
-        self.m = self._coupling(self.q0[None]).shape[1]
-        self.scale = 1.0 / max(np.linalg.norm(self._coupling(self.q0[None])[0]), 1e-300)
+        self.m = self.coupling(self.q0[None]).shape[1]
+        self.scale = 1.0 / max(np.linalg.norm(self.coupling(self.q0[None])[0]), 1e-300)
         self.reach = max(self.kin.model.reach(), 0.1)
 
     @property
@@ -266,8 +274,14 @@ class Transcription:
         self.evaluations += len(Q)
         return Y
 
-    def _coupling(self, Q: np.ndarray) -> np.ndarray:
+    def coupling(self, Q: np.ndarray) -> np.ndarray:
+        """``H~bm`` (3) (L, m, n) at joint angles ``Q`` (L, n) rad, the start attitude kept."""
         return self.kin.terms(self._stack(Q), jacobian=False).Hbm
+
+    def bounds(self, clearance: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+        """Joint limits (n,) rad, margin applied, less ``clearance`` (+-inf where none)."""
+        return (np.where(self.limited, self.centre - self.half + clearance, -np.inf),
+                np.where(self.limited, self.centre + self.half - clearance, np.inf))
 
     def refined(self, knots: int) -> Transcription:
         """The same problem on ``knots`` steps (its own count of evaluations)."""
@@ -323,7 +337,7 @@ class Transcription:
         """
         Q = self.joints(z)
         D = np.diff(Q, axis=0)
-        H = self._coupling(0.5 * (Q[1:] + Q[:-1]))
+        H = self.coupling(0.5 * (Q[1:] + Q[:-1]))
         c = np.einsum("kij,kj->ki", H, D).ravel() * self.scale
         e = (self.end_effector(Q[-1:])[0] - goal)[self.rows] * (10.0 / self.reach)
         if smoothing > 0:
@@ -340,7 +354,7 @@ class Transcription:
         D = np.diff(Q, axis=0)
         M = 0.5 * (Q[1:] + Q[:-1])
         eye = FD_STEP * np.eye(n)
-        H = self._coupling(np.concatenate([M[None], M[None] + eye[:, None, :]]).reshape(-1, n))
+        H = self.coupling(np.concatenate([M[None], M[None] + eye[:, None, :]]).reshape(-1, n))
         H = H.reshape(n + 1, K, m, n)
         G = np.einsum("jkab,kb->kaj", (H[1:] - H[0]) / FD_STEP, D)  # d(H d)/d(midpoint)
         this, prev = (H[0] + 0.5 * G) * self.scale, (-H[0] + 0.5 * G) * self.scale
@@ -438,8 +452,7 @@ def goal_configuration(path: Transcription, goal: np.ndarray, q_start: np.ndarra
     Bounded least squares (scipy's trust-region reflective) on the end-effector miss with
     a small pull towards ``q_start``, within the limits less the margin, attitude kept.
     """
-    lo = np.where(path.limited, path.centre - path.half, -np.inf)
-    hi = np.where(path.limited, path.centre + path.half, np.inf)
+    lo, hi = path.bounds()
     x0 = np.clip(q_start, lo + 1e-9 * path.half, hi - 1e-9 * path.half)
 
     def miss(q):
@@ -685,6 +698,8 @@ def search_path(path: Transcription, goal: np.ndarray, params: CaptureParams,
     """
     search = _Search(path, goal, params)
     for attempt in range(params.restarts + 1):
+        if attempt > 0 and search.spent():
+            break  # the first start always runs
         search.tried += 1
         Q, miss, coupling = path.solve(goal, initial_paths(path, goal, search.rng, attempt),
                                        tol=search.tol)
@@ -700,12 +715,15 @@ def search_path(path: Transcription, goal: np.ndarray, params: CaptureParams,
         if search.keep(Q, law, law_miss if solved else miss, ref, solved):
             break
     else:
-        if params.gaits > 0:
+        if params.gaits > 0 and not search.spent():
             search.gait(ctx)
+    if search.spent() and ctx is not None:
+        ctx.say(f"capture search: its budget of {params.search_budget} configurations is "
+                f"spent ({search.evaluated()} evaluated)")
     _, Q, law, miss, ref = search.best
     if ref is None:  # no start solved: the closest law, run as it is
         miss, ref = search.profile(law)
-    return Q, law, miss, ref, search.tried, path.evaluations + search.evaluations
+    return Q, law, miss, ref, search.tried, search.evaluated()
 
 
 def refinement(knots: int) -> int:
@@ -728,6 +746,14 @@ class _Search:
         self.tol = params.capture_tolerance / 1000.0
         self.enough = params.capture_tolerance / 10.0
         self.best, self.evaluations, self.tried = None, 0, 0
+
+    def evaluated(self) -> int:
+        """Configurations evaluated so far: the base transcription's and its refinements'."""
+        return self.path.evaluations + self.evaluations
+
+    def spent(self) -> bool:
+        """Whether the search has evaluated its ``search_budget`` of configurations."""
+        return self.evaluated() >= self.params.search_budget
 
     def profile(self, law: PathLaw) -> tuple[float, Reference]:
         """The law in ``s`` and its end's miss (m)."""
@@ -772,7 +798,8 @@ class _Search:
         sites = max(8, GAIT_PROBES // max(1, len(planes(path.n - path.m))))
         knots = steer(path, self.rng, lambda q: goal_configuration(path, goal, q),
                       sites=sites, goals=GAIT_GOALS, tries=self.params.gaits,
-                      max_knots=GAIT_MAX_KNOTS, say=None if ctx is None else ctx.say)
+                      max_knots=GAIT_MAX_KNOTS, say=None if ctx is None else ctx.say,
+                      spent=self.spent)
         if knots is None:
             return
         self.tried += 1
@@ -835,12 +862,16 @@ def run_capture(model, initial, params: CaptureParams, ctx: RunContext):
             "plan_duration_s": found.duration_s, "search_starts": found.starts_tried,
             "search_evaluations": found.paths_evaluated, "knots": params.knots,
             "path_steps": len(found.knots) - 1,
+            "search_budget_spent": found.paths_evaluated >= params.search_budget,
             "max_joint_rate_rad_s": params.max_joint_rate}
     status = message = None
     if not found.found and result.status != "captured":
         status = "stalled"
         message = (f"no reactionless path to the target found: the closest planned end point "
                    f"misses it by {found.miss_m:.3g} m")
+        if info["search_budget_spent"]:
+            message += (f"; the search stopped at its budget of {params.search_budget} "
+                        "configurations ([strategy] search_budget)")
         if result.status == "joint_limit":
             message += f" (and that plan stops at a joint limit at t = {result.t[-1]:.2f} s)"
     ctx.report(1.0, "capture done")

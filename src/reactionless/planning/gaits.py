@@ -54,7 +54,7 @@ RESIDUAL_TOL = 1e-5  # rad, missing joint motion at the goal accepted
 
 def coupling(path, Q: np.ndarray) -> np.ndarray:
     """``H~bm`` (L, m, n) at joint angles ``Q`` (L, n) of the transcription ``path``."""
-    return path._coupling(np.atleast_2d(Q))
+    return path.coupling(np.atleast_2d(Q))
 
 
 def reactionless_steps(path, Q: np.ndarray, D: np.ndarray) -> np.ndarray:
@@ -108,10 +108,16 @@ def approach(path, q: np.ndarray, q_goal: np.ndarray) -> tuple[np.ndarray, list]
     return q, knots
 
 
+def _ring_points(radius: float, step: float) -> tuple[int, int]:
+    """Steps of :func:`ring`'s way out (and back) and of one round."""
+    return (max(1, int(np.ceil(radius / step))),
+            max(PROBE_STEPS, int(np.ceil(2.0 * np.pi * radius / step))))
+
+
 def ring_steps(radius: float, count: int, step: float = STEP) -> int:
     """Steps of :func:`ring` (its points less one)."""
-    return (2 * max(1, int(np.ceil(radius / step)))
-            + count * max(PROBE_STEPS, int(np.ceil(2.0 * np.pi * radius / step))))
+    out, per = _ring_points(radius, step)
+    return 2 * out + count * per
 
 
 def ring(radius: float, sign: float, count: int, step: float = STEP) -> np.ndarray:
@@ -121,8 +127,7 @@ def ring(radius: float, sign: float, count: int, step: float = STEP) -> np.ndarr
     ``count pi radius^2`` in all; the way out and the way back retrace each other. Points
     at most ``step`` apart (at least :data:`PROBE_STEPS` on the circle).
     """
-    out = max(1, int(np.ceil(radius / step)))
-    per = max(PROBE_STEPS, int(np.ceil(2.0 * np.pi * radius / step)))
+    out, per = _ring_points(radius, step)
     theta = sign * np.linspace(0.0, 2.0 * np.pi * count, per * count + 1)
     radial = np.linspace(0.0, radius, out + 1)
     return np.concatenate([
@@ -182,15 +187,12 @@ class Gait:
         Signed input area per plane, rad^2 (anticlockwise positive).
     counts : list of int
         Loops per plane (each of area ``areas / counts``, one :func:`ring`).
-    radius : float
-        Largest loop radius at the site, rad.
     """
 
     site: np.ndarray
     goal: np.ndarray
     areas: np.ndarray
     counts: list
-    radius: float
 
     def knots_estimate(self) -> int:
         """Knots the loops take (the approaches left out)."""
@@ -222,7 +224,8 @@ def walk(path, gait: Gait, areas: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 def steer(path, rng: np.random.Generator, solve_goal, *,
-          sites: int, goals: int, tries: int, max_knots: int, say=None) -> np.ndarray | None:
+          sites: int, goals: int, tries: int, max_knots: int, say=None,
+          spent=lambda: False) -> np.ndarray | None:
     """Knots (K, n) rad of a reactionless gait to a goal configuration, or None.
 
     ``sites`` random sites (each where the approach from the start to a random draw ends,
@@ -230,10 +233,11 @@ def steer(path, rng: np.random.Generator, solve_goal, *,
     ``solve_goal(q)`` the goal configuration nearest ``q``) are paired; the pairs
     are ranked by the knots their loops need (estimated from :func:`loop_effects`), and
     up to ``tries`` of those within ``max_knots`` are solved by Newton on the areas.
-    Returns the first whose missing motion falls below :data:`RESIDUAL_TOL`.
+    Returns the first whose missing motion falls below :data:`RESIDUAL_TOL`. ``say(str)``
+    reports each gait tried; once ``spent()`` is true no gait is begun (nor a Newton
+    iteration of one) and None is returned.
     """
-    lo = np.where(path.limited, path.centre - path.half, -np.inf)
-    hi = np.where(path.limited, path.centre + path.half, np.inf)
+    lo, hi = path.bounds()
 
     def draw(scale):
         return np.where(path.limited, path.centre + scale * path.half * rng.uniform(-1, 1, path.n),
@@ -248,6 +252,8 @@ def steer(path, rng: np.random.Generator, solve_goal, *,
     S = np.array([approach(path, path.q0.copy(), draw(SITE_SPREAD))[0] for _ in range(sites)])
     S = S[[within(path, q[None]) for q in S]]
     if len(S) == 0:
+        if say is not None:
+            say("capture loop gaits: no site within the joint limits")
         return None
     effects = loop_effects(path, S)
     room = np.min(np.where(path.limited, np.minimum(S - lo, hi - S) - CLEARANCE, np.inf),
@@ -262,11 +268,17 @@ def steer(path, rng: np.random.Generator, solve_goal, *,
             if not np.all(np.isfinite(areas)):
                 continue
             counts = [int(min(np.ceil(abs(a) / limit), max_knots)) for a in areas]
-            gait = Gait(site, g, areas, counts, float(radius[i]))
+            gait = Gait(site, g, areas, counts)
             candidates.append((gait.knots_estimate(), gait))
     candidates.sort(key=lambda c: c[0])
+    if say is not None and (not candidates or candidates[0][0] > max_knots):
+        say("capture loop gaits: none within "
+            f"{max_knots} knots (the cheapest about "
+            f"{candidates[0][0] if candidates else 'inf'} knots)")
     for estimate, gait in [c for c in candidates if c[0] <= max_knots][:tries]:
-        knots = newton(path, gait, max_knots)
+        if spent():
+            return None
+        knots = newton(path, gait, max_knots, spent)
         if say is not None:
             say(f"capture loop gait ({sum(gait.counts)} loops, about {estimate} knots): "
                 f"{'found' if knots is not None else 'not found'}")
@@ -275,13 +287,14 @@ def steer(path, rng: np.random.Generator, solve_goal, *,
     return None
 
 
-def newton(path, gait: Gait, max_knots: int) -> np.ndarray | None:
+def newton(path, gait: Gait, max_knots: int, spent=lambda: False) -> np.ndarray | None:
     """Areas that close ``gait`` on its goal: knots (K, n) rad, or None.
 
     Newton's method on the missing motion at the goal (m,) over the areas (planes,):
     one finite-difference Jacobian, then Broyden's updates; the minimum-norm step. Gives
     up when the missing motion has not halved in :data:`STALL_CHECK` iterations; a gait
-    whose knots do not stay :func:`within` the limits is refused.
+    whose knots do not stay :func:`within` the limits is refused; once ``spent()`` is
+    true, gives up too.
     """
     areas = np.asarray(gait.areas, dtype=float).copy()
     knots, r = walk(path, gait, areas)
@@ -293,6 +306,8 @@ def newton(path, gait: Gait, max_knots: int) -> np.ndarray | None:
             return None
         if iteration >= STALL_CHECK and np.linalg.norm(r) > 0.5 * first:
             return None  # not converging: the estimate was too far off
+        if spent():
+            return None
         if J is None:
             J = np.empty((len(r), len(areas)))
             for j in range(len(areas)):
@@ -315,7 +330,6 @@ def within(path, knots: np.ndarray) -> bool:
     The path's limits are the joint limits less the plan's margin; the clearance leaves
     room for the law's corrections about the polished path (a plan stops at those limits).
     """
-    lo = np.where(path.limited, path.centre - path.half + CLEARANCE, -np.inf)
-    hi = np.where(path.limited, path.centre + path.half - CLEARANCE, np.inf)
+    lo, hi = path.bounds(CLEARANCE)
     return bool(np.all((knots > lo) & (knots < hi)))
 
