@@ -18,6 +18,7 @@ from reactionless.planning.gaits import (
     coupling,
     loop_effects,
     loops,
+    missing_motion,
     normal_rows,
     null_basis,
     reactionless_steps,
@@ -101,6 +102,21 @@ def test_a_small_loop_moves_the_joints_by_the_lie_bracket(paper_path):
     # loop_effects measures the same, once per plane
     effect = loop_effects(paper_path, q[None])[0][:, 0]
     assert np.linalg.norm(effect - R @ bracket) < 0.1 * np.linalg.norm(R @ bracket)
+
+
+def test_the_way_left_by_an_approach_is_normal_to_the_distribution_where_it_ends(paper_path):
+    """The approach ends where what is left of the way has no reactionless part: the way
+    left is the whole distance to the goal, and the distribution cannot shorten it."""
+    path = paper_path
+    for q_goal in ([2.2, -0.6, 1.7], [-0.4, 2.0, 1.0]):
+        q_goal = np.array(q_goal)
+        left, knots = missing_motion(path, q_goal)
+        end = knots[-1]
+        assert np.allclose(left, q_goal - end)
+        P = null_space_projector(coupling(path, end)[0])
+        assert np.linalg.norm(P @ left) < 1e-5 * max(1.0, np.linalg.norm(left))
+        steps = np.diff(np.vstack([path.q0, knots]), axis=0)
+        assert np.linalg.norm(steps, axis=1).max() < 1.1 * STEP  # about STEP at most
 
 
 def test_a_gait_reaches_a_goal_configuration_off_the_start_leaf(paper_path):

@@ -13,12 +13,12 @@ and Sussmann by sinusoids, here by circles).
 
 A gait (:func:`steer`) is: approach a *site* (a configuration where the loops' effect
 is large), loop there with signed areas per plane, approach the goal configuration. The
-areas are found by Newton's method (finite-difference Jacobian, then Broyden updates) on
-the missing motion at the goal; a first estimate from the loops' measured effect per
-unit area at the site (:func:`loop_effects`) sets how many loops each plane needs (each
-at most :data:`LOOP_RADIUS` in the inputs, and within the joint limits). Sites and goal
-configurations are drawn at random (seeded); the cheapest pair by the estimated number of
-knots is tried first.
+areas are found by Gauss-Newton (finite-difference Jacobian, then Broyden updates) on
+the way left to the goal where the final approach ends; a first estimate from the loops'
+measured effect per unit area at the site (:func:`loop_effects`) sets how many loops
+each plane needs (each at most :data:`LOOP_RADIUS` in the inputs, and within the joint
+limits). Sites and goal configurations are drawn at random (seeded); the cheapest pair
+by the estimated number of knots is tried first.
 
 Every step between two knots satisfies eq. (3) at its midpoint to the fixed point's
 tolerance (:func:`reactionless_steps`), so the knots are a start that
@@ -44,7 +44,7 @@ PROBE_RADIUS = 0.2  # rad, loops that measure the effect per unit area
 SITE_SPREAD = 0.8  # sites are drawn within this fraction of each joint range about its centre
 PROBE_STEPS = 12
 FIXED_POINT_ITERATIONS = 3
-APPROACH_TOL = 1e-4  # rad, the approach stops when the projected way left is below it
+APPROACH_TOL = 1e-6  # rad, the approach stops when the projected way left is below it
 MAX_APPROACH_STEPS = 400  # 32 rad of joint travel: beyond, the approach is not converging
 NEWTON_ITERATIONS = 12
 STALL_CHECK = 4
@@ -92,7 +92,7 @@ def normal_rows(path, Q: np.ndarray) -> np.ndarray:
 def approach(path, q: np.ndarray, q_goal: np.ndarray) -> tuple[np.ndarray, list]:
     """Move reactionlessly from ``q`` (n,) towards ``q_goal`` (n,), rad.
 
-    Steps of at most :data:`STEP` along the projection of the way left, until its
+    Steps of about :data:`STEP` at most along the projection of the way left, until its
     projection is below :data:`APPROACH_TOL`. Returns the end (n,) and the knots after
     ``q``, a list of (n,).
     """
@@ -112,6 +112,18 @@ def _ring_points(radius: float, step: float) -> tuple[int, int]:
     """Steps of :func:`ring`'s way out (and back) and of one round."""
     return (max(1, int(np.ceil(radius / step))),
             max(PROBE_STEPS, int(np.ceil(2.0 * np.pi * radius / step))))
+
+
+def missing_motion(path, q_goal: np.ndarray) -> tuple[np.ndarray, list]:
+    """The way left (n,) rad at the end of :func:`approach` from the start to ``q_goal``.
+
+    Where the approach ends, what is left is normal to the distribution there: its norm is
+    the distance to ``q_goal``. (Its part normal to the distribution at ``q_goal``,
+    ``R(q_goal) (q_goal - q)``, may vanish while the approach ends far away; it serves as
+    an estimate only.) Returns it and the approach's knots (a list of (n,)).
+    """
+    q, knots = approach(path, path.q0.copy(), q_goal)
+    return q_goal - q, knots
 
 
 def ring_steps(radius: float, count: int, step: float = STEP) -> int:
@@ -205,7 +217,11 @@ class Gait:
 
 
 def walk(path, gait: Gait, areas: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Run ``gait`` with ``areas``: knots (K, n) rad and the missing motion at its goal (m,)."""
+    """Run ``gait`` with ``areas``: knots (K, n) rad and the way left to its goal (n,).
+
+    As in :func:`missing_motion`: the final approach ends where the way left is normal to
+    the distribution, its norm the distance to the goal.
+    """
     q, knots = approach(path, path.q0.copy(), gait.site)
     E = null_basis(path, q[None])
     for plane, area, count in zip(planes(E.shape[2]), areas, gait.counts, strict=True):
@@ -219,8 +235,7 @@ def walk(path, gait: Gait, areas: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         q = knots[-1]
     q, tail = approach(path, q, gait.goal)
     knots.extend(tail)
-    R = normal_rows(path, gait.goal[None])[0]
-    return np.array(knots), R @ (gait.goal - q)
+    return np.array(knots), gait.goal - q
 
 
 def steer(path, rng: np.random.Generator, solve_goal, *,
@@ -244,10 +259,7 @@ def steer(path, rng: np.random.Generator, solve_goal, *,
                         path.q0 + rng.uniform(-np.pi, np.pi, path.n))
 
     goal_configs = [solve_goal(path.q0 if i == 0 else draw(1.0)) for i in range(goals)]
-    missing = []
-    for g in goal_configs:
-        q, _ = approach(path, path.q0.copy(), g)
-        missing.append(normal_rows(path, g[None])[0] @ (g - q))
+    missing = [missing_motion(path, g)[0] for g in goal_configs]
     # a site is where the approach to a drawn configuration ends: there the loops are made
     S = np.array([approach(path, path.q0.copy(), draw(SITE_SPREAD))[0] for _ in range(sites)])
     S = S[[within(path, q[None]) for q in S]]
@@ -259,10 +271,12 @@ def steer(path, rng: np.random.Generator, solve_goal, *,
     room = np.min(np.where(path.limited, np.minimum(S - lo, hi - S) - CLEARANCE, np.inf),
                   axis=1)
     radius = np.minimum(LOOP_RADIUS, 0.9 * room)
+    # the estimate of what the loops must make: the way left normal at each goal
+    normal = [normal_rows(path, g[None])[0] @ r for g, r in zip(goal_configs, missing, strict=True)]
     candidates = []
     for i, site in enumerate(S):
         pinv = np.linalg.pinv(effects[i], rcond=1e-6)
-        for g, r in zip(goal_configs, missing, strict=True):
+        for g, r in zip(goal_configs, normal, strict=True):
             areas = pinv @ r
             limit = np.pi * radius[i] ** 2
             if not np.all(np.isfinite(areas)):
@@ -290,7 +304,7 @@ def steer(path, rng: np.random.Generator, solve_goal, *,
 def newton(path, gait: Gait, max_knots: int, spent=lambda: False) -> np.ndarray | None:
     """Areas that close ``gait`` on its goal: knots (K, n) rad, or None.
 
-    Newton's method on the missing motion at the goal (m,) over the areas (planes,):
+    Gauss-Newton on the way left to the goal (n,) over the areas (planes,):
     one finite-difference Jacobian, then Broyden's updates; the minimum-norm step. Gives
     up when the missing motion has not halved in :data:`STALL_CHECK` iterations; a gait
     whose knots do not stay :func:`within` the limits is refused; once ``spent()`` is
