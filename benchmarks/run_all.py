@@ -56,8 +56,9 @@ each reached. The targets:
    (its start included), each the whole command in a fresh process (interpreter start,
    imports, validation, chunks, Parquet files, the merged table). Goals: the speed-up
    within 10 % (pool) and 20 % (Dask) of the machine's own two-process speed-up for a
-   CPU-bound loop measured in the same run (``machine_speedup``, the mean of its figures
-   right before and right after the three commands); the per-run overhead is ``(wall -
+   CPU-bound loop measured in the same run; each way runs :data:`OVERHEAD_ROUNDS` times,
+   interleaved with the others and with the machine's figure (``machine_speedup``), and
+   the medians are compared (:func:`sweep_overhead`); the per-run overhead is ``(wall -
    serial / machine speed-up) / runs``.
 8. Sweep memory: :data:`MEMORY_RUNS` trivial runs (0.01 s each) through the local pool, in
    a fresh process: its peak resident memory (goal < 500 MB, the workers not counted) and
@@ -74,6 +75,7 @@ import json
 import math
 import os
 import platform
+import shutil
 import subprocess
 import sys
 import tempfile
@@ -493,6 +495,8 @@ def capture_cost(count: int) -> dict:
 
 # ---------------------------------------------------------------------- targets 7, 8
 OVERHEAD_RUNS = 2000
+#: Rounds of target 7 (each way once per round, the order rotated).
+OVERHEAD_ROUNDS = 3
 MEMORY_RUNS = 100_000
 #: A sweep of short runs: ``{runs}`` PD joint trajectories of 1 s (``{duration}``) from the
 #: paper's start, to a final first joint drawn uniformly.
@@ -542,39 +546,57 @@ def _sweep_command(path: Path, out: Path, options: list[str]) -> tuple[float, fl
     return wall, cpu
 
 
-def sweep_overhead(runs: int) -> dict:
+def sweep_overhead(runs: int, rounds: int = OVERHEAD_ROUNDS) -> dict:
     """Target 7: the same sweep in one process, on the local pool and on Dask's LocalCluster.
 
     Each way is the ``reactionless sweep`` command in a fresh process (:func:`_sweep_command`),
     so that the one-process baseline pays the same start and imports as the others. The
-    machine's 2-process speed-up is measured right before and right after the three
-    commands and the mean of the two is the reference (the load of a shared machine drifts
-    over the minutes the commands take).
+    three ways run in ``rounds`` rounds, in a rotated order (the load of a shared machine
+    drifts over the minutes they take); the machine's 2-process speed-up is measured before
+    each round and after the last, and a round's reference is the mean of the figures on
+    either side of it. A way's speed-up is the median over the rounds of the round's
+    one-process time over its own, its goal the fraction of the median reference; the
+    times reported are medians too (``*_rounds``: every round's figures).
     """
     import pyarrow.parquet as pq
 
-    out = {"runs": runs}
+    ways = (("serial", ["--workers", "1"]), ("pool", ["--workers", "2"]),
+            ("dask", ["--workers", "2", "--scheduler", "local"]))
+    out = {"runs": runs, "rounds": rounds}
+    times = {name: [] for name, _ in ways}
+    cpus = {name: [] for name, _ in ways}
     with tempfile.TemporaryDirectory() as tmp:
         path = Path(tmp, "overhead.toml")
         path.write_text(OVERHEAD_SWEEP.format(runs=runs, chunk=max(1, runs // 40), duration=1.0,
                                               tracking="pd", output_dt=0.01, integrator=""))
         seconds_each = 3.0 if runs >= 1000 else 0.5
-        before = machine_speedup(8, seconds_each)
+        machine = [machine_speedup(8, seconds_each)]
         tables = {}
-        for name, options in (("serial", ["--workers", "1"]), ("pool", ["--workers", "2"]),
-                              ("dask", ["--workers", "2", "--scheduler", "local"])):
-            folder = Path(tmp, name)
-            out[f"{name}_s"], out[f"{name}_cpu_s"] = _sweep_command(path, folder, options)
-            out[f"{name}_chunks"] = len(list((folder / "chunks").glob("*.parquet")))
-            assert pq.read_metadata(folder / "results.parquet").num_rows == runs
-            tables[name] = pd_rows(folder)
-        out["identical_rows"] = all(tables[k].equals(tables["serial"]) for k in tables)
-        after = machine_speedup(8, seconds_each)
-    out["machine_speedup_before"], out["machine_speedup_after"] = before, after
-    out["machine_speedup"] = (before + after) / 2
+        for r in range(rounds):
+            for name, options in ways[r % 3:] + ways[: r % 3]:
+                folder = Path(tmp, f"{name}-{r}")
+                wall, cpu = _sweep_command(path, folder, options)
+                times[name].append(wall)
+                cpus[name].append(cpu)
+                out[f"{name}_chunks"] = len(list((folder / "chunks").glob("*.parquet")))
+                assert pq.read_metadata(folder / "results.parquet").num_rows == runs
+                tables[f"{name}-{r}"] = pd_rows(folder)
+                shutil.rmtree(folder / "chunks")
+            machine.append(machine_speedup(8, seconds_each))
+        first = tables["serial-0"]
+        out["identical_rows"] = all(t.equals(first) for t in tables.values())
+    references = [(a + b) / 2 for a, b in zip(machine[:-1], machine[1:], strict=True)]
+    out["machine_speedups"] = machine
+    out["machine_speedup"] = float(np.median(references))
+    out["machine_speedup_low"], out["machine_speedup_high"] = min(machine), max(machine)
+    for name, _ in ways:
+        out[f"{name}_s"] = float(np.median(times[name]))
+        out[f"{name}_cpu_s"] = float(np.median(cpus[name]))
+        out[f"{name}_rounds_s"] = times[name]
     for name, goal in (("pool", 0.9), ("dask", 0.8)):
-        speedup = out["serial_s"] / out[f"{name}_s"]
-        out[f"{name}_speedup"] = speedup
+        speedups = [a / b for a, b in zip(times["serial"], times[name], strict=True)]
+        out[f"{name}_speedups"] = speedups
+        out[f"{name}_speedup"] = float(np.median(speedups))
         out[f"{name}_goal"] = goal * out["machine_speedup"]
         ideal = out["serial_s"] / out["machine_speedup"]
         out[f"{name}_overhead_ms"] = (out[f"{name}_s"] - ideal) / runs * 1e3
@@ -726,8 +748,10 @@ def sweep_rows(res: dict) -> list[tuple]:
                 f"{o[name + '_overhead_ms']:.2f} ms/run overhead, {o[name + '_cpu_s']:.1f} s CPU "
                 f"(one process {o['serial_cpu_s']:.1f} s)",
                 "rows " + ("identical" if o["identical_rows"] else "DIFFER"),
-                f"machine's own speed-up {o['machine_speedup']:.2f}x (before "
-                f"{o['machine_speedup_before']:.2f}x, after {o['machine_speedup_after']:.2f}x)",
+                f"machine's own speed-up {o['machine_speedup']:.2f}x (median of "
+                f"{o['rounds']} rounds; {o['machine_speedup_low']:.2f}-"
+                f"{o['machine_speedup_high']:.2f}x), speed-ups "
+                + "/".join(f"{x:.2f}" for x in o[name + "_speedups"]),
                 "yes" if o[name + "_speedup"] >= o[name + "_goal"] else "no"))
     m = res.get("sweep_memory")
     if m is not None:
