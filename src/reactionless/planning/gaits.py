@@ -48,6 +48,8 @@ APPROACH_TOL = 1e-6  # rad, the approach stops when the projected way left is be
 MAX_APPROACH_STEPS = 400  # 32 rad of joint travel: beyond, the approach is not converging
 NEWTON_ITERATIONS = 12
 STALL_CHECK = 4
+STEP_RCOND = 1e-3  # Gauss-Newton steps leave out directions of smaller relative singular value
+BACKTRACKS = 3  # halvings of a Gauss-Newton step that does not shorten the way left
 CLEARANCE = 0.02  # rad, kept by a gait's knots inside the path's limits
 RESIDUAL_TOL = 1e-5  # rad, missing joint motion at the goal accepted
 
@@ -304,15 +306,18 @@ def steer(path, rng: np.random.Generator, solve_goal, *,
 def newton(path, gait: Gait, max_knots: int, spent=lambda: False) -> np.ndarray | None:
     """Areas that close ``gait`` on its goal: knots (K, n) rad, or None.
 
-    Gauss-Newton on the way left to the goal (n,) over the areas (planes,):
-    one finite-difference Jacobian, then Broyden's updates; the minimum-norm step. Gives
-    up when the missing motion has not halved in :data:`STALL_CHECK` iterations; a gait
-    whose knots do not stay :func:`within` the limits is refused; once ``spent()`` is
-    true, gives up too.
+    Gauss-Newton on the way left to the goal (n,) over the areas (planes,): a
+    finite-difference Jacobian, then Broyden's updates; the minimum-norm step, its
+    directions of singular values below :data:`STEP_RCOND` of the largest left out, at most
+    the largest area (at least 1 rad^2) long, halved up to :data:`BACKTRACKS` times until
+    the way left shortens (a fresh Jacobian when it does not). Gives up when the way left
+    has not halved in :data:`STALL_CHECK` iterations, or does not shorten along a fresh
+    Jacobian's step; a gait whose knots do not stay :func:`within` the limits is refused;
+    once ``spent()`` is true, gives up too.
     """
     areas = np.asarray(gait.areas, dtype=float).copy()
     knots, r = walk(path, gait, areas)
-    first, J = np.linalg.norm(r), None
+    first, J, fresh = np.linalg.norm(r), None, False
     for iteration in range(NEWTON_ITERATIONS):
         if np.linalg.norm(r) < RESIDUAL_TOL:
             return knots if len(knots) <= max_knots and within(path, knots) else None
@@ -323,17 +328,28 @@ def newton(path, gait: Gait, max_knots: int, spent=lambda: False) -> np.ndarray 
         if spent():
             return None
         if J is None:
-            J = np.empty((len(r), len(areas)))
+            J, fresh = np.empty((len(r), len(areas))), True
             for j in range(len(areas)):
                 h = 1e-3 * max(1.0, abs(areas[j]))
                 shifted = areas.copy()
                 shifted[j] += h
                 J[:, j] = (walk(path, gait, shifted)[1] - r) / h
-        step = -np.linalg.lstsq(J, r, rcond=1e-8)[0]
-        areas = areas + step
-        knots, r_new = walk(path, gait, areas)
+        step = -np.linalg.lstsq(J, r, rcond=STEP_RCOND)[0]
+        longest = max(1.0, np.abs(areas).max())
+        if np.abs(step).max() > longest:
+            step *= longest / np.abs(step).max()
+        for _ in range(BACKTRACKS + 1):
+            knots_new, r_new = walk(path, gait, areas + step)
+            if np.linalg.norm(r_new) < np.linalg.norm(r) or len(knots_new) > max_knots:
+                break
+            step = 0.5 * step
+        else:
+            if fresh:
+                return None  # no descent along a fresh Jacobian's step
+            J = None
+            continue
         J = J + np.outer(r_new - r - J @ step, step) / max(step @ step, 1e-300)
-        r = r_new
+        areas, knots, r, fresh = areas + step, knots_new, r_new, False
     closed = np.linalg.norm(r) < RESIDUAL_TOL and len(knots) <= max_knots
     return knots if closed and within(path, knots) else None
 
