@@ -118,6 +118,23 @@ def test_dop853_fails_as_scipy_on_a_blow_up_and_on_a_non_finite_state():
     assert out.status == "failed" and "non-finite" in out.message
 
 
+def test_a_step_bound_ends_the_run_failed_with_the_samples_so_far():
+    """With ``max_steps`` the run takes the unbounded run's first steps and stops there."""
+    t_out = np.linspace(0.0, 10.0, 101)
+    free = integrate(forced, np.array([1.0, 0.0, 2.0]), t_out, IntegratorSettings(rtol=1e-10))
+    bounded = IntegratorSettings(rtol=1e-10, max_steps=20)
+    cut = integrate(forced, np.array([1.0, 0.0, 2.0]), t_out, bounded)
+    assert free.status == "completed" and cut.status == "failed"
+    assert cut.message == "more than 20 steps"
+    assert 1 < len(cut.t) < len(free.t)
+    np.testing.assert_array_equal(cut.y[:, 0], free.y[: len(cut.t), 0])
+    assert cut.n_rhs < free.n_rhs
+    assert bounded.describe()["max_steps"] == 20
+    assert "max_steps" not in IntegratorSettings(method="rk4", max_steps=5).describe()
+    with pytest.raises(ValueError, match="max_steps"):
+        IntegratorSettings(max_steps=0)
+
+
 def test_a_robot_run_takes_scipys_steps():
     """The paper robot's PD loop (its closed-loop right-hand side) for 2 s."""
     model = builtin_model("paper-planar3")

@@ -101,6 +101,9 @@ MAX_KNOTS = 768  # steps of the finest transcription
 GAIT_MAX_KNOTS = 1536  # steps of the longest loop gait
 RAMP_STEPS = 24  # steps of the path over which a long path's progress ramps up (and down)
 PROFILE_RTOL, PROFILE_ATOL = 1e-8, 1e-9  # DOP853 on the law in s
+# DOP853's steps on the law at most: per knot of the path, and besides. A followable path
+# takes 12-25 right-hand sides (1-2 steps) a knot; a wild one can take millions of steps
+PROFILE_STEPS_PER_KNOT, PROFILE_MIN_STEPS = 20, 2000
 
 
 class CaptureParams(StrategyParams):
@@ -239,6 +242,9 @@ class Transcription:
         Joint limits, rad, margin applied (+-inf where none).
     knots : int
         Steps ``K`` of the transcription.
+    spent : callable or None
+        ``spent(transcription) -> bool``: when true, :meth:`descend` stops iterating (the
+        search's budget; passed on to :meth:`refined` transcriptions).
     """
 
     kin: ZeroMomentumKinematics
@@ -248,6 +254,7 @@ class Transcription:
     upper: np.ndarray
     knots: int = DEFAULT_KNOTS
     evaluations: int = field(default=0, init=False)
+    spent: object = field(default=None, repr=False, compare=False)
 
     def __post_init__(self):
         na = self.kin.na
@@ -285,7 +292,8 @@ class Transcription:
 
     def refined(self, knots: int) -> Transcription:
         """The same problem on ``knots`` steps (its own count of evaluations)."""
-        return Transcription(self.kin, self.y0, self.rows, self.lower, self.upper, knots)
+        return Transcription(self.kin, self.y0, self.rows, self.lower, self.upper, knots,
+                             spent=self.spent)
 
     def resample(self, Q: np.ndarray) -> np.ndarray:
         """Knot angles (K, n) rad of this transcription on the cubic spline through ``Q``.
@@ -409,7 +417,8 @@ class Transcription:
         of actual to predicted decrease; ``M`` the identity, or with ``smooth_steps`` the
         Gram matrix of the steps' differences (plus a little identity). Stops when the
         end-effector is within ``tol`` (m) and eq. (3) within :data:`COUPLING_TOL`, or when
-        :data:`STALL_ITERATIONS` iterations took less than 10 % off the squared residual.
+        :data:`STALL_ITERATIONS` iterations took less than 10 % off the squared residual,
+        or when ``spent(self)`` turns true.
         """
         K, m, n = self.knots, self.m, self.n
         g = self.residuals(z, goal, smoothing)
@@ -423,6 +432,8 @@ class Transcription:
         for _ in range(iterations):
             if (np.abs(g[: K * m]).max() < COUPLING_TOL
                     and np.linalg.norm(g[K * m: K * m + len(self.rows)]) * self.reach / 10 < tol):
+                break
+            if self.spent is not None and self.spent(self):
                 break
             history.append(f)
             if len(history) > STALL_ITERATIONS and f > 0.9 * history[-STALL_ITERATIONS - 1]:
@@ -560,11 +571,15 @@ class PathLaw:
         """The law integrated in ``s`` over [0, 1] from ``y0``: the project's DOP853.
 
         A :class:`~reactionless.planning.reference.Reference` whose "time" is ``s``, with
-        ``samples`` + 1 even knots.
+        ``samples`` + 1 even knots. At most :data:`PROFILE_STEPS_PER_KNOT` steps per knot
+        of the path (and :data:`PROFILE_MIN_STEPS`): a path the law cannot follow ends
+        early, status ``failed``.
         """
+        steps = PROFILE_MIN_STEPS + PROFILE_STEPS_PER_KNOT * len(self.spline.c)
         return integrate_reference(kin, y0, self.law(0.0, 1.0), 0.0, 1.0,
                                    knot_dt=1.0 / samples, rtol=PROFILE_RTOL,
-                                   atol=PROFILE_ATOL, stacked_law=self.stacked_law)
+                                   atol=PROFILE_ATOL, stacked_law=self.stacked_law,
+                                   max_steps=steps)
 
     def stacked_law(self, s: np.ndarray, y: np.ndarray, terms) -> np.ndarray:
         """:meth:`rates` on N states at once: ``dq/ds`` (N, n).
@@ -585,10 +600,12 @@ class PathLaw:
         """
         kin = profile.kin
         t = knot_times(t0, t1, knot_dt)
-        s = np.clip((t - t0) / T, 0.0, 1.0)
+        end = float(profile.t[-1])  # 1, or where a profile that ended early stops
+        s = np.clip((t - t0) / T, 0.0, end)
         Y = profile.vectors(s)
         terms = kin.terms(Y)
-        qd = self.rates(terms, Y[:, kin.na:], s) / T
+        # held at rest after the end (the law's rates are zero there at s = 1)
+        qd = self.rates(terms, Y[:, kin.na:], s) / T * ((t - t0) / T < end)[:, None]
         return Reference(kin, t, Y, kin.rate(Y, qd, terms), profile.status, profile.message)
 
     def law(self, t0: float, T: float):
@@ -726,15 +743,16 @@ def search_path(path: Transcription, goal: np.ndarray, params: CaptureParams,
     return Q, law, miss, ref, search.tried, search.evaluated()
 
 
-def refinement(knots: int) -> int:
+def refinement(knots: int, gait: bool = False) -> int:
     """How many times the steps of a path on ``knots`` steps are refined: 1 for none.
 
-    :data:`REFINE_FACTOR` up to :data:`MAX_KNOTS` steps; a longer path (a loop gait) is
-    refined twice up to twice :data:`GAIT_MAX_KNOTS`.
+    :data:`REFINE_FACTOR` up to :data:`MAX_KNOTS` steps; beyond, a loop gait's path
+    (``gait``) is refined twice up to twice :data:`GAIT_MAX_KNOTS`, a transcription's not
+    at all (its law already had :data:`MAX_KNOTS` steps to follow).
     """
     if knots * REFINE_FACTOR <= MAX_KNOTS:
         return REFINE_FACTOR
-    return 2 if knots * 2 <= 2 * GAIT_MAX_KNOTS else 1
+    return 2 if gait and knots * 2 <= 2 * GAIT_MAX_KNOTS else 1
 
 
 class _Search:
@@ -746,23 +764,36 @@ class _Search:
         self.tol = params.capture_tolerance / 1000.0
         self.enough = params.capture_tolerance / 10.0
         self.best, self.evaluations, self.tried = None, 0, 0
+        path.spent = self.spent
 
     def evaluated(self) -> int:
         """Configurations evaluated so far: the base transcription's and its refinements'."""
         return self.path.evaluations + self.evaluations
 
-    def spent(self) -> bool:
-        """Whether the search has evaluated its ``search_budget`` of configurations."""
-        return self.evaluated() >= self.params.search_budget
+    def spent(self, active: Transcription | None = None) -> bool:
+        """Whether the search has evaluated its ``search_budget`` of configurations.
+
+        ``active``: a refined transcription being solved (its evaluations not yet added).
+        """
+        extra = active.evaluations if active is not None and active is not self.path else 0
+        return self.evaluated() + extra >= self.params.search_budget
 
     def profile(self, law: PathLaw) -> tuple[float, Reference]:
-        """The law in ``s`` and its end's miss (m)."""
+        """The law in ``s`` and its end's miss (m).
+
+        At least ``capture_tolerance / 10`` (never good enough) where the profile ended
+        early (:meth:`PathLaw.profile`).
+        """
         kin = self.path.kin
         ref = law.profile(kin, self.path.y0, self.params.samples)
-        return float(np.linalg.norm((kin.terms(ref.y[-1]).ee - self.goal)[self.path.rows])), ref
+        miss = float(np.linalg.norm((kin.terms(ref.y[-1]).ee - self.goal)[self.path.rows]))
+        return (miss if ref.status != "failed" else max(miss, self.enough)), ref
 
-    def settle(self, current: Transcription, Q: np.ndarray, solved: bool):
+    def settle(self, current: Transcription, Q: np.ndarray, solved: bool, gait: bool = False):
         """The law of knots ``Q`` of ``current``, refined while its law misses.
+
+        ``gait``: ``Q`` is a loop gait's path (:func:`refinement`). No refinement is begun
+        once the budget is spent.
 
         Returns the knots, the law, its miss (m; inf if not solved), its profile (None if
         not solved) and the steps of the transcription it came from.
@@ -770,8 +801,9 @@ class _Search:
         law, miss, ref = path_law(current, Q), np.inf, None
         if solved:
             miss, ref = self.profile(law)
-        while solved and miss >= self.enough and refinement(current.knots) > 1:
-            fine = current.refined(current.knots * refinement(current.knots))
+        while (solved and miss >= self.enough and refinement(current.knots, gait) > 1
+               and not self.spent()):
+            fine = current.refined(current.knots * refinement(current.knots, gait))
             Qf, miss_f, coupling_f = fine.polish(self.goal, fine.resample(Q), tol=self.tol)
             self.evaluations += fine.evaluations
             if not (miss_f < self.tol and coupling_f < COUPLING_TOL):
@@ -807,7 +839,7 @@ class _Search:
         Q, miss, coupling = gait.polish(goal, knots, tol=self.tol)
         self.evaluations += gait.evaluations
         solved = miss < self.tol and coupling < COUPLING_TOL
-        Q, law, law_miss, ref, steps = self.settle(gait, Q, solved)
+        Q, law, law_miss, ref, steps = self.settle(gait, Q, solved, gait=True)
         if ctx is not None:
             ctx.say(f"capture loop gait on {steps} steps: "
                     + (f"its law ends {law_miss:.2e} m from the target" if solved

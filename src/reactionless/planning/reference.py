@@ -272,7 +272,8 @@ def integrate_reference(kin: ZeroMomentumKinematics, y0: np.ndarray, law: Law, t
                         t1: float, *, knot_dt: float = 0.01, events: Sequence[tuple] = (),
                         rtol: float = REFERENCE_RTOL, atol: float = REFERENCE_ATOL,
                         breakpoints: Sequence[float] = (),
-                        stacked_law: Law | None = None) -> Reference:
+                        stacked_law: Law | None = None,
+                        max_steps: int | None = None) -> Reference:
     """Integrate ``ydot = [attitude rate, law(t, y)]`` from ``t0`` to ``t1`` (s).
 
     Parameters
@@ -290,6 +291,8 @@ def integrate_reference(kin: ZeroMomentumKinematics, y0: np.ndarray, law: Law, t
     stacked_law : callable, optional
         The same law on many states at once, ``(t (N,), y (N, na + n), terms of the N)
         -> qd_d (N, n)``: the knots' rates in one call instead of one per knot.
+    max_steps : int, optional
+        DOP853's accepted steps at most; past it the reference ends, status ``failed``.
 
     Returns
     -------
@@ -302,7 +305,7 @@ def integrate_reference(kin: ZeroMomentumKinematics, y0: np.ndarray, law: Law, t
         return kin.rate(y, law(t, y, terms), terms)
 
     stops = [lambda t, y, ev=ev: ev(t, y, kin.terms(y)) for ev, *_ in events]
-    settings = IntegratorSettings(method="dop853", rtol=rtol, atol=atol)
+    settings = IntegratorSettings(method="dop853", rtol=rtol, atol=atol, max_steps=max_steps)
     traj = integrate(rhs, np.asarray(y0, dtype=float), knot_times(t0, t1, knot_dt), settings,
                      events=stops, breakpoints=breakpoints)
     t, Y = traj.t, traj.y

@@ -45,6 +45,10 @@ class IntegratorSettings:
         Step size, s (``rk4`` only).
     max_step : float
         Largest step an adaptive method may take, s.
+    max_steps : int or None
+        Accepted steps at most (``dop853`` only; None: no bound). Past it the run ends
+        ``failed``, its samples so far kept: a bound on the work for a right-hand side
+        that may demand ever smaller steps.
     """
 
     method: str = DEFAULT_INTEGRATOR
@@ -52,6 +56,7 @@ class IntegratorSettings:
     atol: float = DEFAULT_ATOL
     step: float = DEFAULT_RK4_STEP
     max_step: float = np.inf
+    max_steps: int | None = None
 
     def __post_init__(self):
         if self.method not in INTEGRATORS:
@@ -59,6 +64,8 @@ class IntegratorSettings:
         for name in ("rtol", "atol", "step", "max_step"):
             if not getattr(self, name) > 0:
                 raise ValueError(f"integrator {name} must be positive")
+        if self.max_steps is not None and not self.max_steps > 0:
+            raise ValueError("integrator max_steps must be positive")
 
     def describe(self) -> dict:
         """The settings as a JSON-ready dict (only the ones the method uses)."""
@@ -67,6 +74,8 @@ class IntegratorSettings:
         out = {"method": self.method, "rtol": self.rtol, "atol": self.atol}
         if np.isfinite(self.max_step):
             out["max_step_s"] = self.max_step
+        if self.max_steps is not None and self.method == "dop853":
+            out["max_steps"] = self.max_steps
         return out
 
 
@@ -293,8 +302,13 @@ def _dop853(rhs, y0, t_out, settings, events, h_start=None):
     k_out = 0
     values = [float(ev(t, y)) for ev in events]
     status, message, event_index = "completed", "reached the final time", None
+    steps = 0
     try:
         while True:
+            if settings.max_steps is not None and steps >= settings.max_steps:
+                status, message = "failed", f"more than {settings.max_steps} steps"
+                break
+            steps += 1
             h_tried = h_abs
             t_new, h, y_new, f_new, h_abs = _accepted_step(rhs, t, y, h_abs, t_end, K,
                                                            settings)
