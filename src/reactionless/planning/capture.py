@@ -14,6 +14,8 @@ directly instead of growing it greedily (HDC) or along a straight line (task spa
   on the target (zero momentum: CoM fixed, base attitude unchanged). Limited joints are
   written ``q = c + r tanh z``, so that the path stays within the limits less
   ``limit_margin``. The end configuration is free: any arm configuration on the target.
+* **Budget.** The search evaluates at most ``search_budget`` configurations (checked in
+  every iteration): deterministic, the same plan on every machine for a seed.
 * **Search.** Levenberg-Marquardt on those residuals (a sparse Jacobian by finite
   differences: one stack of configurations per iteration), from the straight line in
   joint space to the goal configuration nearest the start, then from seeded starts with
@@ -42,7 +44,9 @@ directly instead of growing it greedily (HDC) or along a straight line (task spa
   shortest that keeps every planned joint rate within ``max_joint_rate`` (and the model's
   rate limits), at least ``min_duration``.
 * **Reference and tracking.** The law is integrated in ``s`` with the project's DOP853
-  (:meth:`PathLaw.profile`: the end point and the peak rates); that profile, rescaled to
+  (:meth:`PathLaw.profile`: the end point and the peak rates; a path whose law needs more
+  than :data:`PROFILE_STEPS_PER_KNOT` steps per knot is one it cannot follow, and its
+  profile ends there, never good enough); that profile, rescaled to
   time, is the reference (:meth:`CapturePlan.reference`; a plan that meets a joint limit
   is integrated in time with its stop, :class:`~reactionless.planning.tracking.Plan`),
   tracked in full dynamics by the run's controller
