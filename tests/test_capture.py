@@ -166,7 +166,7 @@ def test_capture_in_full_dynamics_keeps_the_base_still(paper, q_goal):
     assert m["path_found"] and m["planned_miss_m"] < 1e-4
 
 
-def test_a_target_outside_the_limits_reach_is_stalled_within_the_limits(paper):
+def test_a_target_outside_the_limits_reach_is_stalled_within_the_limits(paper, monkeypatch):
     start = paper.state(PAPER_START)
     # every joint within 0.3 rad of the start: the target, 2 rad away in every joint, cannot
     # be reached (the arm can still reach it without limits, so it is not refused upfront)
@@ -180,12 +180,15 @@ def test_a_target_outside_the_limits_reach_is_stalled_within_the_limits(paper):
     assert not m["joint_limits_violated"] and m["joint_limit_margin_rad"] > 0
     assert m["base_attitude_change_rad"] < 1e-6
     assert m["search_starts"] == 3 and not m["search_budget_spent"]
-    # a budget spent by the first start: no other start is begun, and the status says why
+    # a budget spent by the first start: no other start is begun, and the status says why;
+    # the closest path's tracking is bounded in steps (and says so)
+    monkeypatch.setattr("reactionless.planning.capture.STALLED_TRACKING_STEPS", 5)
     budget = run_strategy(tight, tight.state(PAPER_START), "capture",
                           {"target": goal[:2].tolist(), "restarts": 2, "search_budget": 1})
     b = budget.metrics
     assert budget.status == "stalled" and "search_budget" in budget.message
     assert b["search_starts"] == 1 and b["search_budget_spent"]
+    assert "more than 5 steps" in budget.message and budget.t[-1] < result.t[-1]
     assert b["search_evaluations"] < m["search_evaluations"]
 
 

@@ -53,7 +53,8 @@ directly instead of growing it greedily (HDC) or along a straight line (task spa
   (:func:`~reactionless.planning.tracking.plan_and_track`).
 
 Statuses: ``captured``; ``stalled`` when no path reaching the target was found (the
-closest one found is run, stopping at a joint limit if it meets one, and reported);
+closest one found is run, stopping at a joint limit if it meets one, its tracking bounded
+by :data:`STALLED_TRACKING_STEPS` integrator steps, and reported);
 otherwise the tracking's own.
 
 A target is a :class:`Target`: a position (and velocity) over time. The planner aims at
@@ -62,7 +63,7 @@ the target's position at the arrival time; a fixed point is :class:`FixedTarget`
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Protocol
 
 import numpy as np
@@ -108,6 +109,9 @@ PROFILE_RTOL, PROFILE_ATOL = 1e-8, 1e-9  # DOP853 on the law in s
 # DOP853's steps on the law at most: per knot of the path, and besides. A followable path
 # takes 12-25 right-hand sides (1-2 steps) a knot; a wild one can take millions of steps
 PROFILE_STEPS_PER_KNOT, PROFILE_MIN_STEPS = 20, 2000
+# DOP853 steps at most when tracking the closest path of a search that found none (a path
+# the law cannot follow can make the closed loop take millions); a capture takes 1-5 10^3
+STALLED_TRACKING_STEPS = 50_000
 
 
 class CaptureParams(StrategyParams):
@@ -892,7 +896,11 @@ def run_capture(model, initial, params: CaptureParams, ctx: RunContext):
     check_reachable(model, initial, point)
     found = plan_capture(model, initial, FixedTarget(point), params, ctx=ctx)
     tol = params.capture_tolerance
-    result = plan_and_track(model, initial, found.plan, ctx, target=point, tolerance=tol,
+    run_ctx = ctx
+    if not found.found and ctx.integrator.method == "dop853" and ctx.integrator.max_steps is None:
+        run_ctx = replace(ctx, integrator=replace(ctx.integrator,
+                                                  max_steps=STALLED_TRACKING_STEPS))
+    result = plan_and_track(model, initial, found.plan, run_ctx, target=point, tolerance=tol,
                             reference=found.reference(ctx.knot_dt))
     info = {"planned_miss_m": found.miss_m, "path_found": found.found,
             "plan_duration_s": found.duration_s, "search_starts": found.starts_tried,
@@ -908,6 +916,9 @@ def run_capture(model, initial, params: CaptureParams, ctx: RunContext):
         if info["search_budget_spent"]:
             message += (f"; the search stopped at its budget of {params.search_budget} "
                         "configurations ([strategy] search_budget)")
+        if result.status == "failed":
+            message += (f" (its tracking in full dynamics stopped at t = {result.t[-1]:.2f} s: "
+                        f"{result.message})")
         if result.status == "joint_limit":
             message += f" (and that plan stops at a joint limit at t = {result.t[-1]:.2f} s)"
     ctx.report(1.0, "capture done")

@@ -114,6 +114,8 @@ def plan_and_track(model: FloatingBaseModel, initial: State, plan: Plan, ctx: Ru
     SimulationResult
         With the series :data:`~reactionless.simulation.Q_REF`; ``info["plan_stop_time_s"]``
         for a plan that stopped early (and ``info["singular_time_s"]`` for ``singular``).
+        A tracking whose integration failed (a non-finite state, a step bound) keeps its
+        ``failed`` status and message.
     """
     ref = reference if reference is not None else plan.reference(knot_dt=ctx.knot_dt)
     result = track(model, initial, ref, t0=plan.t0, ctx=ctx, target=target,
@@ -121,6 +123,8 @@ def plan_and_track(model: FloatingBaseModel, initial: State, plan: Plan, ctx: Ru
                    reactionless=plan.reactionless)
     if result.status == "captured":
         return result.with_(message=f"captured at t = {result.t[-1]:.3f} s")
+    if result.status == "failed":  # the integration itself failed: that is the outcome
+        return result
     cut = ctx.duration is not None and ctx.duration < ref.t_end  # before the plan's stop
     if ref.status in PLAN_STOPS and not cut:
         info = {**result.info, "plan_stop_time_s": float(ref.t_end)}

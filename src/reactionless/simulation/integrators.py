@@ -194,6 +194,7 @@ def integrate(
     """
     counter = [0]
     step_size = [None]  # DOP853: the step the last piece would have taken next, s
+    steps = [0]  # DOP853: accepted steps over every piece (``settings.max_steps``)
 
     def counted(t, y):
         counter[0] += 1
@@ -204,7 +205,7 @@ def integrate(
             return _rk4(counted, y_start, times, settings.step, events, project)
         if settings.method == "dop853":
             t, y, status, message, event_index, step_size[0] = _dop853(
-                counted, y_start, times, settings, events, h_start=step_size[0])
+                counted, y_start, times, settings, events, h_start=step_size[0], steps=steps)
         else:
             t, y, status, message, event_index = _scipy(counted, y_start, times, settings,
                                                         events)
@@ -257,7 +258,7 @@ def _scipy(rhs, y0, t_out, settings, events):
     return t, y, "completed", "reached the final time", None
 
 
-def _dop853(rhs, y0, t_out, settings, events, h_start=None):
+def _dop853(rhs, y0, t_out, settings, events, h_start=None, steps=None):
     """DOP853 on one system, from the steps of :mod:`~reactionless.simulation.dop853`.
 
     The method of ``scipy.integrate.solve_ivp(method="DOP853")`` (the same tables,
@@ -302,13 +303,13 @@ def _dop853(rhs, y0, t_out, settings, events, h_start=None):
     k_out = 0
     values = [float(ev(t, y)) for ev in events]
     status, message, event_index = "completed", "reached the final time", None
-    steps = 0
+    steps = [0] if steps is None else steps  # accepted steps, shared by a run's pieces
     try:
         while True:
-            if settings.max_steps is not None and steps >= settings.max_steps:
+            if settings.max_steps is not None and steps[0] >= settings.max_steps:
                 status, message = "failed", f"more than {settings.max_steps} steps"
                 break
-            steps += 1
+            steps[0] += 1
             h_tried = h_abs
             t_new, h, y_new, f_new, h_abs = _accepted_step(rhs, t, y, h_abs, t_end, K,
                                                            settings)
