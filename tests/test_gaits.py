@@ -110,8 +110,8 @@ def test_the_way_left_by_an_approach_is_normal_to_the_distribution_where_it_ends
     path = paper_path
     for q_goal in ([2.2, -0.6, 1.7], [-0.4, 2.0, 1.0]):
         q_goal = np.array(q_goal)
-        left, knots = missing_motion(path, q_goal)
-        end = knots[-1]
+        left = missing_motion(path, q_goal)
+        end, knots = approach(path, path.q0.copy(), q_goal)
         assert np.allclose(left, q_goal - end)
         P = null_space_projector(coupling(path, end)[0])
         assert np.linalg.norm(P @ left) < 1e-5 * max(1.0, np.linalg.norm(left))

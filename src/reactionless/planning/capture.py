@@ -111,7 +111,8 @@ PROFILE_RTOL, PROFILE_ATOL = 1e-8, 1e-9  # DOP853 on the law in s
 PROFILE_STEPS_PER_KNOT, PROFILE_MIN_STEPS = 20, 2000
 # DOP853 steps at most when tracking the closest path of a search that found none (a path
 # the law cannot follow can make the closed loop take millions: 50 000 for 21 s of one);
-# a capture takes 350-4 600 (the paper robot's 13 s plan, a 143 s loop gait)
+# a capture takes about 330-4 600 (right-hand sides / 12: the paper robot's 13 s plan,
+# satellite-7dof's 12 s one, a 143 s loop gait)
 STALLED_TRACKING_STEPS = 20_000
 
 

@@ -51,7 +51,7 @@ STALL_CHECK = 4
 STEP_RCOND = 1e-3  # Gauss-Newton steps leave out directions of smaller relative singular value
 BACKTRACKS = 3  # halvings of a Gauss-Newton step that does not shorten the way left
 CLEARANCE = 0.02  # rad, kept by a gait's knots inside the path's limits
-RESIDUAL_TOL = 1e-5  # rad, missing joint motion at the goal accepted
+RESIDUAL_TOL = 1e-5  # rad, way left to the goal accepted
 
 
 def coupling(path, Q: np.ndarray) -> np.ndarray:
@@ -116,16 +116,15 @@ def _ring_points(radius: float, step: float) -> tuple[int, int]:
             max(PROBE_STEPS, int(np.ceil(2.0 * np.pi * radius / step))))
 
 
-def missing_motion(path, q_goal: np.ndarray) -> tuple[np.ndarray, list]:
+def missing_motion(path, q_goal: np.ndarray) -> np.ndarray:
     """The way left (n,) rad at the end of :func:`approach` from the start to ``q_goal``.
 
     Where the approach ends, what is left is normal to the distribution there: its norm is
     the distance to ``q_goal``. (Its part normal to the distribution at ``q_goal``,
     ``R(q_goal) (q_goal - q)``, may vanish while the approach ends far away; it serves as
-    an estimate only.) Returns it and the approach's knots (a list of (n,)).
+    an estimate only.)
     """
-    q, knots = approach(path, path.q0.copy(), q_goal)
-    return q_goal - q, knots
+    return q_goal - approach(path, path.q0.copy(), q_goal)[0]
 
 
 def ring_steps(radius: float, count: int, step: float = STEP) -> int:
@@ -250,18 +249,16 @@ def steer(path, rng: np.random.Generator, solve_goal, *,
     ``solve_goal(q)`` the goal configuration nearest ``q``) are paired; the pairs
     are ranked by the knots their loops need (estimated from :func:`loop_effects`), and
     up to ``tries`` of those within ``max_knots`` are solved by Newton on the areas.
-    Returns the first whose missing motion falls below :data:`RESIDUAL_TOL`. ``say(str)``
+    Returns the first whose way left falls below :data:`RESIDUAL_TOL`. ``say(str)``
     reports each gait tried; once ``spent()`` is true no gait is begun (nor a Newton
     iteration of one) and None is returned.
     """
-    lo, hi = path.bounds()
-
     def draw(scale):
         return np.where(path.limited, path.centre + scale * path.half * rng.uniform(-1, 1, path.n),
                         path.q0 + rng.uniform(-np.pi, np.pi, path.n))
 
     goal_configs = [solve_goal(path.q0 if i == 0 else draw(1.0)) for i in range(goals)]
-    missing = [missing_motion(path, g)[0] for g in goal_configs]
+    missing = [missing_motion(path, g) for g in goal_configs]
     # a site is where the approach to a drawn configuration ends: there the loops are made
     S = np.array([approach(path, path.q0.copy(), draw(SITE_SPREAD))[0] for _ in range(sites)])
     S = S[[within(path, q[None]) for q in S]]
@@ -270,8 +267,8 @@ def steer(path, rng: np.random.Generator, solve_goal, *,
             say("capture loop gaits: no site within the joint limits")
         return None
     effects = loop_effects(path, S)
-    room = np.min(np.where(path.limited, np.minimum(S - lo, hi - S) - CLEARANCE, np.inf),
-                  axis=1)
+    lo, hi = path.bounds(CLEARANCE)
+    room = np.min(np.minimum(S - lo, hi - S), axis=1)  # inf where no joint is limited
     radius = np.minimum(LOOP_RADIUS, 0.9 * room)
     # the estimate of what the loops must make: the way left normal at each goal
     normal = [normal_rows(path, g[None])[0] @ r for g, r in zip(goal_configs, missing, strict=True)]
