@@ -2,8 +2,8 @@
 
 The command runs as the console script does (``main()`` without arguments, its
 ``sys.argv[0]`` the script's name) in a session of its own; the signal goes to the command
-(once, or twice in a row) at a random moment after the interpreter has started, from the
-modules' loading to the pool's workers running. Afterwards no process of the session may
+(once, or twice in a row) at a random moment after the package's first lines ran (they
+install the handlers), from the modules' loading to the pool's workers running. Afterwards no process of the session may
 be left, the output folder must be absent (or a complete earlier output) and no temporary
 folder may remain beside it.
 """
@@ -23,9 +23,10 @@ import reactionless
 
 EXAMPLES = Path(__file__).parents[1] / "examples" / "scenarios"
 
-#: The console script's start: a marker once the interpreter runs, then the CLI.
-CONSOLE = ("import os, sys; sys.argv[0] = 'reactionless'; os.write(1, b'started\\n'); "
-           "from reactionless.cli import main; sys.exit(main())")
+#: The console script's start (``from reactionless.cli import main``), with a marker once
+#: the package's first lines ran: the earliest moment Python code can handle a signal.
+CONSOLE = ("import os, sys; sys.argv[0] = 'reactionless'; import reactionless; "
+           "os.write(1, b'started\\n'); from reactionless.cli import main; sys.exit(main())")
 
 TRIES = 8
 #: Generous bound on "ends within 2 s" (a loaded 2-core machine).

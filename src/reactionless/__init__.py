@@ -4,8 +4,15 @@ Layers (each imports only those below it): ``math`` < ``model`` < ``dynamics`` <
 ``metrics`` < ``control`` < ``simulation`` < ``planning`` < ``plots`` < ``scenario`` < ``cli``.
 """
 
+import sys as _sys
 
-from reactionless.errors import (
+from reactionless import interrupts as _interrupts
+
+# The console script handles signals from its package's first line, before anything loads.
+if _interrupts.is_console_script((getattr(_sys, "argv", None) or [""])[0]):
+    _interrupts.exit_on_signal()
+
+from reactionless.errors import (  # noqa: E402 (after the signal handlers)
     ModelError,
     PlanningError,
     ReactionlessError,

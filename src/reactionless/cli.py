@@ -41,28 +41,23 @@ the command needs (imported by :func:`main` with the garbage collector paused, s
 
 from __future__ import annotations
 
+import argparse
+import gc
+import importlib
+import json
+import os
 import sys
+import time
+import warnings
+from collections.abc import Callable, Iterable, Iterator
+from contextlib import contextmanager
+from dataclasses import dataclass
+from pathlib import Path
 
-from reactionless import interrupts
-
-if interrupts.is_console_script(sys.argv[0]):  # handle signals while everything loads
-    interrupts.exit_on_signal()
-
-import argparse  # noqa: E402 (the imports below come after the signal handlers)
-import gc  # noqa: E402
-import importlib  # noqa: E402
-import json  # noqa: E402
-import os  # noqa: E402
-import time  # noqa: E402
-import warnings  # noqa: E402
-from collections.abc import Callable, Iterable, Iterator  # noqa: E402
-from contextlib import contextmanager  # noqa: E402
-from dataclasses import dataclass  # noqa: E402
-from pathlib import Path  # noqa: E402
-
-from reactionless import __version__  # noqa: E402
-from reactionless.errors import ReactionlessError  # noqa: E402
-from reactionless.model import BUILTIN_MODELS, builtin_model  # noqa: E402
+# The console script's signal handlers are installed by the package's ``__init__``, first.
+from reactionless import __version__, interrupts
+from reactionless.errors import ReactionlessError
+from reactionless.model import BUILTIN_MODELS, builtin_model
 
 PROG = "reactionless"
 EXIT_OK = 0
