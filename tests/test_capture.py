@@ -1,19 +1,25 @@
 """Strategy ``capture``: a searched reactionless path, tracked with the base still."""
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from scipy.interpolate import BSpline
 
 from reactionless.dynamics.pipeline import kinematic_pass
 from reactionless.dynamics.reactionless import coupling_inertia, null_space_projector
 from reactionless.model import builtin_model
 from reactionless.planning import parse_params, run_strategy
 from reactionless.planning.capture import (
+    COUPLING_TOL,
     FixedTarget,
     Transcription,
+    _Search,
     initial_paths,
     joint_bounds,
+    path_law,
     plan_capture,
     progress,
     smoothstep,
@@ -114,6 +120,60 @@ def test_a_refined_transcription_is_reactionless_to_second_order(paper):
         assert miss < 1e-6 and coupling < 1e-10 and len(Q) == knots + 1
         turns.append(_spline_base_turn(kin, y0, Q))
     assert turns[0] > 8 * turns[1] > 64 * turns[2]
+
+
+def _paper_path(paper, knots):
+    start = paper.state(PAPER_START)
+    kin = ZeroMomentumKinematics(paper, start)
+    y0 = kin.initial_vector(start)
+    goal = reachable_target(paper, start, np.array([2.6, 1.0, -2.2]))
+    lower, upper = joint_bounds(paper, 0.05)
+    path = Transcription(kin, y0, independent_rows(paper), lower, upper, knots=knots)
+    params = parse_params("capture", {"target": goal[:2].tolist()})
+    return path, goal, params
+
+
+def test_an_unsolved_start_is_solved_again_on_its_steps_or_finer_ones(paper):
+    """A start the iteration left short of a solution is polished (its own steps, then 2x,
+    4x): the search gets a solved path and counts what that cost."""
+    path, goal, params = _paper_path(paper, 6)
+    search = _Search(path, goal, params)
+    Q, miss, coupling = path.solve(goal, initial_paths(path, goal, search.rng, 0),
+                                   tol=search.tol, iterations=2)
+    assert not (miss < search.tol and coupling < COUPLING_TOL)  # left unsolved
+    before = search.evaluated()
+    current, Qr, miss_r, coupling_r = search.rescue(Q, miss, coupling)
+    assert miss_r < search.tol and coupling_r < COUPLING_TOL
+    assert current.knots in (6, 12, 24) and len(Qr) == current.knots + 1
+    assert np.array_equal(Qr[0], PAPER_START)
+    end = path.end_effector(Qr[-1:])[0]
+    assert np.linalg.norm((end - goal)[path.rows]) < search.tol
+    assert search.evaluated() > before
+
+
+def test_the_joint_law_follows_the_path_and_is_taken_where_the_other_misses(paper):
+    """The law that follows the joints alone is reactionless and ends where the path ends;
+    the search takes it when the end-effector law misses (here: an end-effector curve 5 cm
+    off the path's), and the end-effector law where that one is good enough."""
+    path, goal, params = _paper_path(paper, 6)
+    Q, miss, coupling = path.solve(goal, initial_paths(path, goal, np.random.default_rng(0), 0),
+                                   tol=1e-6)
+    fine = path.refined(96)
+    Q, miss, coupling = fine.polish(goal, fine.resample(Q), tol=1e-6)
+    assert miss < 1e-6 and coupling < COUPLING_TOL
+    law = path_law(fine, Q)
+    search = _Search(path, goal, params)
+    used, miss_used, _ = search.profile(law)
+    assert not used.joints_only and miss_used < search.enough
+    off = replace(law, ee=BSpline(law.ee.t, law.ee.c + [0.05, 0.0], law.ee.k))
+    used, miss_used, ref = search.profile(off)
+    assert used.joints_only and miss_used < search.enough
+    kin = path.kin
+    q = ref.y[:, kin.na:]
+    assert np.abs(q - law.spline(progress(ref.t, law.ramp)[0])).max() < 1e-3
+    assert np.abs(ref.y[:, 0] - ref.y[0, 0]).max() < 1e-12  # the base does not turn
+    qd = used.rates(kin.terms(ref.y), q, ref.t)
+    assert np.abs(np.einsum("kij,kj->ki", kin.terms(ref.y).Hbm, qd)).max() < 1e-10
 
 
 @settings(max_examples=20, deadline=None)

@@ -22,10 +22,13 @@ directly instead of growing it greedily (HDC) or along a straight line (task spa
   loops (``restarts``), until the end-effector misses the target by less than
   ``capture_tolerance / 1000`` and eq. (3) holds to :data:`COUPLING_TOL` on every step.
   Straight lines are seldom reactionless; the iteration bends them into the loops that a
-  non-integrable distribution needs (the Lie-bracket motions). A solved path whose law
-  (below) misses the target is solved again on :data:`REFINE_FACTOR` times the steps
-  from its own spline (mesh refinement, up to :data:`MAX_KNOTS` steps): what the midpoint
-  rule leaves of eq. (3) between the knots falls with the square of the step.
+  non-integrable distribution needs (the Lie-bracket motions). A start the iteration
+  leaves unsolved is polished again on its own steps and on :data:`RESCUE_FACTORS` times
+  them (it often stalls a few iterations short, or needs finer steps for its loops). A
+  solved path whose law (below) misses the target is solved again on
+  :data:`REFINE_FACTOR` (or 2) times the steps from its own spline (mesh refinement, up to
+  :data:`MAX_KNOTS` steps): what the midpoint rule leaves of eq. (3) between the knots
+  falls with the square of the step.
 * **Loop gaits.** Where no start gets there (the goal configurations lie off the
   reactionless leaf through the start, and the distribution is nearly integrable, so the
   iteration's loops stay too small), :mod:`reactionless.planning.gaits` builds the
@@ -40,6 +43,9 @@ directly instead of growing it greedily (HDC) or along a straight line (task spa
   them free, traversed with a quintic smoothstep, or on a long path a smooth trapezoid
   (rest, and zero acceleration, at both ends): :class:`PathLaw`. What the midpoint rule
   leaves of eq. (3) between the knots therefore does not add up to a miss at the end.
+  Where that law misses all the same (a long path, along which the arm drifts in its
+  self-motions), the law that holds the joints alone on the path is tried, and the closer
+  of the two kept.
 * **Timing.** The path does not depend on how fast it is run: the duration ``T`` is the
   shortest that keeps every planned joint rate within ``max_joint_rate`` (and the model's
   rate limits), at least ``min_duration``.
@@ -92,6 +98,7 @@ STALL_ITERATIONS = 15
 COUPLING_TOL = 1e-10  # rad, largest scaled residual of eq. (3) on a step of the path
 SMOOTHING = 1e-2  # weight of the penalty on bends in the search's first stage
 PATH_GAIN = 10.0  # per unit s, pull of the law back onto the transcribed path
+JOINT_PATH_GAIN = 50.0  # per unit s, the same for the law that follows the joints alone
 DAMPING = 1e-3  # damped least squares of the law's end-effector rows, times the reach
 SINGULAR_BAND = 0.05  # times the reach: below it, the law's damping grows
 DEFAULT_LIMIT_MARGIN = 0.05  # rad
@@ -102,6 +109,8 @@ GAIT_GOALS = 8  # goal configurations paired with them
 DEFAULT_GAITS = 3  # loop gaits solved at most when no start reaches the target
 DEFAULT_SEARCH_BUDGET = 2_000_000  # configurations evaluated by the search at most
 REFINE_FACTOR = 4  # a solved path whose law misses is solved again on this many times the steps
+POLISH_ITERATIONS = 400  # at most, polishing a path on finer steps (it stops when it stalls)
+RESCUE_FACTORS = (1, 2, 4)  # an unsolved start is polished again on these many times its steps
 MAX_KNOTS = 768  # steps of the finest transcription
 GAIT_MAX_KNOTS = 1536  # steps of the longest loop gait
 RAMP_STEPS = 24  # steps of the path over which a long path's progress ramps up (and down)
@@ -531,6 +540,13 @@ class PathLaw:
     does not add up to a miss at the end; the joints follow the path where the end-effector
     leaves them free. ``k_p``, ``k_q`` = :data:`PATH_GAIN` per unit ``s``.
 
+    With ``joints_only``, the joints alone follow the path: ``dq/ds = P w`` with ``k_q`` =
+    :data:`JOINT_PATH_GAIN`. On a long path, nearly reactionless between its knots, the
+    end-effector law lets the arm drift along its self-motions (where ``J_g P`` has a
+    small singular value, the damping gives way) and can miss by centimetres, while the
+    joints, held on the path, end where it ends; the search takes the law whose end is
+    closer (``_Search.profile``).
+
     Attributes
     ----------
     spline : scipy.interpolate.BSpline
@@ -541,12 +557,15 @@ class PathLaw:
         Length scale of the damping, m.
     ramp : float
         The progress law's ramp (:func:`progress`): 0.5 and above, the quintic smoothstep.
+    joints_only : bool
+        Follow the joints alone (no end-effector rows).
     """
 
     spline: object
     ee: object
     reach: float
     ramp: float = 0.5
+    joints_only: bool = False
 
     def __post_init__(self):
         self.tangent, self.ee_tangent = self.spline.derivative(), self.ee.derivative()
@@ -561,6 +580,9 @@ class PathLaw:
         sigma, ds = progress(s, self.ramp)
         ds = np.reshape(ds, (-1, 1))
         P = null_space_projector(terms.Hbm)
+        if self.joints_only:
+            u = ds * (self.tangent(sigma) + JOINT_PATH_GAIN * (self.spline(sigma) - q))
+            return (P @ u[..., None])[..., 0]
         nr = self.ee.c.shape[-1]
         rows = slice(0, nr)
         w = (P @ (ds * (self.tangent(sigma) + PATH_GAIN * (self.spline(sigma) - q)))[..., None])
@@ -708,8 +730,10 @@ def search_path(path: Transcription, goal: np.ndarray, params: CaptureParams,
     """A reactionless path to ``goal``.
 
     Levenberg-Marquardt (:meth:`Transcription.solve`) from the starts of
-    :func:`initial_paths` in turn (seeded by ``params.seed``); a solved transcription's
-    law is integrated in ``s`` (:meth:`PathLaw.profile`). Where that law misses the goal by
+    :func:`initial_paths` in turn (seeded by ``params.seed``), a start it leaves unsolved
+    polished again on its own and finer steps (:meth:`_Search.rescue`); a solved
+    transcription's law is integrated in ``s`` (:meth:`_Search.profile`: the end-effector
+    law, or the joints' law where that one misses). Where that law misses the goal by
     ``capture_tolerance / 10`` or more (the midpoint rule's residual between the knots adds
     up along a long path), the path is solved again on :data:`REFINE_FACTOR` times the
     steps, from its own spline (:meth:`Transcription.polish`), up to :data:`MAX_KNOTS`
@@ -731,10 +755,15 @@ def search_path(path: Transcription, goal: np.ndarray, params: CaptureParams,
         Q, miss, coupling = path.solve(goal, initial_paths(path, goal, search.rng, attempt),
                                        tol=search.tol)
         solved = miss < search.tol and coupling < COUPLING_TOL
-        Q, law, law_miss, ref, steps = search.settle(path, Q, solved)
+        current, rescued = path, ""
+        if not solved and not search.spent():
+            current, Q, miss, coupling = search.rescue(Q, miss, coupling)
+            solved = miss < search.tol and coupling < COUPLING_TOL
+            rescued = f" on {current.knots} steps" if solved else ""
+        Q, law, law_miss, ref, steps = search.settle(current, Q, solved)
         if ctx is not None:
             ctx.say(f"capture search start {attempt}: transcription "
-                    f"{'solved' if solved else 'not solved'} (coupling residual "
+                    f"{'solved' + rescued if solved else 'not solved'} (coupling residual "
                     f"{coupling:.1e} rad)"
                     + (f", its law on {steps} steps ends {law_miss:.2e} m from the target"
                        if solved else f", {miss:.2e} m from the target"))
@@ -749,19 +778,21 @@ def search_path(path: Transcription, goal: np.ndarray, params: CaptureParams,
                 f"spent ({search.evaluated()} evaluated)")
     _, Q, law, miss, ref = search.best
     if ref is None:  # no start solved: the closest law, run as it is
-        miss, ref = search.profile(law)
+        law, miss, ref = search.profile(law)
     return Q, law, miss, ref, search.tried, search.evaluated()
 
 
 def refinement(knots: int, gait: bool = False) -> int:
     """How many times the steps of a path on ``knots`` steps are refined: 1 for none.
 
-    :data:`REFINE_FACTOR` up to :data:`MAX_KNOTS` steps; beyond, a loop gait's path
+    :data:`REFINE_FACTOR`, or 2, up to :data:`MAX_KNOTS` steps; beyond, a loop gait's path
     (``gait``) is refined twice up to twice :data:`GAIT_MAX_KNOTS`, a transcription's not
     at all (its law already had :data:`MAX_KNOTS` steps to follow).
     """
     if knots * REFINE_FACTOR <= MAX_KNOTS:
         return REFINE_FACTOR
+    if knots * 2 <= MAX_KNOTS:
+        return 2
     return 2 if gait and knots * 2 <= 2 * GAIT_MAX_KNOTS else 1
 
 
@@ -788,16 +819,52 @@ class _Search:
         extra = active.evaluations if active is not None and active is not self.path else 0
         return self.evaluated() + extra >= self.params.search_budget
 
-    def profile(self, law: PathLaw) -> tuple[float, Reference]:
-        """The law in ``s`` and its end's miss (m).
+    def profile(self, law: PathLaw) -> tuple[PathLaw, float, Reference]:
+        """The law in ``s``, its end's miss (m) and its profile.
 
-        At least ``capture_tolerance / 10`` (never good enough) where the profile ended
-        early (:meth:`PathLaw.profile`).
+        The law that follows the end-effector first; where it misses by
+        ``capture_tolerance / 10`` or more, the one that follows the joints alone
+        (:class:`PathLaw`), and the closer of the two. A miss is at least
+        ``capture_tolerance / 10`` (never good enough) where the profile ended early
+        (:meth:`PathLaw.profile`).
         """
-        kin = self.path.kin
-        ref = law.profile(kin, self.path.y0, self.params.samples)
-        miss = float(np.linalg.norm((kin.terms(ref.y[-1]).ee - self.goal)[self.path.rows]))
-        return (miss if ref.status != "failed" else max(miss, self.enough)), ref
+        best = None
+        for variant in (law, replace(law, joints_only=True)):
+            ref = variant.profile(self.path.kin, self.path.y0, self.params.samples)
+            miss = float(np.linalg.norm(
+                (self.path.kin.terms(ref.y[-1]).ee - self.goal)[self.path.rows]))
+            miss = miss if ref.status != "failed" else max(miss, self.enough)
+            if best is None or miss < best[1]:
+                best = (variant, miss, ref)
+            if miss < self.enough:
+                break
+        return best
+
+    def rescue(self, Q: np.ndarray, miss: float, coupling: float
+               ) -> tuple[Transcription, np.ndarray, float, float]:
+        """A start that :meth:`Transcription.solve` left unsolved, solved again.
+
+        The exact stage alone (:meth:`Transcription.polish`) from the start's knots ``Q``
+        (K + 1, n), on its own steps and on :data:`RESCUE_FACTORS` times them (up to
+        :data:`MAX_KNOTS`): the iteration often stalls a few steps short of a solution that
+        more iterations, or finer steps (more room for the loops), reach. Returns the
+        transcription, knots (K' + 1, n), miss (m) and coupling residual (rad) of the
+        first that solves it, or of ``Q`` itself when none does.
+        """
+        path = self.path
+        for factor in RESCUE_FACTORS:
+            if path.knots * factor > MAX_KNOTS or self.spent():
+                break
+            fine = path if factor == 1 else path.refined(path.knots * factor)
+            before = fine.evaluations
+            Qf, miss_f, coupling_f = fine.polish(
+                self.goal, Q[1:] if factor == 1 else fine.resample(Q), tol=self.tol,
+                iterations=POLISH_ITERATIONS)
+            if fine is not path:
+                self.evaluations += fine.evaluations - before
+            if miss_f < self.tol and coupling_f < COUPLING_TOL:
+                return fine, Qf, miss_f, coupling_f
+        return path, Q, miss, coupling
 
     def settle(self, current: Transcription, Q: np.ndarray, solved: bool, gait: bool = False):
         """The law of knots ``Q`` of ``current``, refined while its law misses.
@@ -810,16 +877,17 @@ class _Search:
         """
         law, miss, ref = path_law(current, Q), np.inf, None
         if solved:
-            miss, ref = self.profile(law)
+            law, miss, ref = self.profile(law)
         while (solved and miss >= self.enough and refinement(current.knots, gait) > 1
                and not self.spent()):
             fine = current.refined(current.knots * refinement(current.knots, gait))
-            Qf, miss_f, coupling_f = fine.polish(self.goal, fine.resample(Q), tol=self.tol)
+            Qf, miss_f, coupling_f = fine.polish(self.goal, fine.resample(Q), tol=self.tol,
+                                                 iterations=POLISH_ITERATIONS)
             self.evaluations += fine.evaluations
             if not (miss_f < self.tol and coupling_f < COUPLING_TOL):
                 break
             law_f = path_law(fine, Qf)
-            miss_f, ref_f = self.profile(law_f)
+            law_f, miss_f, ref_f = self.profile(law_f)
             if miss_f >= miss:
                 break
             current, Q, law, miss, ref = fine, Qf, law_f, miss_f, ref_f
