@@ -14,6 +14,7 @@ from reactionless.model import builtin_model
 from reactionless.planning import parse_params, run_strategy
 from reactionless.planning.capture import (
     COUPLING_TOL,
+    END_FADE,
     FixedTarget,
     Transcription,
     _Search,
@@ -151,10 +152,11 @@ def test_an_unsolved_start_is_solved_again_on_its_steps_or_finer_ones(paper):
     assert search.evaluated() > before
 
 
-def test_the_joint_law_follows_the_path_and_is_taken_where_the_other_misses(paper):
-    """The law that follows the joints alone is reactionless and ends where the path ends;
-    the search takes it when the end-effector law misses (here: an end-effector curve 5 cm
-    off the path's), and the end-effector law where that one is good enough."""
+def test_the_law_holding_the_joints_follows_the_path_and_the_closer_law_is_kept(paper):
+    """The law that holds the joints on the path is reactionless, blind to the end-effector
+    curve until its last END_FADE, and ends where the path ends. The search keeps the
+    end-effector law where it is good enough (one integration), else the closer of the
+    two (here both aim at an end-effector curve 5 cm off the path's end)."""
     path, goal, params = _paper_path(paper, 6)
     Q, miss, coupling = path.solve(goal, initial_paths(path, goal, np.random.default_rng(0), 0),
                                    tol=1e-6)
@@ -164,16 +166,26 @@ def test_the_joint_law_follows_the_path_and_is_taken_where_the_other_misses(pape
     law = path_law(fine, Q)
     search = _Search(path, goal, params)
     used, miss_used, _ = search.profile(law)
-    assert not used.joints_only and miss_used < search.enough
-    off = replace(law, ee=BSpline(law.ee.t, law.ee.c + [0.05, 0.0], law.ee.k))
-    used, miss_used, ref = search.profile(off)
-    assert used.joints_only and miss_used < search.enough
+    assert not used.hold_joints and miss_used < search.enough
     kin = path.kin
-    q = ref.y[:, kin.na:]
-    assert np.abs(q - law.spline(progress(ref.t, law.ramp)[0])).max() < 1e-3
+    hold = replace(law, hold_joints=True)
+    ref = hold.profile(kin, path.y0, 200)
+    q, terms = ref.y[:, kin.na:], kin.terms(ref.y)
+    assert np.linalg.norm((terms.ee[-1] - goal)[path.rows]) < search.enough
+    assert np.abs(q - law.spline(progress(ref.t, law.ramp)[0])).max() < 5e-3  # rad
     assert np.abs(ref.y[:, 0] - ref.y[0, 0]).max() < 1e-12  # the base does not turn
-    qd = used.rates(kin.terms(ref.y), q, ref.t)
-    assert np.abs(np.einsum("kij,kj->ki", kin.terms(ref.y).Hbm, qd)).max() < 1e-10
+    qd = hold.rates(terms, q, ref.t)
+    assert np.abs(np.einsum("kij,kj->ki", terms.Hbm, qd)).max() < 1e-10
+    shifted = BSpline(law.ee.t, law.ee.c + [0.05, 0.0], law.ee.k)
+    blind = progress(ref.t, law.ramp)[0] < 1.0 - END_FADE
+    qd_off = replace(hold, ee=shifted).rates(terms, q, ref.t)
+    assert np.array_equal(qd_off[blind], qd[blind]) and not np.allclose(qd_off, qd)
+    off = replace(law, ee=shifted)
+    misses = [np.linalg.norm((kin.terms(v.profile(kin, path.y0, 200).y[-1]).ee - goal)[path.rows])
+              for v in (off, replace(off, hold_joints=True))]
+    used, miss_used, _ = search.profile(off)
+    assert miss_used == pytest.approx(min(misses), rel=1e-12) and miss_used > search.enough
+    assert used.hold_joints == (misses[1] < misses[0])
 
 
 @settings(max_examples=20, deadline=None)

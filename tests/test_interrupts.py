@@ -3,9 +3,9 @@
 The command runs as the console script does (``main()`` without arguments, its
 ``sys.argv[0]`` the script's name) in a session of its own; the signal goes to the command
 (once, or twice in a row) at a random moment after the package's first lines ran (they
-install the handlers), from the modules' loading to the pool's workers running. Afterwards no process of the session may
-be left, the output folder must be absent (or a complete earlier output) and no temporary
-folder may remain beside it.
+install the handlers), from the modules' loading to the pool's workers running. Afterwards
+no process of the session may be left, the output folder must be absent (or a complete
+earlier output) and no temporary folder may remain beside it.
 """
 
 import os

@@ -98,10 +98,14 @@ STALL_ITERATIONS = 15
 COUPLING_TOL = 1e-10  # rad, largest scaled residual of eq. (3) on a step of the path
 SMOOTHING = 1e-2  # weight of the penalty on bends in the search's first stage
 PATH_GAIN = 10.0  # per unit s, pull of the law back onto the transcribed path
-JOINT_PATH_GAIN = 50.0  # per unit s, the same for the law that follows the joints alone
+JOINT_PATH_GAIN = 50.0  # per unit s, the same for the law that holds the joints on the path
+END_FADE = 0.1  # of the progress, over which that law fades the end-effector term in
 DAMPING = 1e-3  # damped least squares of the law's end-effector rows, times the reach
 SINGULAR_BAND = 0.05  # times the reach: below it, the law's damping grows
 DEFAULT_LIMIT_MARGIN = 0.05  # rad
+# rad, kept by the searched path beyond the margin: the law strays from the path by up to
+# a few 1e-4 rad, and would meet the plan's stop where the path runs along a limit
+PATH_CLEARANCE = 0.005
 FD_STEP = 1e-6
 RATE_MARGIN = 1.03
 GAIT_PROBES = 192  # probe rings of the loop gaits' sites: 192 / planes sites
@@ -151,7 +155,8 @@ class CaptureParams(StrategyParams):
     seed : int
         Seed of the random starts (the search is deterministic for a seed).
     limit_margin : float
-        Distance kept from the joint position limits, rad.
+        Distance kept from the joint position limits, rad: the plan stops there (the
+        searched path keeps :data:`PATH_CLEARANCE` more).
     gaits : int
         Loop gaits solved at most when no start reaches the target (0: none); see
         :mod:`reactionless.planning.gaits`.
@@ -540,12 +545,15 @@ class PathLaw:
     does not add up to a miss at the end; the joints follow the path where the end-effector
     leaves them free. ``k_p``, ``k_q`` = :data:`PATH_GAIN` per unit ``s``.
 
-    With ``joints_only``, the joints alone follow the path: ``dq/ds = P w`` with ``k_q`` =
-    :data:`JOINT_PATH_GAIN`. On a long path, nearly reactionless between its knots, the
-    end-effector law lets the arm drift along its self-motions (where ``J_g P`` has a
-    small singular value, the damping gives way) and can miss by centimetres, while the
-    joints, held on the path, end where it ends; the search takes the law whose end is
-    closer (``_Search.profile``).
+    With ``hold_joints``, the joints follow the path alone, ``dq/ds = P w`` with ``k_q`` =
+    :data:`JOINT_PATH_GAIN`, until the last :data:`END_FADE` of the progress, over which
+    the end-effector term fades in (a smoothstep weight on the second term, ``k_p`` =
+    :data:`PATH_GAIN` / :data:`END_FADE`: its time constant a tenth of that window). On a long
+    path, nearly reactionless between its knots, the end-effector law lets the arm drift
+    along its self-motions (where ``J_g P`` has a small singular value, the damping gives
+    way) and can miss by centimetres, while the joints, held on the path, end near where it
+    ends, and the end-effector term takes up the rest; the search takes the law whose end
+    is closer (``_Search.profile``).
 
     Attributes
     ----------
@@ -557,15 +565,15 @@ class PathLaw:
         Length scale of the damping, m.
     ramp : float
         The progress law's ramp (:func:`progress`): 0.5 and above, the quintic smoothstep.
-    joints_only : bool
-        Follow the joints alone (no end-effector rows).
+    hold_joints : bool
+        Hold the joints on the path, the end-effector term only at the end.
     """
 
     spline: object
     ee: object
     reach: float
     ramp: float = 0.5
-    joints_only: bool = False
+    hold_joints: bool = False
 
     def __post_init__(self):
         self.tangent, self.ee_tangent = self.spline.derivative(), self.ee.derivative()
@@ -580,13 +588,15 @@ class PathLaw:
         sigma, ds = progress(s, self.ramp)
         ds = np.reshape(ds, (-1, 1))
         P = null_space_projector(terms.Hbm)
-        if self.joints_only:
-            u = ds * (self.tangent(sigma) + JOINT_PATH_GAIN * (self.spline(sigma) - q))
-            return (P @ u[..., None])[..., 0]
+        gain, ee_gain, weight = PATH_GAIN, PATH_GAIN, 1.0
+        if self.hold_joints:  # the end-effector task fades in over the last END_FADE
+            gain, ee_gain = JOINT_PATH_GAIN, PATH_GAIN / END_FADE
+            fade = np.clip((np.atleast_1d(sigma) - 1.0 + END_FADE) / END_FADE, 0.0, 1.0)
+            weight = np.reshape(smoothstep(fade), (-1, 1, 1))
         nr = self.ee.c.shape[-1]
         rows = slice(0, nr)
-        w = (P @ (ds * (self.tangent(sigma) + PATH_GAIN * (self.spline(sigma) - q)))[..., None])
-        v = ds * (self.ee_tangent(sigma) + PATH_GAIN * (self.ee(sigma) - terms.ee[:, rows]))
+        w = (P @ (ds * (self.tangent(sigma) + gain * (self.spline(sigma) - q)))[..., None])
+        v = ds * (self.ee_tangent(sigma) + ee_gain * (self.ee(sigma) - terms.ee[:, rows]))
         A = terms.Jg[:, rows, :] @ P
         At = np.swapaxes(A, 1, 2)
         # damping grows where J_g P nears a singularity (smallest singular value below
@@ -596,7 +606,7 @@ class PathLaw:
         damping = (DAMPING * self.reach) ** 2 + np.maximum(band - low[:, :1], 0.0)
         Vt = np.swapaxes(V, 1, 2)
         correction = V @ ((Vt @ (v[..., None] - A @ w)) / (low + damping)[..., None])
-        return (w + At @ correction)[..., 0]
+        return (w + weight * (At @ correction))[..., 0]
 
     def profile(self, kin: ZeroMomentumKinematics, y0: np.ndarray, samples: int
                 ) -> Reference:
@@ -826,14 +836,17 @@ class _Search:
         ``capture_tolerance / 10`` or more, the one that follows the joints alone
         (:class:`PathLaw`), and the closer of the two. A miss is at least
         ``capture_tolerance / 10`` (never good enough) where the profile ended early
-        (:meth:`PathLaw.profile`).
+        (:meth:`PathLaw.profile`) or crosses the plan's stops (the joint limits less the
+        margin: the path's bounds widened by :data:`PATH_CLEARANCE`).
         """
-        best = None
-        for variant in (law, replace(law, joints_only=True)):
-            ref = variant.profile(self.path.kin, self.path.y0, self.params.samples)
-            miss = float(np.linalg.norm(
-                (self.path.kin.terms(ref.y[-1]).ee - self.goal)[self.path.rows]))
-            miss = miss if ref.status != "failed" else max(miss, self.enough)
+        best, kin = None, self.path.kin
+        lower, upper = self.path.bounds(-PATH_CLEARANCE)
+        for variant in (law, replace(law, hold_joints=True)):
+            ref = variant.profile(kin, self.path.y0, self.params.samples)
+            miss = float(np.linalg.norm((kin.terms(ref.y[-1]).ee - self.goal)[self.path.rows]))
+            q = ref.y[:, kin.na:]
+            if ref.status == "failed" or (q < lower).any() or (q > upper).any():
+                miss = max(miss, self.enough)
             if best is None or miss < best[1]:
                 best = (variant, miss, ref)
             if miss < self.enough:
@@ -940,7 +953,8 @@ def plan_capture(model: FloatingBaseModel, initial: State, target: Target | np.n
     kin = ZeroMomentumKinematics(model, initial)
     y0 = kin.initial_vector(initial)
     lower, upper = joint_bounds(model, params.limit_margin)
-    path = Transcription(kin, y0, independent_rows(model), lower, upper, params.knots)
+    path = Transcription(kin, y0, independent_rows(model), lower + PATH_CLEARANCE,
+                         upper - PATH_CLEARANCE, params.knots)
     goal = target.position(t0)
     knots, law, miss, profile, tried, evaluations = search_path(path, goal, params, ctx)
     peak = np.abs(profile.yd[:, kin.na:]).max(axis=0)
