@@ -833,8 +833,8 @@ class _Search:
         """The law in ``s``, its end's miss (m) and its profile.
 
         The law that follows the end-effector first; where it misses by
-        ``capture_tolerance / 10`` or more, the one that follows the joints alone
-        (:class:`PathLaw`), and the closer of the two. A miss is at least
+        ``capture_tolerance / 10`` or more, the one that holds the joints on the path
+        (``hold_joints``, :class:`PathLaw`), and the closer of the two. A miss is at least
         ``capture_tolerance / 10`` (never good enough) where the profile ended early
         (:meth:`PathLaw.profile`) or crosses the plan's stops (the joint limits less the
         margin: the path's bounds widened by :data:`PATH_CLEARANCE`).
