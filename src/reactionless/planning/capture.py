@@ -869,12 +869,11 @@ class _Search:
             if path.knots * factor > MAX_KNOTS or self.spent():
                 break
             fine = path if factor == 1 else path.refined(path.knots * factor)
-            before = fine.evaluations
             Qf, miss_f, coupling_f = fine.polish(
                 self.goal, Q[1:] if factor == 1 else fine.resample(Q), tol=self.tol,
                 iterations=POLISH_ITERATIONS)
-            if fine is not path:
-                self.evaluations += fine.evaluations - before
+            if fine is not path:  # the path's own evaluations are counted already
+                self.evaluations += fine.evaluations
             if miss_f < self.tol and coupling_f < COUPLING_TOL:
                 return fine, Qf, miss_f, coupling_f
         return path, Q, miss, coupling
