@@ -10,8 +10,11 @@ from scipy.interpolate import BSpline
 
 from reactionless.dynamics.pipeline import kinematic_pass
 from reactionless.dynamics.reactionless import coupling_inertia, null_space_projector
+from reactionless.experiments import PAPER_SETUPS
+from reactionless.metrics import attitude_change
 from reactionless.model import builtin_model
 from reactionless.planning import parse_params, run_strategy
+from reactionless.planning.base import RunContext
 from reactionless.planning.capture import (
     COUPLING_TOL,
     END_FADE,
@@ -21,12 +24,14 @@ from reactionless.planning.capture import (
     initial_paths,
     joint_bounds,
     path_law,
+    plan_approach,
     plan_capture,
     progress,
     smoothstep,
 )
 from reactionless.planning.common import independent_rows
 from reactionless.planning.kinematics import ZeroMomentumKinematics
+from reactionless.planning.tracking import plan_and_track
 
 PAPER_START = np.array([-1.3, 2.9, 2.6])
 
@@ -152,11 +157,13 @@ def test_an_unsolved_start_is_solved_again_on_its_steps_or_finer_ones(paper):
     assert search.evaluated() > before
 
 
-def test_the_law_holding_the_joints_follows_the_path_and_the_closer_law_is_kept(paper):
+def test_the_law_holding_the_joints_follows_the_path_and_the_closer_law_is_kept(paper,
+                                                                               monkeypatch):
     """The law that holds the joints on the path is reactionless, blind to the end-effector
     curve until its last END_FADE, and ends where the path ends. The search keeps the
     end-effector law where it is good enough (one integration), else the closer of the
-    two (here both aim at an end-effector curve 5 cm off the path's end)."""
+    two (here both aim at an end-effector curve 5 cm off the path's end; no approach)."""
+    monkeypatch.setattr("reactionless.planning.capture.APPROACH_RADIUS", 0.0)
     path, goal, params = _paper_path(paper, 6)
     Q, miss, coupling = path.solve(goal, initial_paths(path, goal, np.random.default_rng(0), 0),
                                    tol=1e-6)
@@ -279,3 +286,61 @@ def test_capture_plans_stay_within_the_limits(dq):
     lower, upper = model.joint_limits
     q = ref.y[:, 1:]
     assert (q >= lower - 1e-9).all() and (q <= upper + 1e-9).all()
+
+
+@pytest.mark.parametrize("name", ["paper-planar3", "satellite-7dof"])
+def test_the_approach_takes_the_end_effector_to_a_near_target_with_the_base_still(name):
+    """From rest, a target 4 cm off the end-effector: the approach's profile ends on it with
+    reactionless rates (the base's attitude unchanged), within the rate bound, and its
+    tracking in full dynamics captures with the base still."""
+    model = builtin_model(name)
+    start = model.state(np.array(PAPER_SETUPS[name].start))
+    kin = ZeroMomentumKinematics(model, start)
+    y0 = kin.initial_vector(start)
+    rows = independent_rows(model)
+    offset = np.zeros(3)
+    offset[rows] = 0.04 / np.sqrt(len(rows))
+    goal = kin.terms(y0).ee + offset
+    params = parse_params("capture", {"target": goal[rows].tolist()})
+    approach = plan_approach(model, start, goal, params, t0=1.0)
+    assert approach.found and approach.miss_m < 1e-5
+    prof = approach.profile
+    assert np.abs(prof.y[:, : kin.na] - y0[: kin.na]).max() < 1e-12  # the base does not turn
+    line = prof.y[-1, kin.na:] - prof.y[0, kin.na:]
+    assert 1e-3 < np.abs(line).max() and approach.plan.t0 == 1.0
+    assert approach.duration_s >= params.min_duration
+    ref = approach.reference(0.2)
+    assert np.abs(ref.yd[:, kin.na:]).max() <= params.max_joint_rate
+    result = plan_and_track(model, start, approach.plan, RunContext.for_model(model),
+                            target=goal, tolerance=params.capture_tolerance, reference=ref)
+    assert result.status == "captured"
+    assert attitude_change(result.base_quaternion) < 1e-6
+
+
+def test_a_law_ending_near_the_target_is_finished_by_the_approach(paper, monkeypatch):
+    """The search takes the approach's miss where the law ends near the target; a tracked
+    plan ending off the target is finished by the approach from the tracked state."""
+    path, goal, params = _paper_path(paper, 6)
+    Q, miss, coupling = path.solve(goal, initial_paths(path, goal, np.random.default_rng(0), 0),
+                                   tol=1e-6)
+    fine = path.refined(96)
+    Q, miss, coupling = fine.polish(goal, fine.resample(Q), tol=1e-6)
+    law = path_law(fine, Q)
+    off = replace(law, ee=BSpline(law.ee.t, law.ee.c + [0.03, 0.0], law.ee.k))
+    search = _Search(path, goal, params)
+    _, with_approach, _ = search.profile(off)
+    monkeypatch.setattr("reactionless.planning.capture.APPROACH_RADIUS", 0.0)
+    _, law_alone, _ = search.profile(off)
+    assert law_alone > 0.02 and with_approach < search.enough
+    # soft PD gains leave the tracked arm behind its plan: the approach from where it
+    # stopped takes it on to the target
+    start = paper.state(PAPER_START)
+    target = reachable_target(paper, start, np.array([0.4, -1.9, 1.2]))[:2].tolist()
+    soft = RunContext.for_model(paper, tracking="pd", kp=2.0, kd=3.0)
+    result = run_strategy(paper, start, "capture", {"target": target, "settle_time": 0.5},
+                          ctx=soft)
+    m = result.metrics
+    assert m["path_found"] and m["approach_time_s"] is not None
+    assert m["approach_start_error_m"] > params.capture_tolerance
+    assert result.t[-1] > m["approach_time_s"] == pytest.approx(m["plan_duration_s"] + 0.5)
+    assert m["approach_planned_miss_m"] < params.capture_tolerance / 10

@@ -46,6 +46,15 @@ directly instead of growing it greedily (HDC) or along a straight line (task spa
   Where that law misses all the same (a long path, along which the arm drifts in its
   self-motions), the law that holds the joints alone on the path is tried, and the closer
   of the two kept.
+* **Approach.** On the paper's arm and on spatial arms of six joints or more, ``J_g P``
+  (the end-effector Jacobian on the reaction null space) has full row rank away from its
+  singularities: small end-effector motions need no base rotation. A law that ends near
+  the target, within :data:`APPROACH_RADIUS` of the reach, is followed by the approach of
+  :func:`approach_law` (the straight line of eq. 15 and the quintic of eq. 17, in the null
+  space), and the search takes the approach's miss as the plan's. When a tracked plan
+  ends off the target (a long plan's tracking drifts in the joint directions that the
+  reactionless feedback cannot correct), the approach is planned again from the tracked
+  state, and run when its profile ends on the target.
 * **Timing.** The path does not depend on how fast it is run: the duration ``T`` is the
   shortest that keeps every planned joint rate within ``max_joint_rate`` (and the model's
   rate limits), at least ``min_duration``.
@@ -88,6 +97,7 @@ from reactionless.planning.kinematics import KinematicTerms, ZeroMomentumKinemat
 from reactionless.planning.reference import Reference, integrate_reference, knot_times
 from reactionless.planning.targets import DEFAULT_CAPTURE_TOLERANCE, check_reachable, target_vector
 from reactionless.planning.tracking import Plan, plan_and_track
+from reactionless.simulation import SimulationResult
 
 DEFAULT_CAPTURE_RATE = 0.5  # rad/s, largest planned joint rate
 DEFAULT_KNOTS = 48
@@ -106,6 +116,9 @@ DEFAULT_LIMIT_MARGIN = 0.05  # rad
 # rad, kept by the searched path beyond the margin: the law strays from the path by up to
 # a few 1e-4 rad, and would meet the plan's stop where the path runs along a limit
 PATH_CLEARANCE = 0.005
+# times the reach: a law ending this close to the target, not close enough, is followed by
+# the reactionless approach from its end (the search's miss is then the approach's)
+APPROACH_RADIUS = 0.05
 FD_STEP = 1e-6
 RATE_MARGIN = 1.03
 GAIT_PROBES = 192  # probe rings of the loop gaits' sites: 192 / planes sites
@@ -677,6 +690,28 @@ def path_law(path: Transcription, knots: np.ndarray) -> PathLaw:
     return PathLaw(spline, make_interp_spline(fine, ee, k=3), path.reach, ramp)
 
 
+def approach_law(kin: ZeroMomentumKinematics, y: np.ndarray, goal: np.ndarray,
+                 rows: np.ndarray, reach: float) -> PathLaw:
+    """The reactionless approach from reference vector ``y`` to ``goal`` (3,) m: a :class:`PathLaw`.
+
+    The end-effector (``rows``) is asked to move along the straight line from where it is
+    at ``y`` to the goal with the quintic smoothstep (the task-space plan of eq. 15 and
+    17), within the reaction null space, while the joints are held where they are in the
+    directions the end-effector leaves free. Where ``J_g P`` has full row rank (a spatial
+    arm with at least six joints, or the paper's arm: a null space of ``n - m`` dimensions
+    with ``n - m`` at least the rows) the end-effector is locally controllable without
+    turning the base, so a path that ends near the target, or a tracked run that drifted
+    off its plan, can be finished this way; the law's damping keeps it bounded where the
+    line passes near a singularity of ``J_g P`` (and its profile then misses).
+    """
+    q = np.asarray(y[kin.na:], dtype=float)
+    p = kin.terms(y).ee[rows]
+    s = np.array([0.0, 1.0])
+    return PathLaw(make_interp_spline(s, np.array([q, q]), k=1),
+                   make_interp_spline(s, np.array([p, np.asarray(goal, dtype=float)[rows]]), k=1),
+                   reach)
+
+
 @dataclass(frozen=True)
 class CapturePlan:
     """The outcome of the search: the plan and what it took.
@@ -687,7 +722,9 @@ class CapturePlan:
     knots : ndarray (K + 1, n)
         The transcribed path's joint angles, rad, the start first.
     miss_m : float
-        Distance of the plan's end-effector at its end from the target, m.
+        Distance of the plan's end-effector at its end from the target, m: at the end of
+        the law, or of the approach that follows it where the law ends near the target
+        (:meth:`_Search.profile`).
     found : bool
         Whether the plan ends within ``capture_tolerance / 10`` of the target.
     duration_s : float
@@ -697,6 +734,8 @@ class CapturePlan:
     law : PathLaw
     profile : Reference
         The law integrated in ``s`` (:meth:`PathLaw.profile`).
+    path_miss_m : float or None
+        Distance of the law's end from the target, m (the approach's start).
     """
 
     plan: Plan
@@ -708,15 +747,23 @@ class CapturePlan:
     paths_evaluated: int
     law: PathLaw
     profile: Reference
+    path_miss_m: float | None = None
 
     def reference(self, knot_dt: float) -> Reference:
         """The plan's reference in time, knots at most ``knot_dt`` s apart.
+
+        And at least one knot a step of the path (a long path's loops are finer than the
+        knots of a run's usual spacing: a cubic between knots several steps apart leaves
+        the path, and its tracking drifts in the directions that the reactionless
+        correction leaves alone: 0.27 m on a 768-step, 17 s path of ``satellite-7dof``
+        tracked with knots 0.2 s apart; captured with knots a step apart).
 
         From the profile (:meth:`PathLaw.in_time`, no second integration) when the profile
         meets none of the plan's stops (a joint limit); otherwise the plan integrated in
         time with its stops (:meth:`~reactionless.planning.tracking.Plan.reference`).
         """
         plan, profile = self.plan, self.profile
+        knot_dt = min(knot_dt, self.duration_s / max(len(self.knots) - 1, 1))
         t, terms = plan.t0 + self.duration_s * profile.t, profile.kin.terms(profile.y)
         if all(np.all(stop(t, profile.y, terms) > 0) for stop, *_ in plan.events):
             return self.law.in_time(self.profile, plan.t0, self.duration_s, plan.t1, knot_dt)
@@ -830,28 +877,37 @@ class _Search:
         return self.evaluated() + extra >= self.params.search_budget
 
     def profile(self, law: PathLaw) -> tuple[PathLaw, float, Reference]:
-        """The law in ``s``, its end's miss (m) and its profile.
+        """The law in ``s``, the miss (m) of the plan it makes and its profile.
 
         The law that follows the end-effector first; where it misses by
         ``capture_tolerance / 10`` or more, the one that holds the joints on the path
         (``hold_joints``, :class:`PathLaw`), and the closer of the two. A miss is at least
         ``capture_tolerance / 10`` (never good enough) where the profile ended early
         (:meth:`PathLaw.profile`) or crosses the plan's stops (the joint limits less the
-        margin: the path's bounds widened by :data:`PATH_CLEARANCE`).
+        margin: the path's bounds widened by :data:`PATH_CLEARANCE`). Where the closer law
+        ends within :data:`APPROACH_RADIUS` (times the reach) but not within
+        ``capture_tolerance / 10``, the miss is that of the approach from its end
+        (:func:`approach_law`) when it comes closer: the plan's end-effector is taken the
+        rest of the way there without turning the base.
         """
         best, kin = None, self.path.kin
         lower, upper = self.path.bounds(-PATH_CLEARANCE)
         for variant in (law, replace(law, hold_joints=True)):
             ref = variant.profile(kin, self.path.y0, self.params.samples)
-            miss = float(np.linalg.norm((kin.terms(ref.y[-1]).ee - self.goal)[self.path.rows]))
-            q = ref.y[:, kin.na:]
-            if ref.status == "failed" or (q < lower).any() or (q > upper).any():
-                miss = max(miss, self.enough)
+            miss = profile_miss(kin, ref, self.goal, self.path.rows, lower, upper, self.enough)
             if best is None or miss < best[1]:
                 best = (variant, miss, ref)
             if miss < self.enough:
-                break
-        return best
+                return best
+        law, miss, ref = best
+        distance = float(np.linalg.norm((kin.terms(ref.y[-1]).ee - self.goal)[self.path.rows]))
+        if miss == distance and distance < APPROACH_RADIUS * self.path.reach:
+            end = ref.y[-1]
+            approach = approach_law(kin, end, self.goal, self.path.rows, self.path.reach)
+            after = profile_miss(kin, approach.profile(kin, end, self.params.samples),
+                                 self.goal, self.path.rows, lower, upper, self.enough)
+            miss = min(miss, after)
+        return law, miss, ref
 
     def rescue(self, Q: np.ndarray, miss: float, coupling: float
                ) -> tuple[Transcription, np.ndarray, float, float]:
@@ -956,19 +1012,100 @@ def plan_capture(model: FloatingBaseModel, initial: State, target: Target | np.n
                          upper - PATH_CLEARANCE, params.knots)
     goal = target.position(t0)
     knots, law, miss, profile, tried, evaluations = search_path(path, goal, params, ctx)
+    plan, T = timed_plan(model, kin, y0, law, profile, params, t0=t0)
+    found = bool(miss < params.capture_tolerance / 10.0)
+    path_miss = float(np.linalg.norm((kin.terms(profile.y[-1]).ee - goal)[path.rows]))
+    return CapturePlan(plan, knots, miss, found, T, tried, evaluations, law, profile,
+                       path_miss)
+
+
+def timed_plan(model: FloatingBaseModel, kin: ZeroMomentumKinematics, y0: np.ndarray,
+               law: PathLaw, profile: Reference, params: CaptureParams, *, t0: float
+               ) -> tuple[Plan, float]:
+    """The plan running ``law`` from ``y0`` at ``t0`` (s), and its duration ``T`` (s).
+
+    ``T`` is the shortest that keeps the profile's peak joint rates within
+    ``max_joint_rate`` (and the model's rate limits), at least ``min_duration``; the plan
+    runs ``settle_time`` on, and stops at the joint limits less ``limit_margin``.
+    """
     peak = np.abs(profile.yd[:, kin.na:]).max(axis=0)
     # the samples miss the peaks that fall between them: 3 % covers it
     T = float(max(params.min_duration, RATE_MARGIN * np.max(
         peak / joint_rate_bounds(model, params.max_joint_rate))))
     # a plan stops at the limits less the margin: the tracked arm, braking from the plan's
     # rate, stays within the limits themselves
+    lower, upper = joint_bounds(model, params.limit_margin)
     inner = model.has_joint_limits and bool(np.all(lower < upper))
     limit = joint_limit_event(model.with_limits(joint_limits=np.column_stack([lower, upper]))
-                              if inner else model, initial.q, kin.na)
+                              if inner else model, y0[kin.na:], kin.na)
     plan = Plan(kin, y0, law.law(t0, T), t0, t0 + T + params.settle_time,
                 () if limit is None else (limit,))
-    found = bool(miss < params.capture_tolerance / 10.0)
-    return CapturePlan(plan, knots, miss, found, T, tried, evaluations, law, profile)
+    return plan, T
+
+
+def profile_miss(kin: ZeroMomentumKinematics, profile: Reference, goal: np.ndarray,
+                 rows: np.ndarray, lower: np.ndarray, upper: np.ndarray, enough: float
+                 ) -> float:
+    """Distance (m) of a law's profile's end from ``goal`` in ``rows``.
+
+    At least ``enough`` (never good enough) where the profile ended early
+    (:meth:`PathLaw.profile`) or leaves the joint bounds ``lower``, ``upper`` (n,) rad.
+    """
+    miss = float(np.linalg.norm((kin.terms(profile.y[-1]).ee - goal)[rows]))
+    q = profile.y[:, kin.na:]
+    if profile.status == "failed" or (q < lower).any() or (q > upper).any():
+        miss = max(miss, enough)
+    return miss
+
+
+def plan_approach(model: FloatingBaseModel, state: State, goal: np.ndarray,
+                  params: CaptureParams, *, t0: float) -> CapturePlan:
+    """The reactionless approach (:func:`approach_law`) from ``state`` at ``t0`` (s) to ``goal``.
+
+    ``state``: zero momentum (a run from rest), e.g. where a tracked plan ended. Its
+    ``found`` says whether the approach's profile ends within ``capture_tolerance / 10``
+    of ``goal`` (3,) m within the joint limits less the margin.
+    """
+    kin = ZeroMomentumKinematics(model, state)
+    y0 = kin.initial_vector(state)
+    rows = independent_rows(model)
+    law = approach_law(kin, y0, goal, rows, max(model.reach(), 0.1))
+    profile = law.profile(kin, y0, params.samples)
+    enough = params.capture_tolerance / 10.0
+    miss = profile_miss(kin, profile, goal, rows, *joint_bounds(model, params.limit_margin),
+                        enough)
+    plan, T = timed_plan(model, kin, y0, law, profile, params, t0=t0)
+    return CapturePlan(plan, np.array([state.q, state.q]), miss, bool(miss < enough), T, 0, 0,
+                       law, profile)
+
+
+def _approach_stage(model: FloatingBaseModel, result: SimulationResult, point: np.ndarray,
+                    params: CaptureParams, ctx: RunContext, info: dict) -> SimulationResult:
+    """The tracked run ``result`` with the approach from its end (:func:`plan_approach`).
+
+    The approach is planned from the tracked state where the plan ended (the run's drift
+    off its plan, and the plan's own miss, both taken out); it is tracked only when its
+    profile ends on the target (``found``). Fills ``info``'s ``approach_*`` entries.
+    """
+    t1 = float(result.t[-1])
+    start = result.final_state
+    approach = plan_approach(model, start, point, params, t0=t1)
+    rows = independent_rows(model)
+    info["approach_start_error_m"] = float(np.linalg.norm(
+        (result.ee_position[-1] - point)[rows]))
+    info["approach_planned_miss_m"] = approach.miss_m
+    if not approach.found:
+        ctx.say(f"t = {t1:.2f} s: {info['approach_start_error_m']:.3g} m off the target; "
+                f"no reactionless approach from there (it would end {approach.miss_m:.3g} m "
+                "away)")
+        return result
+    ctx.say(f"t = {t1:.2f} s: {info['approach_start_error_m']:.3g} m off the target; "
+            f"approaching it reactionlessly over {approach.duration_s:.2f} s")
+    second = plan_and_track(model, start, approach.plan, ctx, target=point,
+                            tolerance=params.capture_tolerance,
+                            reference=approach.reference(ctx.knot_dt))
+    info["approach_time_s"], info["approach_duration_s"] = t1, approach.duration_s
+    return SimulationResult.concatenate([result, second])
 
 
 @register("capture", CaptureParams,
@@ -985,12 +1122,17 @@ def run_capture(model, initial, params: CaptureParams, ctx: RunContext):
                                                   max_steps=STALLED_TRACKING_STEPS))
     result = plan_and_track(model, initial, found.plan, run_ctx, target=point, tolerance=tol,
                             reference=found.reference(ctx.knot_dt))
-    info = {"planned_miss_m": found.miss_m, "path_found": found.found,
+    info = {"planned_miss_m": found.miss_m, "path_miss_m": found.path_miss_m,
+            "path_found": found.found,
             "plan_duration_s": found.duration_s, "search_starts": found.starts_tried,
             "search_evaluations": found.paths_evaluated, "knots": params.knots,
             "path_steps": len(found.knots) - 1,
             "search_budget_spent": found.paths_evaluated >= params.search_budget,
-            "max_joint_rate_rad_s": params.max_joint_rate}
+            "max_joint_rate_rad_s": params.max_joint_rate,
+            "approach_start_error_m": None, "approach_planned_miss_m": None,
+            "approach_time_s": None, "approach_duration_s": None}
+    if result.status == "timeout":  # the plan ran to its end and left the arm off the target
+        result = _approach_stage(model, result, point, params, run_ctx, info)
     status = message = None
     if not found.found and result.status != "captured":
         status = "stalled"
