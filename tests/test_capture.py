@@ -331,12 +331,13 @@ def test_a_law_ending_near_the_target_is_finished_by_the_approach(paper, monkeyp
     _, with_approach, _ = search.profile(off)
     monkeypatch.setattr("reactionless.planning.capture.APPROACH_RADIUS", 0.0)
     _, law_alone, _ = search.profile(off)
+    monkeypatch.undo()
     assert law_alone > 0.02 and with_approach < search.enough
     # soft PD gains leave the tracked arm behind its plan: the approach from where it
     # stopped takes it on to the target
     start = paper.state(PAPER_START)
     target = reachable_target(paper, start, np.array([0.4, -1.9, 1.2]))[:2].tolist()
-    soft = RunContext.for_model(paper, tracking="pd", kp=2.0, kd=3.0)
+    soft = RunContext.for_model(paper, tracking="pd", kp=4.0, kd=4.0)
     result = run_strategy(paper, start, "capture", {"target": target, "settle_time": 0.5},
                           ctx=soft)
     m = result.metrics
@@ -344,3 +345,4 @@ def test_a_law_ending_near_the_target_is_finished_by_the_approach(paper, monkeyp
     assert m["approach_start_error_m"] > params.capture_tolerance
     assert result.t[-1] > m["approach_time_s"] == pytest.approx(m["plan_duration_s"] + 0.5)
     assert m["approach_planned_miss_m"] < params.capture_tolerance / 10
+    assert result.status == "captured" and m["capture_time_s"] > m["approach_time_s"]

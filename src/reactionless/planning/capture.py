@@ -112,6 +112,9 @@ JOINT_PATH_GAIN = 50.0  # per unit s, the same for the law that holds the joints
 END_FADE = 0.1  # of the progress, over which that law fades the end-effector term in
 DAMPING = 1e-3  # damped least squares of the law's end-effector rows, times the reach
 SINGULAR_BAND = 0.05  # times the reach: below it, the law's damping grows
+# the same for the approach: its line is short, and a wider band leaves the end-effector
+# short of the target (measured: 2 mm of 3.7 mm left with 0.05, 3e-6 m with 0.005)
+APPROACH_BAND = 0.005
 DEFAULT_LIMIT_MARGIN = 0.05  # rad
 # rad, kept by the searched path beyond the margin: the law strays from the path by up to
 # a few 1e-4 rad, and would meet the plan's stop where the path runs along a limit
@@ -551,8 +554,8 @@ class PathLaw:
         dq/ds = P w + (J_g P)^T (J_g P (J_g P)^T + lambda^2 E)^-1 (v - J_g P w)
 
     (``J_g`` of eq. 4; damped least squares, ``lambda`` = :data:`DAMPING` x reach, growing
-    to :data:`SINGULAR_BAND` x reach where the smallest singular value of ``J_g P`` falls
-    below that band). Every
+    to ``band`` (:data:`SINGULAR_BAND`) x reach where the smallest singular value of
+    ``J_g P`` falls below that band). Every
     rate is reactionless (``(J_g P)^T = P J_g^T``); the end-effector follows the path's own
     end-effector curve, so that what the midpoint rule leaves of eq. (3) along the path
     does not add up to a miss at the end; the joints follow the path where the end-effector
@@ -580,6 +583,9 @@ class PathLaw:
         The progress law's ramp (:func:`progress`): 0.5 and above, the quintic smoothstep.
     hold_joints : bool
         Hold the joints on the path, the end-effector term only at the end.
+    band : float
+        Times the reach: where the smallest singular value of ``J_g P`` falls below it,
+        the damping grows (:data:`SINGULAR_BAND`; the approach's :data:`APPROACH_BAND`).
     """
 
     spline: object
@@ -587,6 +593,7 @@ class PathLaw:
     reach: float
     ramp: float = 0.5
     hold_joints: bool = False
+    band: float = SINGULAR_BAND
 
     def __post_init__(self):
         self.tangent, self.ee_tangent = self.spline.derivative(), self.ee.derivative()
@@ -615,7 +622,7 @@ class PathLaw:
         # damping grows where J_g P nears a singularity (smallest singular value below
         # SINGULAR_BAND x reach): the correction stays bounded there
         low, V = np.linalg.eigh(A @ At)
-        band = (SINGULAR_BAND * self.reach) ** 2
+        band = (self.band * self.reach) ** 2
         damping = (DAMPING * self.reach) ** 2 + np.maximum(band - low[:, :1], 0.0)
         Vt = np.swapaxes(V, 1, 2)
         correction = V @ ((Vt @ (v[..., None] - A @ w)) / (low + damping)[..., None])
@@ -702,14 +709,15 @@ def approach_law(kin: ZeroMomentumKinematics, y: np.ndarray, goal: np.ndarray,
     with ``n - m`` at least the rows) the end-effector is locally controllable without
     turning the base, so a path that ends near the target, or a tracked run that drifted
     off its plan, can be finished this way; the law's damping keeps it bounded where the
-    line passes near a singularity of ``J_g P`` (and its profile then misses).
+    line passes near a singularity of ``J_g P`` (and its profile then misses), from
+    :data:`APPROACH_BAND` of the reach.
     """
     q = np.asarray(y[kin.na:], dtype=float)
     p = kin.terms(y).ee[rows]
     s = np.array([0.0, 1.0])
     return PathLaw(make_interp_spline(s, np.array([q, q]), k=1),
                    make_interp_spline(s, np.array([p, np.asarray(goal, dtype=float)[rows]]), k=1),
-                   reach)
+                   reach, band=APPROACH_BAND)
 
 
 @dataclass(frozen=True)
@@ -895,19 +903,18 @@ class _Search:
         for variant in (law, replace(law, hold_joints=True)):
             ref = variant.profile(kin, self.path.y0, self.params.samples)
             miss = profile_miss(kin, ref, self.goal, self.path.rows, lower, upper, self.enough)
+            if (self.enough <= miss < APPROACH_RADIUS * self.path.reach
+                    and profile_followed(kin, ref, lower, upper)):
+                end = ref.y[-1]
+                approach = approach_law(kin, end, self.goal, self.path.rows, self.path.reach)
+                miss = min(miss, profile_miss(kin, approach.profile(kin, end, self.params.samples),
+                                              self.goal, self.path.rows, lower, upper,
+                                              self.enough))
             if best is None or miss < best[1]:
                 best = (variant, miss, ref)
             if miss < self.enough:
-                return best
-        law, miss, ref = best
-        distance = float(np.linalg.norm((kin.terms(ref.y[-1]).ee - self.goal)[self.path.rows]))
-        if miss == distance and distance < APPROACH_RADIUS * self.path.reach:
-            end = ref.y[-1]
-            approach = approach_law(kin, end, self.goal, self.path.rows, self.path.reach)
-            after = profile_miss(kin, approach.profile(kin, end, self.params.samples),
-                                 self.goal, self.path.rows, lower, upper, self.enough)
-            miss = min(miss, after)
-        return law, miss, ref
+                break
+        return best
 
     def rescue(self, Q: np.ndarray, miss: float, coupling: float
                ) -> tuple[Transcription, np.ndarray, float, float]:
@@ -1052,10 +1059,14 @@ def profile_miss(kin: ZeroMomentumKinematics, profile: Reference, goal: np.ndarr
     (:meth:`PathLaw.profile`) or leaves the joint bounds ``lower``, ``upper`` (n,) rad.
     """
     miss = float(np.linalg.norm((kin.terms(profile.y[-1]).ee - goal)[rows]))
+    return miss if profile_followed(kin, profile, lower, upper) else max(miss, enough)
+
+
+def profile_followed(kin: ZeroMomentumKinematics, profile: Reference, lower: np.ndarray,
+                     upper: np.ndarray) -> bool:
+    """Whether a law's profile ran to its end within the joint bounds (n,) rad."""
     q = profile.y[:, kin.na:]
-    if profile.status == "failed" or (q < lower).any() or (q > upper).any():
-        miss = max(miss, enough)
-    return miss
+    return profile.status != "failed" and not (q < lower).any() and not (q > upper).any()
 
 
 def plan_approach(model: FloatingBaseModel, state: State, goal: np.ndarray,
@@ -1085,14 +1096,17 @@ def _approach_stage(model: FloatingBaseModel, result: SimulationResult, point: n
 
     The approach is planned from the tracked state where the plan ended (the run's drift
     off its plan, and the plan's own miss, both taken out); it is tracked only when its
-    profile ends on the target (``found``). Fills ``info``'s ``approach_*`` entries.
+    profile ends on the target (``found``), and planned only when the run ended within
+    :data:`APPROACH_RADIUS` (times the reach) of it. Fills ``info``'s ``approach_*`` entries.
     """
     t1 = float(result.t[-1])
     start = result.final_state
-    approach = plan_approach(model, start, point, params, t0=t1)
     rows = independent_rows(model)
-    info["approach_start_error_m"] = float(np.linalg.norm(
-        (result.ee_position[-1] - point)[rows]))
+    error = float(np.linalg.norm((result.ee_position[-1] - point)[rows]))
+    info["approach_start_error_m"] = error
+    if error >= APPROACH_RADIUS * max(model.reach(), 0.1):
+        return result
+    approach = plan_approach(model, start, point, params, t0=t1)
     info["approach_planned_miss_m"] = approach.miss_m
     if not approach.found:
         ctx.say(f"t = {t1:.2f} s: {info['approach_start_error_m']:.3g} m off the target; "
