@@ -72,8 +72,9 @@ closest one found is run, stopping at a joint limit if it meets one, its trackin
 by :data:`STALLED_TRACKING_STEPS` integrator steps, and reported);
 otherwise the tracking's own.
 
-A target is a :class:`Target`: a position (and velocity) over time. The planner aims at
-the target's position at the arrival time; a fixed point is :class:`FixedTarget`.
+A target is a :class:`Target`: a position (and velocity) over time; a fixed point is
+:class:`FixedTarget`. The planner aims at the target's position at the plan's start
+``t0``: a target that moves on is not followed (yet).
 """
 
 from __future__ import annotations
