@@ -135,6 +135,21 @@ def test_a_step_bound_ends_the_run_failed_with_the_samples_so_far():
         IntegratorSettings(max_steps=0)
 
 
+def test_a_step_bound_spent_at_a_breakpoint_ends_the_run_there():
+    """Pieces between breakpoints share the bound: the piece that starts with it spent
+    ends the run at its start (failed), with the samples before it."""
+    t_out = np.linspace(0.0, 10.0, 101)
+    free = integrate(forced, np.array([1.0, 0.0, 2.0]), t_out, IntegratorSettings(rtol=1e-10),
+                     breakpoints=np.arange(0.5, 10.0, 0.5))
+    for bound in range(1, 40):  # some bounds are spent exactly at a piece's end
+        cut = integrate(forced, np.array([1.0, 0.0, 2.0]), t_out,
+                        IntegratorSettings(rtol=1e-10, max_steps=bound),
+                        breakpoints=np.arange(0.5, 10.0, 0.5))
+        assert cut.status == "failed" and cut.message == f"more than {bound} steps"
+        assert 0 < len(cut.t) < len(free.t) and np.all(np.isfinite(cut.y))
+        np.testing.assert_allclose(cut.y, free.y[: len(cut.t)], rtol=1e-12, atol=1e-12)
+
+
 def test_a_robot_run_takes_scipys_steps():
     """The paper robot's PD loop (its closed-loop right-hand side) for 2 s."""
     model = builtin_model("paper-planar3")

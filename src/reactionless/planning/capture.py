@@ -139,6 +139,10 @@ PROFILE_RTOL, PROFILE_ATOL = 1e-8, 1e-9  # DOP853 on the law in s
 # DOP853's steps on the law at most: per knot of the path, and besides. A followable path
 # takes 12-25 right-hand sides (1-2 steps) a knot; a wild one can take millions of steps
 PROFILE_STEPS_PER_KNOT, PROFILE_MIN_STEPS = 20, 2000
+# samples of the law's profile, and knots of the reference in time, a step of the path at
+# least: tracked, a 192-step, 18 s satellite-7dof plan ended 6.8 cm off with 1 knot a step
+# (and 200 samples), 9.3 cm with 4 knots and 200 samples, 2.6 mm with 4 knots and 8 samples
+PROFILE_SAMPLES_PER_STEP, REFERENCE_KNOTS_PER_STEP = 8, 4
 # DOP853 steps at most when tracking the closest path of a search that found none (a path
 # the law cannot follow can make the closed loop take millions: 50 000 for 21 s of one);
 # a capture takes about 330-4 600 (right-hand sides / 12: the paper robot's 13 s plan,
@@ -634,11 +638,14 @@ class PathLaw:
         """The law integrated in ``s`` over [0, 1] from ``y0``: the project's DOP853.
 
         A :class:`~reactionless.planning.reference.Reference` whose "time" is ``s``, with
-        ``samples`` + 1 even knots. At most :data:`PROFILE_STEPS_PER_KNOT` steps per knot
-        of the path (and :data:`PROFILE_MIN_STEPS`): a path the law cannot follow ends
-        early, status ``failed``.
+        ``samples`` + 1 even knots, at least :data:`PROFILE_SAMPLES_PER_STEP` a step of the
+        path (the reference in time interpolates them). At most
+        :data:`PROFILE_STEPS_PER_KNOT` steps per knot of the path (and
+        :data:`PROFILE_MIN_STEPS`): a path the law cannot follow ends early, status
+        ``failed``.
         """
         steps = PROFILE_MIN_STEPS + PROFILE_STEPS_PER_KNOT * len(self.spline.c)
+        samples = max(samples, PROFILE_SAMPLES_PER_STEP * (len(self.spline.c) - 1))
         return integrate_reference(kin, y0, self.law(0.0, 1.0), 0.0, 1.0,
                                    knot_dt=1.0 / samples, rtol=PROFILE_RTOL,
                                    atol=PROFILE_ATOL, stacked_law=self.stacked_law,
@@ -761,18 +768,18 @@ class CapturePlan:
     def reference(self, knot_dt: float) -> Reference:
         """The plan's reference in time, knots at most ``knot_dt`` s apart.
 
-        And at least one knot a step of the path (a long path's loops are finer than the
-        knots of a run's usual spacing: a cubic between knots several steps apart leaves
-        the path, and its tracking drifts in the directions that the reactionless
-        correction leaves alone: 0.27 m on a 768-step, 17 s path of ``satellite-7dof``
-        tracked with knots 0.2 s apart; captured with knots a step apart).
+        And at least :data:`REFERENCE_KNOTS_PER_STEP` knots a step of the path: a long
+        path's loops are finer than a run's usual spacing, and a cubic between knots
+        several steps apart leaves the path, so that its tracking drifts in the directions
+        that the reactionless correction leaves alone.
 
         From the profile (:meth:`PathLaw.in_time`, no second integration) when the profile
         meets none of the plan's stops (a joint limit); otherwise the plan integrated in
         time with its stops (:meth:`~reactionless.planning.tracking.Plan.reference`).
         """
         plan, profile = self.plan, self.profile
-        knot_dt = min(knot_dt, self.duration_s / max(len(self.knots) - 1, 1))
+        knot_dt = min(knot_dt, self.duration_s / (REFERENCE_KNOTS_PER_STEP
+                                                  * max(len(self.knots) - 1, 1)))
         t, terms = plan.t0 + self.duration_s * profile.t, profile.kin.terms(profile.y)
         if all(np.all(stop(t, profile.y, terms) > 0) for stop, *_ in plan.events):
             return self.law.in_time(self.profile, plan.t0, self.duration_s, plan.t1, knot_dt)
@@ -831,7 +838,8 @@ def search_path(path: Transcription, goal: np.ndarray, params: CaptureParams,
             ctx.say(f"capture search start {attempt}: transcription "
                     f"{'solved' + rescued if solved else 'not solved'} (coupling residual "
                     f"{coupling:.1e} rad)"
-                    + (f", its law on {steps} steps ends {law_miss:.2e} m from the target"
+                    + (f", its plan ({steps} steps, the approach included) ends {law_miss:.2e} m "
+                       "from the target"
                        if solved else f", {miss:.2e} m from the target"))
             ctx.report(0.5 * (attempt + 1) / (params.restarts + 1), "searching a path")
         if search.keep(Q, law, law_miss if solved else miss, ref, solved):
@@ -996,7 +1004,7 @@ class _Search:
         Q, law, law_miss, ref, steps = self.settle(gait, Q, solved, gait=True)
         if ctx is not None:
             ctx.say(f"capture loop gait on {steps} steps: "
-                    + (f"its law ends {law_miss:.2e} m from the target" if solved
+                    + (f"its plan ends {law_miss:.2e} m from the target" if solved
                        else f"not solved ({miss:.2e} m, coupling {coupling:.1e} rad)"))
         self.keep(Q, law, law_miss if solved else miss, ref, solved)
 

@@ -206,6 +206,8 @@ def integrate(
         if settings.method == "dop853":
             t, y, status, message, event_index, step_size[0] = _dop853(
                 counted, y_start, times, settings, events, h_start=step_size[0], steps=steps)
+            if not len(t):  # no step taken: the step bound spent by the pieces before
+                t, y = times[:1], np.array(y_start, dtype=float)[None, :]
         else:
             t, y, status, message, event_index = _scipy(counted, y_start, times, settings,
                                                         events)
