@@ -16,11 +16,13 @@ from reactionless.model import builtin_model
 from reactionless.planning import parse_params, run_strategy
 from reactionless.planning.base import RunContext
 from reactionless.planning.capture import (
+    APPROACH_BAND,
     COUPLING_TOL,
     END_FADE,
     FixedTarget,
     Transcription,
     _Search,
+    approach_law,
     initial_paths,
     joint_bounds,
     path_law,
@@ -346,3 +348,32 @@ def test_a_law_ending_near_the_target_is_finished_by_the_approach(paper, monkeyp
     assert result.t[-1] > m["approach_time_s"] == pytest.approx(m["plan_duration_s"] + 0.5)
     assert m["approach_planned_miss_m"] < params.capture_tolerance / 10
     assert result.status == "captured" and m["capture_time_s"] > m["approach_time_s"]
+
+
+@settings(max_examples=15, deadline=None)
+@given(st.lists(st.floats(-2.5, 2.5), min_size=3, max_size=3), st.floats(0.0, 2 * np.pi),
+       st.floats(0.01, 0.1))
+def test_the_approach_is_reactionless_and_reaches_a_near_target_away_from_singularities(
+        q, heading, distance):
+    """Paper robot, any start at rest, a target ``distance`` m off the end-effector: the
+    approach's rates are reactionless (the base's yaw unchanged to round-off), and where
+    ``J_g P`` keeps a smallest singular value above twice the approach's band on the way
+    the end-effector ends on the target (``J_g P`` of full row rank: locally
+    controllable)."""
+    model = builtin_model("paper-planar3")
+    start = model.state(np.array(q))
+    kin = ZeroMomentumKinematics(model, start)
+    y0 = kin.initial_vector(start)
+    rows = independent_rows(model)
+    goal = kin.terms(y0).ee + distance * np.array([np.cos(heading), np.sin(heading), 0.0])
+    reach = model.reach()
+    law = approach_law(kin, y0, goal, rows, reach)
+    prof = law.profile(kin, y0, 200)
+    assert np.abs(prof.y[:, 0] - y0[0]).max() < 1e-12
+    terms = kin.terms(prof.y)
+    A = terms.Jg[:, rows, :] @ null_space_projector(terms.Hbm)
+    smallest = np.linalg.svd(A, compute_uv=False)[:, -1].min()
+    if prof.status != "failed" and smallest > 2 * APPROACH_BAND * reach:
+        # within what a found plan needs (a tenth of the default capture tolerance); the
+        # damping's lag grows as the singular value nears the band (7e-5 m at 0.06 m/rad)
+        assert np.linalg.norm((terms.ee[-1] - goal)[rows]) < 1e-3
