@@ -19,6 +19,9 @@ from reactionless.planning.capture import (
     APPROACH_BAND,
     COUPLING_TOL,
     END_FADE,
+    PROFILE_SAMPLES_PER_STEP,
+    REFERENCE_KNOTS_PER_STEP,
+    CapturePlan,
     FixedTarget,
     Transcription,
     _Search,
@@ -30,6 +33,7 @@ from reactionless.planning.capture import (
     plan_capture,
     progress,
     smoothstep,
+    timed_plan,
 )
 from reactionless.planning.common import independent_rows
 from reactionless.planning.kinematics import ZeroMomentumKinematics
@@ -377,3 +381,26 @@ def test_the_approach_is_reactionless_and_reaches_a_near_target_away_from_singul
         # within what a found plan needs (a tenth of the default capture tolerance); the
         # damping's lag grows as the singular value nears the band (7e-5 m at 0.06 m/rad)
         assert np.linalg.norm((terms.ee[-1] - goal)[rows]) < 1e-3
+
+
+def test_a_long_paths_reference_has_knots_finer_than_its_steps(paper):
+    """A 96-step path's reference keeps REFERENCE_KNOTS_PER_STEP knots a step (and its
+    profile PROFILE_SAMPLES_PER_STEP samples), and computed torque tracks it to 1e-7 rad
+    (with knots 0.2 s apart, two steps each, 1.7e-5 rad: a cubic over several steps
+    leaves the path, and on a long path the arm drifts off it)."""
+    path, goal, params = _paper_path(paper, 6)
+    Q, miss, coupling = path.solve(goal, initial_paths(path, goal, np.random.default_rng(0), 0),
+                                   tol=1e-6)
+    fine = path.refined(96)
+    Q, miss, coupling = fine.polish(goal, fine.resample(Q), tol=1e-6)
+    law = path_law(fine, Q)
+    profile = law.profile(path.kin, path.y0, 200)
+    assert len(profile.t) == PROFILE_SAMPLES_PER_STEP * 96 + 1
+    start = paper.state(PAPER_START)
+    plan, T = timed_plan(paper, path.kin, path.y0, law, profile, params, t0=0.0)
+    found = CapturePlan(plan, Q, miss, True, T, 1, 0, law, profile)
+    ref = found.reference(0.2)
+    assert np.diff(ref.t[ref.t < T]).max() <= T / (REFERENCE_KNOTS_PER_STEP * 96) + 1e-9
+    run = plan_and_track(paper, start, plan, RunContext.for_model(paper), reference=ref)
+    assert np.abs(run.q - ref.joint_angles(run.t)).max() < 1e-7
+    assert attitude_change(run.base_quaternion) < 1e-9
