@@ -145,6 +145,15 @@ def _paper_path(paper, knots):
     return path, goal, params
 
 
+def _solved_on(path, goal, steps):
+    """The paper path solved on its steps, then polished on ``steps``: (transcription,
+    knots, miss, coupling residual)."""
+    Q, miss, coupling = path.solve(goal, initial_paths(path, goal, np.random.default_rng(0), 0),
+                                   tol=1e-6)
+    fine = path.refined(steps)
+    return (fine, *fine.polish(goal, fine.resample(Q), tol=1e-6))
+
+
 def test_an_unsolved_start_is_solved_again_on_its_steps_or_finer_ones(paper):
     """A start the iteration left short of a solution is polished (its own steps, then 2x,
     4x): the search gets a solved path and counts what that cost."""
@@ -171,10 +180,7 @@ def test_the_law_holding_the_joints_follows_the_path_and_the_closer_law_is_kept(
     two (here both aim at an end-effector curve 5 cm off the path's end; no approach)."""
     monkeypatch.setattr("reactionless.planning.capture.APPROACH_RADIUS", 0.0)
     path, goal, params = _paper_path(paper, 6)
-    Q, miss, coupling = path.solve(goal, initial_paths(path, goal, np.random.default_rng(0), 0),
-                                   tol=1e-6)
-    fine = path.refined(96)
-    Q, miss, coupling = fine.polish(goal, fine.resample(Q), tol=1e-6)
+    fine, Q, miss, coupling = _solved_on(path, goal, 96)
     assert miss < 1e-6 and coupling < COUPLING_TOL
     law = path_law(fine, Q)
     search = _Search(path, goal, params)
@@ -327,10 +333,7 @@ def test_a_law_ending_near_the_target_is_finished_by_the_approach(paper, monkeyp
     """The search takes the approach's miss where the law ends near the target; a tracked
     plan ending off the target is finished by the approach from the tracked state."""
     path, goal, params = _paper_path(paper, 6)
-    Q, miss, coupling = path.solve(goal, initial_paths(path, goal, np.random.default_rng(0), 0),
-                                   tol=1e-6)
-    fine = path.refined(96)
-    Q, miss, coupling = fine.polish(goal, fine.resample(Q), tol=1e-6)
+    fine, Q, miss, coupling = _solved_on(path, goal, 96)
     law = path_law(fine, Q)
     off = replace(law, ee=BSpline(law.ee.t, law.ee.c + [0.03, 0.0], law.ee.k))
     search = _Search(path, goal, params)
@@ -389,10 +392,7 @@ def test_a_long_paths_reference_has_knots_finer_than_its_steps(paper):
     (with knots 0.2 s apart, two steps each, 1.7e-5 rad: a cubic over several steps
     leaves the path, and on a long path the arm drifts off it)."""
     path, goal, params = _paper_path(paper, 6)
-    Q, miss, coupling = path.solve(goal, initial_paths(path, goal, np.random.default_rng(0), 0),
-                                   tol=1e-6)
-    fine = path.refined(96)
-    Q, miss, coupling = fine.polish(goal, fine.resample(Q), tol=1e-6)
+    fine, Q, miss, coupling = _solved_on(path, goal, 96)
     law = path_law(fine, Q)
     profile = law.profile(path.kin, path.y0, 200)
     assert len(profile.t) == PROFILE_SAMPLES_PER_STEP * 96 + 1
