@@ -46,7 +46,7 @@ directly instead of growing it greedily (HDC) or along a straight line (task spa
   Where that law misses all the same (a long path, along which the arm drifts in its
   self-motions), the law that holds the joints alone on the path is tried, and the closer
   of the two kept.
-* **Approach.** On the paper's arm and on spatial arms of six joints or more, ``J_g P``
+* **Approach.** On planar arms of three joints or more and spatial arms of six or more, ``J_g P``
   (the end-effector Jacobian on the reaction null space) has full row rank away from its
   singularities: small end-effector motions need no base rotation. A law that ends near
   the target, within :data:`APPROACH_RADIUS` of the reach, is followed by the approach of
@@ -712,9 +712,9 @@ def approach_law(kin: ZeroMomentumKinematics, y: np.ndarray, goal: np.ndarray,
     The end-effector (``rows``) is asked to move along the straight line from where it is
     at ``y`` to the goal with the quintic smoothstep (the task-space plan of eq. 15 and
     17), within the reaction null space, while the joints are held where they are in the
-    directions the end-effector leaves free. Where ``J_g P`` has full row rank (a spatial
-    arm with at least six joints, or the paper's arm: a null space of ``n - m`` dimensions
-    with ``n - m`` at least the rows) the end-effector is locally controllable without
+    directions the end-effector leaves free. Where ``J_g P`` has full row rank (a planar
+    arm of three joints or more, a spatial one of six or more: a null space of ``n - m``
+    dimensions, ``n - m`` at least the rows) the end-effector is locally controllable without
     turning the base, so a path that ends near the target, or a tracked run that drifted
     off its plan, can be finished this way; the law's damping keeps it bounded where the
     line passes near a singularity of ``J_g P`` (and its profile then misses), from
