@@ -355,6 +355,16 @@ def test_a_law_ending_near_the_target_is_finished_by_the_approach(paper, monkeyp
     assert result.t[-1] > m["approach_time_s"] == pytest.approx(m["plan_duration_s"] + 0.5)
     assert m["approach_planned_miss_m"] < params.capture_tolerance / 10
     assert result.status == "captured" and m["capture_time_s"] > m["approach_time_s"]
+    # an approach that would not end on the target (damped from far above the singular
+    # values of J_g P, it hardly moves) is not run, and the message says where it would end
+    monkeypatch.setattr("reactionless.planning.capture.APPROACH_BAND", 50.0)
+    damped = run_strategy(paper, start, "capture", {"target": target, "settle_time": 0.5},
+                          ctx=soft)
+    d = damped.metrics
+    assert damped.status == "timeout" and d["approach_time_s"] is None
+    assert d["approach_planned_miss_m"] > params.capture_tolerance / 10
+    assert "would end" in damped.message and "not run" in damped.message
+    assert damped.t[-1] == pytest.approx(m["approach_time_s"])
 
 
 @settings(max_examples=15, deadline=None)

@@ -1169,6 +1169,11 @@ def run_capture(model, initial, params: CaptureParams, ctx: RunContext):
                         f"{result.message})")
         if result.status == "joint_limit":
             message += f" (and that plan stops at a joint limit at t = {result.t[-1]:.2f} s)"
+    if info["approach_planned_miss_m"] is not None and info["approach_time_s"] is None:
+        message = ((message or result.message)
+                   + f"; the reactionless approach from where the tracked plan ended "
+                   f"({info['approach_start_error_m']:.3g} m off) would end "
+                   f"{info['approach_planned_miss_m']:.3g} m away, and was not run")
     ctx.report(1.0, "capture done")
     return finish(result, target=point, tolerance=tol, info=info, status=status,
                   message=message)
