@@ -21,6 +21,7 @@ from reactionless.planning.capture import (
     END_FADE,
     PROFILE_SAMPLES_PER_STEP,
     REFERENCE_KNOTS_PER_STEP,
+    TORQUE_SHARE,
     CapturePlan,
     FixedTarget,
     Transcription,
@@ -34,6 +35,7 @@ from reactionless.planning.capture import (
     progress,
     smoothstep,
     timed_plan,
+    unit_time_torques,
 )
 from reactionless.planning.common import independent_rows
 from reactionless.planning.kinematics import ZeroMomentumKinematics
@@ -414,3 +416,28 @@ def test_a_long_paths_reference_has_knots_finer_than_its_steps(paper):
     run = plan_and_track(paper, start, plan, RunContext.for_model(paper), reference=ref)
     assert np.abs(run.q - ref.joint_angles(run.t)).max() < 1e-7
     assert attitude_change(run.base_quaternion) < 1e-9
+
+
+def test_a_plan_is_timed_within_the_torque_limits(paper):
+    """The feedforward torques of a law's profile (free-floating inverse dynamics, scaled
+    by 1/T^2) are the torques computed torque applies along the plan; with a torque limit
+    below them the plan takes longer, so that the run never saturates and the base stays
+    still."""
+    start = paper.state(PAPER_START)
+    goal = reachable_target(paper, start, np.array([0.4, -1.9, 1.2]))
+    params = parse_params("capture", {"target": goal[:2].tolist()})
+    free = plan_capture(paper, start, FixedTarget(goal), params)
+    predicted = unit_time_torques(paper, free.plan.kin, free.profile) / free.duration_s ** 2
+    ctx = RunContext.for_model(paper)
+    tracked = run_strategy(paper, start, "capture", {"target": goal[:2].tolist()}, ctx=ctx)
+    np.testing.assert_allclose(np.abs(tracked.tau).max(axis=0), predicted, rtol=0.02)
+    limit = 0.4 * predicted.max()
+    limited = RunContext.for_model(paper, max_torque=limit)
+    slow = plan_capture(paper, start, FixedTarget(goal), params, ctx=limited)
+    assert slow.duration_s > free.duration_s
+    peak = unit_time_torques(paper, slow.plan.kin, slow.profile) / slow.duration_s ** 2
+    assert peak.max() == pytest.approx(TORQUE_SHARE * limit, rel=1e-6)
+    run = run_strategy(paper, start, "capture", {"target": goal[:2].tolist()}, ctx=limited)
+    m = run.metrics
+    assert run.status == "captured" and m["saturated_time_s"] == 0.0
+    assert np.abs(run.tau).max() <= limit and m["base_attitude_change_rad"] < 1e-6

@@ -57,7 +57,9 @@ directly instead of growing it greedily (HDC) or along a straight line (task spa
   state, and run when its profile ends on the target.
 * **Timing.** The path does not depend on how fast it is run: the duration ``T`` is the
   shortest that keeps every planned joint rate within ``max_joint_rate`` (and the model's
-  rate limits), at least ``min_duration``.
+  rate limits), at least ``min_duration``, and the feedforward torques within
+  :data:`TORQUE_SHARE` of the run's torque limits (URDF efforts or ``[control]
+  max_torque``; in space they scale as ``1/T^2``: :func:`unit_time_torques`).
 * **Reference and tracking.** The law is integrated in ``s`` with the project's DOP853
   (:meth:`PathLaw.profile`: the end point and the peak rates; a path whose law needs more
   than :data:`PROFILE_STEPS_PER_KNOT` steps per knot is one it cannot follow, and its
@@ -89,6 +91,8 @@ from scipy.interpolate import make_interp_spline
 from scipy.optimize import least_squares
 from scipy.sparse.linalg import spsolve
 
+from reactionless.control import torque_limits
+from reactionless.dynamics.eom import free_base_solve, pinocchio_mass_and_bias
 from reactionless.dynamics.reactionless import null_space_projector
 from reactionless.model.robot import FloatingBaseModel, State
 from reactionless.planning.base import RunContext, StrategyParams, register
@@ -125,6 +129,10 @@ PATH_CLEARANCE = 0.005
 APPROACH_RADIUS = 0.05
 FD_STEP = 1e-6
 RATE_MARGIN = 1.03
+# of each joint's torque limit, the plan's feedforward torques at most: the feedback and
+# what the samples miss take the rest (a plan that saturates leaves its reference in the
+# directions the reactionless feedback cannot correct)
+TORQUE_SHARE = 0.5
 GAIT_PROBES = 192  # probe rings of the loop gaits' sites: 192 / planes sites
 GAIT_GOALS = 8  # goal configurations paired with them
 DEFAULT_GAITS = 3  # loop gaits solved at most when no start reaches the target
@@ -1028,26 +1036,69 @@ def plan_capture(model: FloatingBaseModel, initial: State, target: Target | np.n
                          upper - PATH_CLEARANCE, params.knots)
     goal = target.position(t0)
     knots, law, miss, profile, tried, evaluations = search_path(path, goal, params, ctx)
-    plan, T = timed_plan(model, kin, y0, law, profile, params, t0=t0)
+    plan, T = timed_plan(model, kin, y0, law, profile, params, t0=t0,
+                         torque_limits=run_torque_limits(model, ctx))
     found = bool(miss < params.capture_tolerance / 10.0)
     path_miss = float(np.linalg.norm((kin.terms(profile.y[-1]).ee - goal)[path.rows]))
     return CapturePlan(plan, knots, miss, found, T, tried, evaluations, law, profile,
                        path_miss)
 
 
+def unit_time_torques(model: FloatingBaseModel, kin: ZeroMomentumKinematics,
+                      profile: Reference) -> np.ndarray:
+    """Peak feedforward joint torques (n,) N m of a law's profile run in ``T`` = 1 s.
+
+    The free-floating inverse dynamics of eq. (1) with no base wrench
+    (:func:`~reactionless.dynamics.eom.free_base_solve`) at the profile's samples, its
+    joint rates ``dq/ds`` and accelerations ``d2q/ds2`` (differences of the rates) taken as
+    per second, the base moving as zero momentum makes it. In space there is no gravity:
+    run over ``T`` seconds, the same motion needs these torques divided by ``T^2``.
+    """
+    na, y = kin.na, profile.y
+    qs = profile.yd[:, na:]
+    qss = np.gradient(qs, profile.t, axis=0)
+    terms = kin.terms(y, jacobian=False)
+    twist = np.einsum("kij,kj->ki", terms.B, qs)
+    lin, ang = ((np.column_stack([twist[:, :2], np.zeros(len(y))]),
+                 np.column_stack([np.zeros((len(y), 2)), twist[:, 2:3]])) if kin.planar
+                else (twist[:, :3], twist[:, 3:6]))
+    qp = kin.configuration(y)
+    QP, VP = [], []
+    for k in range(len(y)):
+        state = model.from_pinocchio(qp[k], np.zeros(model.pin_model.nv))
+        state = state.replace(qd=qs[k], base_linear_velocity=lin[k],
+                              base_angular_velocity=ang[k])
+        a, b = model.to_pinocchio(state)
+        QP.append(a)
+        VP.append(b)
+    M, c = pinocchio_mass_and_bias(model, np.array(QP), np.array(VP), data=kin.data)
+    tau = free_base_solve(M, c, qss, model.nb)[1]
+    return np.abs(tau).max(axis=0)
+
+
+def run_torque_limits(model: FloatingBaseModel, ctx: RunContext | None) -> np.ndarray | None:
+    """The joint torque limits (n,) N m a plan is timed for: the run's, or the URDF's."""
+    return torque_limits(model) if ctx is None else ctx.torque_limits(model)
+
+
 def timed_plan(model: FloatingBaseModel, kin: ZeroMomentumKinematics, y0: np.ndarray,
-               law: PathLaw, profile: Reference, params: CaptureParams, *, t0: float
-               ) -> tuple[Plan, float]:
+               law: PathLaw, profile: Reference, params: CaptureParams, *, t0: float,
+               torque_limits: np.ndarray | None = None) -> tuple[Plan, float]:
     """The plan running ``law`` from ``y0`` at ``t0`` (s), and its duration ``T`` (s).
 
     ``T`` is the shortest that keeps the profile's peak joint rates within
-    ``max_joint_rate`` (and the model's rate limits), at least ``min_duration``; the plan
-    runs ``settle_time`` on, and stops at the joint limits less ``limit_margin``.
+    ``max_joint_rate`` (and the model's rate limits), at least ``min_duration``, and, with
+    ``torque_limits`` (n,) N m, its feedforward torques within :data:`TORQUE_SHARE` of them
+    (:func:`unit_time_torques`: ``T^2`` at least their peak over that share of the limit);
+    the plan runs ``settle_time`` on, and stops at the joint limits less ``limit_margin``.
     """
     peak = np.abs(profile.yd[:, kin.na:]).max(axis=0)
     # the samples miss the peaks that fall between them: 3 % covers it
     T = float(max(params.min_duration, RATE_MARGIN * np.max(
         peak / joint_rate_bounds(model, params.max_joint_rate))))
+    if torque_limits is not None:
+        torques = unit_time_torques(model, kin, profile)
+        T = max(T, float(np.sqrt(np.max(torques / (TORQUE_SHARE * torque_limits)))))
     # a plan stops at the limits less the margin: the tracked arm, braking from the plan's
     # rate, stays within the limits themselves
     lower, upper = joint_bounds(model, params.limit_margin)
@@ -1079,7 +1130,8 @@ def profile_followed(kin: ZeroMomentumKinematics, profile: Reference, lower: np.
 
 
 def plan_approach(model: FloatingBaseModel, state: State, goal: np.ndarray,
-                  params: CaptureParams, *, t0: float) -> CapturePlan:
+                  params: CaptureParams, *, t0: float,
+                  ctx: RunContext | None = None) -> CapturePlan:
     """The reactionless approach (:func:`approach_law`) from ``state`` at ``t0`` (s) to ``goal``.
 
     ``state``: zero momentum (a run from rest), e.g. where a tracked plan ended. Its
@@ -1094,7 +1146,8 @@ def plan_approach(model: FloatingBaseModel, state: State, goal: np.ndarray,
     enough = params.capture_tolerance / 10.0
     miss = profile_miss(kin, profile, goal, rows, *joint_bounds(model, params.limit_margin),
                         enough)
-    plan, T = timed_plan(model, kin, y0, law, profile, params, t0=t0)
+    plan, T = timed_plan(model, kin, y0, law, profile, params, t0=t0,
+                         torque_limits=run_torque_limits(model, ctx))
     return CapturePlan(plan, np.array([state.q, state.q]), miss, bool(miss < enough), T, 0, 0,
                        law, profile)
 
@@ -1115,7 +1168,7 @@ def _approach_stage(model: FloatingBaseModel, result: SimulationResult, point: n
     info["approach_start_error_m"] = error
     if error >= APPROACH_RADIUS * max(model.reach(), 0.1):
         return result
-    approach = plan_approach(model, start, point, params, t0=t1)
+    approach = plan_approach(model, start, point, params, t0=t1, ctx=ctx)
     info["approach_planned_miss_m"] = approach.miss_m
     if not approach.found:
         ctx.say(f"t = {t1:.2f} s: {info['approach_start_error_m']:.3g} m off the target; "
