@@ -94,6 +94,7 @@ from scipy.sparse.linalg import spsolve
 from reactionless.control import torque_limits
 from reactionless.dynamics.eom import free_base_solve, pinocchio_mass_and_bias
 from reactionless.dynamics.reactionless import null_space_projector
+from reactionless.math.rotations import normalised_quaternion, quat_rotate
 from reactionless.model.robot import FloatingBaseModel, State
 from reactionless.planning.base import RunContext, StrategyParams, register
 from reactionless.planning.common import finish, independent_rows, joint_limit_event
@@ -1057,21 +1058,16 @@ def unit_time_torques(model: FloatingBaseModel, kin: ZeroMomentumKinematics,
     na, y = kin.na, profile.y
     qs = profile.yd[:, na:]
     qss = np.gradient(qs, profile.t, axis=0)
-    terms = kin.terms(y, jacobian=False)
-    twist = np.einsum("kij,kj->ki", terms.B, qs)
-    lin, ang = ((np.column_stack([twist[:, :2], np.zeros(len(y))]),
-                 np.column_stack([np.zeros((len(y), 2)), twist[:, 2:3]])) if kin.planar
-                else (twist[:, :3], twist[:, 3:6]))
+    twist = np.einsum("kij,kj->ki", kin.terms(y, jacobian=False).B, qs)  # mixed, inertial
     qp = kin.configuration(y)
-    QP, VP = [], []
-    for k in range(len(y)):
-        state = model.from_pinocchio(qp[k], np.zeros(model.pin_model.nv))
-        state = state.replace(qd=qs[k], base_linear_velocity=lin[k],
-                              base_angular_velocity=ang[k])
-        a, b = model.to_pinocchio(state)
-        QP.append(a)
-        VP.append(b)
-    M, c = pinocchio_mass_and_bias(model, np.array(QP), np.array(VP), data=kin.data)
+    if not kin.planar:  # Pinocchio's base twist is body-local: R^T (velocity_map's transpose)
+        quat = normalised_quaternion(y[:, :4])
+        qp[:, 3:7] = quat
+        inverse = quat * np.array([-1.0, -1.0, -1.0, 1.0])
+        twist = np.concatenate([quat_rotate(inverse, twist[:, :3]),
+                                quat_rotate(inverse, twist[:, 3:6])], axis=1)
+    M, c = pinocchio_mass_and_bias(model, qp, np.concatenate([twist, qs], axis=1),
+                                   data=kin.data)
     tau = free_base_solve(M, c, qss, model.nb)[1]
     return np.abs(tau).max(axis=0)
 
