@@ -107,3 +107,33 @@ def test_a_signal_at_any_moment_ends_the_command_cleanly(tmp_path):
         assert not out.exists(), what  # nothing half-written
     interrupted = [o for o in outcomes if o[3] == 130]
     assert len(interrupted) >= TRIES - 2, outcomes
+
+
+def test_an_import_that_turns_the_signal_into_its_own_error_is_still_an_interrupt(
+        monkeypatch, capfd):
+    """A Cython module being imported when the signal's exception is raised reports
+    ``ImportError: initialization failed`` instead; the command still ends as interrupted."""
+    from reactionless import cli
+
+    def importing(args):
+        try:
+            os.kill(os.getpid(), signal.SIGINT)
+            time.sleep(1.0)  # the handler raises here
+        except KeyboardInterrupt:
+            raise ImportError("initialization failed") from None
+        raise AssertionError("the signal did not arrive")
+
+    monkeypatch.setattr(cli, "_without_warnings", importing)
+    assert cli.main(["models"]) == 130
+    assert capfd.readouterr().err == "reactionless: interrupted\n"
+
+
+def test_an_error_without_a_signal_is_not_an_interrupt(monkeypatch):
+    from reactionless import cli
+
+    def failing(args):
+        raise ImportError("a missing module")
+
+    monkeypatch.setattr(cli, "_without_warnings", failing)
+    with pytest.raises(ImportError, match="a missing module"):
+        cli.main(["models"])

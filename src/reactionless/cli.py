@@ -198,11 +198,22 @@ def main(argv: list[str] | None = None, *, freeze: bool = True) -> int:
         try:
             return _main(argv, freeze=freeze, console=console)
         except KeyboardInterrupt:  # a signal (interrupts.Interrupted) or Ctrl-C
-            interrupts.kill_children()
-            interrupts.print_line()
-            if console:
-                os._exit(interrupts.EXIT_INTERRUPTED)
-            return interrupts.EXIT_INTERRUPTED
+            return _interrupted(console)
+        except Exception:
+            # An import under way turns the signal's exception into its own
+            # ("ImportError: initialization failed"): after a signal, it is the signal.
+            if interrupts.signalled():
+                return _interrupted(console)
+            raise
+
+
+def _interrupted(console: bool) -> int:
+    """End an interrupted command: the workers killed, the line, exit code 130."""
+    interrupts.kill_children()
+    interrupts.print_line()
+    if console:
+        os._exit(interrupts.EXIT_INTERRUPTED)
+    return interrupts.EXIT_INTERRUPTED
 
 
 def _main(argv: list[str] | None, *, freeze: bool, console: bool) -> int:

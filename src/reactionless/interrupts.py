@@ -80,6 +80,16 @@ def kill_children() -> None:
         _kill(pid)
 
 
+def signalled() -> bool:
+    """Whether a signal arrived in the current (or last) :func:`handling_signals` block.
+
+    An extension module being imported when :class:`Interrupted` is raised may turn it
+    into another exception (``ImportError: initialization failed``); the caller treats
+    any exception after a signal as the interruption.
+    """
+    return _state["count"] > 0
+
+
 def print_line() -> None:
     """Write :data:`INTERRUPTED_LINE` to stderr, once per command."""
     with _lock:
