@@ -104,6 +104,16 @@ SCENARIO_CASES = [
                                  "q_final = [-1.5708, -1.5708, -1.5708]\nduration = 1.0\n"
                                  'tracking = "pd"', 'kind = "hdc"\ntarget = [9.0, 9.0]'),
      None, {}, None),
+    ("moving target's `target_velocity` with a NaN",
+     _swap('kind = "joint-trajectory"\nprofile = "cycloidal"\n'
+           "q_final = [-1.5708, -1.5708, -1.5708]\nduration = 1.0\n"
+           'tracking = "pd"', 'kind = "capture"\ntarget = [2.8, -0.5]\n'
+           "target_velocity = [0.0, nan]"), None, {}, None),
+    ("planar target spinning about x",
+     _swap('kind = "joint-trajectory"\nprofile = "cycloidal"\n'
+           "q_final = [-1.5708, -1.5708, -1.5708]\nduration = 1.0\n"
+           'tracking = "pd"', 'kind = "capture"\ntarget = [2.8, -0.5]\n'
+           "target_handle = [0.1, 0.0]\ntarget_spin = [0.1, 0.0, 0.0]"), None, {}, None),
     ("URDF file missing", URDF_SCENARIO, None, {}, None),
     ("URDF not XML", URDF_SCENARIO, "<robot", {}, None),
     ("the Panda example before its URDF is written",

@@ -23,7 +23,6 @@ from reactionless.planning.capture import (
     REFERENCE_KNOTS_PER_STEP,
     TORQUE_SHARE,
     CapturePlan,
-    FixedTarget,
     Transcription,
     _Search,
     approach_law,
@@ -39,6 +38,7 @@ from reactionless.planning.capture import (
 )
 from reactionless.planning.common import independent_rows
 from reactionless.planning.kinematics import ZeroMomentumKinematics
+from reactionless.planning.targets import FixedTarget
 from reactionless.planning.tracking import plan_and_track
 
 PAPER_START = np.array([-1.3, 2.9, 2.6])

@@ -278,7 +278,8 @@ def test_a_loop_gait_captures_where_the_transcription_stalls():
     lie off the start's reactionless leaf: the transcription's start does not solve; the
     loop gait does, and its plan keeps the base attitude to round-off."""
     from reactionless.planning import parse_params
-    from reactionless.planning.capture import FixedTarget, plan_capture
+    from reactionless.planning.capture import plan_capture
+    from reactionless.planning.targets import FixedTarget
 
     arm = arms.arm("planar3-s1")
     case = cs.cases(arm, seed=0, count=3)[2]

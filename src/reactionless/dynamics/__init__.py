@@ -13,6 +13,7 @@ from reactionless.dynamics.kinematics import (
     end_effector_jacobian,
     end_effector_pose,
     end_effector_position,
+    end_effector_velocity,
     independent_rows,
     task_rows,
 )
@@ -39,7 +40,8 @@ from reactionless.dynamics.reactionless import (
 __all__ = [
     "EquationsOfMotion", "KinematicPass", "Partition", "center_of_mass", "centroidal_map",
     "coupling_inertia", "coupling_to_task", "dependent_rows", "end_effector_jacobian",
-    "end_effector_pose", "end_effector_position", "equations_of_motion", "forward_dynamics",
+    "end_effector_pose", "end_effector_position", "end_effector_velocity",
+    "equations_of_motion", "forward_dynamics",
     "free_base_inverse_dynamics", "generalized_forces", "generalized_jacobian", "independent_rows",
     "kinematic_pass", "momentum", "momentum_base_map", "normalised_singularity_index",
     "null_direction", "null_space_projector", "partitioned_rates", "primitive_joint_rates",

@@ -47,6 +47,15 @@ def end_effector_position(model: FloatingBaseModel, state: State, *, data=None) 
     return end_effector_pose(model, state, data=data)[0]
 
 
+def end_effector_velocity(model: FloatingBaseModel, state: State, *, data=None) -> np.ndarray:
+    """End-effector point's linear velocity ``W_v_E`` (3,), m/s, inertial frame."""
+    data = data or model.create_data()
+    qp, vp = model.to_pinocchio(state)
+    pin.forwardKinematics(model.pin_model, data, qp, vp)
+    v = pin.getFrameVelocity(model.pin_model, data, model.ee_frame_id, _LWA)
+    return np.array(v.linear)
+
+
 def center_of_mass(model: FloatingBaseModel, state: State, *, data=None) -> np.ndarray:
     """System centre of mass ``W_p_G`` (3,), m, inertial frame."""
     data = data or model.create_data()

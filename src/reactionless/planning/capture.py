@@ -74,15 +74,20 @@ closest one found is run, stopping at a joint limit if it meets one, its trackin
 by :data:`STALLED_TRACKING_STEPS` integrator steps, and reported);
 otherwise the tracking's own.
 
-A target is a :class:`Target`: a position (and velocity) over time; a fixed point is
-:class:`FixedTarget`. The planner aims at the target's position at the plan's start
-``t0``: a target that moves on is not followed (yet).
+**Moving targets.** A target is a :class:`~reactionless.planning.targets.Target`: a
+position and a velocity over time (a drift, relative orbital motion, a spinning grasp
+handle: :class:`~reactionless.planning.targets.MovingTarget`). The plan intercepts it:
+it aims at the target's position at the plan's end, the duration of the plan to the
+previous aim deciding when that is (:data:`INTERCEPT_PLANS` searches at most), and the
+approach from the tracked state does the same; the run is captured when the end-effector
+is within the tolerance of the target's position at the same time. The arm arrives at
+rest: the speed relative to the grasp point at capture (``capture_relative_speed_m_s``) is
+the target's own.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
-from typing import Protocol
 
 import numpy as np
 import pydantic
@@ -94,6 +99,7 @@ from scipy.sparse.linalg import spsolve
 from reactionless.control import torque_limits
 from reactionless.dynamics.eom import free_base_solve, pinocchio_mass_and_bias
 from reactionless.dynamics.reactionless import null_space_projector
+from reactionless.errors import PlanningError
 from reactionless.math.rotations import normalised_quaternion, quat_rotate
 from reactionless.model.robot import FloatingBaseModel, State
 from reactionless.planning.base import RunContext, StrategyParams, register
@@ -101,7 +107,14 @@ from reactionless.planning.common import finish, independent_rows, joint_limit_e
 from reactionless.planning.gaits import planes, steer
 from reactionless.planning.kinematics import KinematicTerms, ZeroMomentumKinematics
 from reactionless.planning.reference import Reference, integrate_reference, knot_times
-from reactionless.planning.targets import DEFAULT_CAPTURE_TOLERANCE, check_reachable, target_vector
+from reactionless.planning.targets import (
+    DEFAULT_CAPTURE_TOLERANCE,
+    Target,
+    as_target,
+    check_reachable,
+    moving_target,
+    target_vector,
+)
 from reactionless.planning.tracking import Plan, plan_and_track
 from reactionless.simulation import SimulationResult
 
@@ -157,6 +170,10 @@ PROFILE_SAMPLES_PER_STEP, REFERENCE_KNOTS_PER_STEP = 8, 4
 # a capture takes about 330-4 600 (right-hand sides / 12: the paper robot's 13 s plan,
 # satellite-7dof's 12 s one, a 143 s loop gait)
 STALLED_TRACKING_STEPS = 20_000
+#: Searches at most to aim a plan at a moving target's position at the plan's end.
+INTERCEPT_PLANS = 3
+#: An intercept's next plan lasts this many times the last one at least (:func:`intercept_aim`).
+INTERCEPT_SLACK = 1.25
 
 
 class CaptureParams(StrategyParams):
@@ -165,7 +182,20 @@ class CaptureParams(StrategyParams):
     Attributes
     ----------
     target : list of float
-        End-effector goal, m, inertial frame ([x, y] for a planar model).
+        End-effector goal, m, inertial frame ([x, y] for a planar model): the grasp point
+        at ``t = 0``.
+    target_velocity : list of float or None
+        The target body's velocity at ``t = 0``, m/s, relative to the Hill frame (the
+        inertial frame when ``target_orbit_rate`` is 0): see
+        :class:`~reactionless.planning.targets.MovingTarget`.
+    target_orbit_rate : float
+        Mean motion of the reference orbit, rad/s: the target moves relative to the
+        system by the Clohessy-Wiltshire equations (0: a straight drift).
+    target_handle : list of float or None
+        The grasp point less the target body's centre at ``t = 0``, m.
+    target_spin : list of float or None
+        The target body's angular velocity (3,), rad/s, inertial frame (about z on a
+        planar model).
     capture_tolerance : float
         Capture radius, m.
     max_joint_rate : float
@@ -199,6 +229,10 @@ class CaptureParams(StrategyParams):
     """
 
     target: list[float]
+    target_velocity: list[float] | None = None
+    target_orbit_rate: float = pydantic.Field(0.0, ge=0)
+    target_handle: list[float] | None = None
+    target_spin: list[float] | None = None
     capture_tolerance: float = pydantic.Field(DEFAULT_CAPTURE_TOLERANCE, gt=0)
     max_joint_rate: float = pydantic.Field(DEFAULT_CAPTURE_RATE, gt=0)
     min_duration: float = pydantic.Field(5.0, gt=0)
@@ -210,31 +244,6 @@ class CaptureParams(StrategyParams):
     limit_margin: float = pydantic.Field(DEFAULT_LIMIT_MARGIN, ge=0)
     gaits: int = pydantic.Field(DEFAULT_GAITS, ge=0, le=100)
     search_budget: int = pydantic.Field(DEFAULT_SEARCH_BUDGET, ge=1)
-
-
-@dataclass(frozen=True)
-class FixedTarget:
-    """A target point that does not move: ``point`` (3,) m, inertial frame."""
-
-    point: np.ndarray
-
-    def position(self, t: float) -> np.ndarray:
-        """Position (3,) m at time ``t`` (s)."""
-        return self.point
-
-    def velocity(self, t: float) -> np.ndarray:
-        """Velocity (3,) m/s at time ``t`` (s)."""
-        return np.zeros(3)
-
-
-class Target(Protocol):
-    """A target: its position (3,) m and velocity (3,) m/s, inertial frame, at time t (s)."""
-
-    def position(self, t: float) -> np.ndarray:
-        """Position (3,) m at time ``t`` (s)."""
-
-    def velocity(self, t: float) -> np.ndarray:
-        """Velocity (3,) m/s at time ``t`` (s)."""
 
 
 def _bump(s):
@@ -761,6 +770,13 @@ class CapturePlan:
         The law integrated in ``s`` (:meth:`PathLaw.profile`).
     path_miss_m : float or None
         Distance of the law's end from the target, m (the approach's start).
+    goal : ndarray (3,) or None
+        The point the plan aims at, m: a moving target's position at the plan's end.
+    intercept_plans : int
+        Plans searched to aim at a moving target (1 for a fixed one).
+    intercept_miss_m : float
+        Distance from ``goal`` to the target's position at the plan's end, m (0 for a fixed
+        target).
     """
 
     plan: Plan
@@ -773,6 +789,9 @@ class CapturePlan:
     law: PathLaw
     profile: Reference
     path_miss_m: float | None = None
+    goal: np.ndarray | None = None
+    intercept_plans: int = 1
+    intercept_miss_m: float = 0.0
 
     def reference(self, knot_dt: float) -> Reference:
         """The plan's reference in time, knots at most ``knot_dt`` s apart.
@@ -1023,26 +1042,62 @@ def plan_capture(model: FloatingBaseModel, initial: State, target: Target | np.n
                  ctx: RunContext | None = None) -> CapturePlan:
     """Search a reactionless path from ``initial`` to ``target`` (see the module docstring).
 
-    ``target`` is a :class:`Target` (or a point (3,) m, inertial frame); ``initial`` must be
-    at rest (zero momentum). Returns the :class:`CapturePlan` whose ``plan`` ends at rest
-    with the end-effector on the target's position at the end of the plan (``found``) or
-    as close as the search came.
+    ``target`` is a :class:`~reactionless.planning.targets.Target` (or a point (3,) m,
+    inertial frame); ``initial`` must be at rest (zero momentum). A moving target is
+    intercepted: the plan aims at the target's position at the plan's end, ``t0 + T``,
+    with ``T`` the duration of the plan to the previous aim (at most
+    :data:`INTERCEPT_PLANS` searches; they stop when the aim moves less than
+    ``capture_tolerance / 10``, or leaves the arm's reach). Returns the
+    :class:`CapturePlan` whose ``plan`` ends at rest with the end-effector on its ``goal``
+    (``found``) or as close as the search came.
     """
-    if not hasattr(target, "position"):  # a point
-        target = FixedTarget(np.asarray(target, dtype=float))
+    target = as_target(target)
+    goal, aim = np.asarray(target.position(t0), dtype=float), 0.0
+    best = None
+    for k in range(1, INTERCEPT_PLANS + 1):
+        found = _plan_to(model, initial, goal, params, t0, ctx, at_least=aim)
+        moved = float(np.linalg.norm(target.position(t0 + found.duration_s) - goal))
+        found = replace(found, goal=goal, intercept_plans=k, intercept_miss_m=moved)
+        if best is None or (found.found, -moved) >= (best.found, -best.intercept_miss_m):
+            best = found
+        if moved <= params.capture_tolerance / 10.0 or k == INTERCEPT_PLANS:
+            break
+        aim, goal = intercept_aim(target, t0, found.duration_s)
+        try:
+            check_reachable(model, initial, goal)
+        except PlanningError:
+            break
+    return replace(best, intercept_plans=k)
+
+
+def intercept_aim(target: Target, t0: float, duration: float) -> tuple[float, np.ndarray]:
+    """The next aim at a moving target, after a plan of ``duration`` s from ``t0`` (s).
+
+    A plan may run slower than it must (its path does not depend on its timing): the next
+    plan lasts :data:`INTERCEPT_SLACK` times ``duration`` at least and aims at the target's
+    position then, so that a path to the new aim about as fast as the last one arrives
+    exactly when the target does. Returns that duration (s) and position (3,) m.
+    """
+    aim = INTERCEPT_SLACK * duration
+    return aim, np.asarray(target.position(t0 + aim), dtype=float)
+
+
+def _plan_to(model: FloatingBaseModel, initial: State, goal: np.ndarray,
+             params: CaptureParams, t0: float, ctx: RunContext | None, *,
+             at_least: float = 0.0) -> CapturePlan:
+    """:func:`plan_capture`'s search for one fixed ``goal`` (3,) m, lasting ``at_least`` s."""
     kin = ZeroMomentumKinematics(model, initial)
     y0 = kin.initial_vector(initial)
     lower, upper = joint_bounds(model, params.limit_margin)
     path = Transcription(kin, y0, independent_rows(model), lower + PATH_CLEARANCE,
                          upper - PATH_CLEARANCE, params.knots)
-    goal = target.position(t0)
     knots, law, miss, profile, tried, evaluations = search_path(path, goal, params, ctx)
     plan, T = timed_plan(model, kin, y0, law, profile, params, t0=t0,
-                         torque_limits=run_torque_limits(model, ctx))
+                         torque_limits=run_torque_limits(model, ctx), at_least=at_least)
     found = bool(miss < params.capture_tolerance / 10.0)
     path_miss = float(np.linalg.norm((kin.terms(profile.y[-1]).ee - goal)[path.rows]))
     return CapturePlan(plan, knots, miss, found, T, tried, evaluations, law, profile,
-                       path_miss)
+                       path_miss, goal)
 
 
 def unit_time_torques(model: FloatingBaseModel, kin: ZeroMomentumKinematics,
@@ -1079,18 +1134,20 @@ def run_torque_limits(model: FloatingBaseModel, ctx: RunContext | None) -> np.nd
 
 def timed_plan(model: FloatingBaseModel, kin: ZeroMomentumKinematics, y0: np.ndarray,
                law: PathLaw, profile: Reference, params: CaptureParams, *, t0: float,
-               torque_limits: np.ndarray | None = None) -> tuple[Plan, float]:
+               torque_limits: np.ndarray | None = None,
+               at_least: float = 0.0) -> tuple[Plan, float]:
     """The plan running ``law`` from ``y0`` at ``t0`` (s), and its duration ``T`` (s).
 
     ``T`` is the shortest that keeps the profile's peak joint rates within
-    ``max_joint_rate`` (and the model's rate limits), at least ``min_duration``, and, with
+    ``max_joint_rate`` (and the model's rate limits), at least ``min_duration`` and
+    ``at_least`` (s: an intercept's), and, with
     ``torque_limits`` (n,) N m, its feedforward torques within :data:`TORQUE_SHARE` of them
     (:func:`unit_time_torques`: ``T^2`` at least their peak over that share of the limit);
     the plan runs ``settle_time`` on, and stops at the joint limits less ``limit_margin``.
     """
     peak = np.abs(profile.yd[:, kin.na:]).max(axis=0)
     # the samples miss the peaks that fall between them: 3 % covers it
-    T = float(max(params.min_duration, RATE_MARGIN * np.max(
+    T = float(max(params.min_duration, at_least, RATE_MARGIN * np.max(
         peak / joint_rate_bounds(model, params.max_joint_rate))))
     if torque_limits is not None:
         torques = unit_time_torques(model, kin, profile)
@@ -1127,7 +1184,7 @@ def profile_followed(kin: ZeroMomentumKinematics, profile: Reference, lower: np.
 
 def plan_approach(model: FloatingBaseModel, state: State, goal: np.ndarray,
                   params: CaptureParams, *, t0: float,
-                  ctx: RunContext | None = None) -> CapturePlan:
+                  ctx: RunContext | None = None, at_least: float = 0.0) -> CapturePlan:
     """The reactionless approach (:func:`approach_law`) from ``state`` at ``t0`` (s) to ``goal``.
 
     ``state``: zero momentum (a run from rest), e.g. where a tracked plan ended. Its
@@ -1143,56 +1200,77 @@ def plan_approach(model: FloatingBaseModel, state: State, goal: np.ndarray,
     miss = profile_miss(kin, profile, goal, rows, *joint_bounds(model, params.limit_margin),
                         enough)
     plan, T = timed_plan(model, kin, y0, law, profile, params, t0=t0,
-                         torque_limits=run_torque_limits(model, ctx))
+                         torque_limits=run_torque_limits(model, ctx), at_least=at_least)
     return CapturePlan(plan, np.array([state.q, state.q]), miss, bool(miss < enough), T, 0, 0,
-                       law, profile)
+                       law, profile, goal=np.asarray(goal, dtype=float))
 
 
-def _approach_stage(model: FloatingBaseModel, result: SimulationResult, point: np.ndarray,
+def _approach_stage(model: FloatingBaseModel, result: SimulationResult, target: Target,
                     params: CaptureParams, ctx: RunContext, info: dict) -> SimulationResult:
     """The tracked run ``result`` with the approach from its end (:func:`plan_approach`).
 
     The approach is planned from the tracked state where the plan ended (the run's drift
     off its plan, and the plan's own miss, both taken out); it is tracked only when its
     profile ends on the target (``found``), and planned only when the run ended within
-    :data:`APPROACH_RADIUS` (times the reach) of it. Fills ``info``'s ``approach_*`` entries.
+    :data:`APPROACH_RADIUS` (times the reach) of it. A moving target is intercepted as in
+    :func:`plan_capture`: the approach aims at its position at the approach's end.
+    Fills ``info``'s ``approach_*`` entries.
     """
     t1 = float(result.t[-1])
     start = result.final_state
     rows = independent_rows(model)
+    point = np.asarray(target.position(t1), dtype=float)
     error = float(np.linalg.norm((result.ee_position[-1] - point)[rows]))
     info["approach_start_error_m"] = error
     if error >= APPROACH_RADIUS * max(model.reach(), 0.1):
         return result
-    approach = plan_approach(model, start, point, params, t0=t1, ctx=ctx)
-    info["approach_planned_miss_m"] = approach.miss_m
-    if not approach.found:
+    goal, aim = point, 0.0
+    for _ in range(INTERCEPT_PLANS):
+        approach = plan_approach(model, start, goal, params, t0=t1, ctx=ctx, at_least=aim)
+        moved = float(np.linalg.norm(target.position(t1 + approach.duration_s) - goal))
+        if moved <= params.capture_tolerance / 10.0:
+            break
+        aim, goal = intercept_aim(target, t1, approach.duration_s)
+    info["approach_planned_miss_m"] = approach.miss_m + moved
+    if not approach.found or moved > params.capture_tolerance / 10.0:
         ctx.say(f"t = {t1:.2f} s: {info['approach_start_error_m']:.3g} m off the target; "
-                f"no reactionless approach from there (it would end {approach.miss_m:.3g} m "
-                "away)")
+                f"no reactionless approach from there (it would end "
+                f"{info['approach_planned_miss_m']:.3g} m away)")
         return result
     ctx.say(f"t = {t1:.2f} s: {info['approach_start_error_m']:.3g} m off the target; "
             f"approaching it reactionlessly over {approach.duration_s:.2f} s")
-    second = plan_and_track(model, start, approach.plan, ctx, target=point,
+    second = plan_and_track(model, start, approach.plan, ctx, target=target,
                             tolerance=params.capture_tolerance,
                             reference=approach.reference(ctx.knot_dt))
     info["approach_time_s"], info["approach_duration_s"] = t1, approach.duration_s
     return SimulationResult.concatenate([result, second])
 
 
+def capture_target(model: FloatingBaseModel, initial: State, params: CaptureParams) -> Target:
+    """The target of a ``capture`` run: ``params.target`` at ``t = 0``, moving as set.
+
+    The ``target_*`` settings, as :func:`~reactionless.planning.targets.moving_target`
+    takes them.
+    """
+    point = target_vector(model, params.target)
+    return moving_target(model, initial, point, velocity=params.target_velocity,
+                         orbit_rate=params.target_orbit_rate, handle=params.target_handle,
+                         spin=params.target_spin)
+
+
 @register("capture", CaptureParams,
           "reactionless capture: a searched reactionless path ending on the target")
 def run_capture(model, initial, params: CaptureParams, ctx: RunContext):
     """Run ``capture`` (see module docstring)."""
-    point = target_vector(model, params.target)
-    check_reachable(model, initial, point)
-    found = plan_capture(model, initial, FixedTarget(point), params, ctx=ctx)
+    target = capture_target(model, initial, params)
+    check_reachable(model, initial, target.position(0.0))
+    found = plan_capture(model, initial, target, params, ctx=ctx)
     tol = params.capture_tolerance
     run_ctx = ctx
     if not found.found and ctx.integrator.method == "dop853" and ctx.integrator.max_steps is None:
         run_ctx = replace(ctx, integrator=replace(ctx.integrator,
                                                   max_steps=STALLED_TRACKING_STEPS))
-    result = plan_and_track(model, initial, found.plan, run_ctx, target=point, tolerance=tol,
+    result = plan_and_track(model, initial, found.plan, run_ctx, target=target, tolerance=tol,
                             reference=found.reference(ctx.knot_dt))
     info = {"planned_miss_m": found.miss_m, "path_miss_m": found.path_miss_m,
             "path_found": found.found,
@@ -1202,9 +1280,11 @@ def run_capture(model, initial, params: CaptureParams, ctx: RunContext):
             "search_budget_spent": found.paths_evaluated >= params.search_budget,
             "max_joint_rate_rad_s": params.max_joint_rate,
             "approach_start_error_m": None, "approach_planned_miss_m": None,
-            "approach_time_s": None, "approach_duration_s": None}
+            "approach_time_s": None, "approach_duration_s": None,
+            "intercept_plans": found.intercept_plans,
+            "intercept_miss_m": found.intercept_miss_m}
     if result.status == "timeout":  # the plan ran to its end and left the arm off the target
-        result = _approach_stage(model, result, point, params, run_ctx, info)
+        result = _approach_stage(model, result, target, params, run_ctx, info)
     status = message = None
     if not found.found and result.status != "captured":
         status = "stalled"
@@ -1224,5 +1304,5 @@ def run_capture(model, initial, params: CaptureParams, ctx: RunContext):
                    f"({info['approach_start_error_m']:.3g} m off) would end "
                    f"{info['approach_planned_miss_m']:.3g} m away, and was not run")
     ctx.report(1.0, "capture done")
-    return finish(result, target=point, tolerance=tol, info=info, status=status,
+    return finish(result, target=target, tolerance=tol, info=info, status=status,
                   message=message)

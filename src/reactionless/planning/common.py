@@ -18,7 +18,12 @@ from reactionless.errors import ScenarioError
 from reactionless.model.robot import FloatingBaseModel
 from reactionless.planning.kinematics import KinematicTerms, ZeroMomentumKinematics
 from reactionless.planning.targets import target_metrics
-from reactionless.simulation import SINGULARITY_INDEX, SINGULARITY_MEASURE, SimulationResult
+from reactionless.simulation import (
+    SINGULARITY_INDEX,
+    SINGULARITY_MEASURE,
+    TARGET_PATH,
+    SimulationResult,
+)
 
 __all__ = ["DEFAULT_MAX_JOINT_RATE", "DEFAULT_SINGULARITY_THRESHOLDS", "NORMALISED",
            "PAPER_S", "SINGULARITY_MEASURES", "check_within_limits", "dependent_rows", "finish",
@@ -179,15 +184,17 @@ def plan_singularity_series(model: FloatingBaseModel, ref, times: np.ndarray
     return S, np.interp(np.asarray(times, dtype=float), ref.t, S)
 
 
-def finish(result: SimulationResult, *, target: np.ndarray | None, tolerance: float, info: dict,
+def finish(result: SimulationResult, *, target, tolerance: float, info: dict,
            status: str | None = None, message: str | None = None) -> SimulationResult:
     """A copy of a run's result with the singularity series, metrics and ``info``.
 
     Series :data:`~reactionless.simulation.SINGULARITY_INDEX` (``S`` of eq. 18) and
     :data:`~reactionless.simulation.SINGULARITY_MEASURE` (the scale-free measure) of the
     tracked states; metrics ``min_singularity_index``, ``min_singularity_measure``,
-    :func:`joint_limit_metrics`. ``status`` and ``message``, when given, replace the
-    result's own.
+    :func:`joint_limit_metrics`; with a moving ``target`` (a
+    :class:`~reactionless.planning.targets.Target`, or a point (3,) m) the series
+    :data:`~reactionless.simulation.TARGET_PATH`. ``status`` and ``message``, when given,
+    replace the result's own.
     """
     model = result.model
     kin = ZeroMomentumKinematics(model, result.state(0))
@@ -197,10 +204,12 @@ def finish(result: SimulationResult, *, target: np.ndarray | None, tolerance: fl
               "min_singularity_measure": float(N.min()),
               **joint_limit_metrics(model, result.q)}
     merged.setdefault("singular_time_s", None)
+    series = {**result.series, SINGULARITY_INDEX: S, SINGULARITY_MEASURE: N}
     if target is not None:
         merged.update(target_metrics(result, target, tolerance))
-    changes = {"series": {**result.series, SINGULARITY_INDEX: S, SINGULARITY_MEASURE: N},
-               "info": merged}
+        if getattr(target, "moving", False):
+            series[TARGET_PATH] = target.position(result.t)
+    changes = {"series": series, "info": merged}
     if status is not None:
         changes["status"] = status
     if message is not None:

@@ -1,16 +1,198 @@
-"""Targets, capture, and the metrics every target-reaching strategy reports."""
+"""Targets, capture, and the metrics every target-reaching strategy reports.
+
+A target is an object with a position and a velocity over time (:class:`Target`): a point
+that stays where it is (:class:`FixedTarget`, what a bare ``(3,)`` array means everywhere
+here), or the grasp point of a body that drifts or moves relative to the system on its
+orbit and spins (:class:`MovingTarget`). Every position and velocity is in the inertial
+(simulation) frame, m and m/s, at simulation time ``t`` in s.
+"""
 
 from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Protocol
 
 import numpy as np
 import pinocchio as pin
 
-from reactionless.errors import PlanningError
+from reactionless.dynamics.kinematics import center_of_mass, end_effector_velocity
+from reactionless.errors import PlanningError, ShapeError
 from reactionless.math import as_vector
 from reactionless.model.robot import PLANAR, FloatingBaseModel, State
 from reactionless.simulation import SimulationResult
 
 DEFAULT_CAPTURE_TOLERANCE = 0.01  # m
+
+
+class Target(Protocol):
+    """A target: its position (3,) m and velocity (3,) m/s, inertial frame, at time t (s).
+
+    Both accept an array of times (N,) too and then return (N, 3).
+    """
+
+    def position(self, t):
+        """Position (3,) or (N, 3) m at time(s) ``t`` (s)."""
+
+    def velocity(self, t):
+        """Velocity (3,) or (N, 3) m/s at time(s) ``t`` (s)."""
+
+
+@dataclass(frozen=True)
+class FixedTarget:
+    """A target point that does not move: ``point`` (3,) m, inertial frame."""
+
+    point: np.ndarray
+
+    moving = False
+
+    def position(self, t):
+        """Position (3,) m at time ``t`` (s); (N, 3) for times (N,)."""
+        return np.broadcast_to(self.point, np.shape(t) + (3,)).copy()
+
+    def velocity(self, t):
+        """Velocity (3,) m/s at time ``t`` (s): zero; (N, 3) for times (N,)."""
+        return np.zeros(np.shape(t) + (3,))
+
+
+@dataclass(frozen=True)
+class MovingTarget:
+    """The grasp point of a target body that drifts, moves on its orbit, and spins.
+
+    The body's centre moves relative to ``origin`` (the system's centre of mass, which a
+    free-floating system keeps where it is) by the Clohessy-Wiltshire equations of a
+    circular reference orbit of mean motion ``orbit_rate`` ``n`` (rad/s), in the Hill
+    frame: x radial (away from the Earth), y along the orbit, z along the orbit's normal;
+    its axes are the inertial ones at ``t = 0`` and turn at ``n`` about z (a planar arm's
+    plane is then the orbit's). With ``n = 0`` the Hill frame is the inertial one and the
+    centre drifts on a straight line. The body turns at the constant angular velocity
+    ``spin`` (a spin about a principal axis); the grasp point is ``handle`` from the centre
+    at ``t = 0`` and turns with it. The gravity gradient on the arm's own system is
+    neglected (it is free-floating): the model is for captures lasting a small part of an
+    orbit.
+
+    Attributes
+    ----------
+    point : ndarray (3,)
+        The grasp point at ``t = 0``, m, inertial frame.
+    velocity0 : ndarray (3,)
+        The centre's velocity at ``t = 0`` relative to the Hill frame, m/s (with ``n = 0``
+        the inertial velocity).
+    orbit_rate : float
+        Mean motion ``n`` of the reference orbit, rad/s (LEO: about 1.1e-3); 0 for a drift.
+    handle : ndarray (3,)
+        Grasp point less the body's centre at ``t = 0``, m.
+    spin : ndarray (3,)
+        The body's angular velocity, rad/s, inertial frame.
+    origin : ndarray (3,)
+        Origin of the Hill frame (the system's centre of mass), m.
+    """
+
+    point: np.ndarray
+    velocity0: np.ndarray
+    orbit_rate: float = 0.0
+    handle: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    spin: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    origin: np.ndarray = field(default_factory=lambda: np.zeros(3))
+
+    @property
+    def moving(self) -> bool:
+        """Whether the grasp point moves at all."""
+        return bool(np.any(self.velocity0) or self.orbit_rate > 0.0
+                    or (np.any(self.spin) and np.any(np.cross(self.spin, self.handle))))
+
+    def _hill(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The centre's position and velocity (N, 3) in the Hill frame, from ``origin``."""
+        r0 = self.point - self.handle - self.origin
+        v0 = self.velocity0
+        n = self.orbit_rate
+        if n == 0.0:
+            return r0 + t[:, None] * v0, np.broadcast_to(v0, (len(t), 3)).copy()
+        nt = n * t
+        s, c = np.sin(nt), np.cos(nt)
+        x0, y0, z0 = r0
+        u0, w0, h0 = v0
+        r = np.stack([(4 - 3 * c) * x0 + s / n * u0 + 2 * (1 - c) / n * w0,
+                      6 * (s - nt) * x0 + y0 - 2 * (1 - c) / n * u0 + (4 * s - 3 * nt) / n * w0,
+                      c * z0 + s / n * h0], axis=1)
+        v = np.stack([3 * n * s * x0 + c * u0 + 2 * s * w0,
+                      -6 * n * (1 - c) * x0 - 2 * s * u0 + (4 * c - 3) * w0,
+                      -n * s * z0 + c * h0], axis=1)
+        return r, v
+
+    def _turned_handle(self, t: np.ndarray) -> np.ndarray:
+        """The grasp point less the centre (N, 3) at times ``t``: Rodrigues' rotation."""
+        rate = float(np.linalg.norm(self.spin))
+        h = self.handle
+        if rate == 0.0:
+            return np.broadcast_to(h, (len(t), 3)).copy()
+        k = self.spin / rate
+        s, c = np.sin(rate * t)[:, None], np.cos(rate * t)[:, None]
+        return h * c + np.cross(k, h) * s + np.outer(1 - c[:, 0], k * (k @ h))
+
+    def _states(self, t) -> tuple[np.ndarray, np.ndarray, tuple]:
+        ts = np.atleast_1d(np.asarray(t, dtype=float))
+        r, v = self._hill(ts)
+        n = self.orbit_rate
+        if n > 0.0:  # Hill axes to inertial ones: turned by n t about z
+            v = v + n * np.stack([-r[:, 1], r[:, 0], np.zeros(len(ts))], axis=1)
+            c, s = np.cos(n * ts), np.sin(n * ts)
+            r = np.stack([c * r[:, 0] - s * r[:, 1], s * r[:, 0] + c * r[:, 1], r[:, 2]], axis=1)
+            v = np.stack([c * v[:, 0] - s * v[:, 1], s * v[:, 0] + c * v[:, 1], v[:, 2]], axis=1)
+        h = self._turned_handle(ts)
+        return self.origin + r + h, v + np.cross(self.spin, h), np.shape(t)
+
+    def position(self, t):
+        """The grasp point's position (3,) m at time ``t`` (s); (N, 3) for times (N,)."""
+        p, _, shape = self._states(t)
+        return p.reshape(shape + (3,))
+
+    def velocity(self, t):
+        """The grasp point's velocity (3,) m/s at time ``t`` (s); (N, 3) for times (N,)."""
+        _, v, shape = self._states(t)
+        return v.reshape(shape + (3,))
+
+    def describe(self) -> dict:
+        """The motion's settings, for a run's metrics."""
+        return {"target_velocity_m_s": self.velocity0.tolist(),
+                "target_orbit_rate_rad_s": self.orbit_rate,
+                "target_handle_m": self.handle.tolist(), "target_spin_rad_s": self.spin.tolist()}
+
+
+def as_target(target) -> Target:
+    """A :class:`Target` as it is, or a point (3,) m as a :class:`FixedTarget`."""
+    if hasattr(target, "position"):
+        return target
+    return FixedTarget(np.asarray(target, dtype=float))
+
+
+def moving_target(model: FloatingBaseModel, initial: State, point: np.ndarray, *,
+                  velocity=None, orbit_rate: float = 0.0, handle=None, spin=None,
+                  name: str = "strategy") -> Target:
+    """The target of a scenario: ``point`` (3,) m at ``t = 0``, moving as given.
+
+    ``velocity``, ``handle`` (``[x, y]`` on a planar model) and ``spin`` (3,) as the
+    attributes of :class:`MovingTarget`; the Hill frame's origin is ``initial``'s centre of
+    mass. Without any motion a :class:`FixedTarget`.
+
+    Raises
+    ------
+    ShapeError
+        A wrong size or a non-finite value.
+    PlanningError
+        A planar model's target motion that leaves its plane.
+    """
+    v = np.zeros(3) if velocity is None else target_vector(model, velocity,
+                                                            name=f"{name}.target_velocity")
+    h = np.zeros(3) if handle is None else target_vector(model, handle,
+                                                          name=f"{name}.target_handle")
+    w = np.zeros(3) if spin is None else as_vector(spin, 3, f"{name}.target_spin")
+    if not np.isfinite(orbit_rate) or orbit_rate < 0:
+        raise ShapeError(f"{name}.target_orbit_rate: must be finite and >= 0, not {orbit_rate}")
+    if model.kind == PLANAR and np.any(w[:2]):
+        raise PlanningError(f"{name}.target_spin: a planar model's target spins about z only")
+    if not (np.any(v) or orbit_rate > 0 or np.any(np.cross(w, h))):
+        return FixedTarget(point)
+    return MovingTarget(point, v, float(orbit_rate), h, w, center_of_mass(model, initial))
 
 
 def target_vector(model: FloatingBaseModel, target, *, name: str = "strategy.target") -> np.ndarray:
@@ -59,29 +241,58 @@ def check_reachable(model: FloatingBaseModel, initial: State, target: np.ndarray
                             f"first joint, beyond the arm's reach of {reach:.3f} m")
 
 
-def ee_distance(result: SimulationResult, target: np.ndarray) -> np.ndarray:
-    """Distance (N,) m from the end-effector to ``target`` at every sample."""
-    return np.linalg.norm(result.ee_position - target, axis=1)
+def ee_distance(result: SimulationResult, target) -> np.ndarray:
+    """Distance (N,) m from the end-effector to ``target`` at every sample, at its time.
+
+    ``target``: a :class:`Target` or a point (3,) m.
+    """
+    return np.linalg.norm(result.ee_position - as_target(target).position(result.t), axis=1)
 
 
-def target_metrics(result: SimulationResult, target: np.ndarray, tolerance: float) -> dict:
-    """``captured``, ``capture_time_s``, ``final_position_error_m``, ``min_position_error_m``."""
+def target_metrics(result: SimulationResult, target, tolerance: float) -> dict:
+    """``captured``, ``capture_time_s``, ``final_position_error_m``, ``min_position_error_m``.
+
+    ``target_m`` is the target's position at the run's start (the target point for a
+    fixed one). A moving target adds ``target_moving``, ``target_final_m`` (its position
+    at the run's last sample), ``target_at_capture_m`` and ``capture_relative_speed_m_s``
+    (the end-effector's speed relative to the grasp point at capture: what the grasp must
+    absorb), and its motion's settings (:meth:`MovingTarget.describe`).
+    """
+    target = as_target(target)
     d = ee_distance(result, target)
     inside = np.nonzero(d <= tolerance * (1 + 1e-9))[0]
-    return {"captured": bool(len(inside)),
-            "capture_time_s": float(result.t[inside[0]]) if len(inside) else None,
-            "final_position_error_m": float(d[-1]), "min_position_error_m": float(d.min()),
-            "capture_tolerance_m": tolerance, "target_m": target.tolist()}
+    out = {"captured": bool(len(inside)),
+           "capture_time_s": float(result.t[inside[0]]) if len(inside) else None,
+           "final_position_error_m": float(d[-1]), "min_position_error_m": float(d.min()),
+           "capture_tolerance_m": tolerance,
+           "target_m": target.position(float(result.t[0])).tolist()}
+    if getattr(target, "moving", False):
+        out.update(target_moving=True, **target.describe(),
+                   target_final_m=target.position(float(result.t[-1])).tolist(),
+                   target_at_capture_m=None, capture_relative_speed_m_s=None)
+        if len(inside):
+            k = int(inside[0])
+            t = float(result.t[k])
+            v = end_effector_velocity(result.model, result.state(k)) - target.velocity(t)
+            out.update(target_at_capture_m=target.position(t).tolist(),
+                       capture_relative_speed_m_s=float(np.linalg.norm(v)))
+    return out
 
 
-def capture_condition(model: FloatingBaseModel, target: np.ndarray, tolerance: float):
-    """Stop condition ``(t, state) -> distance - tolerance`` for :func:`simulate`."""
+def capture_condition(model: FloatingBaseModel, target, tolerance: float):
+    """Stop condition ``(t, state) -> distance - tolerance`` for :func:`simulate`.
+
+    ``target``: a :class:`Target` (its position at each time) or a point (3,) m.
+    """
     pm, data, fid = model.pin_model, model.create_data(), model.ee_frame_id
+    target = as_target(target)
+    point = None if getattr(target, "moving", False) else target.position(0.0)
 
     def of_configuration(t: float, qp: np.ndarray) -> float:
         """The same on a Pinocchio configuration (unit quaternion): no State on the way."""
         pin.framesForwardKinematics(pm, data, qp)
-        return float(np.linalg.norm(data.oMf[fid].translation - target)) - tolerance
+        goal = point if point is not None else target.position(t)
+        return float(np.linalg.norm(data.oMf[fid].translation - goal)) - tolerance
 
     def condition(t: float, state: State) -> float:
         return of_configuration(t, model.to_pinocchio(state)[0])

@@ -44,6 +44,7 @@ from reactionless.simulation.result import (
     PRIMITIVE,
     Q_REF,
     SINGULARITY_INDEX,
+    TARGET_PATH,
 )
 
 EE_COLOR, BASE_COLOR, ARM_COLOR, ALERT_COLOR = "C0", "C1", "0.55", "C3"
@@ -123,6 +124,12 @@ def draw_path(
         ax.plot(ee[-1, 0], ee[-1, 1], "x", color=ALERT_COLOR, ms=10, mew=2,
                 label=f"{result.status} (stopped)", zorder=5)
     goal = resolve_target(result, target)
+    moving = result.series.get(TARGET_PATH) if target is None else None
+    if moving is not None and len(moving):  # a moving target: its path, marked at the end
+        moving = np.asarray(moving)
+        ax.plot(moving[:, 0], moving[:, 1], "--", color="k", lw=1.0, label="target's path",
+                zorder=4)
+        goal = moving[-1]
     if goal is not None:
         ax.plot(goal[0], goal[1], label="target", zorder=5, **TARGET_STYLE)
         tol = resolve_tolerance(result, tolerance)
@@ -153,6 +160,12 @@ def draw_path_3d(ax, result: SimulationResult, *, target=None, show_arm: bool = 
     ax.plot(*ee[0], "o", color=EE_COLOR, mfc="white", label="start")
     ax.plot(*ee[-1], "s", color=EE_COLOR, label="end")
     goal = resolve_target(result, target)
+    moving = result.series.get(TARGET_PATH) if target is None else None
+    if moving is not None and len(moving):
+        moving = np.asarray(moving)
+        ax.plot(moving[:, 0], moving[:, 1], moving[:, 2], "--", color="k", lw=1.0,
+                label="_target's path")
+        goal = moving[-1]
     if goal is not None:
         ax.plot(*goal, label="target", **TARGET_STYLE)
     ax.set_xlabel("$x$ (m)")

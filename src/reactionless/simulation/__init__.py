@@ -14,6 +14,7 @@ from reactionless.simulation.result import (
     Q_REF,
     SINGULARITY_INDEX,
     SINGULARITY_MEASURE,
+    TARGET_PATH,
     SimulationResult,
     provenance,
 )
@@ -26,6 +27,7 @@ __all__ = [
     "SINGULARITY_INDEX",
     "SINGULARITY_MEASURE",
     "PLAN_SINGULARITY_INDEX",
+    "TARGET_PATH",
     "DEFAULT_ATOL",
     "DEFAULT_INTEGRATOR",
     "DEFAULT_OUTPUT_DT",

@@ -49,6 +49,7 @@ PRIMITIVE = "primitive"  # signed number of the active HDC primitive (N,), 0 out
 SINGULARITY_INDEX = "singularity_index"  # S of eq. (18) at each sample (N,)
 SINGULARITY_MEASURE = "singularity_measure"  # the scale-free measure at each sample (N,)
 PLAN_SINGULARITY_INDEX = "plan_singularity_index"  # S of the plan's reference (N,)
+TARGET_PATH = "target_path"  # a moving target's position at each sample (N, 3), m, inertial
 
 #: Series derived from the raw samples, with their per-sample shape ("n" = joints).
 MIXED_SERIES = ("base_position", "base_quaternion", "base_linear_velocity",

@@ -1,0 +1,167 @@
+"""Moving targets: the Clohessy-Wiltshire motion, a spinning grasp point, and their capture.
+
+The closed forms of :class:`~reactionless.planning.targets.MovingTarget` are checked
+against the equations they solve (finite differences of the positions), and capture of a
+drifting, an orbiting and a spinning target is checked in full dynamics: captured at the
+target's position at that time, the base still.
+"""
+
+import json
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from reactionless.cli import main
+from reactionless.errors import PlanningError, ShapeError
+from reactionless.model import builtin_model
+from reactionless.planning.targets import (
+    FixedTarget,
+    MovingTarget,
+    as_target,
+    moving_target,
+)
+
+N_LEO = 1.13e-3  # rad/s, a 400 km orbit
+small = st.floats(-0.5, 0.5)
+vec = st.tuples(small, small, small).map(np.array)
+
+
+def _hill_positions(target: MovingTarget, t: np.ndarray) -> np.ndarray:
+    """The centre's position in the Hill frame (N, 3): the inertial ones turned back."""
+    p = target.position(t) - target._turned_handle(t) - target.origin
+    c, s = np.cos(target.orbit_rate * t), np.sin(target.orbit_rate * t)
+    return np.stack([c * p[:, 0] + s * p[:, 1], -s * p[:, 0] + c * p[:, 1], p[:, 2]], axis=1)
+
+
+@settings(max_examples=40, deadline=None)
+@given(r0=vec, v0=st.tuples(small, small, small).map(lambda v: 0.01 * np.array(v)),
+       n=st.floats(1e-4, 2e-3), t=st.floats(0.0, 2000.0))
+def test_clohessy_wiltshire_closed_form_solves_its_equations(r0, v0, n, t):
+    """x'' - 3 n^2 x - 2 n y' = 0, y'' + 2 n x' = 0, z'' + n^2 z = 0 in the Hill frame."""
+    target = MovingTarget(r0, v0, n)
+    h = 0.1  # s: truncation and round-off both below 1e-12 m/s^2
+    r = _hill_positions(target, np.array([t - h, t, t + h]) + h)
+    d1 = (r[2] - r[0]) / (2 * h)
+    d2 = (r[2] - 2 * r[1] + r[0]) / h**2
+    x, y, z = r[1]
+    # the equations' terms are n^2 |r| and n |v|: agreement to 1e-4 of them
+    scale = 1e-4 * (n**2 * np.linalg.norm(r[1]) + n * np.linalg.norm(d1)) + 1e-12
+    assert abs(d2[0] - 3 * n**2 * x - 2 * n * d1[1]) < scale
+    assert abs(d2[1] + 2 * n * d1[0]) < scale
+    assert abs(d2[2] + n**2 * z) < scale
+
+
+@settings(max_examples=40, deadline=None)
+@given(r0=vec, v0=vec.map(lambda v: 0.01 * v), n=st.sampled_from([0.0, 1e-4, N_LEO]),
+       handle=vec, spin=vec.map(lambda w: 0.2 * w), t=st.floats(0.0, 300.0))
+def test_velocity_is_the_derivative_of_the_position(r0, v0, n, handle, spin, t):
+    target = MovingTarget(r0, v0, n, handle, spin, np.array([0.3, -0.2, 0.1]))
+    h = 1e-4
+    fd = (target.position(t + h) - target.position(t - h)) / (2 * h)
+    assert np.allclose(target.velocity(t), fd, atol=1e-7)
+    assert np.allclose(target.position(0.0), r0)  # the grasp point at t = 0
+    # vectorised over times: the same as one at a time
+    ts = np.array([0.0, t, 2 * t])
+    assert np.allclose(target.position(ts)[1], target.position(t))
+    assert np.allclose(target.velocity(ts)[2], target.velocity(2 * t))
+
+
+def test_closed_forms_on_named_cases():
+    # the drift without an orbit: a straight line
+    drift = MovingTarget(np.array([1.0, 2.0, 0.0]), np.array([0.01, -0.02, 0.0]))
+    assert np.allclose(drift.position(10.0), [1.1, 1.8, 0.0])
+    # at rest on the V-bar (along the orbit, same altitude): at rest in the Hill frame, so
+    # in the inertial frame it turns about the origin at the orbit's rate
+    vbar = MovingTarget(np.array([0.0, 2.0, 0.0]), np.zeros(3), N_LEO)
+    t = 500.0
+    angle = N_LEO * t
+    assert np.allclose(vbar.position(t), [-2.0 * np.sin(angle), 2.0 * np.cos(angle), 0.0])
+    # one orbit later a target above the V-bar by dx has drifted back by 12 pi dx
+    # (with vy0 = -2 n dx instead it goes round a closed ellipse)
+    dx = 0.1
+    above = MovingTarget(np.array([dx, 0.0, 0.0]), np.zeros(3), N_LEO)
+    period = 2 * np.pi / N_LEO
+    assert np.allclose(_hill_positions(above, np.array([period]))[0],
+                       [dx, -12 * np.pi * dx, 0.0], atol=1e-9)
+    ellipse = MovingTarget(np.array([dx, 0.0, 0.0]), np.array([0.0, -2.0 * N_LEO * dx, 0.0]),
+                           N_LEO)
+    assert np.allclose(_hill_positions(ellipse, np.array([period]))[0], [dx, 0, 0], atol=1e-9)
+    # a spinning handle: its distance from the centre stays, a quarter turn moves it by 90 deg
+    spin = MovingTarget(np.array([1.2, 0.0, 0.0]), np.zeros(3), 0.0, np.array([0.2, 0.0, 0.0]),
+                        np.array([0.0, 0.0, 0.1]))
+    assert np.allclose(spin.position(np.pi / 2 / 0.1), [1.0, 0.2, 0.0])
+    assert np.allclose(spin.velocity(0.0), [0.0, 0.02, 0.0])
+
+
+def test_moving_target_from_settings():
+    model = builtin_model("paper-planar3")
+    start = model.state(np.array([-1.3, 2.9, 2.6]))
+    point = np.array([2.8, -0.5, 0.0])
+    assert isinstance(moving_target(model, start, point), FixedTarget)
+    # a handle that does not spin, or spins about itself, does not move
+    assert not moving_target(model, start, point, handle=[0.1, 0.0]).moving
+    target = moving_target(model, start, point, velocity=[0.0, 0.01], orbit_rate=N_LEO)
+    assert target.moving and target.velocity0.tolist() == [0.0, 0.01, 0.0]
+    with pytest.raises(ShapeError, match="target_velocity"):
+        moving_target(model, start, point, velocity=[0.0, float("nan")])
+    with pytest.raises(PlanningError, match="about z only"):
+        moving_target(model, start, point, handle=[0.1, 0.0], spin=[0.1, 0.0, 0.0])
+    with pytest.raises(PlanningError, match="z = 0"):
+        moving_target(model, start, point, velocity=[0.0, 0.0, 0.01])
+    assert np.allclose(as_target(point).position(np.array([0.0, 3.0])), [point, point])
+
+
+def _run(tmp_path, name: str, motion: str) -> dict:
+    scenario = tmp_path / f"{name}.toml"
+    scenario.write_text(f"""
+[model]
+builtin = "paper-planar3"
+[initial]
+q = [-1.3, 2.9, 2.6]
+[strategy]
+kind = "capture"
+target = [2.8, -0.5]
+{motion}
+""")
+    assert main(["run", str(scenario), "--out", str(tmp_path / name), "--quiet"]) == 0
+    return json.loads((tmp_path / name / "metrics.json").read_text())
+
+
+@pytest.mark.parametrize("name, motion", [
+    ("drift", "target_velocity = [-0.005, 0.004]"),
+    ("orbit", f"target_velocity = [0.0, 0.01]\ntarget_orbit_rate = {N_LEO}"),
+    ("spin", "target_handle = [0.15, 0.0]\ntarget_spin = [0.0, 0.0, 0.03]"),
+])
+def test_a_moving_target_is_intercepted_with_the_base_still(tmp_path, name, motion):
+    m = _run(tmp_path, name, motion)
+    assert m["status"] == "captured", m["message"]
+    assert m["target_moving"] and m["base_attitude_change_rad"] < 1e-12
+    start, at_capture = np.array(m["target_m"]), np.array(m["target_at_capture_m"])
+    assert np.linalg.norm(at_capture - start) > 0.05  # it moved on while the arm came
+    # the plan aimed where the target would be at its end, not where it started
+    assert m["intercept_miss_m"] < m["capture_tolerance_m"] / 10
+    assert m["intercept_plans"] <= 3
+    assert 0.0 < m["capture_relative_speed_m_s"] < 0.1
+    assert m["min_position_error_m"] <= m["capture_tolerance_m"] * (1 + 1e-9)
+
+
+@pytest.mark.parametrize("name", ["paper-planar3", "satellite-7dof"])
+def test_end_effector_velocity_is_the_jacobian_times_the_mixed_velocity(name):
+    from reactionless.dynamics import end_effector_jacobian, end_effector_velocity
+
+    model = builtin_model(name)
+    rng = np.random.default_rng(3)
+    n = model.n
+    state = model.state(rng.uniform(-1, 1, n), qd=rng.uniform(-1, 1, n))
+    state = state.replace(base_linear_velocity=np.array([0.1, -0.2, 0.0 if n == 3 else 0.3]),
+                          base_angular_velocity=np.array([0.0, 0.0, 0.05]) if n == 3
+                          else np.array([0.02, -0.01, 0.05]))
+    if n == 3:
+        nu = np.concatenate([state.base_linear_velocity[:2], state.base_angular_velocity[2:],
+                             state.qd])
+    else:
+        nu = np.concatenate([state.base_linear_velocity, state.base_angular_velocity, state.qd])
+    J = end_effector_jacobian(model, state)
+    assert np.allclose(end_effector_velocity(model, state), J[:3] @ nu, atol=1e-12)
