@@ -24,6 +24,7 @@ from reactionless.planning.capture import (
     TORQUE_SHARE,
     CapturePlan,
     Transcription,
+    _follow_up_stage,
     _Search,
     approach_law,
     initial_paths,
@@ -179,13 +180,14 @@ def test_the_law_holding_the_joints_follows_the_path_and_the_closer_law_is_kept(
     """The law that holds the joints on the path is reactionless, blind to the end-effector
     curve until its last END_FADE, and ends where the path ends. The search keeps the
     end-effector law where it is good enough (one integration), else the closer of the
-    two (here both aim at an end-effector curve 5 cm off the path's end; no approach)."""
+    two (here both aim at an end-effector curve 5 cm off the path's end; no approach, no
+    follow-up)."""
     monkeypatch.setattr("reactionless.planning.capture.APPROACH_RADIUS", 0.0)
     path, goal, params = _paper_path(paper, 6)
     fine, Q, miss, coupling = _solved_on(path, goal, 96)
     assert miss < 1e-6 and coupling < COUPLING_TOL
     law = path_law(fine, Q)
-    search = _Search(path, goal, params)
+    search = _Search(path, goal, params, follow_up=False)
     used, miss_used, _ = search.profile(law)
     assert not used.hold_joints and miss_used < search.enough
     kin = path.kin
@@ -338,7 +340,7 @@ def test_a_law_ending_near_the_target_is_finished_by_the_approach(paper, monkeyp
     fine, Q, miss, coupling = _solved_on(path, goal, 96)
     law = path_law(fine, Q)
     off = replace(law, ee=BSpline(law.ee.t, law.ee.c + [0.03, 0.0], law.ee.k))
-    search = _Search(path, goal, params)
+    search = _Search(path, goal, params, follow_up=False)
     _, with_approach, _ = search.profile(off)
     monkeypatch.setattr("reactionless.planning.capture.APPROACH_RADIUS", 0.0)
     _, law_alone, _ = search.profile(off)
@@ -360,6 +362,7 @@ def test_a_law_ending_near_the_target_is_finished_by_the_approach(paper, monkeyp
     # an approach that would not end on the target (damped from far above the singular
     # values of J_g P, it hardly moves) is not run, and the message says where it would end
     monkeypatch.setattr("reactionless.planning.capture.APPROACH_BAND", 50.0)
+    monkeypatch.setattr("reactionless.planning.capture.FOLLOW_UP_RADIUS", 0.0)  # no follow-up
     damped = run_strategy(paper, start, "capture", {"target": target, "settle_time": 0.5},
                           ctx=soft)
     d = damped.metrics
@@ -367,6 +370,59 @@ def test_a_law_ending_near_the_target_is_finished_by_the_approach(paper, monkeyp
     assert d["approach_planned_miss_m"] > params.capture_tolerance / 10
     assert "would end" in damped.message and "not run" in damped.message
     assert damped.t[-1] == pytest.approx(m["approach_time_s"])
+
+
+def test_a_law_ending_off_the_target_is_followed_up_by_a_search_from_its_end(paper,
+                                                                            monkeypatch):
+    """Where neither law nor approach ends on the target, a search from the law's end does:
+    the search takes its miss (and counts its configurations); without follow-ups, or
+    from farther than FOLLOW_UP_RADIUS, the law's own miss stands."""
+    monkeypatch.setattr("reactionless.planning.capture.APPROACH_RADIUS", 0.0)
+    path, goal, params = _paper_path(paper, 6)
+    fine, Q, miss, coupling = _solved_on(path, goal, 96)
+    off = replace(path_law(fine, Q), ee=BSpline(path_law(fine, Q).ee.t,
+                                                path_law(fine, Q).ee.c + [0.05, -0.03], 3))
+    alone = _Search(path, goal, params, follow_up=False)
+    _, law_miss, ref = alone.profile(off)
+    assert law_miss > 0.03
+    search = _Search(path, goal, params)
+    before = search.evaluated()
+    _, followed, ref_f = search.profile(off)
+    assert followed < search.enough
+    assert np.array_equal(ref_f.y, ref.y)  # the plan's law is the same; the follow-up is after it
+    assert search.evaluated() > before
+    monkeypatch.setattr("reactionless.planning.capture.FOLLOW_UP_RADIUS", 0.01)
+    assert _Search(path, goal, params).profile(off)[1] == law_miss
+
+
+def test_a_tracked_plan_ending_off_the_target_is_followed_up_in_full_dynamics(paper,
+                                                                            monkeypatch):
+    """A run that ended 6 cm off the target (beyond the approach's radius on a short arm):
+    the follow-up plan from the tracked state captures, the base still, and says when."""
+    start = paper.state(PAPER_START)
+    goal = reachable_target(paper, start, np.array([0.4, -1.9, 1.2]))
+    near = goal + np.array([0.05, -0.035, 0.0])
+    params = parse_params("capture", {"target": goal[:2].tolist()})
+    ctx = RunContext.for_model(paper)
+    first = plan_capture(paper, start, FixedTarget(near), params)
+    assert first.found
+    result = plan_and_track(paper, start, first.plan, ctx, target=goal,
+                            tolerance=params.capture_tolerance,
+                            reference=first.reference(ctx.knot_dt))
+    assert result.status == "timeout"
+    info = {}
+    monkeypatch.setattr("reactionless.planning.capture.APPROACH_RADIUS", 0.0)
+    followed = _follow_up_stage(paper, result, FixedTarget(goal), params, ctx, info)
+    assert followed.status == "captured"
+    assert info["follow_up_time_s"] == pytest.approx(result.t[-1])
+    assert info["follow_up_start_error_m"] == pytest.approx(0.061, abs=0.002)
+    assert info["follow_up_planned_miss_m"] < params.capture_tolerance / 10
+    assert attitude_change(followed.base_quaternion) < 1e-9
+    assert followed.t[-1] > result.t[-1]
+    monkeypatch.setattr("reactionless.planning.capture.FOLLOW_UP_RADIUS", 0.01)
+    info = {}
+    assert _follow_up_stage(paper, result, FixedTarget(goal), params, ctx, info) is result
+    assert info == {"follow_up_start_error_m": pytest.approx(0.061, abs=0.002)}
 
 
 @settings(max_examples=15, deadline=None)

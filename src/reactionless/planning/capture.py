@@ -55,6 +55,14 @@ directly instead of growing it greedily (HDC) or along a straight line (task spa
   ends off the target (a long plan's tracking drifts in the joint directions that the
   reactionless feedback cannot correct), the approach is planned again from the tracked
   state, and run when its profile ends on the target.
+* **Follow-up.** On arms without self-motion (a planar arm of three joints, a spatial one of
+  six: ``J_g P`` square) a law cannot absorb what the midpoint rule leaves of eq. (3)
+  between the knots, and a solved path's law can end centimetres off; where the straight
+  approach meets a fold of the end-effector's reactionless map it cannot finish. A law
+  that ends within :data:`FOLLOW_UP_RADIUS` of the reach is then followed by a search from
+  its end (a short path, whose law drifts little; :data:`FOLLOW_UP_SHARE` of the budget),
+  and the search takes that search's miss as the plan's; the run plans the follow-up again
+  from the tracked state where the plan ended, and tracks it when it reaches the target.
 * **Timing.** The path does not depend on how fast it is run: the duration ``T`` is the
   shortest that keeps every planned joint rate within ``max_joint_rate`` (and the model's
   rate limits), at least ``min_duration``, and the feedforward torques within
@@ -147,6 +155,16 @@ RATE_MARGIN = 1.03
 # what the samples miss take the rest (a plan that saturates leaves its reference in the
 # directions the reactionless feedback cannot correct)
 TORQUE_SHARE = 0.5
+# A law that ends off the target within FOLLOW_UP_RADIUS (times the reach), where the
+# approach does not get there, is followed by a search from its end (a follow-up) with
+# FOLLOW_UP_SHARE of the search's budget: on 6-joint arms a solved 192-step path's law
+# drifted 6.8 cm (no self-motion to absorb what the midpoint rule leaves between the
+# knots), and a short path from where it ended planned to 0.9 mm
+FOLLOW_UP_RADIUS, FOLLOW_UP_SHARE = 0.25, 0.1
+# a law that leaves the stops by e (drifting off a path along a limit) is tried on its
+# path polished again CLEARANCE_FACTOR e farther from them (the 6.8 cm law above left
+# them by 0.040 rad; with its path 0.095 rad farther in it stayed 0.026 rad inside)
+CLEARANCE_FACTOR = 2.5
 GAIT_PROBES = 192  # probe rings of the loop gaits' sites: 192 / planes sites
 GAIT_GOALS = 8  # goal configurations paired with them
 DEFAULT_GAITS = 3  # loop gaits solved at most when no start reaches the target
@@ -825,8 +843,14 @@ def joint_rate_bounds(model: FloatingBaseModel, rate: float) -> np.ndarray:
     return np.minimum(np.full(model.n, float(rate)), model.joint_rate_limits)
 
 
+def follow_up_params(params: CaptureParams) -> CaptureParams:
+    """A follow-up search's parameters: :data:`FOLLOW_UP_SHARE` of the budget, no gaits."""
+    return params.model_copy(update={
+        "search_budget": max(1, int(FOLLOW_UP_SHARE * params.search_budget)), "gaits": 0})
+
+
 def search_path(path: Transcription, goal: np.ndarray, params: CaptureParams,
-                ctx: RunContext | None = None
+                ctx: RunContext | None = None, *, follow_up: bool = True
                 ) -> tuple[np.ndarray, PathLaw, float, Reference, int, int]:
     """A reactionless path to ``goal``.
 
@@ -841,14 +865,17 @@ def search_path(path: Transcription, goal: np.ndarray, params: CaptureParams,
     steps. When no start gives a law within ``capture_tolerance / 10``, loop gaits
     (:func:`reactionless.planning.gaits.steer`, ``params.gaits`` of them at most) give
     knots that :meth:`Transcription.polish` makes exact: the loops make the motion the
-    null space does not contain. The first path whose law ends within
-    ``capture_tolerance / 10`` is kept; the closest otherwise.
+    null space does not contain. A law that ends off the goal, near it, where the
+    approach does not get there, is followed by a search from its end
+    (:meth:`_Search.followed_up`, with ``follow_up``), whose miss is then the plan's: the
+    run plans it again from the tracked state (:func:`run_capture`). The first path whose
+    plan ends within ``capture_tolerance / 10`` is kept; the closest otherwise.
 
     Returns the knot angles (K + 1, n) rad, the law, its miss (m), its profile (the
     :class:`~reactionless.planning.reference.Reference` in ``s``), the starts tried (gaits
     included) and the configurations evaluated.
     """
-    search = _Search(path, goal, params)
+    search = _Search(path, goal, params, follow_up)
     for attempt in range(params.restarts + 1):
         if attempt > 0 and search.spent():
             break  # the first start always runs
@@ -881,6 +908,7 @@ def search_path(path: Transcription, goal: np.ndarray, params: CaptureParams,
     _, Q, law, miss, ref = search.best
     if ref is None:  # no start solved: the closest law, run as it is
         law, miss, ref = search.profile(law)
+    Q = law.spline(np.linspace(0.0, 1.0, len(law.spline.c)))  # a cleared path's knots
     return Q, law, miss, ref, search.tried, search.evaluated()
 
 
@@ -901,8 +929,9 @@ def refinement(knots: int, gait: bool = False) -> int:
 class _Search:
     """The state of :func:`search_path`: the best path so far and what it took."""
 
-    def __init__(self, path: Transcription, goal: np.ndarray, params: CaptureParams):
-        self.path, self.goal, self.params = path, goal, params
+    def __init__(self, path: Transcription, goal: np.ndarray, params: CaptureParams,
+                 follow_up: bool = True):
+        self.path, self.goal, self.params, self.follow_up = path, goal, params, follow_up
         self.rng = np.random.default_rng(params.seed)
         self.tol = params.capture_tolerance / 1000.0
         self.enough = params.capture_tolerance / 10.0
@@ -951,7 +980,67 @@ class _Search:
                 best = (variant, miss, ref)
             if miss < self.enough:
                 break
+        if self.follow_up and best[1] >= self.enough:
+            best = self.followed_up(*best, lower, upper)
         return best
+
+    def followed_up(self, law: PathLaw, miss: float, ref: Reference, lower: np.ndarray,
+                    upper: np.ndarray) -> tuple[PathLaw, float, Reference]:
+        """The law, with the miss (m) of a follow-up search from its end where that is closer.
+
+        A law whose profile ``ref`` leaves the stops (``lower``, ``upper`` (n,) rad) is
+        replaced by the law of its path kept farther from them (:meth:`cleared`). Tried
+        where the law ends within :data:`FOLLOW_UP_RADIUS` (times the reach) of the
+        target: a search of the same kind from there (no loop gaits, no follow-up of its
+        own) with :data:`FOLLOW_UP_SHARE` of the budget, its configurations counted in this
+        one's. Returns ``(law, miss, ref)`` as given where it does not get closer.
+        """
+        path, kept = self.path, (law, miss, ref)
+        if not profile_followed(path.kin, ref, lower, upper):
+            law, ref = self.cleared(law, ref, lower, upper)
+            if law is None:
+                return kept
+        end = ref.y[-1]
+        error = float(np.linalg.norm((path.kin.terms(end).ee - self.goal)[path.rows]))
+        if error >= FOLLOW_UP_RADIUS * path.reach or self.spent():
+            return kept
+        after = Transcription(path.kin, end, path.rows, path.lower, path.upper, path.knots)
+        *_, after_miss, _, _, evaluations = search_path(
+            after, self.goal, follow_up_params(self.params), follow_up=False)
+        self.evaluations += evaluations
+        return (law, after_miss, ref) if after_miss < miss else kept
+
+    def cleared(self, law: PathLaw, ref: Reference, lower: np.ndarray, upper: np.ndarray
+                ) -> tuple[PathLaw | None, Reference | None]:
+        """The law of the path kept :data:`CLEARANCE_FACTOR` times farther from the stops.
+
+        ``ref``, the profile of ``law``, leaves the stops by ``e`` rad at most (the law
+        drifts off a path that runs along a limit); the path is polished again from its
+        knots with its bounds ``CLEARANCE_FACTOR e`` farther in, and the better of its two
+        laws that stays within the stops kept, with its profile. ``(None, None)`` where
+        none does (or the bounds would cross).
+        """
+        path, kin = self.path, self.path.kin
+        q = ref.y[:, kin.na:]
+        extra = CLEARANCE_FACTOR * float(np.max(np.maximum(lower - q, q - upper)))
+        if not np.all(path.lower + extra < path.upper - extra) or self.spent():
+            return None, None
+        steps = len(law.spline.c) - 1
+        clear = Transcription(kin, path.y0, path.rows, path.lower + extra, path.upper - extra,
+                              steps)
+        Q, miss, coupling = clear.polish(self.goal, law.spline(np.linspace(0, 1, steps + 1))[1:],
+                                         tol=self.tol, iterations=POLISH_ITERATIONS)
+        self.evaluations += clear.evaluations
+        if not (miss < self.tol and coupling < COUPLING_TOL):
+            return None, None
+        best = (None, None, np.inf)
+        for variant in (path_law(clear, Q), replace(path_law(clear, Q), hold_joints=True)):
+            profile = variant.profile(kin, path.y0, self.params.samples)
+            if profile_followed(kin, profile, lower, upper):
+                miss = float(np.linalg.norm((kin.terms(profile.y[-1]).ee - self.goal)[path.rows]))
+                if miss < best[2]:
+                    best = (variant, profile, miss)
+        return best[0], best[1]
 
     def rescue(self, Q: np.ndarray, miss: float, coupling: float
                ) -> tuple[Transcription, np.ndarray, float, float]:
@@ -1246,6 +1335,40 @@ def _approach_stage(model: FloatingBaseModel, result: SimulationResult, target: 
     return SimulationResult.concatenate([result, second])
 
 
+def _follow_up_stage(model: FloatingBaseModel, result: SimulationResult, target: Target,
+                     params: CaptureParams, ctx: RunContext, info: dict) -> SimulationResult:
+    """The tracked run ``result`` with a follow-up plan from its end, where it is off the target.
+
+    A search from the tracked state where the run ended (:func:`plan_capture` with
+    :func:`follow_up_params`), planned when that state is within :data:`FOLLOW_UP_RADIUS`
+    (times the reach) of the target and tracked when it reaches it, then finished by the
+    approach where its tracking ends off the target. Fills ``info``'s ``follow_up_*``
+    entries.
+    """
+    t1 = float(result.t[-1])
+    rows = independent_rows(model)
+    error = float(np.linalg.norm((result.ee_position[-1] - target.position(t1))[rows]))
+    info["follow_up_start_error_m"] = error
+    if error >= FOLLOW_UP_RADIUS * max(model.reach(), 0.1):
+        return result
+    start = result.final_state
+    plan = plan_capture(model, start, target, follow_up_params(params), t0=t1, ctx=ctx)
+    info["follow_up_planned_miss_m"] = plan.miss_m
+    if not plan.found:
+        ctx.say(f"t = {t1:.2f} s: {error:.3g} m off the target; no follow-up plan from there "
+                f"(the closest would end {plan.miss_m:.3g} m away)")
+        return result
+    ctx.say(f"t = {t1:.2f} s: {error:.3g} m off the target; following up with a plan of "
+            f"{plan.duration_s:.2f} s")
+    second = plan_and_track(model, start, plan.plan, ctx, target=target,
+                            tolerance=params.capture_tolerance,
+                            reference=plan.reference(ctx.knot_dt))
+    info["follow_up_time_s"], info["follow_up_duration_s"] = t1, plan.duration_s
+    if second.status == "timeout":
+        second = _approach_stage(model, second, target, params, ctx, {})
+    return SimulationResult.concatenate([result, second])
+
+
 def capture_target(model: FloatingBaseModel, initial: State, params: CaptureParams) -> Target:
     """The target of a ``capture`` run: ``params.target`` at ``t = 0``, moving as set.
 
@@ -1282,9 +1405,13 @@ def run_capture(model, initial, params: CaptureParams, ctx: RunContext):
             "approach_start_error_m": None, "approach_planned_miss_m": None,
             "approach_time_s": None, "approach_duration_s": None,
             "intercept_plans": found.intercept_plans,
-            "intercept_miss_m": found.intercept_miss_m}
+            "intercept_miss_m": found.intercept_miss_m,
+            "follow_up_start_error_m": None, "follow_up_planned_miss_m": None,
+            "follow_up_time_s": None, "follow_up_duration_s": None}
     if result.status == "timeout":  # the plan ran to its end and left the arm off the target
         result = _approach_stage(model, result, target, params, run_ctx, info)
+    if result.status == "timeout":  # and the approach did not get there
+        result = _follow_up_stage(model, result, target, params, run_ctx, info)
     status = message = None
     if not found.found and result.status != "captured":
         status = "stalled"
@@ -1298,7 +1425,13 @@ def run_capture(model, initial, params: CaptureParams, ctx: RunContext):
                         f"{result.message})")
         if result.status == "joint_limit":
             message += f" (and that plan stops at a joint limit at t = {result.t[-1]:.2f} s)"
-    if info["approach_planned_miss_m"] is not None and info["approach_time_s"] is None:
+    if info["follow_up_planned_miss_m"] is not None and info["follow_up_time_s"] is None:
+        message = ((message or result.message)
+                   + f"; the follow-up plan from where the tracked plan ended "
+                   f"({info['follow_up_start_error_m']:.3g} m off) would end "
+                   f"{info['follow_up_planned_miss_m']:.3g} m away, and was not run")
+    if (info["approach_planned_miss_m"] is not None and info["approach_time_s"] is None
+            and info["follow_up_time_s"] is None):
         message = ((message or result.message)
                    + f"; the reactionless approach from where the tracked plan ended "
                    f"({info['approach_start_error_m']:.3g} m off) would end "
