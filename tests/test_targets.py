@@ -7,6 +7,7 @@ target's position at that time, the base still.
 """
 
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -23,6 +24,7 @@ from reactionless.planning.targets import (
     moving_target,
 )
 
+EXAMPLES = Path(__file__).parents[1] / "examples" / "scenarios"
 N_LEO = 1.13e-3  # rad/s, a 400 km orbit
 small = st.floats(-0.5, 0.5)
 vec = st.tuples(small, small, small).map(np.array)
@@ -114,17 +116,11 @@ def test_moving_target_from_settings():
 
 
 def _run(tmp_path, name: str, motion: str) -> dict:
+    """The example ``paper_capture.toml`` with the target moving as ``motion`` says."""
     scenario = tmp_path / f"{name}.toml"
-    scenario.write_text(f"""
-[model]
-builtin = "paper-planar3"
-[initial]
-q = [-1.3, 2.9, 2.6]
-[strategy]
-kind = "capture"
-target = [2.8, -0.5]
-{motion}
-""")
+    text = (EXAMPLES / "paper_capture.toml").read_text()
+    assert "target = [2.8, -0.5]\n" in text
+    scenario.write_text(text.replace("target = [2.8, -0.5]\n", f"target = [2.8, -0.5]\n{motion}\n"))
     assert main(["run", str(scenario), "--out", str(tmp_path / name), "--quiet"]) == 0
     return json.loads((tmp_path / name / "metrics.json").read_text())
 

@@ -1313,26 +1313,39 @@ def _approach_stage(model: FloatingBaseModel, result: SimulationResult, target: 
     info["approach_start_error_m"] = error
     if error >= APPROACH_RADIUS * max(model.reach(), 0.1):
         return result
-    goal, aim = point, 0.0
+    goal, aim, tol = point, 0.0, params.capture_tolerance / 10.0
     for _ in range(INTERCEPT_PLANS):
         approach = plan_approach(model, start, goal, params, t0=t1, ctx=ctx, at_least=aim)
         moved = float(np.linalg.norm(target.position(t1 + approach.duration_s) - goal))
-        if moved <= params.capture_tolerance / 10.0:
+        if moved <= tol:
             break
         aim, goal = intercept_aim(target, t1, approach.duration_s)
     info["approach_planned_miss_m"] = approach.miss_m + moved
-    if not approach.found or moved > params.capture_tolerance / 10.0:
-        ctx.say(f"t = {t1:.2f} s: {info['approach_start_error_m']:.3g} m off the target; "
-                f"no reactionless approach from there (it would end "
-                f"{info['approach_planned_miss_m']:.3g} m away)")
-        return result
-    ctx.say(f"t = {t1:.2f} s: {info['approach_start_error_m']:.3g} m off the target; "
-            f"approaching it reactionlessly over {approach.duration_s:.2f} s")
-    second = plan_and_track(model, start, approach.plan, ctx, target=target,
-                            tolerance=params.capture_tolerance,
-                            reference=approach.reference(ctx.knot_dt))
-    info["approach_time_s"], info["approach_duration_s"] = t1, approach.duration_s
-    return SimulationResult.concatenate([result, second])
+    second = _tracked(model, result, approach, approach.found and moved <= tol, target, params,
+                      ctx, info, "approach",
+                      f"no reactionless approach from there (it would end "
+                      f"{info['approach_planned_miss_m']:.3g} m away)",
+                      f"approaching it reactionlessly over {approach.duration_s:.2f} s")
+    return result if second is None else SimulationResult.concatenate([result, second])
+
+
+def _tracked(model: FloatingBaseModel, result: SimulationResult, plan: CapturePlan, run: bool,
+             target: Target, params: CaptureParams, ctx: RunContext, info: dict, stage: str,
+             skipped: str, running: str) -> SimulationResult | None:
+    """``plan``, made from where the tracked run ``result`` ended, tracked to capture.
+
+    Only when ``run``; the log says where the run ended and ``running`` or ``skipped``.
+    Sets ``info``'s ``{stage}_time_s`` and ``{stage}_duration_s``. None where not run.
+    """
+    t1 = float(result.t[-1])
+    ctx.say(f"t = {t1:.2f} s: {info[f'{stage}_start_error_m']:.3g} m off the target; "
+            + (running if run else skipped))
+    if not run:
+        return None
+    info[f"{stage}_time_s"], info[f"{stage}_duration_s"] = t1, plan.duration_s
+    return plan_and_track(model, result.final_state, plan.plan, ctx, target=target,
+                          tolerance=params.capture_tolerance,
+                          reference=plan.reference(ctx.knot_dt))
 
 
 def _follow_up_stage(model: FloatingBaseModel, result: SimulationResult, target: Target,
@@ -1354,16 +1367,11 @@ def _follow_up_stage(model: FloatingBaseModel, result: SimulationResult, target:
     start = result.final_state
     plan = plan_capture(model, start, target, follow_up_params(params), t0=t1, ctx=ctx)
     info["follow_up_planned_miss_m"] = plan.miss_m
-    if not plan.found:
-        ctx.say(f"t = {t1:.2f} s: {error:.3g} m off the target; no follow-up plan from there "
-                f"(the closest would end {plan.miss_m:.3g} m away)")
+    second = _tracked(model, result, plan, plan.found, target, params, ctx, info, "follow_up",
+                      f"no follow-up plan from there (the closest would end {plan.miss_m:.3g} m "
+                      "away)", f"following up with a plan of {plan.duration_s:.2f} s")
+    if second is None:
         return result
-    ctx.say(f"t = {t1:.2f} s: {error:.3g} m off the target; following up with a plan of "
-            f"{plan.duration_s:.2f} s")
-    second = plan_and_track(model, start, plan.plan, ctx, target=target,
-                            tolerance=params.capture_tolerance,
-                            reference=plan.reference(ctx.knot_dt))
-    info["follow_up_time_s"], info["follow_up_duration_s"] = t1, plan.duration_s
     if second.status == "timeout":
         second = _approach_stage(model, second, target, params, ctx, {})
     return SimulationResult.concatenate([result, second])
