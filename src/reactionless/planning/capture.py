@@ -447,7 +447,8 @@ class Transcription:
         H = H.reshape(n + 1, K, m, n)
         G = np.einsum("jkab,kb->kaj", (H[1:] - H[0]) / FD_STEP, D)  # d(H d)/d(midpoint)
         this, prev = (H[0] + 0.5 * G) * self.scale, (-H[0] + 0.5 * G) * self.scale
-        dq = np.where(self.limited, self.half / np.cosh(Z) ** 2, 1.0)  # dq/dz (K, n)
+        # dq/dz (K, n); beyond |z| = 300 it is 0 in floating point (cosh would overflow)
+        dq = np.where(self.limited, self.half / np.cosh(np.clip(Z, -300.0, 300.0)) ** 2, 1.0)
         rows = np.arange(K * m).reshape(K, m)
         r_idx = np.broadcast_to(rows[:, :, None], (K, m, n))
         c_idx = np.broadcast_to((np.arange(K) * n)[:, None, None] + np.arange(n), (K, m, n))
