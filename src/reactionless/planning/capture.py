@@ -61,8 +61,11 @@ directly instead of growing it greedily (HDC) or along a straight line (task spa
   approach meets a fold of the end-effector's reactionless map it cannot finish. A law
   that ends within :data:`FOLLOW_UP_RADIUS` of the reach is then followed by a search from
   its end (a short path, whose law drifts little; :data:`FOLLOW_UP_SHARE` of the budget),
-  and the search takes that search's miss as the plan's; the run plans the follow-up again
-  from the tracked state where the plan ended, and tracks it when it reaches the target.
+  and the search takes that search's miss as the plan's; a law that drifts past the joint
+  stops (its path runs along a limit) is first tried on its path polished
+  :data:`CLEARANCE_FACTOR` times that excess farther from them. The run plans the
+  follow-up again from the tracked state where the plan ended, and tracks it when it
+  reaches the target.
 * **Timing.** The path does not depend on how fast it is run: the duration ``T`` is the
   shortest that keeps every planned joint rate within ``max_joint_rate`` (and the model's
   rate limits), at least ``min_duration``, and the feedforward torques within
