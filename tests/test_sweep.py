@@ -172,6 +172,21 @@ def test_the_example_study_covers_the_reachable_workspace_with_both_strategies()
     assert len(targets) * 2 == sweep.count
 
 
+
+def test_the_example_spinning_target_sweep_spans_its_spin_rates_and_drifts():
+    sweep = Sweep.from_toml(EXAMPLE.with_name("capture_spinning_target.toml"))
+    sweep.validate()
+    assert sweep.count == 20
+    pairs = set()
+    for i in range(sweep.count):
+        strategy = sweep.scenario_dict(i)["strategy"]
+        assert strategy["kind"] == "capture" and strategy["target_orbit_rate"] > 0
+        assert strategy["target_handle"] == [0.15, 0.0]
+        pairs.add((strategy["target_spin"][2], strategy["target_velocity"][1]))
+        assert strategy["target_spin"][:2] == [0.0, 0.0]
+    assert len(pairs) == 20 and max(p[0] for p in pairs) == pytest.approx(np.radians(5), 1e-2)
+
+
 # ---------------------------------------------------------------------- runs
 def test_a_run_that_raises_is_an_error_row(tmp_path, dask_cluster):
     text = """\
