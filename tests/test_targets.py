@@ -161,3 +161,32 @@ def test_end_effector_velocity_is_the_jacobian_times_the_mixed_velocity(name):
         nu = np.concatenate([state.base_linear_velocity, state.base_angular_velocity, state.qd])
     J = end_effector_jacobian(model, state)
     assert np.allclose(end_effector_velocity(model, state), J[:3] @ nu, atol=1e-12)
+
+
+def test_a_target_of_the_users_own_is_evaluated_at_every_time():
+    """An object with only ``position`` and ``velocity`` (no ``moving`` flag) moves: the
+    capture condition, the distances and the metrics follow it in time."""
+    from reactionless.planning.targets import capture_condition, ee_distance, moves, target_metrics
+    from reactionless.simulation import simulate
+
+    class Sliding:
+        def position(self, t):
+            t = np.asarray(t, dtype=float)
+            return np.stack([2.8 + 0.0 * t, -0.5 + 0.1 * t, 0.0 * t], axis=-1)
+
+        def velocity(self, t):
+            return np.broadcast_to([0.0, 0.1, 0.0], np.shape(t) + (3,)).copy()
+
+    model = builtin_model("paper-planar3")
+    start = model.state(np.array([-1.3, 2.9, 2.6]))
+    target = Sliding()
+    assert moves(target) and not moves(np.array([2.8, -0.5, 0.0]))
+    condition = capture_condition(model, target, 0.01)
+    assert condition(0.0, start) != pytest.approx(condition(5.0, start))
+    result = simulate(model, start, duration=1.0, output_dt=0.5,
+                      controller=lambda t, q, v: np.zeros(3))  # at rest: no torque
+    d = ee_distance(result, target)
+    ee = result.ee_position
+    assert np.allclose(d, np.linalg.norm(ee - target.position(result.t), axis=1))
+    m = target_metrics(result, target, 0.01)
+    assert m["target_moving"] and m["target_final_m"] == pytest.approx([2.8, -0.4, 0.0])

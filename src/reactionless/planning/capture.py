@@ -1027,7 +1027,8 @@ class _Search:
         path, kin = self.path, self.path.kin
         q = ref.y[:, kin.na:]
         extra = CLEARANCE_FACTOR * float(np.max(np.maximum(lower - q, q - upper)))
-        if not np.all(path.lower + extra < path.upper - extra) or self.spent():
+        # a profile that ended early within the stops has no excess to clear
+        if extra <= 0.0 or not np.all(path.lower + extra < path.upper - extra) or self.spent():
             return None, None
         steps = len(law.spline.c) - 1
         clear = Transcription(kin, path.y0, path.rows, path.lower + extra, path.upper - extra,

@@ -17,7 +17,7 @@ from reactionless.dynamics.reactionless import (
 from reactionless.errors import ScenarioError
 from reactionless.model.robot import FloatingBaseModel
 from reactionless.planning.kinematics import KinematicTerms, ZeroMomentumKinematics
-from reactionless.planning.targets import target_metrics
+from reactionless.planning.targets import as_target, moves, target_metrics
 from reactionless.simulation import (
     SINGULARITY_INDEX,
     SINGULARITY_MEASURE,
@@ -207,8 +207,8 @@ def finish(result: SimulationResult, *, target, tolerance: float, info: dict,
     series = {**result.series, SINGULARITY_INDEX: S, SINGULARITY_MEASURE: N}
     if target is not None:
         merged.update(target_metrics(result, target, tolerance))
-        if getattr(target, "moving", False):
-            series[TARGET_PATH] = target.position(result.t)
+        if moves(target):
+            series[TARGET_PATH] = as_target(target).position(result.t)
     changes = {"series": series, "info": merged}
     if status is not None:
         changes["status"] = status

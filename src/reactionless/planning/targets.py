@@ -98,7 +98,7 @@ class MovingTarget:
     def moving(self) -> bool:
         """Whether the grasp point moves at all."""
         return bool(np.any(self.velocity0) or self.orbit_rate > 0.0
-                    or (np.any(self.spin) and np.any(np.cross(self.spin, self.handle))))
+                    or np.any(np.cross(self.spin, self.handle)))
 
     def _hill(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The centre's position and velocity (N, 3) in the Hill frame, from ``origin``."""
@@ -158,6 +158,15 @@ class MovingTarget:
                 "target_handle_m": self.handle.tolist(), "target_spin_rad_s": self.spin.tolist()}
 
 
+def moves(target) -> bool:
+    """Whether ``target`` moves (a :class:`Target` or a point (3,) m).
+
+    A :class:`FixedTarget` or a bare point does not, a :class:`MovingTarget` says, and any
+    other object with ``position(t)`` is taken to: it is evaluated at every time.
+    """
+    return bool(getattr(as_target(target), "moving", True))
+
+
 def as_target(target) -> Target:
     """A :class:`Target` as it is, or a point (3,) m as a :class:`FixedTarget`."""
     if hasattr(target, "position"):
@@ -190,9 +199,8 @@ def moving_target(model: FloatingBaseModel, initial: State, point: np.ndarray, *
         raise ShapeError(f"{name}.target_orbit_rate: must be finite and >= 0, not {orbit_rate}")
     if model.kind == PLANAR and np.any(w[:2]):
         raise PlanningError(f"{name}.target_spin: a planar model's target spins about z only")
-    if not (np.any(v) or orbit_rate > 0 or np.any(np.cross(w, h))):
-        return FixedTarget(point)
-    return MovingTarget(point, v, float(orbit_rate), h, w, center_of_mass(model, initial))
+    target = MovingTarget(point, v, float(orbit_rate), h, w, center_of_mass(model, initial))
+    return target if target.moving else FixedTarget(point)
 
 
 def target_vector(model: FloatingBaseModel, target, *, name: str = "strategy.target") -> np.ndarray:
@@ -266,8 +274,8 @@ def target_metrics(result: SimulationResult, target, tolerance: float) -> dict:
            "final_position_error_m": float(d[-1]), "min_position_error_m": float(d.min()),
            "capture_tolerance_m": tolerance,
            "target_m": target.position(float(result.t[0])).tolist()}
-    if getattr(target, "moving", False):
-        out.update(target_moving=True, **target.describe(),
+    if moves(target):
+        out.update(target_moving=True, **getattr(target, "describe", dict)(),
                    target_final_m=target.position(float(result.t[-1])).tolist(),
                    target_at_capture_m=None, capture_relative_speed_m_s=None)
         if len(inside):
@@ -286,7 +294,7 @@ def capture_condition(model: FloatingBaseModel, target, tolerance: float):
     """
     pm, data, fid = model.pin_model, model.create_data(), model.ee_frame_id
     target = as_target(target)
-    point = None if getattr(target, "moving", False) else target.position(0.0)
+    point = None if moves(target) else target.position(0.0)
 
     def of_configuration(t: float, qp: np.ndarray) -> float:
         """The same on a Pinocchio configuration (unit quaternion): no State on the way."""
