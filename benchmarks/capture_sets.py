@@ -92,7 +92,8 @@ GOALS = {"captures_of_gjm_pct": 90.0, "attitude_ratio": 100.0,
 COLUMNS = ("arm", "case_id", "seed", "start_q", "target", "strategy", "status", "captured",
            "capture_time_s", "base_attitude_change_rad", "joint_limits_violated",
            "max_abs_torque_nm", "wall_time_s", "target_distance_m", "final_position_error_m",
-           "path_found", "planned_miss_m", "approach_time_s", "follow_up_time_s", "message")
+           "path_found", "planned_miss_m", "approach_time_s", "follow_up_time_s", "replans",
+           "message")
 
 
 @dataclass(frozen=True)
@@ -247,7 +248,7 @@ def run_case(case: Case, strategy: str, params: dict | None = None) -> dict:
                 "final_position_error_m": m.get("final_position_error_m"),
                 "path_found": m.get("path_found"), "planned_miss_m": m.get("planned_miss_m"),
                 "approach_time_s": m.get("approach_time_s"),
-                "follow_up_time_s": m.get("follow_up_time_s"),
+                "follow_up_time_s": m.get("follow_up_time_s"), "replans": m.get("replans"),
                 "wall_time_s": m.get("wall_time_s", time.perf_counter() - started),
                 "message": (m.get("message") or "").splitlines()[0] if m.get("message") else ""})
     return row

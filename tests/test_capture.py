@@ -24,9 +24,10 @@ from reactionless.planning.capture import (
     TORQUE_SHARE,
     CapturePlan,
     Transcription,
-    _follow_up_stage,
+    _replan_stages,
     _Search,
     approach_law,
+    closest_law,
     initial_paths,
     joint_bounds,
     path_law,
@@ -278,6 +279,7 @@ def test_a_target_outside_the_limits_reach_is_stalled_within_the_limits(paper, m
     # a budget spent by the first start: no other start is begun, and the status says why;
     # the closest path's tracking is bounded in steps (and says so)
     monkeypatch.setattr("reactionless.planning.capture.STALLED_TRACKING_STEPS", 5)
+    monkeypatch.setattr("reactionless.planning.capture.STALLED_STEPS_PER_KNOT", 0)
     budget = run_strategy(tight, tight.state(PAPER_START), "capture",
                           {"target": goal[:2].tolist(), "restarts": 2, "search_budget": 1})
     b = budget.metrics
@@ -362,7 +364,7 @@ def test_a_law_ending_near_the_target_is_finished_by_the_approach(paper, monkeyp
     # an approach that would not end on the target (damped from far above the singular
     # values of J_g P, it hardly moves) is not run, and the message says where it would end
     monkeypatch.setattr("reactionless.planning.capture.APPROACH_BAND", 50.0)
-    monkeypatch.setattr("reactionless.planning.capture.FOLLOW_UP_RADIUS", 0.0)  # no follow-up
+    monkeypatch.setattr("reactionless.planning.capture.REPLANS", 0)  # no plan from there
     damped = run_strategy(paper, start, "capture", {"target": target, "settle_time": 0.5},
                           ctx=soft)
     d = damped.metrics
@@ -395,10 +397,11 @@ def test_a_law_ending_off_the_target_is_followed_up_by_a_search_from_its_end(pap
     assert _Search(path, goal, params).profile(off)[1] == law_miss
 
 
-def test_a_tracked_plan_ending_off_the_target_is_followed_up_in_full_dynamics(paper,
-                                                                            monkeypatch):
+def test_a_tracked_plan_ending_off_the_target_is_planned_again_in_full_dynamics(paper,
+                                                                              monkeypatch):
     """A run that ended 6 cm off the target (beyond the approach's radius on a short arm):
-    the follow-up plan from the tracked state captures, the base still, and says when."""
+    the plan from the tracked state captures, the base still, and says when; a plan that
+    would not get close enough is not run."""
     start = paper.state(PAPER_START)
     goal = reachable_target(paper, start, np.array([0.4, -1.9, 1.2]))
     near = goal + np.array([0.05, -0.035, 0.0])
@@ -412,17 +415,64 @@ def test_a_tracked_plan_ending_off_the_target_is_followed_up_in_full_dynamics(pa
     assert result.status == "timeout"
     info = {}
     monkeypatch.setattr("reactionless.planning.capture.APPROACH_RADIUS", 0.0)
-    followed = _follow_up_stage(paper, result, FixedTarget(goal), params, ctx, info)
+    followed = _replan_stages(paper, result, FixedTarget(goal), params, ctx, info)
     assert followed.status == "captured"
+    assert info["replans"] == 1
     assert info["follow_up_time_s"] == pytest.approx(result.t[-1])
     assert info["follow_up_start_error_m"] == pytest.approx(0.061, abs=0.002)
     assert info["follow_up_planned_miss_m"] < params.capture_tolerance / 10
     assert attitude_change(followed.base_quaternion) < 1e-9
     assert followed.t[-1] > result.t[-1]
-    monkeypatch.setattr("reactionless.planning.capture.FOLLOW_UP_RADIUS", 0.01)
+    monkeypatch.setattr("reactionless.planning.capture.REPLAN_PROGRESS", 1e-9)
     info = {}
-    assert _follow_up_stage(paper, result, FixedTarget(goal), params, ctx, info) is result
-    assert info == {"follow_up_start_error_m": pytest.approx(0.061, abs=0.002)}
+    assert _replan_stages(paper, result, FixedTarget(goal), params, ctx, info) is result
+    assert info["follow_up_start_error_m"] == pytest.approx(0.061, abs=0.002)
+    assert info["replans"] == 0 and "follow_up_time_s" not in info
+
+
+def test_a_law_that_comes_closest_part_way_stops_there_at_rest(paper):
+    """closest_law: a law whose path passes the goal and goes on is stopped, at rest, at
+    the closest point within the stops; up to there it moves as the whole law does (every
+    term scales with the progress rate), and a law ending at its closest is kept."""
+    start = paper.state(PAPER_START)
+    kin = ZeroMomentumKinematics(paper, start)
+    y0 = kin.initial_vector(start)
+    path = Transcription(kin, y0, independent_rows(paper), *joint_bounds(paper, 0.05), 16)
+    far = reachable_target(paper, start, np.array([0.4, -1.9, 1.2]))
+    Q, _, coupling = path.solve(far, initial_paths(path, far, np.random.default_rng(0), 0),
+                                tol=1e-6)
+    assert coupling < COUPLING_TOL
+    law = path_law(path, Q)
+    whole = law.profile(kin, y0, 200)
+    ee = kin.terms(whole.y).ee
+    goal = ee[len(ee) // 3].copy()  # passed a third of the way along
+    lower, upper = joint_bounds(paper, 0.0)
+    cut, profile = closest_law(kin, law, whole, goal, path.rows, lower, upper, 200)
+    assert 0.0 < cut.end < 1.0
+    assert np.linalg.norm(kin.terms(profile.y[-1]).ee[:2] - goal[:2]) < 1e-6
+    assert np.allclose(profile.yd[-1], 0.0, atol=1e-12)  # at rest at the end
+    # the same curve: the cut profile's points lie on the whole law's
+    sigma_cut = cut.end * progress(profile.t, cut.ramp)[0]
+    sigma_whole = progress(whole.t, law.ramp)[0]
+    for k in (len(profile.t) // 4, len(profile.t) // 2, len(profile.t) - 1):
+        q_whole = np.array([np.interp(sigma_cut[k], sigma_whole, whole.y[:, j])
+                            for j in range(whole.y.shape[1])])
+        assert np.allclose(profile.y[k], q_whole, atol=2e-4)
+    # a stop that the path meets before a third of the way: it stops before it
+    q = whole.y[:, kin.na:]
+    i = len(q) // 6
+    j = int(np.argmax(np.abs(q[i] - q[0])))
+    low, top = lower.copy(), upper.copy()
+    if q[i, j] > q[0, j]:
+        top[j] = q[i, j]
+    else:
+        low[j] = q[i, j]
+    early, early_profile = closest_law(kin, law, whole, goal, path.rows, low, top, 200)
+    assert early.end < cut.end
+    qe = early_profile.y[:, kin.na:]
+    assert np.all(qe[:, j] >= low[j] - 1e-3) and np.all(qe[:, j] <= top[j] + 1e-3)
+    end = kin.terms(whole.y[-1]).ee
+    assert closest_law(kin, law, whole, end, path.rows, lower, upper, 200)[0] is law
 
 
 @settings(max_examples=15, deadline=None)

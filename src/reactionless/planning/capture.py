@@ -63,9 +63,13 @@ directly instead of growing it greedily (HDC) or along a straight line (task spa
   its end (a short path, whose law drifts little; :data:`FOLLOW_UP_SHARE` of the budget),
   and the search takes that search's miss as the plan's; a law that drifts past the joint
   stops (its path runs along a limit) is first tried on its path polished
-  :data:`CLEARANCE_FACTOR` times that excess farther from them. The run plans the
-  follow-up again from the tracked state where the plan ended, and tracks it when it
-  reaches the target.
+  :data:`CLEARANCE_FACTOR` times that excess farther from them.
+* **Planning again.** A plan is an estimate of where the arm goes: a long path's law, and
+  its tracking, drift. Where the tracked arm ends, at rest, off the target (the approach
+  included), the run searches again from there (:func:`_replan_stages`): up to
+  :data:`REPLANS` searches, each tracked when its plan would end within
+  :data:`REPLAN_PROGRESS` of the distance it starts from, the next only when the last got
+  that much closer.
 * **Timing.** The path does not depend on how fast it is run: the duration ``T`` is the
   shortest that keeps every planned joint rate within ``max_joint_rate`` (and the model's
   rate limits), at least ``min_duration``, and the feedforward torques within
@@ -81,9 +85,9 @@ directly instead of growing it greedily (HDC) or along a straight line (task spa
   (:func:`~reactionless.planning.tracking.plan_and_track`).
 
 Statuses: ``captured``; ``stalled`` when no path reaching the target was found (the
-closest one found is run, stopping at a joint limit if it meets one, its tracking bounded
-by :data:`STALLED_TRACKING_STEPS` integrator steps, and reported);
-otherwise the tracking's own.
+closest one found is run, stopped at rest where it comes nearest the target within the
+joint stops (:func:`closest_law`), its tracking bounded by :data:`STALLED_TRACKING_STEPS`
+integrator steps, and reported); otherwise the tracking's own.
 
 **Moving targets.** A target is a :class:`~reactionless.planning.targets.Target`: a
 position and a velocity over time (a drift, relative orbital motion, a spinning grasp
@@ -168,6 +172,12 @@ FOLLOW_UP_RADIUS, FOLLOW_UP_SHARE = 0.25, 0.1
 # path polished again CLEARANCE_FACTOR e farther from them (the 6.8 cm law above left
 # them by 0.040 rad; with its path 0.095 rad farther in it stayed 0.026 rad inside)
 CLEARANCE_FACTOR = 2.5
+# Re-plans from the tracked state at most, after the first plan (and its approach) ended
+# off the target; each is tracked only when it would end within REPLAN_PROGRESS of the
+# distance it starts from, and the next only when the last tracked one got that much closer
+# (a search that finds no path still shortens the way: on random 6-joint arms the closest
+# plans ended 0.08-0.4 of the distance off)
+REPLANS, REPLAN_PROGRESS = 4, 0.5
 GAIT_PROBES = 192  # probe rings of the loop gaits' sites: 192 / planes sites
 GAIT_GOALS = 8  # goal configurations paired with them
 DEFAULT_GAITS = 3  # loop gaits solved at most when no start reaches the target
@@ -189,8 +199,10 @@ PROFILE_SAMPLES_PER_STEP, REFERENCE_KNOTS_PER_STEP = 8, 4
 # DOP853 steps at most when tracking the closest path of a search that found none (a path
 # the law cannot follow can make the closed loop take millions: 50 000 for 21 s of one);
 # a capture takes about 330-4 600 (right-hand sides / 12: the paper robot's 13 s plan,
-# satellite-7dof's 12 s one, a 143 s loop gait)
-STALLED_TRACKING_STEPS = 20_000
+# satellite-7dof's 12 s one, a 143 s loop gait), and STALLED_STEPS_PER_KNOT more a knot of
+# its reference: the integrator restarts at each (a 28 s, 192-step plan of random6-s1, 825
+# knots, took more than 20 000 to t = 16 s and ended 11 cm off the target unbounded)
+STALLED_TRACKING_STEPS, STALLED_STEPS_PER_KNOT = 20_000, 40
 #: Searches at most to aim a plan at a moving target's position at the plan's end.
 INTERCEPT_PLANS = 3
 #: An intercept's next plan lasts this many times the last one at least (:func:`intercept_aim`).
@@ -631,6 +643,12 @@ class PathLaw:
     band : float
         Times the reach: where the smallest singular value of ``J_g P`` falls below it,
         the damping grows (:data:`SINGULAR_BAND`; the approach's :data:`APPROACH_BAND`).
+    end : float
+        The progress ``sigma`` at ``s = 1``, in (0, 1]: below 1 the law comes to rest part
+        of the way along its path (:func:`closest_law`). Every term of the law is
+        proportional to ``sigma'(s)``, so that the joints follow the same curve in
+        ``sigma`` whatever the progress law: the law with ``end`` < 1 is the whole law's
+        motion up to ``sigma = end``, timed to stop there.
     """
 
     spline: object
@@ -639,6 +657,7 @@ class PathLaw:
     ramp: float = 0.5
     hold_joints: bool = False
     band: float = SINGULAR_BAND
+    end: float = 1.0
 
     def __post_init__(self):
         self.tangent, self.ee_tangent = self.spline.derivative(), self.ee.derivative()
@@ -651,7 +670,7 @@ class PathLaw:
         """
         s = np.asarray(s, dtype=float)
         sigma, ds = progress(s, self.ramp)
-        ds = np.reshape(ds, (-1, 1))
+        sigma, ds = self.end * sigma, np.reshape(self.end * ds, (-1, 1))
         P = null_space_projector(terms.Hbm)
         gain, ee_gain, weight = PATH_GAIN, PATH_GAIN, 1.0
         if self.hold_joints:  # the end-effector task fades in over the last END_FADE
@@ -847,10 +866,19 @@ def joint_rate_bounds(model: FloatingBaseModel, rate: float) -> np.ndarray:
     return np.minimum(np.full(model.n, float(rate)), model.joint_rate_limits)
 
 
+def replan_params(params: CaptureParams, share: float) -> CaptureParams:
+    """A later search's parameters: ``share`` of the budget, no loop gaits.
+
+    The share is kept within [:data:`FOLLOW_UP_SHARE`, 1].
+    """
+    share = min(max(share, FOLLOW_UP_SHARE), 1.0)
+    return params.model_copy(update={
+        "search_budget": max(1, int(share * params.search_budget)), "gaits": 0})
+
+
 def follow_up_params(params: CaptureParams) -> CaptureParams:
     """A follow-up search's parameters: :data:`FOLLOW_UP_SHARE` of the budget, no gaits."""
-    return params.model_copy(update={
-        "search_budget": max(1, int(FOLLOW_UP_SHARE * params.search_budget)), "gaits": 0})
+    return replan_params(params, FOLLOW_UP_SHARE)
 
 
 def search_path(path: Transcription, goal: np.ndarray, params: CaptureParams,
@@ -1186,6 +1214,12 @@ def _plan_to(model: FloatingBaseModel, initial: State, goal: np.ndarray,
     path = Transcription(kin, y0, independent_rows(model), lower + PATH_CLEARANCE,
                          upper - PATH_CLEARANCE, params.knots)
     knots, law, miss, profile, tried, evaluations = search_path(path, goal, params, ctx)
+    if miss >= params.capture_tolerance / 10.0:  # none found: stop where the closest comes nearest
+        cut, cut_profile = closest_law(kin, law, profile, goal, path.rows,
+                                       *joint_bounds(model, params.limit_margin), params.samples)
+        if cut is not law:
+            law, profile = cut, cut_profile
+            miss = float(np.linalg.norm((kin.terms(profile.y[-1]).ee - goal)[path.rows]))
     plan, T = timed_plan(model, kin, y0, law, profile, params, t0=t0,
                          torque_limits=run_torque_limits(model, ctx), at_least=at_least)
     found = bool(miss < params.capture_tolerance / 10.0)
@@ -1276,6 +1310,28 @@ def profile_followed(kin: ZeroMomentumKinematics, profile: Reference, lower: np.
     return profile.status != "failed" and not (q < lower).any() and not (q > upper).any()
 
 
+def closest_law(kin: ZeroMomentumKinematics, law: PathLaw, profile: Reference,
+                goal: np.ndarray, rows: np.ndarray, lower: np.ndarray, upper: np.ndarray,
+                samples: int) -> tuple[PathLaw, Reference]:
+    """``law`` stopped, at rest, where its profile comes closest to ``goal`` (3,) m.
+
+    Among the profile's samples before it first leaves the stops ``lower``, ``upper`` (n,)
+    rad (or ends early: :meth:`PathLaw.profile`), the closest to the goal in ``rows``; the
+    law with its :attr:`PathLaw.end` there (the same motion up to that point) and its
+    profile. ``(law, profile)`` as given where that is the profile's end (or its start).
+    A plan that finds no path then ends at rest, within the stops, as near as its path
+    comes: where a re-plan from the tracked state can take over (:func:`_replan_stages`).
+    """
+    q = profile.y[:, kin.na:]
+    within = np.cumprod(np.all((q >= lower) & (q <= upper), axis=1)).astype(bool)
+    distance = np.linalg.norm((kin.terms(profile.y).ee - goal)[:, rows], axis=1)
+    i = int(np.argmin(np.where(within, distance, np.inf)))
+    if i == 0 or (i == len(distance) - 1 and profile.status != "failed"):
+        return law, profile
+    cut = replace(law, end=law.end * float(progress(profile.t[i], law.ramp)[0]))
+    return cut, cut.profile(kin, profile.y[0], samples)
+
+
 def plan_approach(model: FloatingBaseModel, state: State, goal: np.ndarray,
                   params: CaptureParams, *, t0: float,
                   ctx: RunContext | None = None, at_least: float = 0.0) -> CapturePlan:
@@ -1340,7 +1396,8 @@ def _tracked(model: FloatingBaseModel, result: SimulationResult, plan: CapturePl
     """``plan``, made from where the tracked run ``result`` ended, tracked to capture.
 
     Only when ``run``; the log says where the run ended and ``running`` or ``skipped``.
-    Sets ``info``'s ``{stage}_time_s`` and ``{stage}_duration_s``. None where not run.
+    Sets ``info``'s ``{stage}_time_s`` and ``{stage}_duration_s``. None where not run. A
+    plan not ``found`` is tracked with its steps bounded (:func:`_bounded`).
     """
     t1 = float(result.t[-1])
     ctx.say(f"t = {t1:.2f} s: {info[f'{stage}_start_error_m']:.3g} m off the target; "
@@ -1348,38 +1405,71 @@ def _tracked(model: FloatingBaseModel, result: SimulationResult, plan: CapturePl
     if not run:
         return None
     info[f"{stage}_time_s"], info[f"{stage}_duration_s"] = t1, plan.duration_s
-    return plan_and_track(model, result.final_state, plan.plan, ctx, target=target,
-                          tolerance=params.capture_tolerance,
-                          reference=plan.reference(ctx.knot_dt))
+    reference = plan.reference(ctx.knot_dt)
+    return plan_and_track(model, result.final_state, plan.plan,
+                          _bounded(ctx, plan.found, len(reference.t)), target=target,
+                          tolerance=params.capture_tolerance, reference=reference)
 
 
-def _follow_up_stage(model: FloatingBaseModel, result: SimulationResult, target: Target,
-                     params: CaptureParams, ctx: RunContext, info: dict) -> SimulationResult:
-    """The tracked run ``result`` with a follow-up plan from its end, where it is off the target.
+def _replan_stages(model: FloatingBaseModel, result: SimulationResult, target: Target,
+                   params: CaptureParams, ctx: RunContext, info: dict) -> SimulationResult:
+    """The tracked run ``result``, planned again from where it ends while that gets closer.
 
-    A search from the tracked state where the run ended (:func:`plan_capture` with
-    :func:`follow_up_params`), planned when that state is within :data:`FOLLOW_UP_RADIUS`
-    (times the reach) of the target and tracked when it reaches it, then finished by the
-    approach where its tracking ends off the target. Fills ``info``'s ``follow_up_*``
-    entries.
+    Each stage is a search from the tracked state at the run's end (:func:`plan_capture`
+    with :func:`replan_params`: the distance left over the run's first distance of the
+    budget, at least :data:`FOLLOW_UP_SHARE`; no loop gaits), tracked when its plan would
+    end within :data:`REPLAN_PROGRESS` of the distance it starts from, found or not (a plan
+    that finds no path stops, at rest, where its path comes closest: :func:`closest_law`),
+    then finished by the approach where its tracking ends near the target. A plan is only
+    an estimate of where the arm goes (a long path's law, and its tracking, drift), and
+    each stage starts from where the arm is: at most :data:`REPLANS` stages, while each
+    tracked one ends at rest (``timeout``) :data:`REPLAN_PROGRESS` closer than the last.
+    Fills ``info``'s ``follow_up_*`` entries (the first stage) and ``replans`` (the
+    stages tracked).
     """
-    t1 = float(result.t[-1])
     rows = independent_rows(model)
-    error = float(np.linalg.norm((result.ee_position[-1] - target.position(t1))[rows]))
-    info["follow_up_start_error_m"] = error
-    if error >= FOLLOW_UP_RADIUS * max(model.reach(), 0.1):
-        return result
-    start = result.final_state
-    plan = plan_capture(model, start, target, follow_up_params(params), t0=t1, ctx=ctx)
-    info["follow_up_planned_miss_m"] = plan.miss_m
-    second = _tracked(model, result, plan, plan.found, target, params, ctx, info, "follow_up",
-                      f"no follow-up plan from there (the closest would end {plan.miss_m:.3g} m "
-                      "away)", f"following up with a plan of {plan.duration_s:.2f} s")
-    if second is None:
-        return result
-    if second.status == "timeout":
-        second = _approach_stage(model, second, target, params, ctx, {})
-    return SimulationResult.concatenate([result, second])
+
+    def distance(run: SimulationResult, i: int) -> float:
+        return float(np.linalg.norm((run.ee_position[i] - target.position(run.t[i]))[rows]))
+
+    runs, first, previous = [result], distance(result, 0), np.inf
+    info["replans"] = 0
+    for stage in range(REPLANS):
+        error = distance(result, -1)
+        if result.status != "timeout" or error > REPLAN_PROGRESS * previous:
+            break
+        previous = error
+        plan = plan_capture(model, result.final_state, target,
+                            replan_params(params, error / max(first, error)),
+                            t0=float(result.t[-1]), ctx=ctx)
+        notes = info if stage == 0 else {}
+        notes["follow_up_start_error_m"], notes["follow_up_planned_miss_m"] = error, plan.miss_m
+        second = _tracked(model, result, plan, plan.miss_m < REPLAN_PROGRESS * error, target,
+                          params, ctx, notes, "follow_up",
+                          f"no plan from there that gets closer (the closest would end "
+                          f"{plan.miss_m:.3g} m away)",
+                          f"planning again: a plan of {plan.duration_s:.2f} s"
+                          + ("" if plan.found else f" to within {plan.miss_m:.3g} m"))
+        if second is None:
+            break
+        info["replans"] += 1
+        if second.status == "timeout":
+            second = _approach_stage(model, second, target, params, ctx, {})
+        runs.append(second)
+        result = second
+    return runs[0] if len(runs) == 1 else SimulationResult.concatenate(runs)
+
+
+def _bounded(ctx: RunContext, found: bool, knots: int) -> RunContext:
+    """``ctx``, its DOP853 bounded for a plan not ``found`` whose reference has ``knots``.
+
+    :data:`STALLED_TRACKING_STEPS` and :data:`STALLED_STEPS_PER_KNOT` for each knot (a
+    closest path that the law cannot follow would take the closed loop millions).
+    """
+    if found or ctx.integrator.method != "dop853" or ctx.integrator.max_steps is not None:
+        return ctx
+    steps = STALLED_TRACKING_STEPS + STALLED_STEPS_PER_KNOT * knots
+    return replace(ctx, integrator=replace(ctx.integrator, max_steps=steps))
 
 
 def capture_target(model: FloatingBaseModel, initial: State, params: CaptureParams) -> Target:
@@ -1402,12 +1492,10 @@ def run_capture(model, initial, params: CaptureParams, ctx: RunContext):
     check_reachable(model, initial, target.position(0.0))
     found = plan_capture(model, initial, target, params, ctx=ctx)
     tol = params.capture_tolerance
-    run_ctx = ctx
-    if not found.found and ctx.integrator.method == "dop853" and ctx.integrator.max_steps is None:
-        run_ctx = replace(ctx, integrator=replace(ctx.integrator,
-                                                  max_steps=STALLED_TRACKING_STEPS))
+    reference = found.reference(ctx.knot_dt)
+    run_ctx = _bounded(ctx, found.found, len(reference.t))
     result = plan_and_track(model, initial, found.plan, run_ctx, target=target, tolerance=tol,
-                            reference=found.reference(ctx.knot_dt))
+                            reference=reference)
     info = {"planned_miss_m": found.miss_m, "path_miss_m": found.path_miss_m,
             "path_found": found.found,
             "plan_duration_s": found.duration_s, "search_starts": found.starts_tried,
@@ -1420,11 +1508,11 @@ def run_capture(model, initial, params: CaptureParams, ctx: RunContext):
             "intercept_plans": found.intercept_plans,
             "intercept_miss_m": found.intercept_miss_m,
             "follow_up_start_error_m": None, "follow_up_planned_miss_m": None,
-            "follow_up_time_s": None, "follow_up_duration_s": None}
+            "follow_up_time_s": None, "follow_up_duration_s": None, "replans": 0}
     if result.status == "timeout":  # the plan ran to its end and left the arm off the target
         result = _approach_stage(model, result, target, params, run_ctx, info)
     if result.status == "timeout":  # and the approach did not get there
-        result = _follow_up_stage(model, result, target, params, run_ctx, info)
+        result = _replan_stages(model, result, target, params, ctx, info)
     status = message = None
     if not found.found and result.status != "captured":
         status = "stalled"
