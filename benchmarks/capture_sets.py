@@ -274,6 +274,8 @@ def compare(rows: list[dict], strategy: str, *, arm_name: str, n: int) -> dict:
     mine = [by[i, strategy] for i in ids if (i, strategy) in by]
     ok = [i for i in gjm if (i, strategy) in by and by[i, strategy]["captured"]
           and not by[i, strategy]["joint_limits_violated"]]
+    # gjm does not know the limits: its captures that stay within them, a real arm's
+    feasible = [i for i in gjm if not by[i, BASELINE]["joint_limits_violated"]]
     ratios = []
     for i in ids:
         g, s = by.get((i, BASELINE)), by.get((i, strategy))
@@ -284,6 +286,8 @@ def compare(rows: list[dict], strategy: str, *, arm_name: str, n: int) -> dict:
     out = {"gjm_captures": len(gjm),
            "captures_of_gjm": len(ok),
            "captures_of_gjm_pct": 100.0 * len(ok) / len(gjm) if gjm else None,
+           "gjm_captures_within_limits": len(feasible),
+           "captures_of_gjm_within_limits": len(set(ok) & set(feasible)),
            "both_captured": len(ratios),
            "attitude_ratio_median": _median(ratios),
            "attitude_ratio_worst": float(min(ratios)) if ratios else None}
@@ -339,25 +343,29 @@ def _fmt(value, spec: str = ".3g") -> str:
 def markdown(summary: dict) -> str:
     """``summary.md``: one table row per arm and strategy."""
     head = ("| arm | strategy | runs | captured (in limits) | errors | of gjm's captures | "
-            "attitude gjm/S median | worst | wall median [s] | max [s] | goals met |")
+            "of those in limits | attitude gjm/S median | worst | wall median [s] | max [s] "
+            "| goals met |")
     lines = [f"# Capture sets: seed {summary['settings']['seed']}, "
              f"{summary['settings']['count']} cases per arm", "",
              f"reactionless {summary['version']}, commit {summary['git_commit']}; "
              f"strategies {', '.join(summary['settings']['strategies'])}"
              + (f" (skipped: {', '.join(summary['skipped'])})" if summary["skipped"] else ""),
-             "", head, "|" + "---|" * 11]
+             "", head, "|" + "---|" * 12]
     for arm_name, entry in summary["arms"].items():
         for s, st in entry["strategies"].items():
-            pct = "-"
+            pct = feasible = "-"
             if st.get("captures_of_gjm_pct") is not None:
                 pct = (f"{st['captures_of_gjm']}/{st['gjm_captures']} "
                        f"({st['captures_of_gjm_pct']:.0f} %)")
+            if st.get("gjm_captures_within_limits"):
+                feasible = (f"{st['captures_of_gjm_within_limits']}/"
+                            f"{st['gjm_captures_within_limits']}")
             goals = st.get("goals")
             met = "-" if not goals else ", ".join(
                 f"{k}: {_fmt(v)}" for k, v in goals.items() if v is not None) or "-"
             lines.append(
                 f"| {arm_name} | {s} | {st['runs']} | {st['captured']} "
-                f"({st['captured_within_limits']}) | {st['errors']} | {pct} | "
+                f"({st['captured_within_limits']}) | {st['errors']} | {pct} | {feasible} | "
                 f"{_fmt(st.get('attitude_ratio_median'))} | "
                 f"{_fmt(st.get('attitude_ratio_worst'))} | "
                 f"{_fmt(st.get('wall_time_median_s'), '.2f')} | "

@@ -201,11 +201,18 @@ def _row(case_id, strategy, captured, attitude, wall=1.0, violated=False):
 def test_summary_compares_against_gjm_on_the_same_cases():
     rows = [_row("a", "gjm", True, 0.1), _row("a", "x", True, 1e-4, wall=2.0),
             _row("b", "gjm", True, 0.2), _row("b", "x", True, 1e-2, wall=6.0, violated=True),
-            _row("c", "gjm", False, 0.3), _row("c", "x", True, 1e-5, wall=4.0)]
+            _row("c", "gjm", False, 0.3), _row("c", "x", True, 1e-5, wall=4.0),
+            _row("d", "gjm", True, 0.2, violated=True), _row("d", "x", False, 1e-18, wall=4.0)]
     out = cs.summarise(rows, ["gjm", "x"])["paper-planar3"]["strategies"]
     x = out["x"]
-    assert (out["gjm"]["captured"], x["captured"], x["captured_within_limits"]) == (2, 3, 2)
-    assert x["captures_of_gjm"] == 1 and x["captures_of_gjm_pct"] == pytest.approx(50.0)
+    assert (out["gjm"]["captured"], x["captured"], x["captured_within_limits"]) == (3, 3, 2)
+    assert x["captures_of_gjm"] == 1 and x["captures_of_gjm_pct"] == pytest.approx(100 / 3)
+    # gjm's captures within the joint limits (a and b), and the strategy's among them (a)
+    assert (x["gjm_captures_within_limits"], x["captures_of_gjm_within_limits"]) == (2, 1)
+    assert "| 1/3 (33 %) | 1/2 |" in cs.markdown({
+        "settings": {"seed": 0, "count": 4, "strategies": ["gjm", "x"]}, "version": "v",
+        "git_commit": "c", "skipped": [],
+        "arms": {"paper-planar3": {"strategies": {"x": x}}}})
     ratios = [0.1 / 1e-4, 0.2 / 1e-2]  # the cases both captured
     assert x["attitude_ratio_median"] == pytest.approx(np.median(ratios))
     assert x["attitude_ratio_worst"] == pytest.approx(min(ratios))
