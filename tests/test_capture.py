@@ -19,6 +19,7 @@ from reactionless.planning.capture import (
     APPROACH_BAND,
     COUPLING_TOL,
     END_FADE,
+    PROFILE_RTOL,
     PROFILE_SAMPLES_PER_STEP,
     REFERENCE_KNOTS_PER_STEP,
     TORQUE_SHARE,
@@ -241,7 +242,8 @@ def test_plan_ends_on_the_target_and_is_reactionless(paper):
     # is the plan integrated in time (to the profile's tolerance)
     fast = found.reference(knot_dt=0.05)
     assert np.allclose(fast.t, ref.t, rtol=0, atol=1e-12)
-    assert np.abs(fast.y - ref.y).max() < 1e-5 and np.abs(fast.yd - ref.yd).max() < 1e-5
+    assert np.abs(fast.y - ref.y).max() < 50 * PROFILE_RTOL
+    assert np.abs(fast.yd - ref.yd).max() < 50 * PROFILE_RTOL
     assert np.abs(fast.y[:, 0] - fast.y[0, 0]).max() < 1e-12
     # a pure function of its inputs and seed
     again = plan_capture(paper, start, FixedTarget(goal), params)
@@ -447,7 +449,7 @@ def test_a_law_that_comes_closest_part_way_stops_there_at_rest(paper):
     ee = kin.terms(whole.y).ee
     goal = ee[len(ee) // 3].copy()  # passed a third of the way along
     lower, upper = joint_bounds(paper, 0.0)
-    cut, profile = closest_law(kin, law, whole, goal, path.rows, lower, upper, 200)
+    cut, profile = closest_law(kin, law, whole, goal, path.rows, lower, upper)
     assert 0.0 < cut.end < 1.0
     assert np.linalg.norm(kin.terms(profile.y[-1]).ee[:2] - goal[:2]) < 1e-6
     assert np.allclose(profile.yd[-1], 0.0, atol=1e-12)  # at rest at the end
@@ -467,12 +469,12 @@ def test_a_law_that_comes_closest_part_way_stops_there_at_rest(paper):
         top[j] = q[i, j]
     else:
         low[j] = q[i, j]
-    early, early_profile = closest_law(kin, law, whole, goal, path.rows, low, top, 200)
+    early, early_profile = closest_law(kin, law, whole, goal, path.rows, low, top)
     assert early.end < cut.end
     qe = early_profile.y[:, kin.na:]
     assert np.all(qe[:, j] >= low[j] - 1e-3) and np.all(qe[:, j] <= top[j] + 1e-3)
     end = kin.terms(whole.y[-1]).ee
-    assert closest_law(kin, law, whole, end, path.rows, lower, upper, 200)[0] is law
+    assert closest_law(kin, law, whole, end, path.rows, lower, upper)[0] is law
 
 
 @settings(max_examples=15, deadline=None)
@@ -506,9 +508,9 @@ def test_the_approach_is_reactionless_and_reaches_a_near_target_away_from_singul
 
 def test_a_long_paths_reference_has_knots_finer_than_its_steps(paper):
     """A 96-step path's reference keeps REFERENCE_KNOTS_PER_STEP knots a step (and its
-    profile PROFILE_SAMPLES_PER_STEP samples), and computed torque tracks it to 1e-7 rad
-    (with knots 0.2 s apart, two steps each, 1.7e-5 rad: a cubic over several steps
-    leaves the path, and on a long path the arm drifts off it)."""
+    profile PROFILE_SAMPLES_PER_STEP samples), and computed torque tracks it to 2e-6 rad
+    (measured 5.9e-7; with knots 0.19 s apart, two steps each, 1.4e-5 rad: a cubic over
+    several steps leaves the path, and on a long path the arm drifts off it)."""
     path, goal, params = _paper_path(paper, 6)
     fine, Q, miss, coupling = _solved_on(path, goal, 96)
     law = path_law(fine, Q)
@@ -520,7 +522,7 @@ def test_a_long_paths_reference_has_knots_finer_than_its_steps(paper):
     ref = found.reference(0.2)
     assert np.diff(ref.t[ref.t < T]).max() <= T / (REFERENCE_KNOTS_PER_STEP * 96) + 1e-9
     run = plan_and_track(paper, start, plan, RunContext.for_model(paper), reference=ref)
-    assert np.abs(run.q - ref.joint_angles(run.t)).max() < 1e-7
+    assert np.abs(run.q - ref.joint_angles(run.t)).max() < 2e-6
     assert attitude_change(run.base_quaternion) < 1e-9
 
 

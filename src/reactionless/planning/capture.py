@@ -178,6 +178,8 @@ CLEARANCE_FACTOR = 2.5
 # (a search that finds no path still shortens the way: on random 6-joint arms the closest
 # plans ended 0.08-0.4 of the distance off)
 REPLANS, REPLAN_PROGRESS = 4, 0.5
+# rad: a plan that found no path stops this far inside the stops at least (closest_law)
+STOP_CLEARANCE = 1e-3
 GAIT_PROBES = 192  # probe rings of the loop gaits' sites: 192 / planes sites
 GAIT_GOALS = 8  # goal configurations paired with them
 DEFAULT_GAITS = 3  # loop gaits solved at most when no start reaches the target
@@ -188,7 +190,12 @@ RESCUE_FACTORS = (1, 2, 4)  # an unsolved start is polished again on these many 
 MAX_KNOTS = 768  # steps of the finest transcription
 GAIT_MAX_KNOTS = 1536  # steps of the longest loop gait
 RAMP_STEPS = 24  # steps of the path over which a long path's progress ramps up (and down)
-PROFILE_RTOL, PROFILE_ATOL = 1e-8, 1e-9  # DOP853 on the law in s
+# DOP853 on the law in s: its steps are set by the path's knots (the law's third
+# derivative jumps at each) as much as by the tolerance. 1e-6 rad on joint angles is
+# micrometres at the end-effector against the 1 mm a plan must end within; 1e-8 / 1e-9
+# took 1.4-1.5x the time for the same captures (random7-s9 seed 29 case 0: 71.8 s against
+# 50.8 s; satellite-7dof case 3: 18.6 s against 12.4 s)
+PROFILE_RTOL, PROFILE_ATOL = 1e-6, 1e-7
 # DOP853's steps on the law at most: per knot of the path, and besides. A followable path
 # takes 12-25 right-hand sides (1-2 steps) a knot; a wild one can take millions of steps
 PROFILE_STEPS_PER_KNOT, PROFILE_MIN_STEPS = 20, 2000
@@ -1216,7 +1223,7 @@ def _plan_to(model: FloatingBaseModel, initial: State, goal: np.ndarray,
     knots, law, miss, profile, tried, evaluations = search_path(path, goal, params, ctx)
     if miss >= params.capture_tolerance / 10.0:  # none found: stop where the closest comes nearest
         cut, cut_profile = closest_law(kin, law, profile, goal, path.rows,
-                                       *joint_bounds(model, params.limit_margin), params.samples)
+                                       *joint_bounds(model, params.limit_margin))
         if cut is not law:
             law, profile = cut, cut_profile
             miss = float(np.linalg.norm((kin.terms(profile.y[-1]).ee - goal)[path.rows]))
@@ -1311,25 +1318,37 @@ def profile_followed(kin: ZeroMomentumKinematics, profile: Reference, lower: np.
 
 
 def closest_law(kin: ZeroMomentumKinematics, law: PathLaw, profile: Reference,
-                goal: np.ndarray, rows: np.ndarray, lower: np.ndarray, upper: np.ndarray,
-                samples: int) -> tuple[PathLaw, Reference]:
+                goal: np.ndarray, rows: np.ndarray, lower: np.ndarray, upper: np.ndarray
+                ) -> tuple[PathLaw, Reference]:
     """``law`` stopped, at rest, where its profile comes closest to ``goal`` (3,) m.
 
-    Among the profile's samples before it first leaves the stops ``lower``, ``upper`` (n,)
-    rad (or ends early: :meth:`PathLaw.profile`), the closest to the goal in ``rows``; the
-    law with its :attr:`PathLaw.end` there (the same motion up to that point) and its
-    profile. ``(law, profile)`` as given where that is the profile's end (or its start).
-    A plan that finds no path then ends at rest, within the stops, as near as its path
-    comes: where a re-plan from the tracked state can take over (:func:`_replan_stages`).
+    Among the profile's samples before it first comes within :data:`STOP_CLEARANCE` of the
+    stops ``lower``, ``upper`` (n,) rad (the plan in time, integrated to its own tolerance,
+    must not meet them: it would stop there at speed), or ends early
+    (:meth:`PathLaw.profile`), the closest to the goal in ``rows``; the law with its
+    :attr:`PathLaw.end` there (the same motion up to that point) and its profile: the
+    given profile's prefix, retimed (its cubic Hermite at the same progress, the law's
+    rates there), not integrated again (a wild law's integration errors grow, and a second
+    profile can leave the stops before the first did). ``(law, profile)`` as given where
+    that is the profile's end (or its start). A plan that finds no path then ends at rest,
+    within the stops, as near as its path comes: where a re-plan from the tracked state
+    can take over (:func:`_replan_stages`).
     """
     q = profile.y[:, kin.na:]
-    within = np.cumprod(np.all((q >= lower) & (q <= upper), axis=1)).astype(bool)
+    inner = np.all((q >= lower + STOP_CLEARANCE) & (q <= upper - STOP_CLEARANCE), axis=1)
+    within = np.cumprod(inner).astype(bool)
     distance = np.linalg.norm((kin.terms(profile.y).ee - goal)[:, rows], axis=1)
     i = int(np.argmin(np.where(within, distance, np.inf)))
     if i == 0 or (i == len(distance) - 1 and profile.status != "failed"):
         return law, profile
     cut = replace(law, end=law.end * float(progress(profile.t[i], law.ramp)[0]))
-    return cut, cut.profile(kin, profile.y[0], samples)
+    s = profile.t
+    sigma = cut.end * progress(s, cut.ramp)[0]
+    Y = profile.vectors(np.interp(sigma, law.end * progress(s, law.ramp)[0], s))
+    terms = kin.terms(Y)
+    qd = cut.rates(terms, Y[:, kin.na:], s)
+    return cut, Reference(kin, s, Y, kin.rate(Y, qd, terms), "completed",
+                          f"the law stopped at progress {cut.end:.4g}")
 
 
 def plan_approach(model: FloatingBaseModel, state: State, goal: np.ndarray,
