@@ -2,7 +2,7 @@
 
 For every row of MUTATIONS the script copies ``src/``, ``tests/`` and ``pyproject.toml``
 into a temporary directory, replaces the row's exact ``old`` snippet (it must occur exactly
-once in its file) by ``new``, and runs the row's tests there with ``pytest -x -q``, with
+once in its file) by ``new``, and runs the row's tests there with ``pytest -x -q -n 0``, with
 PYTHONPATH pointing at the copy. A mutation is *caught* when pytest fails, *survived*
 when it passes. One table is printed; the exit code is 1 if a mutation survived, a
 snippet was not found exactly once, or a run timed out.
@@ -135,7 +135,8 @@ def run_one(m: Mutation) -> tuple[str, float, str]:
         start = time.perf_counter()
         try:
             proc = subprocess.run(
-                [sys.executable, "-m", "pytest", "-x", "-q", "-p", "no:cacheprovider",
+                # one process (-n 0): under pytest-xdist, -x ends a failing run with exit 2
+                [sys.executable, "-m", "pytest", "-x", "-q", "-n", "0", "-p", "no:cacheprovider",
                  *m.tests],
                 cwd=work, env=env, capture_output=True, text=True, timeout=TIMEOUT_S)
         except subprocess.TimeoutExpired:
