@@ -907,7 +907,7 @@ def search_path(path: Transcription, goal: np.ndarray, params: CaptureParams,
     null space does not contain. A law that ends off the goal, near it, where the
     approach does not get there, is followed by a search from its end
     (:meth:`_Search.followed_up`, with ``follow_up``), whose miss is then the plan's: the
-    run plans it again from the tracked state (:func:`run_capture`). The first path whose
+    run plans again from the tracked state (:func:`_replan_stages`). The first path whose
     plan ends within ``capture_tolerance / 10`` is kept; the closest otherwise.
 
     Returns the knot angles (K + 1, n) rad, the law, its miss (m), its profile (the
@@ -1547,7 +1547,7 @@ def run_capture(model, initial, params: CaptureParams, ctx: RunContext):
             message += f" (and that plan stops at a joint limit at t = {result.t[-1]:.2f} s)"
     if info["follow_up_planned_miss_m"] is not None and info["follow_up_time_s"] is None:
         message = ((message or result.message)
-                   + f"; the follow-up plan from where the tracked plan ended "
+                   + f"; the plan from where the tracked plan ended "
                    f"({info['follow_up_start_error_m']:.3g} m off) would end "
                    f"{info['follow_up_planned_miss_m']:.3g} m away, and was not run")
     if (info["approach_planned_miss_m"] is not None and info["approach_time_s"] is None
