@@ -476,13 +476,16 @@ def test_a_law_that_comes_closest_part_way_stops_there_at_rest(paper):
     assert 0.0 < cut.end < 1.0
     assert np.linalg.norm(kin.terms(profile.y[-1]).ee[:2] - goal[:2]) < 1e-6
     assert np.allclose(profile.yd[-1], 0.0, atol=1e-12)  # at rest at the end
-    # the same curve: the cut profile's points lie on the whole law's
-    sigma_cut = cut.end * progress(profile.t, cut.ramp)[0]
+    # the same curve: the cut profile's points lie on the whole law's, and so does the cut
+    # law integrated afresh (its rates, which the reference in time uses, move along it)
     sigma_whole = progress(whole.t, law.ramp)[0]
-    for k in (len(profile.t) // 4, len(profile.t) // 2, len(profile.t) - 1):
-        q_whole = np.array([np.interp(sigma_cut[k], sigma_whole, whole.y[:, j])
-                            for j in range(whole.y.shape[1])])
-        assert np.allclose(profile.y[k], q_whole, atol=2e-4)
+    fresh = cut.profile(kin, y0, 200)
+    for run in (profile, fresh):
+        sigma_cut = cut.end * progress(run.t, cut.ramp)[0]
+        for k in (len(run.t) // 4, len(run.t) // 2, len(run.t) - 1):
+            q_whole = np.array([np.interp(sigma_cut[k], sigma_whole, whole.y[:, j])
+                                for j in range(whole.y.shape[1])])
+            assert np.allclose(run.y[k], q_whole, atol=2e-4)
     # a stop that the path meets before a third of the way: it stops before it
     q = whole.y[:, kin.na:]
     i = len(q) // 6
