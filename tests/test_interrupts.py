@@ -137,3 +137,44 @@ def test_an_error_without_a_signal_is_not_an_interrupt(monkeypatch):
     monkeypatch.setattr(cli, "_without_warnings", failing)
     with pytest.raises(ImportError, match="a missing module"):
         cli.main(["models"])
+
+
+def test_a_signal_once_the_output_is_in_place_no_longer_undoes_it(tmp_path, monkeypatch):
+    """The signal arrives as the finished run's folder is moved into place: the command ends
+    as succeeded with its whole output, and the caller gets the signal afterwards."""
+    from reactionless import cli
+    from reactionless.scenario import output
+
+    moved = output._move_into_place
+
+    def signalled_then_moved(tmp, out):
+        os.kill(os.getpid(), signal.SIGTERM)
+        moved(tmp, out)
+
+    received = []
+    previous = signal.signal(signal.SIGTERM, lambda signum, frame: received.append(signum))
+    try:
+        monkeypatch.setattr(output, "_move_into_place", signalled_then_moved)
+        out = tmp_path / "out"
+        code = cli.main(["run", str(EXAMPLES / "paper_joint_trajectory_pd.toml"), "--out",
+                         str(out), "--quiet"])
+        assert code == 0
+        assert (out / "metrics.json").is_file()
+        assert [p.name for p in tmp_path.iterdir()] == ["out"]
+        assert received == [signal.SIGTERM]  # held back until the command's handlers left
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
+def test_a_signal_while_python_shuts_down_leaves_the_exit_code(tmp_path):
+    """The console script's command is over (``models``) and Python runs its exit handlers
+    when the signal arrives: the process still ends with the command's code, quietly."""
+    env = {**os.environ, "PYTHONPATH": str(Path(reactionless.__file__).parents[1])}
+    late = ("import atexit, os, signal; "
+            "atexit.register(lambda: os.kill(os.getpid(), signal.SIGINT)); " + CONSOLE)
+    for sig in ("SIGINT", "SIGTERM"):
+        proc = subprocess.run([sys.executable, "-c", late.replace("SIGINT", sig), "models"],
+                              capture_output=True, env=env, cwd=tmp_path, timeout=60)
+        assert proc.returncode == 0, (sig, proc.returncode, proc.stderr.decode())
+        assert proc.stderr == b"", sig
+        assert b"paper-planar3" in proc.stdout

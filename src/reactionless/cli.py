@@ -185,8 +185,8 @@ def main(argv: list[str] | None = None, *, freeze: bool = True) -> int:
 
     A SIGINT or SIGTERM ends the command (:mod:`reactionless.interrupts`): the line
     ``reactionless: interrupted`` on stderr, the workers killed, no output half-written,
-    exit code 130. Without ``argv`` (the console script) the process may end with
-    ``os._exit``.
+    exit code 130; once the output is in place, a signal no longer interrupts the command.
+    Without ``argv`` (the console script) the process may end with ``os._exit``.
 
     Returns
     -------
@@ -196,7 +196,7 @@ def main(argv: list[str] | None = None, *, freeze: bool = True) -> int:
     console = argv is None  # the process is this command's: it may end it with os._exit
     with interrupts.handling_signals(hard=console):
         try:
-            return _main(argv, freeze=freeze, console=console)
+            code = _main(argv, freeze=freeze, console=console)
         except KeyboardInterrupt:  # a signal (interrupts.Interrupted) or Ctrl-C
             return _interrupted(console)
         except Exception:
@@ -205,6 +205,9 @@ def main(argv: list[str] | None = None, *, freeze: bool = True) -> int:
             if interrupts.signalled():
                 return _interrupted(console)
             raise
+        if console:  # the command is over: a signal while Python shuts down is dropped
+            interrupts.hold_from_here()
+        return code
 
 
 def _interrupted(console: bool) -> int:

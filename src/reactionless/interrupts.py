@@ -14,6 +14,12 @@
 
 The caller prints :data:`INTERRUPTED_LINE` and exits with :data:`EXIT_INTERRUPTED`
 (:func:`reactionless.cli.main`).
+
+Once the command's output is complete (:func:`hold_from_here`, called as the output folder
+is moved into place, and by the console script when its command is over) a signal no
+longer interrupts it: the command ends with its own exit code. A caller's process gets the
+signal once the block has ended; the console script's process, which ends then, ignores
+it (so a signal while Python shuts down cannot kill it half-way either).
 """
 
 from __future__ import annotations
@@ -34,8 +40,10 @@ GRACE_S = 1.5
 
 SIGNALS = (signal.SIGINT, signal.SIGTERM)
 
-_state = {"active": False, "hard": False, "count": 0, "printed": False}
+_state = {"active": False, "hard": False, "count": 0, "printed": False, "held": False}
 _lock = threading.Lock()
+#: The signals that arrived after :func:`hold_from_here`, raised again after the block.
+_held: list[int] = []
 
 
 class Interrupted(KeyboardInterrupt):
@@ -128,15 +136,37 @@ def handling_signals(*, hard: bool = False) -> Iterator[None]:
         yield
         return
     previous = {sig: signal.getsignal(sig) for sig in SIGNALS}
-    _state.update(active=True, hard=hard, count=0, printed=False)
+    _state.update(active=True, hard=hard, count=0, printed=False, held=False)
+    _held.clear()
     for sig in SIGNALS:
         signal.signal(sig, _on_signal)
     try:
         yield
     finally:
         _state["active"] = False
-        for sig, handler in previous.items():
-            signal.signal(sig, handler)
+        if not (hard and _state["held"]):  # the console script's ending process ignores them
+            for sig, handler in previous.items():
+                signal.signal(sig, handler)
+        pending, _held[:] = list(_held), []
+        for sig in pending:  # a caller's process: the held signal arrives now
+            signal.raise_signal(sig)
+
+
+def hold_from_here() -> None:
+    """From here to the end of the :func:`handling_signals` block, a signal interrupts nothing.
+
+    Called where the command's output becomes complete: from there on, it ends as a
+    command that succeeded. In a caller's process the signal is raised again once the
+    block has restored the caller's handlers; the console script's process ignores it
+    from here to its exit (a Python handler would be reset to the default, which kills,
+    while Python shuts down). Does nothing outside such a block or the main thread.
+    """
+    if not _state["active"] or threading.current_thread() is not threading.main_thread():
+        return
+    _state["held"] = True
+    if _state["hard"]:
+        for sig in SIGNALS:
+            signal.signal(sig, signal.SIG_IGN)
 
 
 def is_console_script(argv0: str) -> bool:
@@ -156,7 +186,13 @@ def exit_on_signal() -> None:
 
 
 def _on_signal(signum, frame) -> None:
-    """The handler: kill the children; raise :class:`Interrupted` the first time."""
+    """The handler: kill the children; raise :class:`Interrupted` the first time.
+
+    After :func:`hold_from_here`, only note the signal for later.
+    """
+    if _state["held"]:
+        _held.append(signum)
+        return
     _state["count"] += 1
     kill_children()
     if _state["count"] == 1:
@@ -171,8 +207,9 @@ def _on_signal(signum, frame) -> None:
 
 def _in_child() -> None:
     """In a forked worker: SIGINT ignored (the parent ends it), SIGTERM at its default."""
+    _held.clear()
     if _state["active"]:
-        _state.update(active=False, hard=False)
+        _state.update(active=False, hard=False, held=False)
         signal.signal(signal.SIGINT, signal.SIG_IGN)
         signal.signal(signal.SIGTERM, signal.SIG_DFL)
 

@@ -30,6 +30,7 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from reactionless import interrupts
 from reactionless.errors import ReactionlessError
 
 if TYPE_CHECKING:
@@ -136,6 +137,7 @@ def atomic_directory(out_dir: str | Path, *, marker: str = METRICS_FILE,
         _PENDING.add(tmp)
         yield tmp
         check_output_dir(out_dir, marker=marker, own=own, force=force)
+        interrupts.hold_from_here()  # the output is whole: a signal no longer undoes it
         _move_into_place(tmp, out)
     except BaseException:
         if tmp is not None:
