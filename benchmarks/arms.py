@@ -16,6 +16,10 @@ is written here by Python, except the Panda's, which is read from the installed
 ``anthro6-850kg``
     A 6-joint anthropomorphic arm (yaw, pitch, pitch, roll, pitch, roll; 58 kg, 3.0 m
     reach) on an 800 kg bus with two 25 kg solar panels (:func:`anthro6_urdf`).
+``xarm7-bus``, ``ur5-bus``, ``kinova6-bus``, ``z1-bus``
+    Other arms of ``example-robot-data`` (UFactory xArm 7, Universal Robots UR5, Kinova
+    Jaco 2 with 6 joints, Unitree Z1), each on the Panda's 250 kg, 1 m cube as published
+    (:data:`PUBLISHED_ARMS`); start: the middle of each joint's range (within +-pi).
 ``random{n}-s{seed}`` (n = 5..7), ``planar{n}-s{seed}`` (n = 3..4)
     :func:`random_arm` and :func:`random_planar_arm`: arms the project has never seen.
 
@@ -210,6 +214,26 @@ PANDA = {"urdf": "panda_description/urdf/panda.urdf", "root_link": "panda_link0"
 PANDA_READY = (0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785)
 
 
+#: Published arms mounted like the Panda: name -> (URDF below example-robot-data's robots
+#: folder, root link, end-effector frame).
+PUBLISHED_ARMS = {
+    "xarm7-bus": ("xarm_description/urdf/xarm7.urdf", "world", "link_eef"),
+    "ur5-bus": ("ur_description/urdf/ur5_robot.urdf", "world", "tool0"),
+    "kinova6-bus": ("kinova_description/robots/kinova.urdf", "base",
+                    "j2s6s200_end_effector"),
+    "z1-bus": ("z1_description/urdf/z1.urdf", "world", "gripperMover"),
+}
+
+
+def published_arm_urdf(relative: str, root_link: str) -> str:
+    """A published arm of ``example-robot-data`` on the Panda's bus (:data:`PANDA`)."""
+    source = published_urdf(relative)
+    return mount_on_satellite(source.read_text(), root_link=root_link,
+                              mount_xyz=PANDA["mount_xyz"], bus_mass=PANDA["bus_mass"],
+                              bus_edge=PANDA["bus_edge"],
+                              source=f"example-robot-data's {relative}")
+
+
 def panda_urdf() -> str:
     """The Panda of ``example-robot-data`` on a 250 kg, 1 m cube (see :data:`PANDA`).
 
@@ -375,11 +399,20 @@ def arm(name: str) -> Arm:
                                             end_effector="ee", name=name)
         return _arm(name, model, [ANTHRO6_START], np.array(ANTHRO6_BUS[1]) / 2,
                     "6-joint anthropomorphic arm on an 850 kg bus with solar panels")
+    if name in PUBLISHED_ARMS:
+        relative, root, tip = PUBLISHED_ARMS[name]
+        model = FloatingBaseModel.from_urdf(published_arm_urdf(relative, root),
+                                            kind="spatial", base_link="bus",
+                                            end_effector=tip, name=name)
+        limits = np.clip(model_limits(model), -UNBOUNDED, UNBOUNDED)
+        return _arm(name, model, [limits.mean(axis=1)], (PANDA["bus_edge"] / 2,) * 3,
+                    f"{relative} (example-robot-data) on a 250 kg bus")
     for pattern, make in ((RANDOM_PATTERN, random_arm), (PLANAR_PATTERN, random_planar_arm)):
         match = pattern.match(name)
         if match:
             return make(int(match.group(2)), int(match.group(1)))
     raise ModelError(f"unknown arm '{name}'; arms are {', '.join(FIXED_ARMS)}, "
+                     f"{', '.join(PUBLISHED_ARMS)}, "
                      "random{5..7}-s{seed}, planar{3..4}-s{seed}")
 
 
