@@ -102,6 +102,48 @@ def test_task_space_rates_are_reactionless_and_give_the_velocity(name):
         np.testing.assert_allclose(xh[dep], w, atol=1e-9 * max(1.0, np.abs(w).max()))
 
 
+@pytest.mark.parametrize("name", MODELS)
+def test_task_space_rates_of_a_stack_are_those_of_each_state(name):
+    """Eq. (16), (4) on K configurations at once (the reference's knots in one call): the
+    rates and ``S`` of each state alone."""
+    model = builtin_model(name)
+    rng = np.random.default_rng(35)
+    states = sample_states(model, seed=36, k=4)
+    kin = ZeroMomentumKinematics(model, states[0])
+    Y = np.array([kin.initial_vector(s) for s in states])
+    terms = kin.terms(Y)
+    v = 0.1 * rng.standard_normal((len(states), len(independent_rows(model))))
+    qd, S = task_space_rates(model, terms, v)
+    for k, s in enumerate(states):
+        qd_k, S_k = task_space_rates(model, terms_at(model, s)[1], v[k])
+        np.testing.assert_allclose(qd[k], qd_k, rtol=1e-12, atol=1e-14)
+        assert S[k] == pytest.approx(S_k, rel=1e-12)
+
+
+@pytest.mark.parametrize("kind", ["task-space", "gjm"])
+def test_a_reference_whose_law_stacks_is_the_one_evaluated_knot_by_knot(kind):
+    """The task-space and GJM laws evaluate the reference's knots in one call: the same
+    reference (knots, vectors, rates) as the law called at every knot."""
+    from dataclasses import replace
+
+    from reactionless.planning.task_space import TaskSpaceSettings, gjm_law, task_space_law
+
+    model = builtin_model("paper-planar3")
+    start, target = model.state(PAPER_Q0), np.array([2.8, -0.5, 0.0])
+    if kind == "gjm":
+        plan = gjm_law(model, start, target, duration=6.0, settle=1.0, gain=1.0)
+    else:
+        settings = TaskSpaceSettings(T=6.0, settle=1.0, threshold=0.0, gain=1.0)
+        plan = task_space_law(model, start, target, settings, t0=0.0)
+    assert plan.stacks
+    stacked = plan.reference(knot_dt=0.01)
+    alone = replace(plan, stacks=False).reference(knot_dt=0.01)
+    assert stacked.status == alone.status and len(stacked.t) > 200
+    np.testing.assert_array_equal(stacked.t, alone.t)
+    np.testing.assert_array_equal(stacked.y, alone.y)
+    np.testing.assert_allclose(stacked.yd, alone.yd, rtol=1e-12, atol=1e-15)
+
+
 def test_singularity_index_of_the_planar_robot_in_closed_form():
     """S = |H~bh^d| (18) and, by Cramer's rule on H~bh J_g = H~bm,
     |H~bh^d| = |det [J_g,v; H~bm]| / |det J_g|: S vanishes where no reactionless joint

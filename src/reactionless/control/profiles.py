@@ -62,14 +62,25 @@ def quintic_velocity(t: float, T: float, x_start, x_goal, v_start=0.0, v_goal=0.
     ``xdot(t) = a + 3 b u^2 + 4 c u^3 + 5 d u^4`` with ``u = t / T``, ``v = (x_F - x_I)/T``,
     ``a = xdot_I``, ``b = 10 v - (6 xdot_I + 4 xdot_F)``, ``c = -15 v + (8 xdot_I + 7 xdot_F)``,
     ``d = 6 v - (3 xdot_I + 3 xdot_F)``; zero boundary accelerations. Holds ``x_F`` (and
-    ``xdot_F``) after ``T``.
+    ``xdot_F``) after ``T``. ``t`` may be an array of times (N,): position and velocity are
+    then (N,) + the endpoints' shape.
     """
     xI, xF = np.asarray(x_start, float), np.asarray(x_goal, float)
     vI = v_start if np.ndim(v_start) else np.full(xI.shape, float(v_start))
     vF = v_goal if np.ndim(v_goal) else np.full(xI.shape, float(v_goal))
+    if np.ndim(t):  # times (N,): the same arithmetic, position and velocity (N, ...)
+        t = np.asarray(t, dtype=float).reshape((-1,) + (1,) * xI.ndim)
+        pos, vel = _quintic(np.maximum(t, 0.0) / T, T, xI, xF, vI, vF)
+        after = t >= T
+        pos = np.where(after, xF + (t - T) * vF, pos)
+        return pos, np.where(after, np.asarray(vF, dtype=float), vel)
     if t >= T:
         return xF + (t - T) * vF, np.array(vF, dtype=float)
-    u = max(t, 0.0) / T
+    return _quintic(max(t, 0.0) / T, T, xI, xF, vI, vF)
+
+
+def _quintic(u, T, xI, xF, vI, vF):
+    """Position and velocity of eq. (17) at normalised time ``u`` (a float or (N, 1))."""
     v = (xF - xI) / T
     a = vI
     b = 10 * v - (6 * vI + 4 * vF)

@@ -137,28 +137,53 @@ class QuinticPlan:
     rows: np.ndarray
     v_start: np.ndarray | float = 0.0
 
-    def desired_velocity(self, t: float, ee: np.ndarray, gain: float) -> np.ndarray:
-        """Planned velocity plus position feedback, restricted to the moving rows."""
-        pos, vel = quintic_velocity(t - self.t0, self.T, self.start, self.goal, self.v_start)
-        return (vel + gain * (pos - ee))[self.rows]
+    def desired_velocity(self, t, ee: np.ndarray, gain: float) -> np.ndarray:
+        """Planned velocity plus position feedback, restricted to the moving rows.
+
+        ``t`` (s) and ``ee`` (3,) m, or times (N,) and end-effector positions (N, 3).
+        """
+        pos, vel = quintic_velocity(np.subtract(t, self.t0), self.T, self.start, self.goal,
+                                    self.v_start)
+        return (vel + gain * (pos - ee))[..., self.rows]
 
 
 def task_space_rates(model: FloatingBaseModel, terms: KinematicTerms, v: np.ndarray):
     """Eq. (16) and (4): joint rates (n,) and ``S`` for independent velocity ``v``.
 
     Returns ``(qd, S)``; ``qd`` is zero when ``S`` vanishes (the caller stops before).
+    For stacked terms (K configurations) and ``v`` (K, k_i): ``qd`` (K, n) and ``S`` (K,).
     """
     Hbh = coupling_to_task(terms.Hbm, terms.Jg)
     dep = dependent_rows(model)
-    S = singularity_index(Hbh[:, dep])
+    S = singularity_index(Hbh[..., dep])
+    part = Partition(dep, independent_rows(model))
+    if np.ndim(S):
+        qd = np.zeros(terms.Jg.shape[:1] + terms.Jg.shape[2:])
+        ok = S > 1e-300
+        try:
+            if ok.any():
+                qd[ok] = _joint_rates(terms.Jg[ok], partitioned_rates(Hbh[ok], part, v[ok]))
+        except np.linalg.LinAlgError:  # one matrix singular to LAPACK: each state alone
+            for k in np.flatnonzero(ok):
+                qd[k] = _joint_rates(terms.Jg[k], partitioned_rates(Hbh[k], part, v[k]))
+        return qd, S
     if S <= 1e-300:
         return np.zeros(terms.Jg.shape[1]), 0.0
-    xh = partitioned_rates(Hbh, Partition(dep, independent_rows(model)), v)
-    if terms.Jg.shape[0] == terms.Jg.shape[1]:
-        qd = np.linalg.solve(terms.Jg, xh)
-    else:
-        qd = np.linalg.pinv(terms.Jg) @ xh
-    return qd, S
+    return _joint_rates(terms.Jg, partitioned_rates(Hbh, part, v)), S
+
+
+def _joint_rates(Jg: np.ndarray, xh: np.ndarray) -> np.ndarray:
+    """Eq. (4) solved for the joint rates (n,) / (K, n) of task rates ``xh`` (k,) / (K, k)."""
+    if Jg.shape[-2] != Jg.shape[-1]:
+        return _pinv_times(Jg, xh)
+    return np.linalg.solve(Jg, xh) if xh.ndim == 1 else np.linalg.solve(Jg, xh[..., None])[..., 0]
+
+
+def _pinv_times(J: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """``pinv(J) x``: (k, n), (k,) -> (n,), or stacked (K, k, n), (K, k) -> (K, n)."""
+    if x.ndim == 1:
+        return np.linalg.pinv(J) @ x
+    return (np.linalg.pinv(J) @ x[..., None])[..., 0]
 
 
 @dataclass(frozen=True)
@@ -236,7 +261,7 @@ def task_space_law(model: FloatingBaseModel, initial: State, target: np.ndarray,
     spare = spare_motion(model, kin, ts.redundancy, ts.redundancy_gain,
                          weight=quintic_weight(t0, ts.T))
 
-    def law(t, y, terms):
+    def law(t, y, terms):  # one state, or (without the spare motion) a stack of them
         qd = task_space_rates(model, terms, plan.desired_velocity(t, terms.ee, ts.gain))[0]
         return qd if spare is None else qd + spare(t, y, terms)
 
@@ -254,7 +279,7 @@ def task_space_law(model: FloatingBaseModel, initial: State, target: np.ndarray,
     if spare is not None:
         events.append(spare.stall_event(t0))
     return Plan(kin, y0, law, t0, t0 + ts.T + ts.settle, tuple(events),
-                failed_status="singular")
+                failed_status="singular", stacks=spare is None)
 
 
 def task_space_plan(model: FloatingBaseModel, initial: State, target: np.ndarray,
@@ -310,21 +335,34 @@ def run_task_space(model, initial, params: TaskSpaceParams, ctx: RunContext):
     return finish(result, target=target, tolerance=params.capture_tolerance, info=info)
 
 
+def gjm_law(model: FloatingBaseModel, initial: State, target: np.ndarray, *, duration: float,
+            settle: float, gain: float) -> Plan:
+    """GJM's plan from ``initial`` to ``target`` (3,) m, inertial frame.
+
+    The quintic (17) over ``duration`` s, then ``settle`` s more, with position feedback
+    ``gain`` 1/s, resolved by the pseudo-inverse of the Generalized Jacobian's moving rows
+    (eq. 4; the base turns as it will).
+    """
+    kin = ZeroMomentumKinematics(model, initial)
+    y0 = kin.initial_vector(initial)
+    rows = independent_rows(model)
+    quintic = QuinticPlan(kin.terms(y0).ee, target, 0.0, duration, rows)
+
+    def law(t, y, terms):  # one state or a stack of them
+        v = quintic.desired_velocity(t, terms.ee, gain)
+        return _pinv_times(terms.Jg[..., rows, :], v)
+
+    return Plan(kin, y0, law, 0.0, duration + settle, reactionless=False, stacks=True)
+
+
 @register("gjm", GjmParams, "resolved motion rate control with the Generalized Jacobian")
 def run_gjm(model, initial, params: GjmParams, ctx: RunContext):
     """Run ``gjm`` (see module docstring)."""
     target = target_vector(model, params.target)
     check_reachable(model, initial, target)
-    kin = ZeroMomentumKinematics(model, initial)
-    y0 = kin.initial_vector(initial)
-    rows = independent_rows(model)
-    quintic = QuinticPlan(kin.terms(y0).ee, target, 0.0, params.duration, rows)
-
-    def law(t, y, terms):
-        v = quintic.desired_velocity(t, terms.ee, params.position_gain)
-        return np.linalg.pinv(terms.Jg[rows]) @ v
-
-    plan = Plan(kin, y0, law, 0.0, params.duration + params.settle_time, reactionless=False)
+    plan = gjm_law(model, initial, target, duration=params.duration,
+                   settle=params.settle_time, gain=params.position_gain)
+    kin = plan.kin
     ref = plan.reference(knot_dt=ctx.knot_dt)
     result = plan_and_track(model, initial, plan, ctx, target=target,
                             tolerance=params.capture_tolerance, reference=ref)

@@ -66,6 +66,9 @@ class Plan:
     reactionless : bool
         Whether the law's rates are reactionless (GJM's are not): computed torque keeps
         the base still only on a reactionless plan.
+    stacks : bool
+        Whether ``law`` also takes N states at once (times (N,), vectors (N, na + n), their
+        stacked terms -> rates (N, n)): the reference's knots are then evaluated in one call.
     """
 
     kin: ZeroMomentumKinematics
@@ -76,12 +79,14 @@ class Plan:
     events: Sequence[tuple] = ()
     failed_status: str = "failed"
     reactionless: bool = True
+    stacks: bool = False
 
     def reference(self, *, knot_dt: float, rtol: float = REFERENCE_RTOL,
                   atol: float = REFERENCE_ATOL) -> Reference:
         """The kinematic reference, knots every ``knot_dt`` s, DOP853 at ``rtol``/``atol``."""
         ref = integrate_reference(self.kin, self.y0, self.law, self.t0, self.t1,
-                                  knot_dt=knot_dt, events=self.events, rtol=rtol, atol=atol)
+                                  knot_dt=knot_dt, events=self.events, rtol=rtol, atol=atol,
+                                  stacked_law=self.law if self.stacks else None)
         if ref.status == "failed" and self.failed_status != "failed":
             ref = Reference(ref.kin, ref.t, ref.y, ref.yd, self.failed_status, ref.message)
         return ref
