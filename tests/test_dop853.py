@@ -298,6 +298,26 @@ def test_restarts_at_breakpoints_follow_the_solution_in_even_steps():
     assert calls[0] < fresh
 
 
+def test_pieces_between_breakpoints_give_exactly_the_output_times():
+    """Breakpoints on and off the output grid, and a terminal event in a later piece: the
+    samples are the output times (a breakpoint off the grid is not one of them) up to the
+    event, then the event's time."""
+    def fun(t, y):
+        return np.array([1.0 + 0.0 * y[0]])
+
+    t_out = np.linspace(0.0, 3.0, 301)
+    cuts = [0.333, 1.0, 1.2777, 2.5]
+    settings = IntegratorSettings(rtol=1e-10, atol=1e-10)
+    traj = integrate(fun, np.array([0.0]), t_out, settings, breakpoints=cuts)
+    np.testing.assert_array_equal(traj.t, t_out)
+    np.testing.assert_allclose(traj.y[:, 0], t_out, atol=1e-12)
+    stop = integrate(fun, np.array([0.0]), t_out, settings, breakpoints=cuts,
+                     events=[lambda t, y: y[0] - 1.835])
+    assert stop.status == "event"
+    np.testing.assert_array_equal(stop.t[:-1], t_out[t_out < 1.835])
+    assert stop.t[-1] == pytest.approx(1.835, abs=1e-12)
+
+
 def test_lanes_restart_at_breakpoints_as_a_lone_run_does():
     """Lanes with a breakpoint: each lane's samples equal its lone run's (same
     breakpoints) to round-off, with its evaluations (to one dense output, 3, or 1 %)."""

@@ -222,10 +222,14 @@ def integrate(
     ts, ys, y_start = [], [], y0
     edges = [t_out[0], *cuts, t_out[-1]]
     for a, b in zip(edges[:-1], edges[1:], strict=True):
-        inner = t_out[(t_out > a) & (t_out < b)]
+        # the output times in [a, b]: a slice of the sorted t_out (a piece's own length of
+        # work, not t_out's: a long run has thousands of pieces)
+        lo, hi = np.searchsorted(t_out, a, "left"), np.searchsorted(t_out, b, "right")
+        here = t_out[lo:hi]
+        inner = here[(here > a) & (here < b)]
         times = np.concatenate([[a], inner, [b]])
         t, y, status, message, event_index = piece(y_start, times)
-        keep = np.isin(t, t_out) | (status == "event") & (t == t[-1])
+        keep = np.isin(t, here) | (status == "event") & (t == t[-1])
         keep[0] = not ts
         ts.append(t[keep])
         ys.append(y[keep])
