@@ -224,9 +224,8 @@ def integrate(
     for a, b in zip(edges[:-1], edges[1:], strict=True):
         # the output times in [a, b]: a slice of the sorted t_out (a piece's own length of
         # work, not t_out's: a long run has thousands of pieces)
-        lo, hi = np.searchsorted(t_out, a, "left"), np.searchsorted(t_out, b, "right")
-        here = t_out[lo:hi]
-        inner = here[(here > a) & (here < b)]
+        here = t_out[np.searchsorted(t_out, a, "left"):np.searchsorted(t_out, b, "right")]
+        inner = t_out[np.searchsorted(t_out, a, "right"):np.searchsorted(t_out, b, "left")]
         times = np.concatenate([[a], inner, [b]])
         t, y, status, message, event_index = piece(y_start, times)
         keep = np.isin(t, here) | (status == "event") & (t == t[-1])

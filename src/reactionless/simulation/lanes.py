@@ -86,7 +86,8 @@ def integrate_lanes(rhs: LaneRhs, Y0: np.ndarray, t_out: np.ndarray,
         live = np.nonzero(~stopped)[0]
         if len(live) == 0:
             break
-        times = np.concatenate([[a], t_out[(t_out > a) & (t_out < b)], [b]])
+        inner = t_out[np.searchsorted(t_out, a, "right"):np.searchsorted(t_out, b, "left")]
+        times = np.concatenate([[a], inner, [b]])
 
         def sub(fun, live=live):
             return None if fun is None else (lambda t, Yl, lanes: fun(t, Yl, live[lanes]))
