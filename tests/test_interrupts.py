@@ -178,3 +178,24 @@ def test_a_signal_while_python_shuts_down_leaves_the_exit_code(tmp_path):
         assert proc.returncode == 0, (sig, proc.returncode, proc.stderr.decode())
         assert proc.stderr == b"", sig
         assert b"paper-planar3" in proc.stdout
+
+
+def test_a_signal_while_a_finaliser_runs_is_still_one_line(monkeypatch, capfd):
+    """The handler runs inside a ``__del__`` (as in the import system's weak-reference
+    callbacks), where its exception cannot propagate: no "Exception ignored" text, the
+    command still ends as interrupted."""
+    from reactionless import cli
+
+    class Finalised:
+        def __del__(self):
+            os.kill(os.getpid(), signal.SIGINT)
+            time.sleep(0.5)  # the handler raises here, inside the finaliser
+
+    def running(args):
+        Finalised()  # collected at once: the signal arrives in its __del__
+        time.sleep(2.0)  # the signal, sent again, interrupts this
+        raise AssertionError("the signal did not arrive")
+
+    monkeypatch.setattr(cli, "_without_warnings", running)
+    assert cli.main(["models"]) == 130
+    assert capfd.readouterr().err == "reactionless: interrupted\n"

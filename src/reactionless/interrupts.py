@@ -39,8 +39,11 @@ EXIT_INTERRUPTED = 130
 GRACE_S = 1.5
 
 SIGNALS = (signal.SIGINT, signal.SIGTERM)
+#: Seconds after which a signal whose exception a finaliser swallowed is sent again.
+RESEND_S = 0.05
 
-_state = {"active": False, "hard": False, "count": 0, "printed": False, "held": False}
+_state = {"active": False, "hard": False, "count": 0, "printed": False, "held": False,
+          "signum": signal.SIGINT}
 _lock = threading.Lock()
 #: The signals that arrived after :func:`hold_from_here`, raised again after the block.
 _held: list[int] = []
@@ -140,9 +143,12 @@ def handling_signals(*, hard: bool = False) -> Iterator[None]:
     _held.clear()
     for sig in SIGNALS:
         signal.signal(sig, _on_signal)
+    previous_hook = sys.unraisablehook
+    sys.unraisablehook = _unraisable(previous_hook)
     try:
         yield
     finally:
+        sys.unraisablehook = previous_hook
         _state["active"] = False
         if not (hard and _state["held"]):  # the console script's ending process ignores them
             for sig, handler in previous.items():
@@ -185,6 +191,33 @@ def exit_on_signal() -> None:
             signal.signal(sig, lambda signum, frame: hard_exit())
 
 
+def _unraisable(previous):
+    """An ``sys.unraisablehook`` for :func:`handling_signals`' block.
+
+    Python runs a signal's handler between any two bytecodes, also in a ``__del__`` or a
+    weak reference's callback (the import system's module locks have one), where the
+    raised :class:`Interrupted` cannot propagate: Python would print "Exception ignored in
+    ..." and carry on. Here it ends the process instead (``hard``), or has the signal sent
+    again (from another thread, once the hook has returned) so that it is raised where it
+    can propagate. Other exceptions go to ``previous``.
+    """
+
+    def hook(unraisable) -> None:
+        if isinstance(unraisable.exc_value, Interrupted) and _state["active"]:
+            if _state["hard"]:
+                hard_exit()
+            _state["count"] = 0  # the signal sent again is the first one
+            # from another thread, once the hook has returned (raised in it, it would be
+            # ignored again)
+            resend = threading.Timer(RESEND_S, os.kill, (os.getpid(), _state["signum"]))
+            resend.daemon = True
+            resend.start()
+            return
+        previous(unraisable)
+
+    return hook
+
+
 def _on_signal(signum, frame) -> None:
     """The handler: kill the children; raise :class:`Interrupted` the first time.
 
@@ -194,6 +227,7 @@ def _on_signal(signum, frame) -> None:
         _held.append(signum)
         return
     _state["count"] += 1
+    _state["signum"] = signum
     kill_children()
     if _state["count"] == 1:
         if _state["hard"]:
