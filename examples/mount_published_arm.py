@@ -129,7 +129,7 @@ def main(argv=None) -> int:
         cells = ["-" if summary[k][key] is None else fmt.format(summary[k][key])
                  for k in ("task_space", "gjm")]
         print(f"{label:<34}{cells[0]:>14}{cells[1]:>14}")
-    print(f"\nGJM turns the bus {summary['attitude_ratio_gjm_over_task_space']:.0f} times more "
+    print(f"\nGJM turns the bus {summary['attitude_ratio_gjm_over_task_space']:.2g} times more "
           f"than reactionless task-space control; outputs in {args.out}")
     return 0
 
