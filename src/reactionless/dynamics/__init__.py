@@ -7,6 +7,7 @@ from reactionless.dynamics.eom import (
     free_base_inverse_dynamics,
     generalized_forces,
 )
+from reactionless.dynamics.impact import GraspImpact, grasp_impact
 from reactionless.dynamics.kinematics import (
     center_of_mass,
     dependent_rows,
@@ -38,10 +39,11 @@ from reactionless.dynamics.reactionless import (
 )
 
 __all__ = [
-    "EquationsOfMotion", "KinematicPass", "Partition", "center_of_mass", "centroidal_map",
+    "EquationsOfMotion", "GraspImpact", "KinematicPass", "Partition", "center_of_mass",
+    "centroidal_map",
     "coupling_inertia", "coupling_to_task", "dependent_rows", "end_effector_jacobian",
     "end_effector_pose", "end_effector_position", "end_effector_velocity",
-    "equations_of_motion", "forward_dynamics",
+    "equations_of_motion", "forward_dynamics", "grasp_impact",
     "free_base_inverse_dynamics", "generalized_forces", "generalized_jacobian", "independent_rows",
     "kinematic_pass", "momentum", "momentum_base_map", "normalised_singularity_index",
     "null_direction", "null_space_projector", "partitioned_rates", "primitive_joint_rates",

@@ -1,0 +1,139 @@
+"""The grasp's impact: a free target body caught at the end-effector point.
+
+At the grasp the end-effector point and the target's grasp point (its handle) come to move
+together within an instant: a plastic impact through one point, the target free to turn
+about it (a ball joint), no impulsive joint torques (the motors' torques are finite). With
+``Lambda`` (3,) N s the impulse on the end-effector (the target receives ``-Lambda``), the
+robot's mixed generalized velocity ``nu`` (:mod:`reactionless.model.robot`) and ``J`` the
+end-effector point's linear-velocity Jacobian (eq. 1's ``J_h`` rows, mixed columns)::
+
+    M (nu+ - nu) = J^T Lambda                    (eq. 1 integrated over the instant)
+    m (v+ - v) = -Lambda,   I (w+ - w) = -r x Lambda
+    J nu+ = v+ + w+ x r                          (the grasp holds)
+
+so ``(J M^-1 J^T + E / m + [r]^T I^-1 [r]) Lambda = v + w x r - J nu``: the matrix is the
+inverse of the effective mass the relative velocity sees. ``m``, ``I`` (about the target's
+centre of mass), ``v``, ``w`` are the target's mass, inertia, centre velocity and angular
+velocity, ``r`` the handle from its centre, all in the inertial frame. A planar model's
+impact stays in its plane (the x-y rows; the target turns about z, ``I_zz``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from reactionless.dynamics.eom import equations_of_motion
+from reactionless.dynamics.kinematics import end_effector_jacobian
+from reactionless.errors import ShapeError
+from reactionless.math import as_vector
+from reactionless.math.rotations import skew
+from reactionless.model.robot import PLANAR, FloatingBaseModel, State
+
+
+@dataclass(frozen=True)
+class GraspImpact:
+    """What the grasp's impact does (every vector in the inertial frame).
+
+    Attributes
+    ----------
+    state : State
+        The robot just after the impact: the same configuration, new velocities.
+    target_velocity : ndarray (3,)
+        The target's centre-of-mass velocity after, m/s.
+    target_angular_velocity : ndarray (3,)
+        The target's angular velocity after, rad/s.
+    impulse : ndarray (3,)
+        The impulse on the end-effector, N s (the target receives its opposite).
+    relative_velocity : ndarray (3,)
+        The grasp point's velocity relative to the end-effector point just before, m/s.
+    energy_loss : float
+        Kinetic energy the impact dissipates, J:
+        ``relative_velocity^T K^-1 relative_velocity / 2`` (``K`` the matrix of the
+        module docstring).
+    """
+
+    state: State
+    target_velocity: np.ndarray
+    target_angular_velocity: np.ndarray
+    impulse: np.ndarray
+    relative_velocity: np.ndarray
+    energy_loss: float
+
+    @property
+    def base_angular_velocity(self) -> np.ndarray:
+        """The base's angular velocity after the impact, rad/s (3,)."""
+        return self.state.base_angular_velocity
+
+
+def grasp_impact(model: FloatingBaseModel, state: State, *, mass: float, inertia,
+                 velocity, angular_velocity=(0.0, 0.0, 0.0), handle=(0.0, 0.0, 0.0)
+                 ) -> GraspImpact:
+    """The plastic impact of grasping a free target at the end-effector point (module docstring).
+
+    Parameters
+    ----------
+    model : FloatingBaseModel
+    state : State
+        The robot just before the grasp (its end-effector on the grasp point).
+    mass : float
+        The target's mass, kg (> 0).
+    inertia : array_like (3, 3)
+        The target's inertia about its centre of mass, inertial frame, kg m^2 (symmetric
+        positive definite; a planar model uses ``I_zz`` only).
+    velocity : array_like (3,)
+        The target's centre-of-mass velocity, m/s.
+    angular_velocity : array_like (3,)
+        The target's angular velocity, rad/s.
+    handle : array_like (3,)
+        The grasp point less the target's centre of mass, m.
+
+    Returns
+    -------
+    GraspImpact
+
+    Raises
+    ------
+    ShapeError
+        On a wrong size, a NaN, a mass that is not positive, an inertia that is not
+        positive definite, or (planar model) a target moving out of the plane.
+    """
+    v, w, r = (as_vector(x, 3, name) for x, name in
+               ((velocity, "velocity"), (angular_velocity, "angular_velocity"),
+                (handle, "handle")))
+    inertia = np.asarray(inertia, dtype=float)
+    if not (np.isfinite(mass) and mass > 0.0):
+        raise ShapeError(f"mass must be positive, got {mass}")
+    if inertia.shape != (3, 3) or not np.isfinite(inertia).all():
+        raise ShapeError(f"inertia must be a finite (3, 3) matrix, got shape {inertia.shape}")
+    planar = model.kind == PLANAR
+    rows = np.array([0, 1]) if planar else np.arange(3)
+    if planar:
+        if not inertia[2, 2] > 0.0:
+            raise ShapeError(f"inertia's I_zz must be positive, got {inertia[2, 2]}")
+        if v[2] != 0.0 or r[2] != 0.0 or w[0] != 0.0 or w[1] != 0.0:
+            raise ShapeError("a planar model's target moves in x, y and turns about z only")
+        inverse = np.zeros((3, 3))
+        inverse[2, 2] = 1.0 / inertia[2, 2]
+    else:
+        if not np.allclose(inertia, inertia.T) or np.linalg.eigvalsh(inertia).min() <= 0.0:
+            raise ShapeError("inertia must be symmetric positive definite")
+        inverse = np.linalg.inv(inertia)
+    qp, vp = model.to_pinocchio(state)
+    T = model.velocity_map(qp)
+    nu = T @ vp
+    M = equations_of_motion(model, state).mass_matrix
+    J = end_effector_jacobian(model, qp)[rows]
+    R = skew(r)
+    MinvJt = np.linalg.solve(M, J.T)
+    K = J @ MinvJt + np.eye(len(rows)) / mass + (R.T @ inverse @ R)[np.ix_(rows, rows)]
+    relative = np.zeros(3)
+    relative[rows] = (v + np.cross(w, r))[rows] - J @ nu
+    impulse = np.zeros(3)
+    impulse[rows] = np.linalg.solve(K, relative[rows])
+    after = model.from_pinocchio(qp, np.linalg.solve(T, nu + MinvJt @ impulse[rows]))
+    return GraspImpact(state=after, target_velocity=v - impulse / mass,
+                       target_angular_velocity=w - inverse @ np.cross(r, impulse),
+                       impulse=impulse, relative_velocity=relative,
+                       energy_loss=0.5 * float(relative[rows] @ impulse[rows]))
