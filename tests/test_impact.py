@@ -131,3 +131,33 @@ def test_a_planar_target_out_of_the_plane_is_refused():
     with pytest.raises(ShapeError, match="planar"):
         grasp_impact(model, model.state([-1.3, 2.9, 2.6]), mass=10.0, inertia=np.eye(3),
                      velocity=[0.0, 0.0, 0.1])
+
+
+def test_a_capture_with_a_target_mass_reports_the_grasps_impact():
+    """``capture`` with ``target_mass``: the impact at the capture sample; its relative speed
+    is the run's own ``capture_relative_speed_m_s``; without a mass, no impact metrics."""
+    from reactionless import ReactionlessError
+    from reactionless.planning.base import run_strategy
+
+    model = builtin_model("paper-planar3")
+    start = model.state([-1.3, 2.9, 2.6])
+    moving = {"target": [2.8, -0.5], "target_velocity": [0.0, 0.005],
+              "target_handle": [0.15, 0.0], "target_spin": [0.0, 0.0, 0.02]}
+    run = run_strategy(model, start, "capture", {**moving, "target_mass": 50.0,
+                                                   "target_inertia": [4.0, 4.0, 6.0]})
+    m = run.metrics
+    assert run.status == "captured"
+    assert m["target_mass_kg"] == 50.0 and m["target_inertia_kg_m2"] == [4.0, 4.0, 6.0]
+    assert m["impact_relative_speed_m_s"] == pytest.approx(m["capture_relative_speed_m_s"],
+                                                           rel=1e-9)
+    assert m["impact_impulse_ns"] > 0 and m["impact_energy_loss_j"] > 0
+    # the impulse is at most the target's mass times the relative speed (a lighter arm
+    # takes less of it), the energy at most the target's relative kinetic energy
+    assert m["impact_impulse_ns"] < 50.0 * m["impact_relative_speed_m_s"]
+    assert m["impact_energy_loss_j"] < 0.5 * 50.0 * m["impact_relative_speed_m_s"] ** 2
+    assert m["impact_base_angular_velocity_rad_s"] > 1e-9  # the grasp turns the base
+    plain = run_strategy(model, start, "capture", moving).metrics
+    assert "impact_impulse_ns" not in plain
+    with pytest.raises(ReactionlessError, match="target_inertia"):
+        run_strategy(model, start, "capture", {**moving, "target_mass": 50.0,
+                                               "target_inertia": [1.0, -1.0, 1.0]})

@@ -113,6 +113,7 @@ from scipy.sparse.linalg import spsolve
 
 from reactionless.control import torque_limits
 from reactionless.dynamics.eom import free_base_solve, pinocchio_mass_and_bias
+from reactionless.dynamics.impact import grasp_impact
 from reactionless.dynamics.reactionless import null_space_projector
 from reactionless.errors import PlanningError
 from reactionless.math.rotations import normalised_quaternion, quat_rotate
@@ -126,7 +127,9 @@ from reactionless.planning.targets import (
     DEFAULT_CAPTURE_TOLERANCE,
     Target,
     as_target,
+    body_motion,
     check_reachable,
+    ee_distance,
     moving_target,
     target_vector,
 )
@@ -236,6 +239,13 @@ class CaptureParams(StrategyParams):
     target_spin : list of float or None
         The target body's angular velocity (3,), rad/s, inertial frame (about z on a
         planar model).
+    target_mass : float or None
+        The target body's mass, kg: with it, the run reports the grasp's impact at capture
+        (:func:`~reactionless.dynamics.impact.grasp_impact`; metrics ``impact_*``).
+    target_inertia : list of float or None
+        The target body's principal moments of inertia about its centre (3,), kg m^2,
+        along the inertial axes at ``t = 0`` (turning with its spin); default that of a
+        uniform sphere of 0.5 m radius of ``target_mass``.
     capture_tolerance : float
         Capture radius, m.
     max_joint_rate : float
@@ -273,6 +283,9 @@ class CaptureParams(StrategyParams):
     target_orbit_rate: float = pydantic.Field(0.0, ge=0)
     target_handle: list[float] | None = None
     target_spin: list[float] | None = None
+    target_mass: float | None = pydantic.Field(None, gt=0)
+    target_inertia: list[pydantic.PositiveFloat] | None = pydantic.Field(
+        None, min_length=3, max_length=3)
     capture_tolerance: float = pydantic.Field(DEFAULT_CAPTURE_TOLERANCE, gt=0)
     max_joint_rate: float = pydantic.Field(DEFAULT_CAPTURE_RATE, gt=0)
     min_duration: float = pydantic.Field(5.0, gt=0)
@@ -1557,5 +1570,50 @@ def run_capture(model, initial, params: CaptureParams, ctx: RunContext):
                    f"({info['approach_start_error_m']:.3g} m off) would end "
                    f"{info['approach_planned_miss_m']:.3g} m away, and was not run")
     ctx.report(1.0, "capture done")
-    return finish(result, target=target, tolerance=tol, info=info, status=status,
+    done = finish(result, target=target, tolerance=tol, info=info, status=status,
                   message=message)
+    if params.target_mass is None:
+        return done
+    return done.with_(info={**done.info, **impact_metrics(done, target, params)})
+
+
+#: A target body's radius of gyration when its inertia is not given: a uniform sphere of
+#: 0.5 m radius (I = 2/5 m r^2).
+DEFAULT_TARGET_GYRATION_SQ = 0.4 * 0.5**2
+
+
+def impact_metrics(result: SimulationResult, target: Target, params: CaptureParams) -> dict:
+    """The grasp's impact at capture, with the target body of ``params`` (``target_mass``).
+
+    :func:`~reactionless.dynamics.impact.grasp_impact` at the first sample within the
+    capture tolerance (the end-effector taken as on the grasp point): ``impact_impulse_ns``
+    (its norm, N s), ``impact_relative_speed_m_s``, ``impact_energy_loss_j``, and the
+    base's angular velocity after it, ``impact_base_angular_velocity_rad_s`` (norm) (all
+    None where the run did not capture); ``target_mass_kg``, ``target_inertia_kg_m2``.
+    """
+    mass = float(params.target_mass)
+    moments = (np.full(3, mass * DEFAULT_TARGET_GYRATION_SQ) if params.target_inertia is None
+               else np.asarray(params.target_inertia, dtype=float))
+    out = {"target_mass_kg": mass, "target_inertia_kg_m2": moments.tolist(),
+           "impact_impulse_ns": None, "impact_relative_speed_m_s": None,
+           "impact_energy_loss_j": None, "impact_base_angular_velocity_rad_s": None}
+    k = _capture_sample(result, target, params.capture_tolerance)
+    if k is None:
+        return out
+    t = float(result.t[k])
+    v, w, handle, R = body_motion(target, t)
+    impact = grasp_impact(result.model, result.state(k), mass=mass,
+                          inertia=R @ np.diag(moments) @ R.T, velocity=v,
+                          angular_velocity=w, handle=handle)
+    out.update(impact_impulse_ns=float(np.linalg.norm(impact.impulse)),
+               impact_relative_speed_m_s=float(np.linalg.norm(impact.relative_velocity)),
+               impact_energy_loss_j=impact.energy_loss,
+               impact_base_angular_velocity_rad_s=float(
+                   np.linalg.norm(impact.base_angular_velocity)))
+    return out
+
+
+def _capture_sample(result: SimulationResult, target: Target, tolerance: float) -> int | None:
+    """The first sample of ``result`` within ``tolerance`` m of ``target``, or None."""
+    inside = np.nonzero(ee_distance(result, target) <= tolerance * (1 + 1e-9))[0]
+    return int(inside[0]) if len(inside) else None

@@ -18,6 +18,7 @@ import pinocchio as pin
 from reactionless.dynamics.kinematics import center_of_mass, end_effector_velocity
 from reactionless.errors import PlanningError, ShapeError
 from reactionless.math import as_vector
+from reactionless.math.rotations import skew
 from reactionless.model.robot import PLANAR, FloatingBaseModel, State
 from reactionless.simulation import SimulationResult
 
@@ -156,6 +157,28 @@ class MovingTarget:
         return {"target_velocity_m_s": self.velocity0.tolist(),
                 "target_orbit_rate_rad_s": self.orbit_rate,
                 "target_handle_m": self.handle.tolist(), "target_spin_rad_s": self.spin.tolist()}
+
+
+def body_motion(target, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The target body's motion at time ``t`` (s), inertial frame.
+
+    Its centre's velocity (3,) m/s, angular velocity (3,) rad/s, handle (3,) m (the grasp
+    point less the centre) and rotation (3, 3) from its axes at ``t = 0``. A
+    :class:`MovingTarget` turns at its ``spin``; any other target is a body that does not
+    turn, its grasp point at its centre.
+    """
+    if not isinstance(target, MovingTarget):
+        target = as_target(target)
+        return (np.asarray(target.velocity(t), dtype=float), np.zeros(3), np.zeros(3),
+                np.eye(3))
+    h = target._turned_handle(np.array([float(t)]))[0]
+    w = np.asarray(target.spin, dtype=float)
+    rate = float(np.linalg.norm(w))
+    R = np.eye(3)
+    if rate > 0.0:  # Rodrigues' rotation matrix about the spin's axis
+        K = skew(w / rate)
+        R = R + np.sin(rate * t) * K + (1.0 - np.cos(rate * t)) * (K @ K)
+    return target.velocity(float(t)) - np.cross(w, h), w, h, R
 
 
 def moves(target) -> bool:
