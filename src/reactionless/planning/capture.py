@@ -128,8 +128,8 @@ from reactionless.planning.targets import (
     Target,
     as_target,
     body_motion,
+    capture_sample,
     check_reachable,
-    ee_distance,
     moving_target,
     target_vector,
 )
@@ -1597,7 +1597,7 @@ def impact_metrics(result: SimulationResult, target: Target, params: CapturePara
     out = {"target_mass_kg": mass, "target_inertia_kg_m2": moments.tolist(),
            "impact_impulse_ns": None, "impact_relative_speed_m_s": None,
            "impact_energy_loss_j": None, "impact_base_angular_velocity_rad_s": None}
-    k = _capture_sample(result, target, params.capture_tolerance)
+    k = capture_sample(result, target, params.capture_tolerance)
     if k is None:
         return out
     t = float(result.t[k])
@@ -1612,8 +1612,3 @@ def impact_metrics(result: SimulationResult, target: Target, params: CapturePara
                    np.linalg.norm(impact.base_angular_velocity)))
     return out
 
-
-def _capture_sample(result: SimulationResult, target: Target, tolerance: float) -> int | None:
-    """The first sample of ``result`` within ``tolerance`` m of ``target``, or None."""
-    inside = np.nonzero(ee_distance(result, target) <= tolerance * (1 + 1e-9))[0]
-    return int(inside[0]) if len(inside) else None

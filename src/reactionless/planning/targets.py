@@ -280,6 +280,17 @@ def ee_distance(result: SimulationResult, target) -> np.ndarray:
     return np.linalg.norm(result.ee_position - as_target(target).position(result.t), axis=1)
 
 
+def capture_sample(result: SimulationResult, target, tolerance: float, *,
+                   distance: np.ndarray | None = None) -> int | None:
+    """The first sample of ``result`` within ``tolerance`` m of ``target``, or None.
+
+    ``distance``: :func:`ee_distance` of the two when the caller has it.
+    """
+    d = ee_distance(result, target) if distance is None else distance
+    inside = np.nonzero(d <= tolerance * (1 + 1e-9))[0]
+    return int(inside[0]) if len(inside) else None
+
+
 def target_metrics(result: SimulationResult, target, tolerance: float) -> dict:
     """``captured``, ``capture_time_s``, ``final_position_error_m``, ``min_position_error_m``.
 
@@ -291,9 +302,9 @@ def target_metrics(result: SimulationResult, target, tolerance: float) -> dict:
     """
     target = as_target(target)
     d = ee_distance(result, target)
-    inside = np.nonzero(d <= tolerance * (1 + 1e-9))[0]
-    out = {"captured": bool(len(inside)),
-           "capture_time_s": float(result.t[inside[0]]) if len(inside) else None,
+    first = capture_sample(result, target, tolerance, distance=d)
+    out = {"captured": first is not None,
+           "capture_time_s": float(result.t[first]) if first is not None else None,
            "final_position_error_m": float(d[-1]), "min_position_error_m": float(d.min()),
            "capture_tolerance_m": tolerance,
            "target_m": target.position(float(result.t[0])).tolist()}
@@ -301,8 +312,8 @@ def target_metrics(result: SimulationResult, target, tolerance: float) -> dict:
         out.update(target_moving=True, **getattr(target, "describe", dict)(),
                    target_final_m=target.position(float(result.t[-1])).tolist(),
                    target_at_capture_m=None, capture_relative_speed_m_s=None)
-        if len(inside):
-            k = int(inside[0])
+        if first is not None:
+            k = first
             t = float(result.t[k])
             v = end_effector_velocity(result.model, result.state(k)) - target.velocity(t)
             out.update(target_at_capture_m=target.position(t).tolist(),
