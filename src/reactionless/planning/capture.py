@@ -98,6 +98,10 @@ approach from the tracked state does the same; the run is captured when the end-
 is within the tolerance of the target's position at the same time. The arm arrives at
 rest: the speed relative to the grasp point at capture (``capture_relative_speed_m_s``) is
 the target's own.
+
+**Grasp impact.** With ``target_mass`` (and ``target_inertia``) the run reports the
+plastic impact of grasping the free target at the capture sample (:func:`impact_metrics`,
+:func:`~reactionless.dynamics.impact.grasp_impact`).
 """
 
 from __future__ import annotations
