@@ -141,6 +141,9 @@ from reactionless.planning.tracking import Plan, plan_and_track
 from reactionless.simulation import SimulationResult
 
 DEFAULT_CAPTURE_RATE = 0.5  # rad/s, largest planned joint rate
+# m^2, a target body's squared radius of gyration when its inertia is not given: a uniform
+# sphere of 0.5 m radius (I = 2/5 m r^2)
+DEFAULT_TARGET_GYRATION_SQ = 0.4 * 0.5**2
 DEFAULT_KNOTS = 48
 DEFAULT_SAMPLES = 200
 DEFAULT_RESTARTS = 3
@@ -1581,11 +1584,6 @@ def run_capture(model, initial, params: CaptureParams, ctx: RunContext):
     return done.with_(info={**done.info, **impact_metrics(done, target, params)})
 
 
-#: A target body's radius of gyration when its inertia is not given: a uniform sphere of
-#: 0.5 m radius (I = 2/5 m r^2).
-DEFAULT_TARGET_GYRATION_SQ = 0.4 * 0.5**2
-
-
 def impact_metrics(result: SimulationResult, target: Target, params: CaptureParams) -> dict:
     """The grasp's impact at capture, with the target body of ``params`` (``target_mass``).
 
@@ -1615,4 +1613,3 @@ def impact_metrics(result: SimulationResult, target: Target, params: CapturePara
                impact_base_angular_velocity_rad_s=float(
                    np.linalg.norm(impact.base_angular_velocity)))
     return out
-
