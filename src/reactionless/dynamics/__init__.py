@@ -7,7 +7,7 @@ from reactionless.dynamics.eom import (
     free_base_inverse_dynamics,
     generalized_forces,
 )
-from reactionless.dynamics.impact import GraspImpact, grasp_impact
+from reactionless.dynamics.impact import GraspImpact, WeldImpact, grasp_impact, weld_impact
 from reactionless.dynamics.kinematics import (
     center_of_mass,
     dependent_rows,
@@ -48,5 +48,6 @@ __all__ = [
     "kinematic_pass", "momentum", "momentum_base_map", "normalised_singularity_index",
     "null_direction", "null_space_projector", "partitioned_rates", "primitive_joint_rates",
     "reaction_null_space", "singularity_index", "task_coupling",
-    "task_normalised_singularity_index", "task_singularity_index", "task_rows",
+    "task_normalised_singularity_index", "task_singularity_index", "task_rows", "WeldImpact",
+    "weld_impact",
 ]

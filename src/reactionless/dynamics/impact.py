@@ -23,6 +23,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+import pinocchio as pin
 
 from reactionless.dynamics.eom import equations_of_motion
 from reactionless.dynamics.kinematics import end_effector_jacobian
@@ -30,6 +31,7 @@ from reactionless.errors import ShapeError
 from reactionless.math import as_vector
 from reactionless.math.rotations import skew
 from reactionless.model.robot import PLANAR, FloatingBaseModel, State
+from reactionless.model.urdf import inertia_problem
 
 
 @dataclass(frozen=True)
@@ -137,3 +139,118 @@ def grasp_impact(model: FloatingBaseModel, state: State, *, mass: float, inertia
                        target_angular_velocity=w - inverse @ np.cross(r, impulse),
                        impulse=impulse, relative_velocity=relative,
                        energy_loss=0.5 * float(relative[rows] @ impulse[rows]))
+
+
+@dataclass(frozen=True)
+class WeldImpact:
+    """What a rigid grasp does (:func:`weld_impact`; vectors in the inertial frame).
+
+    Attributes
+    ----------
+    model : FloatingBaseModel
+        The robot with the target welded to its end-effector
+        (:meth:`~reactionless.model.robot.FloatingBaseModel.with_payload`).
+    state : State
+        The combined system just after the impact (``model``'s state: the robot's
+        configuration, new velocities).
+    impulse : ndarray (3,)
+        The force impulse on the target, N s (the end-effector receives its opposite).
+    moment_impulse : ndarray (3,)
+        The moment impulse on the target about its centre of mass, N m s.
+    relative_twist : ndarray (6,)
+        The target's centre twist ``[v; w]`` less the end-effector body's at that point,
+        just before, m/s and rad/s.
+    energy_loss : float
+        Kinetic energy the impact dissipates, J (never negative).
+    """
+
+    model: FloatingBaseModel
+    state: State
+    impulse: np.ndarray
+    moment_impulse: np.ndarray
+    relative_twist: np.ndarray
+    energy_loss: float
+
+    @property
+    def base_angular_velocity(self) -> np.ndarray:
+        """The base's angular velocity after the impact, rad/s (3,)."""
+        return self.state.base_angular_velocity
+
+
+def weld_impact(model: FloatingBaseModel, state: State, *, mass: float, inertia, centre,
+                velocity, angular_velocity=(0.0, 0.0, 0.0)) -> WeldImpact:
+    """The plastic impact of a rigid grasp of a free target (module docstring).
+
+    Parameters
+    ----------
+    model : FloatingBaseModel
+    state : State
+        The robot just before the grasp.
+    mass : float
+        The target's mass, kg (> 0).
+    inertia : array_like (3, 3)
+        The target's inertia about its centre of mass, inertial frame, kg m^2 (a rigid
+        body's, :func:`~reactionless.model.urdf.inertia_problem`; a planar model's
+        dynamics see ``I_zz`` only).
+    centre : array_like (3,)
+        The target's centre of mass, inertial frame, m (a planar model's: in the
+        end-effector's plane, its z ignored).
+    velocity : array_like (3,)
+        The centre's velocity, m/s.
+    angular_velocity : array_like (3,)
+        The target's angular velocity, rad/s.
+
+    Returns
+    -------
+    WeldImpact
+
+    Raises
+    ------
+    ShapeError
+        On a wrong size, a NaN, a mass that is not positive, an inertia no rigid body
+        has, or (planar model) a target moving out of the plane.
+    """
+    v, w, centre = (as_vector(x, 3, name) for x, name in
+                    ((velocity, "velocity"), (angular_velocity, "angular_velocity"),
+                     (centre, "centre")))
+    inertia = np.asarray(inertia, dtype=float)
+    if not (np.isfinite(mass) and mass > 0.0):
+        raise ShapeError(f"mass must be positive, got {mass}")
+    problem = inertia_problem(inertia)
+    if problem is not None:
+        raise ShapeError(problem)
+    planar = model.kind == PLANAR
+    qp, vp = model.to_pinocchio(state)
+    data = model.create_data()
+    pin.framesForwardKinematics(model.pin_model, data, qp)
+    ee = data.oMf[model.ee_frame_id]
+    c = centre - ee.translation
+    if planar:
+        if v[2] != 0.0 or w[0] != 0.0 or w[1] != 0.0:
+            raise ShapeError("a planar model's target moves in x, y and turns about z only")
+        c[2] = 0.0  # in the arm's plane
+    R = ee.rotation
+    combined = model.with_payload(mass, R.T @ c, R.T @ inertia @ R)
+    # the target centre's twist [v_c; w] = S J nu, with v_c = v_E - c x w_E
+    S = np.eye(6)
+    S[:3, 3:] = -skew(c)
+    SJ = S @ end_effector_jacobian(model, qp)
+    G = np.zeros((6, 6))
+    G[:3, :3] = mass * np.eye(3)
+    G[3:, 3:] = inertia
+    rows = np.array([0, 1, 5]) if planar else np.arange(6)
+    SJ, G = SJ[rows], G[np.ix_(rows, rows)]
+    V = np.concatenate([v, w])[rows]
+    T = model.velocity_map(qp)
+    nu = T @ vp
+    M = equations_of_motion(model, state).mass_matrix
+    M_after = M + SJ.T @ G @ SJ
+    nu_after = np.linalg.solve(M_after, M @ nu + SJ.T @ G @ V)
+    after = combined.from_pinocchio(qp, T.T @ nu_after)
+    dh = np.zeros(6)
+    dh[rows] = G @ (SJ @ nu_after - V)
+    relative = np.zeros(6)
+    relative[rows] = V - SJ @ nu
+    energy = 0.5 * (nu @ M @ nu + V @ G @ V - nu_after @ M_after @ nu_after)
+    return WeldImpact(model=combined, state=after, impulse=dh[:3], moment_impulse=dh[3:],
+                      relative_twist=relative, energy_loss=float(max(energy, 0.0)))

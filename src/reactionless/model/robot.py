@@ -28,7 +28,7 @@ import pinocchio as pin
 
 from reactionless.errors import ModelError
 from reactionless.math import as_vector, quat_from_yaw, quat_to_matrix
-from reactionless.model.urdf import prepare_urdf
+from reactionless.model.urdf import inertia_problem, prepare_urdf
 
 PLANAR = "planar"
 SPATIAL = "spatial"
@@ -299,6 +299,48 @@ class FloatingBaseModel:
                                  f"joint), got {np.asarray(joint_rate_limits).tolist()}")
             changes["rate_limits"] = tuple(float(r) for r in rates)
         return replace(self, **changes) if changes else self
+
+    def with_payload(self, mass: float, centre, inertia) -> FloatingBaseModel:
+        """A copy with a rigid body welded to the end-effector: a grasped target.
+
+        Parameters
+        ----------
+        mass : float
+            The body's mass, kg (> 0).
+        centre : array_like (3,)
+            Its centre of mass in the end-effector frame, m.
+        inertia : array_like (3, 3)
+            Its inertia about that centre, end-effector frame axes, kg m^2 (a rigid
+            body's: :func:`~reactionless.model.urdf.inertia_problem`).
+
+        The body is added to the end-effector link's inertia (Pinocchio's
+        ``appendBodyToJoint``): the joints, limits and frames are the robot's, its
+        :attr:`urdf` the robot's without the body; :attr:`name` gains ``+payload`` and
+        :attr:`notes` the body's mass.
+
+        Raises
+        ------
+        ModelError
+            A mass that is not positive and finite, a centre that is not 3 finite numbers,
+            an inertia that no rigid body has.
+        """
+        mass = float(mass)
+        if not (np.isfinite(mass) and mass > 0.0):
+            raise ModelError(f"payload mass must be positive, got {mass}")
+        try:
+            c = as_vector(centre, 3, "centre")
+        except ValueError as exc:
+            raise ModelError(f"payload {exc}") from None
+        inertia = np.asarray(inertia, dtype=float)
+        problem = inertia_problem(inertia)
+        if problem is not None:
+            raise ModelError(f"payload: {problem}")
+        pm = pin.Model(self.pin_model)
+        frame = pm.frames[self.ee_frame_id]
+        pm.appendBodyToJoint(frame.parentJoint, pin.Inertia(mass, c, inertia), frame.placement)
+        return replace(self, pin_model=pm, name=f"{self.name}+payload",
+                       notes=(*self.notes, f"a payload of {mass:g} kg welded to the "
+                                           "end-effector"))
 
     def reach(self, state: State | None = None) -> float:
         """Sum of the segment lengths (m) from the first joint to the end-effector.

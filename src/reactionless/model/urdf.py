@@ -274,15 +274,31 @@ def check_inertial(link: ET.Element, source: str = "URDF") -> None:
         raise ModelError(f"{where}: negative mass {mass:g} kg")
     if not tensor.any():
         return
+    problem = inertia_problem(tensor)
+    if problem is not None:
+        raise ModelError(f"{where}: {problem}")
+
+
+def inertia_problem(tensor: np.ndarray) -> str | None:
+    """Why a rigid body's inertia tensor (3, 3) kg m^2 is not physical, or None.
+
+    Not symmetric, not positive definite, or principal moments that violate the triangle
+    inequality ``I1 + I2 >= I3``; both inequalities allow :data:`INERTIA_RTOL` of the trace.
+    """
+    tensor = np.asarray(tensor, dtype=float)
+    if tensor.shape != (3, 3) or not np.isfinite(tensor).all():
+        return f"the inertia must be a finite (3, 3) matrix, got shape {tensor.shape}"
+    if not np.allclose(tensor, tensor.T):
+        return "the inertia tensor is not symmetric"
     moments = np.linalg.eigvalsh(tensor)
     tol = INERTIA_RTOL * abs(float(np.trace(tensor)))
+    listed = ", ".join(f"{m:.4g}" for m in moments)
     if moments[0] <= tol:
-        raise ModelError(f"{where}: the inertia tensor is not positive definite (principal "
-                         f"moments {', '.join(f'{m:.4g}' for m in moments)} kg m^2)")
+        return f"the inertia tensor is not positive definite (principal moments {listed} kg m^2)"
     if moments[0] + moments[1] < moments[2] - tol:
-        raise ModelError(f"{where}: the inertia violates the triangle inequality (principal "
-                         f"moments {', '.join(f'{m:.4g}' for m in moments)} kg m^2: "
-                         f"{moments[0]:.4g} + {moments[1]:.4g} < {moments[2]:.4g})")
+        return (f"the inertia violates the triangle inequality (principal moments {listed} "
+                f"kg m^2: {moments[0]:.4g} + {moments[1]:.4g} < {moments[2]:.4g})")
+    return None
 
 
 def _massless_bodies(links: dict[str, ET.Element], kept_joints: list[ET.Element],

@@ -117,11 +117,16 @@ from scipy.sparse.linalg import spsolve
 
 from reactionless.control import torque_limits
 from reactionless.dynamics.eom import free_base_solve, pinocchio_mass_and_bias
-from reactionless.dynamics.impact import grasp_impact
+from reactionless.dynamics.impact import grasp_impact, weld_impact
 from reactionless.dynamics.reactionless import null_space_projector
 from reactionless.errors import PlanningError
 from reactionless.math.rotations import normalised_quaternion, quat_rotate
 from reactionless.model.robot import FloatingBaseModel, State
+from reactionless.planning.absorption import (
+    DEFAULT_ABSORB_FREQUENCY,
+    absorb,
+    absorption_metrics,
+)
 from reactionless.planning.base import RunContext, StrategyParams, register
 from reactionless.planning.common import finish, independent_rows, joint_limit_event
 from reactionless.planning.gaits import planes, steer
@@ -253,6 +258,14 @@ class CaptureParams(StrategyParams):
         The target body's principal moments of inertia about its centre (3,), kg m^2,
         along the inertial axes at ``t = 0`` (turning with its spin); default that of a
         uniform sphere of 0.5 m radius of ``target_mass``.
+    absorb_duration : float or None
+        With ``target_mass``: after a capture, the gripper holds the target rigidly
+        (:func:`~reactionless.dynamics.impact.weld_impact`) and the arm absorbs its
+        momentum for this long, s (:func:`~reactionless.planning.absorption.absorb`;
+        metrics ``weld_*`` and ``absorb_*``, the run's :attr:`absorption`). None: no such
+        phase.
+    absorb_frequency : float
+        The hold's natural frequency, rad/s (critically damped).
     capture_tolerance : float
         Capture radius, m.
     max_joint_rate : float
@@ -293,6 +306,8 @@ class CaptureParams(StrategyParams):
     target_mass: float | None = pydantic.Field(None, gt=0)
     target_inertia: list[pydantic.PositiveFloat] | None = pydantic.Field(
         None, min_length=3, max_length=3)
+    absorb_duration: float | None = pydantic.Field(None, gt=0)
+    absorb_frequency: float = pydantic.Field(DEFAULT_ABSORB_FREQUENCY, gt=0)
     capture_tolerance: float = pydantic.Field(DEFAULT_CAPTURE_TOLERANCE, gt=0)
     max_joint_rate: float = pydantic.Field(DEFAULT_CAPTURE_RATE, gt=0)
     min_duration: float = pydantic.Field(5.0, gt=0)
@@ -304,6 +319,12 @@ class CaptureParams(StrategyParams):
     limit_margin: float = pydantic.Field(DEFAULT_LIMIT_MARGIN, ge=0)
     gaits: int = pydantic.Field(DEFAULT_GAITS, ge=0, le=100)
     search_budget: int = pydantic.Field(DEFAULT_SEARCH_BUDGET, ge=1)
+
+    @pydantic.model_validator(mode="after")
+    def _absorb_needs_mass(self):
+        if self.absorb_duration is not None and self.target_mass is None:
+            raise ValueError("absorb_duration needs target_mass (the body the arm holds)")
+        return self
 
 
 def _bump(s):
@@ -1581,7 +1602,67 @@ def run_capture(model, initial, params: CaptureParams, ctx: RunContext):
                   message=message)
     if params.target_mass is None:
         return done
-    return done.with_(info={**done.info, **impact_metrics(done, target, params)})
+    done = done.with_(info={**done.info, **impact_metrics(done, target, params)})
+    if params.absorb_duration is None:
+        return done
+    return absorption_stage(done, target, params, ctx)
+
+
+def target_body(target: Target, params: CaptureParams, t: float) -> dict:
+    """The target body of ``params`` at ``t`` (s), inertial frame.
+
+    ``mass`` kg, ``moments`` (3,) and ``inertia`` (3, 3) kg m^2 about its centre (inertial
+    axes), the centre's ``velocity`` m/s, ``angular_velocity`` rad/s and the ``handle`` (the
+    grasp point less the centre, m).
+    """
+    mass = float(params.target_mass)
+    moments = (np.full(3, mass * DEFAULT_TARGET_GYRATION_SQ) if params.target_inertia is None
+               else np.asarray(params.target_inertia, dtype=float))
+    v, w, handle, R = body_motion(target, t)
+    return {"mass": mass, "moments": moments, "inertia": R @ np.diag(moments) @ R.T,
+            "velocity": v, "angular_velocity": w, "handle": handle}
+
+
+def absorption_stage(result: SimulationResult, target: Target, params: CaptureParams,
+                     ctx: RunContext) -> SimulationResult:
+    """``result`` with the target held after its capture (``absorb_duration``).
+
+    At the capture sample the target is welded to the end-effector
+    (:func:`~reactionless.dynamics.impact.weld_impact`, its centre where the target's is
+    then) and the combined system is run for ``absorb_duration`` s under the hold of
+    :func:`~reactionless.planning.absorption.absorb` (the run's integrator, sampling and
+    torque limits). Adds ``weld_impulse_ns``, ``weld_moment_impulse_nms``,
+    ``weld_energy_loss_j``, ``weld_base_angular_velocity_rad_s`` and
+    :func:`~reactionless.planning.absorption.absorption_metrics` (None where the run did not
+    capture) to its info, and that run as :attr:`absorption`.
+    """
+    keys = ("weld_impulse_ns", "weld_moment_impulse_nms", "weld_energy_loss_j",
+            "weld_base_angular_velocity_rad_s", "absorb_status", "absorb_duration_s",
+            "absorb_settle_time_s", "absorb_final_joint_rate_rad_s", "absorb_max_torque_nm",
+            "absorb_base_attitude_change_rad", "absorb_base_angular_velocity_rad_s",
+            "locked_angular_velocity_rad_s")
+    info = {**result.info, **dict.fromkeys(keys),
+            "absorb_frequency_rad_s": params.absorb_frequency}
+    k = capture_sample(result, target, params.capture_tolerance)
+    if k is None:
+        return result.with_(info=info)
+    t = float(result.t[k])
+    body = target_body(target, params, t)
+    weld = weld_impact(result.model, result.state(k), mass=body["mass"],
+                       inertia=body["inertia"],
+                       centre=np.asarray(target.position(t), dtype=float) - body["handle"],
+                       velocity=body["velocity"], angular_velocity=body["angular_velocity"])
+    ctx.say(f"capture: the target held from t = {t:.3f} s, its momentum absorbed for "
+            f"{params.absorb_duration:g} s")
+    held = absorb(weld.model, weld.state, duration=params.absorb_duration,
+                  frequency=params.absorb_frequency, t0=t, output_dt=ctx.output_dt,
+                  max_torque=ctx.torque_limits(result.model), integrator=ctx.integrator)
+    info.update(weld_impulse_ns=float(np.linalg.norm(weld.impulse)),
+                weld_moment_impulse_nms=float(np.linalg.norm(weld.moment_impulse)),
+                weld_energy_loss_j=weld.energy_loss,
+                weld_base_angular_velocity_rad_s=float(np.linalg.norm(weld.base_angular_velocity)),
+                **absorption_metrics(held))
+    return result.with_(info=info, absorption=held)
 
 
 def impact_metrics(result: SimulationResult, target: Target, params: CaptureParams) -> dict:
@@ -1593,20 +1674,17 @@ def impact_metrics(result: SimulationResult, target: Target, params: CapturePara
     base's angular velocity after it, ``impact_base_angular_velocity_rad_s`` (norm) (all
     None where the run did not capture); ``target_mass_kg``, ``target_inertia_kg_m2``.
     """
-    mass = float(params.target_mass)
-    moments = (np.full(3, mass * DEFAULT_TARGET_GYRATION_SQ) if params.target_inertia is None
-               else np.asarray(params.target_inertia, dtype=float))
-    out = {"target_mass_kg": mass, "target_inertia_kg_m2": moments.tolist(),
+    body = target_body(target, params, 0.0)
+    out = {"target_mass_kg": body["mass"], "target_inertia_kg_m2": body["moments"].tolist(),
            "impact_impulse_ns": None, "impact_relative_speed_m_s": None,
            "impact_energy_loss_j": None, "impact_base_angular_velocity_rad_s": None}
     k = capture_sample(result, target, params.capture_tolerance)
     if k is None:
         return out
-    t = float(result.t[k])
-    v, w, handle, R = body_motion(target, t)
-    impact = grasp_impact(result.model, result.state(k), mass=mass,
-                          inertia=R @ np.diag(moments) @ R.T, velocity=v,
-                          angular_velocity=w, handle=handle)
+    body = target_body(target, params, float(result.t[k]))
+    impact = grasp_impact(result.model, result.state(k), mass=body["mass"],
+                          inertia=body["inertia"], velocity=body["velocity"],
+                          angular_velocity=body["angular_velocity"], handle=body["handle"])
     out.update(impact_impulse_ns=float(np.linalg.norm(impact.impulse)),
                impact_relative_speed_m_s=float(np.linalg.norm(impact.relative_velocity)),
                impact_energy_loss_j=impact.energy_loss,

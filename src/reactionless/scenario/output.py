@@ -1,6 +1,6 @@
 """Writing a run's outputs into a directory, all or nothing.
 
-A run directory holds three files:
+A run directory holds these files:
 
 ``trajectory.csv``
     One row per sample (:meth:`SimulationResult.to_csv`).
@@ -9,6 +9,10 @@ A run directory holds three files:
 ``scenario.resolved.toml``
     The scenario with every default filled in (:meth:`Scenario.to_toml`); running it
     repeats the run.
+``absorption.csv``
+    For a run whose capture is followed by holding the target (``absorb_duration``), that
+    hold's samples (the trajectory's state, momentum and torque columns; the robot with the
+    target welded on).
 ``model.urdf``
     For a URDF model, a copy of the URDF; the resolved scenario names it relatively, so
     the folder can be moved or copied to another machine and run again.
@@ -41,13 +45,14 @@ TRAJECTORY_FILE = "trajectory.csv"
 METRICS_FILE = "metrics.json"
 RESOLVED_FILE = "scenario.resolved.toml"
 MODEL_FILE = "model.urdf"
+ABSORPTION_FILE = "absorption.csv"
 RUN_FILES = (TRAJECTORY_FILE, METRICS_FILE, RESOLVED_FILE)
 
 #: Every file a run folder gets from ``reactionless`` (the run, ``--animate``,
 #: ``--report``): anything else in it is the user's, and replacing the folder needs
 #: ``force``.
-RUN_FOLDER_FILES = (*RUN_FILES, MODEL_FILE, "report.html", "animation.gif", "animation.mp4",
-                    "animation-vs-*.gif", "animation-vs-*.mp4")
+RUN_FOLDER_FILES = (*RUN_FILES, MODEL_FILE, ABSORPTION_FILE, "report.html", "animation.gif",
+                    "animation.mp4", "animation-vs-*.gif", "animation-vs-*.mp4")
 
 
 #: Temporary folders of the :func:`atomic_directory` blocks running in this process.
@@ -182,6 +187,8 @@ def write_run(result: SimulationResult, scenario: Scenario, out_dir: str | Path,
             (tmp / RESOLVED_FILE).write_text(scenario.to_toml())
         result.to_json(tmp / METRICS_FILE)
         result.to_csv(tmp / TRAJECTORY_FILE)
+        if result.absorption is not None:
+            result.absorption.to_csv(tmp / ABSORPTION_FILE)
     return Path(os.path.abspath(out_dir))
 
 

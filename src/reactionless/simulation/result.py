@@ -97,6 +97,9 @@ class SimulationResult:
         Wall-clock time of the simulation, s.
     n_rhs : int
         Right-hand-side evaluations.
+    absorption : SimulationResult or None
+        What followed the run with another model: the robot holding a captured target
+        while it absorbs its momentum (``capture``'s ``absorb_duration``), or None.
 
     Derived series (cached properties): ``base_position``, ``base_linear_velocity``,
     ``base_angular_velocity`` (N, 3): ``W_p_B`` m, ``W_v_B`` m/s, ``W_omega_B`` rad/s;
@@ -121,6 +124,7 @@ class SimulationResult:
     info: dict = field(default_factory=dict)
     wall_time_s: float = 0.0
     n_rhs: int = 0
+    absorption: SimulationResult | None = field(default=None, repr=False)
 
     def __post_init__(self):
         N = len(self.t)
