@@ -506,3 +506,19 @@ def test_browser_real_paper_report(tmp_path, capsys):
             assert esc(check["check"]) in text
     assert f"{doc['hybrid']['capture_time_s']:.4g}" in text
     _assert_loads_cleanly(report, tmp_path, n_images=1 + len(PAPER_FIGURES))
+
+
+@pytest.mark.parametrize("key, name, unit", [
+    ("impact_relative_speed_m_s", "impact relative speed", "m/s"),
+    ("weld_impulse_ns", "weld impulse", "N s"),
+    ("weld_moment_impulse_nms", "weld moment impulse", "N m s"),
+    ("weld_energy_loss_j", "weld energy loss", "J"),
+    ("target_mass_kg", "target mass", "kg"),
+    ("target_inertia_kg_m2", "target inertia", "kg m^2"),
+    ("absorb_settle_time_s", "absorb settle time", "s"),
+    ("locked_angular_velocity_rad_s", "locked angular velocity", "rad/s"),
+])
+def test_a_metric_the_table_does_not_know_is_named_by_its_unit_suffix(key, name, unit):
+    from reactionless.report.values import metric_name
+
+    assert metric_name(key) == (name, unit)

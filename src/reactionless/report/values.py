@@ -51,8 +51,9 @@ SUMMARY_KEYS = (
 )
 
 #: Unit suffixes of metric keys, longest first: suffix -> unit.
-_SUFFIX_UNITS = (("_rad_s", "rad/s"), ("_nms", "N m s"), ("_1_s", "1/s"), ("_rad", "rad"),
-                 ("_nm", "N m"), ("_m", "m"), ("_s", "s"))
+_SUFFIX_UNITS = (("_kg_m2", "kg m^2"), ("_rad_s", "rad/s"), ("_nms", "N m s"),
+                 ("_m_s", "m/s"), ("_1_s", "1/s"), ("_rad", "rad"), ("_nm", "N m"),
+                 ("_ns", "N s"), ("_kg", "kg"), ("_m", "m"), ("_j", "J"), ("_s", "s"))
 
 
 def metric_name(key: str) -> tuple[str, str]:
