@@ -227,6 +227,27 @@ def test_the_hold_is_the_damped_closed_form_and_ends_at_the_locked_stacks_spin(n
     assert run.settings["absorption"]["frequency_rad_s"] == frequency
 
 
+def test_a_hold_within_torque_limits_saturates_says_so_and_keeps_the_momentum():
+    model = builtin_model("satellite-7dof")
+    rng = np.random.default_rng(65)
+    state = random_state(model, rng, rate_scale=0.2)
+    mass, inertia, v, w, c = _body(model, rng)
+    p, _ = _ee_pose(model, state)
+    grasp = weld_impact(model, state, mass=mass, inertia=inertia, centre=p + c, velocity=v,
+                        angular_velocity=w)
+    free = absorb(grasp.model, grasp.state, duration=4.0)
+    limit = 0.3 * np.abs(free.tau).max(axis=0)
+    run = absorb(grasp.model, grasp.state, duration=4.0, max_torque=limit)
+    assert np.all(np.abs(run.tau) <= limit * (1 + 1e-9))
+    m = absorption_metrics(run)
+    assert m["absorb_torque_saturated"] and m["absorb_saturated_time_s"] > 0.0
+    assert not absorption_metrics(free)["absorb_torque_saturated"]
+    assert run.settings["absorption"]["max_torque_nm"] == pytest.approx(limit.tolist())
+    before, after = _totals(grasp.model, grasp.state), _totals(run.model, run.final_state)
+    for a, b in zip(after, before, strict=True):
+        np.testing.assert_allclose(a, b, atol=1e-8 * (1.0 + np.abs(b).max()))
+
+
 def test_the_locked_spin_of_a_rigid_stack_is_its_own_angular_velocity():
     """A system moving as one rigid body (joint rates zero) turns at ``I_G^-1 L_G``."""
     model = builtin_model("satellite-7dof")
@@ -286,3 +307,20 @@ def test_the_cli_writes_the_hold_next_to_the_run(tmp_path):
     assert held["t"].iloc[0] == pytest.approx(metrics["capture_time_s"])
     assert held["t"].iloc[-1] == pytest.approx(metrics["capture_time_s"] + 4.0)
     assert metrics["absorb_settle_time_s"] is not None
+    # read back: the hold on the robot with the target welded on, its momentum kept
+    from reactionless.plots import PlotError, plot_result
+    from reactionless.report import build_report
+    from reactionless.scenario.run_dir import load_run
+
+    loaded = load_run(out).result
+    back = loaded.absorption
+    assert back is not None and back.model.total_mass == pytest.approx(
+        loaded.model.total_mass + 20.0)
+    np.testing.assert_allclose(back.t, held["t"].to_numpy())
+    first, last = _totals(back.model, back.state(0)), _totals(back.model, back.final_state)
+    for a, b in zip(last, first, strict=True):
+        np.testing.assert_allclose(a, b, atol=1e-8 * (1.0 + np.abs(b).max()))
+    assert len(plot_result(loaded, "hold").axes) == 3
+    with pytest.raises(PlotError, match="absorb_duration"):
+        plot_result(loaded.with_(absorption=None), "hold")
+    assert "Holding the captured target" in build_report(out)

@@ -162,6 +162,10 @@ class WeldImpact:
         just before, m/s and rad/s.
     energy_loss : float
         Kinetic energy the impact dissipates, J (never negative).
+    payload_centre : ndarray (3,)
+        The target's centre in the end-effector frame, m (what ``model`` was built with).
+    payload_inertia : ndarray (3, 3)
+        Its inertia about the centre, end-effector frame axes, kg m^2.
     """
 
     model: FloatingBaseModel
@@ -170,6 +174,8 @@ class WeldImpact:
     moment_impulse: np.ndarray
     relative_twist: np.ndarray
     energy_loss: float
+    payload_centre: np.ndarray
+    payload_inertia: np.ndarray
 
     @property
     def base_angular_velocity(self) -> np.ndarray:
@@ -230,7 +236,8 @@ def weld_impact(model: FloatingBaseModel, state: State, *, mass: float, inertia,
             raise ShapeError("a planar model's target moves in x, y and turns about z only")
         c[2] = 0.0  # in the arm's plane
     R = ee.rotation
-    combined = model.with_payload(mass, R.T @ c, R.T @ inertia @ R)
+    local_c, local_inertia = R.T @ c, R.T @ inertia @ R
+    combined = model.with_payload(mass, local_c, local_inertia)
     # the target centre's twist [v_c; w] = S J nu, with v_c = v_E - c x w_E
     S = np.eye(6)
     S[:3, 3:] = -skew(c)
@@ -253,4 +260,5 @@ def weld_impact(model: FloatingBaseModel, state: State, *, mass: float, inertia,
     relative[rows] = V - SJ @ nu
     energy = 0.5 * (nu @ M @ nu + V @ G @ V - nu_after @ M_after @ nu_after)
     return WeldImpact(model=combined, state=after, impulse=dh[:3], moment_impulse=dh[3:],
-                      relative_twist=relative, energy_loss=float(max(energy, 0.0)))
+                      relative_twist=relative, energy_loss=float(max(energy, 0.0)),
+                      payload_centre=local_c, payload_inertia=local_inertia)

@@ -27,6 +27,7 @@ import numpy as np
 import pinocchio as pin
 
 from reactionless.control.computed_torque import ComputedTorqueController
+from reactionless.control.saturation import saturation_summary
 from reactionless.metrics.core import attitude_change
 from reactionless.model.robot import PLANAR, FloatingBaseModel, State
 from reactionless.simulation import IntegratorSettings, SimulationResult, simulate
@@ -73,7 +74,8 @@ def absorb(model: FloatingBaseModel, state: State, *, duration: float,
     output_dt : float
         Sampling interval, s.
     max_torque : ndarray (n,), optional
-        Torque limits, N m (the torques are clipped to them).
+        Torque limits, N m (the torques are clipped to them; the closed form then holds
+        only while none is reached).
     integrator : IntegratorSettings, optional
 
     Returns
@@ -86,12 +88,14 @@ def absorb(model: FloatingBaseModel, state: State, *, duration: float,
     def reference(t):
         return hold, rest, rest
 
+    limits = None if max_torque is None else np.asarray(max_torque, dtype=float)
     law = ComputedTorqueController(model, reference, kp=frequency ** 2, kd=2.0 * frequency,
-                                   max_torque=max_torque, reactionless=False)
+                                   max_torque=limits, reactionless=False)
     return simulate(model, state, duration=duration, controller=law, t0=t0,
                     output_dt=output_dt, integrator=integrator,
-                    settings={"absorption": {"law": "computed-torque hold",
-                                             "frequency_rad_s": float(frequency)}})
+                    settings={"absorption": {
+                        "law": "computed-torque hold", "frequency_rad_s": float(frequency),
+                        "max_torque_nm": None if limits is None else limits.tolist()}})
 
 
 def absorption_metrics(result: SimulationResult) -> dict:
@@ -113,6 +117,9 @@ def absorption_metrics(result: SimulationResult) -> dict:
     else:
         settle = float(result.t[moving[-1] + 1] - result.t[0])
     final = result.final_state
+    limits = result.settings.get("absorption", {}).get("max_torque_nm")
+    saturation = saturation_summary(result.t, result.tau,
+                                    None if limits is None else np.asarray(limits))
     return {
         "absorb_status": result.status,
         "absorb_duration_s": float(result.t[-1] - result.t[0]),
@@ -124,4 +131,6 @@ def absorption_metrics(result: SimulationResult) -> dict:
             np.linalg.norm(final.base_angular_velocity)),
         "locked_angular_velocity_rad_s": float(
             np.linalg.norm(locked_angular_velocity(result.model, final))),
+        "absorb_torque_saturated": saturation["torque_saturated"],
+        "absorb_saturated_time_s": saturation["saturated_time_s"],
     }

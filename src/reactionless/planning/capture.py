@@ -1632,7 +1632,9 @@ def absorption_stage(result: SimulationResult, target: Target, params: CapturePa
     then) and the combined system is run for ``absorb_duration`` s under the hold of
     :func:`~reactionless.planning.absorption.absorb` (the run's integrator, sampling and
     torque limits). Adds ``weld_impulse_ns``, ``weld_moment_impulse_nms``,
-    ``weld_energy_loss_j``, ``weld_base_angular_velocity_rad_s`` and
+    ``weld_energy_loss_j``, ``weld_base_angular_velocity_rad_s``, the welded body's
+    ``payload_centre_m`` (3,) and ``payload_inertia_kg_m2`` (3, 3) in the end-effector
+    frame (what rebuilds the held model: :func:`~reactionless.scenario.run_dir.load_run`), and
     :func:`~reactionless.planning.absorption.absorption_metrics` (None where the run did not
     capture) to its info, and that run as :attr:`absorption`.
     """
@@ -1640,7 +1642,8 @@ def absorption_stage(result: SimulationResult, target: Target, params: CapturePa
             "weld_base_angular_velocity_rad_s", "absorb_status", "absorb_duration_s",
             "absorb_settle_time_s", "absorb_final_joint_rate_rad_s", "absorb_max_torque_nm",
             "absorb_base_attitude_change_rad", "absorb_base_angular_velocity_rad_s",
-            "locked_angular_velocity_rad_s")
+            "locked_angular_velocity_rad_s", "absorb_torque_saturated",
+            "absorb_saturated_time_s", "payload_centre_m", "payload_inertia_kg_m2")
     info = {**result.info, **dict.fromkeys(keys),
             "absorb_frequency_rad_s": params.absorb_frequency}
     k = capture_sample(result, target, params.capture_tolerance)
@@ -1661,7 +1664,8 @@ def absorption_stage(result: SimulationResult, target: Target, params: CapturePa
                 weld_moment_impulse_nms=float(np.linalg.norm(weld.moment_impulse)),
                 weld_energy_loss_j=weld.energy_loss,
                 weld_base_angular_velocity_rad_s=float(np.linalg.norm(weld.base_angular_velocity)),
-                **absorption_metrics(held))
+                payload_centre_m=weld.payload_centre.tolist(),
+                payload_inertia_kg_m2=weld.payload_inertia.tolist(), **absorption_metrics(held))
     return result.with_(info=info, absorption=held)
 
 

@@ -2,7 +2,7 @@
 
 * :func:`plot_result` draws one run (``result.plot(kind)`` calls it): ``path``,
   ``joints``, ``torques``, ``base_angular_velocity``, ``singularity_index``,
-  ``primitives`` or ``overview``.
+  ``primitives``, ``hold`` (a capture's hold of its target) or ``overview``.
 * :func:`compare_results` puts several strategies side by side.
 * :func:`paper_figures` writes the paper's figures 2-13 and a comparison figure.
 * :func:`save_figure` writes a PNG and closes the figure; :func:`write_png` and

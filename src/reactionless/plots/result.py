@@ -18,6 +18,7 @@ from matplotlib.lines import Line2D
 from matplotlib.patches import Circle
 
 from reactionless.model import FloatingBaseModel, State
+from reactionless.planning.absorption import locked_angular_velocity
 from reactionless.plots._common import (
     SINGULAR_TIME_KEYS,
     TARGET_STYLE,
@@ -391,6 +392,38 @@ def _joints_draw(axes, result, opts) -> None:
     axes[1].set_title("joint rates", fontsize="medium")
 
 
+def held(result: SimulationResult) -> SimulationResult:
+    """The run's hold of its captured target (:attr:`SimulationResult.absorption`).
+
+    Raises
+    ------
+    PlotError
+        If the run has none.
+    """
+    if result.absorption is None:
+        raise PlotError("the run holds no target (capture's absorb_duration)")
+    return result.absorption
+
+
+def draw_hold(axes: list[Axes], result: SimulationResult) -> None:
+    """Draw the hold after the grasp: base angular velocity, joint rates, torques.
+
+    The base's panel marks the locked stack's spin ``I_G^-1 L_G`` at the hold's end
+    (:func:`~reactionless.planning.absorption.locked_angular_velocity`; omega_z for a
+    planar model, the norm for a spatial one), what the base's tends to.
+    """
+    run = held(result)
+    draw_base_angular_velocity(axes[0], run)
+    spin = locked_angular_velocity(run.model, run.final_state)
+    axes[0].axhline(spin[2] if is_planar(run) else float(np.linalg.norm(spin)), color="k",
+                    ls="--", lw=1.0, label="locked stack")
+    axes[0].legend(fontsize="small", loc="best", framealpha=0.85)
+    draw_joint_rates(axes[1], run)
+    draw_torques(axes[2], run)
+    for ax in axes[:2]:
+        ax.set_xlabel("")  # the panels share the time axis
+
+
 def _overview_panels(result) -> list[Callable[[Axes, SimulationResult, dict], None]]:
     panels = [_draw_path_opts] + [lambda ax, r, o, d=d: d(ax, r) for d in (
         draw_joint_angles, draw_joint_rates, draw_torques, draw_base_angular_velocity)]
@@ -441,6 +474,9 @@ KINDS: dict[str, _Kind] = {
         lambda r, o: 1,
     ),
     "primitives": _Kind(_fixed(8.0, 3.5), _single, _one(draw_primitives), lambda r, o: 1),
+    "hold": _Kind(lambda r, o: held(r) and (8.0, 9.0),
+                  lambda fig, r, o: list(fig.subplots(3, 1, sharex=True)),
+                  lambda axes, r, o: draw_hold(axes, r), lambda r, o: 3),
     "overview": _Kind(_overview_size, _overview_layout, _overview_draw,
                       lambda r, o: len(_overview_panels(r))),
 }
@@ -472,8 +508,9 @@ def plot_result(
         ``"path"`` (end-effector and base-CoM paths, x-y plane), ``"joints"`` (angles and
         rates, two panels), ``"torques"``, ``"base_angular_velocity"``,
         ``"singularity_index"`` (needs ``series["singularity_index"]``), ``"primitives"``
-        (needs ``series["primitive"]``) or ``"overview"`` (a grid of the others that apply).
-        Hyphens may replace underscores.
+        (needs ``series["primitive"]``), ``"hold"`` (a capture's hold of its target, three
+        panels; needs :attr:`~reactionless.simulation.SimulationResult.absorption`) or
+        ``"overview"`` (a grid of the others that apply). Hyphens may replace underscores.
     ax : Axes or sequence of Axes, optional
         Draw into these (as many as the kind has panels; for ``path`` with ``three_d`` the
         second must be 3-D). Otherwise a new figure is made (or ``fig`` is filled).

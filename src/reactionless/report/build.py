@@ -61,6 +61,8 @@ RUN_FIGURES = {
     "base_angular_velocity": "Base angular velocity (inertial frame)",
     "singularity_index": "Singularity index S, eq. (18)",
     "primitives": "Active HDC primitive",
+    "hold": "Holding the captured target: base angular velocity (the locked stack's dashed), "
+            "joint rates, torques",
 }
 
 #: Display names of the paper's strategies.

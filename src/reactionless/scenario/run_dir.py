@@ -21,9 +21,14 @@ from pathlib import Path
 
 import numpy as np
 
-from reactionless.errors import ReactionlessError
+from reactionless.errors import ModelError, ReactionlessError
 from reactionless.model import FloatingBaseModel, State
-from reactionless.scenario.output import METRICS_FILE, RESOLVED_FILE, TRAJECTORY_FILE
+from reactionless.scenario.output import (
+    ABSORPTION_FILE,
+    METRICS_FILE,
+    RESOLVED_FILE,
+    TRAJECTORY_FILE,
+)
 from reactionless.scenario.scenario import Scenario
 from reactionless.simulation import SimulationResult
 
@@ -122,6 +127,9 @@ def load_run(directory: str | Path) -> LoadedRun:
         message=str(metrics.get("message", "")), settings=dict(metrics.get("settings") or {}),
         series=extra, info=info, wall_time_s=float(metrics.get("sim_wall_time_s") or 0.0),
         n_rhs=int(metrics.get("rhs_evaluations") or 0))
+    held = _absorption(folder, model, metrics)
+    if held is not None:
+        result = result.with_(absorption=held)
     warnings = []
     recorded = np.column_stack([columns[f"ee_{ax}"] for ax in "xyz"])
     scale = max(1.0, float(np.max(np.abs(recorded))))
@@ -261,6 +269,25 @@ def _column_groups(n: int) -> dict[str, list[str]]:
 
 #: Derived columns of ``trajectory.csv`` that are recomputed, not read as series.
 _DERIVED = {"base_yaw", *(f"{p}{ax}" for p in ("L", "P") for ax in "xyz")}
+
+
+def _absorption(folder: Path, model: FloatingBaseModel, metrics: dict) -> SimulationResult | None:
+    """The hold of ``absorption.csv`` (a capture that held its target), or None.
+
+    Its model is the run's with the target welded on, rebuilt from ``target_mass_kg``,
+    ``payload_centre_m`` and ``payload_inertia_kg_m2``.
+    """
+    path = folder / ABSORPTION_FILE
+    keys = ("target_mass_kg", "payload_centre_m", "payload_inertia_kg_m2")
+    if not path.is_file() or any(metrics.get(key) is None for key in keys):
+        return None
+    try:
+        held = model.with_payload(*(metrics[key] for key in keys))
+    except ModelError as exc:
+        raise RunDirectoryError(f"{folder / METRICS_FILE}: {exc}") from None
+    t, states, tau, _ = _samples(held, _read_trajectory(path, held), path)
+    return SimulationResult.from_states(held, t, states, tau,
+                                        status=str(metrics.get("absorb_status", "completed")))
 
 
 def _read_trajectory(path: Path, model: FloatingBaseModel) -> dict[str, np.ndarray]:
