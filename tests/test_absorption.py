@@ -66,6 +66,22 @@ def _totals(model, state, mass=0.0, inertia=None, v=None, w=None, centre=None):
     return P, L
 
 
+def _assert_same(totals, expected, rtol=1e-9):
+    """Two (linear, angular) momentum pairs agree to ``rtol`` of the larger entries."""
+    for a, b in zip(totals, expected, strict=True):
+        np.testing.assert_allclose(a, b, atol=rtol * (1.0 + np.abs(b).max()))
+
+
+def _grasped(model, seed):
+    """The rigid grasp of a random body from a random, slowly moving state of ``model``."""
+    rng = np.random.default_rng(seed)
+    state = random_state(model, rng, rate_scale=0.2)
+    mass, inertia, v, w, c = _body(model, rng)
+    p, _ = _ee_pose(model, state)
+    return weld_impact(model, state, mass=mass, inertia=inertia, centre=p + c, velocity=v,
+                       angular_velocity=w)
+
+
 def _kinetic(model, state):
     qp, vp = model.to_pinocchio(state)
     return float(pin.computeKineticEnergy(model.pin_model, model.create_data(), qp, vp))
@@ -131,10 +147,8 @@ def test_the_rigid_grasp_conserves_momentum_and_the_target_moves_with_the_hand(n
         p, _ = _ee_pose(model, state)
         out = weld_impact(model, state, mass=mass, inertia=inertia, centre=p + c, velocity=v,
                           angular_velocity=w)
-        before = _totals(model, state, mass, inertia, v, w, p + c)
-        after = _totals(out.model, out.state)
-        for a, b in zip(after, before, strict=True):
-            np.testing.assert_allclose(a, b, atol=1e-9 * (1.0 + np.abs(b).max()))
+        _assert_same(_totals(out.model, out.state), _totals(model, state, mass, inertia, v, w,
+                                                              p + c))
         # the target after: its velocity changed by the impulse, that of the hand's body there
         qp, vp = out.model.to_pinocchio(out.state)
         twist = end_effector_jacobian(model, qp) @ (model.velocity_map(qp) @ vp)
@@ -198,21 +212,13 @@ def test_bad_rigid_grasp_parameters_are_one_clear_error(kwargs, message):
 
 @pytest.mark.parametrize("name", MODELS)
 def test_the_hold_is_the_damped_closed_form_and_ends_at_the_locked_stacks_spin(name):
-    model = builtin_model(name)
-    rng = np.random.default_rng(64)
-    state = random_state(model, rng, rate_scale=0.2)
-    mass, inertia, v, w, c = _body(model, rng)
-    p, _ = _ee_pose(model, state)
-    grasp = weld_impact(model, state, mass=mass, inertia=inertia, centre=p + c, velocity=v,
-                        angular_velocity=w)
+    grasp = _grasped(builtin_model(name), 64)
     frequency = 1.5
     run = absorb(grasp.model, grasp.state, duration=20.0, frequency=frequency, t0=3.0)
     t = run.t - 3.0
     closed = grasp.state.q + grasp.state.qd * (t * np.exp(-frequency * t))[:, None]
     np.testing.assert_allclose(run.q, closed, atol=1e-8)
-    before, after = _totals(grasp.model, grasp.state), _totals(run.model, run.final_state)
-    for a, b in zip(after, before, strict=True):
-        np.testing.assert_allclose(a, b, atol=1e-8 * (1.0 + np.abs(b).max()))
+    _assert_same(_totals(run.model, run.final_state), _totals(grasp.model, grasp.state), 1e-8)
     spin = locked_angular_velocity(run.model, run.final_state)
     np.testing.assert_allclose(run.final_state.base_angular_velocity, spin,
                                atol=1e-7 * np.abs(spin).max())
@@ -228,13 +234,7 @@ def test_the_hold_is_the_damped_closed_form_and_ends_at_the_locked_stacks_spin(n
 
 
 def test_a_hold_within_torque_limits_saturates_says_so_and_keeps_the_momentum():
-    model = builtin_model("satellite-7dof")
-    rng = np.random.default_rng(65)
-    state = random_state(model, rng, rate_scale=0.2)
-    mass, inertia, v, w, c = _body(model, rng)
-    p, _ = _ee_pose(model, state)
-    grasp = weld_impact(model, state, mass=mass, inertia=inertia, centre=p + c, velocity=v,
-                        angular_velocity=w)
+    grasp = _grasped(builtin_model("satellite-7dof"), 65)
     free = absorb(grasp.model, grasp.state, duration=4.0)
     limit = 0.3 * np.abs(free.tau).max(axis=0)
     run = absorb(grasp.model, grasp.state, duration=4.0, max_torque=limit)
@@ -243,9 +243,7 @@ def test_a_hold_within_torque_limits_saturates_says_so_and_keeps_the_momentum():
     assert m["absorb_torque_saturated"] and m["absorb_saturated_time_s"] > 0.0
     assert not absorption_metrics(free)["absorb_torque_saturated"]
     assert run.settings["absorption"]["max_torque_nm"] == pytest.approx(limit.tolist())
-    before, after = _totals(grasp.model, grasp.state), _totals(run.model, run.final_state)
-    for a, b in zip(after, before, strict=True):
-        np.testing.assert_allclose(a, b, atol=1e-8 * (1.0 + np.abs(b).max()))
+    _assert_same(_totals(run.model, run.final_state), _totals(grasp.model, grasp.state), 1e-8)
 
 
 def test_the_locked_spin_of_a_rigid_stack_is_its_own_angular_velocity():
@@ -317,9 +315,7 @@ def test_the_cli_writes_the_hold_next_to_the_run(tmp_path):
     assert back is not None and back.model.total_mass == pytest.approx(
         loaded.model.total_mass + 20.0)
     np.testing.assert_allclose(back.t, held["t"].to_numpy())
-    first, last = _totals(back.model, back.state(0)), _totals(back.model, back.final_state)
-    for a, b in zip(last, first, strict=True):
-        np.testing.assert_allclose(a, b, atol=1e-8 * (1.0 + np.abs(b).max()))
+    _assert_same(_totals(back.model, back.final_state), _totals(back.model, back.state(0)), 1e-8)
     assert len(plot_result(loaded, "hold").axes) == 3
     with pytest.raises(PlotError, match="absorb_duration"):
         plot_result(loaded.with_(absorption=None), "hold")
