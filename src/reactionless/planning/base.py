@@ -229,13 +229,13 @@ def parse_params(kind: str, raw: dict, *, where: str = "strategy") -> StrategyPa
         return STRATEGIES[kind].params.model_validate(raw)
     except pydantic.ValidationError as exc:
         err = exc.errors()[0]
-        loc = ".".join(str(p) for p in err["loc"])
-        message = err["msg"]
+        loc = ".".join(str(p) for p in err["loc"] if p != "")
+        message = err["msg"].removeprefix("Value error, ")  # a check of the schema's own
         if err["type"] == "extra_forbidden":
             known = list(STRATEGIES[kind].params.model_fields)
             message = (f"unknown key{did_you_mean(err['loc'][-1], known)} "
                        f"(allowed: {', '.join(known)})")
-        raise ScenarioError(f"{where}.{loc}: {message}") from None
+        raise ScenarioError(f"{where}{'.' + loc if loc else ''}: {message}") from None
 
 
 def run_strategy(model: FloatingBaseModel, initial: State, kind: str,
