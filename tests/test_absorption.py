@@ -1,8 +1,9 @@
 """Holding a captured target: the rigid grasp's impact and the absorption of its momentum.
 
 Physics checked: the model with a payload welded on has the mass matrix of the robot's
-URDF with the same body on a fixed joint (urdfdom's merge, Pinocchio's parse) and of the
-robot plus the body's kinetic energy; the rigid grasp conserves the linear momentum and
+URDF with the same body on a fixed joint (urdfdom's merge, Pinocchio's parse), MuJoCo's
+mass matrix and bias forces for that URDF, and the robot's mass matrix plus the body's
+kinetic energy; the rigid grasp conserves the linear momentum and
 the angular momentum about the inertial origin of robot and target, the target then
 moves with the end-effector body, the energy lost is what the kinetic energies say and
 never negative; the hold's joints follow the critically damped closed form, the
@@ -87,12 +88,8 @@ def _kinetic(model, state):
     return float(pin.computeKineticEnergy(model.pin_model, model.create_data(), qp, vp))
 
 
-@pytest.mark.parametrize("name", MODELS)
-def test_a_payload_is_the_urdf_body_on_a_fixed_joint_and_adds_its_kinetic_energy(name):
-    model = builtin_model(name)
-    rng = np.random.default_rng(61)
-    mass, inertia, _, _, c = _body(model, rng)
-    held = model.with_payload(mass, c, inertia)
+def _payload_urdf_model(model, mass, c, inertia):
+    """``model``'s URDF with the body on a fixed joint at the end-effector link, parsed."""
     i, c = inertia.tolist(), c.tolist()
     body = (f'<link name="payload"><inertial><origin xyz="0 0 0"/><mass value="{mass!r}"/>'
             f'<inertia ixx="{i[0][0]!r}" ixy="{i[0][1]!r}" ixz="{i[0][2]!r}" iyy="{i[1][1]!r}" '
@@ -100,8 +97,37 @@ def test_a_payload_is_the_urdf_body_on_a_fixed_joint_and_adds_its_kinetic_energy
             f'<joint name="weld" type="fixed"><parent link="{model.ee_frame}"/>'
             f'<child link="payload"/><origin xyz="{c[0]!r} {c[1]!r} {c[2]!r}"/></joint>')
     urdf = model.urdf.replace("</robot>", body + "</robot>")
-    parsed = FloatingBaseModel.from_urdf(urdf, kind=model.kind, base_link=model.base_link,
-                                         end_effector=model.ee_frame)
+    return FloatingBaseModel.from_urdf(urdf, kind=model.kind, base_link=model.base_link,
+                                       end_effector=model.ee_frame)
+
+
+@pytest.mark.parametrize("name", MODELS)
+def test_a_payload_has_mujocos_mass_matrix_and_bias_forces(name):
+    """MuJoCo, compiled from the URDF with the body on a fixed joint (kept a body of its
+    own: no static fusing), against :meth:`FloatingBaseModel.with_payload`."""
+    from reactionless.dynamics import equations_of_motion as eom
+    from reactionless.validation import assert_relative
+    from reactionless.validation.mujoco import MujocoOracle
+
+    model = builtin_model(name)
+    rng = np.random.default_rng(60)
+    mass, inertia, _, _, c = _body(model, rng)
+    held = model.with_payload(mass, c, inertia)
+    oracle = MujocoOracle(_payload_urdf_model(model, mass, c, inertia))
+    for _ in range(3):
+        state = random_state(model, rng)
+        assert_relative(eom(held, state).mass_matrix, oracle.mass_matrix(state), 1e-9,
+                        "mass matrix")
+        assert_relative(eom(held, state).bias, oracle.bias(state), 1e-9, "bias")
+
+
+@pytest.mark.parametrize("name", MODELS)
+def test_a_payload_is_the_urdf_body_on_a_fixed_joint_and_adds_its_kinetic_energy(name):
+    model = builtin_model(name)
+    rng = np.random.default_rng(61)
+    mass, inertia, _, _, c = _body(model, rng)
+    held = model.with_payload(mass, c, inertia)
+    parsed = _payload_urdf_model(model, mass, c, inertia)
     assert held.total_mass == pytest.approx(model.total_mass + mass, rel=1e-12)
     assert held.n == model.n and held.name.endswith("+payload") and "payload" in held.notes[-1]
     for _ in range(3):
