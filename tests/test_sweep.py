@@ -187,6 +187,16 @@ def test_the_example_spinning_target_sweep_spans_its_spin_rates_and_drifts():
     assert len(pairs) == 20 and max(p[0] for p in pairs) == pytest.approx(np.radians(5), 1e-2)
 
 
+def test_the_example_hold_sweep_spans_target_masses_and_hold_frequencies():
+    sweep = Sweep.from_toml(EXAMPLE.with_name("hold_target_mass.toml"))
+    sweep.validate()
+    assert sweep.count == 10
+    pairs = {(s["target_mass"], s["absorb_frequency"]) for s in
+             (sweep.scenario_dict(i)["strategy"] for i in range(sweep.count))}
+    assert len(pairs) == 10 and all(s > 0 for pair in pairs for s in pair)
+    assert sweep.scenario_dict(0)["strategy"]["absorb_duration"] == 10.0
+
+
 # ---------------------------------------------------------------------- runs
 def test_a_run_that_raises_is_an_error_row(tmp_path, dask_cluster):
     text = """\
