@@ -15,6 +15,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from reactionless.cli import main
+from reactionless.dynamics import end_effector_position
 from reactionless.errors import PlanningError, ShapeError
 from reactionless.model import builtin_model
 from reactionless.planning.targets import (
@@ -190,3 +191,75 @@ def test_a_target_of_the_users_own_is_evaluated_at_every_time():
     assert np.allclose(d, np.linalg.norm(ee - target.position(result.t), axis=1))
     m = target_metrics(result, target, 0.01)
     assert m["target_moving"] and m["target_final_m"] == pytest.approx([2.8, -0.4, 0.0])
+
+
+def _tumbler(spin, inertia=(2.0, 3.0, 5.0)):
+    return MovingTarget(point=np.array([1.0, 0.2, 0.1]), velocity0=np.array([0.001, 0, 0]),
+                        handle=np.array([0.2, 0.1, -0.05]), spin=np.asarray(spin, dtype=float),
+                        inertia=np.asarray(inertia, dtype=float))
+
+
+def test_a_target_spinning_off_its_principal_axes_tumbles_as_a_free_body():
+    """Euler's equations, no torque: its angular momentum (inertial) and kinetic energy
+    stay; the grasp point's velocity is its position's derivative; a spin near the
+    intermediate axis turns over (the intermediate-axis theorem); the answer at a time does
+    not depend on the times asked before."""
+    moments = np.array([2.0, 3.0, 5.0])
+    w0 = np.array([0.01, 0.3, 0.01])
+    target = _tumbler(w0)
+    assert target.tumbles
+    t = np.linspace(0.0, 250.0, 1001)
+    R, w = target.attitude(t)
+    body = np.einsum("kji,kj->ki", R, w)
+    L = np.einsum("kij,kj->ki", R, moments * body)
+    np.testing.assert_allclose(L, np.broadcast_to(moments * w0, L.shape), atol=1e-9)
+    energy = 0.5 * np.einsum("ki,ki->k", body, moments * body)
+    np.testing.assert_allclose(energy, 0.5 * w0 @ (moments * w0), rtol=1e-9)
+    np.testing.assert_allclose(np.einsum("kij,kil->kjl", R, R),
+                               np.broadcast_to(np.eye(3), R.shape), atol=1e-9)
+    assert body[:, 1].min() < -0.29 and body[:, 1].max() > 0.29  # it turned over
+    h = 1e-5
+    inner = t[1:-1]
+    np.testing.assert_allclose((target.position(inner + h) - target.position(inner - h)) / (2 * h),
+                               target.velocity(inner), atol=1e-8)
+    later = _tumbler(w0)
+    later.position(np.array([450.0, 3.0]))
+    assert np.array_equal(later.position(237.3), _tumbler(w0).position(237.3))
+    with pytest.raises(PlanningError, match="t = 0"):
+        target.position(-1.0)
+
+
+@pytest.mark.parametrize("spin, inertia", [
+    ([0.0, 0.0, 0.05], (2.0, 3.0, 5.0)),  # about a principal axis
+    ([0.02, -0.03, 0.05], (4.0, 4.0, 4.0)),  # a sphere
+])
+def test_a_spin_that_cannot_tumble_is_the_constant_closed_form(spin, inertia):
+    steady = MovingTarget(point=np.array([1.0, 0.2, 0.1]), velocity0=np.array([0.001, 0, 0]),
+                          handle=np.array([0.2, 0.1, -0.05]), spin=np.asarray(spin, dtype=float))
+    target = _tumbler(spin, inertia)
+    assert not target.tumbles
+    t = np.linspace(0.0, 300.0, 301)
+    np.testing.assert_array_equal(target.position(t), steady.position(t))
+
+
+def test_a_capture_of_a_tumbling_target_grasps_its_handle_with_the_base_still():
+    from reactionless.planning.base import run_strategy
+    from reactionless.planning.targets import body_motion
+
+    model = builtin_model("satellite-7dof")
+    start = model.state([0.0, 0.6, 0.0, -1.2, 0.0, 0.9, 0.0])
+    ee = end_effector_position(model, start)
+    params = {"target": (ee + [0.25, -0.15, 0.1]).tolist(), "target_handle": [0.12, 0.0, 0.05],
+              "target_spin": [0.02, 0.05, 0.01], "target_inertia": [2.0, 3.0, 5.0],
+              "target_mass": 40.0}
+    run = run_strategy(model, start, "capture", params)
+    m = run.metrics
+    assert run.status == "captured", run.message
+    assert m["target_tumbles"] and m["base_attitude_change_rad"] < 1e-12
+    # the impact sees the tumbling body's own angular velocity at the capture, not its start
+    target = moving_target(model, start, np.array(params["target"]),
+                           handle=params["target_handle"], spin=params["target_spin"],
+                           inertia=params["target_inertia"])
+    _, w, _, _ = body_motion(target, m["capture_time_s"])
+    assert not np.allclose(w, params["target_spin"], atol=1e-4)
+    assert m["impact_impulse_ns"] > 0.0

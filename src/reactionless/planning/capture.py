@@ -256,8 +256,9 @@ class CaptureParams(StrategyParams):
         (:func:`~reactionless.dynamics.impact.grasp_impact`; metrics ``impact_*``).
     target_inertia : list of float or None
         The target body's principal moments of inertia about its centre (3,), kg m^2,
-        along the inertial axes at ``t = 0`` (turning with its spin); default that of a
-        uniform sphere of 0.5 m radius of ``target_mass``.
+        along the inertial axes at ``t = 0`` (turning with it); default that of a uniform
+        sphere of 0.5 m radius of ``target_mass``. Given, a ``target_spin`` off the
+        principal axes tumbles (:class:`~reactionless.planning.targets.MovingTarget`).
     absorb_duration : float or None
         With ``target_mass``: after a capture, the gripper holds the target rigidly
         (:func:`~reactionless.dynamics.impact.weld_impact`) and the arm absorbs its
@@ -1536,12 +1537,12 @@ def capture_target(model: FloatingBaseModel, initial: State, params: CapturePara
     """The target of a ``capture`` run: ``params.target`` at ``t = 0``, moving as set.
 
     The ``target_*`` settings, as :func:`~reactionless.planning.targets.moving_target`
-    takes them.
+    takes them (``target_inertia``: a body spinning off its principal axes tumbles).
     """
     point = target_vector(model, params.target)
     return moving_target(model, initial, point, velocity=params.target_velocity,
                          orbit_rate=params.target_orbit_rate, handle=params.target_handle,
-                         spin=params.target_spin)
+                         spin=params.target_spin, inertia=params.target_inertia)
 
 
 @register("capture", CaptureParams,

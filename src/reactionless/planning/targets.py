@@ -14,15 +14,23 @@ from typing import Protocol
 
 import numpy as np
 import pinocchio as pin
+from scipy.integrate import solve_ivp
 
 from reactionless.dynamics.kinematics import center_of_mass, end_effector_velocity
 from reactionless.errors import PlanningError, ShapeError
 from reactionless.math import as_vector
-from reactionless.math.rotations import skew
+from reactionless.math.rotations import quat_to_matrix, skew
 from reactionless.model.robot import PLANAR, FloatingBaseModel, State
 from reactionless.simulation import SimulationResult
 
 DEFAULT_CAPTURE_TOLERANCE = 0.01  # m
+#: A spin whose angular momentum is this close to parallel (relative) is about a principal
+#: axis: the body does not tumble.
+TUMBLE_TOL = 1e-12
+#: A tumbling body's motion is integrated in chunks of this many seconds from t = 0 ...
+TUMBLE_CHUNK_S = 100.0
+#: ... to these tolerances (scipy's DOP853: quaternion, body angular velocity in rad/s).
+TUMBLE_RTOL, TUMBLE_ATOL = 1e-11, 1e-13
 
 
 class Target(Protocol):
@@ -65,9 +73,14 @@ class MovingTarget:
     frame: x radial (away from the Earth), y along the orbit, z along the orbit's normal;
     its axes are the inertial ones at ``t = 0`` and turn at ``n`` about z (a planar arm's
     plane is then the orbit's). With ``n = 0`` the Hill frame is the inertial one and the
-    centre drifts on a straight line. The body turns at the constant angular velocity
-    ``spin`` (a spin about a principal axis); the grasp point is ``handle`` from the centre
-    at ``t = 0`` and turns with it. The gravity gradient on the arm's own system is
+    centre drifts on a straight line. The body turns with angular velocity ``spin`` at
+    ``t = 0``: at that constant rate when it has no ``inertia`` (or spins about one of its
+    principal axes, or is a sphere), or else tumbling as a free rigid body does (Euler's
+    equations, no torque: its angular momentum and kinetic energy stay, its angular
+    velocity wanders; :meth:`attitude`, integrated with scipy's DOP853 in chunks of
+    :data:`TUMBLE_CHUNK_S` from ``t = 0``, so that a time's answer never depends on the
+    times asked before). The grasp point is ``handle`` from the centre at ``t = 0`` and
+    turns with it. The gravity gradient on the arm's own system and on the target is
     neglected (it is free-floating): the model is for captures lasting a small part of an
     orbit.
 
@@ -86,6 +99,9 @@ class MovingTarget:
         The body's angular velocity, rad/s, inertial frame.
     origin : ndarray (3,)
         Origin of the Hill frame (the system's centre of mass), m.
+    inertia : ndarray (3,) or None
+        The body's principal moments of inertia, kg m^2, about the inertial axes at
+        ``t = 0`` (only their ratios matter here); None: a body that turns at ``spin``.
     """
 
     point: np.ndarray
@@ -94,6 +110,18 @@ class MovingTarget:
     handle: np.ndarray = field(default_factory=lambda: np.zeros(3))
     spin: np.ndarray = field(default_factory=lambda: np.zeros(3))
     origin: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    inertia: np.ndarray | None = None
+    _chunks: list = field(default_factory=list, init=False, repr=False, compare=False)
+
+    @property
+    def tumbles(self) -> bool:
+        """Whether the body's angular velocity changes (a spin off its principal axes)."""
+        if self.inertia is None:
+            return False
+        w = np.asarray(self.spin, dtype=float)
+        L = np.asarray(self.inertia, dtype=float) * w
+        return bool(np.linalg.norm(np.cross(L, w))
+                    > TUMBLE_TOL * np.linalg.norm(L) * np.linalg.norm(w))
 
     @property
     def moving(self) -> bool:
@@ -120,15 +148,72 @@ class MovingTarget:
                       -n * s * z0 + c * h0], axis=1)
         return r, v
 
+    def attitude(self, t) -> tuple[np.ndarray, np.ndarray]:
+        """The body's rotation from its axes at ``t = 0`` and its angular velocity.
+
+        ``t`` (s), a float or (N,); returns (3, 3) and (3,) rad/s (inertial frame), or
+        (N, 3, 3) and (N, 3). A constant spin turns by Rodrigues' formula; a tumbling body
+        (:attr:`tumbles`) follows Euler's equations from ``t = 0`` (``t`` must not be
+        negative then).
+        """
+        ts = np.atleast_1d(np.asarray(t, dtype=float))
+        if self.tumbles:
+            R, w = self._tumble(ts)
+        else:
+            w = np.broadcast_to(np.asarray(self.spin, dtype=float), (len(ts), 3)).copy()
+            rate = float(np.linalg.norm(self.spin))
+            R = np.broadcast_to(np.eye(3), (len(ts), 3, 3)).copy()
+            if rate > 0.0:  # Rodrigues' rotation matrix about the spin's axis
+                K = skew(np.asarray(self.spin, dtype=float) / rate)
+                a = rate * ts[:, None, None]
+                R = R + np.sin(a) * K + (1.0 - np.cos(a)) * (K @ K)
+        if np.ndim(t) == 0:
+            return R[0], w[0]
+        return R.reshape(np.shape(t) + (3, 3)), w.reshape(np.shape(t) + (3,))
+
+    def _tumble(self, ts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Torque-free motion at times ``ts`` (N,) >= 0: rotations (N, 3, 3), rates (N, 3).
+
+        The state ``[quaternion (scalar last), body angular velocity]`` is integrated from
+        ``t = 0`` (body axes = inertial axes) chunk by chunk, each chunk's dense output
+        kept.
+        """
+        if np.any(ts < 0.0):
+            raise PlanningError("a tumbling target's motion is known from t = 0 on, not "
+                                f"at t = {float(ts.min()):g} s")
+        moments = np.asarray(self.inertia, dtype=float)
+
+        def rhs(_, y):
+            x, y_, z, s = y[:4]
+            w = y[4:]
+            qdot = 0.5 * np.array([s * w[0] + y_ * w[2] - z * w[1],
+                                   s * w[1] + z * w[0] - x * w[2],
+                                   s * w[2] + x * w[1] - y_ * w[0],
+                                   -(x * w[0] + y_ * w[1] + z * w[2])])
+            return np.concatenate([qdot, np.cross(moments * w, w) / moments])
+
+        needed = int(np.floor(float(ts.max()) / TUMBLE_CHUNK_S)) + 1 if len(ts) else 0
+        while len(self._chunks) < needed:
+            k = len(self._chunks)
+            y0 = (np.concatenate([[0.0, 0.0, 0.0, 1.0], self.spin]) if k == 0
+                  else self._chunks[-1](k * TUMBLE_CHUNK_S))
+            sol = solve_ivp(rhs, (k * TUMBLE_CHUNK_S, (k + 1) * TUMBLE_CHUNK_S), y0,
+                            method="DOP853", rtol=TUMBLE_RTOL, atol=TUMBLE_ATOL,
+                            dense_output=True)
+            self._chunks.append(sol.sol)
+        index = np.minimum((ts // TUMBLE_CHUNK_S).astype(int), max(needed - 1, 0))
+        Y = np.empty((len(ts), 7))
+        for k in np.unique(index):
+            Y[index == k] = self._chunks[k](ts[index == k]).T
+        R = quat_to_matrix(Y[:, :4] / np.linalg.norm(Y[:, :4], axis=1, keepdims=True))
+        return R, np.einsum("kij,kj->ki", R, Y[:, 4:])
+
     def _turned_handle(self, t: np.ndarray) -> np.ndarray:
-        """The grasp point less the centre (N, 3) at times ``t``: Rodrigues' rotation."""
-        rate = float(np.linalg.norm(self.spin))
-        h = self.handle
-        if rate == 0.0:
-            return np.broadcast_to(h, (len(t), 3)).copy()
-        k = self.spin / rate
-        s, c = np.sin(rate * t)[:, None], np.cos(rate * t)[:, None]
-        return h * c + np.cross(k, h) * s + np.outer(1 - c[:, 0], k * (k @ h))
+        """The grasp point less the centre (N, 3) at times ``t`` (N,)."""
+        if not np.any(self.spin):
+            return np.broadcast_to(self.handle, (len(t), 3)).copy()
+        R, _ = self.attitude(t)
+        return R @ self.handle
 
     def _states(self, t) -> tuple[np.ndarray, np.ndarray, tuple]:
         ts = np.atleast_1d(np.asarray(t, dtype=float))
@@ -140,7 +225,8 @@ class MovingTarget:
             r = np.stack([c * r[:, 0] - s * r[:, 1], s * r[:, 0] + c * r[:, 1], r[:, 2]], axis=1)
             v = np.stack([c * v[:, 0] - s * v[:, 1], s * v[:, 0] + c * v[:, 1], v[:, 2]], axis=1)
         h = self._turned_handle(ts)
-        return self.origin + r + h, v + np.cross(self.spin, h), np.shape(t)
+        w = self.attitude(ts)[1] if np.any(self.spin) else np.zeros((len(ts), 3))
+        return self.origin + r + h, v + np.cross(w, h), np.shape(t)
 
     def position(self, t):
         """The grasp point's position (3,) m at time ``t`` (s); (N, 3) for times (N,)."""
@@ -156,7 +242,8 @@ class MovingTarget:
         """The motion's settings, for a run's metrics."""
         return {"target_velocity_m_s": self.velocity0.tolist(),
                 "target_orbit_rate_rad_s": self.orbit_rate,
-                "target_handle_m": self.handle.tolist(), "target_spin_rad_s": self.spin.tolist()}
+                "target_handle_m": self.handle.tolist(), "target_spin_rad_s": self.spin.tolist(),
+                "target_tumbles": self.tumbles}
 
 
 def body_motion(target, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -164,20 +251,15 @@ def body_motion(target, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, n
 
     Its centre's velocity (3,) m/s, angular velocity (3,) rad/s, handle (3,) m (the grasp
     point less the centre) and rotation (3, 3) from its axes at ``t = 0``. A
-    :class:`MovingTarget` turns at its ``spin``; any other target is a body that does not
-    turn, its grasp point at its centre.
+    :class:`MovingTarget` turns as :meth:`MovingTarget.attitude` says; any other target is
+    a body that does not turn, its grasp point at its centre.
     """
     if not isinstance(target, MovingTarget):
         target = as_target(target)
         return (np.asarray(target.velocity(t), dtype=float), np.zeros(3), np.zeros(3),
                 np.eye(3))
-    h = target._turned_handle(np.array([float(t)]))[0]
-    w = np.asarray(target.spin, dtype=float)
-    rate = float(np.linalg.norm(w))
-    R = np.eye(3)
-    if rate > 0.0:  # Rodrigues' rotation matrix about the spin's axis
-        K = skew(w / rate)
-        R = R + np.sin(rate * t) * K + (1.0 - np.cos(rate * t)) * (K @ K)
+    R, w = target.attitude(float(t))
+    h = R @ target.handle
     return target.velocity(float(t)) - np.cross(w, h), w, h, R
 
 
@@ -199,12 +281,12 @@ def as_target(target) -> Target:
 
 def moving_target(model: FloatingBaseModel, initial: State, point: np.ndarray, *,
                   velocity=None, orbit_rate: float = 0.0, handle=None, spin=None,
-                  name: str = "strategy") -> Target:
+                  inertia=None, name: str = "strategy") -> Target:
     """The target of a scenario: ``point`` (3,) m at ``t = 0``, moving as given.
 
-    ``velocity``, ``handle`` (``[x, y]`` on a planar model) and ``spin`` (3,) as the
-    attributes of :class:`MovingTarget`; the Hill frame's origin is ``initial``'s centre of
-    mass. Without any motion a :class:`FixedTarget`.
+    ``velocity``, ``handle`` (``[x, y]`` on a planar model), ``spin`` (3,) and ``inertia``
+    (3,) as the attributes of :class:`MovingTarget`; the Hill frame's origin is
+    ``initial``'s centre of mass. Without any motion a :class:`FixedTarget`.
 
     Raises
     ------
@@ -222,7 +304,9 @@ def moving_target(model: FloatingBaseModel, initial: State, point: np.ndarray, *
         raise ShapeError(f"{name}.target_orbit_rate: must be finite and >= 0, not {orbit_rate}")
     if model.kind == PLANAR and np.any(w[:2]):
         raise PlanningError(f"{name}.target_spin: a planar model's target spins about z only")
-    target = MovingTarget(point, v, float(orbit_rate), h, w, center_of_mass(model, initial))
+    moments = None if inertia is None else as_vector(inertia, 3, f"{name}.target_inertia")
+    target = MovingTarget(point, v, float(orbit_rate), h, w, center_of_mass(model, initial),
+                          moments)
     return target if target.moving else FixedTarget(point)
 
 
