@@ -119,6 +119,11 @@ SCENARIO_CASES = [
            "q_final = [-1.5708, -1.5708, -1.5708]\nduration = 1.0\n"
            'tracking = "pd"', 'kind = "capture"\ntarget = [2.8, -0.5]\n'
            "absorb_duration = 5.0"), None, {}, None),
+    ("`target_inertia` no rigid body has",
+     _swap('kind = "joint-trajectory"\nprofile = "cycloidal"\n'
+           "q_final = [-1.5708, -1.5708, -1.5708]\nduration = 1.0\n"
+           'tracking = "pd"', 'kind = "capture"\ntarget = [2.8, -0.5]\n'
+           "target_mass = 10.0\ntarget_inertia = [1.0, 1.0, 3.0]"), None, {}, None),
     ("URDF file missing", URDF_SCENARIO, None, {}, None),
     ("URDF not XML", URDF_SCENARIO, "<robot", {}, None),
     ("the Panda example before its URDF is written",

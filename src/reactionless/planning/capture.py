@@ -122,6 +122,7 @@ from reactionless.dynamics.reactionless import null_space_projector
 from reactionless.errors import PlanningError
 from reactionless.math.rotations import normalised_quaternion, quat_rotate
 from reactionless.model.robot import FloatingBaseModel, State
+from reactionless.model.urdf import inertia_problem
 from reactionless.planning.absorption import (
     DEFAULT_ABSORB_FREQUENCY,
     absorb,
@@ -322,9 +323,13 @@ class CaptureParams(StrategyParams):
     search_budget: int = pydantic.Field(DEFAULT_SEARCH_BUDGET, ge=1)
 
     @pydantic.model_validator(mode="after")
-    def _absorb_needs_mass(self):
+    def _a_physical_target(self):
         if self.absorb_duration is not None and self.target_mass is None:
             raise ValueError("absorb_duration needs target_mass (the body the arm holds)")
+        if self.target_inertia is not None:
+            problem = inertia_problem(np.diag(self.target_inertia))
+            if problem is not None:
+                raise ValueError(f"target_inertia: {problem}")
         return self
 
 
