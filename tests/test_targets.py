@@ -263,3 +263,17 @@ def test_a_capture_of_a_tumbling_target_grasps_its_handle_with_the_base_still():
     _, w, _, _ = body_motion(target, m["capture_time_s"])
     assert not np.allclose(w, params["target_spin"], atol=1e-4)
     assert m["impact_impulse_ns"] > 0.0
+
+
+@settings(max_examples=12, deadline=None, derandomize=True)
+@given(sides=st.tuples(*[st.floats(0.2, 2.0)] * 3), spin=vec, t=st.floats(0.0, 250.0))
+def test_a_tumbling_body_keeps_its_angular_momentum_and_energy(sides, spin, t):
+    a, b, c = sides  # a box: its moments always satisfy the triangle inequality
+    moments = np.array([b * b + c * c, a * a + c * c, a * a + b * b]) / 12.0
+    target = _tumbler(spin, moments)
+    R, w = target.attitude(t)
+    body = R.T @ w
+    np.testing.assert_allclose(R @ (moments * body), moments * spin, atol=1e-9)
+    assert 0.5 * body @ (moments * body) == pytest.approx(0.5 * spin @ (moments * spin),
+                                                          rel=1e-8, abs=1e-14)
+    np.testing.assert_allclose(R.T @ R, np.eye(3), atol=1e-9)
