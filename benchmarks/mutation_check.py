@@ -104,6 +104,34 @@ MUTATIONS = [
         ("tests/test_physics.py::test_mass_matrix_is_symmetric_positive_definite",),
         "equations_of_motion: M to the mixed convention with T instead of T^T on the right",
     ),
+    Mutation(
+        "src/reactionless/dynamics/impact.py",
+        "nu_after = np.linalg.solve(M_after, M @ nu + SJ.T @ G @ V)",
+        "nu_after = np.linalg.solve(M_after, M @ nu)",
+        ("tests/test_absorption.py",),
+        "weld_impact: the target's own momentum left out",
+    ),
+    Mutation(
+        "src/reactionless/model/robot.py",
+        "pin.Inertia(mass, c, inertia), frame.placement)",
+        "pin.Inertia(mass, c, inertia), pin.SE3.Identity())",
+        ("tests/test_absorption.py",),
+        "with_payload: the body placed at the joint instead of the end-effector frame",
+    ),
+    Mutation(
+        "src/reactionless/planning/absorption.py",
+        "kd=2.0 * frequency,",
+        "kd=frequency,",
+        ("tests/test_absorption.py",),
+        "absorb: the hold under-damped",
+    ),
+    Mutation(
+        "src/reactionless/planning/targets.py",
+        "return np.concatenate([qdot, np.cross(moments * w, w) / moments])",
+        "return np.concatenate([qdot, np.cross(w, moments * w) / moments])",
+        ("tests/test_targets.py",),
+        "a tumbling target: Euler's equations with the gyroscopic term's sign flipped",
+    ),
 ]
 
 
