@@ -277,3 +277,62 @@ def test_a_tumbling_body_keeps_its_angular_momentum_and_energy(sides, spin, t):
     assert 0.5 * body @ (moments * body) == pytest.approx(0.5 * spin @ (moments * spin),
                                                           rel=1e-8, abs=1e-14)
     np.testing.assert_allclose(R.T @ R, np.eye(3), atol=1e-9)
+
+
+def test_a_standoff_point_is_short_of_the_grasp_point_on_the_given_side():
+    from reactionless.planning.capture import StandoffTarget
+
+    grasp = MovingTarget(point=np.array([1.0, 0.0, 0.0]), velocity0=np.array([0.0, 0.01, 0.0]))
+    aim = StandoffTarget(grasp, 0.05, np.array([0.0, 0.0, 0.0]))
+    t = np.array([0.0, 10.0])
+    offset = aim.position(t) - grasp.position(t)
+    np.testing.assert_allclose(np.linalg.norm(offset, axis=1), 0.05)
+    np.testing.assert_allclose(offset[0], [-0.05, 0.0, 0.0])  # towards the side
+    np.testing.assert_array_equal(aim.velocity(t), grasp.velocity(t))
+
+
+def _moving_capture(match: bool, **extra):
+    from reactionless.planning.base import run_strategy
+
+    model = builtin_model("paper-planar3")
+    start = model.state([-1.3, 2.9, 2.6])
+    moving = {"target": [2.8, -0.5], "target_velocity": [0.0, 0.005],
+              "target_orbit_rate": N_LEO, "target_handle": [0.15, 0.0],
+              "target_spin": [0.0, 0.0, 0.02], "match_velocity": match, **extra}
+    return run_strategy(model, start, "capture", moving)
+
+
+def test_matching_the_grasp_points_velocity_arrives_slower_relative_to_it():
+    """``match_velocity``: the plan stops short, the matching stage brings the end-effector
+    onto the moving handle at its velocity: the speed relative to it at capture (and the
+    grasp's impulse) at most half the at-rest arrival's, the base still."""
+    plain, matched = _moving_capture(False, target_mass=50.0), _moving_capture(True,
+                                                                             target_mass=50.0)
+    a, b = plain.metrics, matched.metrics
+    assert plain.status == matched.status == "captured"
+    assert b["match_time_s"] is not None and b["match_planned_miss_m"] < 1e-3
+    assert b["capture_relative_speed_m_s"] < 0.6 * a["capture_relative_speed_m_s"]
+    assert b["impact_impulse_ns"] < a["impact_impulse_ns"]
+    assert b["base_attitude_change_rad"] < 1e-12
+    # without it, no matching stage; a fixed target never has one
+    assert a["match_time_s"] is None and not a["match_velocity"]
+
+
+def test_the_matching_profile_meets_the_grasp_point_at_its_velocity():
+    from reactionless.planning import capture as C
+
+    model = builtin_model("satellite-7dof")
+    start = model.state([0.0, 0.6, 0.0, -1.2, 0.0, 0.9, 0.0])
+    ee = end_effector_position(model, start)
+    target = MovingTarget(point=ee + [0.04, 0.02, -0.01], velocity0=np.array([-0.004, 0.0, 0.0]))
+    params = C.CaptureParams(target=target.point.tolist())
+    plan = C.plan_matching(model, start, target, params, t0=2.0)
+    assert plan.found and plan.miss_m < 1e-3
+    prof, kin = plan.profile, plan.profile.kin
+    t = 2.0 + prof.t * plan.duration_s
+    terms = kin.terms(prof.y)
+    gap = np.linalg.norm(terms.ee - target.position(t), axis=1)
+    k = int(np.argmin(gap))
+    v_ee = terms.Jg[k, :3, :] @ prof.yd[k, kin.na:] / plan.duration_s
+    np.testing.assert_allclose(v_ee, target.velocity(t[k]), atol=2e-5)  # 0.4 cm/s target
+    assert np.abs(prof.yd[0, kin.na:]).max() / plan.duration_s < 1e-6  # it starts at rest

@@ -118,6 +118,7 @@ from scipy.sparse.linalg import spsolve
 from reactionless.control import torque_limits
 from reactionless.dynamics.eom import free_base_solve, pinocchio_mass_and_bias
 from reactionless.dynamics.impact import grasp_impact, weld_impact
+from reactionless.dynamics.kinematics import end_effector_position
 from reactionless.dynamics.reactionless import null_space_projector
 from reactionless.errors import PlanningError
 from reactionless.math.rotations import normalised_quaternion, quat_rotate
@@ -140,6 +141,7 @@ from reactionless.planning.targets import (
     body_motion,
     capture_sample,
     check_reachable,
+    moves,
     moving_target,
     target_vector,
 )
@@ -230,6 +232,14 @@ STALLED_TRACKING_STEPS, STALLED_STEPS_PER_KNOT = 20_000, 40
 INTERCEPT_PLANS = 3
 #: An intercept's next plan lasts this many times the last one at least (:func:`intercept_aim`).
 INTERCEPT_SLACK = 1.25
+#: With ``match_velocity``: the plan stops this many capture tolerances short of the moving
+#: grasp point (on the side the end-effector comes from) ...
+MATCH_STANDOFF = 5.0
+#: ... and the matching stage closes that gap in this many times the time the grasp point
+#: takes to cover it (at least ``min_duration``), ...
+MATCH_TIME_FACTOR = 4.0
+#: ... then follows the grasp point for this share of that time more.
+MATCH_FOLLOW = 0.5
 
 
 class CaptureParams(StrategyParams):
@@ -268,6 +278,12 @@ class CaptureParams(StrategyParams):
         phase.
     absorb_frequency : float
         The hold's natural frequency, rad/s (critically damped).
+    match_velocity : bool
+        For a moving target: arrive moving with the grasp point instead of at rest. The
+        plan stops :data:`MATCH_STANDOFF` capture tolerances short of it, and a reactionless
+        stage (:func:`plan_matching`) then brings the end-effector onto it with its
+        velocity: the speed relative to the grasp point at capture, and the grasp's
+        impact, shrink (metrics ``match_*``).
     capture_tolerance : float
         Capture radius, m.
     max_joint_rate : float
@@ -310,6 +326,7 @@ class CaptureParams(StrategyParams):
         None, min_length=3, max_length=3)
     absorb_duration: float | None = pydantic.Field(None, gt=0)
     absorb_frequency: float = pydantic.Field(DEFAULT_ABSORB_FREQUENCY, gt=0)
+    match_velocity: bool = False
     capture_tolerance: float = pydantic.Field(DEFAULT_CAPTURE_TOLERANCE, gt=0)
     max_joint_rate: float = pydantic.Field(DEFAULT_CAPTURE_RATE, gt=0)
     min_duration: float = pydantic.Field(5.0, gt=0)
@@ -354,9 +371,12 @@ def progress(s, ramp: float = 0.5):
     ``ramp`` >= 0.5: :func:`smoothstep` (its rate peaks at 1.875). Below: the rate rises
     as ``smoothstep(s / ramp)`` over the first ``ramp`` of ``s``, stays constant, and falls
     symmetrically over the last (a smooth trapezoid, peak ``1 / (1 - ramp)``). Either way
-    the path starts and ends at rest with zero acceleration.
+    the path starts and ends at rest with zero acceleration. ``ramp`` 0: ``sigma = s`` (a
+    path whose curve itself starts at rest and ends moving: :func:`plan_matching`).
     """
     s = np.asarray(s, dtype=float)
+    if ramp <= 0.0:  # uniform: the path's own curve sets the rates at its ends
+        return s.copy(), np.ones_like(s)
     if ramp >= 0.5:
         return smoothstep(s), _bump(s)
     c = 1.0 / (1.0 - ramp)
@@ -1334,15 +1354,23 @@ def timed_plan(model: FloatingBaseModel, kin: ZeroMomentumKinematics, y0: np.nda
     if torque_limits is not None:
         torques = unit_time_torques(model, kin, profile)
         T = max(T, float(np.sqrt(np.max(torques / (TORQUE_SHARE * torque_limits)))))
-    # a plan stops at the limits less the margin: the tracked arm, braking from the plan's
-    # rate, stays within the limits themselves
+    return stopped_plan(model, kin, y0, law, params, t0=t0, T=T,
+                        end=t0 + T + params.settle_time), T
+
+
+def stopped_plan(model: FloatingBaseModel, kin: ZeroMomentumKinematics, y0: np.ndarray,
+                 law: PathLaw, params: CaptureParams, *, t0: float, T: float, end: float
+                 ) -> Plan:
+    """The plan running ``law`` over ``[t0, t0 + T]`` (s), to ``end``, with its stops.
+
+    A plan stops at the joint limits less ``limit_margin``: the tracked arm, braking from
+    the plan's rate, stays within the limits themselves.
+    """
     lower, upper = joint_bounds(model, params.limit_margin)
     inner = model.has_joint_limits and bool(np.all(lower < upper))
     limit = joint_limit_event(model.with_limits(joint_limits=np.column_stack([lower, upper]))
                               if inner else model, y0[kin.na:], kin.na)
-    plan = Plan(kin, y0, law.law(t0, T), t0, t0 + T + params.settle_time,
-                () if limit is None else (limit,))
-    return plan, T
+    return Plan(kin, y0, law.law(t0, T), t0, end, () if limit is None else (limit,))
 
 
 def profile_miss(kin: ZeroMomentumKinematics, profile: Reference, goal: np.ndarray,
@@ -1419,6 +1447,111 @@ def plan_approach(model: FloatingBaseModel, state: State, goal: np.ndarray,
                          torque_limits=run_torque_limits(model, ctx), at_least=at_least)
     return CapturePlan(plan, np.array([state.q, state.q]), miss, bool(miss < enough), T, 0, 0,
                        law, profile, goal=np.asarray(goal, dtype=float))
+
+
+@dataclass(frozen=True)
+class StandoffTarget:
+    """A point ``distance`` (m) short of a moving target's grasp point, towards ``side``.
+
+    What a ``match_velocity`` plan aims at (the end-effector stops short of the grasp point
+    on the side it comes from; :func:`plan_matching` takes it from there). ``side`` (3,) m:
+    the end-effector at the run's start.
+    """
+
+    target: object
+    distance: float
+    side: np.ndarray
+
+    moving = True
+
+    def position(self, t):
+        """Position (3,) m at time ``t`` (s); (N, 3) for times (N,)."""
+        p = np.asarray(self.target.position(t), dtype=float)
+        towards = self.side - p
+        norm = np.linalg.norm(towards, axis=-1, keepdims=True)
+        return p + self.distance * np.where(norm > 1e-12, towards / np.maximum(norm, 1e-300),
+                                            0.0)
+
+    def velocity(self, t):
+        """The grasp point's velocity (3,) m/s (the offset's own rate is left out)."""
+        return self.target.velocity(t)
+
+
+def plan_matching(model: FloatingBaseModel, state: State, target: Target,
+                  params: CaptureParams, *, t0: float) -> CapturePlan:
+    """A reactionless stage from ``state`` at ``t0`` (s) onto a moving grasp point, at its speed.
+
+    With ``p_0`` the end-effector at ``t0``, ``p_h(t)`` the grasp point and
+    ``g = smoothstep((t - t0) / T_m)``, the end-effector is asked to follow
+    ``p(t) = (1 - g) p_0 + g p_h(t)``: at rest at ``t0``, on the grasp point and moving with
+    it from ``t0 + T_m`` on (for :data:`MATCH_FOLLOW` ``T_m`` more), within the reaction
+    null space (:class:`PathLaw` with uniform progress, the joints held where the
+    end-effector leaves them free). ``T_m`` is :data:`MATCH_TIME_FACTOR` times the time
+    the grasp point takes to cover the gap at its speed, at least ``min_duration``: not
+    rescaled by the rates (the target keeps its own time). ``miss_m`` is how close the
+    profile comes to the grasp point (at the same time) before it leaves the joint limits
+    less the margin or its rates exceed ``max_joint_rate``, ``goal`` the grasp point then;
+    ``found`` where that is within ``capture_tolerance / 10`` (the tracked run is captured
+    there; following the grasp point on may run into a fold of ``J_g P``).
+    """
+    kin = ZeroMomentumKinematics(model, state)
+    y0 = kin.initial_vector(state)
+    rows = independent_rows(model)
+    p0 = kin.terms(y0).ee
+    gap = float(np.linalg.norm((np.asarray(target.position(t0)) - p0)[rows]))
+    speed = float(np.linalg.norm(np.asarray(target.velocity(t0))[rows]))
+    T_m = max(params.min_duration, MATCH_TIME_FACTOR * gap / max(speed, 1e-9))
+    T = (1.0 + MATCH_FOLLOW) * T_m
+    s = np.linspace(0.0, 1.0, max(params.samples, 100) + 1)
+    g = smoothstep(np.clip(s * T / T_m, 0.0, 1.0))[:, None]
+    curve = (1.0 - g) * p0 + g * np.asarray(target.position(t0 + s * T), dtype=float)
+    q = np.asarray(y0[kin.na:], dtype=float)
+    # the joints held on as many knots as the curve has: the profile's step budget and its
+    # sampling follow the knots (PathLaw.profile)
+    law = PathLaw(make_interp_spline(s, np.repeat(q[None], len(s), axis=0), k=1),
+                  make_interp_spline(s, curve[:, rows], k=3), max(model.reach(), 0.1),
+                  ramp=0.0, band=APPROACH_BAND)
+    profile = law.profile(kin, y0, params.samples)
+    # the run is captured where the end-effector first meets the grasp point: how close the
+    # profile comes, within the stops, before its rates exceed the bounds
+    lower, upper = joint_bounds(model, params.limit_margin)
+    qs = profile.y[:, kin.na:]
+    rates = np.abs(profile.yd[:, kin.na:]) / T
+    fine = np.cumprod(np.all((qs >= lower) & (qs <= upper), axis=1)
+                      & np.all(rates <= RATE_MARGIN * joint_rate_bounds(
+                          model, params.max_joint_rate), axis=1)).astype(bool)
+    times = t0 + profile.t * T
+    gaps = np.linalg.norm((kin.terms(profile.y).ee - target.position(times))[:, rows], axis=1)
+    k = int(np.argmin(np.where(fine, gaps, np.inf))) if fine.any() else 0
+    miss = float(gaps[k]) if fine.any() else float(gaps[0])
+    plan = stopped_plan(model, kin, y0, law, params, t0=t0, T=T, end=t0 + T)
+    return CapturePlan(plan, np.array([q, q]), miss, bool(miss < params.capture_tolerance / 10),
+                       T, 0, 0, law, profile, goal=np.asarray(target.position(times[k]),
+                                                              dtype=float))
+
+
+def _matching_stage(model: FloatingBaseModel, result: SimulationResult, target: Target,
+                    params: CaptureParams, ctx: RunContext, info: dict) -> SimulationResult:
+    """The tracked run ``result`` with the matching stage from its end (:func:`plan_matching`).
+
+    Planned where the run ended within :data:`APPROACH_RADIUS` (times the reach) of the
+    grasp point, tracked where its profile gets there (``found``). Fills ``info``'s
+    ``match_*`` entries.
+    """
+    t1 = float(result.t[-1])
+    rows = independent_rows(model)
+    error = float(np.linalg.norm((result.ee_position[-1]
+                                  - np.asarray(target.position(t1)))[rows]))
+    info["match_start_error_m"] = error
+    if error >= APPROACH_RADIUS * max(model.reach(), 0.1):
+        return result
+    matching = plan_matching(model, result.final_state, target, params, t0=t1)
+    info["match_planned_miss_m"] = matching.miss_m
+    second = _tracked(model, result, matching, matching.found, target, params, ctx, info,
+                      "match", f"no reactionless stage that matches the target's velocity "
+                      f"from there (it would end {matching.miss_m:.3g} m away)",
+                      f"matching the target's velocity over {matching.duration_s:.2f} s")
+    return result if second is None else SimulationResult.concatenate([result, second])
 
 
 def _approach_stage(model: FloatingBaseModel, result: SimulationResult, target: Target,
@@ -1556,7 +1689,10 @@ def run_capture(model, initial, params: CaptureParams, ctx: RunContext):
     """Run ``capture`` (see module docstring)."""
     target = capture_target(model, initial, params)
     check_reachable(model, initial, target.position(0.0))
-    found = plan_capture(model, initial, target, params, ctx=ctx)
+    matching = params.match_velocity and moves(target)
+    aim = (StandoffTarget(target, MATCH_STANDOFF * params.capture_tolerance,
+                          end_effector_position(model, initial)) if matching else target)
+    found = plan_capture(model, initial, aim, params, ctx=ctx)
     tol = params.capture_tolerance
     reference = found.reference(ctx.knot_dt)
     run_ctx = _bounded(ctx, found.found, len(reference.t))
@@ -1574,7 +1710,11 @@ def run_capture(model, initial, params: CaptureParams, ctx: RunContext):
             "intercept_plans": found.intercept_plans,
             "intercept_miss_m": found.intercept_miss_m,
             "follow_up_start_error_m": None, "follow_up_planned_miss_m": None,
-            "follow_up_time_s": None, "follow_up_duration_s": None, "replans": 0}
+            "follow_up_time_s": None, "follow_up_duration_s": None, "replans": 0,
+            "match_velocity": params.match_velocity, "match_start_error_m": None,
+            "match_planned_miss_m": None, "match_time_s": None, "match_duration_s": None}
+    if matching and result.status == "timeout":  # stopped behind the moving grasp point
+        result = _matching_stage(model, result, target, params, run_ctx, info)
     if result.status == "timeout":  # the plan ran to its end and left the arm off the target
         result = _approach_stage(model, result, target, params, run_ctx, info)
     if result.status == "timeout":  # and the approach did not get there
