@@ -43,8 +43,9 @@ RESULTS_FILE = "results.parquet"
 CHUNKS_DIR = "chunks"
 #: Metrics summarised against the axes, when the runs report them.
 SWEEP_METRICS = ("base_attitude_change_rad", "final_position_error_m", "capture_time_s",
-                 "max_abs_torque_nm", "wall_time_s", "absorb_settle_time_s",
-                 "absorb_max_torque_nm", "locked_angular_velocity_rad_s")
+                 "max_abs_torque_nm", "wall_time_s", "capture_relative_speed_m_s",
+                 "impact_impulse_ns", "absorb_settle_time_s", "absorb_max_torque_nm",
+                 "locked_angular_velocity_rad_s")
 #: Metrics drawn on a logarithmic scale.
 LOG_METRICS = ("base_attitude_change_rad", "final_position_error_m", "momentum_drift_rel")
 #: Bins of a random axis column (quantiles) in the tables and line plots, and in heat maps.
