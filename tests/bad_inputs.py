@@ -60,6 +60,13 @@ def _swap(old: str, new: str, text: str = SCENARIO) -> str:
     return text.replace(old, new, 1)
 
 
+def _capture(strategy: str) -> str:
+    """:data:`SCENARIO` with a ``capture`` strategy on the paper's target, plus ``strategy``."""
+    return _swap('kind = "joint-trajectory"\nprofile = "cycloidal"\n'
+                 "q_final = [-1.5708, -1.5708, -1.5708]\nduration = 1.0\n"
+                 'tracking = "pd"', 'kind = "capture"\ntarget = [2.8, -0.5]\n' + strategy)
+
+
 def _link3(old: str, new: str) -> str:
     """planar_chain_urdf(3) with one change in link3's <inertial> (or anywhere)."""
     text = planar_chain_urdf(3)
@@ -105,25 +112,13 @@ SCENARIO_CASES = [
                                  'tracking = "pd"', 'kind = "hdc"\ntarget = [9.0, 9.0]'),
      None, {}, None),
     ("moving target's `target_velocity` with a NaN",
-     _swap('kind = "joint-trajectory"\nprofile = "cycloidal"\n'
-           "q_final = [-1.5708, -1.5708, -1.5708]\nduration = 1.0\n"
-           'tracking = "pd"', 'kind = "capture"\ntarget = [2.8, -0.5]\n'
-           "target_velocity = [0.0, nan]"), None, {}, None),
+     _capture("target_velocity = [0.0, nan]"), None, {}, None),
     ("planar target spinning about x",
-     _swap('kind = "joint-trajectory"\nprofile = "cycloidal"\n'
-           "q_final = [-1.5708, -1.5708, -1.5708]\nduration = 1.0\n"
-           'tracking = "pd"', 'kind = "capture"\ntarget = [2.8, -0.5]\n'
-           "target_handle = [0.1, 0.0]\ntarget_spin = [0.1, 0.0, 0.0]"), None, {}, None),
+     _capture("target_handle = [0.1, 0.0]\ntarget_spin = [0.1, 0.0, 0.0]"), None, {}, None),
     ("`absorb_duration` without `target_mass`",
-     _swap('kind = "joint-trajectory"\nprofile = "cycloidal"\n'
-           "q_final = [-1.5708, -1.5708, -1.5708]\nduration = 1.0\n"
-           'tracking = "pd"', 'kind = "capture"\ntarget = [2.8, -0.5]\n'
-           "absorb_duration = 5.0"), None, {}, None),
+     _capture("absorb_duration = 5.0"), None, {}, None),
     ("`target_inertia` no rigid body has",
-     _swap('kind = "joint-trajectory"\nprofile = "cycloidal"\n'
-           "q_final = [-1.5708, -1.5708, -1.5708]\nduration = 1.0\n"
-           'tracking = "pd"', 'kind = "capture"\ntarget = [2.8, -0.5]\n'
-           "target_mass = 10.0\ntarget_inertia = [1.0, 1.0, 3.0]"), None, {}, None),
+     _capture("target_mass = 10.0\ntarget_inertia = [1.0, 1.0, 3.0]"), None, {}, None),
     ("URDF file missing", URDF_SCENARIO, None, {}, None),
     ("URDF not XML", URDF_SCENARIO, "<robot", {}, None),
     ("the Panda example before its URDF is written",
