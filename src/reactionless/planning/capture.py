@@ -97,11 +97,16 @@ previous aim deciding when that is (:data:`INTERCEPT_PLANS` searches at most), a
 approach from the tracked state does the same; the run is captured when the end-effector
 is within the tolerance of the target's position at the same time. The arm arrives at
 rest: the speed relative to the grasp point at capture (``capture_relative_speed_m_s``) is
-the target's own.
+the target's own, unless ``match_velocity``: then the plan stops short of the grasp point
+(:class:`StandoffTarget`) and a reactionless stage meets it at its velocity
+(:func:`plan_matching`). With ``target_inertia`` a spin off the body's principal axes
+tumbles.
 
 **Grasp impact.** With ``target_mass`` (and ``target_inertia``) the run reports the
 plastic impact of grasping the free target at the capture sample (:func:`impact_metrics`,
-:func:`~reactionless.dynamics.impact.grasp_impact`).
+:func:`~reactionless.dynamics.impact.grasp_impact`); with ``absorb_duration`` the gripper
+then holds it (:func:`~reactionless.dynamics.impact.weld_impact`) and the arm absorbs its
+momentum (:func:`absorption_stage`, :mod:`reactionless.planning.absorption`).
 """
 
 from __future__ import annotations
@@ -1713,7 +1718,7 @@ def run_capture(model, initial, params: CaptureParams, ctx: RunContext):
             "follow_up_time_s": None, "follow_up_duration_s": None, "replans": 0,
             "match_velocity": params.match_velocity, "match_start_error_m": None,
             "match_planned_miss_m": None, "match_time_s": None, "match_duration_s": None}
-    if matching and result.status == "timeout":  # stopped behind the moving grasp point
+    if matching and result.status == "timeout":  # stopped short of the moving grasp point
         result = _matching_stage(model, result, target, params, run_ctx, info)
     if result.status == "timeout":  # the plan ran to its end and left the arm off the target
         result = _approach_stage(model, result, target, params, run_ctx, info)
