@@ -127,8 +127,8 @@ MUTATIONS = [
     ),
     Mutation(
         "src/reactionless/planning/targets.py",
-        "return np.concatenate([qdot, np.cross(moments * w, w) / moments])",
-        "return np.concatenate([qdot, np.cross(w, moments * w) / moments])",
+        "np.cross(moments * w, w) / moments])",
+        "np.cross(w, moments * w) / moments])",
         ("tests/test_targets.py",),
         "a tumbling target: Euler's equations with the gyroscopic term's sign flipped",
     ),

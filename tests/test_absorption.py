@@ -26,6 +26,7 @@ from reactionless.dynamics import (
 )
 from reactionless.model.robot import FloatingBaseModel
 from reactionless.planning.absorption import (
+    ABSORPTION_METRICS,
     SETTLED_RATE,
     absorb,
     absorption_metrics,
@@ -249,6 +250,7 @@ def test_the_hold_is_the_damped_closed_form_and_ends_at_the_locked_stacks_spin(n
     np.testing.assert_allclose(run.final_state.base_angular_velocity, spin,
                                atol=1e-7 * np.abs(spin).max())
     m = absorption_metrics(run)
+    assert tuple(m) == ABSORPTION_METRICS  # what a capture that did not capture reports as None
     assert m["absorb_status"] == "completed" and m["absorb_duration_s"] == pytest.approx(20.0)
     # |q - q_grasp|' = |qd+| (1 - w t) exp(-w t): below the settled rate from the closed form
     peak = np.abs(grasp.state.qd).max()

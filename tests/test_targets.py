@@ -33,7 +33,7 @@ vec = st.tuples(small, small, small).map(np.array)
 
 def _hill_positions(target: MovingTarget, t: np.ndarray) -> np.ndarray:
     """The centre's position in the Hill frame (N, 3): the inertial ones turned back."""
-    p = target.position(t) - target._turned_handle(t) - target.origin
+    p = target.position(t) - target._turned_handle(t)[0] - target.origin
     c, s = np.cos(target.orbit_rate * t), np.sin(target.orbit_rate * t)
     return np.stack([c * p[:, 0] + s * p[:, 1], -s * p[:, 0] + c * p[:, 1], p[:, 2]], axis=1)
 

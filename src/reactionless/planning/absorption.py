@@ -36,6 +36,12 @@ from reactionless.simulation import IntegratorSettings, SimulationResult, simula
 DEFAULT_ABSORB_FREQUENCY = 2.0
 #: Joint rate below which the arm has come to rest relative to the base, rad/s.
 SETTLED_RATE = 1e-3
+#: The keys of :func:`absorption_metrics`.
+ABSORPTION_METRICS = (
+    "absorb_status", "absorb_duration_s", "absorb_settle_time_s",
+    "absorb_final_joint_rate_rad_s", "absorb_max_torque_nm", "absorb_base_attitude_change_rad",
+    "absorb_base_angular_velocity_rad_s", "locked_angular_velocity_rad_s",
+    "absorb_torque_saturated", "absorb_saturated_time_s")
 
 
 def locked_angular_velocity(model: FloatingBaseModel, state: State) -> np.ndarray:

@@ -130,6 +130,7 @@ from reactionless.math.rotations import normalised_quaternion, quat_rotate
 from reactionless.model.robot import FloatingBaseModel, State
 from reactionless.model.urdf import inertia_problem
 from reactionless.planning.absorption import (
+    ABSORPTION_METRICS,
     DEFAULT_ABSORB_FREQUENCY,
     absorb,
     absorption_metrics,
@@ -1528,7 +1529,7 @@ def plan_matching(model: FloatingBaseModel, state: State, target: Target,
     times = t0 + profile.t * T
     gaps = np.linalg.norm((kin.terms(profile.y).ee - target.position(times))[:, rows], axis=1)
     k = int(np.argmin(np.where(fine, gaps, np.inf))) if fine.any() else 0
-    miss = float(gaps[k]) if fine.any() else float(gaps[0])
+    miss = float(gaps[k])
     plan = stopped_plan(model, kin, y0, law, params, t0=t0, T=T, end=t0 + T)
     return CapturePlan(plan, np.array([q, q]), miss, bool(miss < params.capture_tolerance / 10),
                        T, 0, 0, law, profile, goal=np.asarray(target.position(times[k]),
@@ -1790,11 +1791,8 @@ def absorption_stage(result: SimulationResult, target: Target, params: CapturePa
     capture) to its info, and that run as :attr:`absorption`.
     """
     keys = ("weld_impulse_ns", "weld_moment_impulse_nms", "weld_energy_loss_j",
-            "weld_base_angular_velocity_rad_s", "absorb_status", "absorb_duration_s",
-            "absorb_settle_time_s", "absorb_final_joint_rate_rad_s", "absorb_max_torque_nm",
-            "absorb_base_attitude_change_rad", "absorb_base_angular_velocity_rad_s",
-            "locked_angular_velocity_rad_s", "absorb_torque_saturated",
-            "absorb_saturated_time_s", "payload_centre_m", "payload_inertia_kg_m2")
+            "weld_base_angular_velocity_rad_s", "payload_centre_m", "payload_inertia_kg_m2",
+            *ABSORPTION_METRICS)
     info = {**result.info, **dict.fromkeys(keys),
             "absorb_frequency_rad_s": params.absorb_frequency}
     k = capture_sample(result, target, params.capture_tolerance)

@@ -19,7 +19,7 @@ from scipy.integrate import solve_ivp
 from reactionless.dynamics.kinematics import center_of_mass, end_effector_velocity
 from reactionless.errors import PlanningError, ShapeError
 from reactionless.math import as_vector
-from reactionless.math.rotations import quat_to_matrix, skew
+from reactionless.math.rotations import quat_rate, quat_to_matrix, skew
 from reactionless.model.robot import PLANAR, FloatingBaseModel, State
 from reactionless.simulation import SimulationResult
 
@@ -184,13 +184,9 @@ class MovingTarget:
         moments = np.asarray(self.inertia, dtype=float)
 
         def rhs(_, y):
-            x, y_, z, s = y[:4]
             w = y[4:]
-            qdot = 0.5 * np.array([s * w[0] + y_ * w[2] - z * w[1],
-                                   s * w[1] + z * w[0] - x * w[2],
-                                   s * w[2] + x * w[1] - y_ * w[0],
-                                   -(x * w[0] + y_ * w[1] + z * w[2])])
-            return np.concatenate([qdot, np.cross(moments * w, w) / moments])
+            return np.concatenate([quat_rate(y[:4], w, frame="body"),
+                                   np.cross(moments * w, w) / moments])
 
         needed = int(np.floor(float(ts.max()) / TUMBLE_CHUNK_S)) + 1 if len(ts) else 0
         while len(self._chunks) < needed:
@@ -208,12 +204,12 @@ class MovingTarget:
         R = quat_to_matrix(Y[:, :4] / np.linalg.norm(Y[:, :4], axis=1, keepdims=True))
         return R, np.einsum("kij,kj->ki", R, Y[:, 4:])
 
-    def _turned_handle(self, t: np.ndarray) -> np.ndarray:
-        """The grasp point less the centre (N, 3) at times ``t`` (N,)."""
+    def _turned_handle(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The grasp point less the centre (N, 3) and the angular velocity (N, 3) at ``t`` (N,)."""
         if not np.any(self.spin):
-            return np.broadcast_to(self.handle, (len(t), 3)).copy()
-        R, _ = self.attitude(t)
-        return R @ self.handle
+            return np.broadcast_to(self.handle, (len(t), 3)).copy(), np.zeros((len(t), 3))
+        R, w = self.attitude(t)
+        return R @ self.handle, w
 
     def _states(self, t) -> tuple[np.ndarray, np.ndarray, tuple]:
         ts = np.atleast_1d(np.asarray(t, dtype=float))
@@ -224,8 +220,7 @@ class MovingTarget:
             c, s = np.cos(n * ts), np.sin(n * ts)
             r = np.stack([c * r[:, 0] - s * r[:, 1], s * r[:, 0] + c * r[:, 1], r[:, 2]], axis=1)
             v = np.stack([c * v[:, 0] - s * v[:, 1], s * v[:, 0] + c * v[:, 1], v[:, 2]], axis=1)
-        h = self._turned_handle(ts)
-        w = self.attitude(ts)[1] if np.any(self.spin) else np.zeros((len(ts), 3))
+        h, w = self._turned_handle(ts)
         return self.origin + r + h, v + np.cross(w, h), np.shape(t)
 
     def position(self, t):
