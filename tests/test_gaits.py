@@ -6,14 +6,19 @@ import pytest
 from reactionless.dynamics.reactionless import null_space_projector
 from reactionless.model import builtin_model
 from reactionless.planning.capture import (
+    GAIT_GOAL_CLEARANCE,
+    GAIT_MAX_KNOTS,
     Transcription,
+    gait_goal,
     goal_configuration,
     joint_bounds,
     path_law,
 )
 from reactionless.planning.common import independent_rows
 from reactionless.planning.gaits import (
+    CLEARANCE,
     STEP,
+    Gait,
     approach,
     coupling,
     loop_effects,
@@ -25,6 +30,7 @@ from reactionless.planning.gaits import (
     ring,
     ring_steps,
     steer,
+    within,
 )
 from reactionless.planning.kinematics import ZeroMomentumKinematics
 
@@ -150,3 +156,96 @@ def test_a_gait_reaches_a_goal_configuration_off_the_start_leaf(paper_path):
         misses.append(np.linalg.norm((kin.terms(ref.y[-1]).ee - goal)[path.rows]))
         assert np.abs(ref.y[:, 0] - ref.y[0, 0]).max() < 1e-9  # the base attitude never moves
     assert misses[0] > 3 * misses[1] > 9 * misses[2] and misses[2] < 1e-3
+
+
+def test_a_gait_makes_each_area_with_loops_within_its_radius():
+    """However large an area, its loops keep the site's radius: more loops, not wider ones
+    (wider loops drift into the joint limits)."""
+    gait = Gait(np.zeros(3), np.zeros(3), np.array([5.0, -0.3, 0.0]), radius=0.5)
+    counts = gait.counts
+    assert counts == [7, 1, 0]  # 5 / (pi 0.25) = 6.4 loops
+    for area, count in zip(gait.areas, counts, strict=True):
+        if count:
+            assert np.sqrt(abs(area) / count / np.pi) <= 0.5 + 1e-12
+    assert gait.knots_estimate() == ring_steps(np.sqrt(5.0 / 7 / np.pi), 7) + ring_steps(
+        np.sqrt(0.3 / np.pi), 1)
+    assert gait.counts_for(np.array([10.0, 0.0, 0.0]))[0] == 13  # twice the area: 13 loops
+    assert gait.knots_estimate(np.array([10.0, 0.0, 0.0])) > gait.knots_estimate()
+
+
+def test_steer_leaves_out_goal_configurations_that_were_not_found(paper_path):
+    path, kin = paper_path, paper_path.kin
+    y = path.y0.copy()
+    y[kin.na:] = [2.2, -0.6, 1.7]
+    goal = kin.terms(y).ee
+    said = []
+    assert steer(path, np.random.default_rng(0), lambda q: None, sites=8, goals=2, tries=2,
+                 max_knots=1500, say=said.append) is None
+    assert said == ["capture loop gaits: no goal configuration found"]
+    calls = []
+
+    def every_other(q):
+        calls.append(q)
+        return None if len(calls) % 2 else goal_configuration(path, goal, q)
+
+    knots = steer(path, np.random.default_rng(0), every_other, sites=8, goals=4, tries=2,
+                  max_knots=1500)
+    assert knots is not None and len(calls) == 4
+    assert np.linalg.norm(path.end_effector(knots[-1:])[0] - goal) < 1e-4
+
+
+@pytest.fixture(scope="module")
+def planar3_s41_case0():
+    """A random planar arm's case whose goal configurations from random draws end on the
+    bounds (benchmarks/capture_sets.py, seed 41, case 0)."""
+    import sys
+    from pathlib import Path
+    bench = Path(__file__).resolve().parents[1] / "benchmarks"
+    sys.path.insert(0, str(bench))
+    try:
+        import arms
+        import capture_sets
+    finally:
+        sys.path.remove(str(bench))
+    arm = arms.arm("planar3-s41")
+    case = capture_sets.cases(arm, seed=41, count=1)[0]
+    path = transcription(arm.model, np.array(case.start_q))
+    return path, np.array(case.target)
+
+
+def test_a_gait_to_goals_on_the_bounds_is_found_clear_of_them(planar3_s41_case0):
+    """With the goal configurations of random draws on the joint bounds (or off the
+    target: least squares stuck on a bound), every gait to them was refused; the gaits'
+    goals kept inside (:func:`gait_goal`) give one, within the limits, reactionless step
+    by step, on the target."""
+    path, goal = planar3_s41_case0
+    knots = steer(path, np.random.default_rng(1), lambda q: gait_goal(path, goal, q, 1e-5),
+                  sites=192, goals=8, tries=3, max_knots=GAIT_MAX_KNOTS)
+    assert knots is not None
+    assert within(path, knots)
+    steps = np.diff(np.vstack([path.q0, knots]), axis=0)
+    mid = np.vstack([path.q0, knots])[:-1] + 0.5 * steps
+    H = coupling(path, mid)
+    assert np.abs(np.einsum("kij,kj->ki", H, steps)).max() < 1e-6 * np.abs(H).max()
+    assert np.linalg.norm(path.end_effector(knots[-1:])[0] - goal) < 1e-4
+    lo, hi = path.bounds(CLEARANCE)
+    assert np.all((knots > lo) & (knots < hi))
+
+
+def test_a_gait_goal_keeps_clear_of_the_bounds_where_it_can(planar3_s41_case0):
+    """The goal configuration nearest a start beyond a bound lies on it; a gait's goal is
+    moved inside (a gait's knots keep clear of the bounds), still on the target; a target
+    out of reach has none."""
+    path = planar3_s41_case0[0]
+    lo, hi = path.bounds()
+    assert np.all(np.isfinite(lo) & np.isfinite(hi))
+    q_true = np.array([0.3, 1.0, hi[2] - 0.01])
+    goal = path.end_effector(q_true[None])[0]
+    q_start = q_true + np.array([0.0, 0.0, 1.0])  # beyond the upper bound of joint 3
+    on_bound = goal_configuration(path, goal, q_start)
+    assert hi[2] - on_bound[2] < 1e-3
+    q_goal = gait_goal(path, goal, q_start, 1e-6)
+    assert q_goal is not None
+    assert np.min(np.minimum(q_goal - lo, hi - q_goal)) >= GAIT_GOAL_CLEARANCE - 1e-9
+    assert np.linalg.norm(path.end_effector(q_goal[None])[0] - goal) < 1e-6
+    assert gait_goal(path, goal + np.array([50.0, 0.0, 0.0]), q_start, 1e-6) is None

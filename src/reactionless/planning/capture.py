@@ -137,6 +137,7 @@ from reactionless.planning.absorption import (
 )
 from reactionless.planning.base import RunContext, StrategyParams, register
 from reactionless.planning.common import finish, independent_rows, joint_limit_event
+from reactionless.planning.gaits import CLEARANCE as GAIT_CLEARANCE
 from reactionless.planning.gaits import planes, steer
 from reactionless.planning.kinematics import KinematicTerms, ZeroMomentumKinematics
 from reactionless.planning.reference import Reference, integrate_reference, knot_times
@@ -206,13 +207,16 @@ REPLANS, REPLAN_PROGRESS = 4, 0.5
 STOP_CLEARANCE = 1e-3
 GAIT_PROBES = 192  # probe rings of the loop gaits' sites: 192 / planes sites
 GAIT_GOALS = 8  # goal configurations paired with them
+#: rad, kept by the loop gaits' goal configurations inside the path's bounds: twice the
+#: clearance every gait knot keeps (a goal on a bound makes every gait to it refused)
+GAIT_GOAL_CLEARANCE = 2 * GAIT_CLEARANCE
 DEFAULT_GAITS = 3  # loop gaits solved at most when no start reaches the target
 DEFAULT_SEARCH_BUDGET = 2_000_000  # configurations evaluated by the search at most
 REFINE_FACTOR = 4  # a solved path whose law misses is solved again on this many times the steps
 POLISH_ITERATIONS = 400  # at most, polishing a path on finer steps (it stops when it stalls)
 RESCUE_FACTORS = (1, 2, 4)  # an unsolved start is polished again on these many times its steps
 MAX_KNOTS = 768  # steps of the finest transcription
-GAIT_MAX_KNOTS = 1536  # steps of the longest loop gait
+GAIT_MAX_KNOTS = 4096  # steps of the longest loop gait
 RAMP_STEPS = 24  # steps of the path over which a long path's progress ramps up (and down)
 # DOP853 on the law in s: its steps are set by the path's knots (the law's third
 # derivative jumps at each) as much as by the tolerance. 1e-6 rad on joint angles is
@@ -633,14 +637,15 @@ class Transcription:
         return z
 
 
-def goal_configuration(path: Transcription, goal: np.ndarray, q_start: np.ndarray
-                       ) -> np.ndarray:
+def goal_configuration(path: Transcription, goal: np.ndarray, q_start: np.ndarray,
+                       clearance: float = 0.0) -> np.ndarray:
     """Joint angles (n,) rad near ``q_start`` that put the end-effector on ``goal``.
 
     Bounded least squares (scipy's trust-region reflective) on the end-effector miss with
-    a small pull towards ``q_start``, within the limits less the margin, attitude kept.
+    a small pull towards ``q_start``, within the limits less the margin and ``clearance``
+    (rad; at most half of each joint's range less the margin), attitude kept.
     """
-    lo, hi = path.bounds()
+    lo, hi = path.bounds(np.minimum(clearance, 0.5 * path.half))
     x0 = np.clip(q_start, lo + 1e-9 * path.half, hi - 1e-9 * path.half)
 
     def miss(q):
@@ -648,6 +653,23 @@ def goal_configuration(path: Transcription, goal: np.ndarray, q_start: np.ndarra
         return np.concatenate([e, 1e-3 * (q - q_start)])
 
     return least_squares(miss, x0, bounds=(lo, hi), method="trf").x
+
+
+def gait_goal(path: Transcription, goal: np.ndarray, q_start: np.ndarray, tol: float
+              ) -> np.ndarray | None:
+    """A loop gait's goal configuration (n,) rad near ``q_start``, or None.
+
+    :func:`goal_configuration` kept :data:`GAIT_GOAL_CLEARANCE` inside the path's bounds
+    where the end-effector reaches ``goal`` (3,) m so (within ``tol``, m), else on them;
+    None where neither reaches it (the least squares ended in a local minimum on a bound:
+    no goal configuration at all). A gait's knots keep clear of the bounds, so a goal on
+    one makes every gait to it fail.
+    """
+    for clearance in (GAIT_GOAL_CLEARANCE, 0.0):
+        q_goal = goal_configuration(path, goal, q_start, clearance)
+        if np.linalg.norm((path.end_effector(q_goal[None])[0] - goal)[path.rows]) < tol:
+            return q_goal
+    return None
 
 
 def initial_paths(path: Transcription, goal: np.ndarray, rng: np.random.Generator,
@@ -1220,7 +1242,7 @@ class _Search:
         if ctx is not None:
             ctx.report(0.55, "searching a loop gait")
         sites = max(8, GAIT_PROBES // max(1, len(planes(path.n - path.m))))
-        knots = steer(path, self.rng, lambda q: goal_configuration(path, goal, q),
+        knots = steer(path, self.rng, lambda q: gait_goal(path, goal, q, self.tol),
                       sites=sites, goals=GAIT_GOALS, tries=self.params.gaits,
                       max_knots=GAIT_MAX_KNOTS, say=None if ctx is None else ctx.say,
                       spent=self.spent)

@@ -52,6 +52,8 @@ STEP_RCOND = 1e-3  # Gauss-Newton steps leave out directions of smaller relative
 BACKTRACKS = 3  # halvings of a Gauss-Newton step that does not shorten the way left
 CLEARANCE = 0.02  # rad, kept by a gait's knots inside the path's limits
 RESIDUAL_TOL = 1e-5  # rad, way left to the goal accepted
+AREA_BOUND = 1e6  # rad^2: a first estimate beyond is no gait (a near-singular effect)
+SCREENED_PAIRS = 4  # site-goal pairs walked per try at most (those leaving the limits skipped)
 
 
 def coupling(path, Q: np.ndarray) -> np.ndarray:
@@ -197,35 +199,55 @@ class Gait:
         Joint angles, rad: where the loops are made; the goal configuration (the
         end-effector on the target).
     areas : ndarray (planes,)
-        Signed input area per plane, rad^2 (anticlockwise positive).
-    counts : list of int
-        Loops per plane (each of area ``areas / counts``, one :func:`ring`).
+        Signed input area per plane, rad^2 (anticlockwise positive): the first estimate.
+    radius : float
+        Largest loop radius in the inputs, rad (the room at the site): a plane's area is
+        made by as many loops of at most this radius as it needs (:meth:`counts_for`).
     """
 
     site: np.ndarray
     goal: np.ndarray
     areas: np.ndarray
-    counts: list
+    radius: float
 
-    def knots_estimate(self) -> int:
-        """Knots the loops take (the approaches left out)."""
+    def counts_for(self, areas: np.ndarray) -> list[int]:
+        """Loops per plane for ``areas`` (planes,) rad^2: each within :attr:`radius`."""
+        limit = np.pi * self.radius ** 2
+        return [int(np.ceil(abs(a) / limit - 1e-12)) if a != 0.0 else 0 for a in areas]
+
+    @property
+    def counts(self) -> list[int]:
+        """Loops per plane for the first estimate's areas."""
+        return self.counts_for(self.areas)
+
+    def knots_estimate(self, areas: np.ndarray | None = None) -> int:
+        """Knots the loops of ``areas`` (default: the first estimate's) take.
+
+        The approaches are left out.
+        """
+        areas = self.areas if areas is None else areas
         total = 0
-        for area, count in zip(self.areas, self.counts, strict=True):
+        for area, count in zip(areas, self.counts_for(areas), strict=True):
             if count:
                 r = np.sqrt(abs(area) / count / np.pi)
                 total += ring_steps(r, count)
         return total
 
 
-def walk(path, gait: Gait, areas: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def walk(path, gait: Gait, areas: np.ndarray, counts: list[int] | None = None
+         ) -> tuple[np.ndarray, np.ndarray]:
     """Run ``gait`` with ``areas``: knots (K, n) rad and the way left to its goal (n,).
+
+    Each plane's area is made by ``counts`` loops of equal radius (default
+    :meth:`Gait.counts_for` of ``areas``).
 
     As in :func:`missing_motion`: the final approach ends where the way left is normal to
     the distribution, its norm the distance to the goal.
     """
     q, knots = approach(path, path.q0.copy(), gait.site)
     E = null_basis(path, q[None])
-    for plane, area, count in zip(planes(E.shape[2]), areas, gait.counts, strict=True):
+    counts = gait.counts_for(areas) if counts is None else counts
+    for plane, area, count in zip(planes(E.shape[2]), areas, counts, strict=True):
         if count == 0 or area == 0.0:
             continue
         # the basis carried along: projected at the current joints, signs kept
@@ -246,10 +268,14 @@ def steer(path, rng: np.random.Generator, solve_goal, *,
 
     ``sites`` random sites (each where the approach from the start to a random draw ends,
     within the limits) and ``goals`` goal configurations (the first nearest the start;
-    ``solve_goal(q)`` the goal configuration nearest ``q``) are paired; the pairs
+    ``solve_goal(q)`` the goal configuration nearest ``q``, None where none is found:
+    left out) are paired; the pairs
     are ranked by the knots their loops need (estimated from :func:`loop_effects`), and
-    up to ``tries`` of those within ``max_knots`` are solved by Newton on the areas.
-    Returns the first whose way left falls below :data:`RESIDUAL_TOL`. ``say(str)``
+    up to ``tries`` of those within ``max_knots`` are solved by Newton on the areas: a pair
+    whose gait, walked with the estimated areas, leaves the joint limits (the approaches
+    are drawn straight through them) is passed over without counting as a try, up to
+    :data:`SCREENED_PAIRS` times ``tries`` pairs walked in all. Returns the first whose way
+    left falls below :data:`RESIDUAL_TOL`. ``say(str)``
     reports each gait tried; once ``spent()`` is true no gait is begun (nor a Newton
     iteration of one) and None is returned.
     """
@@ -257,7 +283,12 @@ def steer(path, rng: np.random.Generator, solve_goal, *,
         return np.where(path.limited, path.centre + scale * path.half * rng.uniform(-1, 1, path.n),
                         path.q0 + rng.uniform(-np.pi, np.pi, path.n))
 
-    goal_configs = [solve_goal(path.q0 if i == 0 else draw(1.0)) for i in range(goals)]
+    goal_configs = [g for g in (solve_goal(path.q0 if i == 0 else draw(1.0)) for i in range(goals))
+                    if g is not None]
+    if not goal_configs:
+        if say is not None:
+            say("capture loop gaits: no goal configuration found")
+        return None
     missing = [missing_motion(path, g) for g in goal_configs]
     # a site is where the approach to a drawn configuration ends: there the loops are made
     S = np.array([approach(path, path.q0.copy(), draw(SITE_SPREAD))[0] for _ in range(sites)])
@@ -277,30 +308,48 @@ def steer(path, rng: np.random.Generator, solve_goal, *,
         pinv = np.linalg.pinv(effects[i], rcond=1e-6)
         for g, r in zip(goal_configs, normal, strict=True):
             areas = pinv @ r
-            limit = np.pi * radius[i] ** 2
-            if not np.all(np.isfinite(areas)):
+            if not np.all(np.isfinite(areas)) or np.abs(areas).max() > AREA_BOUND:
                 continue
-            counts = [int(min(np.ceil(abs(a) / limit), max_knots)) for a in areas]
-            gait = Gait(site, g, areas, counts)
+            gait = Gait(site, g, areas, float(radius[i]))
             candidates.append((gait.knots_estimate(), gait))
     candidates.sort(key=lambda c: c[0])
     if say is not None and (not candidates or candidates[0][0] > max_knots):
         say("capture loop gaits: none within "
             f"{max_knots} knots (the cheapest about "
             f"{candidates[0][0] if candidates else 'inf'} knots)")
-    for estimate, gait in [c for c in candidates if c[0] <= max_knots][:tries]:
-        if spent():
+    return _solve_cheapest([c for c in candidates if c[0] <= max_knots], path, tries,
+                           max_knots, say, spent)
+
+
+def _solve_cheapest(candidates: list, path, tries: int, max_knots: int, say, spent
+                    ) -> np.ndarray | None:
+    """:func:`steer`'s last stage: Newton on the cheapest ``(estimate, gait)`` pairs.
+
+    Pairs whose first walk leaves the limits are passed over (not counted as tries), up
+    to :data:`SCREENED_PAIRS` times ``tries`` walked in all.
+    """
+    tried = skipped = 0
+    for estimate, gait in candidates[: SCREENED_PAIRS * tries]:
+        if spent() or tried >= tries:
             return None
-        knots = newton(path, gait, max_knots, spent)
+        first = walk(path, gait, gait.areas)
+        if not within(path, first[0]):
+            skipped += 1
+            continue
+        tried += 1
+        knots = newton(path, gait, max_knots, spent, first=first)
         if say is not None:
             say(f"capture loop gait ({sum(gait.counts)} loops, about {estimate} knots): "
                 f"{'found' if knots is not None else 'not found'}")
         if knots is not None:
             return knots
+    if say is not None and skipped and not tried:
+        say(f"capture loop gaits: the {skipped} cheapest leave the joint limits")
     return None
 
 
-def newton(path, gait: Gait, max_knots: int, spent=lambda: False) -> np.ndarray | None:
+def newton(path, gait: Gait, max_knots: int, spent=lambda: False,
+           first: tuple[np.ndarray, np.ndarray] | None = None) -> np.ndarray | None:
     """Areas that close ``gait`` on its goal: knots (K, n) rad, or None.
 
     Gauss-Newton on the way left to the goal (n,) over the areas (planes,): a
@@ -310,10 +359,11 @@ def newton(path, gait: Gait, max_knots: int, spent=lambda: False) -> np.ndarray 
     the way left shortens (a fresh Jacobian when it does not). Gives up when the way left
     has not halved in :data:`STALL_CHECK` iterations, or does not shorten along a fresh
     Jacobian's step; a gait whose knots do not stay :func:`within` the limits is refused;
-    once ``spent()`` is true, gives up too.
+    once ``spent()`` is true, gives up too. ``first``: the walk of ``gait`` with its own
+    areas, where it was made already.
     """
     areas = np.asarray(gait.areas, dtype=float).copy()
-    knots, r = walk(path, gait, areas)
+    knots, r = first if first is not None else walk(path, gait, areas)
     first, J, fresh = np.linalg.norm(r), None, False
     for iteration in range(NEWTON_ITERATIONS):
         if np.linalg.norm(r) < RESIDUAL_TOL:
@@ -326,16 +376,20 @@ def newton(path, gait: Gait, max_knots: int, spent=lambda: False) -> np.ndarray 
             return None
         if J is None:
             J, fresh = np.empty((len(r), len(areas))), True
+            counts = gait.counts_for(areas)  # kept: a loop more or less is no derivative
             for j in range(len(areas)):
                 h = 1e-3 * max(1.0, abs(areas[j]))
                 shifted = areas.copy()
                 shifted[j] += h
-                J[:, j] = (walk(path, gait, shifted)[1] - r) / h
+                J[:, j] = (walk(path, gait, shifted, counts)[1] - r) / h
         step = -np.linalg.lstsq(J, r, rcond=STEP_RCOND)[0]
         longest = max(1.0, np.abs(areas).max())
         if np.abs(step).max() > longest:
             step *= longest / np.abs(step).max()
         for _ in range(BACKTRACKS + 1):
+            if gait.knots_estimate(areas + step) > max_knots:  # loops past the budget
+                step = 0.5 * step
+                continue
             knots_new, r_new = walk(path, gait, areas + step)
             if np.linalg.norm(r_new) < np.linalg.norm(r) or len(knots_new) > max_knots:
                 break
