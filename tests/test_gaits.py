@@ -30,6 +30,7 @@ from reactionless.planning.gaits import (
     ring,
     ring_steps,
     steer,
+    walk,
     within,
 )
 from reactionless.planning.kinematics import ZeroMomentumKinematics
@@ -249,3 +250,22 @@ def test_a_gait_goal_keeps_clear_of_the_bounds_where_it_can(planar3_s41_case0):
     assert np.min(np.minimum(q_goal - lo, hi - q_goal)) >= GAIT_GOAL_CLEARANCE - 1e-9
     assert np.linalg.norm(path.end_effector(q_goal[None])[0] - goal) < 1e-6
     assert gait_goal(path, goal + np.array([50.0, 0.0, 0.0]), q_start, 1e-6) is None
+
+
+def test_an_area_split_into_more_loops_moves_the_joints_about_as_much(paper_path):
+    """To first order a plane's loops move the joints by their total area times the
+    bracket, however many loops make it: a walk with one more loop (the count Newton's
+    finite differences keep fixed) changes the way left far less than the area does."""
+    path, kin = paper_path, paper_path.kin
+    y = path.y0.copy()
+    y[kin.na:] = [2.2, -0.6, 1.7]
+    site, _ = approach(path, path.q0.copy(), np.array([0.5, 1.5, 1.0]))
+    gait = Gait(site, np.array([2.2, -0.6, 1.7]), np.array([0.4]), radius=1.0)
+    assert gait.counts == [1]
+    knots1, left1 = walk(path, gait, gait.areas)
+    knots2, left2 = walk(path, gait, gait.areas, counts=[2])
+    _, left0 = walk(path, gait, np.array([0.0]))
+    assert len(knots2) > len(knots1)
+    moved = np.linalg.norm(left1 - left0)
+    assert moved > 1e-3  # the loops do move the joints
+    assert np.linalg.norm(left2 - left1) < 0.2 * moved
