@@ -267,7 +267,7 @@ def steer(path, rng: np.random.Generator, solve_goal, *,
     """Knots (K, n) rad of a reactionless gait to a goal configuration, or None.
 
     ``sites`` random sites (each where the approach from the start to a random draw ends,
-    within the limits) and ``goals`` goal configurations (the first nearest the start;
+    the approach within the limits) and ``goals`` goal configurations (the first nearest the start;
     ``solve_goal(q)`` the goal configuration nearest ``q``, None where none is found:
     left out) are paired; the pairs
     are ranked by the knots their loops need (estimated from :func:`loop_effects`), and
@@ -291,8 +291,9 @@ def steer(path, rng: np.random.Generator, solve_goal, *,
         return None
     missing = [missing_motion(path, g) for g in goal_configs]
     # a site is where the approach to a drawn configuration ends: there the loops are made
-    S = np.array([approach(path, path.q0.copy(), draw(SITE_SPREAD))[0] for _ in range(sites)])
-    S = S[[within(path, q[None]) for q in S]]
+    legs = [approach(path, path.q0.copy(), draw(SITE_SPREAD)) for _ in range(sites)]
+    # the way there is every gait's first leg: it, too, must keep within the limits
+    S = np.array([q for q, knots in legs if within(path, np.vstack([q[None], *knots]))])
     if len(S) == 0:
         if say is not None:
             say("capture loop gaits: no site within the joint limits")
