@@ -377,7 +377,8 @@ def newton(path, gait: Gait, max_knots: int, spent=lambda: False,
             return None
         if J is None:
             J, fresh = np.empty((len(r), len(areas))), True
-            counts = gait.counts_for(areas)  # kept: a loop more or less is no derivative
+            # kept (a loop more or less is no derivative), one at least where an area is 0
+            counts = [max(1, count) for count in gait.counts_for(areas)]
             for j in range(len(areas)):
                 h = 1e-3 * max(1.0, abs(areas[j]))
                 shifted = areas.copy()
