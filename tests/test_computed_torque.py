@@ -86,6 +86,7 @@ def test_torques_saturate_at_the_limit_and_the_run_says_so():
                         RunContext.for_model(model, output_dt=0.05))
     peak = np.abs(free.tau).max()
     assert free.info["torque_saturated"] is False and free.info["saturated_time_s"] == 0.0
+    assert free.info["saturated_samples"] == 0
     for law in ("pd", "computed-torque"):
         limit = 0.5 * peak
         run = run_strategy(model, start, "joint-trajectory", {**params, "tracking": law},
@@ -95,7 +96,9 @@ def test_torques_saturate_at_the_limit_and_the_run_says_so():
         m = run.metrics
         assert m["torque_saturated"] is True
         assert 0.0 < m["saturated_time_s"] <= run.t[-1]
-        assert "saturated" in run.message
+        at_limit = np.any(np.abs(run.tau) >= limit * (1 - 1e-9), axis=1)
+        assert m["saturated_samples"] == at_limit.sum() > 0
+        assert f"({m['saturated_samples']} samples)" in run.message
         assert run.settings["control"]["max_torque_nm"] == [limit] * model.n
         assert run.settings["control"]["law"] == law
 

@@ -54,10 +54,11 @@ def saturate(tau: np.ndarray, limits: np.ndarray | None) -> np.ndarray:
 
 
 def saturation_summary(t: np.ndarray, tau: np.ndarray, limits: np.ndarray | None) -> dict:
-    """``torque_saturated`` and ``saturated_time_s`` of a run's samples.
+    """``torque_saturated``, ``saturated_time_s`` and ``saturated_samples`` of a run's samples.
 
     A sample is saturated where a joint's torque is at its limit (to 1e-9 relative). The
-    time is the sum of the sampling intervals (s) that start at a saturated sample.
+    time is the sum of the sampling intervals (s) that start at a saturated sample (0 where
+    only the last sample, or one repeated at a stage's start, is); the count is of samples.
 
     Parameters
     ----------
@@ -68,8 +69,9 @@ def saturation_summary(t: np.ndarray, tau: np.ndarray, limits: np.ndarray | None
     limits : ndarray (n,) or None
     """
     if limits is None or len(t) == 0:
-        return {"torque_saturated": False, "saturated_time_s": 0.0}
+        return {"torque_saturated": False, "saturated_time_s": 0.0, "saturated_samples": 0}
     at_limit = np.any(np.abs(tau) >= limits * (1.0 - 1e-9), axis=1)
     dt = np.append(np.diff(t), 0.0)
     return {"torque_saturated": bool(at_limit.any()),
-            "saturated_time_s": float(np.sum(dt[at_limit]))}
+            "saturated_time_s": float(np.sum(dt[at_limit])),
+            "saturated_samples": int(at_limit.sum())}

@@ -287,5 +287,6 @@ def run_strategy(model: FloatingBaseModel, initial: State, kind: str,
         saturation = saturation_summary(result.t, result.tau, limits)
         info.update(saturation)
         if saturation["torque_saturated"]:
-            message += (f"; joint torques saturated for {saturation['saturated_time_s']:.3g} s")
+            message += (f"; joint torques saturated for {saturation['saturated_time_s']:.3g} s "
+                        f"({saturation['saturated_samples']} samples)")
     return result.with_(info=info, settings=settings, message=message)

@@ -116,7 +116,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 import pydantic
 import scipy.sparse as sp
-from scipy.interpolate import make_interp_spline
+from scipy.interpolate import CubicHermiteSpline, make_interp_spline
 from scipy.optimize import least_squares
 from scipy.sparse.linalg import spsolve
 
@@ -187,6 +187,12 @@ RATE_MARGIN = 1.03
 # what the samples miss take the rest (a plan that saturates leaves its reference in the
 # directions the reactionless feedback cannot correct)
 TORQUE_SHARE = 0.5
+# The peak feedforward torques are taken on the profile's cubic Hermite resampled this many
+# times more densely (at most TORQUE_SAMPLES samples): on a 6-joint arm whose law passes
+# near a fold of J_g P the accelerations peak between the profile's samples (random6-s41
+# seed 41 case 0: 4.7x / 5.9x the samples' peak at 4x / 16x, and the run saturated)
+TORQUE_RESAMPLING = 8
+TORQUE_SAMPLES = 20_000
 # A law that ends off the target within FOLLOW_UP_RADIUS (times the reach), where the
 # approach does not get there, is followed by a search from its end (a follow-up) with
 # FOLLOW_UP_SHARE of the search's budget: on 6-joint arms a solved 192-step path's law
@@ -1335,14 +1341,22 @@ def unit_time_torques(model: FloatingBaseModel, kin: ZeroMomentumKinematics,
     """Peak feedforward joint torques (n,) N m of a law's profile run in ``T`` = 1 s.
 
     The free-floating inverse dynamics of eq. (1) with no base wrench
-    (:func:`~reactionless.dynamics.eom.free_base_solve`) at the profile's samples, its
-    joint rates ``dq/ds`` and accelerations ``d2q/ds2`` (differences of the rates) taken as
-    per second, the base moving as zero momentum makes it. In space there is no gravity:
-    run over ``T`` seconds, the same motion needs these torques divided by ``T^2``.
+    (:func:`~reactionless.dynamics.eom.free_base_solve`) along the profile's cubic Hermite
+    interpolant (the curve its reference in time follows), sampled
+    :data:`TORQUE_RESAMPLING` times more densely than the profile (at most
+    :data:`TORQUE_SAMPLES` samples): its joint rates ``dq/ds`` and accelerations
+    ``d2q/ds2`` taken as per second, the base moving as zero momentum makes it. In space
+    there is no gravity: run over ``T`` seconds, the same motion needs these torques
+    divided by ``T^2``.
     """
-    na, y = kin.na, profile.y
-    qs = profile.yd[:, na:]
-    qss = np.gradient(qs, profile.t, axis=0)
+    na, t = kin.na, profile.t
+    if len(t) < 2:
+        return np.zeros(len(profile.y[0]) - na)
+    count = max(len(t), min(TORQUE_RESAMPLING * (len(t) - 1) + 1, TORQUE_SAMPLES))
+    s = np.linspace(t[0], t[-1], count)
+    curve = CubicHermiteSpline(t, profile.y, profile.yd)
+    y = curve(s)
+    qs, qss = curve(s, 1)[:, na:], curve(s, 2)[:, na:]
     twist = np.einsum("kij,kj->ki", kin.terms(y, jacobian=False).B, qs)  # mixed, inertial
     qp = kin.configuration(y)
     if not kin.planar:  # Pinocchio's base twist is body-local: R^T (velocity_map's transpose)
