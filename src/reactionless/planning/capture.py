@@ -1342,7 +1342,7 @@ def unit_time_torques(model: FloatingBaseModel, kin: ZeroMomentumKinematics,
 
     The free-floating inverse dynamics of eq. (1) with no base wrench
     (:func:`~reactionless.dynamics.eom.free_base_solve`) along the profile's cubic Hermite
-    interpolant (the curve its reference in time follows), sampled
+    interpolant (where its reference in time takes its knots' positions), sampled
     :data:`TORQUE_RESAMPLING` times more densely than the profile (at most
     :data:`TORQUE_SAMPLES` samples): its joint rates ``dq/ds`` and accelerations
     ``d2q/ds2`` taken as per second, the base moving as zero momentum makes it. In space

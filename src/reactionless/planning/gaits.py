@@ -267,17 +267,16 @@ def steer(path, rng: np.random.Generator, solve_goal, *,
     """Knots (K, n) rad of a reactionless gait to a goal configuration, or None.
 
     ``sites`` random sites (each where the approach from the start to a random draw ends,
-    the approach within the limits) and ``goals`` goal configurations (the first nearest the start;
-    ``solve_goal(q)`` the goal configuration nearest ``q``, None where none is found:
-    left out) are paired; the pairs
-    are ranked by the knots their loops need (estimated from :func:`loop_effects`), and
-    up to ``tries`` of those within ``max_knots`` are solved by Newton on the areas: a pair
-    whose gait, walked with the estimated areas, leaves the joint limits (the approaches
-    are drawn straight through them) is passed over without counting as a try, up to
-    :data:`SCREENED_PAIRS` times ``tries`` pairs walked in all. Returns the first whose way
-    left falls below :data:`RESIDUAL_TOL`. ``say(str)``
-    reports each gait tried; once ``spent()`` is true no gait is begun (nor a Newton
-    iteration of one) and None is returned.
+    the approach within the limits) and ``goals`` goal configurations (the first nearest
+    the start; ``solve_goal(q)`` the goal configuration nearest ``q``, None where none is
+    found: left out) are paired; the pairs are ranked by the knots their loops need
+    (estimated from :func:`loop_effects`), and up to ``tries`` of those within
+    ``max_knots`` are solved by Newton on the areas: a pair whose gait, walked with the
+    estimated areas, leaves the joint limits (the approaches go straight through them) is
+    passed over without counting as a try, up to :data:`SCREENED_PAIRS` times ``tries``
+    pairs walked in all. Returns the first whose way left falls below
+    :data:`RESIDUAL_TOL`. ``say(str)`` reports each gait tried; once ``spent()`` is true
+    no gait is begun (nor a Newton iteration of one) and None is returned.
     """
     def draw(scale):
         return np.where(path.limited, path.centre + scale * path.half * rng.uniform(-1, 1, path.n),
