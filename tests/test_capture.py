@@ -1,6 +1,7 @@
 """Strategy ``capture``: a searched reactionless path, tracked with the base still."""
 
 from dataclasses import replace
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -575,3 +576,25 @@ def test_a_plan_is_timed_within_the_torque_limits(paper):
     m = run.metrics
     assert run.status == "captured" and m["saturated_time_s"] == 0.0
     assert np.abs(run.tau).max() <= limit and m["base_attitude_change_rad"] < 1e-6
+
+
+def test_the_peak_torques_are_taken_between_the_profiles_samples(paper):
+    """A profile sampled six times per period of its motion: the inverse dynamics along
+    its interpolant find the peak torques of the motion itself (the profile sampled a
+    thousand times as densely), where the samples and their rates' differences alone come
+    22-30 % short (and a plan timed on them saturates)."""
+    start = paper.state(PAPER_START)
+    kin = ZeroMomentumKinematics(paper, start)
+    y0, na = kin.initial_vector(start), kin.na
+    shape = np.array([1.0, -0.5, 0.8])
+
+    def profile(samples, amplitude=0.3, cycles=3.0):
+        s = np.linspace(0.0, 1.0, samples)
+        w = 2.0 * np.pi * cycles
+        q = y0[na:] + amplitude * np.outer(np.sin(w * s), shape)
+        qs = amplitude * w * np.outer(np.cos(w * s), shape)
+        return SimpleNamespace(t=s, y=np.hstack([np.tile(y0[:na], (samples, 1)), q]),
+                               yd=np.hstack([np.zeros((samples, na)), qs]))
+
+    motion = unit_time_torques(paper, kin, profile(6001))
+    np.testing.assert_allclose(unit_time_torques(paper, kin, profile(19)), motion, rtol=0.06)
