@@ -69,6 +69,22 @@ class GraspImpact:
         return self.state.base_angular_velocity
 
 
+def _body_inputs(mass: float, inertia, velocity, angular_velocity, point, point_name: str
+                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """A free body's velocity, angular velocity and point (3,) each, and its inertia array.
+
+    Raises ShapeError on a vector of the wrong size or a NaN (named as given), or a mass
+    that is not positive; the inertia's own checks are the caller's.
+    """
+    v, w, p = (as_vector(x, 3, name) for x, name in
+               ((velocity, "velocity"), (angular_velocity, "angular_velocity"),
+                (point, point_name)))
+    inertia = np.asarray(inertia, dtype=float)
+    if not (np.isfinite(mass) and mass > 0.0):
+        raise ShapeError(f"mass must be positive, got {mass}")
+    return v, w, p, inertia
+
+
 def grasp_impact(model: FloatingBaseModel, state: State, *, mass: float, inertia,
                  velocity, angular_velocity=(0.0, 0.0, 0.0), handle=(0.0, 0.0, 0.0)
                  ) -> GraspImpact:
@@ -101,12 +117,8 @@ def grasp_impact(model: FloatingBaseModel, state: State, *, mass: float, inertia
         On a wrong size, a NaN, a mass that is not positive, an inertia that is not
         positive definite, or (planar model) a target moving out of the plane.
     """
-    v, w, r = (as_vector(x, 3, name) for x, name in
-               ((velocity, "velocity"), (angular_velocity, "angular_velocity"),
-                (handle, "handle")))
-    inertia = np.asarray(inertia, dtype=float)
-    if not (np.isfinite(mass) and mass > 0.0):
-        raise ShapeError(f"mass must be positive, got {mass}")
+    v, w, r, inertia = _body_inputs(mass, inertia, velocity, angular_velocity, handle,
+                                    "handle")
     if inertia.shape != (3, 3) or not np.isfinite(inertia).all():
         raise ShapeError(f"inertia must be a finite (3, 3) matrix, got shape {inertia.shape}")
     planar = model.kind == PLANAR
@@ -216,12 +228,8 @@ def weld_impact(model: FloatingBaseModel, state: State, *, mass: float, inertia,
         On a wrong size, a NaN, a mass that is not positive, an inertia no rigid body
         has, or (planar model) a target moving out of the plane.
     """
-    v, w, centre = (as_vector(x, 3, name) for x, name in
-                    ((velocity, "velocity"), (angular_velocity, "angular_velocity"),
-                     (centre, "centre")))
-    inertia = np.asarray(inertia, dtype=float)
-    if not (np.isfinite(mass) and mass > 0.0):
-        raise ShapeError(f"mass must be positive, got {mass}")
+    v, w, centre, inertia = _body_inputs(mass, inertia, velocity, angular_velocity, centre,
+                                         "centre")
     problem = inertia_problem(inertia)
     if problem is not None:
         raise ShapeError(problem)
