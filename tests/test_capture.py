@@ -18,8 +18,11 @@ from reactionless.planning import parse_params, run_strategy
 from reactionless.planning.base import RunContext
 from reactionless.planning.capture import (
     APPROACH_BAND,
+    CONTINUATION_COUPLING,
+    CONTINUATION_MISS,
     COUPLING_TOL,
     END_FADE,
+    PATH_CLEARANCE,
     PROFILE_RTOL,
     PROFILE_SAMPLES_PER_STEP,
     REFERENCE_KNOTS_PER_STEP,
@@ -265,6 +268,66 @@ def test_capture_in_full_dynamics_keeps_the_base_still(paper, q_goal):
     if g["captured"]:
         assert m["base_attitude_change_rad"] * 100 < g["base_attitude_change_rad"]
     assert m["path_found"] and m["planned_miss_m"] < 1e-4
+
+
+def _search(model, start, goal, **settings):
+    """A :class:`_Search` of ``capture`` from ``start`` to ``goal``, as ``plan_capture`` makes it."""
+    params = parse_params("capture", {"target": list(goal[:2]), **settings})
+    kin = ZeroMomentumKinematics(model, start)
+    lower, upper = joint_bounds(model, params.limit_margin)
+    path = Transcription(kin, kin.initial_vector(start), independent_rows(model),
+                         lower + PATH_CLEARANCE, upper - PATH_CLEARANCE, params.knots)
+    return _Search(path, goal, params), path
+
+
+def test_the_continuation_carries_the_resting_path_to_the_target(paper):
+    """From every knot at the start, the target moved there in steps: each path is exact
+    (eq. 3 by the midpoint rule at every step), within the bounds, and the last ends on it;
+    its evaluations are counted apart from the search's budget."""
+    start = paper.state(PAPER_START)
+    goal = reachable_target(paper, start, np.array([0.4, -1.9, 1.2]))
+    search, path = _search(paper, start, goal)
+    before = search.evaluated()
+    current, Q, reached = search.continued()
+    assert reached == 1.0
+    assert np.array_equal(Q[0], PAPER_START) and len(Q) == current.knots + 1
+    g = current.residuals(current.unknowns(Q[1:]), goal)
+    K, m = current.knots, current.m
+    assert np.abs(g[: K * m]).max() < CONTINUATION_COUPLING
+    assert np.linalg.norm((current.end_effector(Q[-1:])[0] - goal)[:2]) < CONTINUATION_MISS
+    lo, hi = current.bounds()
+    assert np.all(Q >= lo) and np.all(Q <= hi)
+    # the path moves (it is no rest), in steps the refinement keeps short
+    steps = np.linalg.norm(np.diff(Q, axis=0), axis=1)
+    assert steps.sum() > 1.0 and steps.max() <= 0.2 * 1.5
+    assert current.evaluations > 0 and search.evaluated() == before + 1  # p_0's
+
+
+def test_a_search_whose_starts_fail_takes_the_continuations_path(paper, monkeypatch):
+    """No start solves (the start made the path at rest, the iteration made to fail, its
+    rescue skipped), no gaits: the path found is the continuation's, polished exact, and
+    its plan keeps the base still; without the continuation the search finds none."""
+    start = paper.state(PAPER_START)
+    goal = reachable_target(paper, start, np.array([0.4, -1.9, 1.2]))
+    monkeypatch.setattr("reactionless.planning.capture.initial_paths",
+                        lambda path, goal, rng, attempt: np.tile(path.q0, (path.knots, 1)))
+    monkeypatch.setattr(Transcription, "solve", lambda self, goal, Q0, **_: (
+        np.vstack([self.q0, Q0]), np.inf, np.inf))
+    monkeypatch.setattr(_Search, "rescue", lambda self, Q, miss, coupling: (
+        self.path, Q, miss, coupling))
+
+    def plan(**more):
+        params = parse_params("capture", {"target": goal[:2].tolist(), "restarts": 0,
+                                          "gaits": 0, **more})
+        return plan_capture(paper, start, FixedTarget(goal), params), params
+
+    without, _ = plan(continuation_budget=0)
+    assert not without.found and without.continuation_evaluations == 0
+    found, params = plan()
+    assert found.found and found.miss_m < params.capture_tolerance / 10
+    assert found.starts_tried == 2 and found.continuation_evaluations > 0
+    y = found.profile.y
+    assert np.abs(y[:, :found.profile.kin.na] - y[0, :found.profile.kin.na]).max() < 1e-12
 
 
 def test_a_target_outside_the_limits_reach_is_stalled_within_the_limits(paper, monkeypatch):

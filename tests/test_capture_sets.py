@@ -292,11 +292,11 @@ def test_a_loop_gait_captures_where_the_transcription_stalls():
     case = cs.cases(arm, seed=0, count=3)[2]
     start, goal = arm.model.state(case.start_q), np.array(case.target)
 
-    def plan(gaits):
-        params = parse_params("capture", {"target": list(case.target), "gaits": gaits})
+    def plan(gaits, **more):
+        params = parse_params("capture", {"target": list(case.target), "gaits": gaits, **more})
         return plan_capture(arm.model, start, FixedTarget(goal), params), params
 
-    alone, _ = plan(0)
+    alone, _ = plan(0, continuation_budget=0)
     assert not alone.found and alone.miss_m > 0.1
     found, params = plan(3)
     assert found.found and found.starts_tried == params.restarts + 2

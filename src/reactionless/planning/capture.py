@@ -37,6 +37,12 @@ directly instead of growing it greedily (HDC) or along a straight line (task spa
   lacks, approach the goal configuration; the knots, reactionless step by step, are
   polished into an exact transcription (up to :data:`GAIT_MAX_KNOTS` steps). Such paths
   are long: they trade duration for a base that stays still.
+* **Continuation.** Where no start nor gait gets there, the path at rest (exact for the
+  end-effector's start) is carried to the target: the goal moves along the straight line
+  from the end-effector's start in steps, each path solved from the one before
+  (:meth:`_Search.continued`), the steps refined where they grow long. Each solve is then
+  a small change of an exact path, so the loops a far target needs grow step by step
+  instead of having to be found from a straight line in one go.
 * **Law.** The plan integrates rates in the reaction null space (eq. 13's projector, so
   they are exactly reactionless) that make the end-effector follow the path's own
   end-effector curve and the joints the path's cubic spline where the end-effector leaves
@@ -218,12 +224,27 @@ GAIT_GOALS = 8  # goal configurations paired with them
 GAIT_GOAL_CLEARANCE = 2 * GAIT_CLEARANCE
 DEFAULT_GAITS = 3  # loop gaits solved at most when no start reaches the target
 DEFAULT_SEARCH_BUDGET = 2_000_000  # configurations evaluated by the search at most
+DEFAULT_CONTINUATION_BUDGET = 15_000_000  # configurations the continuation evaluates at most
 REFINE_FACTOR = 4  # a solved path whose law misses is solved again on this many times the steps
 POLISH_ITERATIONS = 400  # at most, polishing a path on finer steps (it stops when it stalls)
 RESCUE_FACTORS = (1, 2, 4)  # an unsolved start is polished again on these many times its steps
 MAX_KNOTS = 768  # steps of the finest transcription
 GAIT_MAX_KNOTS = 4096  # steps of the longest loop gait
 RAMP_STEPS = 24  # steps of the path over which a long path's progress ramps up (and down)
+# The target's continuation (_Search.continued): the resting path is carried to the target
+# in steps of the way (a first step of CONTINUATION_STEP, grown by CONTINUATION_GROWTH after
+# each solved one up to CONTINUATION_MAX_STEP, halved after a failed one, given up below
+# CONTINUATION_MIN_STEP), each solved by CONTINUATION_ITERATIONS Levenberg-Marquardt
+# iterations at most from the last, to CONTINUATION_MISS m and a coupling residual of
+# CONTINUATION_COUPLING rad; a path with a step longer than CONTINUATION_REFINE_STEP rad
+# goes on from its spline on twice the steps (up to MAX_KNOTS). On random 7-joint arms it
+# reached targets that no start or gait did (a 31 rad path on 768 steps, its law 0.7 mm
+# off), and stalled at 0.1-0.7 of the way on 6-joint arms (benchmarks/PROFILES.md)
+CONTINUATION_STEP, CONTINUATION_GROWTH, CONTINUATION_MAX_STEP = 0.05, 1.5, 0.2
+CONTINUATION_MIN_STEP = 1e-4
+CONTINUATION_ITERATIONS = 30
+CONTINUATION_MISS, CONTINUATION_COUPLING = 1e-6, 1e-9
+CONTINUATION_REFINE_STEP = 0.2
 # DOP853 on the law in s: its steps are set by the path's knots (the law's third
 # derivative jumps at each) as much as by the tolerance. 1e-6 rad on joint angles is
 # micrometres at the end-effector against the 1 mm a plan must end within; 1e-8 / 1e-9
@@ -324,6 +345,12 @@ class CaptureParams(StrategyParams):
     gaits : int
         Loop gaits solved at most when no start reaches the target (0: none); see
         :mod:`reactionless.planning.gaits`.
+    continuation_budget : int
+        Where no start or loop gait reaches the target, the resting path is carried to it
+        by continuation (the target moved from the end-effector's start in steps, each path
+        solved from the last: :meth:`_Search.continued`), evaluating at most this many
+        configurations (counted as ``search_budget`` counts them, apart from it; 0: no
+        continuation).
     search_budget : int
         Configurations whose kinematic terms the search evaluates at most (one
         configuration of one transcription step, or of one gait step, is one). Past it,
@@ -353,6 +380,7 @@ class CaptureParams(StrategyParams):
     seed: int = 0
     limit_margin: float = pydantic.Field(DEFAULT_LIMIT_MARGIN, ge=0)
     gaits: int = pydantic.Field(DEFAULT_GAITS, ge=0, le=100)
+    continuation_budget: int = pydantic.Field(DEFAULT_CONTINUATION_BUDGET, ge=0)
     search_budget: int = pydantic.Field(DEFAULT_SEARCH_BUDGET, ge=1)
 
     @pydantic.model_validator(mode="after")
@@ -597,13 +625,15 @@ class Transcription:
         return self._outcome(z, goal)
 
     def descend(self, z: np.ndarray, goal: np.ndarray, *, tol: float, iterations: int,
-                smoothing: float = 0.0, smooth_steps: bool = False) -> np.ndarray:
+                smoothing: float = 0.0, smooth_steps: bool = False,
+                coupling_tol: float = COUPLING_TOL) -> np.ndarray:
         """Levenberg-Marquardt on :meth:`residuals` from unknowns ``z`` (K n,).
 
         Steps ``(G^T G + mu M) dz = -G^T g`` (sparse solve), ``mu`` adapted by the ratio
         of actual to predicted decrease; ``M`` the identity, or with ``smooth_steps`` the
         Gram matrix of the steps' differences (plus a little identity). Stops when the
-        end-effector is within ``tol`` (m) and eq. (3) within :data:`COUPLING_TOL`, or when
+        end-effector is within ``tol`` (m) and eq. (3) within ``coupling_tol`` (rad, default
+        :data:`COUPLING_TOL`), or when
         :data:`STALL_ITERATIONS` iterations took less than 10 % off the squared residual,
         or when ``spent(self)`` turns true.
         """
@@ -617,7 +647,7 @@ class Transcription:
             M = sp.identity(K * n, format="csc")
         history = []
         for _ in range(iterations):
-            if (np.abs(g[: K * m]).max() < COUPLING_TOL
+            if (np.abs(g[: K * m]).max() < coupling_tol
                     and np.linalg.norm(g[K * m: K * m + len(self.rows)]) * self.reach / 10 < tol):
                 break
             if self.spent is not None and self.spent(self):
@@ -926,6 +956,9 @@ class CapturePlan:
     intercept_miss_m : float
         Distance from ``goal`` to the target's position at the plan's end, m (0 for a fixed
         target).
+    continuation_evaluations : int
+        Configurations the search's continuation evaluated (apart from
+        ``paths_evaluated``: :meth:`_Search.continued`).
     """
 
     plan: Plan
@@ -941,6 +974,7 @@ class CapturePlan:
     goal: np.ndarray | None = None
     intercept_plans: int = 1
     intercept_miss_m: float = 0.0
+    continuation_evaluations: int = 0
 
     def reference(self, knot_dt: float) -> Reference:
         """The plan's reference in time, knots at most ``knot_dt`` s apart.
@@ -975,17 +1009,18 @@ def joint_rate_bounds(model: FloatingBaseModel, rate: float) -> np.ndarray:
 
 
 def replan_params(params: CaptureParams, share: float) -> CaptureParams:
-    """A later search's parameters: ``share`` of the budget, no loop gaits.
+    """A later search's parameters: ``share`` of the budget, no loop gaits, no continuation.
 
     The share is kept within [:data:`FOLLOW_UP_SHARE`, 1].
     """
     share = min(max(share, FOLLOW_UP_SHARE), 1.0)
     return params.model_copy(update={
-        "search_budget": max(1, int(share * params.search_budget)), "gaits": 0})
+        "search_budget": max(1, int(share * params.search_budget)), "gaits": 0,
+        "continuation_budget": 0})
 
 
 def follow_up_params(params: CaptureParams) -> CaptureParams:
-    """A follow-up search's parameters: :data:`FOLLOW_UP_SHARE` of the budget, no gaits."""
+    """A follow-up search's parameters: :data:`FOLLOW_UP_SHARE` of the budget, as a re-plan's."""
     return replan_params(params, FOLLOW_UP_SHARE)
 
 
@@ -1005,15 +1040,18 @@ def search_path(path: Transcription, goal: np.ndarray, params: CaptureParams,
     steps. When no start gives a law within ``capture_tolerance / 10``, loop gaits
     (:func:`reactionless.planning.gaits.steer`, ``params.gaits`` of them at most) give
     knots that :meth:`Transcription.polish` makes exact: the loops make the motion the
-    null space does not contain. A law that ends off the goal, near it, where the
-    approach does not get there, is followed by a search from its end
+    null space does not contain. Where those do not get there either, the resting path
+    is carried to the goal by continuation (:meth:`_Search.continued`, within
+    ``continuation_budget``) and polished exact. A law that ends off the goal, near it,
+    where the approach does not get there, is followed by a search from its end
     (:meth:`_Search.followed_up`, with ``follow_up``), whose miss is then the plan's: the
     run plans again from the tracked state (:func:`_replan_stages`). The first path whose
     plan ends within ``capture_tolerance / 10`` is kept; the closest otherwise.
 
     Returns the knot angles (K + 1, n) rad, the law, its miss (m), its profile (the
     :class:`~reactionless.planning.reference.Reference` in ``s``), the starts tried (gaits
-    included) and the configurations evaluated.
+    and a continuation that got there included), the configurations evaluated (counted
+    against ``search_budget``) and those the continuation evaluated.
     """
     search = _Search(path, goal, params, follow_up)
     for attempt in range(params.restarts + 1):
@@ -1042,6 +1080,8 @@ def search_path(path: Transcription, goal: np.ndarray, params: CaptureParams,
     else:
         if params.gaits > 0 and not search.spent():
             search.gait(ctx)
+        if params.continuation_budget > 0 and not search.found:
+            search.continuation(ctx)
     if search.spent() and ctx is not None:
         ctx.say(f"capture search: its budget of {params.search_budget} configurations is "
                 f"spent ({search.evaluated()} evaluated)")
@@ -1049,7 +1089,7 @@ def search_path(path: Transcription, goal: np.ndarray, params: CaptureParams,
     if ref is None:  # no start solved: the closest law, run as it is
         law, miss, ref = search.profile(law)
     Q = law.spline(np.linspace(0.0, 1.0, len(law.spline.c)))  # a cleared path's knots
-    return Q, law, miss, ref, search.tried, search.evaluated()
+    return Q, law, miss, ref, search.tried, search.evaluated(), search.continuation_evaluations
 
 
 def refinement(knots: int, gait: bool = False) -> int:
@@ -1076,6 +1116,8 @@ class _Search:
         self.tol = params.capture_tolerance / 1000.0
         self.enough = params.capture_tolerance / 10.0
         self.best, self.evaluations, self.tried = None, 0, 0
+        self.found = False  # a solved path whose plan ends within `enough` is kept
+        self.continuation_evaluations = 0  # the continuation's, apart from the budget's count
         path.spent = self.spent
 
     def evaluated(self) -> int:
@@ -1145,7 +1187,7 @@ class _Search:
         if error >= FOLLOW_UP_RADIUS * path.reach or self.spent():
             return kept
         after = Transcription(path.kin, end, path.rows, path.lower, path.upper, path.knots)
-        *_, after_miss, _, _, evaluations = search_path(
+        *_, after_miss, _, _, evaluations, _ = search_path(
             after, self.goal, follow_up_params(self.params), follow_up=False)
         self.evaluations += evaluations
         return (law, after_miss, ref) if after_miss < miss else kept
@@ -1240,6 +1282,7 @@ class _Search:
         score = (not solved, miss)
         if self.best is None or score < self.best[0]:
             self.best = (score, Q, law, miss, ref)
+        self.found = self.found or (solved and miss < self.enough)
         return solved and miss < self.enough
 
     def gait(self, ctx: RunContext | None) -> None:
@@ -1265,6 +1308,84 @@ class _Search:
                     + (f"its plan ends {law_miss:.2e} m from the target" if solved
                        else f"not solved ({miss:.2e} m, coupling {coupling:.1e} rad)"))
         self.keep(Q, law, law_miss if solved else miss, ref, solved)
+
+    def continuation(self, ctx: RunContext | None) -> None:
+        """Try the path :meth:`continued` gives, polished exact, as a start is tried."""
+        goal = self.goal
+        if ctx is not None:
+            ctx.report(0.6, "continuing a path to the target")
+        current, Q, reached = self.continued()
+        if reached < 1.0:
+            self.continuation_evaluations += current.evaluations
+            if ctx is not None:
+                ctx.say(f"capture continuation: stalled at {reached:.0%} of the way "
+                        f"({current.knots} steps)")
+            return
+        self.tried += 1
+        current.spent = None  # the polish of a path that got there: bounded in iterations
+        Q, miss, coupling = current.polish(goal, Q[1:], tol=self.tol,
+                                           iterations=POLISH_ITERATIONS)
+        self.continuation_evaluations += current.evaluations
+        solved = miss < self.tol and coupling < COUPLING_TOL
+        Q, law, law_miss, ref, steps = self.settle(current, Q, solved)
+        if ctx is not None:
+            ctx.say(f"capture continuation on {steps} steps: "
+                    + (f"its plan ends {law_miss:.2e} m from the target" if solved
+                       else f"not solved ({miss:.2e} m, coupling {coupling:.1e} rad)"))
+        self.keep(Q, law, law_miss if solved else miss, ref, solved)
+
+    def continued(self) -> tuple[Transcription, np.ndarray, float]:
+        """The resting path carried to the goal by continuation in the target.
+
+        The path at rest (every knot at the start) is exact for the end-effector's start
+        ``p_0``; the goal is then moved along the straight line ``p_0 + lambda (goal -
+        p_0)``, in steps of ``lambda`` (:data:`CONTINUATION_STEP`, grown by
+        :data:`CONTINUATION_GROWTH` after a step that solves, at most
+        :data:`CONTINUATION_MAX_STEP`, halved after one that does not), each solved by
+        :meth:`Transcription.descend` (the exact stage) from the last path to
+        :data:`CONTINUATION_MISS` and :data:`CONTINUATION_COUPLING`. Each step changes
+        the path a little, so the iteration grows the loops the target needs out of a path
+        that is exact all along, where one started from a straight line (far from any
+        reactionless path) stalls. A path with a step longer than
+        :data:`CONTINUATION_REFINE_STEP` goes on on twice the steps (its spline, up to
+        :data:`MAX_KNOTS`): the midpoint rule stays close to the continuous path.
+        Stops at the goal, below :data:`CONTINUATION_MIN_STEP`, or when it has evaluated
+        ``continuation_budget`` configurations (its own count, apart from the search's).
+
+        Returns the transcription (its evaluations not yet counted in the search's), its
+        knots (K + 1, n) rad and the share of the way reached (``lambda``, 1 at the goal).
+        """
+        path, used = self.path, [0]  # evaluations of the continuation's earlier transcriptions
+
+        def spent(active: Transcription | None = None) -> bool:
+            extra = 0 if active is None else active.evaluations
+            return used[0] + extra >= self.params.continuation_budget
+
+        current = Transcription(path.kin, path.y0, path.rows, path.lower, path.upper,
+                                path.knots, spent=spent)
+        start = path.end_effector(path.q0[None])[0]
+        Q = np.tile(path.q0, (path.knots + 1, 1))
+        z = path.unknowns(Q[1:])
+        done, step = 0.0, CONTINUATION_STEP
+        while done < 1.0 and step >= CONTINUATION_MIN_STEP and not spent(current):
+            trial = min(1.0, done + step)
+            aim = start + trial * (self.goal - start)
+            z_trial = current.descend(z, aim, tol=0.1 * CONTINUATION_MISS,
+                                      iterations=CONTINUATION_ITERATIONS, smooth_steps=True,
+                                      coupling_tol=CONTINUATION_COUPLING)
+            Q_trial, miss, coupling = current._outcome(z_trial, aim)
+            if not (miss < CONTINUATION_MISS and coupling < CONTINUATION_COUPLING):
+                step *= 0.5
+                continue
+            done, z, Q = trial, z_trial, Q_trial
+            step = min(step * CONTINUATION_GROWTH, CONTINUATION_MAX_STEP)
+            longest = float(np.max(np.linalg.norm(np.diff(Q, axis=0), axis=1)))
+            if longest > CONTINUATION_REFINE_STEP and 2 * current.knots <= MAX_KNOTS:
+                used[0] += current.evaluations
+                current = current.refined(2 * current.knots)
+                z = current.unknowns(current.resample(Q))
+        self.continuation_evaluations += used[0]
+        return current, Q, done
 
 
 def plan_capture(model: FloatingBaseModel, initial: State, target: Target | np.ndarray,
@@ -1321,7 +1442,8 @@ def _plan_to(model: FloatingBaseModel, initial: State, goal: np.ndarray,
     lower, upper = joint_bounds(model, params.limit_margin)
     path = Transcription(kin, y0, independent_rows(model), lower + PATH_CLEARANCE,
                          upper - PATH_CLEARANCE, params.knots)
-    knots, law, miss, profile, tried, evaluations = search_path(path, goal, params, ctx)
+    knots, law, miss, profile, tried, evaluations, continued = search_path(path, goal, params,
+                                                                            ctx)
     if miss >= params.capture_tolerance / 10.0:  # none found: stop where the closest comes nearest
         cut, cut_profile = closest_law(kin, law, profile, goal, path.rows,
                                        *joint_bounds(model, params.limit_margin))
@@ -1333,7 +1455,7 @@ def _plan_to(model: FloatingBaseModel, initial: State, goal: np.ndarray,
     found = bool(miss < params.capture_tolerance / 10.0)
     path_miss = float(np.linalg.norm((kin.terms(profile.y[-1]).ee - goal)[path.rows]))
     return CapturePlan(plan, knots, miss, found, T, tried, evaluations, law, profile,
-                       path_miss, goal)
+                       path_miss, goal, continuation_evaluations=continued)
 
 
 def unit_time_torques(model: FloatingBaseModel, kin: ZeroMomentumKinematics,
@@ -1746,6 +1868,7 @@ def run_capture(model, initial, params: CaptureParams, ctx: RunContext):
             "search_evaluations": found.paths_evaluated, "knots": params.knots,
             "path_steps": len(found.knots) - 1,
             "search_budget_spent": found.paths_evaluated >= params.search_budget,
+            "continuation_evaluations": found.continuation_evaluations,
             "max_joint_rate_rad_s": params.max_joint_rate,
             "approach_start_error_m": None, "approach_planned_miss_m": None,
             "approach_time_s": None, "approach_duration_s": None,
