@@ -303,6 +303,21 @@ def test_the_continuation_carries_the_resting_path_to_the_target(paper):
     assert current.evaluations > 0 and search.evaluated() == before + 1  # p_0's
 
 
+def test_a_continuation_stopped_part_of_the_way_keeps_its_exact_path(paper):
+    """Its budget spent part of the way, the continuation's path (exact, and ending nearer
+    the target than the start) is the search's best: its plan, tracked, gets closer."""
+    start = paper.state(PAPER_START)
+    goal = reachable_target(paper, start, np.array([0.4, -1.9, 1.2]))
+    search, path = _search(paper, start, goal, continuation_budget=4000)
+    search.continuation(None)
+    assert search.best is not None and search.tried == 0  # no path to the target
+    (unsolved, _), Q, law, miss, ref = search.best
+    distance = np.linalg.norm((path.end_effector(path.q0[None])[0] - goal)[:2])
+    assert not unsolved and 0.0 < miss < 0.95 * distance
+    na = ref.kin.na
+    assert np.abs(ref.y[:, :na] - ref.y[0, :na]).max() < 1e-12
+
+
 def test_a_search_whose_starts_fail_takes_the_continuations_path(paper, monkeypatch):
     """No start solves (the start made the path at rest, the iteration made to fail, its
     rescue skipped), no gaits: the path found is the continuation's, polished exact, and

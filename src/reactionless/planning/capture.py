@@ -1320,6 +1320,11 @@ class _Search:
             if ctx is not None:
                 ctx.say(f"capture continuation: stalled at {reached:.0%} of the way "
                         f"({current.knots} steps)")
+            if reached > 0.0:
+                # an exact path part of the way: its plan, tracked, ends nearer the target,
+                # where a follow-up (or the run's re-plan) takes over
+                law, miss, ref = self.profile(path_law(current, Q))
+                self.keep(Q, law, miss, ref, True)
             return
         self.tried += 1
         current.spent = None  # the polish of a path that got there: bounded in iterations
