@@ -271,7 +271,7 @@ def test_capture_in_full_dynamics_keeps_the_base_still(paper, q_goal):
 
 
 def _search(model, start, goal, **settings):
-    """A :class:`_Search` of ``capture`` from ``start`` to ``goal``, as ``plan_capture`` makes it."""
+    """A :class:`_Search` of ``capture`` from ``start`` to ``goal``, as ``plan_capture`` does."""
     params = parse_params("capture", {"target": list(goal[:2]), **settings})
     kin = ZeroMomentumKinematics(model, start)
     lower, upper = joint_bounds(model, params.limit_margin)
