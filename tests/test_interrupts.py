@@ -3,7 +3,8 @@
 The command runs as the console script does (``main()`` without arguments, its
 ``sys.argv[0]`` the script's name) in a session of its own; the signal goes to the command
 (once, or twice in a row) at a random moment after the package's first lines ran (they
-install the handlers), from the modules' loading to the pool's workers running. Afterwards
+install the handlers), from the modules' loading to the pool's workers running: the moments
+are spread over the command's own run, timed once uninterrupted beforehand. Afterwards
 no process of the session may be left, the output folder must be absent (or a complete
 earlier output) and no temporary folder may remain beside it.
 """
@@ -62,14 +63,28 @@ def _commands(tmp: Path) -> list[list[str]]:
             ["run", str(run_toml), "--out", str(out)]]
 
 
+def _uninterrupted(argv: list[str], env: dict, tmp: Path) -> float:
+    """Seconds from the package's first lines to the end of one whole run of ``argv``."""
+    proc = subprocess.Popen([sys.executable, "-c", CONSOLE, *argv], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, env=env, cwd=tmp)
+    assert proc.stdout.readline() == b"started\n"
+    started = time.monotonic()
+    proc.communicate(timeout=120)
+    assert proc.returncode == 0
+    shutil.rmtree(tmp / "out", ignore_errors=True)
+    return time.monotonic() - started
+
+
 @pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="needs Linux /proc")
 def test_a_signal_at_any_moment_ends_the_command_cleanly(tmp_path):
     rng = random.Random(12)
     env = {**os.environ, "PYTHONPATH": str(Path(reactionless.__file__).parents[1])}
     commands = _commands(tmp_path)
+    # the moments are spread over each command's own run, however fast the machine
+    whole = [_uninterrupted(argv, env, tmp_path) for argv in commands]
     outcomes = []
     for k in range(TRIES):
-        argv = commands[k % len(commands)]
+        argv, length = commands[k % len(commands)], whole[k % len(commands)]
         out = tmp_path / "out"
         shutil.rmtree(out, ignore_errors=True)
         proc = subprocess.Popen([sys.executable, "-c", CONSOLE, *argv], stdout=subprocess.PIPE,
@@ -77,7 +92,8 @@ def test_a_signal_at_any_moment_ends_the_command_cleanly(tmp_path):
                                 cwd=tmp_path)
         try:
             assert proc.stdout.readline() == b"started\n"
-            time.sleep(rng.uniform(0.35 * k, 0.35 * (k + 1)))  # 0 .. 2.8 s, spread out
+            # from the modules' loading (k = 0) to the end of the run (k = TRIES - 1)
+            time.sleep(0.9 * length * rng.uniform(k, k + 1) / TRIES)
             sig = rng.choice([signal.SIGINT, signal.SIGTERM])
             twice = rng.random() < 0.4
             sent = time.monotonic()
