@@ -515,23 +515,26 @@ def test_a_tracked_plan_ending_off_the_target_is_planned_again_in_full_dynamics(
 
 def test_the_run_plans_again_while_each_stage_gets_half_as_close(paper, monkeypatch):
     """With soft PD gains (kp = kd = 2) each tracked plan lags and ends off the target (no
-    approach here): the first plan from the tracked state gets more than half as close,
-    the second does not (the soft loop overshoots), and the run stops planning there,
-    before its REPLANS."""
+    approach here): the first plan from the tracked state gets more than half as close;
+    the second, simulated, would end farther off than it starts (the soft loop
+    overshoots), so it is not run, and the run stops planning there, before its REPLANS,
+    where the first re-plan left the arm."""
     start = paper.state(PAPER_START)
     target = reachable_target(paper, start, np.array([0.4, -1.9, 1.2]))[:2].tolist()
-    soft = RunContext.for_model(paper, tracking="pd", kp=2.0, kd=2.0)
+    said = []
+    soft = RunContext.for_model(paper, tracking="pd", kp=2.0, kd=2.0, log=said.append)
     monkeypatch.setattr("reactionless.planning.capture.APPROACH_RADIUS", 0.0)
     spec = {"target": target, "settle_time": 0.5}
     run = run_strategy(paper, start, "capture", spec, ctx=soft)
     m = run.metrics
-    assert run.status == "timeout" and m["replans"] == 2 < REPLANS
+    assert run.status == "timeout" and m["replans"] == 1 < REPLANS
+    assert any("tracked, would end" in line and "not run" in line for line in said)
     monkeypatch.setattr("reactionless.planning.capture.REPLANS", 1)
     once = run_strategy(paper, start, "capture", spec, ctx=soft)
     first = once.metrics["final_position_error_m"]
-    assert once.metrics["replans"] == 1 and once.t[-1] < run.t[-1]
+    assert once.metrics["replans"] == 1 and once.t[-1] == pytest.approx(run.t[-1])
     assert first < REPLAN_PROGRESS * m["follow_up_start_error_m"]
-    assert m["final_position_error_m"] > REPLAN_PROGRESS * first
+    assert m["final_position_error_m"] == pytest.approx(first)
 
 
 def test_a_law_that_comes_closest_part_way_stops_there_at_rest(paper):

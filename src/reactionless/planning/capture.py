@@ -245,6 +245,10 @@ CONTINUATION_MIN_STEP = 1e-4
 CONTINUATION_ITERATIONS = 30
 CONTINUATION_MISS, CONTINUATION_COUPLING = 1e-6, 1e-9
 CONTINUATION_REFINE_STEP = 0.2
+# rad: a path with a longer step is refused (past MAX_KNOTS it cannot be refined, and the
+# midpoint rule on such a step is no continuous path: on the Panda a 3.4 rad step, whose law
+# then left the stops by 1.2-1.6 rad)
+CONTINUATION_LONGEST_STEP = 2 * CONTINUATION_REFINE_STEP
 # DOP853 on the law in s: its steps are set by the path's knots (the law's third
 # derivative jumps at each) as much as by the tolerance. 1e-6 rad on joint angles is
 # micrometres at the end-effector against the 1 mm a plan must end within; 1e-8 / 1e-9
@@ -1353,7 +1357,8 @@ class _Search:
         that is exact all along, where one started from a straight line (far from any
         reactionless path) stalls. A path with a step longer than
         :data:`CONTINUATION_REFINE_STEP` goes on on twice the steps (its spline, up to
-        :data:`MAX_KNOTS`): the midpoint rule stays close to the continuous path.
+        :data:`MAX_KNOTS`): the midpoint rule stays close to the continuous path; a step
+        whose path has one longer than :data:`CONTINUATION_LONGEST_STEP` counts as failed.
         Stops at the goal, below :data:`CONTINUATION_MIN_STEP`, or when it has evaluated
         ``continuation_budget`` configurations (its own count, apart from the search's).
 
@@ -1379,12 +1384,13 @@ class _Search:
                                       iterations=CONTINUATION_ITERATIONS, smooth_steps=True,
                                       coupling_tol=CONTINUATION_COUPLING)
             Q_trial, miss, coupling = current._outcome(z_trial, aim)
-            if not (miss < CONTINUATION_MISS and coupling < CONTINUATION_COUPLING):
+            longest = float(np.max(np.linalg.norm(np.diff(Q_trial, axis=0), axis=1)))
+            if not (miss < CONTINUATION_MISS and coupling < CONTINUATION_COUPLING
+                    and longest <= CONTINUATION_LONGEST_STEP):
                 step *= 0.5
                 continue
             done, z, Q = trial, z_trial, Q_trial
             step = min(step * CONTINUATION_GROWTH, CONTINUATION_MAX_STEP)
-            longest = float(np.max(np.linalg.norm(np.diff(Q, axis=0), axis=1)))
             if longest > CONTINUATION_REFINE_STEP and 2 * current.knots <= MAX_KNOTS:
                 used[0] += current.evaluations
                 current = current.refined(2 * current.knots)
@@ -1792,8 +1798,12 @@ def _replan_stages(model: FloatingBaseModel, result: SimulationResult, target: T
     an estimate of where the arm goes (a long path's law, and its tracking, drift), and
     each stage starts from where the arm is: at most :data:`REPLANS` stages, while each
     tracked one ends at rest (``timeout``) :data:`REPLAN_PROGRESS` closer than the last.
-    Fills ``info``'s ``follow_up_*`` entries (the first stage) and ``replans`` (the
-    stages tracked).
+    A stage is simulated before it is run: one whose tracking (and approach) would leave
+    the arm farther from the target than where it starts, uncaptured, is not run (a long
+    plan's tracking drifts; a plan that finds no path can meet a stop), and the run ends
+    where the last stage did (``follow_up_tracked_error_m``: where the first stage would
+    have ended, when it is the one left out). Fills ``info``'s ``follow_up_*`` entries (the
+    first stage) and ``replans`` (the stages tracked).
     """
     rows = independent_rows(model)
 
@@ -1820,9 +1830,18 @@ def _replan_stages(model: FloatingBaseModel, result: SimulationResult, target: T
                           + ("" if plan.found else f" to within {plan.miss_m:.3g} m"))
         if second is None:
             break
-        info["replans"] += 1
         if second.status == "timeout":
             second = _approach_stage(model, second, target, params, ctx, {})
+        tracked = distance(second, -1)
+        if second.status != "captured" and tracked > error:
+            # simulated before it is run: a stage that would leave the arm farther off
+            # (a long plan's tracking drifting, a plan meeting a stop) is not run
+            ctx.say(f"t = {result.t[-1]:.2f} s: that plan, tracked, would end {tracked:.3g} m "
+                    f"off, farther than {error:.3g} m: not run")
+            notes["follow_up_time_s"] = notes["follow_up_duration_s"] = None
+            notes["follow_up_tracked_error_m"] = tracked
+            break
+        info["replans"] += 1
         runs.append(second)
         result = second
     return runs[0] if len(runs) == 1 else SimulationResult.concatenate(runs)
@@ -1880,6 +1899,7 @@ def run_capture(model, initial, params: CaptureParams, ctx: RunContext):
             "intercept_plans": found.intercept_plans,
             "intercept_miss_m": found.intercept_miss_m,
             "follow_up_start_error_m": None, "follow_up_planned_miss_m": None,
+            "follow_up_tracked_error_m": None,
             "follow_up_time_s": None, "follow_up_duration_s": None, "replans": 0,
             "match_velocity": params.match_velocity, "match_start_error_m": None,
             "match_planned_miss_m": None, "match_time_s": None, "match_duration_s": None}
@@ -1903,10 +1923,13 @@ def run_capture(model, initial, params: CaptureParams, ctx: RunContext):
         if result.status == "joint_limit":
             message += f" (and that plan stops at a joint limit at t = {result.t[-1]:.2f} s)"
     if info["follow_up_planned_miss_m"] is not None and info["follow_up_time_s"] is None:
+        tracked = info.get("follow_up_tracked_error_m")
         message = ((message or result.message)
                    + f"; the plan from where the tracked plan ended "
                    f"({info['follow_up_start_error_m']:.3g} m off) would end "
-                   f"{info['follow_up_planned_miss_m']:.3g} m away, and was not run")
+                   f"{info['follow_up_planned_miss_m']:.3g} m away"
+                   + ("" if tracked is None else f" ({tracked:.3g} m as tracked)")
+                   + ", and was not run")
     if (info["approach_planned_miss_m"] is not None and info["approach_time_s"] is None
             and info["follow_up_time_s"] is None):
         message = ((message or result.message)
