@@ -287,8 +287,9 @@ def test_the_continuation_carries_the_resting_path_to_the_target(paper):
     start = paper.state(PAPER_START)
     goal = reachable_target(paper, start, np.array([0.4, -1.9, 1.2]))
     search, path = _search(paper, start, goal)
+    p0 = path.end_effector(path.q0[None])[0]
     before = search.evaluated()
-    current, Q, reached = search.continued()
+    current, Q, reached = search.continued(lambda share: p0 + share * (goal - p0))
     assert reached == 1.0
     assert np.array_equal(Q[0], PAPER_START) and len(Q) == current.knots + 1
     g = current.residuals(current.unknowns(Q[1:]), goal)
@@ -300,7 +301,7 @@ def test_the_continuation_carries_the_resting_path_to_the_target(paper):
     # the path moves (it is no rest), in steps the refinement keeps short
     steps = np.linalg.norm(np.diff(Q, axis=0), axis=1)
     assert steps.sum() > 1.0 and steps.max() <= 0.2 * 1.5
-    assert current.evaluations > 0 and search.evaluated() == before + 1  # p_0's
+    assert current.evaluations > 0 and search.evaluated() == before
 
 
 def test_a_continuation_stopped_part_of_the_way_keeps_its_exact_path(paper):
@@ -316,6 +317,30 @@ def test_a_continuation_stopped_part_of_the_way_keeps_its_exact_path(paper):
     assert not unsolved and 0.0 < miss < 0.95 * distance
     na = ref.kin.na
     assert np.abs(ref.y[:, :na] - ref.y[0, :na]).max() < 1e-12
+
+
+def test_a_stalled_straight_line_is_followed_by_the_joint_space_route(paper, monkeypatch):
+    """The continuation's routes: the straight line from the end-effector's start, then
+    (made to stall here) the end-effector along the joint-space line to the goal
+    configuration nearest the start: both from the start to the goal, apart in between;
+    the second gets there."""
+    start = paper.state(PAPER_START)
+    goal = reachable_target(paper, start, np.array([0.4, -1.9, 1.2]))
+    search, path = _search(paper, start, goal)
+    routes, real = [], _Search.continued
+
+    def first_stalls(self, aim):
+        routes.append(np.array([aim(0.0), aim(0.5), aim(1.0)]))
+        current, Q, reached = real(self, aim)
+        return (current, Q, 0.0) if len(routes) == 1 else (current, Q, reached)
+
+    monkeypatch.setattr(_Search, "continued", first_stalls)
+    search.continuation(None)
+    assert len(routes) == 2 and search.found and search.tried == 1
+    p0 = path.end_effector(path.q0[None])[0]
+    for route in routes:
+        assert np.allclose(route[0], p0, atol=1e-9) and np.allclose(route[2], goal, atol=1e-5)
+    assert np.linalg.norm(routes[0][1] - routes[1][1]) > 0.05
 
 
 def test_a_search_whose_starts_fail_takes_the_continuations_path(paper, monkeypatch):

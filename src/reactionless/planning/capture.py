@@ -1314,41 +1314,70 @@ class _Search:
         self.keep(Q, law, law_miss if solved else miss, ref, solved)
 
     def continuation(self, ctx: RunContext | None) -> None:
-        """Try the path :meth:`continued` gives, polished exact, as a start is tried."""
-        goal = self.goal
+        """Try the paths :meth:`continued` gives, polished exact, as a start is tried.
+
+        Two routes of the aim, in turn while the budget lasts and none got there: the
+        straight line from the end-effector's start to the goal, then the end-effector
+        along the straight line in joint space to the goal configuration nearest the start
+        (:func:`gait_goal`). A route that stalls part of the way leaves its exact path as a
+        candidate for the closest (:meth:`keep`).
+        """
+        path, goal = self.path, self.goal
         if ctx is not None:
             ctx.report(0.6, "continuing a path to the target")
-        current, Q, reached = self.continued()
-        if reached < 1.0:
-            self.continuation_evaluations += current.evaluations
-            if ctx is not None:
-                ctx.say(f"capture continuation: stalled at {reached:.0%} of the way "
-                        f"({current.knots} steps)")
-            if reached > 0.0:
-                # an exact path part of the way: its plan, tracked, ends nearer the target,
-                # where a follow-up (or the run's re-plan) takes over
-                law, miss, ref = self.profile(path_law(current, Q))
-                self.keep(Q, law, miss, ref, True)
-            return
-        self.tried += 1
-        current.spent = None  # the polish of a path that got there: bounded in iterations
-        Q, miss, coupling = current.polish(goal, Q[1:], tol=self.tol,
-                                           iterations=POLISH_ITERATIONS)
-        self.continuation_evaluations += current.evaluations
-        solved = miss < self.tol and coupling < COUPLING_TOL
-        Q, law, law_miss, ref, steps = self.settle(current, Q, solved)
-        if ctx is not None:
-            ctx.say(f"capture continuation on {steps} steps: "
-                    + (f"its plan ends {law_miss:.2e} m from the target" if solved
-                       else f"not solved ({miss:.2e} m, coupling {coupling:.1e} rad)"))
-        self.keep(Q, law, law_miss if solved else miss, ref, solved)
+        start = path.end_effector(path.q0[None])[0]
+        routes = [("the straight line", lambda share: start + share * (goal - start))]
+        q_goal = gait_goal(path, goal, path.q0, self.tol)
+        if q_goal is not None:
+            end = path.end_effector(q_goal[None])[0]
 
-    def continued(self) -> tuple[Transcription, np.ndarray, float]:
+            def joint_line(share: float) -> np.ndarray:
+                q = path.q0 + share * (q_goal - path.q0)
+                return path.end_effector(q[None])[0] + share * (goal - end)
+
+            routes.append(("the joint-space line", joint_line))
+        for name, aim in routes:
+            if self.found or self.continuation_spent():
+                return
+            current, Q, reached = self.continued(aim)
+            if reached < 1.0:
+                self.continuation_evaluations += current.evaluations
+                if ctx is not None:
+                    ctx.say(f"capture continuation along {name}: stalled at {reached:.0%} "
+                            f"of the way ({current.knots} steps)")
+                if reached > 0.0:
+                    # an exact path part of the way: its plan, tracked, ends nearer the
+                    # target, where a follow-up (or the run's re-plan) takes over
+                    law, miss, ref = self.profile(path_law(current, Q))
+                    self.keep(Q, law, miss, ref, True)
+                continue
+            self.tried += 1
+            current.spent = None  # the polish of a path that got there: bounded in iterations
+            Q, miss, coupling = current.polish(goal, Q[1:], tol=self.tol,
+                                               iterations=POLISH_ITERATIONS)
+            self.continuation_evaluations += current.evaluations
+            solved = miss < self.tol and coupling < COUPLING_TOL
+            Q, law, law_miss, ref, steps = self.settle(current, Q, solved)
+            if ctx is not None:
+                ctx.say(f"capture continuation along {name} on {steps} steps: "
+                        + (f"its plan ends {law_miss:.2e} m from the target" if solved
+                           else f"not solved ({miss:.2e} m, coupling {coupling:.1e} rad)"))
+            self.keep(Q, law, law_miss if solved else miss, ref, solved)
+
+    def continuation_spent(self, active: Transcription | None = None) -> bool:
+        """Whether the continuation has evaluated its ``continuation_budget``.
+
+        ``active``: a transcription being solved (its evaluations not yet added).
+        """
+        extra = 0 if active is None else active.evaluations
+        return self.continuation_evaluations + extra >= self.params.continuation_budget
+
+    def continued(self, aim) -> tuple[Transcription, np.ndarray, float]:
         """The resting path carried to the goal by continuation in the target.
 
         The path at rest (every knot at the start) is exact for the end-effector's start
-        ``p_0``; the goal is then moved along the straight line ``p_0 + lambda (goal -
-        p_0)``, in steps of ``lambda`` (:data:`CONTINUATION_STEP`, grown by
+        ``aim(0)``; the aim then moves along the route ``aim(lambda)`` ((3,) m, ``aim(1)``
+        the goal), in steps of ``lambda`` (:data:`CONTINUATION_STEP`, grown by
         :data:`CONTINUATION_GROWTH` after a step that solves, at most
         :data:`CONTINUATION_MAX_STEP`, halved after one that does not), each solved by
         :meth:`Transcription.descend` (the exact stage) from the last path to
@@ -1359,31 +1388,27 @@ class _Search:
         :data:`CONTINUATION_REFINE_STEP` goes on on twice the steps (its spline, up to
         :data:`MAX_KNOTS`): the midpoint rule stays close to the continuous path; a step
         whose path has one longer than :data:`CONTINUATION_LONGEST_STEP` counts as failed.
-        Stops at the goal, below :data:`CONTINUATION_MIN_STEP`, or when it has evaluated
-        ``continuation_budget`` configurations (its own count, apart from the search's).
+        Stops at the goal, below :data:`CONTINUATION_MIN_STEP`, or when the continuation
+        has evaluated ``continuation_budget`` configurations (:meth:`continuation_spent`,
+        its own count, apart from the search's).
 
-        Returns the transcription (its evaluations not yet counted in the search's), its
-        knots (K + 1, n) rad and the share of the way reached (``lambda``, 1 at the goal).
+        Returns the transcription (its evaluations not yet counted), its knots (K + 1, n)
+        rad and the share of the way reached (``lambda``, 1 at the goal).
         """
-        path, used = self.path, [0]  # evaluations of the continuation's earlier transcriptions
-
-        def spent(active: Transcription | None = None) -> bool:
-            extra = 0 if active is None else active.evaluations
-            return used[0] + extra >= self.params.continuation_budget
-
+        path = self.path
         current = Transcription(path.kin, path.y0, path.rows, path.lower, path.upper,
-                                path.knots, spent=spent)
-        start = path.end_effector(path.q0[None])[0]
+                                path.knots, spent=self.continuation_spent)
         Q = np.tile(path.q0, (path.knots + 1, 1))
         z = path.unknowns(Q[1:])
         done, step = 0.0, CONTINUATION_STEP
-        while done < 1.0 and step >= CONTINUATION_MIN_STEP and not spent(current):
+        while (done < 1.0 and step >= CONTINUATION_MIN_STEP
+               and not self.continuation_spent(current)):
             trial = min(1.0, done + step)
-            aim = start + trial * (self.goal - start)
-            z_trial = current.descend(z, aim, tol=0.1 * CONTINUATION_MISS,
+            target = self.goal if trial == 1.0 else aim(trial)
+            z_trial = current.descend(z, target, tol=0.1 * CONTINUATION_MISS,
                                       iterations=CONTINUATION_ITERATIONS, smooth_steps=True,
                                       coupling_tol=CONTINUATION_COUPLING)
-            Q_trial, miss, coupling = current._outcome(z_trial, aim)
+            Q_trial, miss, coupling = current._outcome(z_trial, target)
             longest = float(np.max(np.linalg.norm(np.diff(Q_trial, axis=0), axis=1)))
             if not (miss < CONTINUATION_MISS and coupling < CONTINUATION_COUPLING
                     and longest <= CONTINUATION_LONGEST_STEP):
@@ -1392,10 +1417,9 @@ class _Search:
             done, z, Q = trial, z_trial, Q_trial
             step = min(step * CONTINUATION_GROWTH, CONTINUATION_MAX_STEP)
             if longest > CONTINUATION_REFINE_STEP and 2 * current.knots <= MAX_KNOTS:
-                used[0] += current.evaluations
+                self.continuation_evaluations += current.evaluations
                 current = current.refined(2 * current.knots)
                 z = current.unknowns(current.resample(Q))
-        self.continuation_evaluations += used[0]
         return current, Q, done
 
 
