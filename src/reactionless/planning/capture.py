@@ -39,8 +39,10 @@ directly instead of growing it greedily (HDC) or along a straight line (task spa
   are long: they trade duration for a base that stays still.
 * **Continuation.** Where no start nor gait gets there, the path at rest (exact for the
   end-effector's start) is carried to the target: the goal moves along the straight line
-  from the end-effector's start in steps, each path solved from the one before
-  (:meth:`_Search.continued`), the steps refined where they grow long. Each solve is then
+  from the end-effector's start (then, where that stalls, along the end-effector's path on
+  the joint-space line to the nearest goal configuration) in steps, each path solved from
+  the one before (:meth:`_Search.continued`), the steps refined where they grow long; one
+  that stalls leaves its exact path so far as the closest. Each solve is then
   a small change of an exact path, so the loops a far target needs grow step by step
   instead of having to be found from a straight line in one go.
 * **Law.** The plan integrates rates in the reaction null space (eq. 13's projector, so
