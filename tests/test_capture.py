@@ -306,7 +306,8 @@ def test_the_continuation_carries_the_resting_path_to_the_target(paper):
 
 def test_a_continuation_stopped_part_of_the_way_keeps_its_exact_path(paper):
     """Its budget spent part of the way, the continuation's path (exact, and ending nearer
-    the target than the start) is the search's best: its plan, tracked, gets closer."""
+    the target than the start) is the search's best, as one that does not reach the goal:
+    its plan, tracked, gets closer. A best whose plan ends closer is kept instead."""
     start = paper.state(PAPER_START)
     goal = reachable_target(paper, start, np.array([0.4, -1.9, 1.2]))
     search, path = _search(paper, start, goal, continuation_budget=4000)
@@ -314,9 +315,13 @@ def test_a_continuation_stopped_part_of_the_way_keeps_its_exact_path(paper):
     assert search.best is not None and search.tried == 0  # no path to the target
     (unsolved, _), Q, law, miss, ref = search.best
     distance = np.linalg.norm((path.end_effector(path.q0[None])[0] - goal)[:2])
-    assert not unsolved and 0.0 < miss < 0.95 * distance
+    assert unsolved and 0.0 < miss < 0.95 * distance and not search.found
     na = ref.kin.na
     assert np.abs(ref.y[:, :na] - ref.y[0, :na]).max() < 1e-12
+    nearer = ((True, 0.5 * miss), Q, law, 0.5 * miss, ref)
+    search.best = nearer
+    search.closer(Q, law, miss, ref)
+    assert search.best is nearer
 
 
 def test_a_stalled_straight_line_is_followed_by_the_joint_space_route(paper, monkeypatch):

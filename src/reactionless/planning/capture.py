@@ -1322,7 +1322,7 @@ class _Search:
         straight line from the end-effector's start to the goal, then the end-effector
         along the straight line in joint space to the goal configuration nearest the start
         (:func:`gait_goal`). A route that stalls part of the way leaves its exact path as a
-        candidate for the closest (:meth:`keep`).
+        candidate for the closest (:meth:`closer`).
         """
         path, goal = self.path, self.goal
         if ctx is not None:
@@ -1348,10 +1348,9 @@ class _Search:
                     ctx.say(f"capture continuation along {name}: stalled at {reached:.0%} "
                             f"of the way ({current.knots} steps)")
                 if reached > 0.0:
-                    # an exact path part of the way: its plan, tracked, ends nearer the
-                    # target, where a follow-up (or the run's re-plan) takes over
-                    law, miss, ref = self.profile(path_law(current, Q))
-                    self.keep(Q, law, miss, ref, True)
+                    # an exact path part of the way: where its plan ends nearer the target
+                    # than the best so far, a follow-up (or the run's re-plan) goes on there
+                    self.closer(Q, *self.profile(path_law(current, Q)))
                 continue
             self.tried += 1
             current.spent = None  # the polish of a path that got there: bounded in iterations
@@ -1365,6 +1364,20 @@ class _Search:
                         + (f"its plan ends {law_miss:.2e} m from the target" if solved
                            else f"not solved ({miss:.2e} m, coupling {coupling:.1e} rad)"))
             self.keep(Q, law, law_miss if solved else miss, ref, solved)
+
+    def closer(self, Q: np.ndarray, law: PathLaw, miss: float, ref: Reference) -> None:
+        """Keep a path that does not reach the goal where its plan ends closer than the best's.
+
+        ``miss`` (m) is where the plan of ``law`` ends; the best so far, a start that did
+        not solve, is profiled first (:meth:`profile`) so that both are plans' misses.
+        The path kept counts as not solved.
+        """
+        if self.best is not None and self.best[4] is None:
+            (unsolved, _), best_Q, best_law, _, _ = self.best
+            best_law, best_miss, best_ref = self.profile(best_law)
+            self.best = ((unsolved, best_miss), best_Q, best_law, best_miss, best_ref)
+        if self.best is None or miss < self.best[3]:
+            self.best = ((True, miss), Q, law, miss, ref)
 
     def continuation_spent(self, active: Transcription | None = None) -> bool:
         """Whether the continuation has evaluated its ``continuation_budget``.
