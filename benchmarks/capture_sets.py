@@ -93,7 +93,7 @@ COLUMNS = ("arm", "case_id", "seed", "start_q", "target", "strategy", "status", 
            "capture_time_s", "base_attitude_change_rad", "joint_limits_violated",
            "max_abs_torque_nm", "wall_time_s", "target_distance_m", "final_position_error_m",
            "path_found", "planned_miss_m", "approach_time_s", "follow_up_time_s", "replans",
-           "message")
+           "search_evaluations", "continuation_evaluations", "message")
 
 
 @dataclass(frozen=True)
@@ -235,6 +235,7 @@ def run_case(case: Case, strategy: str, params: dict | None = None) -> dict:
         row.update({"status": "error", "captured": False, "capture_time_s": None,
                     "base_attitude_change_rad": None, "joint_limits_violated": None,
                     "max_abs_torque_nm": None, "final_position_error_m": None,
+                    "search_evaluations": None, "continuation_evaluations": None,
                     "wall_time_s": time.perf_counter() - started, "message": _one_line(exc)})
         return row
     violated = m.get("joint_limits_violated")
@@ -249,6 +250,8 @@ def run_case(case: Case, strategy: str, params: dict | None = None) -> dict:
                 "path_found": m.get("path_found"), "planned_miss_m": m.get("planned_miss_m"),
                 "approach_time_s": m.get("approach_time_s"),
                 "follow_up_time_s": m.get("follow_up_time_s"), "replans": m.get("replans"),
+                "search_evaluations": m.get("search_evaluations"),
+                "continuation_evaluations": m.get("continuation_evaluations"),
                 "wall_time_s": m.get("wall_time_s", time.perf_counter() - started),
                 "message": (m.get("message") or "").splitlines()[0] if m.get("message") else ""})
     return row
