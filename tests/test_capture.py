@@ -304,6 +304,23 @@ def test_the_continuation_carries_the_resting_path_to_the_target(paper):
     assert current.evaluations > 0 and search.evaluated() == before
 
 
+def test_a_continuation_refined_on_its_last_step_returns_knots_of_its_steps(paper,
+                                                                            monkeypatch):
+    """The target reached in one step, then refined (every step counts as long here): the
+    knots returned are the refined transcription's, and polish to an exact path."""
+    monkeypatch.setattr("reactionless.planning.capture.CONTINUATION_STEP", 1.0)
+    monkeypatch.setattr("reactionless.planning.capture.CONTINUATION_REFINE_STEP", 0.0)
+    start = paper.state(PAPER_START)
+    goal = reachable_target(paper, start, np.array([0.4, -1.9, 1.2]))
+    search, path = _search(paper, start, goal)
+    p0 = path.end_effector(path.q0[None])[0]
+    current, Q, reached = search.continued(lambda share: p0 + share * (goal - p0))
+    assert reached == 1.0 and current.knots == 2 * path.knots and len(Q) == current.knots + 1
+    current.spent = None
+    _, miss, coupling = current.polish(goal, Q[1:], tol=1e-7)
+    assert miss < 1e-7 and coupling < COUPLING_TOL
+
+
 def test_a_continuation_stopped_part_of_the_way_keeps_its_exact_path(paper):
     """Its budget spent part of the way, the continuation's path (exact, and ending nearer
     the target than the start) is the search's best, as one that does not reach the goal:

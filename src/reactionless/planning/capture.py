@@ -241,7 +241,7 @@ RAMP_STEPS = 24  # steps of the path over which a long path's progress ramps up 
 # CONTINUATION_COUPLING rad; a path with a step longer than CONTINUATION_REFINE_STEP rad
 # goes on from its spline on twice the steps (up to MAX_KNOTS). On random 7-joint arms it
 # reached targets that no start or gait did (a 31 rad path on 768 steps, its law 0.7 mm
-# off), and stalled at 0.1-0.7 of the way on 6-joint arms (benchmarks/PROFILES.md)
+# off), and stalled at 0.02-0.7 of the way on 6-joint arms (benchmarks/PROFILES.md)
 CONTINUATION_STEP, CONTINUATION_GROWTH, CONTINUATION_MAX_STEP = 0.05, 1.5, 0.2
 CONTINUATION_MIN_STEP = 1e-4
 CONTINUATION_ITERATIONS = 30
@@ -1434,7 +1434,8 @@ class _Search:
             if longest > CONTINUATION_REFINE_STEP and 2 * current.knots <= MAX_KNOTS:
                 self.continuation_evaluations += current.evaluations
                 current = current.refined(2 * current.knots)
-                z = current.unknowns(current.resample(Q))
+                Q = np.vstack([path.q0, current.resample(Q)])  # the knots of its steps
+                z = current.unknowns(Q[1:])
         return current, Q, done
 
 
