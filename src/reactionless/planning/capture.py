@@ -1304,13 +1304,26 @@ class _Search:
         if knots is None:
             return
         self.tried += 1
-        gait = path.refined(len(knots))
-        Q, miss, coupling = gait.polish(goal, knots, tol=self.tol)
-        self.evaluations += gait.evaluations
+        self.polished(path.refined(len(knots)), knots, ctx, "loop gait", gait=True)
+
+    def polished(self, current: Transcription, knots: np.ndarray, ctx: RunContext | None,
+                 what: str, *, iterations: int = DEFAULT_ITERATIONS, gait: bool = False,
+                 continued: bool = False) -> None:
+        """``knots`` (K, n) rad polished exact on ``current``, settled and kept as a start is.
+
+        :meth:`Transcription.polish` (at most ``iterations``; its evaluations counted in the
+        search's, or with ``continued`` in the continuation's, before the settling), then
+        :meth:`settle` (``gait`` as there) and :meth:`keep`; the log names the path ``what``.
+        """
+        Q, miss, coupling = current.polish(self.goal, knots, tol=self.tol, iterations=iterations)
+        if continued:
+            self.continuation_evaluations += current.evaluations
+        else:
+            self.evaluations += current.evaluations
         solved = miss < self.tol and coupling < COUPLING_TOL
-        Q, law, law_miss, ref, steps = self.settle(gait, Q, solved, gait=True)
+        Q, law, law_miss, ref, steps = self.settle(current, Q, solved, gait=gait)
         if ctx is not None:
-            ctx.say(f"capture loop gait on {steps} steps: "
+            ctx.say(f"capture {what} on {steps} steps: "
                     + (f"its plan ends {law_miss:.2e} m from the target" if solved
                        else f"not solved ({miss:.2e} m, coupling {coupling:.1e} rad)"))
         self.keep(Q, law, law_miss if solved else miss, ref, solved)
@@ -1354,16 +1367,8 @@ class _Search:
                 continue
             self.tried += 1
             current.spent = None  # the polish of a path that got there: bounded in iterations
-            Q, miss, coupling = current.polish(goal, Q[1:], tol=self.tol,
-                                               iterations=POLISH_ITERATIONS)
-            self.continuation_evaluations += current.evaluations
-            solved = miss < self.tol and coupling < COUPLING_TOL
-            Q, law, law_miss, ref, steps = self.settle(current, Q, solved)
-            if ctx is not None:
-                ctx.say(f"capture continuation along {name} on {steps} steps: "
-                        + (f"its plan ends {law_miss:.2e} m from the target" if solved
-                           else f"not solved ({miss:.2e} m, coupling {coupling:.1e} rad)"))
-            self.keep(Q, law, law_miss if solved else miss, ref, solved)
+            self.polished(current, Q[1:], ctx, f"continuation along {name}",
+                          iterations=POLISH_ITERATIONS, continued=True)
 
     def closer(self, Q: np.ndarray, law: PathLaw, miss: float, ref: Reference) -> None:
         """Keep a path that does not reach the goal where its plan ends closer than the best's.
