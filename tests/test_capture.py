@@ -388,6 +388,9 @@ def test_a_search_whose_starts_fail_takes_the_continuations_path(paper, monkeypa
     found, params = plan()
     assert found.found and found.miss_m < params.capture_tolerance / 10
     assert found.starts_tried == 2 and found.continuation_evaluations > 0
+    # the starts' budget spent by the first: the continuation (its own budget) still runs
+    spent, _ = plan(restarts=2, search_budget=1)
+    assert spent.found and spent.starts_tried == 2 and spent.continuation_evaluations > 0
     y = found.profile.y
     assert np.abs(y[:, :found.profile.kin.na] - y[0, :found.profile.kin.na]).max() < 1e-12
 

@@ -1083,11 +1083,10 @@ def search_path(path: Transcription, goal: np.ndarray, params: CaptureParams,
             ctx.report(0.5 * (attempt + 1) / (params.restarts + 1), "searching a path")
         if search.keep(Q, law, law_miss if solved else miss, ref, solved):
             break
-    else:
-        if params.gaits > 0 and not search.spent():
-            search.gait(ctx)
-        if params.continuation_budget > 0 and not search.found:
-            search.continuation(ctx)
+    if params.gaits > 0 and not search.found and not search.spent():
+        search.gait(ctx)
+    if params.continuation_budget > 0 and not search.found:
+        search.continuation(ctx)  # its own budget: run where the starts spent theirs
     if search.spent() and ctx is not None:
         ctx.say(f"capture search: its budget of {params.search_budget} configurations is "
                 f"spent ({search.evaluated()} evaluated)")
