@@ -126,7 +126,7 @@ import pydantic
 import scipy.sparse as sp
 from scipy.interpolate import CubicHermiteSpline, make_interp_spline
 from scipy.optimize import least_squares
-from scipy.sparse.linalg import spsolve
+from scipy.sparse.linalg import factorized
 
 from reactionless.control import torque_limits
 from reactionless.dynamics.eom import free_base_solve, pinocchio_mass_and_bias
@@ -241,10 +241,22 @@ RAMP_STEPS = 24  # steps of the path over which a long path's progress ramps up 
 # CONTINUATION_COUPLING rad; a path with a step longer than CONTINUATION_REFINE_STEP rad
 # goes on from its spline on twice the steps (up to MAX_KNOTS). On random 7-joint arms it
 # reached targets that no start or gait did (a 31 rad path on 768 steps, its law 0.7 mm
-# off), and stalled at 0.02-0.7 of the way on 6-joint arms (benchmarks/PROFILES.md)
+# off), and stalled at 0.02-0.7 of the way on 6-joint arms (benchmarks/PROFILES.md). Its
+# steps take 25-30 iterations where they solve; at 30 a step that needed a few more was
+# halved and solved again, and on long paths the way crept on in steps of a thousandth;
+# 120 (the iteration stops earlier where it stalls, STALL_ITERATIONS) reached a 7-joint
+# target in 63 s where 30 stalled at 73 % of the way after its 15 million configurations
 CONTINUATION_STEP, CONTINUATION_GROWTH, CONTINUATION_MAX_STEP = 0.05, 1.5, 0.2
-CONTINUATION_MIN_STEP = 1e-4
-CONTINUATION_ITERATIONS = 30
+# given up below a thousandth of the way: with the iterations and corrections below, the
+# steps that solve on the long paths that reach their targets are 0.006 of the way or more,
+# while a path stuck at a fold goes on in steps of 1e-4 .. 5e-4 until its budget is spent
+CONTINUATION_MIN_STEP = 1e-3
+CONTINUATION_ITERATIONS = 120
+# corrections of each Levenberg-Marquardt step (Transcription.descend) in the continuation:
+# its long paths' steps creep at a damping the curved solution set holds up; on a 7-joint
+# case 6 corrections reached 85 % of the way where none reached 62 %, with as many
+# configurations evaluated, and halved the time of a case that got there (63 -> 34 s)
+CONTINUATION_CORRECTIONS = 6
 CONTINUATION_MISS, CONTINUATION_COUPLING = 1e-6, 1e-9
 CONTINUATION_REFINE_STEP = 0.2
 # rad: a path with a longer step is refused (past MAX_KNOTS it cannot be refined, and the
@@ -632,12 +644,16 @@ class Transcription:
 
     def descend(self, z: np.ndarray, goal: np.ndarray, *, tol: float, iterations: int,
                 smoothing: float = 0.0, smooth_steps: bool = False,
-                coupling_tol: float = COUPLING_TOL) -> np.ndarray:
+                coupling_tol: float = COUPLING_TOL, corrections: int = 0) -> np.ndarray:
         """Levenberg-Marquardt on :meth:`residuals` from unknowns ``z`` (K n,).
 
         Steps ``(G^T G + mu M) dz = -G^T g`` (sparse solve), ``mu`` adapted by the ratio
         of actual to predicted decrease; ``M`` the identity, or with ``smooth_steps`` the
-        Gram matrix of the steps' differences (plus a little identity). Stops when the
+        Gram matrix of the steps' differences (plus a little identity). With
+        ``corrections``, each step is corrected up to that many times while that lowers the
+        residual, ``dz += -(G^T G + mu M)^-1 G^T g(z + dz)`` (the same factorisation, one
+        evaluation of the residuals, an eighth of the Jacobian's: the step brought back
+        towards the curved solution set its linearisation overshoots). Stops when the
         end-effector is within ``tol`` (m) and eq. (3) within ``coupling_tol`` (rad, default
         :data:`COUPLING_TOL`), or when
         :data:`STALL_ITERATIONS` iterations took less than 10 % off the squared residual,
@@ -664,10 +680,17 @@ class Transcription:
             G = self.jacobian(z, smoothing)
             A, b = (G.T @ G).tocsc(), G.T @ g
             while mu < 1e10:
-                step = spsolve(A + mu * M, -b)
+                solve = factorized((A + mu * M).tocsc())
+                step = solve(-b)
                 g_new = self.residuals(z + step, goal, smoothing)
                 f_new = g_new @ g_new
                 predicted = f - np.sum((g + G @ step) ** 2)
+                for _ in range(corrections):
+                    corrected = step + solve(-(G.T @ g_new))
+                    g_c = self.residuals(z + corrected, goal, smoothing)
+                    if not g_c @ g_c < f_new:
+                        break
+                    step, g_new, f_new = corrected, g_c, g_c @ g_c
                 ratio = (f - f_new) / max(predicted, 1e-300)
                 if ratio > 1e-4:
                     z, g, f = z + step, g_new, f_new
@@ -1426,7 +1449,8 @@ class _Search:
             target = self.goal if trial == 1.0 else aim(trial)
             z_trial = current.descend(z, target, tol=0.1 * CONTINUATION_MISS,
                                       iterations=CONTINUATION_ITERATIONS, smooth_steps=True,
-                                      coupling_tol=CONTINUATION_COUPLING)
+                                      coupling_tol=CONTINUATION_COUPLING,
+                                      corrections=CONTINUATION_CORRECTIONS)
             Q_trial, miss, coupling = current._outcome(z_trial, target)
             longest = float(np.max(np.linalg.norm(np.diff(Q_trial, axis=0), axis=1)))
             if not (miss < CONTINUATION_MISS and coupling < CONTINUATION_COUPLING
