@@ -304,6 +304,25 @@ def test_the_continuation_carries_the_resting_path_to_the_target(paper):
     assert current.evaluations > 0 and search.evaluated() == before
 
 
+def test_corrected_steps_converge_in_fewer_iterations(paper):
+    """The continuation's first step (the resting path, the aim a fifth of the way): three
+    Levenberg-Marquardt iterations whose steps are corrected (the same factorisation, the
+    residuals at the trial point) solve it to round-off, where plain ones are still short."""
+    start = paper.state(PAPER_START)
+    for towards in ([0.4, -1.9, 1.2], [1.0, -1.0, 0.5]):
+        goal = reachable_target(paper, start, np.array(towards))
+        _, path = _search(paper, start, goal)
+        p0 = path.end_effector(path.q0[None])[0]
+        aim, z0 = p0 + 0.2 * (goal - p0), path.unknowns(np.tile(path.q0, (path.knots, 1)))
+        f = {}
+        for corrections in (0, 6):
+            z = path.descend(z0, aim, tol=1e-12, iterations=3, smooth_steps=True,
+                             coupling_tol=1e-14, corrections=corrections)
+            g = path.residuals(z, aim)
+            f[corrections] = g @ g
+        assert f[6] < 1e-24 and f[0] > 1e-6
+
+
 def test_a_continuation_refined_on_its_last_step_returns_knots_of_its_steps(paper,
                                                                             monkeypatch):
     """The target reached in one step, then refined (every step counts as long here): the
