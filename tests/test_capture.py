@@ -304,6 +304,24 @@ def test_the_continuation_carries_the_resting_path_to_the_target(paper):
     assert current.evaluations > 0 and search.evaluated() == before
 
 
+def test_a_continuation_whose_plain_steps_do_not_solve_goes_on_with_corrected_ones(
+        paper, monkeypatch):
+    """Plain steps made to fail (no iterations): the way halves below its least step, and
+    the corrected steps carry the path to the target from a first step again; with those
+    made to fail as well the continuation stays at the start."""
+    start = paper.state(PAPER_START)
+    goal = reachable_target(paper, start, np.array([0.4, -1.9, 1.2]))
+    search, path = _search(paper, start, goal)
+    p0 = path.end_effector(path.q0[None])[0]
+    monkeypatch.setattr("reactionless.planning.capture.CONTINUATION_PLAIN", (0, 0))
+    current, Q, reached = search.continued(lambda share: p0 + share * (goal - p0))
+    assert reached == 1.0
+    assert np.linalg.norm((current.end_effector(Q[-1:])[0] - goal)[:2]) < CONTINUATION_MISS
+    monkeypatch.setattr("reactionless.planning.capture.CONTINUATION_CORRECTED", (0, 0))
+    _, Q, reached = search.continued(lambda share: p0 + share * (goal - p0))
+    assert reached == 0.0 and np.array_equal(Q[-1], PAPER_START)
+
+
 def test_corrected_steps_converge_in_fewer_iterations(paper):
     """The continuation's first step (the resting path, the aim a fifth of the way): three
     Levenberg-Marquardt iterations whose steps are corrected (the same factorisation, the

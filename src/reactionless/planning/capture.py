@@ -236,8 +236,9 @@ RAMP_STEPS = 24  # steps of the path over which a long path's progress ramps up 
 # The target's continuation (_Search.continued): the resting path is carried to the target
 # in steps of the way (a first step of CONTINUATION_STEP, grown by CONTINUATION_GROWTH after
 # each solved one up to CONTINUATION_MAX_STEP, halved after a failed one, given up below
-# CONTINUATION_MIN_STEP), each solved by CONTINUATION_ITERATIONS Levenberg-Marquardt
-# iterations at most from the last, to CONTINUATION_MISS m and a coupling residual of
+# CONTINUATION_MIN_STEP, once with plain steps, then with corrected ones: see
+# CONTINUATION_PLAIN), each solved by Levenberg-Marquardt from the last, to
+# CONTINUATION_MISS m and a coupling residual of
 # CONTINUATION_COUPLING rad; a path with a step longer than CONTINUATION_REFINE_STEP rad
 # goes on from its spline on twice the steps (up to MAX_KNOTS). On random 7-joint arms it
 # reached targets that no start or gait did (a 31 rad path on 768 steps, its law 0.7 mm
@@ -247,16 +248,18 @@ RAMP_STEPS = 24  # steps of the path over which a long path's progress ramps up 
 # 120 (the iteration stops earlier where it stalls, STALL_ITERATIONS) reached a 7-joint
 # target in 63 s where 30 stalled at 73 % of the way after its 15 million configurations
 CONTINUATION_STEP, CONTINUATION_GROWTH, CONTINUATION_MAX_STEP = 0.05, 1.5, 0.2
-# given up below a thousandth of the way: with the iterations and corrections below, the
-# steps that solve on the long paths that reach their targets are 0.006 of the way or more,
-# while a path stuck at a fold goes on in steps of 1e-4 .. 5e-4 until its budget is spent
+# a thousandth of the way: with the corrected steps below, the steps that solve on the long
+# paths that reach their targets are 0.006 of the way or more, while a path stuck at a fold
+# goes on in steps of 1e-4 .. 5e-4 until its budget is spent
 CONTINUATION_MIN_STEP = 1e-3
-CONTINUATION_ITERATIONS = 120
-# corrections of each Levenberg-Marquardt step (Transcription.descend) in the continuation:
-# its long paths' steps creep at a damping the curved solution set holds up; on a 7-joint
+# (iterations, corrections) of a step: plain first, corrected once plain steps fall below
+# CONTINUATION_MIN_STEP. Corrections of each Levenberg-Marquardt step (Transcription.descend):
+# the long paths' steps creep at a damping the curved solution set holds up; on a 7-joint
 # case 6 corrections reached 85 % of the way where none reached 62 %, with as many
-# configurations evaluated, and halved the time of a case that got there (63 -> 34 s)
-CONTINUATION_CORRECTIONS = 6
+# configurations evaluated, and halved the time of a case that got there (63 -> 34 s). The
+# plain steps first: where they get there their paths differ, and on the UR5 their law
+# ended on the target where the corrected steps' ended 0.17 m off
+CONTINUATION_PLAIN, CONTINUATION_CORRECTED = (30, 0), (120, 6)
 CONTINUATION_MISS, CONTINUATION_COUPLING = 1e-6, 1e-9
 CONTINUATION_REFINE_STEP = 0.2
 # rad: a path with a longer step is refused (past MAX_KNOTS it cannot be refined, and the
@@ -1423,16 +1426,19 @@ class _Search:
         :data:`CONTINUATION_GROWTH` after a step that solves, at most
         :data:`CONTINUATION_MAX_STEP`, halved after one that does not), each solved by
         :meth:`Transcription.descend` (the exact stage) from the last path to
-        :data:`CONTINUATION_MISS` and :data:`CONTINUATION_COUPLING`. Each step changes
+        :data:`CONTINUATION_MISS` and :data:`CONTINUATION_COUPLING`: plain steps
+        (:data:`CONTINUATION_PLAIN`) until their steps of the way fall below
+        :data:`CONTINUATION_MIN_STEP`, then corrected ones (:data:`CONTINUATION_CORRECTED`:
+        more iterations, each step corrected) from a first step again. Each step changes
         the path a little, so the iteration grows the loops the target needs out of a path
         that is exact all along, where one started from a straight line (far from any
         reactionless path) stalls. A path with a step longer than
         :data:`CONTINUATION_REFINE_STEP` goes on on twice the steps (its spline, up to
         :data:`MAX_KNOTS`): the midpoint rule stays close to the continuous path; a step
         whose path has one longer than :data:`CONTINUATION_LONGEST_STEP` counts as failed.
-        Stops at the goal, below :data:`CONTINUATION_MIN_STEP`, or when the continuation
-        has evaluated ``continuation_budget`` configurations (:meth:`continuation_spent`,
-        its own count, apart from the search's).
+        Stops at the goal, below :data:`CONTINUATION_MIN_STEP` with corrected steps, or
+        when the continuation has evaluated ``continuation_budget`` configurations
+        (:meth:`continuation_spent`, its own count, apart from the search's).
 
         Returns the transcription (its evaluations not yet counted), its knots (K + 1, n)
         rad and the share of the way reached (``lambda``, 1 at the goal).
@@ -1442,15 +1448,19 @@ class _Search:
                                 path.knots, spent=self.continuation_spent)
         Q = np.tile(path.q0, (path.knots + 1, 1))
         z = path.unknowns(Q[1:])
-        done, step = 0.0, CONTINUATION_STEP
-        while (done < 1.0 and step >= CONTINUATION_MIN_STEP
-               and not self.continuation_spent(current)):
+        done, step, (iterations, corrections) = 0.0, CONTINUATION_STEP, CONTINUATION_PLAIN
+        while not (done >= 1.0 or self.continuation_spent(current)):
+            if step < CONTINUATION_MIN_STEP:
+                if (iterations, corrections) == CONTINUATION_CORRECTED:
+                    break
+                # plain steps no longer get on: corrected ones from here, from a step again
+                step, (iterations, corrections) = CONTINUATION_STEP, CONTINUATION_CORRECTED
             trial = min(1.0, done + step)
             target = self.goal if trial == 1.0 else aim(trial)
             z_trial = current.descend(z, target, tol=0.1 * CONTINUATION_MISS,
-                                      iterations=CONTINUATION_ITERATIONS, smooth_steps=True,
+                                      iterations=iterations, smooth_steps=True,
                                       coupling_tol=CONTINUATION_COUPLING,
-                                      corrections=CONTINUATION_CORRECTIONS)
+                                      corrections=corrections)
             Q_trial, miss, coupling = current._outcome(z_trial, target)
             longest = float(np.max(np.linalg.norm(np.diff(Q_trial, axis=0), axis=1)))
             if not (miss < CONTINUATION_MISS and coupling < CONTINUATION_COUPLING
