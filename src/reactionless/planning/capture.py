@@ -248,9 +248,9 @@ RAMP_STEPS = 24  # steps of the path over which a long path's progress ramps up 
 # 120 (the iteration stops earlier where it stalls, STALL_ITERATIONS) reached a 7-joint
 # target in 63 s where 30 stalled at 73 % of the way after its 15 million configurations
 CONTINUATION_STEP, CONTINUATION_GROWTH, CONTINUATION_MAX_STEP = 0.05, 1.5, 0.2
-# a thousandth of the way: with the corrected steps below, the steps that solve on the long
-# paths that reach their targets are 0.006 of the way or more, while a path stuck at a fold
-# goes on in steps of 1e-4 .. 5e-4 until its budget is spent
+# The least step of the way, a thousandth: with corrected steps, those that solve on the
+# long paths that reach their targets are 0.006 of the way or more, while a path stuck at a
+# fold goes on in steps of 1e-4 .. 5e-4 until its budget is spent
 CONTINUATION_MIN_STEP = 1e-3
 # (iterations, corrections) of a step: plain first, corrected once plain steps fall below
 # CONTINUATION_MIN_STEP. Corrections of each Levenberg-Marquardt step (Transcription.descend):
