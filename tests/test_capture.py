@@ -37,6 +37,7 @@ from reactionless.planning.capture import (
     closest_law,
     initial_paths,
     joint_bounds,
+    jump,
     path_law,
     plan_approach,
     plan_capture,
@@ -181,6 +182,50 @@ def test_an_unsolved_start_is_solved_again_on_its_steps_or_finer_ones(paper):
     end = path.end_effector(Qr[-1:])[0]
     assert np.linalg.norm((end - goal)[path.rows]) < search.tol
     assert search.evaluated() > before
+
+
+def test_a_jump_is_one_step_far_longer_than_the_others():
+    """A step of 3.6 rad among steps of 0.09 is a jump; a path whose steps are all long is
+    coarse, not broken."""
+    smooth = np.cumsum(np.full((49, 3), 0.05), axis=0)
+    assert jump(smooth) == 0.0
+    broken = smooth.copy()
+    broken[30:] += 2.0
+    assert jump(broken) == pytest.approx(np.linalg.norm(broken[30] - broken[29]))
+    assert jump(np.cumsum(np.full((7, 3), 0.6), axis=0)) == 0.0
+
+
+@pytest.mark.parametrize("name, expected", [("paper-planar3", False), ("satellite-7dof", True)])
+def test_self_motion_is_a_null_space_wider_than_the_end_effector_rows(name, expected):
+    """The paper's arm: a 2-D null space, 2 rows; the 7-joint arm: 4-D, 3 rows."""
+    model = builtin_model(name)
+    start = model.state(np.full(model.n, 0.3))
+    kin = ZeroMomentumKinematics(model, start)
+    lower, upper = joint_bounds(model, 0.05)
+    path = Transcription(kin, kin.initial_vector(start), independent_rows(model), lower, upper)
+    assert path.n - path.m - len(path.rows) == (1 if expected else 0)
+    assert path.self_motion is expected
+
+
+def test_a_solved_path_that_jumps_is_not_refined(paper, monkeypatch):
+    """A solved path whose law misses is polished again on finer steps from its spline,
+    unless it jumps on an arm without self-motion (the polish would keep the jump on the
+    finer steps)."""
+    path, goal, params = _paper_path(paper, 12)
+    assert not path.self_motion
+    monkeypatch.setattr(_Search, "profile", lambda self, law: (law, 1.0, None))  # it misses
+    smooth = np.linspace(path.q0, path.q0 + 0.3, 13)
+    broken = smooth.copy()
+    broken[7:] += np.array([1.5, -1.5, 1.5])
+    polished = []
+    polish = Transcription.polish
+    monkeypatch.setattr(Transcription, "polish", lambda self, *a, **k: (
+        polished.append(self.knots), polish(self, *a, **k))[1])
+    for Q, refined in ((smooth, [48]), (broken, [])):
+        polished.clear()
+        *_, steps = _Search(path, goal, params).settle(path, Q, True)
+        assert polished[:1] == refined
+        assert refined or steps == 12
 
 
 def test_the_law_holding_the_joints_follows_the_path_and_the_closer_law_is_kept(paper,

@@ -28,7 +28,10 @@ directly instead of growing it greedily (HDC) or along a straight line (task spa
   solved path whose law (below) misses the target is solved again on
   :data:`REFINE_FACTOR` (or 2) times the steps from its own spline (mesh refinement, up to
   :data:`MAX_KNOTS` steps): what the midpoint rule leaves of eq. (3) between the knots
-  falls with the square of the step.
+  falls with the square of the step. On an arm without self-motion a path with a
+  :func:`jump` (one step far longer than the others: the midpoint rule holds across it, no
+  continuous path is near) is not refined: its refinement keeps the jump (on a redundant arm
+  the end-effector law needs no continuous joint path, and a refined one can get there).
 * **Loop gaits.** Where no start gets there (the goal configurations lie off the
   reactionless leaf through the start, and the distribution is nearly integrable, so the
   iteration's loops stay too small), :mod:`reactionless.planning.gaits` builds the
@@ -266,6 +269,17 @@ CONTINUATION_REFINE_STEP = 0.2
 # midpoint rule on such a step is no continuous path: on the Panda a 3.4 rad step, whose law
 # then left the stops by 1.2-1.6 rad)
 CONTINUATION_LONGEST_STEP = 2 * CONTINUATION_REFINE_STEP
+# A solved path's step longer than this many times its median step (and than
+# CONTINUATION_LONGEST_STEP) is a jump (:func:`jump`): the midpoint rule holds across it, but
+# no continuous reactionless path is near. On a random 6-joint arm two starts "solved" so
+# with a 6.1 rad step among steps of 0.15; refined from their splines to 192 and 768
+# steps, the polish kept the jump (4.2, then 2.7 rad, against medians of 0.05 and 0.024)
+# and the laws missed by 0.29-0.65 m throughout; a penalty on steps longer than 0.4 rad
+# left the same start unsolved (coupling 5e-3 rad): the jump was the whole solution. On a
+# redundant 7-joint arm a path with a 1.5 rad jump, refined to 768 steps, got there (its
+# law follows the end-effector, whatever the joints do across the jump), so the rule holds
+# on arms without self-motion (Transcription.self_motion)
+JUMP_RATIO = 10.0
 # DOP853 on the law in s: its steps are set by the path's knots (the law's third
 # derivative jumps at each) as much as by the tolerance. 1e-6 rad on joint angles is
 # micrometres at the end-effector against the 1 mm a plan must end within; 1e-8 / 1e-9
@@ -508,6 +522,16 @@ class Transcription:
     def n(self) -> int:
         """Joints."""
         return len(self.q0)
+
+    @property
+    def self_motion(self) -> bool:
+        """Whether the reaction null space is wider than the end-effector rows.
+
+        ``n - m`` dimensions against the rows: then ``J_g P`` has a kernel, and the joints
+        move with the end-effector held (a spatial arm of seven joints; not the paper's,
+        nor a 6-joint one).
+        """
+        return self.n - self.m > len(self.rows)
 
     def _stack(self, Q: np.ndarray) -> np.ndarray:
         Y = np.empty((len(Q), len(self.y0)))
@@ -1105,7 +1129,10 @@ def search_path(path: Transcription, goal: np.ndarray, params: CaptureParams,
                     f"{coupling:.1e} rad)"
                     + (f", its plan ({steps} steps, the approach included) ends {law_miss:.2e} m "
                        "from the target"
-                       if solved else f", {miss:.2e} m from the target"))
+                       if solved else f", {miss:.2e} m from the target")
+                    + (f"; it jumps {jump(Q):.2f} rad in one step, not refined"
+                       if solved and law_miss >= search.enough and not path.self_motion
+                       and jump(Q) else ""))
             ctx.report(0.5 * (attempt + 1) / (params.restarts + 1), "searching a path")
         if search.keep(Q, law, law_miss if solved else miss, ref, solved):
             break
@@ -1121,6 +1148,19 @@ def search_path(path: Transcription, goal: np.ndarray, params: CaptureParams,
         law, miss, ref = search.profile(law)
     Q = law.spline(np.linspace(0.0, 1.0, len(law.spline.c)))  # a cleared path's knots
     return Q, law, miss, ref, search.tried, search.evaluated(), search.continuation_evaluations
+
+
+def jump(Q: np.ndarray) -> float:
+    """The longest step (rad) of knots ``Q`` (K + 1, n) rad where it is a jump; 0 where none is.
+
+    A jump: longer than :data:`CONTINUATION_LONGEST_STEP` and than :data:`JUMP_RATIO` times
+    the median step (a path whose steps are all long is coarse, not broken).
+    """
+    steps = np.linalg.norm(np.diff(Q, axis=0), axis=1)
+    longest = float(steps.max(initial=0.0))
+    if longest > max(CONTINUATION_LONGEST_STEP, JUMP_RATIO * float(np.median(steps))):
+        return longest
+    return 0.0
 
 
 def refinement(knots: int, gait: bool = False) -> int:
@@ -1285,7 +1325,9 @@ class _Search:
         """The law of knots ``Q`` of ``current``, refined while its law misses.
 
         ``gait``: ``Q`` is a loop gait's path (:func:`refinement`). No refinement is begun
-        once the budget is spent.
+        once the budget is spent, nor, on an arm without self-motion
+        (:attr:`Transcription.self_motion`), on a path with a :func:`jump` (refined from its
+        spline, the polish keeps the jump on the finer steps).
 
         Returns the knots, the law, its miss (m; inf if not solved), its profile (None if
         not solved) and the steps of the transcription it came from.
@@ -1294,7 +1336,7 @@ class _Search:
         if solved:
             law, miss, ref = self.profile(law)
         while (solved and miss >= self.enough and refinement(current.knots, gait) > 1
-               and not self.spent()):
+               and not self.spent() and (current.self_motion or not jump(Q))):
             fine = current.refined(current.knots * refinement(current.knots, gait))
             Qf, miss_f, coupling_f = fine.polish(self.goal, fine.resample(Q), tol=self.tol,
                                                  iterations=POLISH_ITERATIONS)
