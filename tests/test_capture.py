@@ -35,6 +35,7 @@ from reactionless.planning.capture import (
     _Search,
     approach_law,
     closest_law,
+    gait_goal,
     initial_paths,
     joint_bounds,
     jump,
@@ -325,6 +326,48 @@ def _search(model, start, goal, **settings):
     return _Search(path, goal, params), path
 
 
+def _stalled_homotopy(self, q_goal):
+    """A homotopy that stalls at once, evaluating nothing (the routes after it run)."""
+    return self.path.refined(self.path.knots), None, 0.0
+
+
+def test_the_homotopy_makes_the_joint_space_line_reactionless(paper):
+    """The straight line in joint space to a goal configuration turns the base (its steps'
+    coupling residuals); taken off in steps, the path ends exact: eq. (3) at every step,
+    the end-effector on the target, within the bounds, from the start."""
+    start = paper.state(PAPER_START)
+    goal = reachable_target(paper, start, np.array([0.4, -1.9, 1.2]))
+    search, path = _search(paper, start, goal)
+    q_goal = gait_goal(path, goal, path.q0, search.tol)
+    line = np.linspace(path.q0, q_goal, path.knots + 1)
+    turned = np.abs(path.residuals(path.unknowns(line[1:]), goal)[: path.knots * path.m]).max()
+    current, Q, reached = search.homotopy(q_goal)
+    assert reached == 1.0 and current.offset is None and len(Q) == current.knots + 1
+    _, miss, coupling = current._outcome(current.unknowns(Q[1:]), goal)
+    assert miss < CONTINUATION_MISS and coupling < CONTINUATION_COUPLING < 1e-3 * turned
+    assert np.array_equal(Q[0], path.q0)
+    lo, hi = current.bounds()
+    assert np.all((Q[1:] >= lo) & (Q[1:] <= hi))
+    assert current.evaluations + search.continuation_evaluations > 0
+
+
+def test_a_stalled_homotopy_leaves_no_candidate(paper, monkeypatch):
+    """Stopped part of the way (its budget spent), the homotopy's path is exact only for
+    its offsets (it turns the base): not kept as the closest; the other routes made to
+    stall too, the search has none."""
+    start = paper.state(PAPER_START)
+    goal = reachable_target(paper, start, np.array([0.4, -1.9, 1.2]))
+    search, _ = _search(paper, start, goal, continuation_budget=4000)
+    homotopies = []
+    real = _Search.homotopy
+    monkeypatch.setattr(_Search, "homotopy", lambda self, q: homotopies.append(
+        real(self, q)) or homotopies[-1])
+    monkeypatch.setattr(_Search, "continued", lambda self, aim: (self.path, None, 0.0))
+    search.continuation(None)
+    assert len(homotopies) == 1 and 0.0 < homotopies[0][2] < 1.0
+    assert search.best is None and search.tried == 0
+
+
 def test_the_continuation_carries_the_resting_path_to_the_target(paper):
     """From every knot at the start, the target moved there in steps: each path is exact
     (eq. 3 by the midpoint rule at every step), within the bounds, and the last ends on it;
@@ -403,13 +446,14 @@ def test_a_continuation_refined_on_its_last_step_returns_knots_of_its_steps(pape
     assert miss < 1e-7 and coupling < COUPLING_TOL
 
 
-def test_a_continuation_stopped_part_of_the_way_keeps_its_exact_path(paper):
+def test_a_continuation_stopped_part_of_the_way_keeps_its_exact_path(paper, monkeypatch):
     """Its budget spent part of the way, the continuation's path (exact, and ending nearer
     the target than the start) is the search's best, as one that does not reach the goal:
     its plan, tracked, gets closer. A best whose plan ends closer is kept instead."""
     start = paper.state(PAPER_START)
     goal = reachable_target(paper, start, np.array([0.4, -1.9, 1.2]))
     search, path = _search(paper, start, goal, continuation_budget=4000)
+    monkeypatch.setattr(_Search, "homotopy", _stalled_homotopy)
     search.continuation(None)
     assert search.best is not None and search.tried == 0  # no path to the target
     (unsolved, _), Q, law, miss, ref = search.best
@@ -439,6 +483,7 @@ def test_a_stalled_straight_line_is_followed_by_the_joint_space_route(paper, mon
         return (current, Q, 0.0) if len(routes) == 1 else (current, Q, reached)
 
     monkeypatch.setattr(_Search, "continued", first_stalls)
+    monkeypatch.setattr(_Search, "homotopy", _stalled_homotopy)
     search.continuation(None)
     assert len(routes) == 2 and search.found and search.tried == 1
     p0 = path.end_effector(path.q0[None])[0]

@@ -269,6 +269,11 @@ CONTINUATION_REFINE_STEP = 0.2
 # midpoint rule on such a step is no continuous path: on the Panda a 3.4 rad step, whose law
 # then left the stops by 1.2-1.6 rad)
 CONTINUATION_LONGEST_STEP = 2 * CONTINUATION_REFINE_STEP
+# rad: the residual homotopy (_Search.homotopy) splits its longer steps in two. Its paths
+# need knots where they move, first near the start: on the Panda, doubling every step took
+# the way to 64 % (the first steps 0.4 rad, the median 0.004), splitting to 78 %, and on a
+# random 6-joint arm 94 % -> 99 % with the same 15 million configurations
+HOMOTOPY_SPLIT_STEP = 0.5 * CONTINUATION_REFINE_STEP
 # A solved path's step longer than this many times its median step (and than
 # CONTINUATION_LONGEST_STEP) is a jump (:func:`jump`): the midpoint rule holds across it, but
 # no continuous reactionless path is near. On a random 6-joint arm two starts "solved" so
@@ -494,6 +499,9 @@ class Transcription:
     spent : callable or None
         ``spent(transcription) -> bool``: when true, :meth:`descend` stops iterating (the
         search's budget; passed on to :meth:`refined` transcriptions).
+    offset : ndarray (K m,) or None
+        Where set, the coupling residuals are asked to equal it instead of zero (the
+        residual homotopy of :meth:`_Search.homotopy`; not passed on to :meth:`refined`).
     """
 
     kin: ZeroMomentumKinematics
@@ -504,6 +512,7 @@ class Transcription:
     knots: int = DEFAULT_KNOTS
     evaluations: int = field(default=0, init=False)
     spent: object = field(default=None, repr=False, compare=False)
+    offset: np.ndarray | None = field(default=None, init=False, repr=False, compare=False)
 
     def __post_init__(self):
         na = self.kin.na
@@ -606,6 +615,8 @@ class Transcription:
         D = np.diff(Q, axis=0)
         H = self.coupling(0.5 * (Q[1:] + Q[:-1]))
         c = np.einsum("kij,kj->ki", H, D).ravel() * self.scale
+        if self.offset is not None:
+            c = c - self.offset
         e = (self.end_effector(Q[-1:])[0] - goal)[self.rows] * (10.0 / self.reach)
         if smoothing > 0:
             K = self.knots
@@ -1396,20 +1407,28 @@ class _Search:
         self.keep(Q, law, law_miss if solved else miss, ref, solved)
 
     def continuation(self, ctx: RunContext | None) -> None:
-        """Try the paths :meth:`continued` gives, polished exact, as a start is tried.
+        """Try the paths :meth:`homotopy` and :meth:`continued` give, polished exact, as a start is.
 
-        Two routes of the aim, in turn while the budget lasts and none got there: the
-        straight line from the end-effector's start to the goal, then the end-effector
-        along the straight line in joint space to the goal configuration nearest the start
-        (:func:`gait_goal`). A route that stalls part of the way leaves its exact path as a
-        candidate for the closest (:meth:`closer`).
+        Three routes, in turn while the budget lasts and none got there: the residual
+        homotopy of the straight line in joint space to the goal configuration nearest the
+        start (:func:`gait_goal`); the continuation in the target along the straight line
+        from the end-effector's start to the goal; the same along the end-effector's path
+        on that joint-space line. A continuation in the target that stalls part of the way
+        leaves its exact path as a candidate for the closest (:meth:`closer`); a stalled
+        homotopy's path is exact for its offsets only (it turns the base), and none.
         """
         path, goal = self.path, self.goal
         if ctx is not None:
             ctx.report(0.6, "continuing a path to the target")
         start = path.end_effector(path.q0[None])[0]
-        routes = [("the straight line", lambda share: start + share * (goal - start))]
         q_goal = gait_goal(path, goal, path.q0, self.tol)
+        routes = []
+        if q_goal is not None:
+            routes.append(("homotopy of the joint-space line", lambda: self.homotopy(q_goal),
+                           False))
+        routes.append(("continuation along the straight line",
+                       lambda: self.continued(lambda share: start + share * (goal - start)),
+                       True))
         if q_goal is not None:
             end = path.end_effector(q_goal[None])[0]
 
@@ -1417,25 +1436,27 @@ class _Search:
                 q = path.q0 + share * (q_goal - path.q0)
                 return path.end_effector(q[None])[0] + share * (goal - end)
 
-            routes.append(("the joint-space line", joint_line))
-        for name, aim in routes:
+            routes.append(("continuation along the joint-space line",
+                           lambda: self.continued(joint_line), True))
+        # (name, the route, whether a path part of the way is reactionless)
+        for name, run, exact_part in routes:
             if self.found or self.continuation_spent():
                 return
-            current, Q, reached = self.continued(aim)
+            current, Q, reached = run()
             if reached < 1.0:
                 self.continuation_evaluations += current.evaluations
                 if ctx is not None:
-                    ctx.say(f"capture continuation along {name}: stalled at {reached:.0%} "
-                            f"of the way ({current.knots} steps)")
-                if reached > 0.0:
+                    ctx.say(f"capture {name}: stalled at {reached:.0%} of the way "
+                            f"({current.knots} steps)")
+                if reached > 0.0 and exact_part:
                     # an exact path part of the way: where its plan ends nearer the target
                     # than the best so far, a follow-up (or the run's re-plan) goes on there
                     self.closer(Q, *self.profile(path_law(current, Q)))
                 continue
             self.tried += 1
             current.spent = None  # the polish of a path that got there: bounded in iterations
-            self.polished(current, Q[1:], ctx, f"continuation along {name}",
-                          iterations=POLISH_ITERATIONS, continued=True)
+            self.polished(current, Q[1:], ctx, name, iterations=POLISH_ITERATIONS,
+                          continued=True)
 
     def closer(self, Q: np.ndarray, law: PathLaw, miss: float, ref: Reference) -> None:
         """Keep a path that does not reach the goal where its plan ends closer than the best's.
@@ -1464,23 +1485,12 @@ class _Search:
 
         The path at rest (every knot at the start) is exact for the end-effector's start
         ``aim(0)``; the aim then moves along the route ``aim(lambda)`` ((3,) m, ``aim(1)``
-        the goal), in steps of ``lambda`` (:data:`CONTINUATION_STEP`, grown by
-        :data:`CONTINUATION_GROWTH` after a step that solves, at most
-        :data:`CONTINUATION_MAX_STEP`, halved after one that does not), each solved by
-        :meth:`Transcription.descend` (the exact stage) from the last path to
-        :data:`CONTINUATION_MISS` and :data:`CONTINUATION_COUPLING`: plain steps
-        (:data:`CONTINUATION_PLAIN`) until their steps of the way fall below
-        :data:`CONTINUATION_MIN_STEP`, then corrected ones (:data:`CONTINUATION_CORRECTED`:
-        more iterations, each step corrected) from a first step again. Each step changes
-        the path a little, so the iteration grows the loops the target needs out of a path
-        that is exact all along, where one started from a straight line (far from any
-        reactionless path) stalls. A path with a step longer than
-        :data:`CONTINUATION_REFINE_STEP` goes on on twice the steps (its spline, up to
-        :data:`MAX_KNOTS`): the midpoint rule stays close to the continuous path; a step
-        whose path has one longer than :data:`CONTINUATION_LONGEST_STEP` counts as failed.
-        Stops at the goal, below :data:`CONTINUATION_MIN_STEP` with corrected steps, or
-        when the continuation has evaluated ``continuation_budget`` configurations
-        (:meth:`continuation_spent`, its own count, apart from the search's).
+        the goal) in steps of ``lambda`` (:meth:`_carried`). Each step changes the path a
+        little, so the iteration grows the loops the target needs out of a path that is
+        exact all along, where one started from a straight line (far from any reactionless
+        path) stalls. A path with a step longer than :data:`CONTINUATION_REFINE_STEP` goes
+        on on twice the steps (its spline, up to :data:`MAX_KNOTS`): the midpoint rule
+        stays close to the continuous path.
 
         Returns the transcription (its evaluations not yet counted), its knots (K + 1, n)
         rad and the share of the way reached (``lambda``, 1 at the goal).
@@ -1488,8 +1498,91 @@ class _Search:
         path = self.path
         current = Transcription(path.kin, path.y0, path.rows, path.lower, path.upper,
                                 path.knots, spent=self.continuation_spent)
-        Q = np.tile(path.q0, (path.knots + 1, 1))
-        z = path.unknowns(Q[1:])
+
+        def problem(current: Transcription, share: float) -> np.ndarray:
+            return self.goal if share == 1.0 else aim(share)
+
+        def refine(current: Transcription, Q: np.ndarray, steps: np.ndarray):
+            if steps.max() <= CONTINUATION_REFINE_STEP or 2 * current.knots > MAX_KNOTS:
+                return current, Q
+            finer = current.refined(2 * current.knots)
+            return finer, np.vstack([path.q0, finer.resample(Q)])  # the knots of its steps
+
+        return self._carried(current, np.tile(path.q0, (path.knots + 1, 1)), problem, refine)
+
+    def homotopy(self, q_goal: np.ndarray) -> tuple[Transcription, np.ndarray, float]:
+        """The joint-space line to ``q_goal`` (n,) rad made reactionless by residual homotopy.
+
+        The straight line from the start to a goal configuration reaches the target but
+        turns the base: its steps leave coupling residuals ``c0`` (eq. 3, the midpoint
+        rule). The transcription asks for ``(1 - lambda) c0`` instead of zero
+        (:attr:`Transcription.offset`), the end-effector on the goal throughout, and
+        ``lambda`` goes from 0 (the line itself, exact) to 1 (a reactionless path) in steps
+        (:meth:`_carried`): the base turn the line would make is taken off a little at a
+        time, and the loops that cancel it grow out of a path that is on the target all
+        along. Steps longer than :data:`HOMOTOPY_SPLIT_STEP` are split in two (midpoints
+        on the knots' spline, in the line's own parameter, whose offsets are the line's on
+        the new steps; up to :data:`MAX_KNOTS` steps): the path needs its knots where it
+        moves, at first near the start.
+
+        Returns as :meth:`continued`.
+        """
+        path = self.path
+        along = {"s": np.linspace(0.0, 1.0, path.knots + 1)}  # the knots' parameter on the line
+
+        def line(s: np.ndarray) -> np.ndarray:
+            return path.q0 + np.outer(s, q_goal - path.q0)
+
+        def start(current: Transcription) -> np.ndarray:  # the line's coupling residuals
+            current.offset = None
+            return current.residuals(current.unknowns(line(along["s"])[1:]),
+                                     self.goal)[: current.knots * current.m]
+
+        current = Transcription(path.kin, path.y0, path.rows, path.lower, path.upper,
+                                path.knots, spent=self.continuation_spent)
+        along["c0"] = start(current)
+
+        def problem(current: Transcription, share: float) -> np.ndarray:
+            current.offset = (1.0 - share) * along["c0"]
+            return self.goal
+
+        def refine(current: Transcription, Q: np.ndarray, steps: np.ndarray):
+            long = steps > HOMOTOPY_SPLIT_STEP
+            if not long.any() or current.knots + int(long.sum()) > MAX_KNOTS:
+                return current, Q
+            spline = make_interp_spline(along["s"], Q, k=3)
+            s = along["s"]
+            along["s"] = np.sort(np.concatenate([s, 0.5 * (s[1:] + s[:-1])[long]]))
+            finer = Transcription(path.kin, path.y0, path.rows, path.lower, path.upper,
+                                  len(along["s"]) - 1, spent=self.continuation_spent)
+            along["c0"] = start(finer)
+            return finer, np.vstack([path.q0, spline(along["s"][1:])])
+
+        current, Q, done = self._carried(current, line(along["s"]), problem, refine)
+        current.offset = None
+        return current, Q, done
+
+    def _carried(self, current: Transcription, Q: np.ndarray, problem, refine
+                 ) -> tuple[Transcription, np.ndarray, float]:
+        """The continuation's steps, from knots ``Q`` (K + 1, n) rad exact at ``lambda = 0``.
+
+        ``problem(current, lambda)`` sets the problem at ``lambda`` up and returns the
+        end-effector's aim (3,) m; ``refine(current, Q, steps)`` returns the transcription
+        and knots to go on with after a solved step (``steps`` (K,) rad its lengths).
+        ``lambda`` goes up in steps (:data:`CONTINUATION_STEP`, grown by
+        :data:`CONTINUATION_GROWTH` after a step that solves, at most
+        :data:`CONTINUATION_MAX_STEP`, halved after one that does not), each solved by
+        :meth:`Transcription.descend` (the exact stage) from the last path to
+        :data:`CONTINUATION_MISS` and :data:`CONTINUATION_COUPLING`: plain steps
+        (:data:`CONTINUATION_PLAIN`) until their steps of the way fall below
+        :data:`CONTINUATION_MIN_STEP`, then corrected ones (:data:`CONTINUATION_CORRECTED`:
+        more iterations, each step corrected) from a first step again; a step whose path
+        has one longer than :data:`CONTINUATION_LONGEST_STEP` counts as failed. Stops at 1,
+        below :data:`CONTINUATION_MIN_STEP` with corrected steps, or when the continuation
+        has evaluated ``continuation_budget`` configurations (:meth:`continuation_spent`,
+        its own count, apart from the search's). Returns as :meth:`continued`.
+        """
+        z = current.unknowns(Q[1:])
         done, step, (iterations, corrections) = 0.0, CONTINUATION_STEP, CONTINUATION_PLAIN
         while not (done >= 1.0 or self.continuation_spent(current)):
             if step < CONTINUATION_MIN_STEP:
@@ -1498,23 +1591,23 @@ class _Search:
                 # plain steps no longer get on: corrected ones from here, from a step again
                 step, (iterations, corrections) = CONTINUATION_STEP, CONTINUATION_CORRECTED
             trial = min(1.0, done + step)
-            target = self.goal if trial == 1.0 else aim(trial)
+            target = problem(current, trial)
             z_trial = current.descend(z, target, tol=0.1 * CONTINUATION_MISS,
                                       iterations=iterations, smooth_steps=True,
                                       coupling_tol=CONTINUATION_COUPLING,
                                       corrections=corrections)
             Q_trial, miss, coupling = current._outcome(z_trial, target)
-            longest = float(np.max(np.linalg.norm(np.diff(Q_trial, axis=0), axis=1)))
+            steps = np.linalg.norm(np.diff(Q_trial, axis=0), axis=1)
             if not (miss < CONTINUATION_MISS and coupling < CONTINUATION_COUPLING
-                    and longest <= CONTINUATION_LONGEST_STEP):
+                    and steps.max() <= CONTINUATION_LONGEST_STEP):
                 step *= 0.5
                 continue
             done, z, Q = trial, z_trial, Q_trial
             step = min(step * CONTINUATION_GROWTH, CONTINUATION_MAX_STEP)
-            if longest > CONTINUATION_REFINE_STEP and 2 * current.knots <= MAX_KNOTS:
+            finer, Q = refine(current, Q, steps)
+            if finer is not current:
                 self.continuation_evaluations += current.evaluations
-                current = current.refined(2 * current.knots)
-                Q = np.vstack([path.q0, current.resample(Q)])  # the knots of its steps
+                current = finer
                 z = current.unknowns(Q[1:])
         return current, Q, done
 
