@@ -40,14 +40,17 @@ directly instead of growing it greedily (HDC) or along a straight line (task spa
   lacks, approach the goal configuration; the knots, reactionless step by step, are
   polished into an exact transcription (up to :data:`GAIT_MAX_KNOTS` steps). Such paths
   are long: they trade duration for a base that stays still.
-* **Continuation.** Where no start nor gait gets there, the path at rest (exact for the
-  end-effector's start) is carried to the target: the goal moves along the straight line
-  from the end-effector's start (then, where that stalls, along the end-effector's path on
-  the joint-space line to the nearest goal configuration) in steps, each path solved from
-  the one before (:meth:`_Search.continued`), the steps refined where they grow long; one
-  that stalls leaves its exact path so far as the closest. Each solve is then
-  a small change of an exact path, so the loops a far target needs grow step by step
-  instead of having to be found from a straight line in one go.
+* **Continuation.** Where no start nor gait gets there, a path exact at every step is
+  carried to an exact reactionless path to the target in steps, each solved from the one
+  before, so that the loops a far target needs grow step by step instead of having to be
+  found from a straight line in one go. First the residual homotopy
+  (:meth:`_Search.homotopy`): the straight line in joint space to the goal configuration
+  nearest the start reaches the target but turns the base; the coupling residuals of its
+  steps are taken off a little at a time, its long steps split. Then the continuation in
+  the target (:meth:`_Search.continued`): the path at rest (exact for the end-effector's
+  start) while the goal moves along the straight line from the end-effector's start (then
+  along the end-effector's path on that joint-space line), the steps refined where they
+  grow long; one that stalls leaves its exact path so far as the closest.
 * **Law.** The plan integrates rates in the reaction null space (eq. 13's projector, so
   they are exactly reactionless) that make the end-effector follow the path's own
   end-effector curve and the joints the path's cubic spline where the end-effector leaves
@@ -386,11 +389,11 @@ class CaptureParams(StrategyParams):
         Loop gaits solved at most when no start reaches the target (0: none); see
         :mod:`reactionless.planning.gaits`.
     continuation_budget : int
-        Where no start or loop gait reaches the target, the resting path is carried to it
-        by continuation (the target moved from the end-effector's start in steps, each path
-        solved from the last: :meth:`_Search.continued`), evaluating at most this many
-        configurations (counted as ``search_budget`` counts them, apart from it; 0: no
-        continuation).
+        Where no start or loop gait reaches the target, an exact path is carried to one
+        that does in steps, each solved from the last (the joint-space line's residual
+        homotopy, :meth:`_Search.homotopy`, then the resting path's continuation in the
+        target, :meth:`_Search.continued`), evaluating at most this many configurations
+        (counted as ``search_budget`` counts them, apart from it; 0: neither).
     search_budget : int
         Configurations whose kinematic terms the search evaluates at most (one
         configuration of one transcription step, or of one gait step, is one). Past it,
@@ -1107,9 +1110,10 @@ def search_path(path: Transcription, goal: np.ndarray, params: CaptureParams,
     steps. When no start gives a law within ``capture_tolerance / 10``, loop gaits
     (:func:`reactionless.planning.gaits.steer`, ``params.gaits`` of them at most) give
     knots that :meth:`Transcription.polish` makes exact: the loops make the motion the
-    null space does not contain. Where those do not get there either, the resting path
-    is carried to the goal by continuation (:meth:`_Search.continued`, within
-    ``continuation_budget``) and polished exact. A law that ends off the goal, near it,
+    null space does not contain. Where those do not get there either, the joint-space
+    line's residual homotopy and the resting path's continuation in the target
+    (:meth:`_Search.continuation`, within ``continuation_budget``) give a path polished
+    exact. A law that ends off the goal, near it,
     where the approach does not get there, is followed by a search from its end
     (:meth:`_Search.followed_up`, with ``follow_up``), whose miss is then the plan's: the
     run plans again from the tracked state (:func:`_replan_stages`). The first path whose
