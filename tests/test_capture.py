@@ -22,6 +22,7 @@ from reactionless.planning.capture import (
     CONTINUATION_MISS,
     COUPLING_TOL,
     END_FADE,
+    HOMOTOPY_SPLIT_STEP,
     PATH_CLEARANCE,
     PROFILE_RTOL,
     PROFILE_SAMPLES_PER_STEP,
@@ -349,6 +350,14 @@ def test_the_homotopy_makes_the_joint_space_line_reactionless(paper):
     lo, hi = current.bounds()
     assert np.all((Q[1:] >= lo) & (Q[1:] <= hi))
     assert current.evaluations + search.continuation_evaluations > 0
+    # on 4 steps the line's are 0.6 rad long, past CONTINUATION_LONGEST_STEP: it starts on
+    # steps of 0.1 rad at most
+    coarse, _ = _search(paper, start, goal, knots=4)
+    current, Q, reached = coarse.homotopy(q_goal)
+    distance = np.linalg.norm(q_goal - path.q0)
+    assert reached == 1.0 and current.knots >= distance / HOMOTOPY_SPLIT_STEP > 4
+    _, miss, coupling = current._outcome(current.unknowns(Q[1:]), goal)
+    assert miss < CONTINUATION_MISS and coupling < CONTINUATION_COUPLING
 
 
 def test_a_stalled_homotopy_leaves_no_candidate(paper, monkeypatch):

@@ -1527,42 +1527,46 @@ class _Search:
         along. Steps longer than :data:`HOMOTOPY_SPLIT_STEP` are split in two (midpoints
         on the knots' spline, in the line's own parameter, whose offsets are the line's on
         the new steps; up to :data:`MAX_KNOTS` steps): the path needs its knots where it
-        moves, at first near the start.
+        moves, at first near the start. The line starts on the path's steps, or on as many
+        more as keep its steps within :data:`HOMOTOPY_SPLIT_STEP`.
 
         Returns as :meth:`continued`.
         """
         path = self.path
-        along = {"s": np.linspace(0.0, 1.0, path.knots + 1)}  # the knots' parameter on the line
+        # the line on steps of HOMOTOPY_SPLIT_STEP at most (and the path's steps at least)
+        knots = int(np.ceil(np.linalg.norm(q_goal - path.q0) / HOMOTOPY_SPLIT_STEP))
+        knots = min(max(path.knots, knots), MAX_KNOTS)
+        along = np.linspace(0.0, 1.0, knots + 1)  # the knots' parameter on the line
 
         def line(s: np.ndarray) -> np.ndarray:
             return path.q0 + np.outer(s, q_goal - path.q0)
 
         def start(current: Transcription) -> np.ndarray:  # the line's coupling residuals
             current.offset = None
-            return current.residuals(current.unknowns(line(along["s"])[1:]),
+            return current.residuals(current.unknowns(line(along)[1:]),
                                      self.goal)[: current.knots * current.m]
 
-        current = Transcription(path.kin, path.y0, path.rows, path.lower, path.upper,
-                                path.knots, spent=self.continuation_spent)
-        along["c0"] = start(current)
+        current = Transcription(path.kin, path.y0, path.rows, path.lower, path.upper, knots,
+                                spent=self.continuation_spent)
+        c0 = start(current)
 
         def problem(current: Transcription, share: float) -> np.ndarray:
-            current.offset = (1.0 - share) * along["c0"]
+            current.offset = (1.0 - share) * c0
             return self.goal
 
         def refine(current: Transcription, Q: np.ndarray, steps: np.ndarray):
+            nonlocal along, c0
             long = steps > HOMOTOPY_SPLIT_STEP
             if not long.any() or current.knots + int(long.sum()) > MAX_KNOTS:
                 return current, Q
-            spline = make_interp_spline(along["s"], Q, k=3)
-            s = along["s"]
-            along["s"] = np.sort(np.concatenate([s, 0.5 * (s[1:] + s[:-1])[long]]))
+            spline = make_interp_spline(along, Q, k=3)
+            along = np.sort(np.concatenate([along, 0.5 * (along[1:] + along[:-1])[long]]))
             finer = Transcription(path.kin, path.y0, path.rows, path.lower, path.upper,
-                                  len(along["s"]) - 1, spent=self.continuation_spent)
-            along["c0"] = start(finer)
-            return finer, np.vstack([path.q0, spline(along["s"][1:])])
+                                  len(along) - 1, spent=self.continuation_spent)
+            c0 = start(finer)
+            return finer, np.vstack([path.q0, spline(along[1:])])
 
-        current, Q, done = self._carried(current, line(along["s"]), problem, refine)
+        current, Q, done = self._carried(current, line(along), problem, refine)
         current.offset = None
         return current, Q, done
 
