@@ -20,9 +20,9 @@ from reactionless.planning.capture import (
     APPROACH_BAND,
     CONTINUATION_COUPLING,
     CONTINUATION_MISS,
+    CONTINUATION_REFINE_STEP,
     COUPLING_TOL,
     END_FADE,
-    HOMOTOPY_SPLIT_STEP,
     PATH_CLEARANCE,
     PROFILE_RTOL,
     PROFILE_SAMPLES_PER_STEP,
@@ -351,11 +351,11 @@ def test_the_homotopy_makes_the_joint_space_line_reactionless(paper):
     assert np.all((Q[1:] >= lo) & (Q[1:] <= hi))
     assert current.evaluations + search.continuation_evaluations > 0
     # on 4 steps the line's are 0.6 rad long, past CONTINUATION_LONGEST_STEP: it starts on
-    # steps of 0.1 rad at most
+    # steps of CONTINUATION_REFINE_STEP at most
     coarse, _ = _search(paper, start, goal, knots=4)
     current, Q, reached = coarse.homotopy(q_goal)
     distance = np.linalg.norm(q_goal - path.q0)
-    assert reached == 1.0 and current.knots >= distance / HOMOTOPY_SPLIT_STEP > 4
+    assert reached == 1.0 and current.knots >= distance / CONTINUATION_REFINE_STEP > 4
     _, miss, coupling = current._outcome(current.unknowns(Q[1:]), goal)
     assert miss < CONTINUATION_MISS and coupling < CONTINUATION_COUPLING
 

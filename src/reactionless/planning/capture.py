@@ -1528,13 +1528,13 @@ class _Search:
         on the knots' spline, in the line's own parameter, whose offsets are the line's on
         the new steps; up to :data:`MAX_KNOTS` steps): the path needs its knots where it
         moves, at first near the start. The line starts on the path's steps, or on as many
-        more as keep its steps within :data:`HOMOTOPY_SPLIT_STEP`.
+        more as keep its steps within :data:`CONTINUATION_REFINE_STEP`.
 
         Returns as :meth:`continued`.
         """
         path = self.path
-        # the line on steps of HOMOTOPY_SPLIT_STEP at most (and the path's steps at least)
-        knots = int(np.ceil(np.linalg.norm(q_goal - path.q0) / HOMOTOPY_SPLIT_STEP))
+        # the line on steps of CONTINUATION_REFINE_STEP at most (the path's steps at least)
+        knots = int(np.ceil(np.linalg.norm(q_goal - path.q0) / CONTINUATION_REFINE_STEP))
         knots = min(max(path.knots, knots), MAX_KNOTS)
         along = np.linspace(0.0, 1.0, knots + 1)  # the knots' parameter on the line
 
