@@ -1145,9 +1145,10 @@ def search_path(path: Transcription, goal: np.ndarray, params: CaptureParams,
                     + (f", its plan ({steps} steps, the approach included) ends {law_miss:.2e} m "
                        "from the target"
                        if solved else f", {miss:.2e} m from the target")
-                    + (f"; it jumps {jump(Q):.2f} rad in one step, not refined"
-                       if solved and law_miss >= search.enough and not path.self_motion
-                       and jump(Q) else ""))
+                    + (f"; it jumps {unrefined_jump(current, Q):.2f} rad in one step, "
+                       "not refined"
+                       if solved and law_miss >= search.enough and unrefined_jump(current, Q)
+                       else ""))
             ctx.report(0.5 * (attempt + 1) / (params.restarts + 1), "searching a path")
         if search.keep(Q, law, law_miss if solved else miss, ref, solved):
             break
@@ -1176,6 +1177,16 @@ def jump(Q: np.ndarray) -> float:
     if longest > max(CONTINUATION_LONGEST_STEP, JUMP_RATIO * float(np.median(steps))):
         return longest
     return 0.0
+
+
+def unrefined_jump(path: Transcription, Q: np.ndarray) -> float:
+    """The :func:`jump` of knots ``Q`` that keeps a path of ``path`` from being refined.
+
+    On an arm without self-motion (:attr:`Transcription.self_motion`) the jump itself (0
+    where none is): refined from its spline, the polish keeps it on the finer steps. On a
+    redundant arm 0: its end-effector law needs no continuous joint path.
+    """
+    return 0.0 if path.self_motion else jump(Q)
 
 
 def refinement(knots: int, gait: bool = False) -> int:
@@ -1340,9 +1351,7 @@ class _Search:
         """The law of knots ``Q`` of ``current``, refined while its law misses.
 
         ``gait``: ``Q`` is a loop gait's path (:func:`refinement`). No refinement is begun
-        once the budget is spent, nor, on an arm without self-motion
-        (:attr:`Transcription.self_motion`), on a path with a :func:`jump` (refined from its
-        spline, the polish keeps the jump on the finer steps).
+        once the budget is spent, nor on a path with an :func:`unrefined_jump`.
 
         Returns the knots, the law, its miss (m; inf if not solved), its profile (None if
         not solved) and the steps of the transcription it came from.
@@ -1351,7 +1360,7 @@ class _Search:
         if solved:
             law, miss, ref = self.profile(law)
         while (solved and miss >= self.enough and refinement(current.knots, gait) > 1
-               and not self.spent() and (current.self_motion or not jump(Q))):
+               and not self.spent() and not unrefined_jump(current, Q)):
             fine = current.refined(current.knots * refinement(current.knots, gait))
             Qf, miss_f, coupling_f = fine.polish(self.goal, fine.resample(Q), tol=self.tol,
                                                  iterations=POLISH_ITERATIONS)
