@@ -277,6 +277,13 @@ CONTINUATION_LONGEST_STEP = 2 * CONTINUATION_REFINE_STEP
 # the way to 64 % (the first steps 0.4 rad, the median 0.004), splitting to 78 %, and on a
 # random 6-joint arm 94 % -> 99 % with the same 15 million configurations
 HOMOTOPY_SPLIT_STEP = 0.5 * CONTINUATION_REFINE_STEP
+# Steps of the residual homotopy's finest path. Its loops grow as lambda goes to 1 (a Panda
+# case's path 67 rad long on 732 steps at 78 % of the way, 102 rad at the target): at
+# MAX_KNOTS its steps solved (coupling 1e-16) but came out longer than
+# CONTINUATION_LONGEST_STEP and were refused, and the homotopy stopped there; with twice
+# the steps it got there (21 million configurations), and a 7-joint case the continuation
+# in the target took 141 s to capture came out on 867 steps in 10 million
+HOMOTOPY_MAX_KNOTS = 2 * MAX_KNOTS
 # A solved path's step longer than this many times its median step (and than
 # CONTINUATION_LONGEST_STEP) is a jump (:func:`jump`): the midpoint rule holds across it, but
 # no continuous reactionless path is near. On a random 6-joint arm two starts "solved" so
@@ -1535,8 +1542,8 @@ class _Search:
         time, and the loops that cancel it grow out of a path that is on the target all
         along. Steps longer than :data:`HOMOTOPY_SPLIT_STEP` are split in two (midpoints
         on the knots' spline, in the line's own parameter, whose offsets are the line's on
-        the new steps; up to :data:`MAX_KNOTS` steps): the path needs its knots where it
-        moves, at first near the start. The line starts on the path's steps, or on as many
+        the new steps; up to :data:`HOMOTOPY_MAX_KNOTS` steps): the path needs its knots
+        where it moves, at first near the start. The line starts on the path's steps, or on as many
         more as keep its steps within :data:`CONTINUATION_REFINE_STEP`.
 
         Returns as :meth:`continued`.
@@ -1566,7 +1573,7 @@ class _Search:
         def refine(current: Transcription, Q: np.ndarray, steps: np.ndarray):
             nonlocal along, c0
             long = steps > HOMOTOPY_SPLIT_STEP
-            if not long.any() or current.knots + int(long.sum()) > MAX_KNOTS:
+            if not long.any() or current.knots + int(long.sum()) > HOMOTOPY_MAX_KNOTS:
                 return current, Q
             spline = make_interp_spline(along, Q, k=3)
             along = np.sort(np.concatenate([along, 0.5 * (along[1:] + along[:-1])[long]]))
