@@ -115,6 +115,35 @@ def test_transcription_jacobian_matches_its_residuals(paper):
     assert (Q >= lower - 1e-12).all() and (Q <= upper + 1e-12).all()
 
 
+@pytest.mark.parametrize("joint, side", [(0, "lower"), (0, "upper"), (1, "upper"),
+                                         (2, "upper")])
+def test_knots_pressed_on_a_limit_leave_it(paper, joint, side):
+    """A path with one joint on a limit at every knot, aimed where that joint is far from it.
+
+    The goal configuration has the joint halfway from the start to the other limit; the
+    exact stage takes every knot off the limit and solves the path (``q = c + r sin z``:
+    a knot on a limit is a finite step from anywhere, where through ``tanh`` its ``z``
+    runs off and ``dq/dz`` vanishes).
+    """
+    model = paper.with_limits(joint_limits=[[q - 1.0, q + 1.0] for q in PAPER_START])
+    start = model.state(PAPER_START)
+    kin = ZeroMomentumKinematics(model, start)
+    lower, upper = joint_bounds(model, 0.05)
+    path = Transcription(kin, kin.initial_vector(start), independent_rows(model), lower,
+                         upper, knots=8)
+    far, pressed = (lower, upper) if side == "lower" else (upper, lower)
+    q_goal = PAPER_START.copy()
+    q_goal[joint] += 0.5 * (far[joint] - PAPER_START[joint])
+    Q0 = np.tile(PAPER_START, (8, 1))
+    Q0[:, joint] = pressed[joint]
+    goal = reachable_target(model, start, q_goal)
+    z = path.descend(path.unknowns(Q0), goal, tol=1e-9, iterations=60, smooth_steps=True)
+    Q, miss, coupling = path._outcome(z, goal)
+    assert miss < 1e-9 and coupling < 1e-9
+    assert abs(Q[-1, joint] - pressed[joint]) > 0.3
+    assert (Q >= lower - 1e-12).all() and (Q <= upper + 1e-12).all()
+
+
 def _spline_base_turn(kin, y0, Q):
     """int |omega_base| ds (rad) along the cubic spline through knot angles Q (K + 1, n)."""
     from scipy.interpolate import make_interp_spline

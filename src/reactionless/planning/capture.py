@@ -12,8 +12,9 @@ directly instead of growing it greedily (HDC) or along a straight line (task spa
   the unknowns are the joint angles at the knots, and each step satisfies eq. (3) at its
   midpoint, ``H~bm(q_{k-1/2}) (q_k - q_{k-1}) = 0``, with the end-effector at the last knot
   on the target (zero momentum: CoM fixed, base attitude unchanged). Limited joints are
-  written ``q = c + r tanh z``, so that the path stays within the limits less
-  ``limit_margin``. The end configuration is free: any arm configuration on the target.
+  written ``q = c + r sin z``, so that the path stays within the limits less
+  ``limit_margin`` and a knot on a limit leaves it as readily as it came (see
+  :class:`Transcription`). The end configuration is free: any arm configuration on the target.
 * **Budget.** The search evaluates at most ``search_budget`` configurations (checked in
   every iteration): deterministic, the same plan on every machine for a seed.
 * **Search.** Levenberg-Marquardt on those residuals (a sparse Jacobian by finite
@@ -487,8 +488,13 @@ class Transcription:
     """The reactionless path problem transcribed on ``knots`` equal steps of ``s`` in [0, 1].
 
     Unknowns are the joint angles ``q_1 .. q_K`` at the knots (``q_0`` is the start); a
-    limited joint is written ``q = c + r tanh(z)`` so that every iterate stays within its
-    limits less the margin. Residuals, all zero on a solution:
+    limited joint is written ``q = c + r sin(z)`` so that every iterate stays within its
+    limits less the margin. (``sin``, not ``tanh``: a knot driven onto a limit through
+    ``tanh`` has ``z`` run off, ``dq/dz`` vanishing, and stays there; through ``sin`` it
+    passes the limit's ``z`` and comes back, a finite step from anywhere. Paths that ride a
+    limit for hundreds of knots, as the loops of a residual homotopy on a 6-joint arm do,
+    then still solve: see :data:`HOMOTOPY_MAX_KNOTS` and benchmarks/PROFILES.md.)
+    Residuals, all zero on a solution:
 
     * ``H~bm(q_{k-1/2}) (q_k - q_{k-1}) / |H~bm(q_0)|`` (K m,), rad: eq. (3) at each step's
       midpoint (the midpoint rule), scaled by the coupling at the start;
@@ -605,13 +611,13 @@ class Transcription:
     def joints(self, z: np.ndarray) -> np.ndarray:
         """Knot angles (K + 1, n) rad, the start first, of unknowns ``z`` (K n,)."""
         Z = z.reshape(self.knots, self.n)
-        Q = np.where(self.limited, self.centre + self.half * np.tanh(Z), Z)
+        Q = np.where(self.limited, self.centre + self.half * np.sin(Z), Z)
         return np.vstack([self.q0, Q])
 
     def unknowns(self, Q: np.ndarray) -> np.ndarray:
         """Unknowns (K n,) of knot angles ``Q`` (K, n) rad (clipped inside the limits)."""
         u = np.clip((Q - self.centre) / self.half, -1 + 1e-9, 1 - 1e-9)
-        return np.where(self.limited, np.arctanh(u), Q).ravel()
+        return np.where(self.limited, np.arcsin(u), Q).ravel()
 
     def residuals(self, z: np.ndarray, goal: np.ndarray, smoothing: float = 0.0
                   ) -> np.ndarray:
@@ -646,8 +652,7 @@ class Transcription:
         H = H.reshape(n + 1, K, m, n)
         G = np.einsum("jkab,kb->kaj", (H[1:] - H[0]) / FD_STEP, D)  # d(H d)/d(midpoint)
         this, prev = (H[0] + 0.5 * G) * self.scale, (-H[0] + 0.5 * G) * self.scale
-        # dq/dz (K, n); beyond |z| = 300 it is 0 in floating point (cosh would overflow)
-        dq = np.where(self.limited, self.half / np.cosh(np.clip(Z, -300.0, 300.0)) ** 2, 1.0)
+        dq = np.where(self.limited, self.half * np.cos(Z), 1.0)  # dq/dz (K, n)
         rows = np.arange(K * m).reshape(K, m)
         r_idx = np.broadcast_to(rows[:, :, None], (K, m, n))
         c_idx = np.broadcast_to((np.arange(K) * n)[:, None, None] + np.arange(n), (K, m, n))
