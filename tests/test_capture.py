@@ -17,6 +17,7 @@ from reactionless.model import builtin_model
 from reactionless.planning import parse_params, run_strategy
 from reactionless.planning.base import RunContext
 from reactionless.planning.capture import (
+    ANCHOR_STEPS,
     APPROACH_BAND,
     CONTINUATION_COUPLING,
     CONTINUATION_MISS,
@@ -30,6 +31,7 @@ from reactionless.planning.capture import (
     REPLAN_PROGRESS,
     REPLANS,
     TORQUE_SHARE,
+    AnchoredLaw,
     CapturePlan,
     Transcription,
     _replan_stages,
@@ -244,7 +246,8 @@ def test_a_solved_path_that_jumps_is_not_refined(paper, monkeypatch):
     finer steps)."""
     path, goal, params = _paper_path(paper, 12)
     assert not path.self_motion
-    monkeypatch.setattr(_Search, "profile", lambda self, law: (law, 1.0, None))  # it misses
+    # it misses
+    monkeypatch.setattr(_Search, "profile", lambda self, law, solved=False: (law, 1.0, None))
     smooth = np.linspace(path.q0, path.q0 + 0.3, 13)
     broken = smooth.copy()
     broken[7:] += np.array([1.5, -1.5, 1.5])
@@ -293,6 +296,37 @@ def test_the_law_holding_the_joints_follows_the_path_and_the_closer_law_is_kept(
     used, miss_used, _ = search.profile(off)
     assert miss_used == pytest.approx(min(misses), rel=1e-12) and miss_used > search.enough
     assert used.hold_joints == (misses[1] < misses[0])
+
+
+def test_a_law_that_misses_is_run_in_pieces_each_from_where_the_last_ended(paper,
+                                                                           monkeypatch):
+    """Both laws of a path aim at an end-effector curve 5 cm off its end (no approach, no
+    follow-up): the law run in pieces (AnchoredLaw), the rest of the (solved) path solved
+    again where each ends, gets there. Its profile is the pieces' end to end, reactionless
+    throughout (the base still, eq. 3 on its rates) and within the stops, and its rates are
+    each piece's on its own stretch of s. An unsolved path's law is not run in pieces."""
+    monkeypatch.setattr("reactionless.planning.capture.APPROACH_RADIUS", 0.0)
+    path, goal, params = _paper_path(paper, 6)
+    fine, Q, miss, coupling = _solved_on(path, goal, 96)
+    law = path_law(fine, Q)
+    off = replace(law, ee=BSpline(law.ee.t, law.ee.c + [0.05, 0.0], law.ee.k))
+    search = _Search(path, goal, params, follow_up=False)
+    used, miss_used, ref = search.profile(off, solved=True)
+    assert isinstance(used, AnchoredLaw) and miss_used < search.enough
+    assert len(used.pieces) == 96 // ANCHOR_STEPS and np.all(np.diff(used.cuts) > 0)
+    kin = path.kin
+    assert np.linalg.norm((kin.terms(ref.y[-1]).ee - goal)[path.rows]) < search.enough
+    assert np.abs(ref.y[:, 0] - ref.y[0, 0]).max() < 1e-12  # the base does not turn
+    terms = kin.terms(ref.y)
+    qd = used.rates(terms, ref.y[:, kin.na:], ref.t)
+    assert np.abs(np.einsum("kij,kj->ki", terms.Hbm, qd)).max() < 1e-10
+    k = 2  # a sample in the third piece: that piece's own rates there
+    at = (ref.t > used.cuts[k]) & (ref.t < used.cuts[k + 1])
+    one = used.pieces[k].rates(kin.terms(ref.y[at]), ref.y[at, kin.na:], ref.t[at])
+    assert np.array_equal(one, qd[at])
+    lower, upper = path.bounds(-PATH_CLEARANCE)
+    assert np.all(ref.y[:, kin.na:] >= lower) and np.all(ref.y[:, kin.na:] <= upper)
+    assert not isinstance(search.profile(off)[0], AnchoredLaw)
 
 
 @settings(max_examples=20, deadline=None)

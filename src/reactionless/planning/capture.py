@@ -182,6 +182,15 @@ STALL_ITERATIONS = 15
 COUPLING_TOL = 1e-10  # rad, largest scaled residual of eq. (3) on a step of the path
 SMOOTHING = 1e-2  # weight of the penalty on bends in the search's first stage
 PATH_GAIN = 10.0  # per unit s, pull of the law back onto the transcribed path
+# Steps of a path per piece of an AnchoredLaw: where each ends, the rest of the path is
+# solved again from where the law got to. On a UR5 on a bus (6 joints, a 530-step path of
+# the residual homotopy, both whole-path laws 0.6-0.7 m off) 16 steps a piece ended
+# 2.9e-6 m from the target (0.65 million configurations); with 48 the law had left the
+# path by 4 rad where the third piece ended, and the rest did not polish from there
+ANCHOR_STEPS = 16
+# Levenberg-Marquardt iterations at most for the rest of such a path (it starts from the
+# rest as it was, a configuration or so off: a few iterations where it solves)
+ANCHOR_ITERATIONS = 50
 JOINT_PATH_GAIN = 50.0  # per unit s, the same for the law that holds the joints on the path
 END_FADE = 0.1  # of the progress, over which that law fades the end-effector term in
 DAMPING = 1e-3  # damped least squares of the law's end-effector rows, times the reach
@@ -869,6 +878,10 @@ class PathLaw:
         proportional to ``sigma'(s)``, so that the joints follow the same curve in
         ``sigma`` whatever the progress law: the law with ``end`` < 1 is the whole law's
         motion up to ``sigma = end``, timed to stop there.
+    start : float
+        The progress ``sigma`` in [0, 1) at which the splines begin: they are in
+        ``u = (sigma - start) / (1 - start)`` (a piece of an :class:`AnchoredLaw`, whose
+        path from there on was solved again from where the law got to; 0 for a whole path).
     """
 
     spline: object
@@ -878,6 +891,7 @@ class PathLaw:
     hold_joints: bool = False
     band: float = SINGULAR_BAND
     end: float = 1.0
+    start: float = 0.0
 
     def __post_init__(self):
         self.tangent, self.ee_tangent = self.spline.derivative(), self.ee.derivative()
@@ -899,8 +913,9 @@ class PathLaw:
             weight = np.reshape(smoothstep(fade), (-1, 1, 1))
         nr = self.ee.c.shape[-1]
         rows = slice(0, nr)
-        w = (P @ (ds * (self.tangent(sigma) + gain * (self.spline(sigma) - q)))[..., None])
-        v = ds * (self.ee_tangent(sigma) + ee_gain * (self.ee(sigma) - terms.ee[:, rows]))
+        u, ds = (sigma - self.start) / (1.0 - self.start), ds / (1.0 - self.start)
+        w = (P @ (ds * (self.tangent(u) + gain * (self.spline(u) - q)))[..., None])
+        v = ds * (self.ee_tangent(u) + ee_gain * (self.ee(u) - terms.ee[:, rows]))
         A = terms.Jg[:, rows, :] @ P
         At = np.swapaxes(A, 1, 2)
         # damping grows where J_g P nears a singularity (smallest singular value below
@@ -982,6 +997,112 @@ def path_law(path: Transcription, knots: np.ndarray) -> PathLaw:
     ee = path.end_effector(spline(fine))[:, path.rows]
     ramp = min(0.5, RAMP_STEPS / (len(knots) - 1))
     return PathLaw(spline, make_interp_spline(fine, ee, k=3), path.reach, ramp)
+
+
+@dataclass
+class AnchoredLaw(PathLaw):
+    """A path's law run in pieces, the rest of the path solved again where each piece ends.
+
+    Following a long reactionless path is unstable: what the law leaves off the path in
+    the directions the reaction null space lacks cannot be corrected, and grows (on a
+    6-joint arm's 530-step path, e-fold every 3 steps; both :class:`PathLaw` variants
+    ended 0.6-0.7 m off). Here the law runs :data:`ANCHOR_STEPS` steps of the path at a
+    time; where a piece ends, the rest of the path is polished exact again from the
+    configuration the law got to (:func:`anchored_law`), and the next piece follows that.
+    Every piece is a :class:`PathLaw` on its own splines (``start`` its progress), so the
+    plan is reactionless throughout; the progress law ``sigma(s)`` is the whole path's.
+
+    ``spline`` and ``ee`` are those of the path as run (each piece's knots up to where the
+    next begins). Attributes besides :class:`PathLaw`'s:
+
+    pieces : tuple of PathLaw
+        The laws of the pieces, in order.
+    cuts : ndarray (len(pieces),)
+        ``s`` at which each piece begins (0 first).
+    stored : Reference
+        The law's profile in ``s`` (the pieces' profiles end to end): :meth:`profile`.
+    """
+
+    pieces: tuple = ()
+    cuts: np.ndarray | None = None
+    stored: Reference | None = None
+
+    def rates(self, terms, q: np.ndarray, s) -> np.ndarray:
+        """``dq/ds`` (L, n) as :meth:`PathLaw.rates`, each ``s`` by the piece it falls in."""
+        s = np.atleast_1d(np.asarray(s, dtype=float))
+        which = np.clip(np.searchsorted(self.cuts, s, side="right") - 1, 0,
+                        len(self.pieces) - 1)
+        out = np.empty(q.shape)
+        for k in np.unique(which):
+            at = which == k
+            part = KinematicTerms(Hbm=terms.Hbm[at], Jg=terms.Jg[at], B=terms.B[at],
+                                  ee=terms.ee[at])
+            out[at] = self.pieces[k].rates(part, q[at], s[at])
+        return out
+
+    def profile(self, kin: ZeroMomentumKinematics, y0: np.ndarray, samples: int
+                ) -> Reference:
+        """The profile the pieces made (computed once, by :func:`anchored_law`)."""
+        return self.stored
+
+
+def anchored_law(path: Transcription, law: PathLaw, goal: np.ndarray, samples: int,
+                 tol: float) -> tuple[AnchoredLaw | None, int]:
+    """``law`` (a whole path's :class:`PathLaw`) run as an :class:`AnchoredLaw`.
+
+    The path's knots are those of ``law.spline`` on ``path``'s start; a path of fewer than
+    twice :data:`ANCHOR_STEPS` steps is not cut (None). Each piece is integrated as
+    :meth:`PathLaw.profile` integrates a law, from where the last ended, up to the
+    progress of its last knot; the rest of the path is then polished exact
+    (:meth:`Transcription.polish`, to ``tol`` m and :data:`COUPLING_TOL`) from its knots,
+    with the configuration reached as its start. None where a piece ends early or the rest
+    does not polish. Returns the law (or None) and the configurations evaluated.
+    """
+    kin = path.kin
+    Q = law.spline(np.linspace(0.0, 1.0, len(law.spline.c)))
+    K = len(Q) - 1
+    if K < 2 * ANCHOR_STEPS:
+        return None, 0
+    samples = max(samples, PROFILE_SAMPLES_PER_STEP * K)
+    grid = np.linspace(0.0, 1.0, 20 * samples + 1)
+    sigma_grid = progress(grid, law.ramp)[0]
+    y, rest, i, evaluations = np.asarray(path.y0, dtype=float), Q, 0, 0
+    pieces, cuts, refs, run = [], [0.0], [], []
+    while True:
+        j = i + ANCHOR_STEPS
+        j = K if K - j < ANCHOR_STEPS // 2 else j
+        piece_path = Transcription(kin, y, path.rows, path.lower, path.upper, K - i)
+        piece = replace(path_law(piece_path, rest), ramp=law.ramp, band=law.band,
+                        hold_joints=law.hold_joints, start=i / K)
+        evaluations += piece_path.evaluations
+        s_end = 1.0 if j == K else float(np.interp(j / K, sigma_grid, grid))
+        steps = PROFILE_MIN_STEPS + PROFILE_STEPS_PER_KNOT * (K - i + 1)  # as the piece's own
+        ref = integrate_reference(kin, y, piece.law(0.0, 1.0), cuts[-1], s_end,
+                                  knot_dt=1.0 / samples, rtol=PROFILE_RTOL, atol=PROFILE_ATOL,
+                                  stacked_law=piece.stacked_law, max_steps=steps)
+        if ref.status != "completed":
+            return None, evaluations
+        pieces.append(piece)
+        refs.append(ref)
+        y = ref.y[-1]
+        if j == K:
+            run.append(rest)
+            break
+        run.append(rest[: j - i])
+        cuts.append(s_end)
+        after = Transcription(kin, y, path.rows, path.lower, path.upper, K - j)
+        R, miss, coupling = after.polish(goal, rest[j - i + 1:], tol=tol,
+                                         iterations=ANCHOR_ITERATIONS)
+        evaluations += after.evaluations
+        if not (miss < tol and coupling < COUPLING_TOL):
+            return None, evaluations
+        rest, i = R, j
+    whole = path_law(path, np.vstack(run))
+    profile = Reference(kin, np.concatenate([r.t[:-1] for r in refs[:-1]] + [refs[-1].t]),
+                        np.vstack([r.y[:-1] for r in refs[:-1]] + [refs[-1].y]),
+                        np.vstack([r.yd[:-1] for r in refs[:-1]] + [refs[-1].yd]))
+    return AnchoredLaw(whole.spline, whole.ee, law.reach, law.ramp, law.hold_joints, law.band,
+                       pieces=tuple(pieces), cuts=np.array(cuts), stored=profile), evaluations
 
 
 def approach_law(kin: ZeroMomentumKinematics, y: np.ndarray, goal: np.ndarray,
@@ -1241,7 +1362,7 @@ class _Search:
         extra = active.evaluations if active is not None and active is not self.path else 0
         return self.evaluated() + extra >= self.params.search_budget
 
-    def profile(self, law: PathLaw) -> tuple[PathLaw, float, Reference]:
+    def profile(self, law: PathLaw, solved: bool = False) -> tuple[PathLaw, float, Reference]:
         """The law in ``s``, the miss (m) of the plan it makes and its profile.
 
         The law that follows the end-effector first; where it misses by
@@ -1253,12 +1374,15 @@ class _Search:
         ends within :data:`APPROACH_RADIUS` (times the reach) but not within
         ``capture_tolerance / 10``, the miss is that of the approach from its end
         (:func:`approach_law`) when it comes closer: the plan's end-effector is taken the
-        rest of the way there without turning the base.
+        rest of the way there without turning the base. Where neither gets there and the
+        law's path is ``solved`` (exact, on the target), the end-effector law run in pieces
+        (:func:`anchored_law`, its configurations counted in the search's) is taken if it
+        does; else a follow-up (:meth:`followed_up`).
         """
         best, kin = None, self.path.kin
         lower, upper = self.path.bounds(-PATH_CLEARANCE)
-        for variant in (law, replace(law, hold_joints=True)):
-            ref = variant.profile(kin, self.path.y0, self.params.samples)
+
+        def judged(ref: Reference) -> float:
             miss = profile_miss(kin, ref, self.goal, self.path.rows, lower, upper, self.enough)
             if (self.enough <= miss < APPROACH_RADIUS * self.path.reach
                     and profile_followed(kin, ref, lower, upper)):
@@ -1267,10 +1391,21 @@ class _Search:
                 miss = min(miss, profile_miss(kin, approach.profile(kin, end, self.params.samples),
                                               self.goal, self.path.rows, lower, upper,
                                               self.enough))
+            return miss
+
+        for variant in (law, replace(law, hold_joints=True)):
+            ref = variant.profile(kin, self.path.y0, self.params.samples)
+            miss = judged(ref)
             if best is None or miss < best[1]:
                 best = (variant, miss, ref)
             if miss < self.enough:
                 break
+        if solved and best[1] >= self.enough and not isinstance(law, AnchoredLaw):
+            anchored, evaluations = anchored_law(self.path, law, self.goal, self.params.samples,
+                                                 self.tol)
+            self.evaluations += evaluations
+            if anchored is not None and (miss := judged(anchored.stored)) < self.enough:
+                return anchored, miss, anchored.stored
         if self.follow_up and best[1] >= self.enough:
             best = self.followed_up(*best, lower, upper)
         return best
@@ -1370,7 +1505,7 @@ class _Search:
         """
         law, miss, ref = path_law(current, Q), np.inf, None
         if solved:
-            law, miss, ref = self.profile(law)
+            law, miss, ref = self.profile(law, solved=True)
         while (solved and miss >= self.enough and refinement(current.knots, gait) > 1
                and not self.spent() and not unrefined_jump(current, Q)):
             fine = current.refined(current.knots * refinement(current.knots, gait))
@@ -1380,7 +1515,7 @@ class _Search:
             if not (miss_f < self.tol and coupling_f < COUPLING_TOL):
                 break
             law_f = path_law(fine, Qf)
-            law_f, miss_f, ref_f = self.profile(law_f)
+            law_f, miss_f, ref_f = self.profile(law_f, solved=True)
             if miss_f >= miss:
                 break
             current, Q, law, miss, ref = fine, Qf, law_f, miss_f, ref_f
