@@ -60,7 +60,10 @@ directly instead of growing it greedily (HDC) or along a straight line (task spa
   leaves of eq. (3) between the knots therefore does not add up to a miss at the end.
   Where that law misses all the same (a long path, along which the arm drifts in its
   self-motions), the law that holds the joints alone on the path is tried, and the closer
-  of the two kept.
+  of the two kept. Where neither ends on the target, the end-effector law is run in
+  pieces of :data:`ANCHOR_STEPS` steps, the rest of the path polished exact again from
+  where each piece ends (:class:`AnchoredLaw`): a reactionless path is unstable to follow
+  (what a law leaves off it in the directions the null space lacks grows along its loops).
 * **Approach.** On planar arms of three joints or more and spatial arms of six or more, ``J_g P``
   (the end-effector Jacobian on the reaction null space) has full row rank away from its
   singularities: small end-effector motions need no base rotation. A law that ends near
@@ -186,7 +189,7 @@ PATH_GAIN = 10.0  # per unit s, pull of the law back onto the transcribed path
 # solved again from where the law got to. On a UR5 on a bus (6 joints, a 530-step path of
 # the residual homotopy, both whole-path laws 0.6-0.7 m off) 16 steps a piece ended
 # 2.9e-6 m from the target (0.65 million configurations); with 48 the law had left the
-# path by 4 rad where the third piece ended, and the rest did not polish from there
+# path by 4.4 rad where the seventh piece ended, and the rest did not polish from there
 ANCHOR_STEPS = 16
 # Levenberg-Marquardt iterations at most for the rest of such a path (it starts from the
 # rest as it was, a configuration or so off: a few iterations where it solves)
@@ -1051,7 +1054,8 @@ def anchored_law(path: Transcription, law: PathLaw, goal: np.ndarray, samples: i
     """``law`` (a whole path's :class:`PathLaw`) run as an :class:`AnchoredLaw`.
 
     The path's knots are those of ``law.spline`` on ``path``'s start; a path of fewer than
-    twice :data:`ANCHOR_STEPS` steps is not cut (None). Each piece is integrated as
+    twice :data:`ANCHOR_STEPS` steps, or with an :func:`unrefined_jump` (no continuous
+    path is near it to follow), is not cut (None). Each piece is integrated as
     :meth:`PathLaw.profile` integrates a law, from where the last ended, up to the
     progress of its last knot; the rest of the path is then polished exact
     (:meth:`Transcription.polish`, to ``tol`` m and :data:`COUPLING_TOL`) from its knots,
@@ -1061,7 +1065,7 @@ def anchored_law(path: Transcription, law: PathLaw, goal: np.ndarray, samples: i
     kin = path.kin
     Q = law.spline(np.linspace(0.0, 1.0, len(law.spline.c)))
     K = len(Q) - 1
-    if K < 2 * ANCHOR_STEPS:
+    if K < 2 * ANCHOR_STEPS or unrefined_jump(path, Q):
         return None, 0
     samples = max(samples, PROFILE_SAMPLES_PER_STEP * K)
     grid = np.linspace(0.0, 1.0, 20 * samples + 1)
