@@ -94,14 +94,22 @@ def test_progress_is_smooth_and_cruises_at_its_mean_rate(ramp):
         assert np.array_equal(sigma, smoothstep(s))
 
 
-def test_transcription_jacobian_matches_its_residuals(paper):
-    """The sparse Jacobian against central differences of the residuals (limits on)."""
-    model = paper.with_limits(joint_limits=[[q - 2.0, q + 2.0] for q in PAPER_START])
+def _limited_paper_path(paper, half_range, knots):
+    """The paper robot limited to ``PAPER_START +- half_range`` (rad): (model, its start,
+    a transcription on ``knots`` steps, its bounds less the 0.05 rad margin)."""
+    model = paper.with_limits(joint_limits=[[q - half_range, q + half_range]
+                                            for q in PAPER_START])
     start = model.state(PAPER_START)
     kin = ZeroMomentumKinematics(model, start)
     lower, upper = joint_bounds(model, 0.05)
     path = Transcription(kin, kin.initial_vector(start), independent_rows(model), lower,
-                         upper, knots=6)
+                         upper, knots=knots)
+    return model, start, path, lower, upper
+
+
+def test_transcription_jacobian_matches_its_residuals(paper):
+    """The sparse Jacobian against central differences of the residuals (limits on)."""
+    model, start, path, lower, upper = _limited_paper_path(paper, 2.0, 6)
     rng = np.random.default_rng(3)
     z = path.unknowns(PAPER_START + rng.normal(0, 0.5, (6, 3)))
     goal = np.array([1.0, 2.0, 0.0])
@@ -127,12 +135,7 @@ def test_knots_pressed_on_a_limit_leave_it(paper, joint, side):
     a knot on a limit is a finite step from anywhere, where through ``tanh`` its ``z``
     runs off and ``dq/dz`` vanishes).
     """
-    model = paper.with_limits(joint_limits=[[q - 1.0, q + 1.0] for q in PAPER_START])
-    start = model.state(PAPER_START)
-    kin = ZeroMomentumKinematics(model, start)
-    lower, upper = joint_bounds(model, 0.05)
-    path = Transcription(kin, kin.initial_vector(start), independent_rows(model), lower,
-                         upper, knots=8)
+    model, start, path, lower, upper = _limited_paper_path(paper, 1.0, 8)
     far, pressed = (lower, upper) if side == "lower" else (upper, lower)
     q_goal = PAPER_START.copy()
     q_goal[joint] += 0.5 * (far[joint] - PAPER_START[joint])
