@@ -93,7 +93,13 @@ COLUMNS = ("arm", "case_id", "seed", "start_q", "target", "strategy", "status", 
            "capture_time_s", "base_attitude_change_rad", "joint_limits_violated",
            "max_abs_torque_nm", "wall_time_s", "target_distance_m", "final_position_error_m",
            "path_found", "planned_miss_m", "approach_time_s", "follow_up_time_s", "replans",
-           "search_evaluations", "continuation_evaluations", "message")
+           "search_evaluations", "continuation_evaluations", "message", "reused_from")
+# how the columns of an earlier run's cases.csv are read back (--reuse); the rest are text
+_BOOL_COLUMNS = ("captured", "joint_limits_violated", "path_found")
+_INT_COLUMNS = ("seed", "replans", "search_evaluations", "continuation_evaluations")
+_FLOAT_COLUMNS = ("capture_time_s", "base_attitude_change_rad", "max_abs_torque_nm",
+                  "wall_time_s", "target_distance_m", "final_position_error_m",
+                  "planned_miss_m", "approach_time_s", "follow_up_time_s")
 
 
 @dataclass(frozen=True)
@@ -224,7 +230,7 @@ def run_case(case: Case, strategy: str, params: dict | None = None) -> dict:
     row = {"arm": case.arm, "case_id": case.case_id, "seed": case.seed,
            "start_q": json.dumps([round(x, 6) for x in case.start_q]),
            "target": json.dumps([round(x, 6) for x in case.target]), "strategy": strategy,
-           "target_distance_m": case.distance_m}
+           "target_distance_m": case.distance_m, "reused_from": ""}
     started = time.perf_counter()
     try:
         a = arm(case.arm)
@@ -432,6 +438,58 @@ def _csv_row(row: dict) -> dict:
     return {k: ("" if row.get(k) is None else row.get(k)) for k in COLUMNS}
 
 
+def _typed(row: dict) -> dict:
+    """A row read back from ``cases.csv``: its columns as :func:`run_case` gives them."""
+    out = dict(row)
+    for key in set(row) & set(_BOOL_COLUMNS + _INT_COLUMNS + _FLOAT_COLUMNS):
+        value = row[key]
+        if value == "":
+            out[key] = None
+        elif key in _BOOL_COLUMNS:
+            if value not in ("True", "False"):
+                raise ValueError(f"column {key!r}: {value!r} is not True or False")
+            out[key] = value == "True"
+        else:
+            out[key] = (int if key in _INT_COLUMNS else float)(value)
+    return out
+
+
+def reused_rows(directory: Path, case_list: list[Case], run: list[str]) -> list[dict]:
+    """Rows of an earlier run (``directory/cases.csv``) for these cases, other strategies.
+
+    Only rows of strategies not in ``run`` and of cases in ``case_list`` are kept (a set
+    re-run for one strategy is compared with another's earlier runs of the same cases); a
+    kept row whose start or target differs from its case's is an error (another set under
+    the same case id), as is a missing or malformed file (ValueError, one line). Each kept
+    row's ``reused_from`` names the file.
+    """
+    path = Path(directory) / "cases.csv"
+    if not path.is_file():
+        raise ValueError(f"--reuse: no cases.csv in {directory}")
+    by_id = {c.case_id: c for c in case_list}
+    kept = []
+    with open(path, newline="") as fh:
+        for line, row in enumerate(csv.DictReader(fh), start=2):
+            missing = [k for k in ("case_id", "strategy", "start_q", "target", "captured")
+                       if k not in row]
+            if missing:
+                raise ValueError(f"--reuse: {path} has no column {missing[0]!r}")
+            case = by_id.get(row["case_id"])
+            if case is None or row["strategy"] in run:
+                continue
+            for key, value in (("start_q", case.start_q), ("target", case.target)):
+                if not np.allclose(json.loads(row[key]), value, atol=1e-6):
+                    raise ValueError(f"--reuse: {path} line {line}: case {case.case_id}'s "
+                                     f"{key} differs from this set's (another set?)")
+            try:
+                typed = _typed(row)
+            except ValueError as exc:
+                raise ValueError(f"--reuse: {path} line {line}: {exc}") from None
+            typed["reused_from"] = str(path)
+            kept.append(typed)
+    return kept
+
+
 def write_outputs(out: Path, rows: list[dict], summary: dict, case_list: list[Case]) -> None:
     """``cases.csv``, ``summary.json``, ``summary.md`` into ``out``."""
     out.mkdir(parents=True, exist_ok=True)
@@ -459,11 +517,17 @@ def main(argv=None) -> int:
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--out", type=Path, default=DEFAULT_OUT)
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
+    parser.add_argument("--reuse", type=Path, default=None, metavar="DIR",
+                        help="an earlier run's output directory: its rows of the other "
+                             "strategies for these cases join the tables (e.g. gjm's, "
+                             "when only capture is run again)")
     args = parser.parse_args(argv)
     try:
         case_list = [c for name in args.arms
                      for c in cases(name, seed=args.seed, count=args.count)]
-    except Exception as exc:  # an unknown arm, a missing package: one line
+        reused = ([] if args.reuse is None
+                  else reused_rows(args.reuse, case_list, args.strategies))
+    except Exception as exc:  # an unknown arm, a missing package, a bad --reuse: one line
         print(f"error: {_one_line(exc)}", file=sys.stderr)
         return 2
     started = time.perf_counter()
@@ -471,12 +535,15 @@ def main(argv=None) -> int:
                              workers=args.workers, progress=not args.quiet,
                              partial=args.out / "cases.partial.csv")
     kinds = [s for s in args.strategies if s not in skipped]
+    kinds += sorted({r["strategy"] for r in reused} - set(kinds))
+    rows = sorted(rows + reused, key=lambda r: (r["arm"], r["case_id"], r["strategy"]))
     summary = {"version": __version__, "git_commit": git_commit(), "versions": provenance(),
                "settings": {"arms": args.arms, "strategies": kinds, "count": args.count,
                             "seed": args.seed, "workers": args.workers,
                             "min_distance_m": MIN_DISTANCE, "limit_margin": LIMIT_MARGIN,
                             "bus_clearance_m": BUS_CLEARANCE, "min_sigma_m": MIN_SIGMA,
-                            "run_settings": "strategy defaults, the model's default gains"},
+                            "run_settings": "strategy defaults, the model's default gains",
+                            "reused_from": None if args.reuse is None else str(args.reuse)},
                "skipped": skipped, "goals": GOALS,
                "wall_time_s": time.perf_counter() - started,
                "arms": summarise(rows, kinds)}

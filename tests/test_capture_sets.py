@@ -221,6 +221,55 @@ def test_summary_compares_against_gjm_on_the_same_cases():
                           "attitude_ratio_worst": False, "median_wall_time": True}
 
 
+def test_an_earlier_runs_rows_are_reused_for_the_other_strategies(tmp_path, capsys):
+    """``--reuse DIR``: DIR's rows of strategies not run, for this set's cases, join the
+    tables (typed as a run gives them, ``reused_from`` set); a row of another set under
+    the same case id, or no cases.csv, is one error line and exit 2, nothing written."""
+    import csv
+    import json
+
+    case = cs.cases("paper-planar3", seed=0, count=1)[0]
+    row = {"arm": case.arm, "case_id": case.case_id, "seed": case.seed,
+           "start_q": json.dumps(list(case.start_q)), "target": json.dumps(list(case.target)),
+           "strategy": "gjm", "status": "captured", "captured": True, "capture_time_s": 9.5,
+           "base_attitude_change_rad": 0.12, "joint_limits_violated": False,
+           "wall_time_s": 0.3, "replans": None, "message": ""}
+    earlier = tmp_path / "earlier"
+    earlier.mkdir()
+
+    def write(rows):
+        with open(earlier / "cases.csv", "w", newline="") as fh:
+            writer = csv.DictWriter(fh, fieldnames=cs.COLUMNS)
+            writer.writeheader()
+            for r in rows:
+                writer.writerow(cs._csv_row(r))
+
+    other = dict(row, case_id="paper-planar3-s0-999")  # not in this set: left out
+    write([row, other, dict(row, strategy="no-such-strategy")])  # that one is run here
+    out = tmp_path / "out"
+    args = ["--arms", "paper-planar3", "--count", "1", "--seed", "0", "--strategies",
+            "no-such-strategy", "--quiet", "--out", str(out), "--reuse", str(earlier)]
+    assert cs.main(args) == 0
+    back = list(csv.DictReader(open(out / "cases.csv")))
+    assert [(r["case_id"], r["strategy"]) for r in back] == [(case.case_id, "gjm")]
+    assert back[0]["reused_from"] == str(earlier / "cases.csv")
+    summary = json.loads((out / "summary.json").read_text())
+    gjm = summary["arms"]["paper-planar3"]["strategies"]["gjm"]
+    assert gjm["captured"] == 1 and gjm["wall_time_median_s"] == pytest.approx(0.3)
+    assert summary["settings"]["reused_from"] == str(earlier)
+    typed = cs.reused_rows(earlier, [case], ["capture"])
+    assert typed[0]["captured"] is True and typed[0]["replans"] is None
+    assert typed[0]["base_attitude_change_rad"] == pytest.approx(0.12)
+    capsys.readouterr()
+    write([dict(row, target=json.dumps([t + 0.1 for t in case.target]))])
+    bad = tmp_path / "bad"
+    assert cs.main([*args[:-3], str(bad), "--reuse", str(earlier)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "differs" in err and "\n" not in err and not bad.exists()
+    assert cs.main([*args[:-3], str(bad), "--reuse", str(tmp_path / "none")]) == 2
+    assert "no cases.csv" in capsys.readouterr().err and not bad.exists()
+
+
 def test_run_all_capture_target_skips_without_the_strategy_and_reports_with_it(monkeypatch):
     from reactionless.planning import STRATEGIES
 
