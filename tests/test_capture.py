@@ -31,11 +31,13 @@ from reactionless.planning.capture import (
     REPLAN_PROGRESS,
     REPLANS,
     TORQUE_SHARE,
+    TRACK_STAGE_STEPS,
     AnchoredLaw,
     CapturePlan,
     Transcription,
     _replan_stages,
     _Search,
+    _staged,
     approach_law,
     closest_law,
     gait_goal,
@@ -330,6 +332,29 @@ def test_a_law_that_misses_is_run_in_pieces_each_from_where_the_last_ended(paper
     lower, upper = path.bounds(-PATH_CLEARANCE)
     assert np.all(ref.y[:, kin.na:] >= lower) and np.all(ref.y[:, kin.na:] <= upper)
     assert not isinstance(search.profile(off)[0], AnchoredLaw)
+
+
+def test_a_plan_in_pieces_is_tracked_stage_by_stage_with_the_base_still(paper, monkeypatch):
+    """A found plan whose law runs in pieces is tracked TRACK_STAGE_STEPS steps of its path
+    at a time in full dynamics, each stage planned from the tracked state at rest: the
+    96-step path in 3 stages, captured, the base still."""
+    monkeypatch.setattr("reactionless.planning.capture.APPROACH_RADIUS", 0.0)
+    path, goal, params = _paper_path(paper, 6)
+    fine, Q, miss, coupling = _solved_on(path, goal, 96)
+    law = path_law(fine, Q)
+    off = replace(law, ee=BSpline(law.ee.t, law.ee.c + [0.05, 0.0], law.ee.k))
+    search = _Search(path, goal, params, follow_up=False)
+    anchored, miss, ref = search.profile(off, solved=True)
+    assert isinstance(anchored, AnchoredLaw)
+    start = paper.state(PAPER_START)
+    plan, T = timed_plan(paper, path.kin, path.y0, anchored, ref, params, t0=0.0)
+    knots = anchored.spline(np.linspace(0.0, 1.0, len(anchored.spline.c)))
+    found = CapturePlan(plan, knots, miss, True, T, 1, 0, anchored, ref, goal=goal)
+    result = _staged(paper, start, found, FixedTarget(goal), params,
+                     RunContext.for_model(paper))
+    assert result.status == "captured"
+    assert result.info["tracking_stages"] == 1 + (96 - 1) // TRACK_STAGE_STEPS
+    assert attitude_change(result.base_quaternion) < 1e-9
 
 
 @settings(max_examples=20, deadline=None)

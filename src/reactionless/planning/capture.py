@@ -194,6 +194,11 @@ ANCHOR_STEPS = 16
 # Levenberg-Marquardt iterations at most for the rest of such a path (it starts from the
 # rest as it was, a configuration or so off: a few iterations where it solves)
 ANCHOR_ITERATIONS = 50
+# Steps of such a path per stage of its tracking (_staged): each stage is planned from the
+# tracked state at rest, the rest of the path polished from there. The UR5's 768-step
+# plan, tracked whole, drifted 1.27 m off; in stages of 32 steps each ended within
+# 1e-8 .. 3e-6 rad of its plan, and the 24th captured (t = 165 s)
+TRACK_STAGE_STEPS = 32
 JOINT_PATH_GAIN = 50.0  # per unit s, the same for the law that holds the joints on the path
 END_FADE = 0.1  # of the progress, over which that law fades the end-effector term in
 DAMPING = 1e-3  # damped least squares of the law's end-effector rows, times the reach
@@ -2166,6 +2171,53 @@ def _tracked(model: FloatingBaseModel, result: SimulationResult, plan: CapturePl
                           tolerance=params.capture_tolerance, reference=reference)
 
 
+def _staged(model: FloatingBaseModel, initial: State, found: CapturePlan, target: Target,
+            params: CaptureParams, ctx: RunContext) -> SimulationResult | None:
+    """A found plan whose law runs in pieces (:class:`AnchoredLaw`), tracked stage by stage.
+
+    The tracking drifts off a long reactionless path as a whole-path law does (its
+    feedback, reactionless too, cannot correct the directions the null space lacks). So
+    the path is run :data:`TRACK_STAGE_STEPS` steps at a time: each stage polishes the rest
+    of the path exact from the tracked state at rest (:meth:`Transcription.polish`, at most
+    :data:`ANCHOR_ITERATIONS`), plans its law up to that many steps on (``end``,
+    :class:`PathLaw`; the last stage to the path's end), timed as a plan is
+    (:func:`timed_plan`), and tracks it (:func:`~reactionless.planning.tracking.plan_and_track`)
+    to rest. Returns the stages end to end (info ``tracking_stages``), or None where the
+    first stage's path does not polish (the caller tracks the plan whole); where a later
+    one does not, the stages so far.
+    """
+    goal, rows = found.goal, independent_rows(model)
+    lower, upper = joint_bounds(model, params.limit_margin)
+    torques = run_torque_limits(model, ctx)
+    Q, state, t, runs = found.knots, initial, found.plan.t0, []
+    while True:
+        kin = ZeroMomentumKinematics(model, state)
+        y0 = kin.initial_vector(state)
+        K = len(Q) - 1
+        path = Transcription(kin, y0, rows, lower + PATH_CLEARANCE, upper - PATH_CLEARANCE, K)
+        tol = params.capture_tolerance / 1000.0
+        R, miss, coupling = path.polish(goal, Q[1:], tol=tol, iterations=ANCHOR_ITERATIONS)
+        if not (miss < tol and coupling < COUPLING_TOL):
+            break
+        last = K <= 1.5 * TRACK_STAGE_STEPS
+        law = path_law(path, R)
+        law = law if last else replace(law, end=TRACK_STAGE_STEPS / K)
+        profile = law.profile(kin, y0, params.samples)
+        plan, T = timed_plan(model, kin, y0, law, profile, params, t0=t, torque_limits=torques)
+        stage = CapturePlan(plan, R, miss, True, T, 0, 0, law, profile, goal=goal)
+        runs.append(plan_and_track(model, state, plan, ctx, target=target,
+                                   tolerance=params.capture_tolerance,
+                                   reference=stage.reference(ctx.knot_dt)))
+        if runs[-1].status != "timeout" or last:
+            break
+        state, t = runs[-1].final_state, float(runs[-1].t[-1])
+        Q = np.vstack([state.q, R[TRACK_STAGE_STEPS + 1:]])
+    if not runs:
+        return None
+    done = runs[0] if len(runs) == 1 else SimulationResult.concatenate(runs)
+    return done.with_(info={**done.info, "tracking_stages": len(runs)})
+
+
 def _replan_stages(model: FloatingBaseModel, result: SimulationResult, target: Target,
                    params: CaptureParams, ctx: RunContext, info: dict) -> SimulationResult:
     """The tracked run ``result``, planned again from where it ends while that gets closer.
@@ -2265,8 +2317,12 @@ def run_capture(model, initial, params: CaptureParams, ctx: RunContext):
     tol = params.capture_tolerance
     reference = found.reference(ctx.knot_dt)
     run_ctx = _bounded(ctx, found.found, len(reference.t))
-    result = plan_and_track(model, initial, found.plan, run_ctx, target=target, tolerance=tol,
-                            reference=reference)
+    result = None
+    if found.found and isinstance(found.law, AnchoredLaw) and not moves(target):
+        result = _staged(model, initial, found, target, params, run_ctx)
+    if result is None:
+        result = plan_and_track(model, initial, found.plan, run_ctx, target=target,
+                                tolerance=tol, reference=reference)
     info = {"planned_miss_m": found.miss_m, "path_miss_m": found.path_miss_m,
             "path_found": found.found,
             "plan_duration_s": found.duration_s, "search_starts": found.starts_tried,
