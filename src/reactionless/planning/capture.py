@@ -93,6 +93,10 @@ directly instead of growing it greedily (HDC) or along a straight line (task spa
   rate limits), at least ``min_duration``, and the feedforward torques within
   :data:`TORQUE_SHARE` of the run's torque limits (URDF efforts or ``[control]
   max_torque``; in space they scale as ``1/T^2``: :func:`unit_time_torques`).
+* **Stages.** A found plan whose law runs in pieces is tracked :data:`TRACK_STAGE_STEPS`
+  steps of its path at a time (:func:`_staged`): the tracking drifts off a long path as a
+  whole-path law does, so each stage is planned from the tracked state at rest, on the
+  rest of the path polished exact from there (metric ``tracking_stages``).
 * **Reference and tracking.** The law is integrated in ``s`` with the project's DOP853
   (:meth:`PathLaw.profile`: the end point and the peak rates; a path whose law needs more
   than :data:`PROFILE_STEPS_PER_KNOT` steps per knot is one it cannot follow, and its
@@ -2339,7 +2343,8 @@ def run_capture(model, initial, params: CaptureParams, ctx: RunContext):
             "follow_up_tracked_error_m": None,
             "follow_up_time_s": None, "follow_up_duration_s": None, "replans": 0,
             "match_velocity": params.match_velocity, "match_start_error_m": None,
-            "match_planned_miss_m": None, "match_time_s": None, "match_duration_s": None}
+            "match_planned_miss_m": None, "match_time_s": None, "match_duration_s": None,
+            "tracking_stages": result.info.get("tracking_stages", 1)}
     if matching and result.status == "timeout":  # stopped short of the moving grasp point
         result = _matching_stage(model, result, target, params, run_ctx, info)
     if result.status == "timeout":  # the plan ran to its end and left the arm off the target
