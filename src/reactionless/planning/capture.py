@@ -2186,9 +2186,10 @@ def _staged(model: FloatingBaseModel, initial: State, found: CapturePlan, target
     :data:`ANCHOR_ITERATIONS`), plans its law up to that many steps on (``end``,
     :class:`PathLaw`; the last stage to the path's end), timed as a plan is
     (:func:`timed_plan`), and tracks it (:func:`~reactionless.planning.tracking.plan_and_track`)
-    to rest. Returns the stages end to end (info ``tracking_stages``), or None where the
-    first stage's path does not polish (the caller tracks the plan whole); where a later
-    one does not, the stages so far.
+    to rest. Returns the stages end to end (info ``tracking_stages``), or None where a
+    stage's path does not polish, its law's profile leaves the stops (the joint limits
+    less the margin) or its tracking stops otherwise than at rest or on the target: the
+    caller then tracks the plan whole, as if there were no stages.
     """
     goal, rows = found.goal, independent_rows(model)
     lower, upper = joint_bounds(model, params.limit_margin)
@@ -2202,22 +2203,24 @@ def _staged(model: FloatingBaseModel, initial: State, found: CapturePlan, target
         tol = params.capture_tolerance / 1000.0
         R, miss, coupling = path.polish(goal, Q[1:], tol=tol, iterations=ANCHOR_ITERATIONS)
         if not (miss < tol and coupling < COUPLING_TOL):
-            break
+            return None
         last = K <= 1.5 * TRACK_STAGE_STEPS
         law = path_law(path, R)
         law = law if last else replace(law, end=TRACK_STAGE_STEPS / K)
         profile = law.profile(kin, y0, params.samples)
+        if not profile_followed(kin, profile, lower, upper):
+            return None
         plan, T = timed_plan(model, kin, y0, law, profile, params, t0=t, torque_limits=torques)
         stage = CapturePlan(plan, R, miss, True, T, 0, 0, law, profile, goal=goal)
         runs.append(plan_and_track(model, state, plan, ctx, target=target,
                                    tolerance=params.capture_tolerance,
                                    reference=stage.reference(ctx.knot_dt)))
-        if runs[-1].status != "timeout" or last:
+        if runs[-1].status not in ("timeout", "captured"):
+            return None
+        if runs[-1].status == "captured" or last:
             break
         state, t = runs[-1].final_state, float(runs[-1].t[-1])
         Q = np.vstack([state.q, R[TRACK_STAGE_STEPS + 1:]])
-    if not runs:
-        return None
     done = runs[0] if len(runs) == 1 else SimulationResult.concatenate(runs)
     return done.with_(info={**done.info, "tracking_stages": len(runs)})
 
