@@ -303,6 +303,18 @@ def test_the_law_holding_the_joints_follows_the_path_and_the_closer_law_is_kept(
     assert used.hold_joints == (misses[1] < misses[0])
 
 
+def _paper_law_in_pieces(paper):
+    """The paper path on 96 steps whose laws aim 5 cm off its end, run in pieces by the
+    search (no approach, no follow-up): (path, goal, params, search, the law aimed off,
+    the law the search took, its miss, its profile)."""
+    path, goal, params = _paper_path(paper, 6)
+    fine, Q, miss, coupling = _solved_on(path, goal, 96)
+    law = path_law(fine, Q)
+    off = replace(law, ee=BSpline(law.ee.t, law.ee.c + [0.05, 0.0], law.ee.k))
+    search = _Search(path, goal, params, follow_up=False)
+    return (path, goal, params, search, off, *search.profile(off, solved=True))
+
+
 def test_a_law_that_misses_is_run_in_pieces_each_from_where_the_last_ended(paper,
                                                                            monkeypatch):
     """Both laws of a path aim at an end-effector curve 5 cm off its end (no approach, no
@@ -311,12 +323,7 @@ def test_a_law_that_misses_is_run_in_pieces_each_from_where_the_last_ended(paper
     throughout (the base still, eq. 3 on its rates) and within the stops, and its rates are
     each piece's on its own stretch of s. An unsolved path's law is not run in pieces."""
     monkeypatch.setattr("reactionless.planning.capture.APPROACH_RADIUS", 0.0)
-    path, goal, params = _paper_path(paper, 6)
-    fine, Q, miss, coupling = _solved_on(path, goal, 96)
-    law = path_law(fine, Q)
-    off = replace(law, ee=BSpline(law.ee.t, law.ee.c + [0.05, 0.0], law.ee.k))
-    search = _Search(path, goal, params, follow_up=False)
-    used, miss_used, ref = search.profile(off, solved=True)
+    path, goal, params, search, off, used, miss_used, ref = _paper_law_in_pieces(paper)
     assert isinstance(used, AnchoredLaw) and miss_used < search.enough
     assert len(used.pieces) == 96 // ANCHOR_STEPS and np.all(np.diff(used.cuts) > 0)
     kin = path.kin
@@ -339,12 +346,7 @@ def test_a_plan_in_pieces_is_tracked_stage_by_stage_with_the_base_still(paper, m
     at a time in full dynamics, each stage planned from the tracked state at rest: the
     96-step path in 3 stages, captured, the base still."""
     monkeypatch.setattr("reactionless.planning.capture.APPROACH_RADIUS", 0.0)
-    path, goal, params = _paper_path(paper, 6)
-    fine, Q, miss, coupling = _solved_on(path, goal, 96)
-    law = path_law(fine, Q)
-    off = replace(law, ee=BSpline(law.ee.t, law.ee.c + [0.05, 0.0], law.ee.k))
-    search = _Search(path, goal, params, follow_up=False)
-    anchored, miss, ref = search.profile(off, solved=True)
+    path, goal, params, _, _, anchored, miss, ref = _paper_law_in_pieces(paper)
     assert isinstance(anchored, AnchoredLaw)
     start = paper.state(PAPER_START)
     plan, T = timed_plan(paper, path.kin, path.y0, anchored, ref, params, t0=0.0)

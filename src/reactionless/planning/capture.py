@@ -2193,14 +2193,13 @@ def _staged(model: FloatingBaseModel, initial: State, found: CapturePlan, target
     """
     goal, rows = found.goal, independent_rows(model)
     lower, upper = joint_bounds(model, params.limit_margin)
-    torques = run_torque_limits(model, ctx)
+    torques, tol = run_torque_limits(model, ctx), params.capture_tolerance / 1000.0
     Q, state, t, runs = found.knots, initial, found.plan.t0, []
     while True:
         kin = ZeroMomentumKinematics(model, state)
         y0 = kin.initial_vector(state)
         K = len(Q) - 1
         path = Transcription(kin, y0, rows, lower + PATH_CLEARANCE, upper - PATH_CLEARANCE, K)
-        tol = params.capture_tolerance / 1000.0
         R, miss, coupling = path.polish(goal, Q[1:], tol=tol, iterations=ANCHOR_ITERATIONS)
         if not (miss < tol and coupling < COUPLING_TOL):
             return None
