@@ -619,6 +619,17 @@ class Transcription:
                          smooth_steps=True)
         return self._outcome(z, goal)
 
+    def resolved(self, goal: np.ndarray, Q0: np.ndarray, tol: float) -> np.ndarray | None:
+        """The rest of a path solved again from this transcription's start: knots (K + 1, n).
+
+        ``Q0`` (K, n) rad: the rest's knots as they were, a little off from the start the
+        law or the tracking got to; :meth:`polish` from there (at most
+        :data:`ANCHOR_ITERATIONS`). None unless it ends within ``tol`` (m) and
+        :data:`COUPLING_TOL`.
+        """
+        Q, miss, coupling = self.polish(goal, Q0, tol=tol, iterations=ANCHOR_ITERATIONS)
+        return Q if miss < tol and coupling < COUPLING_TOL else None
+
     def _outcome(self, z: np.ndarray, goal: np.ndarray) -> tuple[np.ndarray, float, float]:
         K, m = self.knots, self.m
         g = self.residuals(z, goal)
@@ -1044,6 +1055,8 @@ class AnchoredLaw(PathLaw):
         s = np.atleast_1d(np.asarray(s, dtype=float))
         which = np.clip(np.searchsorted(self.cuts, s, side="right") - 1, 0,
                         len(self.pieces) - 1)
+        if which.min() == which.max():  # one piece (every right-hand side of the ODE)
+            return self.pieces[which[0]].rates(terms, q, s)
         out = np.empty(q.shape)
         for k in np.unique(which):
             at = which == k
@@ -1104,10 +1117,9 @@ def anchored_law(path: Transcription, law: PathLaw, goal: np.ndarray, samples: i
         run.append(rest[: j - i])
         cuts.append(s_end)
         after = Transcription(kin, y, path.rows, path.lower, path.upper, K - j)
-        R, miss, coupling = after.polish(goal, rest[j - i + 1:], tol=tol,
-                                         iterations=ANCHOR_ITERATIONS)
+        R = after.resolved(goal, rest[j - i + 1:], tol)
         evaluations += after.evaluations
-        if not (miss < tol and coupling < COUPLING_TOL):
+        if R is None:
             return None, evaluations
         rest, i = R, j
     whole = path_law(path, np.vstack(run))
@@ -2200,8 +2212,8 @@ def _staged(model: FloatingBaseModel, initial: State, found: CapturePlan, target
         y0 = kin.initial_vector(state)
         K = len(Q) - 1
         path = Transcription(kin, y0, rows, lower + PATH_CLEARANCE, upper - PATH_CLEARANCE, K)
-        R, miss, coupling = path.polish(goal, Q[1:], tol=tol, iterations=ANCHOR_ITERATIONS)
-        if not (miss < tol and coupling < COUPLING_TOL):
+        R = path.resolved(goal, Q[1:], tol)
+        if R is None:
             return None
         last = K <= 1.5 * TRACK_STAGE_STEPS
         law = path_law(path, R)
@@ -2210,7 +2222,8 @@ def _staged(model: FloatingBaseModel, initial: State, found: CapturePlan, target
         if not profile_followed(kin, profile, lower, upper):
             return None
         plan, T = timed_plan(model, kin, y0, law, profile, params, t0=t, torque_limits=torques)
-        stage = CapturePlan(plan, R, miss, True, T, 0, 0, law, profile, goal=goal)
+        ends = float(np.linalg.norm((kin.terms(profile.y[-1]).ee - goal)[rows]))
+        stage = CapturePlan(plan, R, ends, True, T, 0, 0, law, profile, goal=goal)
         runs.append(plan_and_track(model, state, plan, ctx, target=target,
                                    tolerance=params.capture_tolerance,
                                    reference=stage.reference(ctx.knot_dt)))
