@@ -13,13 +13,19 @@ function of (arm, seed, count): case ``i`` uses the generator of child ``i`` of
   CoM where it starts (zero momentum:
   ``ZeroMomentumKinematics(model, start).terms([start attitude, q_goal]).ee``), so a
   reactionless motion to it exists in principle (the drawn configuration is one).
+* **Near targets** (``--distance LO,HI``, m). The goal configuration is drawn around the
+  start instead: each joint moved by a uniform share of its range of at most ``f``, ``f``
+  log-uniform in :data:`NEAR_SPREAD` (clipped to the pulled-in limits), and a draw kept only
+  when its target lies ``LO`` to ``HI`` m from the start end-effector (targets a user picks
+  around an arm's reach, e.g. 0.1-0.4 m). Case ids then read
+  ``{arm}-s{seed}-d{LO}-{HI}-{index:03d}``.
 * **Well posed.** A draw is kept when the target is at least :data:`MIN_DISTANCE` m from
-  the start end-effector; the goal's end-effector lies outside the bus box (grown by
-  :data:`BUS_CLEARANCE` m, in the base frame; the arm's links are not checked against the
-  bus: no collision model); and at the start and at the goal the position rows of the
-  generalized Jacobian ``J_g`` (4) have a smallest singular value of at least
-  :data:`MIN_SIGMA` m/rad (not at a kinematic singularity). Otherwise the case draws
-  again from its own generator (at most :data:`MAX_DRAWS` times).
+  the start end-effector (or within the band); the goal's end-effector lies outside the
+  bus box (grown by :data:`BUS_CLEARANCE` m, in the base frame; the arm's links are not
+  checked against the bus: no collision model); and at the start and at the goal the
+  position rows of the generalized Jacobian ``J_g`` (4) have a smallest singular value of
+  at least :data:`MIN_SIGMA` m/rad (not at a kinematic singularity). Otherwise the case
+  draws again from its own generator (at most :data:`MAX_DRAWS` times).
 
 The runner runs every (case, strategy) with ``run_strategy(model, start, kind,
 {"target": target})``: the strategy's default parameters and the model's default gains
@@ -70,6 +76,8 @@ LIMIT_MARGIN = 0.05
 BUS_CLEARANCE = 0.05
 #: Smallest singular value of J_g's position rows at the start and at the goal, m/rad.
 MIN_SIGMA = 0.02
+#: Range of the largest joint move, as a share of each range, of a near goal (log-uniform).
+NEAR_SPREAD = (0.005, 0.3)
 #: Draws per case before giving up.
 MAX_DRAWS = 500
 #: Every third case starts from a documented start.
@@ -111,7 +119,8 @@ class Case:
     arm : str
         The arm's name (:func:`arms.arm`).
     case_id : str
-        ``{arm}-s{seed}-{index:03d}``.
+        ``{arm}-s{seed}-{index:03d}`` (``{arm}-s{seed}-d{LO}-{HI}-{index:03d}`` for a set
+        of near targets).
     seed : int
         The root seed of the set; the case's generator is child ``index`` of it.
     index : int
@@ -157,8 +166,20 @@ def _outside_bus(a: Arm, kin: ZeroMomentumKinematics, y: np.ndarray) -> bool:
     return bool(np.any(np.abs(offset) > a.bus_half_extents + BUS_CLEARANCE))
 
 
-def draw_case(a: Arm, seed: int, index: int, child: np.random.SeedSequence) -> Case:
+def _near(rng: np.random.Generator, limits: np.ndarray, start_q: np.ndarray) -> np.ndarray:
+    """A configuration (n,) around ``start_q``: each joint moved by up to ``f`` of its range
+    (``f`` log-uniform in :data:`NEAR_SPREAD`), within ``limits`` pulled in by the margin."""
+    span = limits[:, 1] - limits[:, 0]
+    f = np.exp(rng.uniform(*np.log(NEAR_SPREAD)))
+    q = np.asarray(start_q, float) + f * span * rng.uniform(-1.0, 1.0, len(span))
+    return np.clip(q, limits[:, 0] + LIMIT_MARGIN * span, limits[:, 1] - LIMIT_MARGIN * span)
+
+
+def draw_case(a: Arm, seed: int, index: int, child: np.random.SeedSequence,
+              distance: tuple[float, float] | None = None) -> Case:
     """Case ``index`` of arm ``a`` from its generator ``child`` (see the module docstring).
+
+    ``distance``: ``(LO, HI)`` m, a case of near targets (the goal drawn around the start).
 
     Raises
     ------
@@ -172,7 +193,7 @@ def draw_case(a: Arm, seed: int, index: int, child: np.random.SeedSequence) -> C
             start_q, kind = a.starts[(index // DOCUMENTED_EVERY) % len(a.starts)], "documented"
         else:
             start_q, kind = _draw(rng, limits), "random"
-        goal_q = _draw(rng, limits)
+        goal_q = _draw(rng, limits) if distance is None else _near(rng, limits, start_q)
         start = model.state(start_q)
         kin = ZeroMomentumKinematics(model, start)
         y0 = kin.initial_vector(start)
@@ -181,30 +202,35 @@ def draw_case(a: Arm, seed: int, index: int, child: np.random.SeedSequence) -> C
         target = np.array(t1.ee, dtype=float)
         if model.kind == PLANAR:
             target[2] = 0.0
-        distance = float(np.linalg.norm(target - t0.ee))
-        if (distance >= MIN_DISTANCE and _outside_bus(a, kin, y)
+        d = float(np.linalg.norm(target - t0.ee))
+        within = d >= MIN_DISTANCE if distance is None else distance[0] <= d <= distance[1]
+        if (within and _outside_bus(a, kin, y)
                 and min(_position_sigma(a, t0), _position_sigma(a, t1)) >= MIN_SIGMA):
-            return Case(a.name, f"{a.name}-s{seed}-{index:03d}", int(seed), index,
+            band = "" if distance is None else f"d{distance[0]:g}-{distance[1]:g}-"
+            return Case(a.name, f"{a.name}-s{seed}-{band}{index:03d}", int(seed), index,
                         tuple(float(x) for x in start_q), kind,
-                        tuple(float(x) for x in goal_q), tuple(float(x) for x in target),
-                        distance)
+                        tuple(float(x) for x in goal_q), tuple(float(x) for x in target), d)
     raise ScenarioError(f"{a.name}: no well-posed case {index} of seed {seed} in {MAX_DRAWS} "
                         "draws")
 
 
-def cases(arm_or_name: Arm | str, *, seed: int, count: int) -> list[Case]:
-    """``count`` seeded capture cases of an arm (a pure function of arm, seed and count).
+def cases(arm_or_name: Arm | str, *, seed: int, count: int,
+          distance: tuple[float, float] | None = None) -> list[Case]:
+    """``count`` seeded capture cases of an arm (a pure function of arm, seed, count and
+    ``distance``: ``(LO, HI)`` m for near targets, None for targets anywhere).
 
     Raises
     ------
     ScenarioError
-        If ``count`` is negative or a case cannot be drawn.
+        If ``count`` is negative, the band is empty or negative, or a case cannot be drawn.
     """
     if count < 0:
         raise ScenarioError(f"count must be at least 0, not {count}")
+    if distance is not None and not 0.0 <= distance[0] < distance[1]:
+        raise ScenarioError(f"distance band must be 0 <= LO < HI, not {distance}")
     a = arm(arm_or_name) if isinstance(arm_or_name, str) else arm_or_name
     children = np.random.SeedSequence(int(seed)).spawn(count)
-    return [draw_case(a, seed, i, child) for i, child in enumerate(children)]
+    return [draw_case(a, seed, i, child, distance) for i, child in enumerate(children)]
 
 
 # ---------------------------------------------------------------------- one run
@@ -397,9 +423,11 @@ def git_commit() -> str:
 
 # ---------------------------------------------------------------------- runner
 def run_sets(arm_names, strategies, *, count: int, seed: int, workers: int,
-             progress: bool = True, partial: Path | None = None
-             ) -> tuple[list[dict], list[str]]:
+             progress: bool = True, partial: Path | None = None,
+             distance: tuple[float, float] | None = None) -> tuple[list[dict], list[str]]:
     """Every (case, strategy) of the arms on ``workers`` processes; (rows, skipped kinds).
+
+    ``distance``: the near targets' band, m (:func:`cases`).
 
     With ``partial``, each row is appended to that CSV file as its run finishes (so a
     long set stopped part-way keeps what it ran).
@@ -408,8 +436,8 @@ def run_sets(arm_names, strategies, *, count: int, seed: int, workers: int,
     for s in skipped:
         print(f"strategy '{s}' is not registered in this tree: skipped", file=sys.stderr)
     kinds = [s for s in strategies if s in STRATEGIES]
-    tasks = [(c, s) for name in arm_names for c in cases(name, seed=seed, count=count)
-             for s in kinds]
+    tasks = [(c, s) for name in arm_names
+             for c in cases(name, seed=seed, count=count, distance=distance) for s in kinds]
     rows = []
     from tqdm import tqdm
 
@@ -507,6 +535,14 @@ def _names(text: str) -> list[str]:
     return [x.strip() for x in text.split(",") if x.strip()]
 
 
+def _band(text: str) -> tuple[float, float]:
+    try:
+        lo, hi = (float(x) for x in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected LO,HI in metres, not {text!r}") from None
+    return lo, hi
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--arms", type=_names, default=list(DEFAULT_ARMS),
@@ -517,6 +553,9 @@ def main(argv=None) -> int:
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--out", type=Path, default=DEFAULT_OUT)
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
+    parser.add_argument("--distance", type=_band, default=None, metavar="LO,HI",
+                        help="near targets: goal configurations drawn around the start, "
+                             "targets LO to HI m from the start end-effector")
     parser.add_argument("--reuse", type=Path, default=None, metavar="DIR",
                         help="an earlier run's output directory: its rows of the other "
                              "strategies for these cases join the tables (e.g. gjm's, "
@@ -524,7 +563,8 @@ def main(argv=None) -> int:
     args = parser.parse_args(argv)
     try:
         case_list = [c for name in args.arms
-                     for c in cases(name, seed=args.seed, count=args.count)]
+                     for c in cases(name, seed=args.seed, count=args.count,
+                                    distance=args.distance)]
         reused = ([] if args.reuse is None
                   else reused_rows(args.reuse, case_list, args.strategies))
     except Exception as exc:  # an unknown arm, a missing package, a bad --reuse: one line
@@ -533,7 +573,7 @@ def main(argv=None) -> int:
     started = time.perf_counter()
     rows, skipped = run_sets(args.arms, args.strategies, count=args.count, seed=args.seed,
                              workers=args.workers, progress=not args.quiet,
-                             partial=args.out / "cases.partial.csv")
+                             partial=args.out / "cases.partial.csv", distance=args.distance)
     kinds = [s for s in args.strategies if s not in skipped]
     kinds += sorted({r["strategy"] for r in reused} - set(kinds))
     rows = sorted(rows + reused, key=lambda r: (r["arm"], r["case_id"], r["strategy"]))
@@ -541,6 +581,9 @@ def main(argv=None) -> int:
                "settings": {"arms": args.arms, "strategies": kinds, "count": args.count,
                             "seed": args.seed, "workers": args.workers,
                             "min_distance_m": MIN_DISTANCE, "limit_margin": LIMIT_MARGIN,
+                            "distance_band_m": (None if args.distance is None
+                                                else list(args.distance)),
+                            "near_spread": list(NEAR_SPREAD),
                             "bus_clearance_m": BUS_CLEARANCE, "min_sigma_m": MIN_SIGMA,
                             "run_settings": "strategy defaults, the model's default gains",
                             "reused_from": None if args.reuse is None else str(args.reuse)},

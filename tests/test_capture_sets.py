@@ -90,6 +90,34 @@ def test_targets_are_reachable_well_posed_and_far_enough(name):
             assert case.target[2] == 0.0
 
 
+@pytest.mark.parametrize("name", ["paper-planar3", "satellite-7dof", "anthro6-850kg"])
+def test_near_targets_lie_in_their_band_and_leave_the_far_sets_alone(name):
+    band = (0.1, 0.4)
+    arm = arms.arm(name)
+    model = arm.model
+    near = cs.cases(name, seed=5, count=4, distance=band)
+    assert near == cs.cases(name, seed=5, count=4, distance=band)
+    assert cs.cases(name, seed=5, count=2, distance=band) == near[:2]
+    assert [c.case_id for c in near] == [f"{name}-s5-d0.1-0.4-{i:03d}" for i in range(4)]
+    far = cs.cases(name, seed=5, count=4)
+    assert [c.case_id for c in far] == [f"{name}-s5-{i:03d}" for i in range(4)]
+    for case, other in zip(near, far, strict=True):
+        assert band[0] <= case.distance_m <= band[1]
+        assert case.start_q == other.start_q or case.start_kind == "random"
+        start = model.state(case.start_q)
+        qp0, _ = model.to_pinocchio(start)
+        com0 = pin.centerOfMass(model.pin_model, model.create_data(), qp0)
+        ee0, _ = _ee(model, qp0)
+        qp = _placed(model, np.array(case.goal_q), start.base_quaternion, com0)
+        ee, _ = _ee(model, qp)
+        np.testing.assert_allclose(ee, case.target, atol=1e-9)
+        assert np.linalg.norm(ee - ee0) == pytest.approx(case.distance_m, abs=1e-9)
+    from reactionless.errors import ScenarioError
+
+    with pytest.raises(ScenarioError, match="distance band"):
+        cs.cases(name, seed=5, count=1, distance=(0.4, 0.1))
+
+
 def _bodies(model):
     return list(model.pin_model.inertias)[1:]
 
