@@ -50,8 +50,8 @@ import json
 import subprocess
 import sys
 import time
-from concurrent.futures import as_completed
 from dataclasses import asdict, dataclass
+from functools import partial
 from pathlib import Path
 
 import numpy as np
@@ -62,7 +62,7 @@ from arms import FIXED_ARMS, Arm, arm  # noqa: E402
 from reactionless import __version__  # noqa: E402
 from reactionless.dynamics import kinematic_pass  # noqa: E402
 from reactionless.errors import ScenarioError  # noqa: E402
-from reactionless.experiments.parallel import executor  # noqa: E402
+from reactionless.experiments.parallel import TaskQueue, drain, executor  # noqa: E402
 from reactionless.model import PLANAR  # noqa: E402
 from reactionless.planning import STRATEGIES, run_strategy  # noqa: E402
 from reactionless.planning.kinematics import ZeroMomentumKinematics  # noqa: E402
@@ -423,13 +423,13 @@ def git_commit() -> str:
 
 # ---------------------------------------------------------------------- runner
 def run_sets(arm_names, strategies, *, count: int, seed: int, workers: int,
-             progress: bool = True, partial: Path | None = None,
+             progress: bool = True, partial_csv: Path | None = None,
              distance: tuple[float, float] | None = None) -> tuple[list[dict], list[str]]:
     """Every (case, strategy) of the arms on ``workers`` processes; (rows, skipped kinds).
 
     ``distance``: the near targets' band, m (:func:`cases`).
 
-    With ``partial``, each row is appended to that CSV file as its run finishes (so a
+    With ``partial_csv``, each row is appended to that CSV file as its run finishes (so a
     long set stopped part-way keeps what it ran).
     """
     skipped = [s for s in strategies if s not in STRATEGIES]
@@ -441,21 +441,29 @@ def run_sets(arm_names, strategies, *, count: int, seed: int, workers: int,
     rows = []
     from tqdm import tqdm
 
-    pool = executor(min(workers, max(len(tasks), 1)))
+    queue = TaskQueue()
+    for task in tasks:  # in order: rank and cost alike
+        queue.add((task, partial(run_case, *task)), rank=0, cost=0.0)
     sink = writer = None
-    if partial is not None:
-        partial.parent.mkdir(parents=True, exist_ok=True)
-        sink = open(partial, "w", newline="")
+    if partial_csv is not None:
+        partial_csv.parent.mkdir(parents=True, exist_ok=True)
+        sink = open(partial_csv, "w", newline="")
         writer = csv.DictWriter(sink, fieldnames=COLUMNS)
         writer.writeheader()
-    with pool:
-        futures = [pool.submit(run_case, c, s) for c, s in tasks]
-        for future in tqdm(as_completed(futures), total=len(futures), disable=not progress,
-                           desc="capture sets", unit="run"):
-            rows.append(future.result())
-            if writer is not None:
-                writer.writerow(_csv_row(rows[-1]))
-                sink.flush()
+        sink.flush()
+    bar = tqdm(total=len(tasks), disable=not progress, desc="capture sets", unit="run")
+
+    def finished(task, future) -> None:
+        rows.append(future.result())
+        bar.update()
+        if writer is not None:
+            writer.writerow(_csv_row(rows[-1]))
+            sink.flush()
+
+    # one task per free worker (the rows of a run on one worker are written as they end)
+    with executor(min(workers, max(len(tasks), 1))) as pool:
+        drain(pool, min(workers, max(len(tasks), 1)), queue, finished)
+    bar.close()
     if sink is not None:
         sink.close()
     rows.sort(key=lambda r: (r["arm"], r["case_id"], r["strategy"]))
@@ -573,7 +581,8 @@ def main(argv=None) -> int:
     started = time.perf_counter()
     rows, skipped = run_sets(args.arms, args.strategies, count=args.count, seed=args.seed,
                              workers=args.workers, progress=not args.quiet,
-                             partial=args.out / "cases.partial.csv", distance=args.distance)
+                             partial_csv=args.out / "cases.partial.csv",
+                             distance=args.distance)
     kinds = [s for s in args.strategies if s not in skipped]
     kinds += sorted({r["strategy"] for r in reused} - set(kinds))
     rows = sorted(rows + reused, key=lambda r: (r["arm"], r["case_id"], r["strategy"]))

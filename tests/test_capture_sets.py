@@ -219,6 +219,22 @@ def test_unregistered_strategy_is_skipped(capsys):
     assert "no-such-strategy" in capsys.readouterr().err
 
 
+def test_rows_reach_the_partial_file_as_each_run_ends_on_one_worker(tmp_path, monkeypatch):
+    partial = tmp_path / "cases.partial.csv"
+    seen = []
+
+    def fake(case, strategy):  # what the partial file holds when each run starts
+        seen.append(len(partial.read_text().splitlines()))
+        return {"arm": case.arm, "case_id": case.case_id, "strategy": strategy,
+                "status": "timeout", "captured": False}
+
+    monkeypatch.setattr(cs, "run_case", fake)
+    rows, _ = cs.run_sets(["paper-planar3"], ["gjm", "capture"], count=2, seed=0, workers=1,
+                          progress=False, partial_csv=partial)
+    assert seen == [1, 2, 3, 4]  # the header, then one row per run already ended
+    assert len(rows) == 4 and len(partial.read_text().splitlines()) == 5
+
+
 def _row(case_id, strategy, captured, attitude, wall=1.0, violated=False):
     return {"arm": "paper-planar3", "case_id": case_id, "strategy": strategy,
             "status": "captured" if captured else "timeout", "captured": captured,
