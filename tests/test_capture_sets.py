@@ -412,9 +412,9 @@ def test_a_six_joint_law_past_its_stops_is_cleared_and_followed_up():
         PATH_CLEARANCE,
         Transcription,
         _Search,
+        follow_up_params,
         initial_paths,
         joint_bounds,
-        follow_up_params,
         path_law,
         profile_followed,
         search_path,
@@ -457,3 +457,71 @@ def test_a_six_joint_law_past_its_stops_is_cleared_and_followed_up():
     *_, after_miss, _, _, _, _ = search_path(after, goal, follow_up_params(params),
                                              follow_up=False)
     assert followed == min(law_miss, after_miss)
+
+
+def test_a_path_through_a_singularity_of_its_reactionless_map_is_run_along_its_joints():
+    """random6-s1 (seed 0, case 1), a 6-joint arm 1.6 m from its target: the first solved
+    path passes close to a singularity of ``J_g P`` (its smallest singular value there a
+    ten-thousandth of its largest), where the reactionless law cannot follow it and ends
+    tenths of a metre off. Run along its joints (``exact``), the arm goes where the path
+    goes; the base turns by what the midpoint rule leaves of eq. (3), which falls with the
+    square of the step (16x for 4x the steps), so the path is refined until the turn is
+    within ``max_base_turn`` and the plan then ends on the target."""
+    from dataclasses import replace
+
+    from reactionless.dynamics.reactionless import null_space_projector
+    from reactionless.planning import parse_params
+    from reactionless.planning.capture import (
+        PATH_CLEARANCE,
+        Transcription,
+        _Search,
+        initial_paths,
+        joint_bounds,
+        path_law,
+        profile_turn,
+        progress,
+    )
+    from reactionless.planning.common import independent_rows
+    from reactionless.planning.kinematics import ZeroMomentumKinematics
+
+    arm = arms.arm("random6-s1")
+    case = cs.cases(arm, seed=0, count=2)[1]
+    model, goal = arm.model, np.array(case.target)
+    params = parse_params("capture", {"target": list(case.target)})
+    start = model.state(case.start_q)
+    kin = ZeroMomentumKinematics(model, start)
+    y0 = kin.initial_vector(start)
+    lower, upper = joint_bounds(model, params.limit_margin)
+    path = Transcription(kin, y0, independent_rows(model), lower + PATH_CLEARANCE,
+                         upper - PATH_CLEARANCE, params.knots)
+    search = _Search(path, goal, params)
+    Q, miss, coupling = path.solve(goal, initial_paths(path, goal, search.rng, 0), tol=search.tol)
+    assert miss < search.tol and coupling < 1e-10
+    law = path_law(path, Q)
+    sigma = np.linspace(0.0, 1.0, 2001)
+    terms = kin.terms(path._stack(law.spline(sigma)))
+    singular = np.linalg.svd(terms.Jg[:, path.rows] @ null_space_projector(terms.Hbm),
+                             compute_uv=False)
+    assert np.min(singular[:, -1] / singular[:, 0]) < 1e-4
+    reactionless = law.profile(kin, y0, params.samples)
+    assert np.linalg.norm((kin.terms(reactionless.y[-1]).ee - goal)[path.rows]) > 0.05
+
+    exact = replace(law, exact=True)
+    ref = exact.profile(kin, y0, params.samples)
+    along, _ = progress(ref.t, exact.ramp)
+    assert np.abs(ref.y[:, kin.na:] - law.spline(along)).max() < 1e-4  # the joints on the path
+    turn = profile_turn(kin, ref)
+    fine = path.refined(4 * path.knots)
+    Qf, miss_f, _ = fine.polish(goal, fine.resample(Q), tol=search.tol, iterations=400)
+    assert miss_f < search.tol
+    finer = profile_turn(kin, replace(path_law(fine, Qf), exact=True).profile(kin, y0,
+                                                                            params.samples))
+    assert 8.0 < turn / finer < 32.0  # the square of the step
+
+    found = search.exact(path, Q)
+    assert found is not None
+    _, knots, followed, plan_miss, profile = found
+    assert followed.exact and profile_turn(kin, profile) <= params.max_base_turn < finer
+    assert len(knots) - 1 == 16 * path.knots and plan_miss < search.enough
+    still_only = params.model_copy(update={"max_base_turn": 0.0})
+    assert _Search(path, goal, still_only).exact(path, Q) is None

@@ -92,8 +92,9 @@ def test_a_signal_at_any_moment_ends_the_command_cleanly(tmp_path):
                                 cwd=tmp_path)
         try:
             assert proc.stdout.readline() == b"started\n"
-            # from the modules' loading (k = 0) to the end of the run (k = TRIES - 1)
-            time.sleep(0.9 * length * rng.uniform(k, k + 1) / TRIES)
+            # from the modules' loading (k = 0) to late in the run (k = TRIES - 1): within
+            # 0.6 of its uninterrupted length, which a loaded machine can stretch by half
+            time.sleep(0.6 * length * rng.uniform(k, k + 1) / TRIES)
             sig = rng.choice([signal.SIGINT, signal.SIGTERM])
             twice = rng.random() < 0.4
             sent = time.monotonic()

@@ -33,6 +33,14 @@ directly instead of growing it greedily (HDC) or along a straight line (task spa
   :func:`jump` (one step far longer than the others: the midpoint rule holds across it, no
   continuous path is near) is not refined: its refinement keeps the jump (on a redundant arm
   the end-effector law needs no continuous joint path, and a refined one can get there).
+* **Joint path.** A solved path can pass close to a singularity of ``J_g P`` (on an arm
+  without self-motion, a 6-joint one, the end-effector then moves in two directions only),
+  where neither law follows it: they end tenths of a metre off. Where no start's law gets
+  there, the joints are run along the closest solved path itself (``PathLaw(exact=True)``,
+  :meth:`_Search.exact`): the arm goes where the path goes, and the base turns by what the
+  midpoint rule leaves of eq. (3) between the knots, which falls with the square of the
+  step; the path is refined until that turn is within ``max_base_turn`` (metrics
+  ``plan_law``, ``planned_base_turn_rad``).
 * **Loop gaits.** Where no start gets there (the goal configurations lie off the
   reactionless leaf through the start, and the distribution is nearly integrable, so the
   iteration's loops stay too small), :mod:`reactionless.planning.gaits` builds the
@@ -149,6 +157,7 @@ from reactionless.dynamics.kinematics import end_effector_position
 from reactionless.dynamics.reactionless import null_space_projector
 from reactionless.errors import PlanningError
 from reactionless.math.rotations import normalised_quaternion, quat_rotate
+from reactionless.metrics.core import attitude_change
 from reactionless.model.robot import FloatingBaseModel, State
 from reactionless.model.urdf import inertia_problem
 from reactionless.planning.absorption import (
@@ -211,6 +220,10 @@ SINGULAR_BAND = 0.05  # times the reach: below it, the law's damping grows
 # short of the target (measured: 2 mm of 3.7 mm left with 0.05, 3e-6 m with 0.005)
 APPROACH_BAND = 0.005
 DEFAULT_LIMIT_MARGIN = 0.05  # rad
+# rad: the base turn a plan whose joints run along the solved path itself may make (where
+# no reactionless law follows it); the midpoint rule's residual falls with the square of
+# the step, so the path is refined until it is within (up to MAX_KNOTS steps)
+DEFAULT_MAX_BASE_TURN = 1e-5
 # rad, kept by the searched path beyond the margin: the law strays from the path by up to
 # a few 1e-4 rad, and would meet the plan's stop where the path runs along a limit
 PATH_CLEARANCE = 0.005
@@ -423,6 +436,12 @@ class CaptureParams(StrategyParams):
         homotopy, :meth:`_Search.homotopy`, then the resting path's continuation in the
         target, :meth:`_Search.continued`), evaluating at most this many configurations
         (counted as ``search_budget`` counts them, apart from it; 0: neither).
+    max_base_turn : float
+        Where no law that keeps the base still to round-off follows a solved path (it
+        passes a singularity of ``J_g P``), the joints may run along the path itself
+        (:meth:`_Search.exact`): the base then turns by what the transcription leaves of
+        eq. (3), rad; such a plan is kept only when that is at most this (the path refined
+        until it is). 0: only laws reactionless to round-off.
     search_budget : int
         Configurations whose kinematic terms the search evaluates at most (one
         configuration of one transcription step, or of one gait step, is one). Past it,
@@ -454,6 +473,7 @@ class CaptureParams(StrategyParams):
     gaits: int = pydantic.Field(DEFAULT_GAITS, ge=0, le=100)
     continuation_budget: int = pydantic.Field(DEFAULT_CONTINUATION_BUDGET, ge=0)
     search_budget: int = pydantic.Field(DEFAULT_SEARCH_BUDGET, ge=1)
+    max_base_turn: float = pydantic.Field(DEFAULT_MAX_BASE_TURN, ge=0)
 
     @pydantic.model_validator(mode="after")
     def _a_physical_target(self):
@@ -609,14 +629,16 @@ class Transcription:
         return spline(np.linspace(0.0, 1.0, self.knots + 1))[1:]
 
     def polish(self, goal: np.ndarray, Q0: np.ndarray, *, tol: float,
-               iterations: int = DEFAULT_ITERATIONS) -> tuple[np.ndarray, float, float]:
+               iterations: int = DEFAULT_ITERATIONS, coupling_tol: float = COUPLING_TOL
+               ) -> tuple[np.ndarray, float, float]:
         """:meth:`solve`'s exact stage alone, from knot angles ``Q0`` (K, n) rad.
 
-        ``Q0``: a path solved on fewer steps, resampled (:meth:`resample`). Returns as
-        :meth:`solve`.
+        ``Q0``: a path solved on fewer steps, resampled (:meth:`resample`); it stops once
+        eq. (3) holds within ``coupling_tol`` (rad) and the end-effector within ``tol`` (m).
+        Returns as :meth:`solve`.
         """
         z = self.descend(self.unknowns(Q0), goal, tol=tol, iterations=iterations,
-                         smooth_steps=True)
+                         smooth_steps=True, coupling_tol=coupling_tol)
         return self._outcome(z, goal)
 
     def resolved(self, goal: np.ndarray, Q0: np.ndarray, tol: float) -> np.ndarray | None:
@@ -880,6 +902,14 @@ class PathLaw:
     ends, and the end-effector term takes up the rest; the search takes the law whose end
     is closer (``_Search.profile``).
 
+    With ``exact``, the joints run along the path itself, unprojected,
+    ``dq/ds = sigma'(s) (S'(sigma) + k_q (S(sigma) - q))`` (``k_q`` =
+    :data:`JOINT_PATH_GAIN`): where the path passes a singularity of ``J_g P`` (the end-effector law
+    cannot follow it there, and the joints' law drifts off it in the directions the null
+    space lacks), the arm still goes where the path goes, and the base turns by what the
+    midpoint rule leaves of eq. (3) along it, which falls with the square of the step
+    (:meth:`_Search.exact`; metric ``planned_base_turn_rad``).
+
     Attributes
     ----------
     spline : scipy.interpolate.BSpline
@@ -905,6 +935,8 @@ class PathLaw:
         The progress ``sigma`` in [0, 1) at which the splines begin: they are in
         ``u = (sigma - start) / (1 - start)`` (a piece of an :class:`AnchoredLaw`, whose
         path from there on was solved again from where the law got to; 0 for a whole path).
+    exact : bool
+        The joints on the path itself, unprojected (not reactionless to round-off).
     """
 
     spline: object
@@ -915,6 +947,7 @@ class PathLaw:
     band: float = SINGULAR_BAND
     end: float = 1.0
     start: float = 0.0
+    exact: bool = False
 
     def __post_init__(self):
         self.tangent, self.ee_tangent = self.spline.derivative(), self.ee.derivative()
@@ -928,6 +961,9 @@ class PathLaw:
         s = np.asarray(s, dtype=float)
         sigma, ds = progress(s, self.ramp)
         sigma, ds = self.end * sigma, np.reshape(self.end * ds, (-1, 1))
+        if self.exact:
+            u, ds = (sigma - self.start) / (1.0 - self.start), ds / (1.0 - self.start)
+            return ds * (self.tangent(u) + JOINT_PATH_GAIN * (self.spline(u) - q))
         P = null_space_projector(terms.Hbm)
         gain, ee_gain, weight = PATH_GAIN, PATH_GAIN, 1.0
         if self.hold_joints:  # the end-effector task fades in over the last END_FADE
@@ -1265,7 +1301,9 @@ def search_path(path: Transcription, goal: np.ndarray, params: CaptureParams,
     ``capture_tolerance / 10`` or more (the midpoint rule's residual between the knots adds
     up along a long path), the path is solved again on :data:`REFINE_FACTOR` times the
     steps, from its own spline (:meth:`Transcription.polish`), up to :data:`MAX_KNOTS`
-    steps. When no start gives a law within ``capture_tolerance / 10``, loop gaits
+    steps. When no start gives a law within ``capture_tolerance / 10``, the joints run
+    along the closest solved path within ``max_base_turn`` (:meth:`_Search.fall_back`);
+    where that does not get there either, loop gaits
     (:func:`reactionless.planning.gaits.steer`, ``params.gaits`` of them at most) give
     knots that :meth:`Transcription.polish` makes exact: the loops make the motion the
     null space does not contain. Where those do not get there either, the joint-space
@@ -1310,6 +1348,8 @@ def search_path(path: Transcription, goal: np.ndarray, params: CaptureParams,
             ctx.report(0.5 * (attempt + 1) / (params.restarts + 1), "searching a path")
         if search.keep(Q, law, law_miss if solved else miss, ref, solved):
             break
+    if not search.found:
+        search.fall_back(ctx)
     if params.gaits > 0 and not search.found and not search.spent():
         search.gait(ctx)
     if params.continuation_budget > 0 and not search.found:
@@ -1406,18 +1446,7 @@ class _Search:
         """
         best, kin = None, self.path.kin
         lower, upper = self.path.bounds(-PATH_CLEARANCE)
-
-        def judged(ref: Reference) -> float:
-            miss = profile_miss(kin, ref, self.goal, self.path.rows, lower, upper, self.enough)
-            if (self.enough <= miss < APPROACH_RADIUS * self.path.reach
-                    and profile_followed(kin, ref, lower, upper)):
-                end = ref.y[-1]
-                approach = approach_law(kin, end, self.goal, self.path.rows, self.path.reach)
-                miss = min(miss, profile_miss(kin, approach.profile(kin, end, self.params.samples),
-                                              self.goal, self.path.rows, lower, upper,
-                                              self.enough))
-            return miss
-
+        judged = self.judged
         for variant in (law, replace(law, hold_joints=True)):
             ref = variant.profile(kin, self.path.y0, self.params.samples)
             miss = judged(ref)
@@ -1519,6 +1548,58 @@ class _Search:
                 return fine, Qf, miss_f, coupling_f
         return path, Q, miss, coupling
 
+    def judged(self, ref: Reference) -> float:
+        """The miss (m) of the plan a law's profile ``ref`` makes, the approach included.
+
+        :func:`profile_miss` within the plan's stops; where the profile ends within
+        :data:`APPROACH_RADIUS` (times the reach) but not within ``capture_tolerance / 10``,
+        the miss of the approach from its end (:func:`approach_law`) when that is closer.
+        """
+        kin, rows, reach = self.path.kin, self.path.rows, self.path.reach
+        lower, upper = self.path.bounds(-PATH_CLEARANCE)
+        miss = profile_miss(kin, ref, self.goal, rows, lower, upper, self.enough)
+        if (self.enough <= miss < APPROACH_RADIUS * reach
+                and profile_followed(kin, ref, lower, upper)):
+            end = ref.y[-1]
+            approach = approach_law(kin, end, self.goal, rows, reach)
+            miss = min(miss, profile_miss(kin, approach.profile(kin, end, self.params.samples),
+                                          self.goal, rows, lower, upper, self.enough))
+        return miss
+
+    def exact(self, current: Transcription, Q: np.ndarray
+              ) -> tuple[Transcription, np.ndarray, PathLaw, float, Reference] | None:
+        """The joints run along the solved path ``Q`` (K + 1, n) rad of ``current`` itself.
+
+        Where no reactionless law follows a solved path (it passes a singularity of
+        ``J_g P``), the plan can still follow the path: ``PathLaw(exact=True)``, whose base
+        turns by what the midpoint rule leaves of eq. (3) (largest base rotation along its
+        profile, :func:`profile_turn`). That falls with the square of the step: the path is
+        polished again on :func:`refinement` times the steps (from its own spline) until
+        its turn is at most ``max_base_turn`` (or :data:`MAX_KNOTS`, or the budget). Returns
+        ``(transcription, knots, law, miss, profile)`` of the path that is, None where none
+        is (or 0 disables it).
+        """
+        limit, kin = self.params.max_base_turn, self.path.kin
+        while limit > 0:
+            law = replace(path_law(current, Q), exact=True)
+            ref = law.profile(kin, current.y0, self.params.samples)
+            turn = profile_turn(kin, ref)
+            if turn <= limit:
+                return current, Q, law, self.judged(ref), ref
+            if refinement(current.knots) == 1 or self.spent():
+                return None
+            fine = current.refined(current.knots * refinement(current.knots))
+            # the residual of eq. (3) on the knots need not be round-off: the turn it adds
+            # up to is judged, and what the steps leave between the knots dominates it
+            Q, miss, _ = fine.polish(self.goal, fine.resample(Q), tol=self.tol,
+                                     iterations=POLISH_ITERATIONS,
+                                     coupling_tol=max(COUPLING_TOL, 0.1 * limit / fine.knots))
+            self.evaluations += fine.evaluations
+            if not miss < self.tol:
+                return None
+            current = fine
+        return None
+
     def settle(self, current: Transcription, Q: np.ndarray, solved: bool, gait: bool = False):
         """The law of knots ``Q`` of ``current``, refined while its law misses.
 
@@ -1545,6 +1626,28 @@ class _Search:
                 break
             current, Q, law, miss, ref = fine, Qf, law_f, miss_f, ref_f
         return Q, law, miss, ref, current.knots
+
+    def fall_back(self, ctx: RunContext | None) -> None:
+        """Where no start's law gets there: the closest solved path, its joints run along it.
+
+        :meth:`exact` on the best solved path so far (none where no start solved), kept
+        as a start is when it ends closer.
+        """
+        if self.best is None or self.best[0][0]:
+            return
+        Q = self.best[1]
+        exact = self.exact(self.path.refined(len(Q) - 1), Q)
+        if exact is None:
+            if ctx is not None:
+                ctx.say("capture joint path: not within max_base_turn "
+                        f"({self.params.max_base_turn:.1e} rad) on the finest steps")
+            return
+        current, Q, law, miss, ref = exact
+        if ctx is not None:
+            ctx.say(f"capture joint path on {current.knots} steps (the joints along the "
+                    f"closest solved path, the base turning {profile_turn(self.path.kin, ref):.1e}"
+                    f" rad): its plan ends {miss:.2e} m from the target")
+        self.keep(Q, law, miss, ref, True)
 
     def keep(self, Q, law, miss, ref, solved) -> bool:
         """Keep the path if it is the best so far; whether it is good enough to stop."""
@@ -1962,6 +2065,14 @@ def profile_miss(kin: ZeroMomentumKinematics, profile: Reference, goal: np.ndarr
     return miss if profile_followed(kin, profile, lower, upper) else max(miss, enough)
 
 
+def profile_turn(kin: ZeroMomentumKinematics, profile: Reference) -> float:
+    """Largest rotation (rad) of the base along a profile from its first attitude."""
+    attitude = profile.y[:, : kin.na]
+    if kin.planar:
+        return float(np.max(np.abs(attitude[:, 0] - attitude[0, 0])))
+    return attitude_change(normalised_quaternion(attitude))
+
+
 def profile_followed(kin: ZeroMomentumKinematics, profile: Reference, lower: np.ndarray,
                      upper: np.ndarray) -> bool:
     """Whether a law's profile ran to its end within the joint bounds (n,) rad."""
@@ -2347,6 +2458,8 @@ def run_capture(model, initial, params: CaptureParams, ctx: RunContext):
             "plan_duration_s": found.duration_s, "search_starts": found.starts_tried,
             "search_evaluations": found.paths_evaluated, "knots": params.knots,
             "path_steps": len(found.knots) - 1,
+            "plan_law": "joint-path" if found.law.exact else "reactionless",
+            "planned_base_turn_rad": profile_turn(found.profile.kin, found.profile),
             "search_budget_spent": found.paths_evaluated >= params.search_budget,
             "continuation_evaluations": found.continuation_evaluations,
             "max_joint_rate_rad_s": params.max_joint_rate,
