@@ -480,6 +480,7 @@ def test_a_path_through_a_singularity_of_its_reactionless_map_is_run_along_its_j
         path_law,
         profile_turn,
         progress,
+        stopped_plan,
     )
     from reactionless.planning.common import independent_rows
     from reactionless.planning.kinematics import ZeroMomentumKinematics
@@ -523,5 +524,8 @@ def test_a_path_through_a_singularity_of_its_reactionless_map_is_run_along_its_j
     _, knots, followed, plan_miss, profile = found
     assert followed.exact and profile_turn(kin, profile) <= params.max_base_turn < finer
     assert len(knots) - 1 == 16 * path.knots and plan_miss < search.enough
+    # tracked by plain computed torque (keeping the base still would hold it off the path)
+    assert not stopped_plan(model, kin, y0, followed, params, t0=0.0, T=10.0, end=12.0
+                            ).reactionless
     still_only = params.model_copy(update={"max_base_turn": 0.0})
     assert _Search(path, goal, still_only).exact(path, Q) is None

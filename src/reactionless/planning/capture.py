@@ -2050,7 +2050,10 @@ def stopped_plan(model: FloatingBaseModel, kin: ZeroMomentumKinematics, y0: np.n
     inner = model.has_joint_limits and bool(np.all(lower < upper))
     limit = joint_limit_event(model.with_limits(joint_limits=np.column_stack([lower, upper]))
                               if inner else model, y0[kin.na:], kin.na)
-    return Plan(kin, y0, law.law(t0, T), t0, end, () if limit is None else (limit,))
+    # a joint path's reference turns the base a little: computed torque then tracks it
+    # plainly (keeping the base still would hold the joints off the path)
+    return Plan(kin, y0, law.law(t0, T), t0, end, () if limit is None else (limit,),
+                reactionless=not law.exact)
 
 
 def profile_miss(kin: ZeroMomentumKinematics, profile: Reference, goal: np.ndarray,
