@@ -267,6 +267,28 @@ def test_a_solved_path_that_jumps_is_not_refined(paper, monkeypatch):
         assert refined or steps == 12
 
 
+def test_a_carried_path_is_refined_within_the_continuation_budget(paper, monkeypatch):
+    """A path whose law misses is refined while its budget lasts: a start's within the
+    search's (spent here: not refined), a path the homotopy or the continuation carried
+    there within theirs (refined, the cost counted there and not in the search's)."""
+    path, goal, params = _paper_path(paper, 12)
+    params = params.model_copy(update={"search_budget": 1})
+    monkeypatch.setattr(_Search, "profile", lambda self, law, solved=False: (law, 1.0, None))
+    polished = []
+    polish = Transcription.polish
+    monkeypatch.setattr(Transcription, "polish", lambda self, *a, **k: (
+        polished.append(self.knots), polish(self, *a, **k))[1])
+    Q = np.linspace(path.q0, path.q0 + 0.3, 13)
+    search = _Search(path, goal, params)
+    search.evaluations = 1
+    assert search.spent() and not search.continuation_spent()
+    search.settle(path, Q, True)
+    assert polished == [] and search.continuation_evaluations == 0
+    search.settle(path, Q, True, continued=True)
+    assert polished[:1] == [48]
+    assert search.continuation_evaluations > 0 and search.evaluations == 1
+
+
 def test_the_law_holding_the_joints_follows_the_path_and_the_closer_law_is_kept(paper,
                                                                                monkeypatch):
     """The law that holds the joints on the path is reactionless, blind to the end-effector

@@ -1600,24 +1600,31 @@ class _Search:
             current = fine
         return None
 
-    def settle(self, current: Transcription, Q: np.ndarray, solved: bool, gait: bool = False):
+    def settle(self, current: Transcription, Q: np.ndarray, solved: bool, gait: bool = False,
+               continued: bool = False):
         """The law of knots ``Q`` of ``current``, refined while its law misses.
 
         ``gait``: ``Q`` is a loop gait's path (:func:`refinement`). No refinement is begun
-        once the budget is spent, nor on a path with an :func:`unrefined_jump`.
+        once the budget is spent (with ``continued``, a path the homotopy or the
+        continuation carried there, theirs: the refinements counted in
+        ``continuation_evaluations``), nor on a path with an :func:`unrefined_jump`.
 
         Returns the knots, the law, its miss (m; inf if not solved), its profile (None if
         not solved) and the steps of the transcription it came from.
         """
         law, miss, ref = path_law(current, Q), np.inf, None
+        spent = self.continuation_spent if continued else self.spent
         if solved:
             law, miss, ref = self.profile(law, solved=True)
         while (solved and miss >= self.enough and refinement(current.knots, gait) > 1
-               and not self.spent() and not unrefined_jump(current, Q)):
+               and not spent() and not unrefined_jump(current, Q)):
             fine = current.refined(current.knots * refinement(current.knots, gait))
             Qf, miss_f, coupling_f = fine.polish(self.goal, fine.resample(Q), tol=self.tol,
                                                  iterations=POLISH_ITERATIONS)
-            self.evaluations += fine.evaluations
+            if continued:
+                self.continuation_evaluations += fine.evaluations
+            else:
+                self.evaluations += fine.evaluations
             if not (miss_f < self.tol and coupling_f < COUPLING_TOL):
                 break
             law_f = path_law(fine, Qf)
@@ -1640,7 +1647,9 @@ class _Search:
         if exact is None:
             if ctx is not None:
                 ctx.say("capture joint path: not within max_base_turn "
-                        f"({self.params.max_base_turn:.1e} rad) on the finest steps")
+                        f"({self.params.max_base_turn:.1e} rad) "
+                        + ("before the search's budget was spent" if self.spent()
+                           else "on the finest steps the polish solved"))
             return
         current, Q, law, miss, ref = exact
         if ctx is not None:
@@ -1687,7 +1696,8 @@ class _Search:
         else:
             self.evaluations += current.evaluations
         solved = miss < self.tol and coupling < COUPLING_TOL
-        Q, law, law_miss, ref, steps = self.settle(current, Q, solved, gait=gait)
+        Q, law, law_miss, ref, steps = self.settle(current, Q, solved, gait=gait,
+                                                   continued=continued)
         if ctx is not None:
             ctx.say(f"capture {what} on {steps} steps: "
                     + (f"its plan ends {law_miss:.2e} m from the target" if solved
