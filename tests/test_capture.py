@@ -623,7 +623,7 @@ def test_a_search_whose_starts_fail_takes_the_continuations_path(paper, monkeypa
     start = paper.state(PAPER_START)
     goal = reachable_target(paper, start, np.array([0.4, -1.9, 1.2]))
     monkeypatch.setattr("reactionless.planning.capture.initial_paths",
-                        lambda path, goal, rng, attempt: np.tile(path.q0, (path.knots, 1)))
+                        lambda path, goal, rng, attempt, tol=0.0: np.tile(path.q0, (path.knots, 1)))
     monkeypatch.setattr(Transcription, "solve", lambda self, goal, Q0, **_: (
         np.vstack([self.q0, Q0]), np.inf, np.inf))
     monkeypatch.setattr(_Search, "rescue", lambda self, Q, miss, coupling: (

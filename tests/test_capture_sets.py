@@ -529,3 +529,42 @@ def test_a_path_through_a_singularity_of_its_reactionless_map_is_run_along_its_j
                             ).reactionless
     still_only = params.model_copy(update={"max_base_turn": 0.0})
     assert _Search(path, goal, still_only).exact(path, Q) is None
+
+
+def test_a_goal_configuration_stuck_in_a_local_minimum_is_found_from_draws():
+    """On the 6-joint arm's far case 2 of seed 0 the least squares from the start ends
+    1.3 m off its target (a local minimum); from seeded draws within the bounds a goal
+    configuration on it is found (the same each time), and the search's first start aims
+    at it; a target beyond the reach has none."""
+    from reactionless.planning.capture import (
+        PATH_CLEARANCE,
+        Transcription,
+        goal_configuration,
+        initial_paths,
+        joint_bounds,
+        reaching_configuration,
+    )
+    from reactionless.planning.common import independent_rows
+    from reactionless.planning.kinematics import ZeroMomentumKinematics
+
+    arm = arms.arm("anthro6-850kg")
+    case = cs.cases(arm, seed=0, count=3)[2]
+    model, goal = arm.model, np.array(case.target)
+    start = model.state(case.start_q)
+    kin = ZeroMomentumKinematics(model, start)
+    lower, upper = joint_bounds(model, 0.05)
+    path = Transcription(kin, kin.initial_vector(start), independent_rows(model),
+                         lower + PATH_CLEARANCE, upper - PATH_CLEARANCE, 48)
+
+    def miss(q):
+        return float(np.linalg.norm(path.end_effector(q[None])[0] - goal))
+
+    assert miss(goal_configuration(path, goal, path.q0)) > 1.0
+    q_goal = reaching_configuration(path, goal, path.q0, 1e-5)
+    assert q_goal is not None and miss(q_goal) < 1e-5
+    lo, hi = path.bounds()
+    assert np.all((q_goal >= lo) & (q_goal <= hi))
+    assert np.array_equal(q_goal, reaching_configuration(path, goal, path.q0, 1e-5))
+    first = initial_paths(path, goal, np.random.default_rng(0), 0, 1e-5)
+    assert np.allclose(first[-1], q_goal)
+    assert reaching_configuration(path, goal + [20.0, 0.0, 0.0], path.q0, 1e-5) is None

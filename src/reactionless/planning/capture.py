@@ -265,6 +265,10 @@ GAIT_GOALS = 8  # goal configurations paired with them
 #: rad, kept by the loop gaits' goal configurations inside the path's bounds: twice the
 #: clearance every gait knot keeps (a goal on a bound makes every gait to it refused)
 GAIT_GOAL_CLEARANCE = 2 * GAIT_CLEARANCE
+# where the goal configuration's least squares from the start ends off the goal (a local
+# minimum), it starts again from this many seeded draws within the limits
+GOAL_DRAWS = 8
+GOAL_DRAW_SEED = 0
 DEFAULT_GAITS = 3  # loop gaits solved at most when no start reaches the target
 DEFAULT_SEARCH_BUDGET = 2_000_000  # configurations evaluated by the search at most
 DEFAULT_CONTINUATION_BUDGET = 15_000_000  # configurations the continuation evaluates at most
@@ -620,6 +624,17 @@ class Transcription:
         return Transcription(self.kin, self.y0, self.rows, self.lower, self.upper, knots,
                              spent=self.spent)
 
+    def draws(self, rng: np.random.Generator, count: int) -> np.ndarray:
+        """``count`` configurations (count, n) rad, uniform within the limits.
+
+        An unlimited joint's within pi of the start; each draw takes two vectors of
+        ``rng`` in turn.
+        """
+        return np.array([np.where(self.limited,
+                                  self.centre + self.half * rng.uniform(-1, 1, self.n),
+                                  self.q0 + rng.uniform(-np.pi, np.pi, self.n))
+                         for _ in range(count)]).reshape(count, self.n)
+
     def resample(self, Q: np.ndarray) -> np.ndarray:
         """Knot angles (K, n) rad of this transcription on the cubic spline through ``Q``.
 
@@ -810,15 +825,16 @@ class Transcription:
 
 
 def goal_configuration(path: Transcription, goal: np.ndarray, q_start: np.ndarray,
-                       clearance: float = 0.0) -> np.ndarray:
+                       clearance: float = 0.0, x0: np.ndarray | None = None) -> np.ndarray:
     """Joint angles (n,) rad near ``q_start`` that put the end-effector on ``goal``.
 
     Bounded least squares (scipy's trust-region reflective) on the end-effector miss with
     a small pull towards ``q_start``, within the limits less the margin and ``clearance``
-    (rad; at most half of each joint's range less the margin), attitude kept.
+    (rad; at most half of each joint's range less the margin), attitude kept; from
+    ``x0`` (n,) rad, by default ``q_start``.
     """
     lo, hi = path.bounds(np.minimum(clearance, 0.5 * path.half))
-    x0 = np.clip(q_start, lo + 1e-9 * path.half, hi - 1e-9 * path.half)
+    x0 = np.clip(q_start if x0 is None else x0, lo + 1e-9 * path.half, hi - 1e-9 * path.half)
 
     def miss(q):
         e = (path.end_effector(q[None])[0] - goal)[path.rows] * (10.0 / path.reach)
@@ -827,40 +843,60 @@ def goal_configuration(path: Transcription, goal: np.ndarray, q_start: np.ndarra
     return least_squares(miss, x0, bounds=(lo, hi), method="trf").x
 
 
+def reaching_configuration(path: Transcription, goal: np.ndarray, q_start: np.ndarray,
+                           tol: float, clearances: tuple[float, ...] = (0.0,)
+                           ) -> np.ndarray | None:
+    """A goal configuration (n,) rad near ``q_start`` that reaches ``goal`` (3,) m, or None.
+
+    :func:`goal_configuration` from ``q_start`` with each of ``clearances`` (rad) in turn,
+    the first whose end-effector is within ``tol`` (m) of the goal; where none is (the
+    least squares ended in a local minimum), the one nearest ``q_start`` of those reached
+    so from :data:`GOAL_DRAWS` seeded draws within the bounds; None where none is.
+    """
+    def reached(x0: np.ndarray | None) -> np.ndarray | None:
+        for clearance in clearances:
+            q = goal_configuration(path, goal, q_start, clearance, x0)
+            if np.linalg.norm((path.end_effector(q[None])[0] - goal)[path.rows]) < tol:
+                return q
+        return None
+
+    q_goal = reached(None)
+    if q_goal is not None:
+        return q_goal
+    rng = np.random.default_rng(GOAL_DRAW_SEED)
+    found = [q for q in (reached(draw) for draw in path.draws(rng, GOAL_DRAWS)) if q is not None]
+    return min(found, key=lambda q: float(np.linalg.norm(q - q_start)), default=None)
+
+
 def gait_goal(path: Transcription, goal: np.ndarray, q_start: np.ndarray, tol: float
               ) -> np.ndarray | None:
     """A loop gait's goal configuration (n,) rad near ``q_start``, or None.
 
-    :func:`goal_configuration` kept :data:`GAIT_GOAL_CLEARANCE` inside the path's bounds
-    where the end-effector reaches ``goal`` (3,) m so (within ``tol``, m), else on them;
-    None where neither reaches it (the least squares ended in a local minimum on a bound:
-    no goal configuration at all). A gait's knots keep clear of the bounds, so a goal on
-    one makes every gait to it fail.
+    :func:`reaching_configuration` kept :data:`GAIT_GOAL_CLEARANCE` inside the path's
+    bounds where that reaches ``goal`` (3,) m (within ``tol``, m), else on them. A gait's
+    knots keep clear of the bounds, so a goal on one makes every gait to it fail.
     """
-    for clearance in (GAIT_GOAL_CLEARANCE, 0.0):
-        q_goal = goal_configuration(path, goal, q_start, clearance)
-        if np.linalg.norm((path.end_effector(q_goal[None])[0] - goal)[path.rows]) < tol:
-            return q_goal
-    return None
+    return reaching_configuration(path, goal, q_start, tol, (GAIT_GOAL_CLEARANCE, 0.0))
 
 
 def initial_paths(path: Transcription, goal: np.ndarray, rng: np.random.Generator,
-                  attempt: int) -> np.ndarray:
+                  attempt: int, tol: float = 0.0) -> np.ndarray:
     """Knot angles (K, n) rad to start the search from on ``attempt`` (0, 1, ...).
 
     Attempt 0: the straight line in joint space to the goal configuration nearest the
-    start. Later attempts: to the goal configuration nearest a random draw (within the
+    start (with ``tol`` > 0, m: :func:`reaching_configuration`'s, where one is). Later
+    attempts: to the goal configuration nearest a random draw (within the
     limits), with loops of random size added (sine and cosine waves of 1 to 3 cycles,
     amplitude growing with the attempt): loops are what a reactionless path needs to
     reach directions the null space does not span.
     """
     n = path.n
     if attempt == 0:
-        q_goal = goal_configuration(path, goal, path.q0)
+        q_goal = reaching_configuration(path, goal, path.q0, tol) if tol > 0 else None
+        if q_goal is None:
+            q_goal = goal_configuration(path, goal, path.q0)
     else:
-        draw = np.where(path.limited, path.centre + path.half * rng.uniform(-1, 1, n),
-                        path.q0 + rng.uniform(-np.pi, np.pi, n))
-        q_goal = goal_configuration(path, goal, draw)
+        q_goal = goal_configuration(path, goal, path.draws(rng, 1)[0])
     s = np.linspace(0.0, 1.0, path.knots + 1)[1:, None]
     Q = path.q0 + (q_goal - path.q0) * s
     if attempt > 0:
@@ -1325,7 +1361,8 @@ def search_path(path: Transcription, goal: np.ndarray, params: CaptureParams,
         if attempt > 0 and search.spent():
             break  # the first start always runs
         search.tried += 1
-        Q, miss, coupling = path.solve(goal, initial_paths(path, goal, search.rng, attempt),
+        Q, miss, coupling = path.solve(goal, initial_paths(path, goal, search.rng, attempt,
+                                                           search.tol),
                                        tol=search.tol)
         solved = miss < search.tol and coupling < COUPLING_TOL
         current, rescued = path, ""
@@ -1575,9 +1612,10 @@ class _Search:
         turns by what the midpoint rule leaves of eq. (3) (largest base rotation along its
         profile, :func:`profile_turn`). That falls with the square of the step: the path is
         polished again on :func:`refinement` times the steps (from its own spline) until
-        its turn is at most ``max_base_turn`` (or :data:`MAX_KNOTS`, or the budget). Returns
-        ``(transcription, knots, law, miss, profile)`` of the path that is, None where none
-        is (or 0 disables it).
+        its turn is at most ``max_base_turn`` (or :data:`MAX_KNOTS`, or the budgets: the
+        search's while it lasts, then the continuation's, which runs where this does not
+        get there). Returns ``(transcription, knots, law, miss, profile)`` of the path that
+        is, None where none is (or 0 disables it).
         """
         limit, kin = self.params.max_base_turn, self.path.kin
         while limit > 0:
@@ -1586,15 +1624,20 @@ class _Search:
             turn = profile_turn(kin, ref)
             if turn <= limit:
                 return current, Q, law, self.judged(ref), ref
-            if refinement(current.knots) == 1 or self.spent():
+            searched = not self.spent()
+            if refinement(current.knots) == 1 or not (searched or not self.continuation_spent()):
                 return None
             fine = current.refined(current.knots * refinement(current.knots))
+            fine.spent = self.spent if searched else self.continuation_spent
             # the residual of eq. (3) on the knots need not be round-off: the turn it adds
             # up to is judged, and what the steps leave between the knots dominates it
             Q, miss, _ = fine.polish(self.goal, fine.resample(Q), tol=self.tol,
                                      iterations=POLISH_ITERATIONS,
                                      coupling_tol=max(COUPLING_TOL, 0.1 * limit / fine.knots))
-            self.evaluations += fine.evaluations
+            if searched:
+                self.evaluations += fine.evaluations
+            else:
+                self.continuation_evaluations += fine.evaluations
             if not miss < self.tol:
                 return None
             current = fine
@@ -1648,7 +1691,8 @@ class _Search:
             if ctx is not None:
                 ctx.say("capture joint path: not within max_base_turn "
                         f"({self.params.max_base_turn:.1e} rad) "
-                        + ("before the search's budget was spent" if self.spent()
+                        + ("before the budgets were spent"
+                           if self.spent() and self.continuation_spent()
                            else "on the finest steps the polish solved"))
             return
         current, Q, law, miss, ref = exact
