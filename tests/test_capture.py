@@ -801,7 +801,7 @@ def test_a_tracked_plan_ending_off_the_target_is_planned_again_in_full_dynamics(
     monkeypatch.setattr("reactionless.planning.capture.APPROACH_RADIUS", 0.0)
     followed = _replan_stages(paper, result, FixedTarget(goal), params, ctx, info)
     assert followed.status == "captured"
-    assert info["replans"] == 1
+    assert info["replans"] == 1 and info["plan_laws"] == ["reactionless"]
     assert info["follow_up_time_s"] == pytest.approx(result.t[-1])
     assert info["follow_up_start_error_m"] == pytest.approx(0.061, abs=0.002)
     assert info["follow_up_planned_miss_m"] < params.capture_tolerance / 10
@@ -829,6 +829,7 @@ def test_the_run_plans_again_while_each_stage_gets_half_as_close(paper, monkeypa
     run = run_strategy(paper, start, "capture", spec, ctx=soft)
     m = run.metrics
     assert run.status == "timeout" and m["replans"] == 1 < REPLANS
+    assert m["plan_law"] == "reactionless" and m["plan_laws"] == ["reactionless"] * 2
     assert any("tracked, would end" in line and "not run" in line for line in said)
     monkeypatch.setattr("reactionless.planning.capture.REPLANS", 1)
     once = run_strategy(paper, start, "capture", spec, ctx=soft)

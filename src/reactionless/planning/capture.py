@@ -40,7 +40,8 @@ directly instead of growing it greedily (HDC) or along a straight line (task spa
   :meth:`_Search.exact`): the arm goes where the path goes, and the base turns by what the
   midpoint rule leaves of eq. (3) between the knots, which falls with the square of the
   step; the path is refined until that turn is within ``max_base_turn`` (metrics
-  ``plan_law``, ``planned_base_turn_rad``).
+  ``plan_law`` and ``planned_base_turn_rad`` of the first plan, ``plan_laws`` of every
+  plan tracked, the re-plans' included).
 * **Loop gaits.** Where no start gets there (the goal configurations lie off the
   reactionless leaf through the start, and the distribution is nearly integrable, so the
   iteration's loops stay too small), :mod:`reactionless.planning.gaits` builds the
@@ -1680,13 +1681,20 @@ class _Search:
     def fall_back(self, ctx: RunContext | None) -> None:
         """Where no start's law gets there: the closest solved path, its joints run along it.
 
-        :meth:`exact` on the best solved path so far (none where no start solved), kept
-        as a start is when it ends closer.
+        :meth:`exact` on the best solved path so far (none where no start solved, nor
+        where it jumps: :func:`unrefined_jump`, whose spline across the jump leaves eq. (3)
+        on every refinement), kept as a start is when it ends closer.
         """
         if self.best is None or self.best[0][0]:
             return
         Q = self.best[1]
-        exact = self.exact(self.path.refined(len(Q) - 1), Q)
+        current = self.path.refined(len(Q) - 1)
+        if unrefined_jump(current, Q):
+            if ctx is not None:
+                ctx.say(f"capture joint path: the closest solved path jumps "
+                        f"{unrefined_jump(current, Q):.2f} rad in one step, not run")
+            return
+        exact = self.exact(current, Q)
         if exact is None:
             if ctx is not None:
                 ctx.say("capture joint path: not within max_base_turn "
@@ -2122,6 +2130,15 @@ def profile_miss(kin: ZeroMomentumKinematics, profile: Reference, goal: np.ndarr
     return miss if profile_followed(kin, profile, lower, upper) else max(miss, enough)
 
 
+def law_name(law: PathLaw) -> str:
+    """The name of a plan's law in the metrics ``plan_law`` and ``plan_laws``.
+
+    ``"joint-path"`` for one that runs the joints along its path (it turns the base within
+    ``max_base_turn``), else ``"reactionless"``.
+    """
+    return "joint-path" if law.exact else "reactionless"
+
+
 def profile_turn(kin: ZeroMomentumKinematics, profile: Reference) -> float:
     """Largest rotation (rad) of the base along a profile from its first attitude."""
     attitude = profile.y[:, : kin.na]
@@ -2423,7 +2440,8 @@ def _replan_stages(model: FloatingBaseModel, result: SimulationResult, target: T
     plan's tracking drifts; a plan that finds no path can meet a stop), and the run ends
     where the last stage did (``follow_up_tracked_error_m``: where the first stage would
     have ended, when it is the one left out). Fills ``info``'s ``follow_up_*`` entries (the
-    first stage) and ``replans`` (the stages tracked).
+    first stage), ``replans`` (the stages tracked) and ``plan_laws`` (their laws'
+    :func:`law_name`, appended).
     """
     rows = independent_rows(model)
 
@@ -2462,6 +2480,7 @@ def _replan_stages(model: FloatingBaseModel, result: SimulationResult, target: T
             notes["follow_up_tracked_error_m"] = tracked
             break
         info["replans"] += 1
+        info.setdefault("plan_laws", []).append(law_name(plan.law))
         runs.append(second)
         result = second
     return runs[0] if len(runs) == 1 else SimulationResult.concatenate(runs)
@@ -2515,7 +2534,8 @@ def run_capture(model, initial, params: CaptureParams, ctx: RunContext):
             "plan_duration_s": found.duration_s, "search_starts": found.starts_tried,
             "search_evaluations": found.paths_evaluated, "knots": params.knots,
             "path_steps": len(found.knots) - 1,
-            "plan_law": "joint-path" if found.law.exact else "reactionless",
+            "plan_law": law_name(found.law),
+            "plan_laws": [law_name(found.law)],
             "planned_base_turn_rad": profile_turn(found.profile.kin, found.profile),
             "search_budget_spent": found.paths_evaluated >= params.search_budget,
             "continuation_evaluations": found.continuation_evaluations,
