@@ -267,6 +267,27 @@ def test_a_solved_path_that_jumps_is_not_refined(paper, monkeypatch):
         assert refined or steps == 12
 
 
+def test_the_joint_path_is_not_run_on_a_solved_path_that_jumps(paper, monkeypatch):
+    """Where no start's law gets there the closest solved path is run along its joints
+    (:meth:`_Search.exact`), unless it jumps on an arm without self-motion (its spline
+    across the jump leaves eq. (3) however refined): then it is not tried, and the log
+    says why."""
+    path, goal, params = _paper_path(paper, 12)
+    tried = []
+    monkeypatch.setattr(_Search, "exact", lambda self, current, Q: tried.append(len(Q)))
+    smooth = np.linspace(path.q0, path.q0 + 0.3, 13)
+    broken = smooth.copy()
+    broken[7:] += np.array([1.5, -1.5, 1.5])
+    for Q, runs in ((smooth, [13]), (broken, [])):
+        tried.clear()
+        said = []
+        search = _Search(path, goal, params)
+        search.keep(Q, path_law(path, Q), 0.5, None, True)
+        search.fall_back(RunContext(log=said.append))
+        assert tried == runs
+        assert runs or any("jumps" in line and "not run" in line for line in said)
+
+
 def test_a_carried_path_is_refined_within_the_continuation_budget(paper, monkeypatch):
     """A path whose law misses is refined while its budget lasts: a start's within the
     search's (spent here: not refined), a path the homotopy or the continuation carried
