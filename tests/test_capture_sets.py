@@ -401,29 +401,16 @@ def test_a_loop_gait_captures_where_the_transcription_stalls():
     assert np.all(found.profile.y[:, 1:] >= lower) and np.all(found.profile.y[:, 1:] <= upper)
 
 
-def test_a_six_joint_law_past_its_stops_is_cleared_and_followed_up():
-    """random6-s3 (seed 17, case 1), a 6-joint arm (``J_g P`` square, no self-motion): the
-    path solved on 192 steps runs along a joint's limit, and its law drifts past the stop
-    there (by about 0.05 rad) and ends centimetres off. Polished again that much farther
-    from the stops, its law stays within them, reactionless; a search from that law's end
-    is run, and the plan's miss is the closer of the law's and that search's."""
+def _case_path(name: str, seed: int, index: int):
+    """Case ``index`` of seed ``seed`` on arm ``name`` as the capture search sets it up:
+    (model, goal, params, kin, y0, lower, upper, path on ``params.knots`` steps)."""
     from reactionless.planning import parse_params
-    from reactionless.planning.capture import (
-        PATH_CLEARANCE,
-        Transcription,
-        _Search,
-        follow_up_params,
-        initial_paths,
-        joint_bounds,
-        path_law,
-        profile_followed,
-        search_path,
-    )
+    from reactionless.planning.capture import PATH_CLEARANCE, Transcription, joint_bounds
     from reactionless.planning.common import independent_rows
     from reactionless.planning.kinematics import ZeroMomentumKinematics
 
-    arm = arms.arm("random6-s3")
-    case = cs.cases(arm, seed=17, count=2)[1]
+    arm = arms.arm(name)
+    case = cs.cases(arm, seed=seed, count=index + 1)[index]
     model, goal = arm.model, np.array(case.target)
     params = parse_params("capture", {"target": list(case.target)})
     start = model.state(case.start_q)
@@ -432,6 +419,26 @@ def test_a_six_joint_law_past_its_stops_is_cleared_and_followed_up():
     lower, upper = joint_bounds(model, params.limit_margin)
     path = Transcription(kin, y0, independent_rows(model), lower + PATH_CLEARANCE,
                          upper - PATH_CLEARANCE, params.knots)
+    return model, goal, params, kin, y0, lower, upper, path
+
+
+def test_a_six_joint_law_past_its_stops_is_cleared_and_followed_up():
+    """random6-s3 (seed 17, case 1), a 6-joint arm (``J_g P`` square, no self-motion): the
+    path solved on 192 steps runs along a joint's limit, and its law drifts past the stop
+    there (by about 0.05 rad) and ends centimetres off. Polished again that much farther
+    from the stops, its law stays within them, reactionless; a search from that law's end
+    is run, and the plan's miss is the closer of the law's and that search's."""
+    from reactionless.planning.capture import (
+        Transcription,
+        _Search,
+        follow_up_params,
+        initial_paths,
+        path_law,
+        profile_followed,
+        search_path,
+    )
+
+    model, goal, params, kin, y0, lower, upper, path = _case_path("random6-s3", 17, 1)
     search = _Search(path, goal, params)
     Q, miss, coupling = path.solve(goal, initial_paths(path, goal, search.rng, 0), tol=search.tol)
     fine = path.refined(192)
@@ -470,31 +477,16 @@ def test_a_path_through_a_singularity_of_its_reactionless_map_is_run_along_its_j
     from dataclasses import replace
 
     from reactionless.dynamics.reactionless import null_space_projector
-    from reactionless.planning import parse_params
     from reactionless.planning.capture import (
-        PATH_CLEARANCE,
-        Transcription,
         _Search,
         initial_paths,
-        joint_bounds,
         path_law,
         profile_turn,
         progress,
         stopped_plan,
     )
-    from reactionless.planning.common import independent_rows
-    from reactionless.planning.kinematics import ZeroMomentumKinematics
 
-    arm = arms.arm("random6-s1")
-    case = cs.cases(arm, seed=0, count=2)[1]
-    model, goal = arm.model, np.array(case.target)
-    params = parse_params("capture", {"target": list(case.target)})
-    start = model.state(case.start_q)
-    kin = ZeroMomentumKinematics(model, start)
-    y0 = kin.initial_vector(start)
-    lower, upper = joint_bounds(model, params.limit_margin)
-    path = Transcription(kin, y0, independent_rows(model), lower + PATH_CLEARANCE,
-                         upper - PATH_CLEARANCE, params.knots)
+    model, goal, params, kin, y0, lower, upper, path = _case_path("random6-s1", 0, 1)
     search = _Search(path, goal, params)
     Q, miss, coupling = path.solve(goal, initial_paths(path, goal, search.rng, 0), tol=search.tol)
     assert miss < search.tol and coupling < 1e-10
@@ -537,24 +529,12 @@ def test_a_goal_configuration_stuck_in_a_local_minimum_is_found_from_draws():
     configuration on it is found (the same each time), and the search's first start aims
     at it; a target beyond the reach has none."""
     from reactionless.planning.capture import (
-        PATH_CLEARANCE,
-        Transcription,
         goal_configuration,
         initial_paths,
-        joint_bounds,
         reaching_configuration,
     )
-    from reactionless.planning.common import independent_rows
-    from reactionless.planning.kinematics import ZeroMomentumKinematics
 
-    arm = arms.arm("anthro6-850kg")
-    case = cs.cases(arm, seed=0, count=3)[2]
-    model, goal = arm.model, np.array(case.target)
-    start = model.state(case.start_q)
-    kin = ZeroMomentumKinematics(model, start)
-    lower, upper = joint_bounds(model, 0.05)
-    path = Transcription(kin, kin.initial_vector(start), independent_rows(model),
-                         lower + PATH_CLEARANCE, upper - PATH_CLEARANCE, 48)
+    _, goal, *_, path = _case_path("anthro6-850kg", 0, 2)
 
     def miss(q):
         return float(np.linalg.norm(path.end_effector(q[None])[0] - goal))
