@@ -1625,24 +1625,31 @@ class _Search:
             turn = profile_turn(kin, ref)
             if turn <= limit:
                 return current, Q, law, self.judged(ref), ref
-            searched = not self.spent()
-            if refinement(current.knots) == 1 or not (searched or not self.continuation_spent()):
+            continued = self.spent()  # the search's budget spent: the continuation's
+            if refinement(current.knots) == 1 or (continued and self.continuation_spent()):
                 return None
             fine = current.refined(current.knots * refinement(current.knots))
-            fine.spent = self.spent if searched else self.continuation_spent
+            fine.spent = self.continuation_spent if continued else self.spent
             # the residual of eq. (3) on the knots need not be round-off: the turn it adds
             # up to is judged, and what the steps leave between the knots dominates it
             Q, miss, _ = fine.polish(self.goal, fine.resample(Q), tol=self.tol,
                                      iterations=POLISH_ITERATIONS,
                                      coupling_tol=max(COUPLING_TOL, 0.1 * limit / fine.knots))
-            if searched:
-                self.evaluations += fine.evaluations
-            else:
-                self.continuation_evaluations += fine.evaluations
+            self.charge(fine, continued)
             if not miss < self.tol:
                 return None
             current = fine
         return None
+
+    def charge(self, solved: Transcription, continued: bool) -> None:
+        """Count the configurations ``solved`` evaluated against a budget.
+
+        The continuation's with ``continued``, else the search's.
+        """
+        if continued:
+            self.continuation_evaluations += solved.evaluations
+        else:
+            self.evaluations += solved.evaluations
 
     def settle(self, current: Transcription, Q: np.ndarray, solved: bool, gait: bool = False,
                continued: bool = False):
@@ -1665,10 +1672,7 @@ class _Search:
             fine = current.refined(current.knots * refinement(current.knots, gait))
             Qf, miss_f, coupling_f = fine.polish(self.goal, fine.resample(Q), tol=self.tol,
                                                  iterations=POLISH_ITERATIONS)
-            if continued:
-                self.continuation_evaluations += fine.evaluations
-            else:
-                self.evaluations += fine.evaluations
+            self.charge(fine, continued)
             if not (miss_f < self.tol and coupling_f < COUPLING_TOL):
                 break
             law_f = path_law(fine, Qf)
@@ -1743,10 +1747,7 @@ class _Search:
         :meth:`settle` (``gait`` as there) and :meth:`keep`; the log names the path ``what``.
         """
         Q, miss, coupling = current.polish(self.goal, knots, tol=self.tol, iterations=iterations)
-        if continued:
-            self.continuation_evaluations += current.evaluations
-        else:
-            self.evaluations += current.evaluations
+        self.charge(current, continued)
         solved = miss < self.tol and coupling < COUPLING_TOL
         Q, law, law_miss, ref, steps = self.settle(current, Q, solved, gait=gait,
                                                    continued=continued)
