@@ -10,6 +10,7 @@
 """
 
 import xml.etree.ElementTree as ET
+from dataclasses import replace
 
 import hypothesis
 import hypothesis.strategies as st
@@ -308,3 +309,28 @@ def test_figure_8_draws_the_plans_S_next_to_the_tracked_one(model):
     assert f"rate_limit at {r.info['plan_stop_time_s']:.2f} s" in lines
     assert "threshold 5" in lines
     plt.close(fig)
+
+
+def test_a_tracked_arm_that_reaches_a_limit_stops_there_when_its_plan_says_so(model):
+    """A reference that drives joint 2 through its upper limit (no stop of its own): tracked
+    plainly the arm runs through it; with ``stop_at_limits`` (as every ``capture`` plan is)
+    the run stops ``joint_limit`` within the limits, at the limit."""
+    from reactionless.planning.kinematics import ZeroMomentumKinematics
+    from reactionless.planning.tracking import Plan, plan_and_track
+
+    tight = model.with_limits([[-2.0, 2.0], [2.85, 3.2], [-3.0, 3.0]])
+    start = tight.state(PAPER_Q0)
+    kin = ZeroMomentumKinematics(tight, start)
+    rate = np.array([0.0, 0.1, 0.0])  # rad/s: 3.2 rad at t = 3 s
+
+    def law(t, y, terms):
+        return rate
+
+    plan = Plan(kin, kin.initial_vector(start), law, 0.0, 5.0, reactionless=False)
+    through = plan_and_track(tight, start, plan, CTX)
+    assert through.q[:, 1].max() > 3.2 + 0.1
+    stopped = plan_and_track(tight, start, replace(plan, stop_at_limits=True), CTX)
+    assert stopped.status == "joint_limit"
+    assert 3.2 - 1e-5 < stopped.q[:, 1].max() <= 3.2
+    assert stopped.t[-1] == pytest.approx(3.0, abs=0.05)
+    assert joint_limit_metrics(tight, stopped.q)["joint_limits_violated"] is False

@@ -2107,7 +2107,8 @@ def stopped_plan(model: FloatingBaseModel, kin: ZeroMomentumKinematics, y0: np.n
     """The plan running ``law`` over ``[t0, t0 + T]`` (s), to ``end``, with its stops.
 
     A plan stops at the joint limits less ``limit_margin``: the tracked arm, braking from
-    the plan's rate, stays within the limits themselves.
+    the plan's rate, stays within the limits themselves; a tracked arm that drifts off the
+    plan onto a limit stops there (``joint_limit``).
     """
     lower, upper = joint_bounds(model, params.limit_margin)
     inner = model.has_joint_limits and bool(np.all(lower < upper))
@@ -2116,7 +2117,7 @@ def stopped_plan(model: FloatingBaseModel, kin: ZeroMomentumKinematics, y0: np.n
     # a joint path's reference turns the base a little: computed torque then tracks it
     # plainly (keeping the base still would hold the joints off the path)
     return Plan(kin, y0, law.law(t0, T), t0, end, () if limit is None else (limit,),
-                reactionless=not law.exact)
+                reactionless=not law.exact, stop_at_limits=True)
 
 
 def profile_miss(kin: ZeroMomentumKinematics, profile: Reference, goal: np.ndarray,

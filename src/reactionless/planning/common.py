@@ -47,6 +47,8 @@ DEFAULT_SINGULARITY_THRESHOLDS = {NORMALISED: 0.01, PAPER_S: 5.0}
 #: A joint-limit event stops this far (rad or m) beyond the bound it watches, so that a
 #: plan starting on a bound and leaving it inwards does not fire at once.
 LIMIT_SLACK = 1e-9
+#: rad, inside the limit where a tracked arm's limit watch stops the run
+TRACKED_LIMIT_INSET = 1e-6
 
 
 def singularity_threshold(measure: str, threshold: float | None) -> float:
@@ -86,9 +88,7 @@ def joint_limit_event(model: FloatingBaseModel, q0: np.ndarray, na: int) -> tupl
     """
     if not model.has_joint_limits:
         return None
-    lower, upper = model.joint_limits
-    lo = np.minimum(lower, q0) - LIMIT_SLACK
-    hi = np.maximum(upper, q0) + LIMIT_SLACK
+    lo, hi = _watched_bounds(model, q0)
 
     def at_limit(t, y, terms):  # y (na + n,) -> float, or (K, na + n) -> (K,)
         q = y[..., na:]
@@ -96,6 +96,41 @@ def joint_limit_event(model: FloatingBaseModel, q0: np.ndarray, na: int) -> tupl
         return float(margin) if margin.ndim == 0 else margin
 
     return (at_limit, "joint_limit", "a joint reached its position limit")
+
+
+def _watched_bounds(model: FloatingBaseModel, q0: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The bounds (n,) rad a limit watch fires at.
+
+    The limits, or ``q0`` where it is beyond one, :data:`LIMIT_SLACK` farther out.
+    """
+    lower, upper = model.joint_limits
+    return np.minimum(lower, q0) - LIMIT_SLACK, np.maximum(upper, q0) + LIMIT_SLACK
+
+
+def joint_limit_condition(model: FloatingBaseModel, q0: np.ndarray):
+    """Stop condition ``(t, state) -> margin`` (rad) for :func:`simulate`.
+
+    The tracked arm's smallest distance (rad) of a joint to its position limit less
+    :data:`TRACKED_LIMIT_INSET` (the event's localisation stays inside the limit), or to
+    ``q0`` (n,) rad where that is nearer the limit (a start on it, :data:`LIMIT_SLACK`
+    out); None when the model has no finite limit.
+    """
+    if not model.has_joint_limits:
+        return None
+    lower, upper = model.joint_limits
+    lo = np.minimum(lower + TRACKED_LIMIT_INSET, q0 - LIMIT_SLACK)
+    hi = np.maximum(upper - TRACKED_LIMIT_INSET, q0 + LIMIT_SLACK)
+    nq_base = model.nq_base
+
+    def of_configuration(t: float, qp: np.ndarray) -> float:
+        q = qp[nq_base:]
+        return float(np.min(np.minimum(q - lo, hi - q)))
+
+    def condition(t: float, state) -> float:
+        return of_configuration(t, model.to_pinocchio(state)[0])
+
+    condition.of_configuration = of_configuration  # simulate's fast path for events
+    return condition
 
 
 def joint_limit_margins(model: FloatingBaseModel, q: np.ndarray) -> np.ndarray:

@@ -28,6 +28,7 @@ import numpy as np
 from reactionless.control import PD
 from reactionless.model.robot import FloatingBaseModel, State
 from reactionless.planning.base import RunContext
+from reactionless.planning.common import joint_limit_condition
 from reactionless.planning.kinematics import ZeroMomentumKinematics
 from reactionless.planning.reference import (
     REFERENCE_ATOL,
@@ -66,6 +67,9 @@ class Plan:
     reactionless : bool
         Whether the law's rates are reactionless (GJM's are not): computed torque keeps
         the base still only on a reactionless plan.
+    stop_at_limits : bool
+        Stop the tracked run where a joint reaches its position limit (status
+        ``joint_limit``: :func:`~reactionless.planning.common.joint_limit_condition`).
     stacks : bool
         Whether ``law`` also takes N states at once (times (N,), vectors (N, na + n), their
         stacked terms -> rates (N, n)): the reference's knots are then evaluated in one call.
@@ -80,6 +84,7 @@ class Plan:
     failed_status: str = "failed"
     reactionless: bool = True
     stacks: bool = False
+    stop_at_limits: bool = False
 
     def reference(self, *, knot_dt: float, rtol: float = REFERENCE_RTOL,
                   atol: float = REFERENCE_ATOL) -> Reference:
@@ -125,7 +130,7 @@ def plan_and_track(model: FloatingBaseModel, initial: State, plan: Plan, ctx: Ru
     ref = reference if reference is not None else plan.reference(knot_dt=ctx.knot_dt)
     result = track(model, initial, ref, t0=plan.t0, ctx=ctx, target=target,
                    tolerance=tolerance, breakpoints=breakpoints,
-                   reactionless=plan.reactionless)
+                   reactionless=plan.reactionless, stop_at_limits=plan.stop_at_limits)
     if result.status == "captured":
         return result.with_(message=f"captured at t = {result.t[-1]:.3f} s")
     if result.status == "failed":  # the integration itself failed: that is the outcome
@@ -145,12 +150,14 @@ def plan_and_track(model: FloatingBaseModel, initial: State, plan: Plan, ctx: Ru
 
 def track(model: FloatingBaseModel, initial: State, ref: Reference, *, t0: float,
           ctx: RunContext, target: np.ndarray | None = None, tolerance: float | None = None,
-          breakpoints: Sequence[float] = (), reactionless: bool = True) -> SimulationResult:
+          breakpoints: Sequence[float] = (), reactionless: bool = True,
+          stop_at_limits: bool = False) -> SimulationResult:
     """Track ``ref`` from ``initial`` at ``t0`` (s) to its end, or to capture.
 
     The tracking law is the context's (:meth:`RunContext.controller`: computed torque or
     PD (14)); ``reactionless`` says whether ``ref`` is (computed torque keeps the base
-    still only then).
+    still only then); with ``stop_at_limits`` the run stops (``joint_limit``) where a joint
+    reaches its position limit.
 
     A reference that ends at ``t0`` gives the one-sample run of the start. With a
     ``target``, a start within ``tolerance`` is captured there: the stop condition only
@@ -161,6 +168,9 @@ def track(model: FloatingBaseModel, initial: State, ref: Reference, *, t0: float
         capture = capture_condition(model, target, tolerance)
         stops, statuses = [capture], ["captured"]
         inside = capture(t0, initial) <= 0.0
+    limits = joint_limit_condition(model, initial.q) if stop_at_limits else None
+    if limits is not None:
+        stops, statuses = [*stops, limits], [*statuses, "joint_limit"]
     t_end = ref.t_end if ctx.duration is None else min(ref.t_end, ctx.duration)
     duration = t_end - t0
     at_start = inside or duration <= 0
