@@ -998,8 +998,8 @@ class PathLaw:
         s = np.asarray(s, dtype=float)
         sigma, ds = progress(s, self.ramp)
         sigma, ds = self.end * sigma, np.reshape(self.end * ds, (-1, 1))
+        u, ds = (sigma - self.start) / (1.0 - self.start), ds / (1.0 - self.start)
         if self.exact:
-            u, ds = (sigma - self.start) / (1.0 - self.start), ds / (1.0 - self.start)
             return ds * (self.tangent(u) + JOINT_PATH_GAIN * (self.spline(u) - q))
         P = null_space_projector(terms.Hbm)
         gain, ee_gain, weight = PATH_GAIN, PATH_GAIN, 1.0
@@ -1009,7 +1009,6 @@ class PathLaw:
             weight = np.reshape(smoothstep(fade), (-1, 1, 1))
         nr = self.ee.c.shape[-1]
         rows = slice(0, nr)
-        u, ds = (sigma - self.start) / (1.0 - self.start), ds / (1.0 - self.start)
         w = (P @ (ds * (self.tangent(u) + gain * (self.spline(u) - q)))[..., None])
         v = ds * (self.ee_tangent(u) + ee_gain * (self.ee(u) - terms.ee[:, rows]))
         A = terms.Jg[:, rows, :] @ P

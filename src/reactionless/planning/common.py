@@ -88,7 +88,9 @@ def joint_limit_event(model: FloatingBaseModel, q0: np.ndarray, na: int) -> tupl
     """
     if not model.has_joint_limits:
         return None
-    lo, hi = _watched_bounds(model, q0)
+    lower, upper = model.joint_limits
+    lo = np.minimum(lower, q0) - LIMIT_SLACK
+    hi = np.maximum(upper, q0) + LIMIT_SLACK
 
     def at_limit(t, y, terms):  # y (na + n,) -> float, or (K, na + n) -> (K,)
         q = y[..., na:]
@@ -96,15 +98,6 @@ def joint_limit_event(model: FloatingBaseModel, q0: np.ndarray, na: int) -> tupl
         return float(margin) if margin.ndim == 0 else margin
 
     return (at_limit, "joint_limit", "a joint reached its position limit")
-
-
-def _watched_bounds(model: FloatingBaseModel, q0: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """The bounds (n,) rad a limit watch fires at.
-
-    The limits, or ``q0`` where it is beyond one, :data:`LIMIT_SLACK` farther out.
-    """
-    lower, upper = model.joint_limits
-    return np.minimum(lower, q0) - LIMIT_SLACK, np.maximum(upper, q0) + LIMIT_SLACK
 
 
 def joint_limit_condition(model: FloatingBaseModel, q0: np.ndarray):
