@@ -102,7 +102,7 @@ COLUMNS = ("arm", "case_id", "seed", "start_q", "target", "strategy", "status", 
            "max_abs_torque_nm", "wall_time_s", "target_distance_m", "final_position_error_m",
            "path_found", "planned_miss_m", "approach_time_s", "follow_up_time_s", "replans",
            "plan_law", "planned_base_turn_rad", "search_evaluations",
-           "continuation_evaluations", "message", "reused_from")
+           "continuation_evaluations", "tracking_feedback", "message", "reused_from")
 # how the columns of an earlier run's cases.csv are read back (--reuse); the rest are text
 _BOOL_COLUMNS = ("captured", "joint_limits_violated", "path_found")
 _INT_COLUMNS = ("seed", "replans", "search_evaluations", "continuation_evaluations")
@@ -271,6 +271,7 @@ def run_case(case: Case, strategy: str, params: dict | None = None) -> dict:
                     "max_abs_torque_nm": None, "final_position_error_m": None,
                     "search_evaluations": None, "continuation_evaluations": None,
                     "plan_law": None, "planned_base_turn_rad": None,
+                    "tracking_feedback": None,
                     "wall_time_s": time.perf_counter() - started, "message": _one_line(exc)})
         return row
     violated = m.get("joint_limits_violated")
@@ -285,6 +286,7 @@ def run_case(case: Case, strategy: str, params: dict | None = None) -> dict:
                 "path_found": m.get("path_found"), "planned_miss_m": m.get("planned_miss_m"),
                 "plan_law": m.get("plan_law"),
                 "planned_base_turn_rad": m.get("planned_base_turn_rad"),
+                "tracking_feedback": m.get("tracking_feedback"),
                 "approach_time_s": m.get("approach_time_s"),
                 "follow_up_time_s": m.get("follow_up_time_s"), "replans": m.get("replans"),
                 "search_evaluations": m.get("search_evaluations"),

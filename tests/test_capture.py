@@ -32,6 +32,7 @@ from reactionless.planning.capture import (
     REPLANS,
     TORQUE_SHARE,
     TRACK_STAGE_STEPS,
+    TRACKING_DRIFT,
     AnchoredLaw,
     CapturePlan,
     Transcription,
@@ -50,6 +51,8 @@ from reactionless.planning.capture import (
     progress,
     smoothstep,
     timed_plan,
+    tracked_plan,
+    tracking_drift,
     unit_time_torques,
 )
 from reactionless.planning.common import independent_rows
@@ -1002,3 +1005,31 @@ def test_the_peak_torques_are_taken_between_the_profiles_samples(paper):
 
     motion = unit_time_torques(paper, kin, profile(6001))
     np.testing.assert_allclose(unit_time_torques(paper, kin, profile(19)), motion, rtol=0.06)
+
+
+def test_a_tracked_arm_that_drifts_off_its_plan_is_tracked_again_on_every_joint(paper):
+    """Started 0.05 rad off its plan, the reactionless feedback cannot bring the arm back
+    across the reaction null space: the run ends off the target. Tracked again with the
+    feedback on every joint, it captures; a run that stays on its plan is tracked once."""
+    start = paper.state(PAPER_START)
+    goal = reachable_target(paper, start, np.array([0.4, -1.9, 1.2]))
+    params = parse_params("capture", {"target": goal[:2].tolist()})
+    ctx, tol = RunContext.for_model(paper), 1e-3
+    found = plan_capture(paper, start, FixedTarget(goal), params)
+    reference = found.reference(ctx.knot_dt)
+    off = paper.state(PAPER_START + 0.05 * np.array([1.0, -1.0, 1.0]) / np.sqrt(3.0))
+    held = plan_and_track(paper, off, found.plan, ctx, target=goal, tolerance=tol,
+                          reference=reference)
+    assert held.status != "captured" and tracking_drift(held) > TRACKING_DRIFT
+    assert attitude_change(held.base_quaternion) < 1e-12  # it kept the base still
+    info = {}
+    run = tracked_plan(paper, off, found.plan, ctx, target=FixedTarget(goal), tolerance=tol,
+                       reference=reference, info=info)
+    assert run.status == "captured"
+    assert info == {"tracking_feedback": "plain", "plain_tracked_plans": 1}
+    info = {}
+    run = tracked_plan(paper, start, found.plan, ctx, target=FixedTarget(goal), tolerance=tol,
+                       reference=reference, info=info)
+    assert run.status == "captured" and tracking_drift(run) < TRACKING_DRIFT / 100
+    assert info == {"tracking_feedback": "reactionless", "plain_tracked_plans": 0}
+    assert attitude_change(run.base_quaternion) < 1e-12

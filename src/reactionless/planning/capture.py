@@ -113,7 +113,11 @@ directly instead of growing it greedily (HDC) or along a straight line (task spa
   time, is the reference (:meth:`CapturePlan.reference`; a plan that meets a joint limit
   is integrated in time with its stop, :class:`~reactionless.planning.tracking.Plan`),
   tracked in full dynamics by the run's controller
-  (:func:`~reactionless.planning.tracking.plan_and_track`).
+  (:func:`~reactionless.planning.tracking.plan_and_track`). Computed torque keeps the
+  base still there, its feedback reactionless too; a run that drifts off its reference
+  by more than :data:`TRACKING_DRIFT` and does not capture is tracked again with the
+  feedback on every joint (:func:`tracked_plan`; metrics ``tracking_feedback``,
+  ``plain_tracked_plans``): the base then turns by what the tracking error leaves.
 
 Statuses: ``captured``; ``stalled`` when no path reaching the target was found (the
 closest one found is run, stopped at rest where it comes nearest the target within the
@@ -151,7 +155,7 @@ from scipy.interpolate import CubicHermiteSpline, make_interp_spline
 from scipy.optimize import least_squares
 from scipy.sparse.linalg import factorized
 
-from reactionless.control import torque_limits
+from reactionless.control import PD, torque_limits
 from reactionless.dynamics.eom import free_base_solve, pinocchio_mass_and_bias
 from reactionless.dynamics.impact import grasp_impact, weld_impact
 from reactionless.dynamics.kinematics import end_effector_position
@@ -185,7 +189,7 @@ from reactionless.planning.targets import (
     target_vector,
 )
 from reactionless.planning.tracking import Plan, plan_and_track
-from reactionless.simulation import SimulationResult
+from reactionless.simulation import Q_REF, SimulationResult
 
 DEFAULT_CAPTURE_RATE = 0.5  # rad/s, largest planned joint rate
 # m^2, a target body's squared radius of gyration when its inertia is not given: a uniform
@@ -213,6 +217,11 @@ ANCHOR_ITERATIONS = 50
 # plan, tracked whole, drifted 1.27 m off; in stages of 32 steps each ended within
 # 1e-8 .. 3e-6 rad of its plan, and the 24th captured (t = 165 s)
 TRACK_STAGE_STEPS = 32
+# rad, any joint at any sample: a tracked run whose joints leave their reference by more
+# has drifted off it (the reactionless feedback tracks to ~1e-6 rad where it holds; on
+# random6-s72 seed 71 case 0 a 768-step plan's run drifted 0.26 rad past a joint limit),
+# and is tracked again with the feedback on every joint (tracked_plan)
+TRACKING_DRIFT = 1e-3
 JOINT_PATH_GAIN = 50.0  # per unit s, the same for the law that holds the joints on the path
 END_FADE = 0.1  # of the progress, over which that law fades the end-effector term in
 DAMPING = 1e-3  # damped least squares of the law's end-effector rows, times the reach
@@ -2294,7 +2303,8 @@ def plan_matching(model: FloatingBaseModel, state: State, target: Target,
 
 
 def _matching_stage(model: FloatingBaseModel, result: SimulationResult, target: Target,
-                    params: CaptureParams, ctx: RunContext, info: dict) -> SimulationResult:
+                    params: CaptureParams, ctx: RunContext, info: dict,
+                    feedback: dict) -> SimulationResult:
     """The tracked run ``result`` with the matching stage from its end (:func:`plan_matching`).
 
     Planned where the run ended within :data:`APPROACH_RADIUS` (times the reach) of the
@@ -2313,12 +2323,14 @@ def _matching_stage(model: FloatingBaseModel, result: SimulationResult, target: 
     second = _tracked(model, result, matching, matching.found, target, params, ctx, info,
                       "match", f"no reactionless stage that matches the target's velocity "
                       f"from there (it would end {matching.miss_m:.3g} m away)",
-                      f"matching the target's velocity over {matching.duration_s:.2f} s")
+                      f"matching the target's velocity over {matching.duration_s:.2f} s",
+                      feedback)
     return result if second is None else SimulationResult.concatenate([result, second])
 
 
 def _approach_stage(model: FloatingBaseModel, result: SimulationResult, target: Target,
-                    params: CaptureParams, ctx: RunContext, info: dict) -> SimulationResult:
+                    params: CaptureParams, ctx: RunContext, info: dict,
+                    feedback: dict) -> SimulationResult:
     """The tracked run ``result`` with the approach from its end (:func:`plan_approach`).
 
     The approach is planned from the tracked state where the plan ended (the run's drift
@@ -2348,18 +2360,67 @@ def _approach_stage(model: FloatingBaseModel, result: SimulationResult, target: 
                       ctx, info, "approach",
                       f"no reactionless approach from there (it would end "
                       f"{info['approach_planned_miss_m']:.3g} m away)",
-                      f"approaching it reactionlessly over {approach.duration_s:.2f} s")
+                      f"approaching it reactionlessly over {approach.duration_s:.2f} s",
+                      feedback)
     return result if second is None else SimulationResult.concatenate([result, second])
+
+
+def tracking_drift(run: SimulationResult) -> float:
+    """Largest distance (rad) of a tracked run's joints from its reference, any joint and sample."""
+    return float(np.max(np.abs(run.q - run.series[Q_REF])))
+
+
+def tracked_plan(model: FloatingBaseModel, initial: State, plan: Plan, ctx: RunContext, *,
+                 target: Target, tolerance: float, reference: Reference, info: dict
+                 ) -> SimulationResult:
+    """``plan`` tracked from ``initial``, again with the feedback on every joint if it drifts.
+
+    Computed torque keeps the base still on a reactionless plan, but its feedback is kept
+    reactionless too, and cannot correct the directions the reaction null space lacks:
+    along a long path the arm can drift off its reference (the path's own instability,
+    :class:`AnchoredLaw`). A run that does not capture and whose joints left the reference
+    by more than :data:`TRACKING_DRIFT` is tracked again from ``initial`` with the
+    feedback on every joint (``Plan.reactionless`` off): the joints then follow the
+    reference, and the base turns by what the reference's spline between its knots and the
+    tracking error leave (1e-8 .. 1e-5 rad on the seeded sets, against 1e-19 .. 1e-15
+    where the reactionless feedback holds). That run is kept where it ends closer to the
+    target. ``info``: ``plain_tracked_plans`` counts the plans kept so, and
+    ``tracking_feedback`` becomes ``"plain"`` with the first (``"reactionless"`` else).
+    PD (14), and plans that are not reactionless, are tracked once.
+    """
+    run = plan_and_track(model, initial, plan, ctx, target=target, tolerance=tolerance,
+                         reference=reference)
+    info.setdefault("tracking_feedback", "reactionless")
+    info.setdefault("plain_tracked_plans", 0)
+    if (run.status in ("captured", "failed") or not plan.reactionless or ctx.tracking == PD
+            or tracking_drift(run) <= TRACKING_DRIFT):
+        return run
+    ctx.say(f"t = {run.t[-1]:.2f} s: the tracked arm drifted {tracking_drift(run):.3g} rad "
+            "off its reference; tracking it again with the feedback on every joint")
+    plain = plan_and_track(model, initial, replace(plan, reactionless=False), ctx,
+                           target=target, tolerance=tolerance, reference=reference)
+
+    def distance(r: SimulationResult) -> float:
+        rows = independent_rows(model)
+        return float(np.linalg.norm((r.ee_position[-1] - target.position(r.t[-1]))[rows]))
+
+    if plain.status == "failed" or (plain.status != "captured"
+                                    and distance(plain) >= distance(run)):
+        return run
+    info["tracking_feedback"] = "plain"
+    info["plain_tracked_plans"] += 1
+    return plain
 
 
 def _tracked(model: FloatingBaseModel, result: SimulationResult, plan: CapturePlan, run: bool,
              target: Target, params: CaptureParams, ctx: RunContext, info: dict, stage: str,
-             skipped: str, running: str) -> SimulationResult | None:
+             skipped: str, running: str, feedback: dict) -> SimulationResult | None:
     """``plan``, made from where the tracked run ``result`` ended, tracked to capture.
 
     Only when ``run``; the log says where the run ended and ``running`` or ``skipped``.
-    Sets ``info``'s ``{stage}_time_s`` and ``{stage}_duration_s``. None where not run. A
-    plan not ``found`` is tracked with its steps bounded (:func:`_bounded`).
+    Sets ``info``'s ``{stage}_time_s`` and ``{stage}_duration_s``, and ``feedback``'s
+    entries (:func:`tracked_plan`). None where not run. A plan not ``found`` is tracked
+    with its steps bounded (:func:`_bounded`).
     """
     t1 = float(result.t[-1])
     ctx.say(f"t = {t1:.2f} s: {info[f'{stage}_start_error_m']:.3g} m off the target; "
@@ -2368,9 +2429,9 @@ def _tracked(model: FloatingBaseModel, result: SimulationResult, plan: CapturePl
         return None
     info[f"{stage}_time_s"], info[f"{stage}_duration_s"] = t1, plan.duration_s
     reference = plan.reference(ctx.knot_dt)
-    return plan_and_track(model, result.final_state, plan.plan,
-                          _bounded(ctx, plan.found, len(reference.t)), target=target,
-                          tolerance=params.capture_tolerance, reference=reference)
+    return tracked_plan(model, result.final_state, plan.plan,
+                        _bounded(ctx, plan.found, len(reference.t)), target=target,
+                        tolerance=params.capture_tolerance, reference=reference, info=feedback)
 
 
 def _staged(model: FloatingBaseModel, initial: State, found: CapturePlan, target: Target,
@@ -2466,11 +2527,11 @@ def _replan_stages(model: FloatingBaseModel, result: SimulationResult, target: T
                           f"no plan from there that gets closer (the closest would end "
                           f"{plan.miss_m:.3g} m away)",
                           f"planning again: a plan of {plan.duration_s:.2f} s"
-                          + ("" if plan.found else f" to within {plan.miss_m:.3g} m"))
+                          + ("" if plan.found else f" to within {plan.miss_m:.3g} m"), info)
         if second is None:
             break
         if second.status == "timeout":
-            second = _approach_stage(model, second, target, params, ctx, {})
+            second = _approach_stage(model, second, target, params, ctx, {}, info)
         tracked = distance(second, -1)
         if second.status != "captured" and tracked > error:
             # simulated before it is run: a stage that would leave the arm farther off
@@ -2524,12 +2585,12 @@ def run_capture(model, initial, params: CaptureParams, ctx: RunContext):
     tol = params.capture_tolerance
     reference = found.reference(ctx.knot_dt)
     run_ctx = _bounded(ctx, found.found, len(reference.t))
-    result = None
+    result, feedback = None, {}
     if found.found and isinstance(found.law, AnchoredLaw) and not moves(target):
         result = _staged(model, initial, found, target, params, run_ctx)
     if result is None:
-        result = plan_and_track(model, initial, found.plan, run_ctx, target=target,
-                                tolerance=tol, reference=reference)
+        result = tracked_plan(model, initial, found.plan, run_ctx, target=target,
+                              tolerance=tol, reference=reference, info=feedback)
     info = {"planned_miss_m": found.miss_m, "path_miss_m": found.path_miss_m,
             "path_found": found.found,
             "plan_duration_s": found.duration_s, "search_starts": found.starts_tried,
@@ -2550,11 +2611,12 @@ def run_capture(model, initial, params: CaptureParams, ctx: RunContext):
             "follow_up_time_s": None, "follow_up_duration_s": None, "replans": 0,
             "match_velocity": params.match_velocity, "match_start_error_m": None,
             "match_planned_miss_m": None, "match_time_s": None, "match_duration_s": None,
-            "tracking_stages": result.info.get("tracking_stages", 1)}
+            "tracking_stages": result.info.get("tracking_stages", 1),
+            "tracking_feedback": "reactionless", "plain_tracked_plans": 0, **feedback}
     if matching and result.status == "timeout":  # stopped short of the moving grasp point
-        result = _matching_stage(model, result, target, params, run_ctx, info)
+        result = _matching_stage(model, result, target, params, run_ctx, info, info)
     if result.status == "timeout":  # the plan ran to its end and left the arm off the target
-        result = _approach_stage(model, result, target, params, run_ctx, info)
+        result = _approach_stage(model, result, target, params, run_ctx, info, info)
     if result.status == "timeout":  # and the approach did not get there
         result = _replan_stages(model, result, target, params, ctx, info)
     status = message = None
