@@ -69,6 +69,10 @@ class Arm:
     bus_half_extents : ndarray (3,)
         Half sizes of the bus box, m, in the base frame about its origin.
     description : str
+    target : ndarray (3,) or None
+        The documented target from the first documented start, m, inertial frame (z = 0
+        for a planar arm): the paper's and ``satellite-7dof``'s set-ups, the Panda
+        example's; None where the arm has none.
     """
 
     name: str
@@ -77,6 +81,7 @@ class Arm:
     limits: np.ndarray
     bus_half_extents: np.ndarray
     description: str = ""
+    target: np.ndarray | None = None
 
     @property
     def n(self) -> int:
@@ -95,10 +100,12 @@ def model_limits(model: FloatingBaseModel) -> np.ndarray:
     return np.column_stack([lower, upper])
 
 
-def _arm(name, model, starts, half, description) -> Arm:
+def _arm(name, model, starts, half, description, target=None) -> Arm:
     starts = tuple(np.asarray(s, dtype=float) for s in starts)
+    if target is not None:
+        target = np.pad(np.asarray(target, dtype=float), (0, 3 - len(target)))
     return Arm(name, model, starts, model_limits(model), np.asarray(half, dtype=float),
-               description)
+               description, target)
 
 
 # ---------------------------------------------------------------------- URDF pieces
@@ -212,6 +219,8 @@ def anthro6_urdf() -> str:
 PANDA = {"urdf": "panda_description/urdf/panda.urdf", "root_link": "panda_link0",
          "mount_xyz": (0.0, 0.0, 0.5), "bus_mass": 250.0, "bus_edge": 1.0}
 PANDA_READY = (0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785)
+#: The Panda example scenario's target (examples/scenarios/panda_on_satellite.toml), m.
+PANDA_TARGET = (0.357, 0.1, 1.187)
 
 
 #: Published arms mounted like the Panda: name -> (URDF below example-robot-data's robots
@@ -383,17 +392,17 @@ def arm(name: str) -> Arm:
     if name == "paper-planar3":
         return _arm(name, builtin_model(name),
                     [PAPER_START, (0.4, 1.6, 1.2), (-0.6, -1.4, -1.9)], (0.5, 0.5, 0.5),
-                    "the paper's robot (built-in)")
+                    "the paper's robot (built-in)", PAPER_SETUPS[name].target)
     if name == "satellite-7dof":
         edge = SATELLITE_7DOF_BASE[1]
         return _arm(name, builtin_model(name),
                     [PAPER_SETUPS[name].start, SATELLITE_7DOF_HOME], (edge / 2,) * 3,
-                    "the built-in 7-DOF arm")
+                    "the built-in 7-DOF arm", PAPER_SETUPS[name].target)
     if name == "panda-bus":
         model = FloatingBaseModel.from_urdf(panda_urdf(), kind="spatial", base_link="bus",
                                             end_effector="panda_hand_tcp", name=name)
         return _arm(name, model, [PANDA_READY], (PANDA["bus_edge"] / 2,) * 3,
-                    "Franka Panda (example-robot-data) on a 250 kg bus")
+                    "Franka Panda (example-robot-data) on a 250 kg bus", PANDA_TARGET)
     if name == "anthro6-850kg":
         model = FloatingBaseModel.from_urdf(anthro6_urdf(), kind="spatial", base_link="bus",
                                             end_effector="ee", name=name)

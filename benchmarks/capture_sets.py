@@ -19,6 +19,13 @@ function of (arm, seed, count): case ``i`` uses the generator of child ``i`` of
   when its target lies ``LO`` to ``HI`` m from the start end-effector (targets a user picks
   around an arm's reach, e.g. 0.1-0.4 m). Case ids then read
   ``{arm}-s{seed}-d{LO}-{HI}-{index:03d}``.
+* **Around the documented target** (``--around LO,HI``, m): the issue-style sets of an arm
+  with a documented start and target (:attr:`arms.Arm.target`: the paper robot,
+  ``satellite-7dof``, the Panda). Every case starts from the first documented start; the
+  target is the documented one moved ``LO`` to ``HI`` m (uniform) in a uniform direction
+  (in the plane for a planar arm). No goal configuration is drawn: a target out of reach
+  is left to the strategies to report (``gjm``'s captures are the reference). Case ids read
+  ``{arm}-s{seed}-a{LO}-{HI}-{index:03d}``.
 * **Well posed.** A draw is kept when the target is at least :data:`MIN_DISTANCE` m from
   the start end-effector (or within the band); the goal's end-effector lies outside the
   bus box (grown by :data:`BUS_CLEARANCE` m, in the base frame; the arm's links are not
@@ -32,7 +39,8 @@ The runner runs every (case, strategy) with ``run_strategy(model, start, kind,
 and integrator (no setting per case), on a process pool::
 
     python benchmarks/capture_sets.py [--arms A,B,...] [--strategies gjm,hybrid,capture]
-        [--count N] [--seed S] [--workers 2] [--out benchmarks/results/capture]
+        [--count N] [--seed S] [--distance LO,HI | --around LO,HI] [--workers 2]
+        [--out benchmarks/results/capture]
 
 Rows go to ``cases.partial.csv`` as runs finish; at the end it writes ``cases.csv`` (one
 row per run, :data:`COLUMNS`), ``summary.json`` and
@@ -131,7 +139,8 @@ class Case:
     start_kind : str
         ``documented`` or ``random``.
     goal_q : tuple of float (n,)
-        The configuration the target was drawn from, rad.
+        The configuration the target was drawn from, rad (empty for a target drawn
+        around the documented one).
     target : tuple of float (3,)
         Target point, m, inertial frame (z = 0 for a planar arm).
     distance_m : float
@@ -216,22 +225,53 @@ def draw_case(a: Arm, seed: int, index: int, child: np.random.SeedSequence,
                         "draws")
 
 
+def draw_around(a: Arm, seed: int, index: int, child: np.random.SeedSequence,
+                around: tuple[float, float]) -> Case:
+    """Case ``index`` of arm ``a`` around its documented target, from its generator
+    ``child``: ``around`` = ``(LO, HI)`` m (see the module docstring)."""
+    rng = np.random.default_rng(child)
+    start_q = a.starts[0]
+    direction = rng.normal(size=2 if a.model.kind == PLANAR else 3)
+    offset = np.pad(direction / np.linalg.norm(direction), (0, 3 - len(direction)))
+    target = a.target + rng.uniform(*around) * offset
+    start = a.model.state(start_q)
+    kin = ZeroMomentumKinematics(a.model, start)
+    d = float(np.linalg.norm(target - kin.terms(kin.initial_vector(start)).ee))
+    return Case(a.name, f"{a.name}-s{seed}-a{around[0]:g}-{around[1]:g}-{index:03d}",
+                int(seed), index, tuple(float(x) for x in start_q), "documented", (),
+                tuple(float(x) for x in target), d)
+
+
+def _check_band(name: str, band: tuple[float, float] | None) -> None:
+    if band is not None and not 0.0 <= band[0] < band[1]:
+        raise ScenarioError(f"{name} band must be 0 <= LO < HI, not {band}")
+
+
 def cases(arm_or_name: Arm | str, *, seed: int, count: int,
-          distance: tuple[float, float] | None = None) -> list[Case]:
+          distance: tuple[float, float] | None = None,
+          around: tuple[float, float] | None = None) -> list[Case]:
     """``count`` seeded capture cases of an arm (a pure function of arm, seed, count and
-    ``distance``: ``(LO, HI)`` m for near targets, None for targets anywhere).
+    ``distance``: ``(LO, HI)`` m for near targets, None for targets anywhere; or
+    ``around``: ``(LO, HI)`` m about the arm's documented target, :func:`draw_around`).
 
     Raises
     ------
     ScenarioError
-        If ``count`` is negative, the band is empty or negative, or a case cannot be drawn.
+        If ``count`` is negative, a band is empty or negative, both are given, ``around``
+        is asked of an arm without a documented target, or a case cannot be drawn.
     """
     if count < 0:
         raise ScenarioError(f"count must be at least 0, not {count}")
-    if distance is not None and not 0.0 <= distance[0] < distance[1]:
-        raise ScenarioError(f"distance band must be 0 <= LO < HI, not {distance}")
+    _check_band("distance", distance)
+    _check_band("around", around)
+    if distance is not None and around is not None:
+        raise ScenarioError("distance and around are two kinds of set: give one")
     a = arm(arm_or_name) if isinstance(arm_or_name, str) else arm_or_name
+    if around is not None and a.target is None:
+        raise ScenarioError(f"{a.name} has no documented target to draw targets around")
     children = np.random.SeedSequence(int(seed)).spawn(count)
+    if around is not None:
+        return [draw_around(a, seed, i, child, around) for i, child in enumerate(children)]
     return [draw_case(a, seed, i, child, distance) for i, child in enumerate(children)]
 
 
@@ -431,10 +471,12 @@ def git_commit() -> str:
 # ---------------------------------------------------------------------- runner
 def run_sets(arm_names, strategies, *, count: int, seed: int, workers: int,
              progress: bool = True, partial_csv: Path | None = None,
-             distance: tuple[float, float] | None = None) -> tuple[list[dict], list[str]]:
+             distance: tuple[float, float] | None = None,
+             around: tuple[float, float] | None = None) -> tuple[list[dict], list[str]]:
     """Every (case, strategy) of the arms on ``workers`` processes; (rows, skipped kinds).
 
-    ``distance``: the near targets' band, m (:func:`cases`).
+    ``distance``: the near targets' band, m; ``around``: the band about the documented
+    target, m (:func:`cases`).
 
     With ``partial_csv``, each row is appended to that CSV file as its run finishes (so a
     long set stopped part-way keeps what it ran).
@@ -444,7 +486,8 @@ def run_sets(arm_names, strategies, *, count: int, seed: int, workers: int,
         print(f"strategy '{s}' is not registered in this tree: skipped", file=sys.stderr)
     kinds = [s for s in strategies if s in STRATEGIES]
     tasks = [(c, s) for name in arm_names
-             for c in cases(name, seed=seed, count=count, distance=distance) for s in kinds]
+             for c in cases(name, seed=seed, count=count, distance=distance, around=around)
+             for s in kinds]
     rows = []
     from tqdm import tqdm
 
@@ -571,6 +614,9 @@ def main(argv=None) -> int:
     parser.add_argument("--distance", type=_band, default=None, metavar="LO,HI",
                         help="near targets: goal configurations drawn around the start, "
                              "targets LO to HI m from the start end-effector")
+    parser.add_argument("--around", type=_band, default=None, metavar="LO,HI",
+                        help="targets LO to HI m around the arm's documented target, from "
+                             "its documented start (paper-planar3, satellite-7dof, panda-bus)")
     parser.add_argument("--reuse", type=Path, default=None, metavar="DIR",
                         help="an earlier run's output directory: its rows of the other "
                              "strategies for these cases join the tables (e.g. gjm's, "
@@ -579,7 +625,7 @@ def main(argv=None) -> int:
     try:
         case_list = [c for name in args.arms
                      for c in cases(name, seed=args.seed, count=args.count,
-                                    distance=args.distance)]
+                                    distance=args.distance, around=args.around)]
         reused = ([] if args.reuse is None
                   else reused_rows(args.reuse, case_list, args.strategies))
     except Exception as exc:  # an unknown arm, a missing package, a bad --reuse: one line
@@ -589,7 +635,7 @@ def main(argv=None) -> int:
     rows, skipped = run_sets(args.arms, args.strategies, count=args.count, seed=args.seed,
                              workers=args.workers, progress=not args.quiet,
                              partial_csv=args.out / "cases.partial.csv",
-                             distance=args.distance)
+                             distance=args.distance, around=args.around)
     kinds = [s for s in args.strategies if s not in skipped]
     kinds += sorted({r["strategy"] for r in reused} - set(kinds))
     rows = sorted(rows + reused, key=lambda r: (r["arm"], r["case_id"], r["strategy"]))
@@ -600,6 +646,8 @@ def main(argv=None) -> int:
                             "distance_band_m": (None if args.distance is None
                                                 else list(args.distance)),
                             "near_spread": list(NEAR_SPREAD),
+                            "around_band_m": (None if args.around is None
+                                              else list(args.around)),
                             "bus_clearance_m": BUS_CLEARANCE, "min_sigma_m": MIN_SIGMA,
                             "run_settings": "strategy defaults, the model's default gains",
                             "reused_from": None if args.reuse is None else str(args.reuse)},

@@ -122,6 +122,40 @@ def _bodies(model):
     return list(model.pin_model.inertias)[1:]
 
 
+@pytest.mark.parametrize("name", ["paper-planar3", "satellite-7dof"])
+def test_targets_around_the_documented_one_lie_in_their_band(name):
+    """The issue's sets: the documented start, the documented target moved LO-HI m."""
+    band = (0.1, 0.4)
+    arm = arms.arm(name)
+    around = cs.cases(name, seed=3, count=6, around=band)
+    assert around == cs.cases(name, seed=3, count=6, around=band)
+    assert cs.cases(name, seed=3, count=2, around=band) == around[:2]
+    assert [c.case_id for c in around] == [f"{name}-s3-a0.1-0.4-{i:03d}" for i in range(6)]
+    from reactionless.experiments import PAPER_SETUPS
+
+    setup = PAPER_SETUPS[name]
+    qp0, _ = arm.model.to_pinocchio(arm.model.state(setup.start))
+    ee0, _ = _ee(arm.model, qp0)
+    offsets = []
+    for case in around:
+        assert case.start_q == tuple(setup.start) and case.goal_q == ()
+        target = np.array(case.target)
+        offsets.append(target[:len(setup.target)] - np.array(setup.target))
+        assert band[0] <= np.linalg.norm(offsets[-1]) <= band[1]
+        assert np.linalg.norm(target - ee0) == pytest.approx(case.distance_m, abs=1e-9)
+        if arm.model.kind == "planar":
+            assert target[2] == 0.0
+    assert np.linalg.matrix_rank(np.array(offsets), tol=1e-3) == len(setup.target)
+    from reactionless.errors import ScenarioError
+
+    with pytest.raises(ScenarioError, match="no documented target"):
+        cs.cases("random6-s1", seed=3, count=1, around=band)
+    with pytest.raises(ScenarioError, match="two kinds of set"):
+        cs.cases(name, seed=3, count=1, around=band, distance=band)
+    with pytest.raises(ScenarioError, match="around band"):
+        cs.cases(name, seed=3, count=1, around=(0.4, 0.1))
+
+
 @pytest.mark.parametrize("make,n", [(arms.random_arm, 5), (arms.random_arm, 6),
                                     (arms.random_arm, 7), (arms.random_planar_arm, 3),
                                     (arms.random_planar_arm, 4)])
