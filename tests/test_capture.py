@@ -49,9 +49,10 @@ from reactionless.planning.capture import (
     plan_approach,
     plan_capture,
     progress,
+    run_capture,
+    search_path,
     smoothstep,
     timed_plan,
-    tracked_plan,
     tracking_drift,
     unit_time_torques,
 )
@@ -640,6 +641,34 @@ def test_a_stalled_straight_line_is_followed_by_the_joint_space_route(paper, mon
     assert np.linalg.norm(routes[0][1] - routes[1][1]) > 0.05
 
 
+@pytest.mark.parametrize("name,first", [("paper-planar3", "gait"),
+                                         ("satellite-7dof", "continuation")])
+def test_the_continuation_comes_before_the_gaits_on_arms_with_self_motion(name, first,
+                                                                          monkeypatch):
+    """Where no start solves: the gaits first on an arm without self-motion, the homotopy
+    and continuation first on one with it; each route runs only while nothing is found."""
+    model = builtin_model(name)
+    start = model.state(PAPER_SETUPS[name].start)
+    goal = np.array(PAPER_SETUPS[name].target + (0.0,) * (3 - len(PAPER_SETUPS[name].target)))
+    monkeypatch.setattr(Transcription, "solve", lambda self, goal, Q0, **_: (
+        np.vstack([self.q0, Q0]), np.inf, np.inf))
+    monkeypatch.setattr(_Search, "rescue", lambda self, Q, miss, coupling: (
+        self.path, Q, miss, coupling))
+    monkeypatch.setattr(_Search, "fall_back", lambda self, ctx: None)
+    calls = []
+    monkeypatch.setattr(_Search, "gait", lambda self, ctx: calls.append("gait"))
+    monkeypatch.setattr(_Search, "continuation", lambda self, ctx: calls.append("continuation"))
+    params = parse_params("capture", {"target": goal[:len(PAPER_SETUPS[name].target)].tolist(),
+                                      "restarts": 0})
+    kin = ZeroMomentumKinematics(model, start)
+    lower, upper = joint_bounds(model, params.limit_margin)
+    path = Transcription(kin, kin.initial_vector(start), independent_rows(model),
+                         lower + PATH_CLEARANCE, upper - PATH_CLEARANCE, params.knots)
+    assert path.self_motion == (first == "continuation")
+    search_path(path, goal, params)
+    assert calls == [first, ({"gait", "continuation"} - {first}).pop()]
+
+
 def test_a_search_whose_starts_fail_takes_the_continuations_path(paper, monkeypatch):
     """No start solves (the start made the path at rest, the iteration made to fail, its
     rescue skipped), no gaits: the path found is the continuation's, polished exact, and
@@ -1007,29 +1036,37 @@ def test_the_peak_torques_are_taken_between_the_profiles_samples(paper):
     np.testing.assert_allclose(unit_time_torques(paper, kin, profile(19)), motion, rtol=0.06)
 
 
-def test_a_tracked_arm_that_drifts_off_its_plan_is_tracked_again_on_every_joint(paper):
-    """Started 0.05 rad off its plan, the reactionless feedback cannot bring the arm back
-    across the reaction null space: the run ends off the target. Tracked again with the
-    feedback on every joint, it captures; a run that stays on its plan is tracked once."""
+def test_a_run_whose_tracking_drifts_off_its_plan_is_tracked_again_on_every_joint(
+        paper, monkeypatch):
+    """The plan made 0.02 rad away from where the arm starts: the reactionless feedback
+    keeps the base still but cannot bring the arm onto the plan across the reaction null
+    space, and the run ends off the target. Without an approach or re-plans to finish it,
+    the plan is tracked again with the feedback on every joint, and captures."""
     start = paper.state(PAPER_START)
     goal = reachable_target(paper, start, np.array([0.4, -1.9, 1.2]))
     params = parse_params("capture", {"target": goal[:2].tolist()})
-    ctx, tol = RunContext.for_model(paper), 1e-3
-    found = plan_capture(paper, start, FixedTarget(goal), params)
-    reference = found.reference(ctx.knot_dt)
-    off = paper.state(PAPER_START + 0.05 * np.array([1.0, -1.0, 1.0]) / np.sqrt(3.0))
-    held = plan_and_track(paper, off, found.plan, ctx, target=goal, tolerance=tol,
-                          reference=reference)
+    ctx, tol = RunContext.for_model(paper), params.capture_tolerance
+    off = paper.state(PAPER_START + 0.02 * np.array([1.0, -1.0, 1.0]) / np.sqrt(3.0))
+    planned = plan_capture(paper, off, FixedTarget(goal), params)
+    held = plan_and_track(paper, start, planned.plan, ctx, target=goal, tolerance=tol,
+                          reference=planned.reference(ctx.knot_dt))
     assert held.status != "captured" and tracking_drift(held) > TRACKING_DRIFT
     assert attitude_change(held.base_quaternion) < 1e-12  # it kept the base still
-    info = {}
-    run = tracked_plan(paper, off, found.plan, ctx, target=FixedTarget(goal), tolerance=tol,
-                       reference=reference, info=info)
-    assert run.status == "captured"
-    assert info == {"tracking_feedback": "plain", "plain_tracked_plans": 1}
-    info = {}
-    run = tracked_plan(paper, start, found.plan, ctx, target=FixedTarget(goal), tolerance=tol,
-                       reference=reference, info=info)
-    assert run.status == "captured" and tracking_drift(run) < TRACKING_DRIFT / 100
-    assert info == {"tracking_feedback": "reactionless", "plain_tracked_plans": 0}
-    assert attitude_change(run.base_quaternion) < 1e-12
+    monkeypatch.setattr("reactionless.planning.capture.plan_capture", lambda *a, **k: planned)
+    monkeypatch.setattr("reactionless.planning.capture.REPLANS", 0)
+    monkeypatch.setattr("reactionless.planning.capture.APPROACH_RADIUS", 0.0)
+    run = run_capture(paper, start, params, ctx)
+    m = run.metrics
+    assert run.status == "captured" and m["tracking_feedback"] == "plain"
+    assert m["tracking_drift_rad"] == pytest.approx(tracking_drift(held))
+    assert 0 < m["base_attitude_change_rad"] < 0.01
+    # the approach finishes the drifted run reactionlessly: no second tracking
+    monkeypatch.setattr("reactionless.planning.capture.APPROACH_RADIUS", 0.05)
+    run = run_capture(paper, start, params, ctx)
+    assert run.status == "captured" and run.metrics["tracking_feedback"] == "reactionless"
+    assert run.metrics["base_attitude_change_rad"] < 1e-12
+    # on its own plan the arm does not drift
+    found = plan_capture(paper, start, FixedTarget(goal), params)
+    on = plan_and_track(paper, start, found.plan, ctx, target=goal, tolerance=tol,
+                        reference=found.reference(ctx.knot_dt))
+    assert on.status == "captured" and tracking_drift(on) < TRACKING_DRIFT / 100

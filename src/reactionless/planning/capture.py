@@ -114,10 +114,14 @@ directly instead of growing it greedily (HDC) or along a straight line (task spa
   is integrated in time with its stop, :class:`~reactionless.planning.tracking.Plan`),
   tracked in full dynamics by the run's controller
   (:func:`~reactionless.planning.tracking.plan_and_track`). Computed torque keeps the
-  base still there, its feedback reactionless too; a run that drifts off its reference
-  by more than :data:`TRACKING_DRIFT` and does not capture is tracked again with the
-  feedback on every joint (:func:`tracked_plan`; metrics ``tracking_feedback``,
-  ``plain_tracked_plans``): the base then turns by what the tracking error leaves.
+  base still there, its feedback reactionless too. Where the run does not capture (its
+  approach and re-plans included) and the first plan's tracking drifted off its reference
+  by more than :data:`TRACKING_DRIFT` (the feedback cannot pull the arm back across the
+  null space), that plan is tracked again, and followed up as before, with the feedback
+  on every joint, and kept where it captures or ends closer (metrics
+  ``tracking_feedback``: ``reactionless`` or ``plain``; ``tracking_drift_rad``): the joints
+  then follow the reference, and the base turns by what the tracking error and the
+  reference's spline between its knots leave.
 
 Statuses: ``captured``; ``stalled`` when no path reaching the target was found (the
 closest one found is run, stopped at rest where it comes nearest the target within the
@@ -220,7 +224,8 @@ TRACK_STAGE_STEPS = 32
 # rad, any joint at any sample: a tracked run whose joints leave their reference by more
 # has drifted off it (the reactionless feedback tracks to ~1e-6 rad where it holds; on
 # random6-s72 seed 71 case 0 a 768-step plan's run drifted 0.26 rad past a joint limit),
-# and is tracked again with the feedback on every joint (tracked_plan)
+# and, where the run does not capture, is tracked again with the feedback on every joint
+# (run_capture)
 TRACKING_DRIFT = 1e-3
 JOINT_PATH_GAIN = 50.0  # per unit s, the same for the law that holds the joints on the path
 END_FADE = 0.1  # of the progress, over which that law fades the end-effector term in
@@ -1354,7 +1359,8 @@ def search_path(path: Transcription, goal: np.ndarray, params: CaptureParams,
     null space does not contain. Where those do not get there either, the joint-space
     line's residual homotopy and the resting path's continuation in the target
     (:meth:`_Search.continuation`, within ``continuation_budget``) give a path polished
-    exact. A law that ends off the goal, near it,
+    exact (on an arm with self-motion, :attr:`Transcription.self_motion`, these come
+    before the gaits). A law that ends off the goal, near it,
     where the approach does not get there, is followed by a search from its end
     (:meth:`_Search.followed_up`, with ``follow_up``), whose miss is then the plan's: the
     run plans again from the tracked state (:func:`_replan_stages`). The first path whose
@@ -1396,10 +1402,19 @@ def search_path(path: Transcription, goal: np.ndarray, params: CaptureParams,
             break
     if not search.found:
         search.fall_back(ctx)
-    if params.gaits > 0 and not search.found and not search.spent():
-        search.gait(ctx)
-    if params.continuation_budget > 0 and not search.found:
-        search.continuation(ctx)  # its own budget: run where the starts spent theirs
+
+    def gaits() -> None:
+        if params.gaits > 0 and not search.found and not search.spent():
+            search.gait(ctx)
+
+    def carried() -> None:
+        if params.continuation_budget > 0 and not search.found:
+            search.continuation(ctx)  # its own budget: run where the starts spent theirs
+
+    # on arms with self-motion the homotopy and the continuation come first: there they
+    # get where the gaits' Newton does not close (benchmarks/PROFILES.md)
+    for route in (carried, gaits) if path.self_motion else (gaits, carried):
+        route()
     if search.spent() and ctx is not None:
         ctx.say(f"capture search: its budget of {params.search_budget} configurations is "
                 f"spent ({search.evaluated()} evaluated)")
@@ -2303,8 +2318,7 @@ def plan_matching(model: FloatingBaseModel, state: State, target: Target,
 
 
 def _matching_stage(model: FloatingBaseModel, result: SimulationResult, target: Target,
-                    params: CaptureParams, ctx: RunContext, info: dict,
-                    feedback: dict) -> SimulationResult:
+                    params: CaptureParams, ctx: RunContext, info: dict) -> SimulationResult:
     """The tracked run ``result`` with the matching stage from its end (:func:`plan_matching`).
 
     Planned where the run ended within :data:`APPROACH_RADIUS` (times the reach) of the
@@ -2323,14 +2337,12 @@ def _matching_stage(model: FloatingBaseModel, result: SimulationResult, target: 
     second = _tracked(model, result, matching, matching.found, target, params, ctx, info,
                       "match", f"no reactionless stage that matches the target's velocity "
                       f"from there (it would end {matching.miss_m:.3g} m away)",
-                      f"matching the target's velocity over {matching.duration_s:.2f} s",
-                      feedback)
+                      f"matching the target's velocity over {matching.duration_s:.2f} s")
     return result if second is None else SimulationResult.concatenate([result, second])
 
 
 def _approach_stage(model: FloatingBaseModel, result: SimulationResult, target: Target,
-                    params: CaptureParams, ctx: RunContext, info: dict,
-                    feedback: dict) -> SimulationResult:
+                    params: CaptureParams, ctx: RunContext, info: dict) -> SimulationResult:
     """The tracked run ``result`` with the approach from its end (:func:`plan_approach`).
 
     The approach is planned from the tracked state where the plan ended (the run's drift
@@ -2360,8 +2372,7 @@ def _approach_stage(model: FloatingBaseModel, result: SimulationResult, target: 
                       ctx, info, "approach",
                       f"no reactionless approach from there (it would end "
                       f"{info['approach_planned_miss_m']:.3g} m away)",
-                      f"approaching it reactionlessly over {approach.duration_s:.2f} s",
-                      feedback)
+                      f"approaching it reactionlessly over {approach.duration_s:.2f} s")
     return result if second is None else SimulationResult.concatenate([result, second])
 
 
@@ -2370,57 +2381,48 @@ def tracking_drift(run: SimulationResult) -> float:
     return float(np.max(np.abs(run.q - run.series[Q_REF])))
 
 
-def tracked_plan(model: FloatingBaseModel, initial: State, plan: Plan, ctx: RunContext, *,
-                 target: Target, tolerance: float, reference: Reference, info: dict
-                 ) -> SimulationResult:
-    """``plan`` tracked from ``initial``, again with the feedback on every joint if it drifts.
+def _drifted(run: SimulationResult, plan: Plan, ctx: RunContext) -> bool:
+    """Whether computed torque kept ``plan``'s base still and the arm drifted off it.
 
-    Computed torque keeps the base still on a reactionless plan, but its feedback is kept
-    reactionless too, and cannot correct the directions the reaction null space lacks:
-    along a long path the arm can drift off its reference (the path's own instability,
-    :class:`AnchoredLaw`). A run that does not capture and whose joints left the reference
-    by more than :data:`TRACKING_DRIFT` is tracked again from ``initial`` with the
-    feedback on every joint (``Plan.reactionless`` off): the joints then follow the
-    reference, and the base turns by what the reference's spline between its knots and the
-    tracking error leave (1e-8 .. 1e-5 rad on the seeded sets, against 1e-19 .. 1e-15
-    where the reactionless feedback holds). That run is kept where it ends closer to the
-    target. ``info``: ``plain_tracked_plans`` counts the plans kept so, and
-    ``tracking_feedback`` becomes ``"plain"`` with the first (``"reactionless"`` else).
-    PD (14), and plans that are not reactionless, are tracked once.
+    More than :data:`TRACKING_DRIFT` from the reference (a run tracked in stages has no
+    single reference: never).
     """
-    run = plan_and_track(model, initial, plan, ctx, target=target, tolerance=tolerance,
-                         reference=reference)
-    info.setdefault("tracking_feedback", "reactionless")
-    info.setdefault("plain_tracked_plans", 0)
-    if (run.status in ("captured", "failed") or not plan.reactionless or ctx.tracking == PD
-            or tracking_drift(run) <= TRACKING_DRIFT):
-        return run
-    ctx.say(f"t = {run.t[-1]:.2f} s: the tracked arm drifted {tracking_drift(run):.3g} rad "
-            "off its reference; tracking it again with the feedback on every joint")
-    plain = plan_and_track(model, initial, replace(plan, reactionless=False), ctx,
-                           target=target, tolerance=tolerance, reference=reference)
+    return (plan.reactionless and ctx.tracking != PD and Q_REF in run.series
+            and run.status != "failed" and tracking_drift(run) > TRACKING_DRIFT)
 
-    def distance(r: SimulationResult) -> float:
-        rows = independent_rows(model)
-        return float(np.linalg.norm((r.ee_position[-1] - target.position(r.t[-1]))[rows]))
 
-    if plain.status == "failed" or (plain.status != "captured"
-                                    and distance(plain) >= distance(run)):
-        return run
-    info["tracking_feedback"] = "plain"
-    info["plain_tracked_plans"] += 1
-    return plain
+def _distance(model: FloatingBaseModel, run: SimulationResult, target: Target) -> float:
+    """Where ``run`` ends from the target, m (the model's independent rows)."""
+    rows = independent_rows(model)
+    return float(np.linalg.norm((run.ee_position[-1] - target.position(run.t[-1]))[rows]))
+
+
+def _finished(model: FloatingBaseModel, result: SimulationResult, target: Target,
+              params: CaptureParams, ctx: RunContext, run_ctx: RunContext, info: dict,
+              matching: bool) -> SimulationResult:
+    """The tracked plan ``result`` with the stages that follow where it ends off the target.
+
+    The matching stage (``matching``), the approach, the re-plans
+    (:func:`_matching_stage`, :func:`_approach_stage`, :func:`_replan_stages`); fills
+    ``info``.
+    """
+    if matching and result.status == "timeout":  # stopped short of the moving grasp point
+        result = _matching_stage(model, result, target, params, run_ctx, info)
+    if result.status == "timeout":  # the plan ran to its end and left the arm off the target
+        result = _approach_stage(model, result, target, params, run_ctx, info)
+    if result.status == "timeout":  # and the approach did not get there
+        result = _replan_stages(model, result, target, params, ctx, info)
+    return result
 
 
 def _tracked(model: FloatingBaseModel, result: SimulationResult, plan: CapturePlan, run: bool,
              target: Target, params: CaptureParams, ctx: RunContext, info: dict, stage: str,
-             skipped: str, running: str, feedback: dict) -> SimulationResult | None:
+             skipped: str, running: str) -> SimulationResult | None:
     """``plan``, made from where the tracked run ``result`` ended, tracked to capture.
 
     Only when ``run``; the log says where the run ended and ``running`` or ``skipped``.
-    Sets ``info``'s ``{stage}_time_s`` and ``{stage}_duration_s``, and ``feedback``'s
-    entries (:func:`tracked_plan`). None where not run. A plan not ``found`` is tracked
-    with its steps bounded (:func:`_bounded`).
+    Sets ``info``'s ``{stage}_time_s`` and ``{stage}_duration_s``. None where not run. A
+    plan not ``found`` is tracked with its steps bounded (:func:`_bounded`).
     """
     t1 = float(result.t[-1])
     ctx.say(f"t = {t1:.2f} s: {info[f'{stage}_start_error_m']:.3g} m off the target; "
@@ -2429,9 +2431,9 @@ def _tracked(model: FloatingBaseModel, result: SimulationResult, plan: CapturePl
         return None
     info[f"{stage}_time_s"], info[f"{stage}_duration_s"] = t1, plan.duration_s
     reference = plan.reference(ctx.knot_dt)
-    return tracked_plan(model, result.final_state, plan.plan,
-                        _bounded(ctx, plan.found, len(reference.t)), target=target,
-                        tolerance=params.capture_tolerance, reference=reference, info=feedback)
+    return plan_and_track(model, result.final_state, plan.plan,
+                          _bounded(ctx, plan.found, len(reference.t)), target=target,
+                          tolerance=params.capture_tolerance, reference=reference)
 
 
 def _staged(model: FloatingBaseModel, initial: State, found: CapturePlan, target: Target,
@@ -2527,11 +2529,11 @@ def _replan_stages(model: FloatingBaseModel, result: SimulationResult, target: T
                           f"no plan from there that gets closer (the closest would end "
                           f"{plan.miss_m:.3g} m away)",
                           f"planning again: a plan of {plan.duration_s:.2f} s"
-                          + ("" if plan.found else f" to within {plan.miss_m:.3g} m"), info)
+                          + ("" if plan.found else f" to within {plan.miss_m:.3g} m"))
         if second is None:
             break
         if second.status == "timeout":
-            second = _approach_stage(model, second, target, params, ctx, {}, info)
+            second = _approach_stage(model, second, target, params, ctx, {})
         tracked = distance(second, -1)
         if second.status != "captured" and tracked > error:
             # simulated before it is run: a stage that would leave the arm farther off
@@ -2585,12 +2587,12 @@ def run_capture(model, initial, params: CaptureParams, ctx: RunContext):
     tol = params.capture_tolerance
     reference = found.reference(ctx.knot_dt)
     run_ctx = _bounded(ctx, found.found, len(reference.t))
-    result, feedback = None, {}
+    result = None
     if found.found and isinstance(found.law, AnchoredLaw) and not moves(target):
         result = _staged(model, initial, found, target, params, run_ctx)
     if result is None:
-        result = tracked_plan(model, initial, found.plan, run_ctx, target=target,
-                              tolerance=tol, reference=reference, info=feedback)
+        result = plan_and_track(model, initial, found.plan, run_ctx, target=target,
+                                tolerance=tol, reference=reference)
     info = {"planned_miss_m": found.miss_m, "path_miss_m": found.path_miss_m,
             "path_found": found.found,
             "plan_duration_s": found.duration_s, "search_starts": found.starts_tried,
@@ -2612,13 +2614,22 @@ def run_capture(model, initial, params: CaptureParams, ctx: RunContext):
             "match_velocity": params.match_velocity, "match_start_error_m": None,
             "match_planned_miss_m": None, "match_time_s": None, "match_duration_s": None,
             "tracking_stages": result.info.get("tracking_stages", 1),
-            "tracking_feedback": "reactionless", "plain_tracked_plans": 0, **feedback}
-    if matching and result.status == "timeout":  # stopped short of the moving grasp point
-        result = _matching_stage(model, result, target, params, run_ctx, info, info)
-    if result.status == "timeout":  # the plan ran to its end and left the arm off the target
-        result = _approach_stage(model, result, target, params, run_ctx, info, info)
-    if result.status == "timeout":  # and the approach did not get there
-        result = _replan_stages(model, result, target, params, ctx, info)
+            "tracking_feedback": "reactionless", "tracking_drift_rad": None}
+    first, base_info = result, dict(info)
+    result = _finished(model, result, target, params, ctx, run_ctx, info, matching)
+    if result.status != "captured" and _drifted(first, found.plan, ctx):
+        info["tracking_drift_rad"] = drift = tracking_drift(first)
+        ctx.say(f"the tracked arm drifted {drift:.3g} rad off its plan and the run ended "
+                f"{_distance(model, result, target):.3g} m off: tracking the plan again with "
+                "the feedback on every joint")
+        again = plan_and_track(model, initial, replace(found.plan, reactionless=False),
+                               run_ctx, target=target, tolerance=tol, reference=reference)
+        plain = {**base_info, "tracking_feedback": "plain", "tracking_drift_rad": drift}
+        again = _finished(model, again, target, params, ctx, run_ctx, plain, matching)
+        if again.status != "failed" and (
+                again.status == "captured"
+                or _distance(model, again, target) < _distance(model, result, target)):
+            result, info = again, plain
     status = message = None
     if not found.found and result.status != "captured":
         status = "stalled"
