@@ -24,6 +24,7 @@ from reactionless.planning.capture import (
     CONTINUATION_REFINE_STEP,
     COUPLING_TOL,
     END_FADE,
+    JOINT_PATH_SHARE,
     PATH_CLEARANCE,
     PROFILE_RTOL,
     PROFILE_SAMPLES_PER_STEP,
@@ -45,9 +46,11 @@ from reactionless.planning.capture import (
     initial_paths,
     joint_bounds,
     jump,
+    line_turn,
     path_law,
     plan_approach,
     plan_capture,
+    profile_turn,
     progress,
     run_capture,
     search_path,
@@ -1070,3 +1073,53 @@ def test_a_run_whose_tracking_drifts_off_its_plan_is_tracked_again_on_every_join
     on = plan_and_track(paper, start, found.plan, ctx, target=goal, tolerance=tol,
                         reference=found.reference(ctx.knot_dt))
     assert on.status == "captured" and tracking_drift(on) < TRACKING_DRIFT / 100
+
+
+def test_the_joint_path_turns_the_base_a_share_of_the_straight_lines_turn_at_most(
+        paper, monkeypatch):
+    """The joint path's bound is the smaller of ``max_base_turn`` and a thousandth of what
+    the straight joint line to its end turns the base (more on a longer line)."""
+    start = paper.state(PAPER_START)
+    q_goal = np.array([0.4, -1.9, 1.2])
+    goal = reachable_target(paper, start, q_goal)
+    search, path = _search(paper, start, goal)
+    line = np.linspace(path.q0, q_goal, path.knots + 1)
+    turn = line_turn(path, q_goal, 200)
+    assert line_turn(path, 0.5 * (path.q0 + q_goal), 200) < turn
+    kin = path.kin
+    y = kin.initial_vector(start)
+    assert turn >= abs(float(_line_yaw(paper, kin, y, line)[-1]))
+    Q, miss, coupling = path.solve(goal, line[1:], tol=search.tol)
+    assert miss < search.tol and coupling < COUPLING_TOL  # this case solves on 48 steps
+    found = search.exact(path, Q)
+    assert found is not None
+    kept = profile_turn(kin, found[-1])
+    assert kept <= min(search.params.max_base_turn, JOINT_PATH_SHARE * turn)
+    monkeypatch.setattr("reactionless.planning.capture.line_turn", lambda *a: 0.1 * kept)
+    assert search.exact(path, Q) is None or profile_turn(kin, search.exact(path, Q)[-1]) \
+        <= JOINT_PATH_SHARE * 0.1 * kept
+
+
+def _line_yaw(model, kin, y0, line):
+    """The base yaw (rad) at the end of each step of ``line`` (K + 1, n), midpoint rule."""
+    yaw, out = 0.0, [0.0]
+    for a, b in zip(line[:-1], line[1:], strict=True):
+        y = y0.copy()
+        y[kin.na:] = 0.5 * (a + b)
+        yaw += float(kin.base_omega(b - a, kin.terms(y))[-1])
+        out.append(yaw)
+    return np.array(out)
+
+
+def test_the_joint_paths_profile_keeps_to_its_path_between_long_steps(paper):
+    """The joints' law run along a path of no length: DOP853 takes steps as long as its
+    stability allows, and its dense output between them (the profile's knots) wandered
+    1.5e-3 rad off the path, a base turn of 2.6e-5 rad; with the profile's step bounded
+    the knots stay on the path and the base still."""
+    start = paper.state(PAPER_START)
+    search, path = _search(paper, start, reachable_target(paper, start, PAPER_START + 0.3))
+    law = replace(path_law(path, np.tile(path.q0, (path.knots + 1, 1))), exact=True)
+    ref = law.profile(path.kin, path.y0, 200)
+    assert np.abs(ref.y[:, path.kin.na:] - path.q0).max() < 1e-9
+    assert profile_turn(path.kin, ref) < 1e-12
+    assert law.max_step < np.inf and replace(law, exact=False).max_step == np.inf

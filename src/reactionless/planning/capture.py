@@ -239,6 +239,10 @@ DEFAULT_LIMIT_MARGIN = 0.05  # rad
 # no reactionless law follows it); the midpoint rule's residual falls with the square of
 # the step, so the path is refined until it is within (up to MAX_KNOTS steps)
 DEFAULT_MAX_BASE_TURN = 1e-5
+# and at most this share of what the straight joint line to the path's end turns the base
+# (a motion that ignores eq. 3, as GJM's: on a target so near that the line turns the base
+# by 1e-3 rad, 1e-5 rad would be only a hundredth of it)
+JOINT_PATH_SHARE = 1e-3
 # rad, kept by the searched path beyond the margin: the law strays from the path by up to
 # a few 1e-4 rad, and would meet the plan's stop where the path runs along a limit
 PATH_CLEARANCE = 0.005
@@ -358,6 +362,13 @@ PROFILE_RTOL, PROFILE_ATOL = 1e-6, 1e-7
 # DOP853's steps on the law at most: per knot of the path, and besides. A followable path
 # takes 12-25 right-hand sides (1-2 steps) a knot; a wild one can take millions of steps
 PROFILE_STEPS_PER_KNOT, PROFILE_MIN_STEPS = 20, 2000
+# The joint path's profile steps at most this over its gain per unit s (and the progress
+# law's peak rate): the knots are DOP853's dense output, and between steps as long as its
+# stability allows on a smooth path (the gain times the step near 6) they wander off the
+# steps' own ends. That law run along a path of no length (gain 50): steps' ends 1.6e-6
+# rad off, knots 1.5e-3 rad off and 2.6e-5 rad of base turn; steps of at most 0.05 (this
+# over 50): 1.6e-12 rad and 5e-14 rad, at twice the right-hand sides
+PROFILE_STIFF_STEP = 2.5
 # samples of the law's profile, and knots of the reference in time, a step of the path at
 # least: tracked, a 192-step, 18 s satellite-7dof plan ended 6.8 cm off with 1 knot a step
 # (and 200 samples), 9.3 cm with 4 knots and 200 samples, 2.6 mm with 4 knots and 8 samples
@@ -460,7 +471,8 @@ class CaptureParams(StrategyParams):
         passes a singularity of ``J_g P``), the joints may run along the path itself
         (:meth:`_Search.exact`): the base then turns by what the transcription leaves of
         eq. (3), rad; such a plan is kept only when that is at most this (the path refined
-        until it is). 0: only laws reactionless to round-off.
+        until it is), and at most :data:`JOINT_PATH_SHARE` of the base turn of the
+        straight joint line to the path's end. 0: only laws reactionless to round-off.
     search_budget : int
         Configurations whose kinematic terms the search evaluates at most (one
         configuration of one transcription step, or of one gait step, is one). Past it,
@@ -1052,7 +1064,20 @@ class PathLaw:
         return integrate_reference(kin, y0, self.law(0.0, 1.0), 0.0, 1.0,
                                    knot_dt=1.0 / samples, rtol=PROFILE_RTOL,
                                    atol=PROFILE_ATOL, stacked_law=self.stacked_law,
-                                   max_steps=steps)
+                                   max_steps=steps, max_step=self.max_step)
+
+    @property
+    def max_step(self) -> float:
+        """The profile's longest step in ``s`` (inf: DOP853's own choice).
+
+        For the joints run along the path (``exact``, whose profile's base turn is what
+        admits the plan): :data:`PROFILE_STIFF_STEP` over :data:`JOINT_PATH_GAIN` times
+        the progress law's peak rate (:func:`progress`, scaled by ``end`` and ``start``).
+        """
+        if not self.exact:
+            return np.inf
+        peak = float(np.max(progress(np.linspace(0.0, 1.0, 201), self.ramp)[1]))
+        return PROFILE_STIFF_STEP / (JOINT_PATH_GAIN * peak * self.end / (1.0 - self.start))
 
     def stacked_law(self, s: np.ndarray, y: np.ndarray, terms) -> np.ndarray:
         """:meth:`rates` on N states at once: ``dq/ds`` (N, n).
@@ -1091,6 +1116,17 @@ class PathLaw:
             return self.rates(stacked, y[None, -self.spline.c.shape[-1]:], s)[0] / T
 
         return law
+
+
+def line_turn(path: Transcription, q_end: np.ndarray, samples: int) -> float:
+    """Largest base rotation (rad) along the straight joint line from the start to ``q_end``.
+
+    ``q_end`` (n,) rad; the joints run along the line (:class:`PathLaw` ``exact``): what a
+    motion that ignores eq. (3) turns the base by on the way (:func:`profile_turn`).
+    """
+    line = np.linspace(path.q0, q_end, path.knots + 1)
+    law = replace(path_law(path, line), exact=True)
+    return profile_turn(path.kin, law.profile(path.kin, path.y0, samples))
 
 
 def path_law(path: Transcription, knots: np.ndarray) -> PathLaw:
@@ -1191,7 +1227,8 @@ def anchored_law(path: Transcription, law: PathLaw, goal: np.ndarray, samples: i
         steps = PROFILE_MIN_STEPS + PROFILE_STEPS_PER_KNOT * (K - i + 1)  # as the piece's own
         ref = integrate_reference(kin, y, piece.law(0.0, 1.0), cuts[-1], s_end,
                                   knot_dt=1.0 / samples, rtol=PROFILE_RTOL, atol=PROFILE_ATOL,
-                                  stacked_law=piece.stacked_law, max_steps=steps)
+                                  stacked_law=piece.stacked_law, max_steps=steps,
+                                  max_step=piece.max_step)
         if ref.status != "completed":
             return None, evaluations
         pieces.append(piece)
@@ -1636,12 +1673,15 @@ class _Search:
         turns by what the midpoint rule leaves of eq. (3) (largest base rotation along its
         profile, :func:`profile_turn`). That falls with the square of the step: the path is
         polished again on :func:`refinement` times the steps (from its own spline) until
-        its turn is at most ``max_base_turn`` (or :data:`MAX_KNOTS`, or the budgets: the
-        search's while it lasts, then the continuation's, which runs where this does not
-        get there). Returns ``(transcription, knots, law, miss, profile)`` of the path that
-        is, None where none is (or 0 disables it).
+        its turn is at most ``max_base_turn`` and :data:`JOINT_PATH_SHARE` of the straight
+        joint line's to the path's end (:func:`line_turn`), or :data:`MAX_KNOTS`, or the
+        budgets: the search's while it lasts, then the continuation's, which runs where
+        this does not get there. Returns ``(transcription, knots, law, miss, profile)`` of
+        the path that is, None where none is (or 0 disables it).
         """
         limit, kin = self.params.max_base_turn, self.path.kin
+        if limit > 0:
+            limit = min(limit, JOINT_PATH_SHARE * line_turn(current, Q[-1], self.params.samples))
         while limit > 0:
             law = replace(path_law(current, Q), exact=True)
             ref = law.profile(kin, current.y0, self.params.samples)
@@ -2140,7 +2180,7 @@ def stopped_plan(model: FloatingBaseModel, kin: ZeroMomentumKinematics, y0: np.n
     # a joint path's reference turns the base a little: computed torque then tracks it
     # plainly (keeping the base still would hold the joints off the path)
     return Plan(kin, y0, law.law(t0, T), t0, end, () if limit is None else (limit,),
-                reactionless=not law.exact, stop_at_limits=True)
+                reactionless=not law.exact, stop_at_limits=True, max_step=law.max_step * T)
 
 
 def profile_miss(kin: ZeroMomentumKinematics, profile: Reference, goal: np.ndarray,

@@ -273,7 +273,8 @@ def integrate_reference(kin: ZeroMomentumKinematics, y0: np.ndarray, law: Law, t
                         rtol: float = REFERENCE_RTOL, atol: float = REFERENCE_ATOL,
                         breakpoints: Sequence[float] = (),
                         stacked_law: Law | None = None,
-                        max_steps: int | None = None) -> Reference:
+                        max_steps: int | None = None, max_step: float = np.inf
+                        ) -> Reference:
     """Integrate ``ydot = [attitude rate, law(t, y)]`` from ``t0`` to ``t1`` (s).
 
     Parameters
@@ -293,6 +294,10 @@ def integrate_reference(kin: ZeroMomentumKinematics, y0: np.ndarray, law: Law, t
         -> qd_d (N, n)``: the knots' rates in one call instead of one per knot.
     max_steps : int, optional
         DOP853's accepted steps at most; past it the reference ends, status ``failed``.
+    max_step : float
+        DOP853's longest step (same unit as ``t``): the knots are its dense output, which
+        between long steps of a law with a strong feedback is far less accurate than the
+        steps' ends.
 
     Returns
     -------
@@ -305,7 +310,8 @@ def integrate_reference(kin: ZeroMomentumKinematics, y0: np.ndarray, law: Law, t
         return kin.rate(y, law(t, y, terms), terms)
 
     stops = [lambda t, y, ev=ev: ev(t, y, kin.terms(y)) for ev, *_ in events]
-    settings = IntegratorSettings(method="dop853", rtol=rtol, atol=atol, max_steps=max_steps)
+    settings = IntegratorSettings(method="dop853", rtol=rtol, atol=atol, max_steps=max_steps,
+                                  max_step=max_step)
     traj = integrate(rhs, np.asarray(y0, dtype=float), knot_times(t0, t1, knot_dt), settings,
                      events=stops, breakpoints=breakpoints)
     t, Y = traj.t, traj.y

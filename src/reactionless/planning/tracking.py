@@ -70,6 +70,9 @@ class Plan:
     stop_at_limits : bool
         Stop the tracked run where a joint reaches its position limit (status
         ``joint_limit``: :func:`~reactionless.planning.common.joint_limit_condition`).
+    max_step : float
+        The reference integration's longest step, s (:func:`integrate_reference`'s
+        ``max_step``: a law with a strong feedback needs it for accurate knots).
     stacks : bool
         Whether ``law`` also takes N states at once (times (N,), vectors (N, na + n), their
         stacked terms -> rates (N, n)): the reference's knots are then evaluated in one call.
@@ -85,13 +88,15 @@ class Plan:
     reactionless: bool = True
     stacks: bool = False
     stop_at_limits: bool = False
+    max_step: float = float("inf")
 
     def reference(self, *, knot_dt: float, rtol: float = REFERENCE_RTOL,
                   atol: float = REFERENCE_ATOL) -> Reference:
         """The kinematic reference, knots every ``knot_dt`` s, DOP853 at ``rtol``/``atol``."""
         ref = integrate_reference(self.kin, self.y0, self.law, self.t0, self.t1,
                                   knot_dt=knot_dt, events=self.events, rtol=rtol, atol=atol,
-                                  stacked_law=self.law if self.stacks else None)
+                                  stacked_law=self.law if self.stacks else None,
+                                  max_step=self.max_step)
         if ref.status == "failed" and self.failed_status != "failed":
             ref = Reference(ref.kin, ref.t, ref.y, ref.yd, self.failed_status, ref.message)
         return ref
