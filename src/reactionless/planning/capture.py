@@ -2431,10 +2431,14 @@ def _drifted(run: SimulationResult, plan: Plan, ctx: RunContext) -> bool:
             and run.status != "failed" and tracking_drift(run) > TRACKING_DRIFT)
 
 
-def _distance(model: FloatingBaseModel, run: SimulationResult, target: Target) -> float:
-    """Where ``run`` ends from the target, m (the model's independent rows)."""
+def _distance(model: FloatingBaseModel, run: SimulationResult, target: Target, i: int = -1
+              ) -> float:
+    """The end-effector's distance from the target at ``run``'s sample ``i`` (the end), m.
+
+    In the model's independent rows.
+    """
     rows = independent_rows(model)
-    return float(np.linalg.norm((run.ee_position[-1] - target.position(run.t[-1]))[rows]))
+    return float(np.linalg.norm((run.ee_position[i] - target.position(run.t[i]))[rows]))
 
 
 def _finished(model: FloatingBaseModel, result: SimulationResult, target: Target,
@@ -2547,10 +2551,8 @@ def _replan_stages(model: FloatingBaseModel, result: SimulationResult, target: T
     first stage), ``replans`` (the stages tracked) and ``plan_laws`` (their laws'
     :func:`law_name`, appended).
     """
-    rows = independent_rows(model)
-
     def distance(run: SimulationResult, i: int) -> float:
-        return float(np.linalg.norm((run.ee_position[i] - target.position(run.t[i]))[rows]))
+        return _distance(model, run, target, i)
 
     runs, first, previous = [result], distance(result, 0), np.inf
     info["replans"] = 0
