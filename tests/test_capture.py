@@ -1123,3 +1123,7 @@ def test_the_joint_paths_profile_keeps_to_its_path_between_long_steps(paper):
     assert np.abs(ref.y[:, path.kin.na:] - path.q0).max() < 1e-9
     assert profile_turn(path.kin, ref) < 1e-12
     assert law.max_step < np.inf and replace(law, exact=False).max_step == np.inf
+    held = replace(law, exact=False, hold_joints=True)
+    assert held.max_step < law.max_step  # its end-effector term's gain is 100
+    ref = held.profile(path.kin, path.y0, 200)
+    assert np.abs(ref.y[:, path.kin.na:] - path.q0).max() < 1e-9

@@ -362,12 +362,14 @@ PROFILE_RTOL, PROFILE_ATOL = 1e-6, 1e-7
 # DOP853's steps on the law at most: per knot of the path, and besides. A followable path
 # takes 12-25 right-hand sides (1-2 steps) a knot; a wild one can take millions of steps
 PROFILE_STEPS_PER_KNOT, PROFILE_MIN_STEPS = 20, 2000
-# The joint path's profile steps at most this over its gain per unit s (and the progress
-# law's peak rate): the knots are DOP853's dense output, and between steps as long as its
-# stability allows on a smooth path (the gain times the step near 6) they wander off the
-# steps' own ends. That law run along a path of no length (gain 50): steps' ends 1.6e-6
-# rad off, knots 1.5e-3 rad off and 2.6e-5 rad of base turn; steps of at most 0.05 (this
-# over 50): 1.6e-12 rad and 5e-14 rad, at twice the right-hand sides
+# The profiles of the laws with a strong joint feedback (the joint path, gain 50; the law
+# that holds the joints, 50 and 100) step at most this over that gain per unit s (and the
+# progress law's peak rate): the knots are DOP853's dense output, and between steps as long
+# as its stability allows on a smooth path (the gain times the step near 6) they wander off
+# the steps' own ends. The joint path along a path of no length: steps' ends 1.6e-6 rad
+# off, knots 1.5e-3 rad off and 2.6e-5 rad of base turn; steps of at most 0.05 (this over
+# 50): 1.6e-12 rad and 5e-14 rad, at twice the right-hand sides. The law that holds the
+# joints there: knots 3.6e-3 rad off (2.0e-3 on satellite-7dof), 2.6e-14 bounded
 PROFILE_STIFF_STEP = 2.5
 # samples of the law's profile, and knots of the reference in time, a step of the path at
 # least: tracked, a 192-step, 18 s satellite-7dof plan ended 6.8 cm off with 1 knot a step
@@ -1070,14 +1072,18 @@ class PathLaw:
     def max_step(self) -> float:
         """The profile's longest step in ``s`` (inf: DOP853's own choice).
 
-        For the joints run along the path (``exact``, whose profile's base turn is what
-        admits the plan): :data:`PROFILE_STIFF_STEP` over :data:`JOINT_PATH_GAIN` times
-        the progress law's peak rate (:func:`progress`, scaled by ``end`` and ``start``).
+        For the laws with the strong joint feedback (``exact``, ``hold_joints``):
+        :data:`PROFILE_STIFF_STEP` over their largest gain times the progress law's peak
+        rate (:func:`progress`, scaled by ``end`` and ``start``).
         """
-        if not self.exact:
+        if self.exact:
+            gain = JOINT_PATH_GAIN
+        elif self.hold_joints:
+            gain = max(JOINT_PATH_GAIN, PATH_GAIN / END_FADE)
+        else:
             return np.inf
         peak = float(np.max(progress(np.linspace(0.0, 1.0, 201), self.ramp)[1]))
-        return PROFILE_STIFF_STEP / (JOINT_PATH_GAIN * peak * self.end / (1.0 - self.start))
+        return PROFILE_STIFF_STEP / (gain * peak * self.end / (1.0 - self.start))
 
     def stacked_law(self, s: np.ndarray, y: np.ndarray, terms) -> np.ndarray:
         """:meth:`rates` on N states at once: ``dq/ds`` (N, n).
