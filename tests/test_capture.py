@@ -1088,7 +1088,7 @@ def test_the_joint_path_turns_the_base_a_share_of_the_straight_lines_turn_at_mos
     assert line_turn(path, 0.5 * (path.q0 + q_goal), 200) < turn
     kin = path.kin
     y = kin.initial_vector(start)
-    assert turn >= abs(float(_line_yaw(paper, kin, y, line)[-1]))
+    assert turn >= abs(float(_line_yaw(kin, y, line)[-1]))
     Q, miss, coupling = path.solve(goal, line[1:], tol=search.tol)
     assert miss < search.tol and coupling < COUPLING_TOL  # this case solves on 48 steps
     found = search.exact(path, Q)
@@ -1096,11 +1096,11 @@ def test_the_joint_path_turns_the_base_a_share_of_the_straight_lines_turn_at_mos
     kept = profile_turn(kin, found[-1])
     assert kept <= min(search.params.max_base_turn, JOINT_PATH_SHARE * turn)
     monkeypatch.setattr("reactionless.planning.capture.line_turn", lambda *a: 0.1 * kept)
-    assert search.exact(path, Q) is None or profile_turn(kin, search.exact(path, Q)[-1]) \
-        <= JOINT_PATH_SHARE * 0.1 * kept
+    # a bound ten thousand times below what the path turns: no refinement gets there
+    assert search.exact(path, Q) is None
 
 
-def _line_yaw(model, kin, y0, line):
+def _line_yaw(kin, y0, line):
     """The base yaw (rad) at the end of each step of ``line`` (K + 1, n), midpoint rule."""
     yaw, out = 0.0, [0.0]
     for a, b in zip(line[:-1], line[1:], strict=True):

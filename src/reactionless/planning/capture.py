@@ -2430,8 +2430,8 @@ def tracking_drift(run: SimulationResult) -> float:
 def _drifted(run: SimulationResult, plan: Plan, ctx: RunContext) -> bool:
     """Whether computed torque kept ``plan``'s base still and the arm drifted off it.
 
-    More than :data:`TRACKING_DRIFT` from the reference (a run tracked in stages has no
-    single reference: never).
+    More than :data:`TRACKING_DRIFT` from the reference (each stage's own, for a run
+    tracked in stages).
     """
     return (plan.reactionless and ctx.tracking != PD and Q_REF in run.series
             and run.status != "failed" and tracking_drift(run) > TRACKING_DRIFT)
