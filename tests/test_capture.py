@@ -16,48 +16,56 @@ from reactionless.metrics import attitude_change
 from reactionless.model import builtin_model
 from reactionless.planning import parse_params, run_strategy
 from reactionless.planning.base import RunContext
-from reactionless.planning.capture import (
+from reactionless.planning.capture.laws import (
     ANCHOR_STEPS,
     APPROACH_BAND,
-    CONTINUATION_COUPLING,
-    CONTINUATION_MISS,
-    CONTINUATION_REFINE_STEP,
-    COUPLING_TOL,
     END_FADE,
-    JOINT_PATH_SHARE,
-    PATH_CLEARANCE,
     PROFILE_RTOL,
     PROFILE_SAMPLES_PER_STEP,
     REFERENCE_KNOTS_PER_STEP,
-    REPLAN_PROGRESS,
-    REPLANS,
-    TORQUE_SHARE,
-    TRACK_STAGE_STEPS,
-    TRACKING_DRIFT,
     AnchoredLaw,
-    CapturePlan,
-    Transcription,
-    _replan_stages,
-    _Search,
-    _staged,
     approach_law,
-    closest_law,
-    gait_goal,
-    initial_paths,
-    joint_bounds,
-    jump,
     line_turn,
     path_law,
-    plan_approach,
-    plan_capture,
     profile_turn,
     progress,
-    run_capture,
-    search_path,
     smoothstep,
+)
+from reactionless.planning.capture.params import PATH_CLEARANCE
+from reactionless.planning.capture.plans import (
+    TORQUE_SHARE,
+    CapturePlan,
+    closest_law,
+    joint_bounds,
+    plan_approach,
+    plan_capture,
     timed_plan,
-    tracking_drift,
     unit_time_torques,
+)
+from reactionless.planning.capture.run import (
+    REPLAN_PROGRESS,
+    REPLANS,
+    TRACK_STAGE_STEPS,
+    TRACKING_DRIFT,
+    _replan_stages,
+    _staged,
+    run_capture,
+    tracking_drift,
+)
+from reactionless.planning.capture.search import (
+    CONTINUATION_COUPLING,
+    CONTINUATION_MISS,
+    JOINT_PATH_SHARE,
+    _Search,
+    search_path,
+)
+from reactionless.planning.capture.transcription import (
+    CONTINUATION_REFINE_STEP,
+    COUPLING_TOL,
+    Transcription,
+    gait_goal,
+    initial_paths,
+    jump,
 )
 from reactionless.planning.common import independent_rows
 from reactionless.planning.kinematics import ZeroMomentumKinematics
@@ -324,7 +332,7 @@ def test_the_law_holding_the_joints_follows_the_path_and_the_closer_law_is_kept(
     end-effector law where it is good enough (one integration), else the closer of the
     two (here both aim at an end-effector curve 5 cm off the path's end; no approach, no
     follow-up)."""
-    monkeypatch.setattr("reactionless.planning.capture.APPROACH_RADIUS", 0.0)
+    monkeypatch.setattr("reactionless.planning.capture.laws.APPROACH_RADIUS", 0.0)
     path, goal, params = _paper_path(paper, 6)
     fine, Q, miss, coupling = _solved_on(path, goal, 96)
     assert miss < 1e-6 and coupling < COUPLING_TOL
@@ -372,7 +380,7 @@ def test_a_law_that_misses_is_run_in_pieces_each_from_where_the_last_ended(paper
     again where each ends, gets there. Its profile is the pieces' end to end, reactionless
     throughout (the base still, eq. 3 on its rates) and within the stops, and its rates are
     each piece's on its own stretch of s. An unsolved path's law is not run in pieces."""
-    monkeypatch.setattr("reactionless.planning.capture.APPROACH_RADIUS", 0.0)
+    monkeypatch.setattr("reactionless.planning.capture.laws.APPROACH_RADIUS", 0.0)
     path, goal, params, search, off, used, miss_used, ref = _paper_law_in_pieces(paper)
     assert isinstance(used, AnchoredLaw) and miss_used < search.enough
     assert len(used.pieces) == 96 // ANCHOR_STEPS and np.all(np.diff(used.cuts) > 0)
@@ -395,7 +403,7 @@ def test_a_plan_in_pieces_is_tracked_stage_by_stage_with_the_base_still(paper, m
     """A found plan whose law runs in pieces is tracked TRACK_STAGE_STEPS steps of its path
     at a time in full dynamics, each stage planned from the tracked state at rest: the
     96-step path in 3 stages, captured, the base still."""
-    monkeypatch.setattr("reactionless.planning.capture.APPROACH_RADIUS", 0.0)
+    monkeypatch.setattr("reactionless.planning.capture.laws.APPROACH_RADIUS", 0.0)
     path, goal, params, _, _, anchored, miss, ref = _paper_law_in_pieces(paper)
     assert isinstance(anchored, AnchoredLaw)
     start = paper.state(PAPER_START)
@@ -553,11 +561,11 @@ def test_a_continuation_whose_plain_steps_do_not_solve_goes_on_with_corrected_on
     goal = reachable_target(paper, start, np.array([0.4, -1.9, 1.2]))
     search, path = _search(paper, start, goal)
     p0 = path.end_effector(path.q0[None])[0]
-    monkeypatch.setattr("reactionless.planning.capture.CONTINUATION_PLAIN", (0, 0))
+    monkeypatch.setattr("reactionless.planning.capture.search.CONTINUATION_PLAIN", (0, 0))
     current, Q, reached = search.continued(lambda share: p0 + share * (goal - p0))
     assert reached == 1.0
     assert np.linalg.norm((current.end_effector(Q[-1:])[0] - goal)[:2]) < CONTINUATION_MISS
-    monkeypatch.setattr("reactionless.planning.capture.CONTINUATION_CORRECTED", (0, 0))
+    monkeypatch.setattr("reactionless.planning.capture.search.CONTINUATION_CORRECTED", (0, 0))
     _, Q, reached = search.continued(lambda share: p0 + share * (goal - p0))
     assert reached == 0.0 and np.array_equal(Q[-1], PAPER_START)
 
@@ -585,8 +593,8 @@ def test_a_continuation_refined_on_its_last_step_returns_knots_of_its_steps(pape
                                                                             monkeypatch):
     """The target reached in one step, then refined (every step counts as long here): the
     knots returned are the refined transcription's, and polish to an exact path."""
-    monkeypatch.setattr("reactionless.planning.capture.CONTINUATION_STEP", 1.0)
-    monkeypatch.setattr("reactionless.planning.capture.CONTINUATION_REFINE_STEP", 0.0)
+    monkeypatch.setattr("reactionless.planning.capture.search.CONTINUATION_STEP", 1.0)
+    monkeypatch.setattr("reactionless.planning.capture.search.CONTINUATION_REFINE_STEP", 0.0)
     start = paper.state(PAPER_START)
     goal = reachable_target(paper, start, np.array([0.4, -1.9, 1.2]))
     search, path = _search(paper, start, goal)
@@ -678,7 +686,7 @@ def test_a_search_whose_starts_fail_takes_the_continuations_path(paper, monkeypa
     its plan keeps the base still; without the continuation the search finds none."""
     start = paper.state(PAPER_START)
     goal = reachable_target(paper, start, np.array([0.4, -1.9, 1.2]))
-    monkeypatch.setattr("reactionless.planning.capture.initial_paths",
+    monkeypatch.setattr("reactionless.planning.capture.search.initial_paths",
                         lambda path, goal, rng, attempt, tol=0.0: np.tile(path.q0, (path.knots, 1)))
     monkeypatch.setattr(Transcription, "solve", lambda self, goal, Q0, **_: (
         np.vstack([self.q0, Q0]), np.inf, np.inf))
@@ -718,8 +726,8 @@ def test_a_target_outside_the_limits_reach_is_stalled_within_the_limits(paper, m
     assert m["search_starts"] == 3 and not m["search_budget_spent"]
     # a budget spent by the first start: no other start is begun, and the status says why;
     # the closest path's tracking is bounded in steps (and says so)
-    monkeypatch.setattr("reactionless.planning.capture.STALLED_TRACKING_STEPS", 5)
-    monkeypatch.setattr("reactionless.planning.capture.STALLED_STEPS_PER_KNOT", 0)
+    monkeypatch.setattr("reactionless.planning.capture.run.STALLED_TRACKING_STEPS", 5)
+    monkeypatch.setattr("reactionless.planning.capture.run.STALLED_STEPS_PER_KNOT", 0)
     budget = run_strategy(tight, tight.state(PAPER_START), "capture",
                           {"target": goal[:2].tolist(), "restarts": 2, "search_budget": 1})
     b = budget.metrics
@@ -784,7 +792,7 @@ def test_a_law_ending_near_the_target_is_finished_by_the_approach(paper, monkeyp
     off = replace(law, ee=BSpline(law.ee.t, law.ee.c + [0.03, 0.0], law.ee.k))
     search = _Search(path, goal, params, follow_up=False)
     _, with_approach, _ = search.profile(off)
-    monkeypatch.setattr("reactionless.planning.capture.APPROACH_RADIUS", 0.0)
+    monkeypatch.setattr("reactionless.planning.capture.laws.APPROACH_RADIUS", 0.0)
     _, law_alone, _ = search.profile(off)
     monkeypatch.undo()
     assert law_alone > 0.02 and with_approach < search.enough
@@ -803,8 +811,8 @@ def test_a_law_ending_near_the_target_is_finished_by_the_approach(paper, monkeyp
     assert result.status == "captured" and m["capture_time_s"] > m["approach_time_s"]
     # an approach that would not end on the target (damped from far above the singular
     # values of J_g P, it hardly moves) is not run, and the message says where it would end
-    monkeypatch.setattr("reactionless.planning.capture.APPROACH_BAND", 50.0)
-    monkeypatch.setattr("reactionless.planning.capture.REPLANS", 0)  # no plan from there
+    monkeypatch.setattr("reactionless.planning.capture.laws.APPROACH_BAND", 50.0)
+    monkeypatch.setattr("reactionless.planning.capture.run.REPLANS", 0)  # no plan from there
     damped = run_strategy(paper, start, "capture", {"target": target, "settle_time": 0.5},
                           ctx=soft)
     d = damped.metrics
@@ -819,7 +827,7 @@ def test_a_law_ending_off_the_target_is_followed_up_by_a_search_from_its_end(pap
     """Where neither law nor approach ends on the target, a search from the law's end does:
     the search takes its miss (and counts its configurations); without follow-ups, or
     from farther than FOLLOW_UP_RADIUS, the law's own miss stands."""
-    monkeypatch.setattr("reactionless.planning.capture.APPROACH_RADIUS", 0.0)
+    monkeypatch.setattr("reactionless.planning.capture.laws.APPROACH_RADIUS", 0.0)
     path, goal, params = _paper_path(paper, 6)
     fine, Q, miss, coupling = _solved_on(path, goal, 96)
     off = replace(path_law(fine, Q), ee=BSpline(path_law(fine, Q).ee.t,
@@ -833,7 +841,7 @@ def test_a_law_ending_off_the_target_is_followed_up_by_a_search_from_its_end(pap
     assert followed < search.enough
     assert np.array_equal(ref_f.y, ref.y)  # the plan's law is the same; the follow-up is after it
     assert search.evaluated() > before
-    monkeypatch.setattr("reactionless.planning.capture.FOLLOW_UP_RADIUS", 0.01)
+    monkeypatch.setattr("reactionless.planning.capture.search.FOLLOW_UP_RADIUS", 0.01)
     assert _Search(path, goal, params).profile(off)[1] == law_miss
 
 
@@ -854,7 +862,7 @@ def test_a_tracked_plan_ending_off_the_target_is_planned_again_in_full_dynamics(
                             reference=first.reference(ctx.knot_dt))
     assert result.status == "timeout"
     info = {}
-    monkeypatch.setattr("reactionless.planning.capture.APPROACH_RADIUS", 0.0)
+    monkeypatch.setattr("reactionless.planning.capture.laws.APPROACH_RADIUS", 0.0)
     followed = _replan_stages(paper, result, FixedTarget(goal), params, ctx, info)
     assert followed.status == "captured"
     assert info["replans"] == 1 and info["plan_laws"] == ["reactionless"]
@@ -863,7 +871,7 @@ def test_a_tracked_plan_ending_off_the_target_is_planned_again_in_full_dynamics(
     assert info["follow_up_planned_miss_m"] < params.capture_tolerance / 10
     assert attitude_change(followed.base_quaternion) < 1e-9
     assert followed.t[-1] > result.t[-1]
-    monkeypatch.setattr("reactionless.planning.capture.REPLAN_PROGRESS", 1e-9)
+    monkeypatch.setattr("reactionless.planning.capture.run.REPLAN_PROGRESS", 1e-9)
     info = {}
     assert _replan_stages(paper, result, FixedTarget(goal), params, ctx, info) is result
     assert info["follow_up_start_error_m"] == pytest.approx(0.061, abs=0.002)
@@ -880,14 +888,14 @@ def test_the_run_plans_again_while_each_stage_gets_half_as_close(paper, monkeypa
     target = reachable_target(paper, start, np.array([0.4, -1.9, 1.2]))[:2].tolist()
     said = []
     soft = RunContext.for_model(paper, tracking="pd", kp=2.0, kd=2.0, log=said.append)
-    monkeypatch.setattr("reactionless.planning.capture.APPROACH_RADIUS", 0.0)
+    monkeypatch.setattr("reactionless.planning.capture.laws.APPROACH_RADIUS", 0.0)
     spec = {"target": target, "settle_time": 0.5}
     run = run_strategy(paper, start, "capture", spec, ctx=soft)
     m = run.metrics
     assert run.status == "timeout" and m["replans"] == 1 < REPLANS
     assert m["plan_law"] == "reactionless" and m["plan_laws"] == ["reactionless"] * 2
     assert any("tracked, would end" in line and "not run" in line for line in said)
-    monkeypatch.setattr("reactionless.planning.capture.REPLANS", 1)
+    monkeypatch.setattr("reactionless.planning.capture.run.REPLANS", 1)
     once = run_strategy(paper, start, "capture", spec, ctx=soft)
     first = once.metrics["final_position_error_m"]
     assert once.metrics["replans"] == 1 and once.t[-1] == pytest.approx(run.t[-1])
@@ -1055,16 +1063,16 @@ def test_a_run_whose_tracking_drifts_off_its_plan_is_tracked_again_on_every_join
                           reference=planned.reference(ctx.knot_dt))
     assert held.status != "captured" and tracking_drift(held) > TRACKING_DRIFT
     assert attitude_change(held.base_quaternion) < 1e-12  # it kept the base still
-    monkeypatch.setattr("reactionless.planning.capture.plan_capture", lambda *a, **k: planned)
-    monkeypatch.setattr("reactionless.planning.capture.REPLANS", 0)
-    monkeypatch.setattr("reactionless.planning.capture.APPROACH_RADIUS", 0.0)
+    monkeypatch.setattr("reactionless.planning.capture.run.plan_capture", lambda *a, **k: planned)
+    monkeypatch.setattr("reactionless.planning.capture.run.REPLANS", 0)
+    monkeypatch.setattr("reactionless.planning.capture.laws.APPROACH_RADIUS", 0.0)
     run = run_capture(paper, start, params, ctx)
     m = run.metrics
     assert run.status == "captured" and m["tracking_feedback"] == "plain"
     assert m["tracking_drift_rad"] == pytest.approx(tracking_drift(held))
     assert 0 < m["base_attitude_change_rad"] < 0.01
     # the approach finishes the drifted run reactionlessly: no second tracking
-    monkeypatch.setattr("reactionless.planning.capture.APPROACH_RADIUS", 0.05)
+    monkeypatch.setattr("reactionless.planning.capture.laws.APPROACH_RADIUS", 0.05)
     run = run_capture(paper, start, params, ctx)
     assert run.status == "captured" and run.metrics["tracking_feedback"] == "reactionless"
     assert run.metrics["base_attitude_change_rad"] < 1e-12
@@ -1095,7 +1103,7 @@ def test_the_joint_path_turns_the_base_a_share_of_the_straight_lines_turn_at_mos
     assert found is not None
     kept = profile_turn(kin, found[-1])
     assert kept <= min(search.params.max_base_turn, JOINT_PATH_SHARE * turn)
-    monkeypatch.setattr("reactionless.planning.capture.line_turn", lambda *a: 0.1 * kept)
+    monkeypatch.setattr("reactionless.planning.capture.search.line_turn", lambda *a: 0.1 * kept)
     # a bound ten thousand times below what the path turns: no refinement gets there
     assert search.exact(path, Q) is None
 

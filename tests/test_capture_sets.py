@@ -412,7 +412,7 @@ def test_a_loop_gait_captures_where_the_transcription_stalls():
     lie off the start's reactionless leaf: the transcription's start does not solve; the
     loop gait does, and its plan keeps the base attitude to round-off."""
     from reactionless.planning import parse_params
-    from reactionless.planning.capture import plan_capture
+    from reactionless.planning.capture.plans import plan_capture
     from reactionless.planning.targets import FixedTarget
 
     arm = arms.arm("planar3-s1")
@@ -439,7 +439,9 @@ def _case_path(name: str, seed: int, index: int):
     """Case ``index`` of seed ``seed`` on arm ``name`` as the capture search sets it up:
     (model, goal, params, kin, y0, lower, upper, path on ``params.knots`` steps)."""
     from reactionless.planning import parse_params
-    from reactionless.planning.capture import PATH_CLEARANCE, Transcription, joint_bounds
+    from reactionless.planning.capture.params import PATH_CLEARANCE
+    from reactionless.planning.capture.plans import joint_bounds
+    from reactionless.planning.capture.transcription import Transcription
     from reactionless.planning.common import independent_rows
     from reactionless.planning.kinematics import ZeroMomentumKinematics
 
@@ -462,15 +464,9 @@ def test_a_six_joint_law_past_its_stops_is_cleared_and_followed_up():
     there (by about 0.05 rad) and ends centimetres off. Polished again that much farther
     from the stops, its law stays within them, reactionless; a search from that law's end
     is run, and the plan's miss is the closer of the law's and that search's."""
-    from reactionless.planning.capture import (
-        Transcription,
-        _Search,
-        follow_up_params,
-        initial_paths,
-        path_law,
-        profile_followed,
-        search_path,
-    )
+    from reactionless.planning.capture.laws import path_law, profile_followed
+    from reactionless.planning.capture.search import _Search, follow_up_params, search_path
+    from reactionless.planning.capture.transcription import Transcription, initial_paths
 
     model, goal, params, kin, y0, lower, upper, path = _case_path("random6-s3", 17, 1)
     search = _Search(path, goal, params)
@@ -511,14 +507,10 @@ def test_a_path_through_a_singularity_of_its_reactionless_map_is_run_along_its_j
     from dataclasses import replace
 
     from reactionless.dynamics.reactionless import null_space_projector
-    from reactionless.planning.capture import (
-        _Search,
-        initial_paths,
-        path_law,
-        profile_turn,
-        progress,
-        stopped_plan,
-    )
+    from reactionless.planning.capture.laws import path_law, profile_turn, progress
+    from reactionless.planning.capture.plans import stopped_plan
+    from reactionless.planning.capture.search import _Search
+    from reactionless.planning.capture.transcription import initial_paths
 
     model, goal, params, kin, y0, lower, upper, path = _case_path("random6-s1", 0, 1)
     search = _Search(path, goal, params)
@@ -562,7 +554,7 @@ def test_a_goal_configuration_stuck_in_a_local_minimum_is_found_from_draws():
     1.3 m off its target (a local minimum); from seeded draws within the bounds a goal
     configuration on it is found (the same each time), and the search's first start aims
     at it; a target beyond the reach has none."""
-    from reactionless.planning.capture import (
+    from reactionless.planning.capture.transcription import (
         goal_configuration,
         initial_paths,
         reaching_configuration,

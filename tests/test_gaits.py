@@ -5,14 +5,14 @@ import pytest
 
 from reactionless.dynamics.reactionless import null_space_projector
 from reactionless.model import builtin_model
-from reactionless.planning.capture import (
+from reactionless.planning.capture.laws import path_law
+from reactionless.planning.capture.plans import joint_bounds
+from reactionless.planning.capture.search import GAIT_MAX_KNOTS
+from reactionless.planning.capture.transcription import (
     GAIT_GOAL_CLEARANCE,
-    GAIT_MAX_KNOTS,
     Transcription,
     gait_goal,
     goal_configuration,
-    joint_bounds,
-    path_law,
 )
 from reactionless.planning.common import independent_rows
 from reactionless.planning.gaits import (

@@ -280,7 +280,7 @@ def test_a_tumbling_body_keeps_its_angular_momentum_and_energy(sides, spin, t):
 
 
 def test_a_standoff_point_is_short_of_the_grasp_point_on_the_given_side():
-    from reactionless.planning.capture import StandoffTarget
+    from reactionless.planning.capture.plans import StandoffTarget
 
     grasp = MovingTarget(point=np.array([1.0, 0.0, 0.0]), velocity0=np.array([0.0, 0.01, 0.0]))
     aim = StandoffTarget(grasp, 0.05, np.array([0.0, 0.0, 0.0]))

@@ -22,7 +22,7 @@ by the estimated number of knots is tried first.
 
 Every step between two knots satisfies eq. (3) at its midpoint to the fixed point's
 tolerance (:func:`reactionless_steps`), so the knots are a start that
-:meth:`reactionless.planning.capture.Transcription.polish` makes exact. The price is
+:meth:`reactionless.planning.capture.transcription.Transcription.polish` makes exact. The price is
 length: on a nearly integrable distribution the loops' effect is small, and the gait
 long; :func:`steer` gives up beyond ``max_knots``.
 
