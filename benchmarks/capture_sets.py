@@ -110,10 +110,12 @@ COLUMNS = ("arm", "case_id", "seed", "start_q", "target", "strategy", "status", 
            "max_abs_torque_nm", "wall_time_s", "target_distance_m", "final_position_error_m",
            "path_found", "planned_miss_m", "approach_time_s", "follow_up_time_s", "replans",
            "plan_law", "planned_base_turn_rad", "search_evaluations",
-           "continuation_evaluations", "tracking_feedback", "message", "reused_from")
+           "continuation_evaluations", "gait_knots_estimate", "tracking_feedback", "message",
+           "reused_from")
 # how the columns of an earlier run's cases.csv are read back (--reuse); the rest are text
 _BOOL_COLUMNS = ("captured", "joint_limits_violated", "path_found")
-_INT_COLUMNS = ("seed", "replans", "search_evaluations", "continuation_evaluations")
+_INT_COLUMNS = ("seed", "replans", "search_evaluations", "continuation_evaluations",
+                "gait_knots_estimate")
 _FLOAT_COLUMNS = ("capture_time_s", "base_attitude_change_rad", "max_abs_torque_nm",
                   "wall_time_s", "target_distance_m", "final_position_error_m",
                   "planned_miss_m", "approach_time_s", "follow_up_time_s",
@@ -310,6 +312,7 @@ def run_case(case: Case, strategy: str, params: dict | None = None) -> dict:
                     "base_attitude_change_rad": None, "joint_limits_violated": None,
                     "max_abs_torque_nm": None, "final_position_error_m": None,
                     "search_evaluations": None, "continuation_evaluations": None,
+                    "gait_knots_estimate": None,
                     "plan_law": None, "planned_base_turn_rad": None,
                     "tracking_feedback": None,
                     "wall_time_s": time.perf_counter() - started, "message": _one_line(exc)})
@@ -331,6 +334,7 @@ def run_case(case: Case, strategy: str, params: dict | None = None) -> dict:
                 "follow_up_time_s": m.get("follow_up_time_s"), "replans": m.get("replans"),
                 "search_evaluations": m.get("search_evaluations"),
                 "continuation_evaluations": m.get("continuation_evaluations"),
+                "gait_knots_estimate": m.get("gait_knots_estimate"),
                 "wall_time_s": m.get("wall_time_s", time.perf_counter() - started),
                 "message": (m.get("message") or "").splitlines()[0] if m.get("message") else ""})
     return row

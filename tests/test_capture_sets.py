@@ -425,8 +425,13 @@ def test_a_loop_gait_captures_where_the_transcription_stalls():
 
     alone, _ = plan(0, continuation_budget=0)
     assert not alone.found and alone.miss_m > 0.1
+    assert alone.gait_knots is None  # no gait ranked
     found, params = plan(3)
     assert found.found and found.starts_tried == params.restarts + 2
+    # the cheapest gait's estimate is what the search ranked: within the cap, and of the
+    # order of the steps the polished gait came out on
+    assert found.gait_knots is not None and found.gait_knots <= 4096
+    assert 0.25 < (len(found.knots) - 1) / found.gait_knots < 4
     assert found.miss_m < params.capture_tolerance / 10
     assert len(found.knots) - 1 > 48  # the loops: far more steps than the transcription's
     y = found.profile.y
@@ -491,8 +496,7 @@ def test_a_six_joint_law_past_its_stops_is_cleared_and_followed_up():
     # is the closer of the law's and that search's (which one wins depends on the search,
     # so on the machine's round-off; the rule does not)
     after = Transcription(kin, profile.y[-1], fine.rows, path.lower, path.upper, path.knots)
-    *_, after_miss, _, _, _, _ = search_path(after, goal, follow_up_params(params),
-                                             follow_up=False)
+    after_miss = search_path(after, goal, follow_up_params(params), follow_up=False).miss
     assert followed == min(law_miss, after_miss)
 
 

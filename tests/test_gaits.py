@@ -21,6 +21,7 @@ from reactionless.planning.gaits import (
     Gait,
     approach,
     coupling,
+    gait_candidates,
     loop_effects,
     loops,
     missing_motion,
@@ -29,6 +30,7 @@ from reactionless.planning.gaits import (
     reactionless_steps,
     ring,
     ring_steps,
+    solve_cheapest,
     steer,
     walk,
     within,
@@ -192,6 +194,31 @@ def test_steer_leaves_out_goal_configurations_that_were_not_found(paper_path):
     knots = steer(path, np.random.default_rng(0), every_other, sites=8, goals=4, tries=2,
                   max_knots=1500)
     assert knots is not None and len(calls) == 4
+    assert np.linalg.norm(path.end_effector(knots[-1:])[0] - goal) < 1e-4
+
+
+def test_gaits_beyond_the_cap_are_ranked_not_solved(paper_path):
+    """The ranking is cheapest first; under a cap below the cheapest, none is solved and
+    the report names the cheapest's estimate; under a cap above it, one is."""
+    path, kin = paper_path, paper_path.kin
+    y = path.y0.copy()
+    y[kin.na:] = [2.2, -0.6, 1.7]
+    goal = kin.terms(y).ee
+
+    def candidates():
+        return gait_candidates(path, np.random.default_rng(0),
+                               lambda q: goal_configuration(path, goal, q), sites=8, goals=2)
+
+    ranked = candidates()
+    estimates = [e for e, _ in ranked]
+    assert ranked and estimates == sorted(estimates)
+    said = []
+    cap = estimates[0] - 1
+    assert solve_cheapest(ranked, path, tries=2, max_knots=cap, say=said.append) is None
+    assert said == [f"capture loop gaits: none within {cap} knots (the cheapest about "
+                    f"{estimates[0]} knots)"]
+    knots = solve_cheapest(candidates(), path, tries=2, max_knots=1500)
+    assert knots is not None
     assert np.linalg.norm(path.end_effector(knots[-1:])[0] - goal) < 1e-4
 
 

@@ -266,17 +266,25 @@ def steer(path, rng: np.random.Generator, solve_goal, *,
           spent=lambda: False) -> np.ndarray | None:
     """Knots (K, n) rad of a reactionless gait to a goal configuration, or None.
 
+    :func:`gait_candidates` ranked, then :func:`solve_cheapest` on those within
+    ``max_knots``: up to ``tries`` solved by Newton on the areas. ``say(str)`` reports each
+    gait tried; once ``spent()`` is true no gait is begun (nor a Newton iteration of one)
+    and None is returned.
+    """
+    candidates = gait_candidates(path, rng, solve_goal, sites=sites, goals=goals, say=say)
+    return solve_cheapest(candidates, path, tries, max_knots, say, spent)
+
+
+def gait_candidates(path, rng: np.random.Generator, solve_goal, *, sites: int, goals: int,
+                    say=None) -> list[tuple[int, Gait]]:
+    """Site-goal pairs ``(knots estimate, gait)``, the cheapest first (possibly none).
+
     ``sites`` random sites (each where the approach from the start to a random draw ends,
     the approach within the limits) and ``goals`` goal configurations (the first nearest
     the start; ``solve_goal(q)`` the goal configuration nearest ``q``, None where none is
     found: left out) are paired; the pairs are ranked by the knots their loops need
-    (estimated from :func:`loop_effects`), and up to ``tries`` of those within
-    ``max_knots`` are solved by Newton on the areas: a pair whose gait, walked with the
-    estimated areas, leaves the joint limits (the approaches go straight through them) is
-    passed over without counting as a try, up to :data:`SCREENED_PAIRS` times ``tries``
-    pairs walked in all. Returns the first whose way left falls below
-    :data:`RESIDUAL_TOL`. ``say(str)`` reports each gait tried; once ``spent()`` is true
-    no gait is begun (nor a Newton iteration of one) and None is returned.
+    (estimated from :func:`loop_effects`; pairs whose areas exceed :data:`AREA_BOUND` are
+    left out). ``say(str)`` reports where there is no goal or no site.
     """
     def draw(scale):
         return np.where(path.limited, path.centre + scale * path.half * rng.uniform(-1, 1, path.n),
@@ -287,7 +295,7 @@ def steer(path, rng: np.random.Generator, solve_goal, *,
     if not goal_configs:
         if say is not None:
             say("capture loop gaits: no goal configuration found")
-        return None
+        return []
     missing = [missing_motion(path, g) for g in goal_configs]
     # a site is where the approach to a drawn configuration ends: there the loops are made
     legs = [approach(path, path.q0.copy(), draw(SITE_SPREAD)) for _ in range(sites)]
@@ -296,7 +304,7 @@ def steer(path, rng: np.random.Generator, solve_goal, *,
     if len(S) == 0:
         if say is not None:
             say("capture loop gaits: no site within the joint limits")
-        return None
+        return []
     effects = loop_effects(path, S)
     lo, hi = path.bounds(CLEARANCE)
     room = np.min(np.minimum(S - lo, hi - S), axis=1)  # inf where no joint is limited
@@ -313,21 +321,25 @@ def steer(path, rng: np.random.Generator, solve_goal, *,
             gait = Gait(site, g, areas, float(radius[i]))
             candidates.append((gait.knots_estimate(), gait))
     candidates.sort(key=lambda c: c[0])
-    if say is not None and (not candidates or candidates[0][0] > max_knots):
-        say("capture loop gaits: none within "
-            f"{max_knots} knots (the cheapest about "
-            f"{candidates[0][0] if candidates else 'inf'} knots)")
-    return _solve_cheapest([c for c in candidates if c[0] <= max_knots], path, tries,
-                           max_knots, say, spent)
+    if not candidates and say is not None:
+        say(f"capture loop gaits: none (every pair's areas beyond {AREA_BOUND:.0e} rad^2)")
+    return candidates
 
 
-def _solve_cheapest(candidates: list, path, tries: int, max_knots: int, say, spent
-                    ) -> np.ndarray | None:
-    """:func:`steer`'s last stage: Newton on the cheapest ``(estimate, gait)`` pairs.
+def solve_cheapest(candidates: list, path, tries: int, max_knots: int, say=None,
+                   spent=lambda: False) -> np.ndarray | None:
+    """Newton on the cheapest of :func:`gait_candidates`' pairs within ``max_knots``.
 
-    Pairs whose first walk leaves the limits are passed over (not counted as tries), up
-    to :data:`SCREENED_PAIRS` times ``tries`` walked in all.
+    Returns the knots (K, n) rad of the first gait whose way left falls below
+    :data:`RESIDUAL_TOL`, or None. A pair whose gait, walked with the estimated areas,
+    leaves the joint limits (the approaches go straight through them) is passed over
+    without counting as a try, up to :data:`SCREENED_PAIRS` times ``tries`` pairs walked
+    in all.
     """
+    if say is not None and candidates and candidates[0][0] > max_knots:
+        say(f"capture loop gaits: none within {max_knots} knots (the cheapest about "
+            f"{candidates[0][0]} knots)")
+    candidates = [c for c in candidates if c[0] <= max_knots]
     tried = skipped = 0
     for estimate, gait in candidates[: SCREENED_PAIRS * tries]:
         if spent() or tried >= tries:

@@ -66,11 +66,9 @@ PROFILE_STIFF_STEP = 2.5
 PROFILE_SAMPLES_PER_STEP, REFERENCE_KNOTS_PER_STEP = 8, 4
 
 
-
 def _bump(s):
     """``30 s^2 (1 - s)^2``: unit area, zero value and slope at both ends."""
     return 30.0 * s * s * (1.0 - s) ** 2
-
 
 
 def smoothstep(s):
@@ -78,11 +76,9 @@ def smoothstep(s):
     return s * s * s * (10.0 + s * (-15.0 + 6.0 * s))
 
 
-
 def _smoothstep_integral(x):
     """``int_0^x smoothstep``: ``2.5 x^4 - 3 x^5 + x^6``."""
     return x ** 4 * (2.5 + x * (-3.0 + x))
-
 
 
 def progress(s, ramp: float = 0.5):
@@ -106,7 +102,6 @@ def progress(s, ramp: float = 0.5):
                      np.where(s > 1.0 - ramp, 1.0 - c * ramp * _smoothstep_integral(down),
                               c * (s - 0.5 * ramp)))
     return sigma, rate
-
 
 
 @dataclass
@@ -297,7 +292,6 @@ class PathLaw:
         return law
 
 
-
 def line_turn(path: Transcription, q_end: np.ndarray, samples: int) -> float:
     """Largest base rotation (rad) along the straight joint line from the start to ``q_end``.
 
@@ -307,7 +301,6 @@ def line_turn(path: Transcription, q_end: np.ndarray, samples: int) -> float:
     line = np.linspace(path.q0, q_end, path.knots + 1)
     law = replace(path_law(path, line), exact=True)
     return profile_turn(path.kin, law.profile(path.kin, path.y0, samples))
-
 
 
 def path_law(path: Transcription, knots: np.ndarray) -> PathLaw:
@@ -323,7 +316,6 @@ def path_law(path: Transcription, knots: np.ndarray) -> PathLaw:
     ee = path.end_effector(spline(fine))[:, path.rows]
     ramp = min(0.5, RAMP_STEPS / (len(knots) - 1))
     return PathLaw(spline, make_interp_spline(fine, ee, k=3), path.reach, ramp)
-
 
 
 @dataclass
@@ -373,7 +365,6 @@ class AnchoredLaw(PathLaw):
                 ) -> Reference:
         """The profile the pieces made (computed once, by :func:`anchored_law`)."""
         return self.stored
-
 
 
 def anchored_law(path: Transcription, law: PathLaw, goal: np.ndarray, samples: int,
@@ -436,7 +427,6 @@ def anchored_law(path: Transcription, law: PathLaw, goal: np.ndarray, samples: i
                        pieces=tuple(pieces), cuts=np.array(cuts), stored=profile), evaluations
 
 
-
 def approach_law(kin: ZeroMomentumKinematics, y: np.ndarray, goal: np.ndarray,
                  rows: np.ndarray, reach: float) -> PathLaw:
     """The reactionless approach from reference vector ``y`` to ``goal`` (3,) m: a :class:`PathLaw`.
@@ -460,7 +450,6 @@ def approach_law(kin: ZeroMomentumKinematics, y: np.ndarray, goal: np.ndarray,
                    reach, band=APPROACH_BAND)
 
 
-
 def approach_radius(reach: float) -> float:
     """Distance from the target (m) within which a law's end is followed by the approach.
 
@@ -481,14 +470,12 @@ def profile_miss(kin: ZeroMomentumKinematics, profile: Reference, goal: np.ndarr
     return miss if profile_followed(kin, profile, lower, upper) else max(miss, enough)
 
 
-
 def profile_turn(kin: ZeroMomentumKinematics, profile: Reference) -> float:
     """Largest rotation (rad) of the base along a profile from its first attitude."""
     attitude = profile.y[:, : kin.na]
     if kin.planar:
         return float(np.max(np.abs(attitude[:, 0] - attitude[0, 0])))
     return attitude_change(normalised_quaternion(attitude))
-
 
 
 def profile_followed(kin: ZeroMomentumKinematics, profile: Reference, lower: np.ndarray,

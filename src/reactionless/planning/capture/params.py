@@ -10,13 +10,9 @@ import numpy as np
 import pydantic
 
 from reactionless.model.urdf import inertia_problem
-from reactionless.planning.absorption import (
-    DEFAULT_ABSORB_FREQUENCY,
-)
+from reactionless.planning.absorption import DEFAULT_ABSORB_FREQUENCY
 from reactionless.planning.base import StrategyParams
-from reactionless.planning.targets import (
-    DEFAULT_CAPTURE_TOLERANCE,
-)
+from reactionless.planning.targets import DEFAULT_CAPTURE_TOLERANCE
 
 DEFAULT_CAPTURE_RATE = 0.5  # rad/s, largest planned joint rate
 DEFAULT_KNOTS = 48
@@ -33,7 +29,6 @@ PATH_CLEARANCE = 0.005
 DEFAULT_GAITS = 3  # loop gaits solved at most when no start reaches the target
 DEFAULT_SEARCH_BUDGET = 2_000_000  # configurations evaluated by the search at most
 DEFAULT_CONTINUATION_BUDGET = 15_000_000  # configurations the continuation evaluates at most
-
 
 
 class CaptureParams(StrategyParams):

@@ -33,12 +33,8 @@ from reactionless.planning.capture.params import (
     PATH_CLEARANCE,
     CaptureParams,
 )
-from reactionless.planning.capture.search import (
-    search_path,
-)
-from reactionless.planning.capture.transcription import (
-    Transcription,
-)
+from reactionless.planning.capture.search import search_path
+from reactionless.planning.capture.transcription import Transcription
 from reactionless.planning.common import independent_rows, joint_limit_event
 from reactionless.planning.kinematics import ZeroMomentumKinematics
 from reactionless.planning.reference import Reference
@@ -76,7 +72,6 @@ MATCH_TIME_FACTOR = 4.0
 MATCH_FOLLOW = 0.5
 
 
-
 @dataclass(frozen=True)
 class CapturePlan:
     """The outcome of the search: the plan and what it took.
@@ -111,6 +106,8 @@ class CapturePlan:
     continuation_evaluations : int
         Configurations the search's continuation evaluated (apart from
         ``paths_evaluated``: :meth:`_Search.continued`).
+    gait_knots : int or None
+        The cheapest loop gait's estimated steps, where the search ranked gaits.
     """
 
     plan: Plan
@@ -127,6 +124,7 @@ class CapturePlan:
     intercept_plans: int = 1
     intercept_miss_m: float = 0.0
     continuation_evaluations: int = 0
+    gait_knots: int | None = None
 
     def reference(self, knot_dt: float) -> Reference:
         """The plan's reference in time, knots at most ``knot_dt`` s apart.
@@ -149,18 +147,15 @@ class CapturePlan:
         return plan.reference(knot_dt=knot_dt)
 
 
-
 def joint_bounds(model: FloatingBaseModel, margin: float) -> tuple[np.ndarray, np.ndarray]:
     """Joint position limits (n,) rad shrunk by ``margin``; +-inf where the model has none."""
     lower, upper = model.joint_limits
     return lower + margin, upper - margin
 
 
-
 def joint_rate_bounds(model: FloatingBaseModel, rate: float) -> np.ndarray:
     """Per-joint rate bound (n,) rad/s: ``rate``, or the model's rate limit where lower."""
     return np.minimum(np.full(model.n, float(rate)), model.joint_rate_limits)
-
 
 
 def plan_capture(model: FloatingBaseModel, initial: State, target: Target | np.ndarray,
@@ -196,7 +191,6 @@ def plan_capture(model: FloatingBaseModel, initial: State, target: Target | np.n
     return replace(best, intercept_plans=k)
 
 
-
 def intercept_aim(target: Target, t0: float, duration: float) -> tuple[float, np.ndarray]:
     """The next aim at a moving target, after a plan of ``duration`` s from ``t0`` (s).
 
@@ -209,7 +203,6 @@ def intercept_aim(target: Target, t0: float, duration: float) -> tuple[float, np
     return aim, np.asarray(target.position(t0 + aim), dtype=float)
 
 
-
 def _plan_to(model: FloatingBaseModel, initial: State, goal: np.ndarray,
              params: CaptureParams, t0: float, ctx: RunContext | None, *,
              at_least: float = 0.0) -> CapturePlan:
@@ -219,8 +212,8 @@ def _plan_to(model: FloatingBaseModel, initial: State, goal: np.ndarray,
     lower, upper = joint_bounds(model, params.limit_margin)
     path = Transcription(kin, y0, independent_rows(model), lower + PATH_CLEARANCE,
                          upper - PATH_CLEARANCE, params.knots)
-    knots, law, miss, profile, tried, evaluations, continued = search_path(path, goal, params,
-                                                                            ctx)
+    searched = search_path(path, goal, params, ctx)
+    knots, law, miss, profile = searched.knots, searched.law, searched.miss, searched.profile
     if miss >= params.capture_tolerance / 10.0:  # none found: stop where the closest comes nearest
         cut, cut_profile = closest_law(kin, law, profile, goal, path.rows,
                                        *joint_bounds(model, params.limit_margin))
@@ -231,9 +224,10 @@ def _plan_to(model: FloatingBaseModel, initial: State, goal: np.ndarray,
                          torque_limits=run_torque_limits(model, ctx), at_least=at_least)
     found = bool(miss < params.capture_tolerance / 10.0)
     path_miss = float(np.linalg.norm((kin.terms(profile.y[-1]).ee - goal)[path.rows]))
-    return CapturePlan(plan, knots, miss, found, T, tried, evaluations, law, profile,
-                       path_miss, goal, continuation_evaluations=continued)
-
+    return CapturePlan(plan, knots, miss, found, T, searched.starts_tried, searched.evaluations,
+                       law, profile, path_miss, goal,
+                       continuation_evaluations=searched.continuation_evaluations,
+                       gait_knots=searched.gait_knots)
 
 
 def unit_time_torques(model: FloatingBaseModel, kin: ZeroMomentumKinematics,
@@ -271,11 +265,9 @@ def unit_time_torques(model: FloatingBaseModel, kin: ZeroMomentumKinematics,
     return np.abs(tau).max(axis=0)
 
 
-
 def run_torque_limits(model: FloatingBaseModel, ctx: RunContext | None) -> np.ndarray | None:
     """The joint torque limits (n,) N m a plan is timed for: the run's, or the URDF's."""
     return torque_limits(model) if ctx is None else ctx.torque_limits(model)
-
 
 
 def timed_plan(model: FloatingBaseModel, kin: ZeroMomentumKinematics, y0: np.ndarray,
@@ -302,7 +294,6 @@ def timed_plan(model: FloatingBaseModel, kin: ZeroMomentumKinematics, y0: np.nda
                         end=t0 + T + params.settle_time), T
 
 
-
 def stopped_plan(model: FloatingBaseModel, kin: ZeroMomentumKinematics, y0: np.ndarray,
                  law: PathLaw, params: CaptureParams, *, t0: float, T: float, end: float
                  ) -> Plan:
@@ -322,7 +313,6 @@ def stopped_plan(model: FloatingBaseModel, kin: ZeroMomentumKinematics, y0: np.n
                 reactionless=not law.exact, stop_at_limits=True, max_step=law.max_step * T)
 
 
-
 def law_name(law: PathLaw) -> str:
     """The name of a plan's law in the metrics ``plan_law`` and ``plan_laws``.
 
@@ -330,7 +320,6 @@ def law_name(law: PathLaw) -> str:
     ``max_base_turn``), else ``"reactionless"``.
     """
     return "joint-path" if law.exact else "reactionless"
-
 
 
 def closest_law(kin: ZeroMomentumKinematics, law: PathLaw, profile: Reference,
@@ -367,7 +356,6 @@ def closest_law(kin: ZeroMomentumKinematics, law: PathLaw, profile: Reference,
                           f"the law stopped at progress {cut.end:.4g}")
 
 
-
 def plan_approach(model: FloatingBaseModel, state: State, goal: np.ndarray,
                   params: CaptureParams, *, t0: float,
                   ctx: RunContext | None = None, at_least: float = 0.0) -> CapturePlan:
@@ -389,7 +377,6 @@ def plan_approach(model: FloatingBaseModel, state: State, goal: np.ndarray,
                          torque_limits=run_torque_limits(model, ctx), at_least=at_least)
     return CapturePlan(plan, np.array([state.q, state.q]), miss, bool(miss < enough), T, 0, 0,
                        law, profile, goal=np.asarray(goal, dtype=float))
-
 
 
 @dataclass(frozen=True)
@@ -418,7 +405,6 @@ class StandoffTarget:
     def velocity(self, t):
         """The grasp point's velocity (3,) m/s (the offset's own rate is left out)."""
         return self.target.velocity(t)
-
 
 
 def plan_matching(model: FloatingBaseModel, state: State, target: Target,

@@ -48,12 +48,8 @@ from reactionless.planning.capture.plans import (
     run_torque_limits,
     timed_plan,
 )
-from reactionless.planning.capture.search import (
-    replan_params,
-)
-from reactionless.planning.capture.transcription import (
-    Transcription,
-)
+from reactionless.planning.capture.search import GAIT_MAX_KNOTS, replan_params
+from reactionless.planning.capture.transcription import Transcription
 from reactionless.planning.common import finish, independent_rows
 from reactionless.planning.kinematics import ZeroMomentumKinematics
 from reactionless.planning.targets import (
@@ -97,7 +93,6 @@ REPLANS, REPLAN_PROGRESS = 4, 0.5
 STALLED_TRACKING_STEPS, STALLED_STEPS_PER_KNOT = 20_000, 40
 
 
-
 def _matching_stage(model: FloatingBaseModel, result: SimulationResult, target: Target,
                     params: CaptureParams, ctx: RunContext, info: dict) -> SimulationResult:
     """The tracked run ``result`` with the matching stage from its end (:func:`plan_matching`).
@@ -120,7 +115,6 @@ def _matching_stage(model: FloatingBaseModel, result: SimulationResult, target: 
                       f"from there (it would end {matching.miss_m:.3g} m away)",
                       f"matching the target's velocity over {matching.duration_s:.2f} s")
     return result if second is None else SimulationResult.concatenate([result, second])
-
 
 
 def _approach_stage(model: FloatingBaseModel, result: SimulationResult, target: Target,
@@ -158,11 +152,9 @@ def _approach_stage(model: FloatingBaseModel, result: SimulationResult, target: 
     return result if second is None else SimulationResult.concatenate([result, second])
 
 
-
 def tracking_drift(run: SimulationResult) -> float:
     """Largest distance (rad) of a tracked run's joints from its reference, any joint and sample."""
     return float(np.max(np.abs(run.q - run.series[Q_REF])))
-
 
 
 def _drifted(run: SimulationResult, plan: Plan, ctx: RunContext) -> bool:
@@ -175,7 +167,6 @@ def _drifted(run: SimulationResult, plan: Plan, ctx: RunContext) -> bool:
             and run.status != "failed" and tracking_drift(run) > TRACKING_DRIFT)
 
 
-
 def _distance(model: FloatingBaseModel, run: SimulationResult, target: Target, i: int = -1
               ) -> float:
     """The end-effector's distance from the target at ``run``'s sample ``i`` (the end), m.
@@ -184,7 +175,6 @@ def _distance(model: FloatingBaseModel, run: SimulationResult, target: Target, i
     """
     rows = independent_rows(model)
     return float(np.linalg.norm((run.ee_position[i] - target.position(run.t[i]))[rows]))
-
 
 
 def _finished(model: FloatingBaseModel, result: SimulationResult, target: Target,
@@ -203,7 +193,6 @@ def _finished(model: FloatingBaseModel, result: SimulationResult, target: Target
     if result.status == "timeout":  # and the approach did not get there
         result = _replan_stages(model, result, target, params, ctx, info)
     return result
-
 
 
 def _tracked(model: FloatingBaseModel, result: SimulationResult, plan: CapturePlan, run: bool,
@@ -225,7 +214,6 @@ def _tracked(model: FloatingBaseModel, result: SimulationResult, plan: CapturePl
     return plan_and_track(model, result.final_state, plan.plan,
                           _bounded(ctx, plan.found, len(reference.t)), target=target,
                           tolerance=params.capture_tolerance, reference=reference)
-
 
 
 def _staged(model: FloatingBaseModel, initial: State, found: CapturePlan, target: Target,
@@ -276,7 +264,6 @@ def _staged(model: FloatingBaseModel, initial: State, found: CapturePlan, target
         Q = np.vstack([state.q, R[TRACK_STAGE_STEPS + 1:]])
     done = runs[0] if len(runs) == 1 else SimulationResult.concatenate(runs)
     return done.with_(info={**done.info, "tracking_stages": len(runs)})
-
 
 
 def _replan_stages(model: FloatingBaseModel, result: SimulationResult, target: Target,
@@ -341,7 +328,6 @@ def _replan_stages(model: FloatingBaseModel, result: SimulationResult, target: T
     return runs[0] if len(runs) == 1 else SimulationResult.concatenate(runs)
 
 
-
 def _bounded(ctx: RunContext, found: bool, knots: int) -> RunContext:
     """``ctx``, its DOP853 bounded for a plan not ``found`` whose reference has ``knots``.
 
@@ -354,7 +340,6 @@ def _bounded(ctx: RunContext, found: bool, knots: int) -> RunContext:
     return replace(ctx, integrator=replace(ctx.integrator, max_steps=steps))
 
 
-
 def capture_target(model: FloatingBaseModel, initial: State, params: CaptureParams) -> Target:
     """The target of a ``capture`` run: ``params.target`` at ``t = 0``, moving as set.
 
@@ -365,7 +350,6 @@ def capture_target(model: FloatingBaseModel, initial: State, params: CapturePara
     return moving_target(model, initial, point, velocity=params.target_velocity,
                          orbit_rate=params.target_orbit_rate, handle=params.target_handle,
                          spin=params.target_spin, inertia=params.target_inertia)
-
 
 
 @register("capture", CaptureParams,
@@ -397,6 +381,7 @@ def run_capture(model, initial, params: CaptureParams, ctx: RunContext):
             "planned_base_turn_rad": profile_turn(found.profile.kin, found.profile),
             "search_budget_spent": found.paths_evaluated >= params.search_budget,
             "continuation_evaluations": found.continuation_evaluations,
+            "gait_knots_estimate": found.gait_knots,
             "max_joint_rate_rad_s": params.max_joint_rate,
             "approach_start_error_m": None, "approach_planned_miss_m": None,
             "approach_time_s": None, "approach_duration_s": None,
@@ -429,6 +414,9 @@ def run_capture(model, initial, params: CaptureParams, ctx: RunContext):
         status = "stalled"
         message = (f"no reactionless path to the target found: the closest planned end point "
                    f"misses it by {found.miss_m:.3g} m")
+        if found.gait_knots is not None and found.gait_knots > GAIT_MAX_KNOTS:
+            message += (f"; reactionless loops to it would take about {found.gait_knots} "
+                        f"steps, beyond the {GAIT_MAX_KNOTS} of the longest gait tried")
         if info["search_budget_spent"]:
             message += (f"; the search stopped at its budget of {params.search_budget} "
                         "configurations ([strategy] search_budget)")
@@ -462,7 +450,6 @@ def run_capture(model, initial, params: CaptureParams, ctx: RunContext):
     return absorption_stage(done, target, params, ctx)
 
 
-
 def target_body(target: Target, params: CaptureParams, t: float) -> dict:
     """The target body of ``params`` at ``t`` (s), inertial frame.
 
@@ -476,7 +463,6 @@ def target_body(target: Target, params: CaptureParams, t: float) -> dict:
     v, w, handle, R = body_motion(target, t)
     return {"mass": mass, "moments": moments, "inertia": R @ np.diag(moments) @ R.T,
             "velocity": v, "angular_velocity": w, "handle": handle}
-
 
 
 def absorption_stage(result: SimulationResult, target: Target, params: CaptureParams,
@@ -520,7 +506,6 @@ def absorption_stage(result: SimulationResult, target: Target, params: CapturePa
                 payload_centre_m=weld.payload_centre.tolist(),
                 payload_inertia_kg_m2=weld.payload_inertia.tolist(), **absorption_metrics(held))
     return result.with_(info=info, absorption=held)
-
 
 
 def impact_metrics(result: SimulationResult, target: Target, params: CaptureParams) -> dict:

@@ -10,7 +10,7 @@ none gets there.
 
 from __future__ import annotations
 
-from dataclasses import replace
+from dataclasses import dataclass, replace
 
 import numpy as np
 from scipy.interpolate import make_interp_spline
@@ -42,7 +42,7 @@ from reactionless.planning.capture.transcription import (
     initial_paths,
     unrefined_jump,
 )
-from reactionless.planning.gaits import planes, steer
+from reactionless.planning.gaits import gait_candidates, planes, solve_cheapest
 from reactionless.planning.reference import Reference
 
 # and at most this share of what the straight joint line to the path's end turns the base
@@ -108,7 +108,6 @@ HOMOTOPY_SPLIT_STEP = 0.5 * CONTINUATION_REFINE_STEP
 HOMOTOPY_MAX_KNOTS = 2 * MAX_KNOTS
 
 
-
 def replan_params(params: CaptureParams, share: float) -> CaptureParams:
     """A later search's parameters: ``share`` of the budget, no loop gaits, no continuation.
 
@@ -120,11 +119,43 @@ def replan_params(params: CaptureParams, share: float) -> CaptureParams:
         "continuation_budget": 0})
 
 
+@dataclass(frozen=True)
+class SearchOutcome:
+    """What :func:`search_path` found.
+
+    Attributes
+    ----------
+    knots : ndarray (K + 1, n)
+        The path's knot angles, rad, the start first.
+    law : PathLaw
+    miss : float
+        Distance of the law's end (or its approach's) from the goal, m.
+    profile : Reference
+        The law integrated in ``s`` (:meth:`PathLaw.profile`).
+    starts_tried : int
+        Starts tried, gaits and a continuation that got there included.
+    evaluations : int
+        Configurations evaluated, counted against ``search_budget``.
+    continuation_evaluations : int
+        Configurations the continuation evaluated (against ``continuation_budget``).
+    gait_knots : int or None
+        The cheapest loop gait's estimated steps, where gaits were ranked (None: none was):
+        beyond :data:`GAIT_MAX_KNOTS` none is solved.
+    """
+
+    knots: np.ndarray
+    law: PathLaw
+    miss: float
+    profile: Reference
+    starts_tried: int
+    evaluations: int
+    continuation_evaluations: int
+    gait_knots: int | None = None
+
 
 def follow_up_params(params: CaptureParams) -> CaptureParams:
     """A follow-up search's parameters: :data:`FOLLOW_UP_SHARE` of the budget, as a re-plan's."""
     return replan_params(params, FOLLOW_UP_SHARE)
-
 
 
 def search_path(path: Transcription, goal: np.ndarray, params: CaptureParams,
@@ -155,10 +186,7 @@ def search_path(path: Transcription, goal: np.ndarray, params: CaptureParams,
     run plans again from the tracked state (:func:`_replan_stages`). The first path whose
     plan ends within ``capture_tolerance / 10`` is kept; the closest otherwise.
 
-    Returns the knot angles (K + 1, n) rad, the law, its miss (m), its profile (the
-    :class:`~reactionless.planning.reference.Reference` in ``s``), the starts tried (gaits
-    and a continuation that got there included), the configurations evaluated (counted
-    against ``search_budget``) and those the continuation evaluated.
+    Returns a :class:`SearchOutcome`.
     """
     search = _Search(path, goal, params, follow_up)
     for attempt in range(params.restarts + 1):
@@ -211,8 +239,8 @@ def search_path(path: Transcription, goal: np.ndarray, params: CaptureParams,
     if ref is None:  # no start solved: the closest law, run as it is
         law, miss, ref = search.profile(law)
     Q = law.spline(np.linspace(0.0, 1.0, len(law.spline.c)))  # a cleared path's knots
-    return Q, law, miss, ref, search.tried, search.evaluated(), search.continuation_evaluations
-
+    return SearchOutcome(Q, law, miss, ref, search.tried, search.evaluated(),
+                         search.continuation_evaluations, search.gait_knots)
 
 
 def refinement(knots: int, gait: bool = False) -> int:
@@ -229,7 +257,6 @@ def refinement(knots: int, gait: bool = False) -> int:
     return 2 if gait and knots * 2 <= 2 * GAIT_MAX_KNOTS else 1
 
 
-
 class _Search:
     """The state of :func:`search_path`: the best path so far and what it took."""
 
@@ -240,6 +267,7 @@ class _Search:
         self.tol = params.capture_tolerance / 1000.0
         self.enough = params.capture_tolerance / 10.0
         self.best, self.evaluations, self.tried = None, 0, 0
+        self.gait_knots: int | None = None  # the cheapest loop gait's estimated knots
         self.found = False  # a solved path whose plan ends within `enough` is kept
         self.continuation_evaluations = 0  # the continuation's, apart from the budget's count
         path.spent = self.spent
@@ -314,9 +342,10 @@ class _Search:
         if error >= FOLLOW_UP_RADIUS * path.reach or self.spent():
             return kept
         after = Transcription(path.kin, end, path.rows, path.lower, path.upper, path.knots)
-        *_, after_miss, _, _, evaluations, _ = search_path(
-            after, self.goal, follow_up_params(self.params), follow_up=False)
-        self.evaluations += evaluations
+        followed = search_path(after, self.goal, follow_up_params(self.params),
+                               follow_up=False)
+        after_miss = followed.miss
+        self.evaluations += followed.evaluations
         return (law, after_miss, ref) if after_miss < miss else kept
 
     def cleared(self, law: PathLaw, ref: Reference, lower: np.ndarray, upper: np.ndarray
@@ -517,15 +546,23 @@ class _Search:
         return solved and miss < self.enough
 
     def gait(self, ctx: RunContext | None) -> None:
-        """Try the loop gaits of :func:`reactionless.planning.gaits.steer`."""
+        """Try the loop gaits, keeping the cheapest one's estimated knots in ``gait_knots``.
+
+        :func:`reactionless.planning.gaits.gait_candidates` ranks them, and
+        :func:`~reactionless.planning.gaits.solve_cheapest` solves the cheapest within
+        :data:`GAIT_MAX_KNOTS`.
+        """
         path, goal = self.path, self.goal
         if ctx is not None:
             ctx.report(0.55, "searching a loop gait")
         sites = max(8, GAIT_PROBES // max(1, len(planes(path.n - path.m))))
-        knots = steer(path, self.rng, lambda q: gait_goal(path, goal, q, self.tol),
-                      sites=sites, goals=GAIT_GOALS, tries=self.params.gaits,
-                      max_knots=GAIT_MAX_KNOTS, say=None if ctx is None else ctx.say,
-                      spent=self.spent)
+        say = None if ctx is None else ctx.say
+        candidates = gait_candidates(path, self.rng, lambda q: gait_goal(path, goal, q, self.tol),
+                                     sites=sites, goals=GAIT_GOALS, say=say)
+        if candidates:
+            self.gait_knots = candidates[0][0]
+        knots = solve_cheapest(candidates, path, self.params.gaits, GAIT_MAX_KNOTS, say,
+                               self.spent)
         if knots is None:
             return
         self.tried += 1

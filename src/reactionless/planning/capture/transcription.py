@@ -19,9 +19,7 @@ from scipy.interpolate import make_interp_spline
 from scipy.optimize import least_squares
 from scipy.sparse.linalg import factorized
 
-from reactionless.planning.capture.params import (
-    DEFAULT_KNOTS,
-)
+from reactionless.planning.capture.params import DEFAULT_KNOTS
 from reactionless.planning.gaits import CLEARANCE as GAIT_CLEARANCE
 from reactionless.planning.kinematics import ZeroMomentumKinematics
 
@@ -56,7 +54,6 @@ CONTINUATION_LONGEST_STEP = 2 * CONTINUATION_REFINE_STEP
 # law follows the end-effector, whatever the joints do across the jump), so the rule holds
 # on arms without self-motion (Transcription.self_motion)
 JUMP_RATIO = 10.0
-
 
 
 @dataclass
@@ -355,7 +352,6 @@ class Transcription:
         return z
 
 
-
 def goal_configuration(path: Transcription, goal: np.ndarray, q_start: np.ndarray,
                        clearance: float = 0.0, x0: np.ndarray | None = None) -> np.ndarray:
     """Joint angles (n,) rad near ``q_start`` that put the end-effector on ``goal``.
@@ -373,7 +369,6 @@ def goal_configuration(path: Transcription, goal: np.ndarray, q_start: np.ndarra
         return np.concatenate([e, 1e-3 * (q - q_start)])
 
     return least_squares(miss, x0, bounds=(lo, hi), method="trf").x
-
 
 
 def reaching_configuration(path: Transcription, goal: np.ndarray, q_start: np.ndarray,
@@ -401,7 +396,6 @@ def reaching_configuration(path: Transcription, goal: np.ndarray, q_start: np.nd
     return min(found, key=lambda q: float(np.linalg.norm(q - q_start)), default=None)
 
 
-
 def gait_goal(path: Transcription, goal: np.ndarray, q_start: np.ndarray, tol: float
               ) -> np.ndarray | None:
     """A loop gait's goal configuration (n,) rad near ``q_start``, or None.
@@ -411,7 +405,6 @@ def gait_goal(path: Transcription, goal: np.ndarray, q_start: np.ndarray, tol: f
     knots keep clear of the bounds, so a goal on one makes every gait to it fail.
     """
     return reaching_configuration(path, goal, q_start, tol, (GAIT_GOAL_CLEARANCE, 0.0))
-
 
 
 def initial_paths(path: Transcription, goal: np.ndarray, rng: np.random.Generator,
@@ -442,7 +435,6 @@ def initial_paths(path: Transcription, goal: np.ndarray, rng: np.random.Generato
     return Q
 
 
-
 def jump(Q: np.ndarray) -> float:
     """The longest step (rad) of knots ``Q`` (K + 1, n) rad where it is a jump; 0 where none is.
 
@@ -454,7 +446,6 @@ def jump(Q: np.ndarray) -> float:
     if longest > max(CONTINUATION_LONGEST_STEP, JUMP_RATIO * float(np.median(steps))):
         return longest
     return 0.0
-
 
 
 def unrefined_jump(path: Transcription, Q: np.ndarray) -> float:
