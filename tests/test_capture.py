@@ -27,6 +27,7 @@ from reactionless.planning.capture.laws import (
     approach_law,
     line_turn,
     path_law,
+    profile_miss,
     profile_turn,
     progress,
     smoothstep,
@@ -267,7 +268,8 @@ def test_a_solved_path_that_jumps_is_not_refined(paper, monkeypatch):
     path, goal, params = _paper_path(paper, 12)
     assert not path.self_motion
     # it misses
-    monkeypatch.setattr(_Search, "profile", lambda self, law, solved=False: (law, 1.0, None))
+    monkeypatch.setattr(_Search, "profile",
+                        lambda self, law, solved=False, follow=True: (law, 1.0, None))
     smooth = np.linspace(path.q0, path.q0 + 0.3, 13)
     broken = smooth.copy()
     broken[7:] += np.array([1.5, -1.5, 1.5])
@@ -277,9 +279,33 @@ def test_a_solved_path_that_jumps_is_not_refined(paper, monkeypatch):
         polished.append(self.knots), polish(self, *a, **k))[1])
     for Q, refined in ((smooth, [48]), (broken, [])):
         polished.clear()
-        *_, steps = _Search(path, goal, params).settle(path, Q, True)
+        *_, steps = _Search(path, goal, params, follow_up=False).settle(path, Q, True)
         assert polished[:1] == refined
         assert refined or steps == 12
+
+
+def test_a_law_that_misses_is_refined_before_a_follow_up_stands_in(paper, monkeypatch):
+    """A solved path whose law misses is refined first, each refinement judged by its
+    law's own plan; only where the finest law still misses does the follow-up's estimate
+    from its end become the miss (a follow-up from far off is no plan that gets there)."""
+    path, goal, params = _paper_path(paper, 12)
+    smooth = np.linspace(path.q0, path.q0 + 0.3, 13)
+    followed = []
+
+    def follow_up(self, law, miss, ref, lower, upper):
+        followed.append(len(law.spline.c) - 1)
+        return law, 0.0, ref
+
+    monkeypatch.setattr(_Search, "followed_up", follow_up)
+    for fine_miss, steps_kept, calls in ((0.0, 48, []), (1.0, 12, [12])):
+        # the law's own plan: 1 m off on 12 steps, `fine_miss` on the refined ones
+        monkeypatch.setattr(_Search, "profile", lambda self, law, solved=False, follow=True,
+                            fine_miss=fine_miss: (law, 1.0 if len(law.spline.c) <= 13
+                                                  else fine_miss, "profile"))
+        followed.clear()
+        _, law, miss, _, steps = _Search(path, goal, params).settle(path, smooth, True)
+        assert (steps, followed) == (steps_kept, calls)
+        assert miss == 0.0
 
 
 def test_the_joint_path_is_not_run_on_a_solved_path_that_jumps(paper, monkeypatch):
@@ -309,13 +335,14 @@ def test_a_carried_path_is_refined_within_the_continuation_budget(paper, monkeyp
     there within theirs (refined, the cost counted there and not in the search's)."""
     path, goal, params = _paper_path(paper, 12)
     params = params.model_copy(update={"search_budget": 1})
-    monkeypatch.setattr(_Search, "profile", lambda self, law, solved=False: (law, 1.0, None))
+    monkeypatch.setattr(_Search, "profile",
+                        lambda self, law, solved=False, follow=True: (law, 1.0, None))
     polished = []
     polish = Transcription.polish
     monkeypatch.setattr(Transcription, "polish", lambda self, *a, **k: (
         polished.append(self.knots), polish(self, *a, **k))[1])
     Q = np.linspace(path.q0, path.q0 + 0.3, 13)
-    search = _Search(path, goal, params)
+    search = _Search(path, goal, params, follow_up=False)
     search.evaluations = 1
     assert search.spent() and not search.continuation_spent()
     search.settle(path, Q, True)
@@ -466,6 +493,10 @@ def test_capture_in_full_dynamics_keeps_the_base_still(paper, q_goal):
     if g["captured"]:
         assert m["base_attitude_change_rad"] * 100 < g["base_attitude_change_rad"]
     assert m["path_found"] and m["planned_miss_m"] < 1e-4
+    # momentum is conserved relative to what the joints carry, though their sum (the
+    # coupling momentum, the scale of a motion that turns the base) is round-off here
+    assert m["peak_coupling_momentum_nms"] < 1e-6
+    assert m["momentum_drift_rel"] < 1e-7 and g["momentum_drift_rel"] < 1e-7
 
 
 def _search(model, start, goal, **settings):
@@ -947,6 +978,13 @@ def test_a_law_that_comes_closest_part_way_stops_there_at_rest(paper):
     assert early.end < cut.end
     qe = early_profile.y[:, kin.na:]
     assert np.all(qe[:, j] >= low[j] - 1e-3) and np.all(qe[:, j] <= top[j] + 1e-3)
+    # the search's miss of a law that leaves the stops is that of the plan stopped so, not
+    # the distance from where the law ends
+    stopped = float(np.linalg.norm((kin.terms(early_profile.y[-1]).ee - goal)[path.rows]))
+    beyond = float(np.linalg.norm((kin.terms(whole.y[-1]).ee - goal)[path.rows]))
+    assert stopped > 1e-3 and abs(stopped - beyond) > 1e-3
+    assert profile_miss(kin, whole, goal, path.rows, low, top, 1e-3) == pytest.approx(stopped)
+    assert profile_miss(kin, whole, goal, path.rows, lower, upper, 1e-3) == pytest.approx(beyond)
     end = kin.terms(whole.y[-1]).ee
     assert closest_law(kin, law, whole, end, path.rows, lower, upper)[0] is law
 

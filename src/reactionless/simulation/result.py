@@ -109,7 +109,10 @@ class SimulationResult:
     ``coupling_momentum`` (N, 3) ``H~bm qd`` of eq. (3) padded to 3 components (z only for
     planar), kg m^2/s, the angular momentum the arm's motion would push into the base;
     ``joint_linear_momentum`` (N, 3) ``J_T qd``, kg m/s, the joints' share of the linear
-    momentum (a scale for drift).
+    momentum. The metric ``momentum_drift_rel`` is the drift of ``P`` and ``L_G`` over the
+    momenta the joints' rates carry each (``|A_j| |qd_j|`` summed over the joints, ``A_j``
+    joint ``j``'s column of the centroidal momentum map), or the initial momentum where
+    that is larger.
     """
 
     model: FloatingBaseModel
@@ -244,8 +247,13 @@ class SimulationResult:
     @cached_property
     def metrics(self) -> dict:
         """Scalar metrics of the run (JSON-ready), including the strategy's ``info``."""
-        P_scale = max(max_norm(self.joint_linear_momentum), np.linalg.norm(self.linear_momentum[0]))
-        L_scale = max(max_norm(self.coupling_momentum), np.linalg.norm(self.angular_momentum[0]))
+        # the momenta the joints' rates carry each (in a reactionless motion their sum, the
+        # coupling momentum, is round-off), or the initial momentum, whichever is larger
+        each = self._derived["joint_momentum_scale"]
+        P_scale = max(float(np.max(each[:, 0], initial=0.0)),
+                      np.linalg.norm(self.linear_momentum[0]))
+        L_scale = max(float(np.max(each[:, 1], initial=0.0)), max_norm(self.coupling_momentum),
+                      np.linalg.norm(self.angular_momentum[0]))
         w = self.base_angular_velocity
         out = {
             "status": self.status,
@@ -372,9 +380,16 @@ def derived_series(model: FloatingBaseModel, Q: np.ndarray, V: np.ndarray) -> di
     rows = model.angular_rows
     coupling = np.zeros((N, 3))
     coupling[:, rows - 3] = np.einsum("kij,kj->ki", Ag[:, rows, nb:], qd)
+    # what each joint's rate alone carries, linear and angular (the arm's momenta before
+    # they cancel, as they do in a reactionless motion): the scale of the momentum drift
+    each = np.abs(qd)[:, None, :]
+    scale = np.stack([(np.linalg.norm(Ag[:, :3, nb:], axis=1) * each[:, 0]).sum(axis=1),
+                      (np.linalg.norm(Ag[:, rows, nb:], axis=1) * each[:, 0]).sum(axis=1)],
+                     axis=1)
     return {"ee_position": ee, "linear_momentum": h[:, :3], "angular_momentum": h[:, 3:],
             "coupling_momentum": coupling,
-            "joint_linear_momentum": np.einsum("kij,kj->ki", Ag[:, :3, nb:], qd)}
+            "joint_linear_momentum": np.einsum("kij,kj->ki", Ag[:, :3, nb:], qd),
+            "joint_momentum_scale": scale}
 
 
 def _normalised(model: FloatingBaseModel, Q: np.ndarray) -> np.ndarray:

@@ -4,7 +4,8 @@ A law (:class:`PathLaw`, :class:`AnchoredLaw`, :func:`approach_law`) integrates 
 in the reaction null space (eq. 13's projector) along the path's progress ``sigma(s)``
 (:func:`progress`); its profile (DOP853 in ``s``) is what a plan becomes once timed.
 :func:`profile_miss`, :func:`profile_turn` and :func:`profile_followed` measure a profile:
-its end-effector miss (m), the base turn (rad) and whether it keeps within the stops.
+its plan's end-effector miss (m), the base turn (rad) and whether it keeps within the stops
+(:func:`closest_sample`: where a plan that leaves them is stopped).
 """
 
 from __future__ import annotations
@@ -64,6 +65,8 @@ PROFILE_STIFF_STEP = 2.5
 # least: tracked, a 192-step, 18 s satellite-7dof plan ended 6.8 cm off with 1 knot a step
 # (and 200 samples), 9.3 cm with 4 knots and 200 samples, 2.6 mm with 4 knots and 8 samples
 PROFILE_SAMPLES_PER_STEP, REFERENCE_KNOTS_PER_STEP = 8, 4
+# rad: a plan that found no path stops this far inside the stops at least (closest_sample)
+STOP_CLEARANCE = 1e-3
 
 
 def _bump(s):
@@ -458,16 +461,39 @@ def approach_radius(reach: float) -> float:
     return APPROACH_RADIUS * max(reach, 0.1)
 
 
+def closest_sample(kin: ZeroMomentumKinematics, profile: Reference, goal: np.ndarray,
+                   rows: np.ndarray, lower: np.ndarray, upper: np.ndarray
+                   ) -> tuple[int, float]:
+    """The sample of a law's profile where a plan stopped short of the stops comes closest.
+
+    Among the samples before the profile first comes within :data:`STOP_CLEARANCE` of the
+    joint bounds ``lower``, ``upper`` (n,) rad (a plan integrated to its own tolerance must
+    not meet them: it would stop there at speed), the one whose end-effector is closest to
+    ``goal`` (3,) m in ``rows``. Returns its index and that distance (m); the first sample
+    where even that one is not within them (the distance there).
+    """
+    q = profile.y[:, kin.na:]
+    inner = np.all((q >= lower + STOP_CLEARANCE) & (q <= upper - STOP_CLEARANCE), axis=1)
+    within = np.cumprod(inner).astype(bool)
+    within[0] = True
+    distance = np.linalg.norm((kin.terms(profile.y).ee - goal)[:, rows], axis=1)
+    i = int(np.argmin(np.where(within, distance, np.inf)))
+    return i, float(distance[i])
+
+
 def profile_miss(kin: ZeroMomentumKinematics, profile: Reference, goal: np.ndarray,
                  rows: np.ndarray, lower: np.ndarray, upper: np.ndarray, enough: float
                  ) -> float:
-    """Distance (m) of a law's profile's end from ``goal`` in ``rows``.
+    """Distance (m) from ``goal`` in ``rows`` of the plan a law's profile makes.
 
-    At least ``enough`` (never good enough) where the profile ended early
-    (:meth:`PathLaw.profile`) or leaves the joint bounds ``lower``, ``upper`` (n,) rad.
+    The profile's end where it runs to its end within the joint bounds ``lower``,
+    ``upper`` (n,) rad; where it ended early (:meth:`PathLaw.profile`) or leaves them, the
+    plan is stopped where it comes closest before that (:func:`closest_sample`), and the
+    miss is that distance, at least ``enough`` (never good enough).
     """
-    miss = float(np.linalg.norm((kin.terms(profile.y[-1]).ee - goal)[rows]))
-    return miss if profile_followed(kin, profile, lower, upper) else max(miss, enough)
+    if profile_followed(kin, profile, lower, upper):
+        return float(np.linalg.norm((kin.terms(profile.y[-1]).ee - goal)[rows]))
+    return max(closest_sample(kin, profile, goal, rows, lower, upper)[1], enough)
 
 
 def profile_turn(kin: ZeroMomentumKinematics, profile: Reference) -> float:

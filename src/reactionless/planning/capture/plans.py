@@ -25,6 +25,7 @@ from reactionless.planning.capture.laws import (
     REFERENCE_KNOTS_PER_STEP,
     PathLaw,
     approach_law,
+    closest_sample,
     profile_miss,
     progress,
     smoothstep,
@@ -56,8 +57,6 @@ TORQUE_SHARE = 0.5
 # seed 41 case 0: 4.7x / 5.9x the samples' peak at 4x / 16x, and the run saturated)
 TORQUE_RESAMPLING = 8
 TORQUE_SAMPLES = 20_000
-# rad: a plan that found no path stops this far inside the stops at least (closest_law)
-STOP_CLEARANCE = 1e-3
 #: Searches at most to aim a plan at a moving target's position at the plan's end.
 INTERCEPT_PLANS = 3
 #: An intercept's next plan lasts this many times the last one at least (:func:`intercept_aim`).
@@ -327,24 +326,19 @@ def closest_law(kin: ZeroMomentumKinematics, law: PathLaw, profile: Reference,
                 ) -> tuple[PathLaw, Reference]:
     """``law`` stopped, at rest, where its profile comes closest to ``goal`` (3,) m.
 
-    Among the profile's samples before it first comes within :data:`STOP_CLEARANCE` of the
-    stops ``lower``, ``upper`` (n,) rad (the plan in time, integrated to its own tolerance,
-    must not meet them: it would stop there at speed), or ends early
-    (:meth:`PathLaw.profile`), the closest to the goal in ``rows``; the law with its
-    :attr:`PathLaw.end` there (the same motion up to that point) and its profile: the
-    given profile's prefix, retimed (its cubic Hermite at the same progress, the law's
-    rates there), not integrated again (a wild law's integration errors grow, and a second
-    profile can leave the stops before the first did). ``(law, profile)`` as given where
-    that is the profile's end (or its start). A plan that finds no path then ends at rest,
-    within the stops, as near as its path comes: where a re-plan from the tracked state
-    can take over (:func:`_replan_stages`).
+    At the sample :func:`closest_sample` picks (before the profile first comes within
+    :data:`STOP_CLEARANCE` of the stops ``lower``, ``upper`` (n,) rad, or ends early:
+    :meth:`PathLaw.profile`), the law with its :attr:`PathLaw.end` there (the same motion
+    up to that point) and its profile: the given profile's prefix, retimed (its cubic
+    Hermite at the same progress, the law's rates there), not integrated again (a wild
+    law's integration errors grow, and a second profile can leave the stops before the
+    first did). ``(law, profile)`` as given where that is the profile's end (or its
+    start). A plan that finds no path then ends at rest, within the stops, as near as its
+    path comes: where a re-plan from the tracked state can take over
+    (:func:`_replan_stages`).
     """
-    q = profile.y[:, kin.na:]
-    inner = np.all((q >= lower + STOP_CLEARANCE) & (q <= upper - STOP_CLEARANCE), axis=1)
-    within = np.cumprod(inner).astype(bool)
-    distance = np.linalg.norm((kin.terms(profile.y).ee - goal)[:, rows], axis=1)
-    i = int(np.argmin(np.where(within, distance, np.inf)))
-    if i == 0 or (i == len(distance) - 1 and profile.status != "failed"):
+    i = closest_sample(kin, profile, goal, rows, lower, upper)[0]
+    if i == 0 or (i == len(profile.t) - 1 and profile.status != "failed"):
         return law, profile
     cut = replace(law, end=law.end * float(progress(profile.t[i], law.ramp)[0]))
     s = profile.t

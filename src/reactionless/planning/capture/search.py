@@ -284,7 +284,8 @@ class _Search:
         extra = active.evaluations if active is not None and active is not self.path else 0
         return self.evaluated() + extra >= self.params.search_budget
 
-    def profile(self, law: PathLaw, solved: bool = False) -> tuple[PathLaw, float, Reference]:
+    def profile(self, law: PathLaw, solved: bool = False, follow: bool = True
+                ) -> tuple[PathLaw, float, Reference]:
         """The law in ``s``, the miss (m) of the plan it makes and its profile.
 
         The law that follows the end-effector first; where it misses by
@@ -299,7 +300,7 @@ class _Search:
         rest of the way there without turning the base. Where neither gets there and the
         law's path is ``solved`` (exact, on the target), the end-effector law run in pieces
         (:func:`anchored_law`, its configurations counted in the search's) is taken if it
-        does; else a follow-up (:meth:`followed_up`).
+        does; else, with ``follow``, a follow-up (:meth:`followed_up`).
         """
         best, kin = None, self.path.kin
         lower, upper = self.path.bounds(-PATH_CLEARANCE)
@@ -317,7 +318,7 @@ class _Search:
             self.evaluations += evaluations
             if anchored is not None and (miss := judged(anchored.stored)) < self.enough:
                 return anchored, miss, anchored.stored
-        if self.follow_up and best[1] >= self.enough:
+        if follow and self.follow_up and best[1] >= self.enough:
             best = self.followed_up(*best, lower, upper)
         return best
 
@@ -478,10 +479,16 @@ class _Search:
                continued: bool = False):
         """The law of knots ``Q`` of ``current``, refined while its law misses.
 
-        ``gait``: ``Q`` is a loop gait's path (:func:`refinement`). No refinement is begun
-        once the budget is spent (with ``continued``, a path the homotopy or the
-        continuation carried there, theirs: the refinements counted in
-        ``continuation_evaluations``), nor on a path with an :func:`unrefined_jump`.
+        The refinements are judged by the law's own plan; where the finest still misses,
+        its miss is the follow-up's where that is closer (:meth:`followed_up`: an estimate,
+        the run plans again from the tracked state), so that a follow-up from a law that
+        ends far off does not stand in for a refinement whose law gets there (on
+        ``satellite-7dof`` a 48-step law ended 0.65 m off, the follow-up's estimate 4e-6 m,
+        and its tracking 0.56 m off). ``gait``: ``Q`` is a loop gait's path
+        (:func:`refinement`). No refinement is begun once the budget is spent (with
+        ``continued``, a path the homotopy or the continuation carried there, theirs: the
+        refinements counted in ``continuation_evaluations``), nor on a path with an
+        :func:`unrefined_jump`.
 
         Returns the knots, the law, its miss (m; inf if not solved), its profile (None if
         not solved) and the steps of the transcription it came from.
@@ -489,7 +496,7 @@ class _Search:
         law, miss, ref = path_law(current, Q), np.inf, None
         spent = self.continuation_spent if continued else self.spent
         if solved:
-            law, miss, ref = self.profile(law, solved=True)
+            law, miss, ref = self.profile(law, solved=True, follow=False)
         while (solved and miss >= self.enough and refinement(current.knots, gait) > 1
                and not spent() and not unrefined_jump(current, Q)):
             fine = current.refined(current.knots * refinement(current.knots, gait))
@@ -499,10 +506,13 @@ class _Search:
             if not (miss_f < self.tol and coupling_f < COUPLING_TOL):
                 break
             law_f = path_law(fine, Qf)
-            law_f, miss_f, ref_f = self.profile(law_f, solved=True)
+            law_f, miss_f, ref_f = self.profile(law_f, solved=True, follow=False)
             if miss_f >= miss:
                 break
             current, Q, law, miss, ref = fine, Qf, law_f, miss_f, ref_f
+        if solved and miss >= self.enough and self.follow_up:
+            # the follow-up's estimate only once the law itself, refined, does not get there
+            law, miss, ref = self.followed_up(law, miss, ref, *self.path.bounds(-PATH_CLEARANCE))
         return Q, law, miss, ref, current.knots
 
     def fall_back(self, ctx: RunContext | None) -> None:
