@@ -202,7 +202,12 @@ def search_path(path: Transcription, goal: np.ndarray, params: CaptureParams,
             current, Q, miss, coupling = search.rescue(Q, miss, coupling)
             solved = miss < search.tol and coupling < COUPLING_TOL
             rescued = f" on {current.knots} steps" if solved else ""
-        Q, law, law_miss, ref, steps = search.settle(current, Q, solved)
+        # each start refines its path within its share of the budget, the unspent shares
+        # of those before it included (on the Panda a start refined to 768 steps spent
+        # the whole budget, and the start after it that solves on 48 was never tried)
+        Q, law, law_miss, ref, steps = search.settle(
+            current, Q, solved,
+            until=params.search_budget * (attempt + 1) / (params.restarts + 1))
         if ctx is not None:
             ctx.say(f"capture search start {attempt}: transcription "
                     f"{'solved' + rescued if solved else 'not solved'} (coupling residual "
@@ -476,19 +481,22 @@ class _Search:
             self.evaluations += solved.evaluations
 
     def settle(self, current: Transcription, Q: np.ndarray, solved: bool, gait: bool = False,
-               continued: bool = False):
+               continued: bool = False, until: float | None = None):
         """The law of knots ``Q`` of ``current``, refined while its law misses.
 
         The refinements are judged by the law's own plan; where the finest still misses,
-        its miss is the follow-up's where that is closer (:meth:`followed_up`: an estimate,
-        the run plans again from the tracked state), so that a follow-up from a law that
-        ends far off does not stand in for a refinement whose law gets there (on
-        ``satellite-7dof`` a 48-step law ended 0.65 m off, the follow-up's estimate 4e-6 m,
-        and its tracking 0.56 m off). ``gait``: ``Q`` is a loop gait's path
+        the miss is a follow-up's where that is closer (:meth:`followed_up`: an estimate,
+        the run plans again from the tracked state), from the finest law's end first and
+        then from the coarser ones' (on the Panda a 192-step law's follow-up got there, the
+        768-step one's, 0.16 m off, did not), so that a follow-up from a law that ends far
+        off does not stand in for a refinement whose law gets there (on ``satellite-7dof``
+        a 48-step law ended 0.65 m off, the follow-up's estimate 4e-6 m, and its tracking
+        0.56 m off). ``gait``: ``Q`` is a loop gait's path
         (:func:`refinement`). No refinement is begun once the budget is spent (with
         ``continued``, a path the homotopy or the continuation carried there, theirs: the
         refinements counted in ``continuation_evaluations``), nor on a path with an
-        :func:`unrefined_jump`.
+        :func:`unrefined_jump`, nor once the search has evaluated ``until`` configurations
+        (a start's share of the budget: the starts after it get theirs).
 
         Returns the knots, the law, its miss (m; inf if not solved), its profile (None if
         not solved) and the steps of the transcription it came from.
@@ -497,8 +505,10 @@ class _Search:
         spent = self.continuation_spent if continued else self.spent
         if solved:
             law, miss, ref = self.profile(law, solved=True, follow=False)
+        levels = [(current, Q, law, miss, ref)]
         while (solved and miss >= self.enough and refinement(current.knots, gait) > 1
-               and not spent() and not unrefined_jump(current, Q)):
+               and not spent() and not unrefined_jump(current, Q)
+               and (until is None or self.evaluated() < until)):
             fine = current.refined(current.knots * refinement(current.knots, gait))
             Qf, miss_f, coupling_f = fine.polish(self.goal, fine.resample(Q), tol=self.tol,
                                                  iterations=POLISH_ITERATIONS)
@@ -510,9 +520,19 @@ class _Search:
             if miss_f >= miss:
                 break
             current, Q, law, miss, ref = fine, Qf, law_f, miss_f, ref_f
+            levels.append((current, Q, law, miss, ref))
         if solved and miss >= self.enough and self.follow_up:
-            # the follow-up's estimate only once the law itself, refined, does not get there
-            law, miss, ref = self.followed_up(law, miss, ref, *self.path.bounds(-PATH_CLEARANCE))
+            # the follow-ups' estimates only once the law itself, refined, does not get
+            # there: from the finest law's end first, then the coarser ones'
+            bounds = self.path.bounds(-PATH_CLEARANCE)
+            for level, (current_k, Q_k, law_k, miss_k, ref_k) in enumerate(reversed(levels)):
+                if level > 0 and self.spent():
+                    break
+                law_k, followed, ref_k = self.followed_up(law_k, miss_k, ref_k, *bounds)
+                if followed < miss:
+                    current, Q, law, miss, ref = current_k, Q_k, law_k, followed, ref_k
+                if miss < self.enough:
+                    break
         return Q, law, miss, ref, current.knots
 
     def fall_back(self, ctx: RunContext | None) -> None:
