@@ -28,11 +28,12 @@ directly instead of growing it greedily (HDC) or along a straight line (task spa
   them (it often stalls a few iterations short, or needs finer steps for its loops). A
   solved path whose law (below) misses the target is solved again on
   :data:`REFINE_FACTOR` (or 2) times the steps from its own spline (mesh refinement, up to
-  :data:`MAX_KNOTS` steps): what the midpoint rule leaves of eq. (3) between the knots
-  falls with the square of the step. On an arm without self-motion a path with a
-  :func:`jump` (one step far longer than the others: the midpoint rule holds across it, no
-  continuous path is near) is not refined: its refinement keeps the jump (on a redundant arm
-  the end-effector law needs no continuous joint path, and a refined one can get there).
+  :data:`MAX_KNOTS` steps, each start within its share of the budget): what the midpoint
+  rule leaves of eq. (3) between the knots falls with the square of the step. On an arm
+  without self-motion a path with a :func:`jump` (one step far longer than the others: the
+  midpoint rule holds across it, no continuous path is near) is not refined: its refinement
+  keeps the jump (on a redundant arm the end-effector law needs no continuous joint path,
+  and a refined one can get there).
 * **Joint path.** A solved path can pass close to a singularity of ``J_g P`` (on an arm
   without self-motion, a 6-joint one, the end-effector then moves in two directions only),
   where neither law follows it: they end tenths of a metre off. Where no start's law gets
@@ -88,8 +89,9 @@ directly instead of growing it greedily (HDC) or along a straight line (task spa
   approach meets a fold of the end-effector's reactionless map it cannot finish. A law
   that ends within :data:`FOLLOW_UP_RADIUS` of the reach is then followed by a search from
   its end (a short path, whose law drifts little; :data:`FOLLOW_UP_SHARE` of the budget),
-  and the search takes that search's miss as the plan's; a law that drifts past the joint
-  stops (its path runs along a limit) is first tried on its path polished
+  and the search takes that search's miss as the plan's (once the law's refinements do not
+  get there: a follow-up's estimate from far off is no plan that does); a law that drifts
+  past the joint stops (its path runs along a limit) is first tried on its path polished
   :data:`CLEARANCE_FACTOR` times that excess farther from them.
 * **Planning again.** A plan is an estimate of where the arm goes: a long path's law, and
   its tracking, drift. Where the tracked arm ends, at rest, off the target (the approach

@@ -171,7 +171,8 @@ def search_path(path: Transcription, goal: np.ndarray, params: CaptureParams,
     ``capture_tolerance / 10`` or more (the midpoint rule's residual between the knots adds
     up along a long path), the path is solved again on :data:`REFINE_FACTOR` times the
     steps, from its own spline (:meth:`Transcription.polish`), up to :data:`MAX_KNOTS`
-    steps. When no start gives a law within ``capture_tolerance / 10``, the joints run
+    steps, each start within its share of ``search_budget`` (:meth:`_Search.settle`).
+    When no start gives a law within ``capture_tolerance / 10``, the joints run
     along the closest solved path within ``max_base_turn`` (:meth:`_Search.fall_back`);
     where that does not get there either, loop gaits
     (:func:`reactionless.planning.gaits.steer`, ``params.gaits`` of them at most) give
@@ -182,7 +183,8 @@ def search_path(path: Transcription, goal: np.ndarray, params: CaptureParams,
     exact (on an arm with self-motion, :attr:`Transcription.self_motion`, these come
     before the gaits). A law that ends off the goal, near it,
     where the approach does not get there, is followed by a search from its end
-    (:meth:`_Search.followed_up`, with ``follow_up``), whose miss is then the plan's: the
+    (:meth:`_Search.followed_up`, with ``follow_up``; once its refinements do not get
+    there), whose miss is then the plan's: the
     run plans again from the tracked state (:func:`_replan_stages`). The first path whose
     plan ends within ``capture_tolerance / 10`` is kept; the closest otherwise.
 
