@@ -282,6 +282,11 @@ def test_a_solved_path_that_jumps_is_not_refined(paper, monkeypatch):
         *_, steps = _Search(path, goal, params, follow_up=False).settle(path, Q, True)
         assert polished[:1] == refined
         assert refined or steps == 12
+    # nor once the search has evaluated a start's share of the budget
+    polished.clear()
+    search = _Search(path, goal, params, follow_up=False)
+    *_, steps = search.settle(path, smooth, True, until=search.evaluated())
+    assert polished == [] and steps == 12
 
 
 def test_a_law_that_misses_is_refined_before_a_follow_up_stands_in(paper, monkeypatch):
