@@ -688,12 +688,14 @@ def test_a_stalled_straight_line_is_followed_by_the_joint_space_route(paper, mon
     assert np.linalg.norm(routes[0][1] - routes[1][1]) > 0.05
 
 
-@pytest.mark.parametrize("name,first", [("paper-planar3", "gait"),
-                                         ("satellite-7dof", "continuation")])
-def test_the_continuation_comes_before_the_gaits_on_arms_with_self_motion(name, first,
+@pytest.mark.parametrize("name,order", [
+    ("paper-planar3", ["joint path", "gait", "continuation"]),
+    ("satellite-7dof", ["continuation", "joint path", "gait"])])
+def test_the_continuation_comes_before_the_gaits_on_arms_with_self_motion(name, order,
                                                                           monkeypatch):
-    """Where no start solves: the gaits first on an arm without self-motion, the homotopy
-    and continuation first on one with it; each route runs only while nothing is found."""
+    """Where no start gets there: the joint path and the gaits first on an arm without
+    self-motion, the homotopy and continuation first on one with it (the joint path, on
+    the starts' closest path, then)."""
     model = builtin_model(name)
     start = model.state(PAPER_SETUPS[name].start)
     goal = np.array(PAPER_SETUPS[name].target + (0.0,) * (3 - len(PAPER_SETUPS[name].target)))
@@ -701,8 +703,9 @@ def test_the_continuation_comes_before_the_gaits_on_arms_with_self_motion(name, 
         np.vstack([self.q0, Q0]), np.inf, np.inf))
     monkeypatch.setattr(_Search, "rescue", lambda self, Q, miss, coupling: (
         self.path, Q, miss, coupling))
-    monkeypatch.setattr(_Search, "fall_back", lambda self, ctx: None)
     calls = []
+    monkeypatch.setattr(_Search, "fall_back", lambda self, ctx, best=None: calls.append(
+        "joint path"))
     monkeypatch.setattr(_Search, "gait", lambda self, ctx: calls.append("gait"))
     monkeypatch.setattr(_Search, "continuation", lambda self, ctx: calls.append("continuation"))
     params = parse_params("capture", {"target": goal[:len(PAPER_SETUPS[name].target)].tolist(),
@@ -711,9 +714,9 @@ def test_the_continuation_comes_before_the_gaits_on_arms_with_self_motion(name, 
     lower, upper = joint_bounds(model, params.limit_margin)
     path = Transcription(kin, kin.initial_vector(start), independent_rows(model),
                          lower + PATH_CLEARANCE, upper - PATH_CLEARANCE, params.knots)
-    assert path.self_motion == (first == "continuation")
-    search_path(path, goal, params)
-    assert calls == [first, ({"gait", "continuation"} - {first}).pop()]
+    assert path.self_motion == (order[0] == "continuation")
+    search_path(path, goal, params, follow_up=False)  # (a follow-up is a search of its own)
+    assert calls == order
 
 
 def test_a_search_whose_starts_fail_takes_the_continuations_path(paper, monkeypatch):

@@ -173,7 +173,8 @@ def search_path(path: Transcription, goal: np.ndarray, params: CaptureParams,
     steps, from its own spline (:meth:`Transcription.polish`), up to :data:`MAX_KNOTS`
     steps, each start within its share of ``search_budget`` (:meth:`_Search.settle`).
     When no start gives a law within ``capture_tolerance / 10``, the joints run
-    along the closest solved path within ``max_base_turn`` (:meth:`_Search.fall_back`);
+    along the closest solved path within ``max_base_turn`` (:meth:`_Search.fall_back`;
+    on an arm with self-motion after the homotopy and the continuation below);
     where that does not get there either, loop gaits
     (:func:`reactionless.planning.gaits.steer`, ``params.gaits`` of them at most) give
     knots that :meth:`Transcription.polish` makes exact: the loops make the motion the
@@ -224,8 +225,12 @@ def search_path(path: Transcription, goal: np.ndarray, params: CaptureParams,
             ctx.report(0.5 * (attempt + 1) / (params.restarts + 1), "searching a path")
         if search.keep(Q, law, law_miss if solved else miss, ref, solved):
             break
-    if not search.found:
-        search.fall_back(ctx)
+
+    started = search.best  # the starts' closest, before a carried path can replace it
+
+    def joint_path() -> None:
+        if not search.found:
+            search.fall_back(ctx, started)
 
     def gaits() -> None:
         if params.gaits > 0 and not search.found and not search.spent():
@@ -236,8 +241,10 @@ def search_path(path: Transcription, goal: np.ndarray, params: CaptureParams,
             search.continuation(ctx)  # its own budget: run where the starts spent theirs
 
     # on arms with self-motion the homotopy and the continuation come first: there they
-    # get where the gaits' Newton does not close (benchmarks/PROFILES.md)
-    for route in (carried, gaits) if path.self_motion else (gaits, carried):
+    # get where the gaits' Newton does not close, and where the joint path, which turns the
+    # base, seldom gets there (benchmarks/PROFILES.md)
+    for route in ((carried, joint_path, gaits) if path.self_motion
+                  else (joint_path, gaits, carried)):
         route()
     if search.spent() and ctx is not None:
         ctx.say(f"capture search: its budget of {params.search_budget} configurations is "
@@ -537,16 +544,18 @@ class _Search:
                     break
         return Q, law, miss, ref, current.knots
 
-    def fall_back(self, ctx: RunContext | None) -> None:
+    def fall_back(self, ctx: RunContext | None, best: tuple | None = None) -> None:
         """Where no start's law gets there: the closest solved path, its joints run along it.
 
-        :meth:`exact` on the best solved path so far (none where no start solved, nor
-        where it jumps: :func:`unrefined_jump`, whose spline across the jump leaves eq. (3)
-        on every refinement), kept as a start is when it ends closer.
+        :meth:`exact` on ``best`` (an entry as :attr:`best` holds; default the best so far)
+        where it is a solved path (not where no start solved, nor where it jumps:
+        :func:`unrefined_jump`, whose spline across the jump leaves eq. (3) on every
+        refinement), kept as a start is when it ends closer.
         """
-        if self.best is None or self.best[0][0]:
+        best = self.best if best is None else best
+        if best is None or best[0][0]:
             return
-        Q = self.best[1]
+        Q = best[1]
         current = self.path.refined(len(Q) - 1)
         if unrefined_jump(current, Q):
             if ctx is not None:
