@@ -382,10 +382,9 @@ def derived_series(model: FloatingBaseModel, Q: np.ndarray, V: np.ndarray) -> di
     coupling[:, rows - 3] = np.einsum("kij,kj->ki", Ag[:, rows, nb:], qd)
     # what each joint's rate alone carries, linear and angular (the arm's momenta before
     # they cancel, as they do in a reactionless motion): the scale of the momentum drift
-    each = np.abs(qd)[:, None, :]
-    scale = np.stack([(np.linalg.norm(Ag[:, :3, nb:], axis=1) * each[:, 0]).sum(axis=1),
-                      (np.linalg.norm(Ag[:, rows, nb:], axis=1) * each[:, 0]).sum(axis=1)],
-                     axis=1)
+    rates = np.abs(qd)
+    scale = np.stack([(np.linalg.norm(Ag[:, :3, nb:], axis=1) * rates).sum(axis=1),
+                      (np.linalg.norm(Ag[:, rows, nb:], axis=1) * rates).sum(axis=1)], axis=1)
     return {"ee_position": ee, "linear_momentum": h[:, :3], "angular_momentum": h[:, 3:],
             "coupling_momentum": coupling,
             "joint_linear_momentum": np.einsum("kij,kj->ki", Ag[:, :3, nb:], qd),

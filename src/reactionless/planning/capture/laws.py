@@ -469,8 +469,8 @@ def closest_sample(kin: ZeroMomentumKinematics, profile: Reference, goal: np.nda
     Among the samples before the profile first comes within :data:`STOP_CLEARANCE` of the
     joint bounds ``lower``, ``upper`` (n,) rad (a plan integrated to its own tolerance must
     not meet them: it would stop there at speed), the one whose end-effector is closest to
-    ``goal`` (3,) m in ``rows``. Returns its index and that distance (m); the first sample
-    where even that one is not within them (the distance there).
+    ``goal`` (3,) m in ``rows``. Returns its index and that distance (m): the start's where
+    even the start is not within them.
     """
     q = profile.y[:, kin.na:]
     inner = np.all((q >= lower + STOP_CLEARANCE) & (q <= upper - STOP_CLEARANCE), axis=1)

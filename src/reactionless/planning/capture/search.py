@@ -496,11 +496,10 @@ class _Search:
         The refinements are judged by the law's own plan; where the finest still misses,
         the miss is a follow-up's where that is closer (:meth:`followed_up`: an estimate,
         the run plans again from the tracked state), from the finest law's end first and
-        then from the coarser ones' (on the Panda a 192-step law's follow-up got there, the
-        768-step one's, 0.16 m off, did not), so that a follow-up from a law that ends far
-        off does not stand in for a refinement whose law gets there (on ``satellite-7dof``
-        a 48-step law ended 0.65 m off, the follow-up's estimate 4e-6 m, and its tracking
-        0.56 m off). ``gait``: ``Q`` is a loop gait's path
+        then, while the budget lasts, from the coarser ones', so that a follow-up from a law
+        that ends far off does not stand in for a refinement whose law gets there (on
+        ``satellite-7dof`` a 48-step law ended 0.65 m off, the follow-up's estimate 4e-6 m,
+        and its tracking 0.56 m off). ``gait``: ``Q`` is a loop gait's path
         (:func:`refinement`). No refinement is begun once the budget is spent (with
         ``continued``, a path the homotopy or the continuation carried there, theirs: the
         refinements counted in ``continuation_evaluations``), nor on a path with an
