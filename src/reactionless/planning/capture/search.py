@@ -160,7 +160,7 @@ def follow_up_params(params: CaptureParams) -> CaptureParams:
 
 def search_path(path: Transcription, goal: np.ndarray, params: CaptureParams,
                 ctx: RunContext | None = None, *, follow_up: bool = True
-                ) -> tuple[np.ndarray, PathLaw, float, Reference, int, int]:
+                ) -> SearchOutcome:
     """A reactionless path to ``goal``.
 
     Levenberg-Marquardt (:meth:`Transcription.solve`) from the starts of
