@@ -231,6 +231,9 @@ PUBLISHED_ARMS = {
     "kinova6-bus": ("kinova_description/robots/kinova.urdf", "base",
                     "j2s6s200_end_effector"),
     "z1-bus": ("z1_description/urdf/z1.urdf", "world", "gripperMover"),
+    "ur10-bus": ("ur_description/urdf/ur10_robot.urdf", "world", "tool0"),
+    "so101-bus": ("so_arm_description/urdf/so101.urdf", "base_link", "gripper_frame_link"),
+    "baxter-bus": ("baxter_description/urdf/baxter.urdf", "base", "left_gripper"),
 }
 
 

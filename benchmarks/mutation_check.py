@@ -64,10 +64,25 @@ MUTATIONS = [
     ),
     Mutation(
         "src/reactionless/dynamics/reactionless.py",
-        "return Ag[..., rows, model.nb :]",
-        "return -Ag[..., rows, model.nb :]",
+        "return centroidal_joint_map(model, at, data=data)[..., rows, :]",
+        "return -centroidal_joint_map(model, at, data=data)[..., rows, :]",
         ("tests/test_coupling_oracle.py", "tests/test_inspect.py"),
         "coupling_inertia (eq. 3) returns -H~bm",
+    ),
+    Mutation(
+        "src/reactionless/dynamics/reactionless.py",
+        "return at.Ag[..., rows, model.nb :]",
+        "return -at.Ag[..., rows, model.nb :]",
+        ("tests/test_core_oracles.py",),
+        "coupling_inertia (eq. 3) of a KinematicPass returns -H~bm",
+    ),
+    Mutation(
+        "src/reactionless/dynamics/pipeline.py",
+        "out[k] = pin.computeCentroidalDynamicsDerivatives(pm, data, qk, v, a)[0][:, nb:]",
+        "out[k] = 0.5 * pin.computeCentroidalDynamicsDerivatives(pm, data, qk, v, a)[0][:, nb:]",
+        ("tests/test_physics.py::test_coupling_derivative_against_central_differences",
+         "tests/test_capture.py::test_transcription_jacobian_matches_its_residuals"),
+        "the derivative of eq. (3)'s momentum halved",
     ),
     Mutation(
         "src/reactionless/dynamics/reactionless.py",

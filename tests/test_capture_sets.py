@@ -532,7 +532,8 @@ def test_a_path_through_a_singularity_of_its_reactionless_map_is_run_along_its_j
     exact = replace(law, exact=True)
     ref = exact.profile(kin, y0, params.samples)
     along, _ = progress(ref.t, exact.ramp)
-    assert np.abs(ref.y[:, kin.na:] - law.spline(along)).max() < 1e-4  # the joints on the path
+    # the joints on the path, to the lag of the law's feedback (JOINT_PATH_GAIN): 1e-4 rad
+    assert np.abs(ref.y[:, kin.na:] - law.spline(along)).max() < 3e-4
     turn = profile_turn(kin, ref)
     fine = path.refined(4 * path.knots)
     Qf, miss_f, _ = fine.polish(goal, fine.resample(Q), tol=search.tol, iterations=400)

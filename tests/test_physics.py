@@ -23,6 +23,7 @@ from reactionless.control import PDController, PointToPoint
 from reactionless.dynamics import (
     center_of_mass,
     centroidal_map,
+    coupling_derivative,
     coupling_inertia,
     end_effector_pose,
     equations_of_motion,
@@ -250,6 +251,31 @@ def test_generalized_jacobian_against_finite_differences(model):
         w = pin.log3(R1 @ R0.T) / (2 * h)
         xdot = np.r_[v, w] if model.kind != "planar" else np.r_[v[:2], w[2]]
         assert_relative(xdot, generalized_jacobian(model, s) @ s.qd, 1e-7, "x_h_dot")
+
+
+def test_coupling_derivative_against_central_differences(model):
+    """d(H~bm(q) qd)/dq from Pinocchio's derivatives, against central differences of eq. (3).
+
+    At random attitudes and joint angles, one configuration and a stack; the stack's rows
+    are the single calls'.
+    """
+    rng = np.random.default_rng(29)
+    states = [random_state(model, rng, base_twist=False) for _ in range(3)]
+    h = 1e-6
+    for s in states:
+        exact = coupling_derivative(model, s, s.qd)
+        num = np.column_stack([
+            (coupling_inertia(model, model.state(s.q + h * e, base_quaternion=s.base_quaternion))
+             - coupling_inertia(model, model.state(s.q - h * e,
+                                                   base_quaternion=s.base_quaternion))) @ s.qd
+            / (2 * h) for e in np.eye(model.n)])
+        assert exact.shape == (len(model.angular_rows), model.n)
+        assert_relative(exact, num, 1e-6, "d(H~bm qd)/dq")
+    stack = np.stack([model.to_pinocchio(s)[0] for s in states])
+    batch = coupling_derivative(model, stack, np.stack([s.qd for s in states]))
+    for k, s in enumerate(states):
+        np.testing.assert_allclose(batch[k], coupling_derivative(model, s, s.qd), rtol=0,
+                                   atol=1e-12)
 
 
 def test_generalized_jacobian_along_a_prescribed_motion():

@@ -22,6 +22,7 @@ from reactionless.dynamics.momentum import centroidal_map, momentum
 from reactionless.dynamics.pipeline import KinematicPass, kinematic_pass
 from reactionless.dynamics.reactionless import (
     Partition,
+    coupling_derivative,
     coupling_inertia,
     coupling_to_task,
     generalized_jacobian,
@@ -41,7 +42,8 @@ from reactionless.dynamics.reactionless import (
 __all__ = [
     "EquationsOfMotion", "GraspImpact", "KinematicPass", "Partition", "center_of_mass",
     "centroidal_map",
-    "coupling_inertia", "coupling_to_task", "dependent_rows", "end_effector_jacobian",
+    "coupling_derivative", "coupling_inertia", "coupling_to_task", "dependent_rows",
+    "end_effector_jacobian",
     "end_effector_pose", "end_effector_position", "end_effector_velocity",
     "equations_of_motion", "forward_dynamics", "grasp_impact",
     "free_base_inverse_dynamics", "generalized_forces", "generalized_jacobian", "independent_rows",

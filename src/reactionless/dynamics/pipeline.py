@@ -10,6 +10,11 @@ Jacobian, the end-effector position and the system centre of mass. The functions
 Pinocchio gives the free-flyer's velocity columns in the base frame; the pass turns them
 into the API's mixed convention (base twist in the inertial frame) with the base rotation
 Pinocchio has just computed (``oMi`` of the root joint).
+
+:func:`centroidal_joint_map` is the part of the pass that eq. (3) needs alone, and
+:func:`momentum_joint_derivative` the pass's derivative: how the centroidal momentum of
+given joint rates (the base at rest) changes with the joint angles, from Pinocchio's
+centroidal dynamics derivatives.
 """
 
 from __future__ import annotations
@@ -108,6 +113,29 @@ def kinematic_pass(model: FloatingBaseModel, configuration, *, data=None, jacobi
     return out
 
 
+def centroidal_joint_map(model: FloatingBaseModel, configuration, *, data=None
+                         ) -> np.ndarray:
+    """The joint columns (6, n) or (K, 6, n) of the centroidal momentum map alone.
+
+    ``[P; L_G]`` per unit joint rate with the base at rest (kg m/s, kg m^2/s per rad/s,
+    inertial frame): :func:`kinematic_pass`'s ``Ag[:, nb:]``, which no base-velocity
+    convention changes, without the base columns, the Jacobian or the CoM (half the
+    cost of a pass where only eq. (3) is asked for). ``configuration`` as there.
+    """
+    qp = configurations(model, configuration)
+    data = data or model.create_data()
+    pm, nb = model.pin_model, model.nb
+    if model.kind != PLANAR:
+        qp = qp.copy()
+        qp[..., 3:7] = normalised_quaternion(qp[..., 3:7])
+    if qp.ndim == 1:
+        return pin.computeCentroidalMap(pm, data, qp)[:, nb:].copy()
+    out = np.empty((len(qp), 6, model.n))
+    for k, qk in enumerate(qp):
+        out[k] = pin.computeCentroidalMap(pm, data, qk)[:, nb:]
+    return out
+
+
 def _to_mixed(M: np.ndarray, Rt: np.ndarray) -> None:
     """Body-local base columns of ``M`` (..., 6, nv) to the mixed convention, in place.
 
@@ -134,3 +162,39 @@ def _pass_at(model, data, qp, jacobian: bool, spatial: bool) -> KinematicPass:
         if jacobian:
             _to_mixed(J, Rt)
     return KinematicPass(Ag=Ag, J=J, ee=ee, com=com)
+
+
+def momentum_joint_derivative(model: FloatingBaseModel, configuration, qd: np.ndarray, *,
+                              data=None) -> np.ndarray:
+    """``d(Ag(q) [0; qd]) / dq`` (6, n) or (K, 6, n): the momentum's change with the joints.
+
+    The centroidal momentum ``[P; L_G]`` (kg m/s, kg m^2/s, inertial frame) of joint rates
+    ``qd`` with the base at rest, differentiated with respect to the joint angles at
+    ``qd`` held (per rad, or per m of a prismatic joint); ``L_G``'s rows are ``H~bm qd``'s
+    derivative (eq. 3). From ``pinocchio.computeCentroidalDynamicsDerivatives`` (its
+    ``dh_dq``, the joint columns), exact where finite differences of
+    :func:`kinematic_pass` carry their step's error.
+
+    Parameters
+    ----------
+    configuration : State or ndarray (nq,) or (K, nq)
+        As for :func:`kinematic_pass` (the base pose enters through its attitude).
+    qd : ndarray (n,) or (K, n)
+        Joint rates, rad/s (m/s), one row per configuration.
+    data : pinocchio.Data, optional
+        Workspace reused between calls.
+    """
+    qp = configurations(model, configuration)
+    data = data or model.create_data()
+    pm, nb = model.pin_model, model.nb
+    if model.kind != PLANAR:
+        qp = qp.copy()
+        qp[..., 3:7] = normalised_quaternion(qp[..., 3:7])
+    single = qp.ndim == 1
+    qp, qd = np.atleast_2d(qp), np.atleast_2d(np.asarray(qd, dtype=float))
+    v, a = np.zeros(pm.nv), np.zeros(pm.nv)
+    out = np.empty((len(qp), 6, model.n))
+    for k, qk in enumerate(qp):
+        v[nb:] = qd[k]
+        out[k] = pin.computeCentroidalDynamicsDerivatives(pm, data, qk, v, a)[0][:, nb:]
+    return out[0] if single else out

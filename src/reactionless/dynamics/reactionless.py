@@ -26,7 +26,12 @@ import numpy as np
 from scipy.linalg.lapack import dgesv as _gesv
 
 from reactionless.dynamics.kinematics import dependent_rows
-from reactionless.dynamics.pipeline import KinematicPass, kinematic_pass
+from reactionless.dynamics.pipeline import (
+    KinematicPass,
+    centroidal_joint_map,
+    kinematic_pass,
+    momentum_joint_derivative,
+)
 from reactionless.model.robot import PLANAR, FloatingBaseModel
 
 #: :func:`task_rows` of a planar model: vx, vy, omega_z.
@@ -55,9 +60,23 @@ def coupling_inertia(model: FloatingBaseModel, at, *, data=None) -> np.ndarray:
     for a planar model (z row) and 3 for a spatial one; the rows are in the inertial frame,
     kg m^2. ``at``: a State, configurations or a KinematicPass (module docstring).
     """
-    Ag = _pass(model, at, data, jacobian=False).Ag
     rows = slice(5, 6) if model.kind == PLANAR else slice(3, 6)  # model.angular_rows
-    return Ag[..., rows, model.nb :]
+    if isinstance(at, KinematicPass):
+        return at.Ag[..., rows, model.nb :]
+    return centroidal_joint_map(model, at, data=data)[..., rows, :]
+
+
+def coupling_derivative(model: FloatingBaseModel, at, qd: np.ndarray, *, data=None
+                        ) -> np.ndarray:
+    """``d(H~bm(q) qd) / dq`` (m, n) or (K, m, n): eq. (3)'s residual's change with the joints.
+
+    For joint rates (or steps) ``qd`` (n,) or (K, n) held, the derivative of the angular
+    momentum ``H~bm(q) qd`` (eq. 3, rows as :func:`coupling_inertia`'s: kg m^2 per rad)
+    with respect to the joint angles, at ``at`` (a State or configurations; not a
+    KinematicPass: it is a pass of its own, :func:`momentum_joint_derivative`).
+    """
+    rows = slice(5, 6) if model.kind == PLANAR else slice(3, 6)  # model.angular_rows
+    return momentum_joint_derivative(model, at, qd, data=data)[..., rows, :]
 
 
 def momentum_base_map(model: FloatingBaseModel, at, *, data=None) -> np.ndarray:

@@ -219,7 +219,7 @@ class StackedPrimitiveLaw:
         with its stop event that follows takes it to the end anyway), or the distance to a
         joint limit, rad.
         """
-        Hbm = self.kin.terms(Y, jacobian=False).Hbm
+        Hbm = self.kin.coupling(Y)
         joints = self.joints[lanes]
         out = degenerate_margins(Hbm, joints)
         if self.start_size is not None:
@@ -251,7 +251,7 @@ def stacked_references(kin: ZeroMomentumKinematics, state: State, t0: float, t1:
     law = StackedPrimitiveLaw(kin, prims, speed, blend_from=blend_from, t0=t0,
                               limit=None if limit is None else limit[0])
     y0 = kin.initial_vector(state)
-    Hbm0 = kin.terms(y0, jacobian=False).Hbm
+    Hbm0 = kin.coupling(y0)
     law.start_size = degenerate_margins(np.tile(Hbm0, (law.P, 1, 1)), law.joints, fraction=0.0)
     knots = knot_times(t0, t1, knot_dt)
     settings = IntegratorSettings(method="dop853", rtol=rtol, atol=atol)

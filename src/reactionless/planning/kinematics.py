@@ -24,6 +24,7 @@ import numpy as np
 from reactionless.dynamics.kinematics import center_of_mass as _com
 from reactionless.dynamics.pipeline import kinematic_pass
 from reactionless.dynamics.reactionless import (
+    coupling_derivative,
     coupling_inertia,
     generalized_jacobian,
     momentum_base_map,
@@ -123,6 +124,18 @@ class ZeroMomentumKinematics:
         ee = p.ee - p.com
         ee += self.com0
         return KinematicTerms(Hbm=Hbm, Jg=generalized_jacobian(model, p, B=B), B=B, ee=ee)
+
+    def coupling(self, y: np.ndarray) -> np.ndarray:
+        """``H~bm`` (3) (m, n) or (K, m, n) alone at reference vectors ``y`` (na + n,) or (K, .)."""
+        return coupling_inertia(self.model, self.configuration(y), data=self.data)
+
+    def coupling_derivative(self, y: np.ndarray, qd: np.ndarray) -> np.ndarray:
+        """``d(H~bm qd) / dq`` (m, n) or (K, m, n) at ``y``, joint rates ``qd`` (n,) / (K, n) held.
+
+        :func:`~reactionless.dynamics.reactionless.coupling_derivative` at the reference
+        vectors ``y``.
+        """
+        return coupling_derivative(self.model, self.configuration(y), qd, data=self.data)
 
     def attitude_rate(self, y: np.ndarray, base_omega: np.ndarray) -> np.ndarray:
         """Derivative of the attitude part of ``y`` for an inertial base angular velocity.

@@ -2,9 +2,10 @@
 
 Unknowns are the joint angles at the knots; each step satisfies eq. (3) at its midpoint and
 the last knot puts the end-effector on the target. Besides the solver (Levenberg-Marquardt
-on a sparse finite-difference Jacobian): the goal configurations a search starts towards
-(:func:`goal_configuration`, :func:`gait_goal`), its seeded starts (:func:`initial_paths`)
-and the test for a solved path that no continuous path is near (:func:`jump`).
+on a sparse Jacobian, eq. (3)'s rows from Pinocchio's centroidal derivatives): the goal
+configurations a search starts towards (:func:`goal_configuration`, :func:`gait_goal`), its
+seeded starts (:func:`initial_paths`) and the test for a solved path that no continuous path
+is near (:func:`jump`).
 Joint angles in rad, end-effector positions in m (inertial frame, zero momentum: base
 attitude and system CoM held).
 """
@@ -140,7 +141,14 @@ class Transcription:
 
     def coupling(self, Q: np.ndarray) -> np.ndarray:
         """``H~bm`` (3) (L, m, n) at joint angles ``Q`` (L, n) rad, the start attitude kept."""
-        return self.kin.terms(self._stack(Q), jacobian=False).Hbm
+        return self.kin.coupling(self._stack(Q))
+
+    def coupling_derivative(self, Q: np.ndarray, D: np.ndarray) -> np.ndarray:
+        """``d(H~bm(q) d) / dq`` (L, m, n) at joint angles ``Q`` (L, n) rad, steps ``D`` held.
+
+        ``D`` (L, n) rad; one evaluation per configuration, as :meth:`coupling`.
+        """
+        return self.kin.coupling_derivative(self._stack(Q), D)
 
     def bounds(self, clearance: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
         """Joint limits (n,) rad, margin applied, less ``clearance`` (+-inf where none)."""
@@ -238,17 +246,19 @@ class Transcription:
         return np.concatenate([c, e])
 
     def jacobian(self, z: np.ndarray, smoothing: float = 0.0) -> sp.csr_matrix:
-        """Jacobian of :meth:`residuals` (rows of it, K n), sparse (forward differences)."""
+        """Jacobian of :meth:`residuals` (rows of it, K n), sparse.
+
+        The coupling rows exactly (:meth:`coupling_derivative`), the end-effector rows by
+        forward differences (one configuration and its ``n`` neighbours).
+        """
         K, n, m = self.knots, self.n, self.m
         Z = z.reshape(K, n)
         Q = self.joints(z)
         D = np.diff(Q, axis=0)
         M = 0.5 * (Q[1:] + Q[:-1])
-        eye = FD_STEP * np.eye(n)
-        H = self.coupling(np.concatenate([M[None], M[None] + eye[:, None, :]]).reshape(-1, n))
-        H = H.reshape(n + 1, K, m, n)
-        G = np.einsum("jkab,kb->kaj", (H[1:] - H[0]) / FD_STEP, D)  # d(H d)/d(midpoint)
-        this, prev = (H[0] + 0.5 * G) * self.scale, (-H[0] + 0.5 * G) * self.scale
+        H = self.coupling(M)
+        G = self.coupling_derivative(M, D)  # d(H d)/d(midpoint), (K, m, n)
+        this, prev = (H + 0.5 * G) * self.scale, (-H + 0.5 * G) * self.scale
         dq = np.where(self.limited, self.half * np.cos(Z), 1.0)  # dq/dz (K, n)
         rows = np.arange(K * m).reshape(K, m)
         r_idx = np.broadcast_to(rows[:, :, None], (K, m, n))
@@ -256,7 +266,7 @@ class Transcription:
         parts = [(r_idx, c_idx, this * dq[:, None, :]),
                  (r_idx[1:], c_idx[:-1], prev[1:] * dq[:-1, None, :])]
         qK = Q[-1]
-        E = self.end_effector(np.vstack([qK, qK + eye]))
+        E = self.end_effector(np.vstack([qK, qK + FD_STEP * np.eye(n)]))
         Je = ((E[1:] - E[0]).T / FD_STEP)[self.rows] * (10.0 / self.reach) * dq[-1]
         nr = len(self.rows)
         parts.append((np.broadcast_to((K * m + np.arange(nr))[:, None], (nr, n)),
