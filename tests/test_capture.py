@@ -1046,6 +1046,28 @@ def test_a_long_paths_reference_has_knots_finer_than_its_steps(paper):
     assert attitude_change(run.base_quaternion) < 1e-9
 
 
+def test_a_plan_that_stops_part_of_the_way_has_knots_per_step_it_runs(paper):
+    """A law that runs a quarter of its 96-step path (``end`` 0.25: a tracking stage, a
+    closest law) has REFERENCE_KNOTS_PER_STEP knots per step it runs, not per step of the
+    whole path (four times as many knots, each a restart of the integrator under computed
+    torque); the stage is still tracked to 2e-6 rad with the base still."""
+    from dataclasses import replace
+
+    path, goal, params = _paper_path(paper, 6)
+    fine, Q, miss, coupling = _solved_on(path, goal, 96)
+    law = replace(path_law(fine, Q), end=0.25)
+    profile = law.profile(path.kin, path.y0, 200)
+    plan, T = timed_plan(paper, path.kin, path.y0, law, profile, params, t0=0.0)
+    ref = CapturePlan(plan, Q, miss, False, T, 1, 0, law, profile).reference(0.2)
+    gaps = np.diff(ref.t[ref.t < T])
+    assert gaps.max() <= T / (REFERENCE_KNOTS_PER_STEP * 24) + 1e-9
+    assert gaps.min() > 0.9 * T / (REFERENCE_KNOTS_PER_STEP * 24)
+    run = plan_and_track(paper, paper.state(PAPER_START), plan, RunContext.for_model(paper),
+                         reference=ref)
+    assert np.abs(run.q - ref.joint_angles(run.t)).max() < 2e-6
+    assert attitude_change(run.base_quaternion) < 1e-9
+
+
 def test_a_plan_is_timed_within_the_torque_limits(paper):
     """The feedforward torques of a law's profile (free-floating inverse dynamics, scaled
     by 1/T^2) are the torques computed torque applies along the plan; with a torque limit

@@ -138,8 +138,12 @@ class CapturePlan:
         time with its stops (:meth:`~reactionless.planning.tracking.Plan.reference`).
         """
         plan, profile = self.plan, self.profile
-        knot_dt = min(knot_dt, self.duration_s / (REFERENCE_KNOTS_PER_STEP
-                                                  * max(len(self.knots) - 1, 1)))
+        # the steps the plan runs: a law that stops part of the way along its path (``end``
+        # below 1: a tracking stage, a closest law) runs that share of them; counted on the
+        # whole path, a stage's knots were K / TRACK_STAGE_STEPS times denser, as many
+        # integrator restarts under computed torque
+        steps = max((len(self.knots) - 1) * self.law.end, 1.0)
+        knot_dt = min(knot_dt, self.duration_s / (REFERENCE_KNOTS_PER_STEP * steps))
         t, terms = plan.t0 + self.duration_s * profile.t, profile.kin.terms(profile.y)
         if all(np.all(stop(t, profile.y, terms) > 0) for stop, *_ in plan.events):
             return self.law.in_time(self.profile, plan.t0, self.duration_s, plan.t1, knot_dt)
