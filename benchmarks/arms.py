@@ -16,9 +16,11 @@ is written here by Python, except the Panda's, which is read from the installed
 ``anthro6-850kg``
     A 6-joint anthropomorphic arm (yaw, pitch, pitch, roll, pitch, roll; 58 kg, 3.0 m
     reach) on an 800 kg bus with two 25 kg solar panels (:func:`anthro6_urdf`).
-``xarm7-bus``, ``ur5-bus``, ``kinova6-bus``, ``z1-bus``
-    Other arms of ``example-robot-data`` (UFactory xArm 7, Universal Robots UR5, Kinova
-    Jaco 2 with 6 joints, Unitree Z1), each on the Panda's 250 kg, 1 m cube as published
+``xarm7-bus``, ``ur5-bus``, ``kinova6-bus``, ``z1-bus``, ``ur10-bus``, ``so101-bus``, ``baxter-bus``
+    Other arms of ``example-robot-data`` (UFactory xArm 7, Universal Robots UR5 and UR10,
+    Kinova Jaco 2 with 6 joints, Unitree Z1, the SO-101 with its gripper's jaw off the tool
+    frame's chain, Rethink Baxter's left gripper with every other joint of the robot but
+    its finger slides), each on the Panda's 250 kg, 1 m cube as published
     (:data:`PUBLISHED_ARMS`); start: the middle of each joint's range (within +-pi).
 ``random{n}-s{seed}`` (n = 5..7), ``planar{n}-s{seed}`` (n = 3..4)
     :func:`random_arm` and :func:`random_planar_arm`: arms the project has never seen.

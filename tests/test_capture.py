@@ -774,6 +774,14 @@ def test_a_target_outside_the_limits_reach_is_stalled_within_the_limits(paper, m
     assert b["search_starts"] == 1 and b["search_budget_spent"]
     assert "more than 5 steps" in budget.message and budget.t[-1] < result.t[-1]
     assert b["search_evaluations"] < m["search_evaluations"]
+    # the reactionless reach at the start: even on the paper robot (no word of it), named
+    # in the message where it is uneven
+    assert m["reactionless_reach_ratio"] > 0.1 and "J_g P" not in result.message
+    monkeypatch.setattr("reactionless.planning.capture.run.UNEVEN_REACH", 1.0)
+    uneven = run_strategy(tight, tight.state(PAPER_START), "capture",
+                          {"target": goal[:2].tolist(), "restarts": 2, "search_budget": 1})
+    assert "times less in one direction than in another (J_g P's singular values" in (
+        uneven.message)
 
 
 @settings(max_examples=3, deadline=None, derandomize=True)

@@ -579,3 +579,32 @@ def test_a_goal_configuration_stuck_in_a_local_minimum_is_found_from_draws():
     first = initial_paths(path, goal, np.random.default_rng(0), 0, 1e-5)
     assert np.allclose(first[-1], q_goal)
     assert reaching_configuration(path, goal + [20.0, 0.0, 0.0], path.q0, 1e-5) is None
+
+
+@pytest.mark.parametrize("name", ["paper-planar3", "satellite-7dof", "random5-s53", "ur10-bus"])
+def test_the_reactionless_reach_is_the_null_space_basis_mapped_to_the_end_effector(name):
+    """J_g P's singular values (the metric ``reactionless_reach_m_per_rad``) are those of
+    J_g times an orthonormal basis of the reaction null space (eq. 8), at random starts; on
+    a 5-joint spatial arm (a two-dimensional null space, three end-effector rows) the
+    smallest is zero, and at the UR10's documented zero pose it is uneven (its captures
+    stall: benchmarks/README.md)."""
+    from reactionless.dynamics.reactionless import generalized_jacobian, reaction_null_space
+    from reactionless.planning.capture.run import NO_REACH, UNEVEN_REACH, reactionless_reach
+    from reactionless.planning.common import independent_rows
+
+    a = arms.arm(name)
+    rng = np.random.default_rng(5)
+    rows = independent_rows(a.model)
+    for _ in range(3):
+        state = a.model.state(rng.uniform(a.sampling_limits[:, 0], a.sampling_limits[:, 1]))
+        reach = reactionless_reach(a.model, state)
+        basis = reaction_null_space(a.model, state)
+        expected = np.linalg.svd(generalized_jacobian(a.model, state)[rows] @ basis,
+                                 compute_uv=False)
+        k = min(len(rows), basis.shape[1])
+        np.testing.assert_allclose(reach[:k], expected[:k], rtol=1e-8, atol=1e-12)
+        if name == "random5-s53":
+            assert len(reach) == 3 and reach[-1] / reach[0] < NO_REACH
+    documented = reactionless_reach(a.model, a.model.state(a.starts[0]))
+    ratio = documented[-1] / documented[0]
+    assert ratio < UNEVEN_REACH if name in ("ur10-bus", "random5-s53") else ratio > 0.1

@@ -16,6 +16,7 @@ import numpy as np
 from reactionless.control import PD
 from reactionless.dynamics.impact import grasp_impact, weld_impact
 from reactionless.dynamics.kinematics import end_effector_position
+from reactionless.dynamics.reactionless import null_space_projector
 from reactionless.model.robot import FloatingBaseModel, State
 from reactionless.planning.absorption import (
     ABSORPTION_METRICS,
@@ -352,6 +353,29 @@ def capture_target(model: FloatingBaseModel, initial: State, params: CapturePara
                          spin=params.target_spin, inertia=params.target_inertia)
 
 
+#: Below this ratio of ``J_g P``'s smallest to largest singular value at the start, a
+#: ``stalled`` message names it. At the benchmark arms' documented starts: 0.17-0.36 on the
+#: paper robot, ``satellite-7dof`` and the Panda, 0.015 on the UR5, 0.0019 on the Z1, 2e-4
+#: on the UR10, round-off on a 5-joint arm (``J_g P`` of rank 2)
+UNEVEN_REACH = 1e-2
+#: Below this ratio ``J_g P`` is rank-deficient: no reactionless motion in that direction
+NO_REACH = 1e-9
+
+
+def reactionless_reach(model: FloatingBaseModel, state: State) -> np.ndarray:
+    """Singular values (rows,) of ``J_g P`` at ``state``, largest first: m/rad (rad/rad).
+
+    ``J_g`` (eq. 4) restricted to the end-effector rows a target constrains
+    (:func:`~reactionless.planning.common.independent_rows`), ``P`` eq. (13)'s projector
+    onto the reaction null space: how far the end-effector moves per radian of
+    reactionless joint motion, direction by direction. The base at rest, zero momentum.
+    """
+    kin = ZeroMomentumKinematics(model, state)
+    terms = kin.terms(kin.initial_vector(state))
+    JP = terms.Jg[independent_rows(model)] @ null_space_projector(terms.Hbm)
+    return np.linalg.svd(JP, compute_uv=False)
+
+
 @register("capture", CaptureParams,
           "reactionless capture: a searched reactionless path ending on the target")
 def run_capture(model, initial, params: CaptureParams, ctx: RunContext):
@@ -362,6 +386,7 @@ def run_capture(model, initial, params: CaptureParams, ctx: RunContext):
     aim = (StandoffTarget(target, MATCH_STANDOFF * params.capture_tolerance,
                           end_effector_position(model, initial)) if matching else target)
     found = plan_capture(model, initial, aim, params, ctx=ctx)
+    reach = reactionless_reach(model, initial)
     tol = params.capture_tolerance
     reference = found.reference(ctx.knot_dt)
     run_ctx = _bounded(ctx, found.found, len(reference.t))
@@ -382,6 +407,8 @@ def run_capture(model, initial, params: CaptureParams, ctx: RunContext):
             "search_budget_spent": found.paths_evaluated >= params.search_budget,
             "continuation_evaluations": found.continuation_evaluations,
             "gait_knots_estimate": found.gait_knots,
+            "reactionless_reach_m_per_rad": reach.tolist(),
+            "reactionless_reach_ratio": float(reach[-1] / max(reach[0], 1e-300)),
             "max_joint_rate_rad_s": params.max_joint_rate,
             "approach_start_error_m": None, "approach_planned_miss_m": None,
             "approach_time_s": None, "approach_duration_s": None,
@@ -420,6 +447,16 @@ def run_capture(model, initial, params: CaptureParams, ctx: RunContext):
         if info["search_budget_spent"]:
             message += (f"; the search stopped at its budget of {params.search_budget} "
                         "configurations ([strategy] search_budget)")
+        ratio = info["reactionless_reach_ratio"]
+        if ratio < UNEVEN_REACH:
+            message += ("; at the start the reactionless joint motions "
+                        + ("do not move the end-effector in one direction at all"
+                           if ratio < NO_REACH else
+                           f"move the end-effector {1.0 / ratio:.3g} times less in one "
+                           "direction than in another")
+                        + " (J_g P's singular values "
+                        + ", ".join(f"{v:.2g}" for v in reach)
+                        + " m/rad): another start configuration, or gjm, is what to try")
         if result.status == "failed":
             message += (f" (its tracking in full dynamics stopped at t = {result.t[-1]:.2f} s: "
                         f"{result.message})")
