@@ -40,7 +40,13 @@ and integrator (no setting per case), on a process pool::
 
     python benchmarks/capture_sets.py [--arms A,B,...] [--strategies gjm,hybrid,capture]
         [--count N] [--seed S] [--distance LO,HI | --around LO,HI] [--workers 2]
-        [--out benchmarks/results/capture]
+        [--scheduler local | --scheduler tcp://HOST:PORT] [--out benchmarks/results/capture]
+
+``--scheduler`` runs the same tasks on a Dask cluster, as ``reactionless sweep`` does
+(:func:`reactionless.experiments.sweep.dask_cluster`: ``local`` starts a ``LocalCluster``
+of ``--workers`` processes, an address joins a running one, whose workers need
+``reactionless`` and ``example-robot-data`` installed); this file and ``arms.py`` are
+uploaded to the workers (``Client.upload_file``), so the arms are built there.
 
 Rows go to ``cases.partial.csv`` as runs finish; at the end it writes ``cases.csv`` (one
 row per run, :data:`COLUMNS`), ``summary.json`` and
@@ -58,6 +64,7 @@ import json
 import subprocess
 import sys
 import time
+from contextlib import contextmanager
 from dataclasses import asdict, dataclass
 from functools import partial
 from pathlib import Path
@@ -69,8 +76,9 @@ from arms import FIXED_ARMS, Arm, arm  # noqa: E402
 
 from reactionless import __version__  # noqa: E402
 from reactionless.dynamics import kinematic_pass  # noqa: E402
-from reactionless.errors import ScenarioError  # noqa: E402
+from reactionless.errors import ReactionlessError, ScenarioError  # noqa: E402
 from reactionless.experiments.parallel import TaskQueue, drain, executor  # noqa: E402
+from reactionless.experiments.sweep import dask_cluster  # noqa: E402
 from reactionless.model import PLANAR  # noqa: E402
 from reactionless.planning import STRATEGIES, run_strategy  # noqa: E402
 from reactionless.planning.kinematics import ZeroMomentumKinematics  # noqa: E402
@@ -477,11 +485,14 @@ def git_commit() -> str:
 def run_sets(arm_names, strategies, *, count: int, seed: int, workers: int,
              progress: bool = True, partial_csv: Path | None = None,
              distance: tuple[float, float] | None = None,
-             around: tuple[float, float] | None = None) -> tuple[list[dict], list[str]]:
+             around: tuple[float, float] | None = None,
+             scheduler: str | None = None) -> tuple[list[dict], list[str]]:
     """Every (case, strategy) of the arms on ``workers`` processes; (rows, skipped kinds).
 
     ``distance``: the near targets' band, m; ``around``: the band about the documented
-    target, m (:func:`cases`).
+    target, m (:func:`cases`). ``scheduler``: a Dask cluster instead of the process pool
+    (``"local"``: a ``LocalCluster`` of ``workers`` processes; ``tcp://HOST:PORT``: a
+    running scheduler, one task per thread of its workers).
 
     With ``partial_csv``, each row is appended to that CSV file as its run finishes (so a
     long set stopped part-way keeps what it ran).
@@ -516,13 +527,31 @@ def run_sets(arm_names, strategies, *, count: int, seed: int, workers: int,
             sink.flush()
 
     # one task per free worker (the rows of a run on one worker are written as they end)
-    with executor(min(workers, max(len(tasks), 1))) as pool:
-        drain(pool, min(workers, max(len(tasks), 1)), queue, finished)
+    with _pool(scheduler, min(workers, max(len(tasks), 1))) as (pool, slots):
+        drain(pool, slots, queue, finished)
     bar.close()
     if sink is not None:
         sink.close()
     rows.sort(key=lambda r: (r["arm"], r["case_id"], r["strategy"]))
     return rows, skipped
+
+
+@contextmanager
+def _pool(scheduler: str | None, workers: int):
+    """``(executor, slots)``: the process pool of ``workers``, or a Dask cluster's.
+
+    On a cluster this file and ``arms.py`` are uploaded to every worker first (the tasks
+    and the arms they build are defined here).
+    """
+    if scheduler is None:
+        with executor(workers) as pool:
+            yield pool, workers
+        return
+    with dask_cluster(scheduler, workers if scheduler == "local" else None) as pool:
+        here = Path(__file__).resolve().parent
+        for name in ("arms.py", "capture_sets.py"):
+            pool.client.upload_file(str(here / name), load=False)
+        yield pool, pool.threads()
 
 
 def _csv_row(row: dict) -> dict:
@@ -614,6 +643,9 @@ def main(argv=None) -> int:
     parser.add_argument("--count", type=int, default=12, help="cases per arm")
     parser.add_argument("--seed", type=int, default=0, help="root seed of the sets")
     parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--scheduler", default=None, metavar="local|tcp://HOST:PORT",
+                        help="run on a Dask cluster (a LocalCluster of --workers processes, "
+                             "or a running scheduler) instead of a process pool")
     parser.add_argument("--out", type=Path, default=DEFAULT_OUT)
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
     parser.add_argument("--distance", type=_band, default=None, metavar="LO,HI",
@@ -637,16 +669,24 @@ def main(argv=None) -> int:
         print(f"error: {_one_line(exc)}", file=sys.stderr)
         return 2
     started = time.perf_counter()
-    rows, skipped = run_sets(args.arms, args.strategies, count=args.count, seed=args.seed,
-                             workers=args.workers, progress=not args.quiet,
-                             partial_csv=args.out / "cases.partial.csv",
-                             distance=args.distance, around=args.around)
+    try:
+        rows, skipped = run_sets(args.arms, args.strategies, count=args.count,
+                                 seed=args.seed, workers=args.workers,
+                                 progress=not args.quiet,
+                                 partial_csv=args.out / "cases.partial.csv",
+                                 distance=args.distance, around=args.around,
+                                 scheduler=args.scheduler)
+    except ReactionlessError as exc:  # a cluster that cannot be reached: nothing written
+        (args.out / "cases.partial.csv").unlink(missing_ok=True)
+        print(f"error: {_one_line(exc)}", file=sys.stderr)
+        return 2
     kinds = [s for s in args.strategies if s not in skipped]
     kinds += sorted({r["strategy"] for r in reused} - set(kinds))
     rows = sorted(rows + reused, key=lambda r: (r["arm"], r["case_id"], r["strategy"]))
     summary = {"version": __version__, "git_commit": git_commit(), "versions": provenance(),
                "settings": {"arms": args.arms, "strategies": kinds, "count": args.count,
                             "seed": args.seed, "workers": args.workers,
+                            "scheduler": args.scheduler,
                             "min_distance_m": MIN_DISTANCE, "limit_margin": LIMIT_MARGIN,
                             "distance_band_m": (None if args.distance is None
                                                 else list(args.distance)),

@@ -269,6 +269,28 @@ def test_rows_reach_the_partial_file_as_each_run_ends_on_one_worker(tmp_path, mo
     assert len(rows) == 4 and len(partial.read_text().splitlines()) == 5
 
 
+def test_a_set_on_a_dask_cluster_gives_the_process_pools_rows():
+    """``--scheduler local``: the same tasks on a Dask LocalCluster of two processes (this
+    file's modules uploaded to its workers) give the pool's rows but for the wall times."""
+    args = dict(count=1, seed=3, workers=2, progress=False)
+    pooled, _ = cs.run_sets(["paper-planar3"], ["gjm", "capture"], **args)
+    clustered, _ = cs.run_sets(["paper-planar3"], ["gjm", "capture"], scheduler="local",
+                               **args)
+    assert [r["status"] for r in clustered] == ["captured", "captured"]
+    for a, b in zip(pooled, clustered, strict=True):
+        assert {k: v for k, v in a.items() if k != "wall_time_s"} == {
+            k: v for k, v in b.items() if k != "wall_time_s"}
+
+
+def test_a_cluster_that_cannot_be_reached_is_one_line_and_nothing_written(tmp_path, capsys):
+    out = tmp_path / "out"
+    assert cs.main(["--arms", "paper-planar3", "--strategies", "gjm", "--count", "1",
+                    "--quiet", "--scheduler", "tcp://127.0.0.1:9", "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "\n" not in err and "cannot connect" in err
+    assert not out.exists() or not any(out.iterdir())
+
+
 def _row(case_id, strategy, captured, attitude, wall=1.0, violated=False):
     return {"arm": "paper-planar3", "case_id": case_id, "strategy": strategy,
             "status": "captured" if captured else "timeout", "captured": captured,
