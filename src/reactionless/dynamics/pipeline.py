@@ -64,6 +64,15 @@ def configurations(model: FloatingBaseModel, state) -> np.ndarray:
     return np.asarray(state, dtype=float)
 
 
+def _unit_configurations(model: FloatingBaseModel, configuration) -> np.ndarray:
+    """:func:`configurations` with a spatial base's quaternion normalised (a copy)."""
+    qp = configurations(model, configuration)
+    if model.kind != PLANAR:
+        qp = qp.copy()
+        qp[..., 3:7] = normalised_quaternion(qp[..., 3:7])
+    return qp
+
+
 def kinematic_pass(model: FloatingBaseModel, configuration, *, data=None, jacobian: bool = True
                    ) -> KinematicPass:
     """One Pinocchio pass: centroidal map, end-effector Jacobian and position, CoM.
@@ -84,12 +93,9 @@ def kinematic_pass(model: FloatingBaseModel, configuration, *, data=None, jacobi
     KinematicPass
         Without a leading axis for one configuration, with (K, ...) for a stack.
     """
-    qp = configurations(model, configuration)
+    qp = _unit_configurations(model, configuration)
     data = data or model.create_data()
     spatial = model.kind != PLANAR
-    if spatial:
-        qp = qp.copy()
-        qp[..., 3:7] = normalised_quaternion(qp[..., 3:7])
     if qp.ndim == 1:
         return _pass_at(model, data, qp, jacobian, spatial)
     pm, fid = model.pin_model, model.ee_frame_id
@@ -122,12 +128,9 @@ def centroidal_joint_map(model: FloatingBaseModel, configuration, *, data=None
     convention changes, without the base columns, the Jacobian or the CoM (half the
     cost of a pass where only eq. (3) is asked for). ``configuration`` as there.
     """
-    qp = configurations(model, configuration)
+    qp = _unit_configurations(model, configuration)
     data = data or model.create_data()
     pm, nb = model.pin_model, model.nb
-    if model.kind != PLANAR:
-        qp = qp.copy()
-        qp[..., 3:7] = normalised_quaternion(qp[..., 3:7])
     if qp.ndim == 1:
         return pin.computeCentroidalMap(pm, data, qp)[:, nb:].copy()
     out = np.empty((len(qp), 6, model.n))
@@ -184,12 +187,9 @@ def momentum_joint_derivative(model: FloatingBaseModel, configuration, qd: np.nd
     data : pinocchio.Data, optional
         Workspace reused between calls.
     """
-    qp = configurations(model, configuration)
+    qp = _unit_configurations(model, configuration)
     data = data or model.create_data()
     pm, nb = model.pin_model, model.nb
-    if model.kind != PLANAR:
-        qp = qp.copy()
-        qp[..., 3:7] = normalised_quaternion(qp[..., 3:7])
     single = qp.ndim == 1
     qp, qd = np.atleast_2d(qp), np.atleast_2d(np.asarray(qd, dtype=float))
     v, a = np.zeros(pm.nv), np.zeros(pm.nv)
