@@ -143,6 +143,33 @@ def test_transcription_jacobian_matches_its_residuals(paper):
     assert (Q >= lower - 1e-12).all() and (Q <= upper + 1e-12).all()
 
 
+def test_the_banded_normal_solve_is_the_sparse_solve():
+    """Levenberg-Marquardt's ``(A + mu M) x = b`` by banded Cholesky equals the sparse LU
+    solve on a transcription's own normal matrix (the bend penalty's band, three knots);
+    a matrix that is not positive definite is solved by the LU instead."""
+    import scipy.sparse as sp
+    from scipy.sparse.linalg import spsolve
+
+    from reactionless.planning.capture.transcription import _Banded
+
+    paper = builtin_model("paper-planar3")
+    model, start, path, lower, upper = _limited_paper_path(paper, 2.0, 12)
+    rng = np.random.default_rng(8)
+    z = path.unknowns(PAPER_START + rng.normal(0, 0.3, (12, 3)))
+    G = path.jacobian(z, 0.1)
+    A = (G.T @ G).tocsc()
+    M = sp.identity(A.shape[0], format="csc")
+    b = rng.normal(size=A.shape[0])
+    for mu in (1e-6, 1e-2, 10.0):
+        banded = _Banded(A, M)
+        assert banded.u == 2 * 3  # the bend penalty: a joint at knots two apart
+        np.testing.assert_allclose(banded.solver(mu)(b), spsolve((A + mu * M).tocsc(), b),
+                                   rtol=1e-8, atol=1e-10)
+    indefinite = sp.diags(np.r_[1.0, -2.0, 3.0, 1.5]).tocsc()
+    x = _Banded(indefinite, 0 * indefinite).solver(0.0)(np.ones(4))
+    np.testing.assert_allclose(x, [1.0, -0.5, 1 / 3, 1 / 1.5])
+
+
 @pytest.mark.parametrize("joint, side", [(0, "lower"), (0, "upper"), (1, "upper"),
                                          (2, "upper")])
 def test_knots_pressed_on_a_limit_leave_it(paper, joint, side):

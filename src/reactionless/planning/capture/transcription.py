@@ -17,6 +17,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import scipy.sparse as sp
 from scipy.interpolate import make_interp_spline
+from scipy.linalg import LinAlgError, cho_solve_banded, cholesky_banded
 from scipy.optimize import least_squares
 from scipy.sparse.linalg import factorized
 
@@ -307,7 +308,8 @@ class Transcription:
                 coupling_tol: float = COUPLING_TOL, corrections: int = 0) -> np.ndarray:
         """Levenberg-Marquardt on :meth:`residuals` from unknowns ``z`` (K n,).
 
-        Steps ``(G^T G + mu M) dz = -G^T g`` (sparse solve), ``mu`` adapted by the ratio
+        Steps ``(G^T G + mu M) dz = -G^T g`` (banded Cholesky, :class:`_Banded`), ``mu``
+        adapted by the ratio
         of actual to predicted decrease; ``M`` the identity, or with ``smooth_steps`` the
         Gram matrix of the steps' differences (plus a little identity). With
         ``corrections``, each step is corrected up to that many times while that lowers the
@@ -339,8 +341,9 @@ class Transcription:
                 break  # stalled: less than 10 % in the last iterations
             G = self.jacobian(z, smoothing)
             A, b = (G.T @ G).tocsc(), G.T @ g
+            banded = _Banded(A, M)
             while mu < 1e10:
-                solve = factorized((A + mu * M).tocsc())
+                solve = banded.solver(mu)
                 step = solve(-b)
                 g_new = self.residuals(z + step, goal, smoothing)
                 f_new = g_new @ g_new
@@ -360,6 +363,41 @@ class Transcription:
             else:
                 break
         return z
+
+
+class _Banded:
+    """Solves with ``A + mu M`` (symmetric positive definite, sparse) in LAPACK's band form.
+
+    Levenberg-Marquardt's normal matrices are banded: eq. (3) at a step's midpoint couples
+    two neighbouring knots, the bend penalty a joint's angles at knots two apart, so the
+    half-bandwidth is at most ``2 n`` and a banded Cholesky factorisation (``O(K n^3)``)
+    replaces a general sparse LU. ``A`` and ``M`` are put in
+    band form once, each ``mu`` then costs one factorisation. Where the factorisation
+    fails (``A + mu M`` not numerically positive definite: ``mu`` tiny against ``A``'s
+    range), SuperLU's pivoted LU solves instead.
+    """
+
+    def __init__(self, A: sp.spmatrix, M: sp.spmatrix):
+        self.A, self.M = A, M
+        Ac, Mc = A.tocoo(), M.tocoo()
+        self.u = int(max(np.max(Ac.col - Ac.row, initial=0), np.max(Mc.col - Mc.row, initial=0)))
+        self.Ab, self.Mb = self._band(Ac), self._band(Mc)
+
+    def _band(self, S: sp.coo_matrix) -> np.ndarray:
+        """Upper band form (u + 1, N) of a symmetric ``S``: ``ab[u + i - j, j] = S[i, j]``."""
+        S.sum_duplicates()
+        upper = S.row <= S.col
+        out = np.zeros((self.u + 1, S.shape[0]))
+        out[self.u + S.row[upper] - S.col[upper], S.col[upper]] = S.data[upper]
+        return out
+
+    def solver(self, mu: float):
+        """``x -> (A + mu M)^-1 x``."""
+        try:
+            factor = cholesky_banded(self.Ab + mu * self.Mb, lower=False)
+        except LinAlgError:
+            return factorized((self.A + mu * self.M).tocsc())
+        return lambda x: cho_solve_banded((factor, False), x)
 
 
 def goal_configuration(path: Transcription, goal: np.ndarray, q_start: np.ndarray,
