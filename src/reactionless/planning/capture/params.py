@@ -28,7 +28,7 @@ DEFAULT_MAX_BASE_TURN = 1e-5
 PATH_CLEARANCE = 0.005
 DEFAULT_GAITS = 3  # loop gaits solved at most when no start reaches the target
 DEFAULT_SEARCH_BUDGET = 2_000_000  # configurations evaluated by the search at most
-DEFAULT_CONTINUATION_BUDGET = 15_000_000  # configurations the continuation evaluates at most
+DEFAULT_CONTINUATION_BUDGET = 30_000_000  # configurations the continuation evaluates at most
 
 
 class CaptureParams(StrategyParams):
