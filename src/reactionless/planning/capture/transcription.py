@@ -309,13 +309,13 @@ class Transcription:
         """Levenberg-Marquardt on :meth:`residuals` from unknowns ``z`` (K n,).
 
         Steps ``(G^T G + mu M) dz = -G^T g`` (banded Cholesky, :class:`_Banded`), ``mu``
-        adapted by the ratio
-        of actual to predicted decrease; ``M`` the identity, or with ``smooth_steps`` the
-        Gram matrix of the steps' differences (plus a little identity). With
-        ``corrections``, each step is corrected up to that many times while that lowers the
-        residual, ``dz += -(G^T G + mu M)^-1 G^T g(z + dz)`` (the same factorisation, one
-        evaluation of the residuals, an eighth of the Jacobian's: the step brought back
-        towards the curved solution set its linearisation overshoots). Stops when the
+        adapted by the ratio of actual to predicted decrease; ``M`` the identity, or with
+        ``smooth_steps`` the Gram matrix of the steps' differences (plus a little
+        identity). With ``corrections``, each step is corrected up to that many times while
+        that lowers the residual, ``dz += -(G^T G + mu M)^-1 G^T g(z + dz)`` (the same
+        factorisation, one evaluation of the residuals, half the configurations of the
+        Jacobian's: the step brought back towards the curved solution set its
+        linearisation overshoots). Stops when the
         end-effector is within ``tol`` (m) and eq. (3) within ``coupling_tol`` (rad, default
         :data:`COUPLING_TOL`), or when
         :data:`STALL_ITERATIONS` iterations took less than 10 % off the squared residual,
