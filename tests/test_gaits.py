@@ -7,7 +7,7 @@ from reactionless.dynamics.reactionless import null_space_projector
 from reactionless.model import builtin_model
 from reactionless.planning.capture.laws import path_law
 from reactionless.planning.capture.plans import joint_bounds
-from reactionless.planning.capture.search import GAIT_MAX_KNOTS
+from reactionless.planning.capture.search import GAIT_MAX_KNOTS, STAGED_MAX_KNOTS
 from reactionless.planning.capture.transcription import (
     GAIT_GOAL_CLEARANCE,
     Transcription,
@@ -32,6 +32,7 @@ from reactionless.planning.gaits import (
     ring_steps,
     solve_cheapest,
     steer,
+    steer_in_stages,
     walk,
     within,
 )
@@ -296,3 +297,56 @@ def test_an_area_split_into_more_loops_moves_the_joints_about_as_much(paper_path
     moved = np.linalg.norm(left1 - left0)
     assert moved > 1e-3  # the loops do move the joints
     assert np.linalg.norm(left2 - left1) < 0.2 * moved
+
+
+def _benchmark_case(arm_name: str, seed: int, index: int):
+    """The transcription and target of case ``index`` of benchmarks/capture_sets.py's set."""
+    import sys
+    from pathlib import Path
+    bench = Path(__file__).resolve().parents[1] / "benchmarks"
+    sys.path.insert(0, str(bench))
+    try:
+        import arms
+        import capture_sets
+    finally:
+        sys.path.remove(str(bench))
+    case = capture_sets.cases(arms.arm(arm_name), seed=seed, count=index + 1)[index]
+    return transcription(arms.arm(arm_name).model, np.array(case.start_q)), np.array(case.target)
+
+
+def test_a_gait_closed_in_stages_gets_where_loops_at_one_site_fall_short():
+    """A far target of a random planar arm (seed 307, case 1, 2.9 m away): the loops at the
+    cheapest site close a small part of the way whatever their area (four times the first
+    estimate leaves more than half of it); closed stage by stage, at sites drawn about
+    where each approach ends, the gait gets there, within the limits, reactionless step by
+    step, its last knot on the target."""
+    path, goal = _benchmark_case("planar3-s307", 307, 1)
+    q_goal = gait_goal(path, goal, path.q0, 1e-5)
+    candidates = gait_candidates(path, np.random.default_rng(0),
+                                 lambda q: gait_goal(path, goal, q, 1e-5), sites=64, goals=2)
+    gait = candidates[0][1]
+    unlooped = np.linalg.norm(walk(path, gait, 0.0 * gait.areas)[1])
+    assert np.linalg.norm(walk(path, gait, 4.0 * gait.areas)[1]) > 0.5 * unlooped
+    knots = steer_in_stages(path, np.random.default_rng(0), q_goal, max_knots=STAGED_MAX_KNOTS)
+    assert knots is not None and len(knots) <= STAGED_MAX_KNOTS
+    assert within(path, knots)
+    assert np.linalg.norm(knots[-1] - q_goal) < 1e-5
+    steps = np.diff(np.vstack([path.q0, knots]), axis=0)
+    mid = np.vstack([path.q0, knots])[:-1] + 0.5 * steps
+    H = coupling(path, mid)
+    assert np.abs(np.einsum("kij,kj->ki", H, steps)).max() < 1e-6 * np.abs(H).max()
+    y = path.y0.copy()
+    y[path.kin.na:] = knots[-1]
+    assert np.linalg.norm((path.kin.terms(y).ee - goal)[path.rows]) < 1e-4
+
+
+def test_a_gait_in_stages_stops_once_the_budget_is_spent(paper_path):
+    """The paper robot's off-leaf goal, which the stages close with the budget open, gives
+    None once ``spent()`` is true after the first approach's evaluations."""
+    path = paper_path
+    q_goal = np.array([2.2, -0.6, 1.7])
+    assert steer_in_stages(path, np.random.default_rng(0), q_goal,
+                           max_knots=STAGED_MAX_KNOTS) is not None
+    before = path.evaluations
+    assert steer_in_stages(path, np.random.default_rng(0), q_goal, max_knots=STAGED_MAX_KNOTS,
+                           spent=lambda: path.evaluations > before) is None

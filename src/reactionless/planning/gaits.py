@@ -26,6 +26,13 @@ tolerance (:func:`reactionless_steps`), so the knots are a start that
 length: on a nearly integrable distribution the loops' effect is small, and the gait
 long; :func:`steer` gives up beyond ``max_knots``.
 
+Where the loops must move the joints far normal to the distribution, the effect per unit
+area changes along the way, and loops made at one site fall short of the first estimate
+by several times whatever their area. :func:`steer_in_stages` closes the gait stage by
+stage instead: from where each approach of the goal ends, it loops at the site nearby
+that closes the way left most cheaply (at most :data:`STAGE_LOOPS` loops), approaches the
+goal again, and measures what is left.
+
 All angles are joint angles, rad; the base attitude and the system CoM are held (zero
 momentum), as in :class:`~reactionless.planning.kinematics.ZeroMomentumKinematics`.
 """
@@ -54,6 +61,10 @@ CLEARANCE = 0.02  # rad, kept by a gait's knots inside the path's limits
 RESIDUAL_TOL = 1e-5  # rad, way left to the goal accepted
 AREA_BOUND = 1e6  # rad^2: a first estimate beyond is no gait (a near-singular effect)
 SCREENED_PAIRS = 4  # site-goal pairs walked per try at most (those leaving the limits skipped)
+STAGE_SITES = 16  # sites drawn about where each stage's approach ends (steer_in_stages)
+STAGE_LOOPS = 10  # loops of a site's largest radius per stage at most
+STAGE_TRIES = 3  # the cheapest sites of a stage walked, until one shortens the way left
+STAGE_FAILS = 3  # stages in a row that shorten nothing: the gait is given up
 
 
 def coupling(path, Q: np.ndarray) -> np.ndarray:
@@ -234,28 +245,40 @@ class Gait:
         return total
 
 
-def walk(path, gait: Gait, areas: np.ndarray, counts: list[int] | None = None
-         ) -> tuple[np.ndarray, np.ndarray]:
-    """Run ``gait`` with ``areas``: knots (K, n) rad and the way left to its goal (n,).
+def loop_at(path, q: np.ndarray, areas: np.ndarray, counts: list[int]
+            ) -> tuple[np.ndarray, list]:
+    """Loops at ``q`` (n,) rad: ``counts`` loops of equal radius per plane, ``areas`` in all.
 
-    Each plane's area is made by ``counts`` loops of equal radius (default
-    :meth:`Gait.counts_for` of ``areas``).
-
-    As in :func:`missing_motion`: the final approach ends where the way left is normal to
-    the distribution, its norm the distance to the goal.
+    The planes are those of the null basis at ``q``, carried from one plane's loops to the
+    next (projected at the current joints, signs kept). Returns the end (n,) and the knots
+    after ``q``, a list of (n,).
     """
-    q, knots = approach(path, path.q0.copy(), gait.site)
     E = null_basis(path, q[None])
-    counts = gait.counts_for(areas) if counts is None else counts
+    knots: list = []
     for plane, area, count in zip(planes(E.shape[2]), areas, counts, strict=True):
         if count == 0 or area == 0.0:
             continue
-        # the basis carried along: projected at the current joints, signs kept
         F, T = np.linalg.qr(null_space_projector(coupling(path, q)[0]) @ E[0])
         E = (F * np.sign(np.diag(T)))[None]
         U = ring(np.sqrt(abs(area) / count / np.pi), np.sign(area), count)
         knots.extend(loops(path, q[None], E, plane, U)[:, 0])
         q = knots[-1]
+    return q, knots
+
+
+def walk(path, gait: Gait, areas: np.ndarray, counts: list[int] | None = None
+         ) -> tuple[np.ndarray, np.ndarray]:
+    """Run ``gait`` with ``areas``: knots (K, n) rad and the way left to its goal (n,).
+
+    Each plane's area is made by ``counts`` loops of equal radius (default
+    :meth:`Gait.counts_for` of ``areas``), by :func:`loop_at`.
+
+    As in :func:`missing_motion`: the final approach ends where the way left is normal to
+    the distribution, its norm the distance to the goal.
+    """
+    q, knots = approach(path, path.q0.copy(), gait.site)
+    q, looped = loop_at(path, q, areas, gait.counts_for(areas) if counts is None else counts)
+    knots.extend(looped)
     q, tail = approach(path, q, gait.goal)
     knots.extend(tail)
     return np.array(knots), gait.goal - q
@@ -275,6 +298,16 @@ def steer(path, rng: np.random.Generator, solve_goal, *,
     return solve_cheapest(candidates, path, tries, max_knots, say, spent)
 
 
+def _draw(path, rng: np.random.Generator, scale: float) -> np.ndarray:
+    """A random configuration (n,) rad.
+
+    Limited joints within ``scale`` of their half-range about the range's centre, the
+    others within pi of the start.
+    """
+    return np.where(path.limited, path.centre + scale * path.half * rng.uniform(-1, 1, path.n),
+                    path.q0 + rng.uniform(-np.pi, np.pi, path.n))
+
+
 def gait_candidates(path, rng: np.random.Generator, solve_goal, *, sites: int, goals: int,
                     say=None) -> list[tuple[int, Gait]]:
     """Site-goal pairs ``(knots estimate, gait)``, the cheapest first (possibly none).
@@ -287,8 +320,7 @@ def gait_candidates(path, rng: np.random.Generator, solve_goal, *, sites: int, g
     left out). ``say(str)`` reports where there is no goal or no site.
     """
     def draw(scale):
-        return np.where(path.limited, path.centre + scale * path.half * rng.uniform(-1, 1, path.n),
-                        path.q0 + rng.uniform(-np.pi, np.pi, path.n))
+        return _draw(path, rng, scale)
 
     goal_configs = [g for g in (solve_goal(path.q0 if i == 0 else draw(1.0)) for i in range(goals))
                     if g is not None]
@@ -416,6 +448,66 @@ def newton(path, gait: Gait, max_knots: int, spent=lambda: False,
         areas, knots, r, fresh = areas + step, knots_new, r_new, False
     closed = np.linalg.norm(r) < RESIDUAL_TOL and len(knots) <= max_knots
     return knots if closed and within(path, knots) else None
+
+
+def steer_in_stages(path, rng: np.random.Generator, q_goal: np.ndarray, *, max_knots: int,
+                    spent=lambda: False, say=None) -> np.ndarray | None:
+    """Knots (K, n) rad of a reactionless gait to ``q_goal`` (n,) closed stage by stage, or None.
+
+    From the end of the approach of ``q_goal``, each stage draws :data:`STAGE_SITES` sites
+    about it (each the end of an approach from it to a draw, as in
+    :func:`gait_candidates`; the end itself is one), sizes each site's areas by
+    :func:`loop_effects` for the way left normal there, at most :data:`STAGE_LOOPS` loops
+    of the site's radius (the rest is a later stage's), and ranks the sites by the knots
+    per unit of the way they would close (the way to the site and back counted). The
+    cheapest are walked (to the site, the loops, the approach of ``q_goal``) until one
+    shortens the way left within the limits: that is the stage. Done when the way left is
+    below :data:`RESIDUAL_TOL`; given up after :data:`STAGE_FAILS` stages in a row that
+    shorten nothing, beyond ``max_knots`` knots, or once ``spent()`` is true. ``say(str)``
+    reports the outcome.
+    """
+    q, knots = approach(path, path.q0.copy(), q_goal)
+    lo, hi = path.bounds(CLEARANCE)
+    fails, stages = 0, 0
+    while len(knots) <= max_knots and not spent() and within(path, np.array(knots + [q])):
+        r = q_goal - q
+        left = float(np.linalg.norm(r))
+        if left < RESIDUAL_TOL:
+            if say is not None:
+                say(f"capture loop gait in {stages} stages: found, {len(knots)} knots")
+            return np.array(knots)
+        legs = [(q, [])] + [approach(path, q.copy(), _draw(path, rng, SITE_SPREAD))
+                            for _ in range(STAGE_SITES)]
+        legs = [(s, leg) for s, leg in legs if within(path, np.vstack([s[None], *leg]))]
+        S = np.array([s for s, _ in legs])
+        effects = loop_effects(path, S)
+        radius = np.minimum(LOOP_RADIUS, 0.9 * np.min(np.minimum(S - lo, hi - S), axis=1))
+        normal = normal_rows(path, S) @ r  # the way left, normal at each site
+        ranked = []
+        for i, (site, leg) in enumerate(legs):
+            areas = np.linalg.pinv(effects[i], rcond=1e-6) @ normal[i]
+            if not np.all(np.isfinite(areas)) or not np.any(areas) or radius[i] <= 0.0:
+                continue
+            share = min(1.0, STAGE_LOOPS * np.pi * radius[i] ** 2 / np.abs(areas).max())
+            gait = Gait(site, q_goal, share * areas, float(radius[i]))
+            ranked.append(((gait.knots_estimate() + 2 * len(leg)) / share, i, gait))
+        ranked.sort(key=lambda c: c[0])
+        for _, i, gait in ranked[:STAGE_TRIES]:
+            end, looped = loop_at(path, gait.site, gait.areas, gait.counts)
+            end, tail = approach(path, end, q_goal)
+            stage = list(legs[i][1]) + looped + tail
+            if np.linalg.norm(q_goal - end) < left and within(path, np.array(stage)):
+                knots, q, fails = knots + stage, end, 0
+                break
+        else:
+            fails += 1
+            if fails >= STAGE_FAILS:
+                break
+        stages += 1
+    if say is not None:
+        say(f"capture loop gait in stages: not found ({stages} stages, {len(knots)} knots, "
+            f"{np.linalg.norm(q_goal - q):.2g} rad left)")
+    return None
 
 
 def within(path, knots: np.ndarray) -> bool:

@@ -95,7 +95,8 @@ class CaptureParams(StrategyParams):
         Distance kept from the joint position limits, rad: the plan stops there (the
         searched path keeps :data:`PATH_CLEARANCE` more).
     gaits : int
-        Loop gaits solved at most when no start reaches the target (0: none); see
+        Loop gaits at one site solved at most when no start reaches the target, and, where
+        nothing else gets there, one gait closed in stages (0: none of either); see
         :mod:`reactionless.planning.gaits`.
     continuation_budget : int
         Where no start or loop gait reaches the target, an exact path is carried to one

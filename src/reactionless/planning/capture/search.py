@@ -42,7 +42,7 @@ from reactionless.planning.capture.transcription import (
     initial_paths,
     unrefined_jump,
 )
-from reactionless.planning.gaits import gait_candidates, planes, solve_cheapest
+from reactionless.planning.gaits import gait_candidates, planes, solve_cheapest, steer_in_stages
 from reactionless.planning.reference import Reference
 
 # and at most this share of what the straight joint line to the path's end turns the base
@@ -66,6 +66,10 @@ POLISH_ITERATIONS = 400  # at most, polishing a path on finer steps (it stops wh
 RESCUE_FACTORS = (1, 2, 4)  # an unsolved start is polished again on these many times its steps
 MAX_KNOTS = 768  # steps of the finest transcription
 GAIT_MAX_KNOTS = 4096  # steps of the longest loop gait
+STAGED_MAX_KNOTS = 2 * GAIT_MAX_KNOTS  # steps of the longest gait closed in stages
+# A law is run in pieces (anchored_law) on at most this many steps: each piece polishes the
+# whole rest of the path, so the cost grows as the steps squared (about 170 s on 6 860)
+MAX_ANCHORED_STEPS = GAIT_MAX_KNOTS
 # The target's continuation (_Search.continued): the resting path is carried to the target
 # in steps of the way (a first step of CONTINUATION_STEP, grown by CONTINUATION_GROWTH after
 # each solved one up to CONTINUATION_MAX_STEP, halved after a failed one, given up below
@@ -182,7 +186,9 @@ def search_path(path: Transcription, goal: np.ndarray, params: CaptureParams,
     line's residual homotopy and the resting path's continuation in the target
     (:meth:`_Search.continuation`, within ``continuation_budget``) give a path polished
     exact (on an arm with self-motion, :attr:`Transcription.self_motion`, these come
-    before the gaits). A law that ends off the goal, near it,
+    before the gaits). Where none of those gets there, a loop gait closed in stages
+    (:meth:`_Search.staged_gait`, up to :data:`STAGED_MAX_KNOTS` steps) is the last
+    resort. A law that ends off the goal, near it,
     where the approach does not get there, is followed by a search from its end
     (:meth:`_Search.followed_up`, with ``follow_up``; once its refinements do not get
     there), whose miss is then the plan's: the
@@ -246,6 +252,7 @@ def search_path(path: Transcription, goal: np.ndarray, params: CaptureParams,
     for route in ((carried, joint_path, gaits) if path.self_motion
                   else (joint_path, gaits, carried)):
         route()
+    search.staged_gait(ctx)  # the last resort: long, but it closes where the others stall
     if search.spent() and ctx is not None:
         ctx.say(f"capture search: its budget of {params.search_budget} configurations is "
                 f"spent ({search.evaluated()} evaluated)")
@@ -314,7 +321,8 @@ class _Search:
         rest of the way there without turning the base. Where neither gets there and the
         law's path is ``solved`` (exact, on the target), the end-effector law run in pieces
         (:func:`anchored_law`, its configurations counted in the search's) is taken if it
-        does; else, with ``follow``, a follow-up (:meth:`followed_up`).
+        does (on at most :data:`MAX_ANCHORED_STEPS` steps); else, with ``follow``, a
+        follow-up (:meth:`followed_up`).
         """
         best, kin = None, self.path.kin
         lower, upper = self.path.bounds(-PATH_CLEARANCE)
@@ -326,7 +334,8 @@ class _Search:
                 best = (variant, miss, ref)
             if miss < self.enough:
                 break
-        if solved and best[1] >= self.enough and not isinstance(law, AnchoredLaw):
+        if (solved and best[1] >= self.enough and not isinstance(law, AnchoredLaw)
+                and len(law.spline.c) - 1 <= MAX_ANCHORED_STEPS):
             anchored, evaluations = anchored_law(self.path, law, self.goal, self.params.samples,
                                                  self.tol)
             self.evaluations += evaluations
@@ -607,6 +616,28 @@ class _Search:
             return
         self.tried += 1
         self.polished(path.refined(len(knots)), knots, ctx, "loop gait", gait=True)
+
+    def staged_gait(self, ctx: RunContext | None) -> None:
+        """A loop gait closed in stages, polished exact and kept as a start is.
+
+        :func:`~reactionless.planning.gaits.steer_in_stages` to the goal configuration
+        nearest the start, within :data:`STAGED_MAX_KNOTS`; tried while nothing got there,
+        the budget lasts and ``gaits`` is not 0.
+        """
+        path = self.path
+        if self.params.gaits == 0 or self.found or self.spent():
+            return
+        q_goal = gait_goal(path, self.goal, path.q0, self.tol)
+        if q_goal is None:
+            return
+        if ctx is not None:
+            ctx.report(0.65, "closing a loop gait in stages")
+        knots = steer_in_stages(path, self.rng, q_goal, max_knots=STAGED_MAX_KNOTS,
+                                spent=self.spent, say=None if ctx is None else ctx.say)
+        if knots is None:
+            return
+        self.tried += 1
+        self.polished(path.refined(len(knots)), knots, ctx, "loop gait in stages", gait=True)
 
     def polished(self, current: Transcription, knots: np.ndarray, ctx: RunContext | None,
                  what: str, *, iterations: int = DEFAULT_ITERATIONS, gait: bool = False,
