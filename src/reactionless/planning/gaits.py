@@ -40,6 +40,7 @@ momentum), as in :class:`~reactionless.planning.kinematics.ZeroMomentumKinematic
 from __future__ import annotations
 
 from dataclasses import dataclass
+from itertools import product
 
 import numpy as np
 
@@ -64,7 +65,8 @@ SCREENED_PAIRS = 4  # site-goal pairs walked per try at most (those leaving the 
 STAGE_SITES = 16  # sites drawn about where each stage's approach ends (steer_in_stages)
 STAGE_LOOPS = 10  # loops of a site's largest radius per stage at most
 STAGE_TRIES = 3  # the cheapest sites of a stage walked, until one shortens the way left
-STAGE_FAILS = 3  # stages in a row that shorten nothing: the gait is given up
+STAGE_SHARES = (1.0, 0.5)  # of each site's areas walked (a stage leaving the limits, halved)
+STAGE_FAILS = 6  # stages in a row that shorten nothing: the gait is given up
 
 
 def coupling(path, Q: np.ndarray) -> np.ndarray:
@@ -460,8 +462,9 @@ def steer_in_stages(path, rng: np.random.Generator, q_goal: np.ndarray, *, max_k
     :func:`loop_effects` for the way left normal there, at most :data:`STAGE_LOOPS` loops
     of the site's radius (the rest is a later stage's), and ranks the sites by the knots
     per unit of the way they would close (the way to the site and back counted). The
-    cheapest are walked (to the site, the loops, the approach of ``q_goal``) until one
-    shortens the way left within the limits: that is the stage. Done when the way left is
+    :data:`STAGE_TRIES` cheapest are walked (to the site, the loops, the approach of
+    ``q_goal``), each with its areas and then with half of them (:data:`STAGE_SHARES`),
+    until one shortens the way left within the limits: that is the stage. Done when the way left is
     below :data:`RESIDUAL_TOL`; given up after :data:`STAGE_FAILS` stages in a row that
     shorten nothing, beyond ``max_knots`` knots, or once ``spent()`` is true. ``say(str)``
     reports the outcome.
@@ -492,8 +495,9 @@ def steer_in_stages(path, rng: np.random.Generator, q_goal: np.ndarray, *, max_k
             gait = Gait(site, q_goal, share * areas, float(radius[i]))
             ranked.append(((gait.knots_estimate() + 2 * len(leg)) / share, i, gait))
         ranked.sort(key=lambda c: c[0])
-        for _, i, gait in ranked[:STAGE_TRIES]:
-            end, looped = loop_at(path, gait.site, gait.areas, gait.counts)
+        for (_, i, gait), share in product(ranked[:STAGE_TRIES], STAGE_SHARES):
+            areas = share * gait.areas
+            end, looped = loop_at(path, gait.site, areas, gait.counts_for(areas))
             end, tail = approach(path, end, q_goal)
             stage = list(legs[i][1]) + looped + tail
             if np.linalg.norm(q_goal - end) < left and within(path, np.array(stage)):
