@@ -64,9 +64,9 @@ AREA_BOUND = 1e6  # rad^2: a first estimate beyond is no gait (a near-singular e
 SCREENED_PAIRS = 4  # site-goal pairs walked per try at most (those leaving the limits skipped)
 STAGE_SITES = 16  # sites drawn about where each stage's approach ends (steer_in_stages)
 STAGE_LOOPS = 10  # loops of a site's largest radius per stage at most
-STAGE_TRIES = 3  # the cheapest sites of a stage walked, until one shortens the way left
-STAGE_SHARES = (1.0, 0.5)  # of each site's areas walked (a stage leaving the limits, halved)
-STAGE_FAILS = 6  # stages in a row that shorten nothing: the gait is given up
+STAGE_TRIES = 5  # the cheapest sites of a stage walked, until one shortens the way left
+STAGE_SHARES = (1.0, 0.5, 0.25)  # of each site's areas walked (a stage leaving the limits)
+STAGE_FAILS = 12  # stages in a row that shorten nothing: the gait is given up
 
 
 def coupling(path, Q: np.ndarray) -> np.ndarray:
@@ -463,7 +463,7 @@ def steer_in_stages(path, rng: np.random.Generator, q_goal: np.ndarray, *, max_k
     of the site's radius (the rest is a later stage's), and ranks the sites by the knots
     per unit of the way they would close (the way to the site and back counted). The
     :data:`STAGE_TRIES` cheapest are walked (to the site, the loops, the approach of
-    ``q_goal``), each with its areas and then with half of them (:data:`STAGE_SHARES`),
+    ``q_goal``), each with its areas and then with shares of them (:data:`STAGE_SHARES`),
     until one shortens the way left within the limits: that is the stage. Done when the way left is
     below :data:`RESIDUAL_TOL`; given up after :data:`STAGE_FAILS` stages in a row that
     shorten nothing, beyond ``max_knots`` knots, or once ``spent()`` is true. ``say(str)``
