@@ -147,6 +147,13 @@ MUTATIONS = [
         ("tests/test_targets.py",),
         "a tumbling target: Euler's equations with the gyroscopic term's sign flipped",
     ),
+    Mutation(
+        "src/reactionless/planning/gaits.py",
+        "            areas = share * gait.areas\n",
+        "            areas = -share * gait.areas\n",
+        ("tests/test_gaits.py::test_a_gait_closed_in_stages_gets_where_loops_at_one_site_fall_short",),
+        "a stage of a gait closed in stages loops the wrong way round",
+    ),
 ]
 
 
