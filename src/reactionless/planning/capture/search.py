@@ -66,7 +66,7 @@ POLISH_ITERATIONS = 400  # at most, polishing a path on finer steps (it stops wh
 RESCUE_FACTORS = (1, 2, 4)  # an unsolved start is polished again on these many times its steps
 MAX_KNOTS = 768  # steps of the finest transcription
 GAIT_MAX_KNOTS = 4096  # steps of the longest loop gait
-STAGED_MAX_KNOTS = 2 * GAIT_MAX_KNOTS  # steps of the longest gait closed in stages
+STAGED_MAX_KNOTS = 3 * GAIT_MAX_KNOTS  # steps of the longest gait closed in stages
 # A law is run in pieces (anchored_law) on at most this many steps: each piece polishes the
 # whole rest of the path, so the cost grows as the steps squared (about 170 s on 6 860)
 MAX_ANCHORED_STEPS = GAIT_MAX_KNOTS
