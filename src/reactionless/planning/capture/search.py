@@ -67,6 +67,9 @@ RESCUE_FACTORS = (1, 2, 4)  # an unsolved start is polished again on these many 
 MAX_KNOTS = 768  # steps of the finest transcription
 GAIT_MAX_KNOTS = 4096  # steps of the longest loop gait
 STAGED_MAX_KNOTS = 3 * GAIT_MAX_KNOTS  # steps of the longest gait closed in stages
+# configurations the stages evaluate at most: the planar arms' far gaits closed within 30 000
+# to 100 000; on 7-joint arms whose J_g P is near rank-deficient 40-50 stages got nowhere
+STAGED_BUDGET = 500_000
 # A law is run in pieces (anchored_law) on at most this many steps: each piece polishes the
 # whole rest of the path, so the cost grows as the steps squared (about 170 s on 6 860)
 MAX_ANCHORED_STEPS = GAIT_MAX_KNOTS
@@ -621,8 +624,9 @@ class _Search:
         """A loop gait closed in stages, polished exact and kept as a start is.
 
         :func:`~reactionless.planning.gaits.steer_in_stages` to the goal configuration
-        nearest the start, within :data:`STAGED_MAX_KNOTS`; tried while nothing got there,
-        the budget lasts and ``gaits`` is not 0.
+        nearest the start, within :data:`STAGED_MAX_KNOTS` steps and :data:`STAGED_BUDGET`
+        configurations (counted in the search's); tried while nothing got there, the budget
+        lasts and ``gaits`` is not 0.
         """
         path = self.path
         if self.params.gaits == 0 or self.found or self.spent():
@@ -632,8 +636,13 @@ class _Search:
             return
         if ctx is not None:
             ctx.report(0.65, "closing a loop gait in stages")
+        begun = self.evaluated()
+
+        def spent() -> bool:
+            return self.spent() or self.evaluated() - begun >= STAGED_BUDGET
+
         knots = steer_in_stages(path, self.rng, q_goal, max_knots=STAGED_MAX_KNOTS,
-                                spent=self.spent, say=None if ctx is None else ctx.say)
+                                spent=spent, say=None if ctx is None else ctx.say)
         if knots is None:
             return
         self.tried += 1
