@@ -118,8 +118,8 @@ COLUMNS = ("arm", "case_id", "seed", "start_q", "target", "strategy", "status", 
            "max_abs_torque_nm", "wall_time_s", "target_distance_m", "final_position_error_m",
            "path_found", "planned_miss_m", "approach_time_s", "follow_up_time_s", "replans",
            "plan_law", "planned_base_turn_rad", "search_evaluations",
-           "continuation_evaluations", "gait_knots_estimate", "reactionless_reach_ratio",
-           "tracking_feedback", "message", "reused_from")
+           "continuation_evaluations", "gait_knots_estimate", "staged_gait_left_rad",
+           "reactionless_reach_ratio", "tracking_feedback", "message", "reused_from")
 # how the columns of an earlier run's cases.csv are read back (--reuse); the rest are text
 _BOOL_COLUMNS = ("captured", "joint_limits_violated", "path_found")
 _INT_COLUMNS = ("seed", "replans", "search_evaluations", "continuation_evaluations",
@@ -127,7 +127,7 @@ _INT_COLUMNS = ("seed", "replans", "search_evaluations", "continuation_evaluatio
 _FLOAT_COLUMNS = ("capture_time_s", "base_attitude_change_rad", "max_abs_torque_nm",
                   "wall_time_s", "target_distance_m", "final_position_error_m",
                   "planned_miss_m", "approach_time_s", "follow_up_time_s",
-                  "planned_base_turn_rad", "reactionless_reach_ratio")
+                  "planned_base_turn_rad", "staged_gait_left_rad", "reactionless_reach_ratio")
 
 
 @dataclass(frozen=True)
@@ -320,7 +320,8 @@ def run_case(case: Case, strategy: str, params: dict | None = None) -> dict:
                     "base_attitude_change_rad": None, "joint_limits_violated": None,
                     "max_abs_torque_nm": None, "final_position_error_m": None,
                     "search_evaluations": None, "continuation_evaluations": None,
-                    "gait_knots_estimate": None, "reactionless_reach_ratio": None,
+                    "gait_knots_estimate": None, "staged_gait_left_rad": None,
+                    "reactionless_reach_ratio": None,
                     "plan_law": None, "planned_base_turn_rad": None,
                     "tracking_feedback": None,
                     "wall_time_s": time.perf_counter() - started, "message": _one_line(exc)})
@@ -343,6 +344,7 @@ def run_case(case: Case, strategy: str, params: dict | None = None) -> dict:
                 "search_evaluations": m.get("search_evaluations"),
                 "continuation_evaluations": m.get("continuation_evaluations"),
                 "gait_knots_estimate": m.get("gait_knots_estimate"),
+                "staged_gait_left_rad": m.get("staged_gait_left_rad"),
                 "reactionless_reach_ratio": m.get("reactionless_reach_ratio"),
                 "wall_time_s": m.get("wall_time_s", time.perf_counter() - started),
                 "message": (m.get("message") or "").splitlines()[0] if m.get("message") else ""})

@@ -790,6 +790,8 @@ def test_a_target_outside_the_limits_reach_is_stalled_within_the_limits(paper, m
     assert not m["joint_limits_violated"] and m["joint_limit_margin_rad"] > 0
     assert m["base_attitude_change_rad"] < 1e-6
     assert m["search_starts"] == 3 and not m["search_budget_spent"]
+    # no goal configuration within the limits: no loop gait closed in stages to try
+    assert m["staged_gait_left_rad"] is None and "stages" not in result.message
     # a budget spent by the first start: no other start is begun, and the status says why;
     # the closest path's tracking is bounded in steps (and says so)
     monkeypatch.setattr("reactionless.planning.capture.run.STALLED_TRACKING_STEPS", 5)
@@ -799,6 +801,7 @@ def test_a_target_outside_the_limits_reach_is_stalled_within_the_limits(paper, m
     b = budget.metrics
     assert budget.status == "stalled" and "search_budget" in budget.message
     assert b["search_starts"] == 1 and b["search_budget_spent"]
+    assert b["staged_gait_left_rad"] is None and "stages" not in budget.message
     assert "more than 5 steps" in budget.message and budget.t[-1] < result.t[-1]
     assert b["search_evaluations"] < m["search_evaluations"]
     # the reactionless reach at the start: even on the paper robot (no word of it), named
@@ -1238,3 +1241,25 @@ def test_the_joint_paths_profile_keeps_to_its_path_between_long_steps(paper):
     assert held.max_step < law.max_step  # its end-effector term's gain is 100
     ref = held.profile(path.kin, path.y0, 200)
     assert np.abs(ref.y[:, path.kin.na:] - path.q0).max() < 1e-9
+
+
+def test_a_stalled_message_says_where_the_gaits_stopped():
+    """The one-site gaits' estimate beyond their cap and the stages' way left are named;
+    a gait in stages not tried (None) or closed (0) is not."""
+    from types import SimpleNamespace
+
+    from reactionless.planning.capture.params import CaptureParams
+    from reactionless.planning.capture.run import _stalled_message
+    from reactionless.planning.capture.search import GAIT_MAX_KNOTS
+
+    params = CaptureParams(target=[1.0, 0.0])
+    info = {"search_budget_spent": False, "reactionless_reach_ratio": 0.5}
+    reach = np.array([0.4, 0.2])
+    stopped = SimpleNamespace(miss_m=0.25, gait_knots=GAIT_MAX_KNOTS + 1000, staged_left=0.17)
+    message = _stalled_message(stopped, info, params, reach)
+    assert "misses it by 0.25 m" in message
+    assert f"about {GAIT_MAX_KNOTS + 1000} steps" in message
+    assert "loops closed in stages stopped 0.17 rad short" in message
+    for left in (None, 0.0):
+        plain = SimpleNamespace(miss_m=0.25, gait_knots=None, staged_left=left)
+        assert "stages" not in _stalled_message(plain, info, params, reach)

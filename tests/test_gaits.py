@@ -327,8 +327,10 @@ def test_a_gait_closed_in_stages_gets_where_loops_at_one_site_fall_short():
     gait = candidates[0][1]
     unlooped = np.linalg.norm(walk(path, gait, 0.0 * gait.areas)[1])
     assert np.linalg.norm(walk(path, gait, 4.0 * gait.areas)[1]) > 0.5 * unlooped
-    knots = steer_in_stages(path, np.random.default_rng(0), q_goal, max_knots=STAGED_MAX_KNOTS)
+    staged = steer_in_stages(path, np.random.default_rng(0), q_goal, max_knots=STAGED_MAX_KNOTS)
+    knots = staged.knots
     assert knots is not None and len(knots) <= STAGED_MAX_KNOTS
+    assert staged.stages > 1 and staged.left < 1e-5
     assert within(path, knots)
     assert np.linalg.norm(knots[-1] - q_goal) < 1e-5
     steps = np.diff(np.vstack([path.q0, knots]), axis=0)
@@ -346,7 +348,10 @@ def test_a_gait_in_stages_stops_once_the_budget_is_spent(paper_path):
     path = paper_path
     q_goal = np.array([2.2, -0.6, 1.7])
     assert steer_in_stages(path, np.random.default_rng(0), q_goal,
-                           max_knots=STAGED_MAX_KNOTS) is not None
+                           max_knots=STAGED_MAX_KNOTS).knots is not None
     before = path.evaluations
-    assert steer_in_stages(path, np.random.default_rng(0), q_goal, max_knots=STAGED_MAX_KNOTS,
-                           spent=lambda: path.evaluations > before) is None
+    stopped = steer_in_stages(path, np.random.default_rng(0), q_goal, max_knots=STAGED_MAX_KNOTS,
+                              spent=lambda: path.evaluations > before)
+    assert stopped.knots is None and stopped.stages == 0
+    end, _ = approach(path, path.q0.copy(), q_goal)  # where the first approach ended
+    assert stopped.left == pytest.approx(np.linalg.norm(q_goal - end), rel=1e-12)

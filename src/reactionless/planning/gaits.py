@@ -452,9 +452,28 @@ def newton(path, gait: Gait, max_knots: int, spent=lambda: False,
     return knots if closed and within(path, knots) else None
 
 
+@dataclass(frozen=True)
+class StagedGait:
+    """What :func:`steer_in_stages` made.
+
+    Attributes
+    ----------
+    knots : ndarray (K, n) or None
+        The gait's knots, rad, where it closed on the goal configuration (None otherwise).
+    stages : int
+        Stages walked.
+    left : float
+        The way left to the goal configuration where the stages stopped, rad.
+    """
+
+    knots: np.ndarray | None
+    stages: int
+    left: float
+
+
 def steer_in_stages(path, rng: np.random.Generator, q_goal: np.ndarray, *, max_knots: int,
-                    spent=lambda: False, say=None) -> np.ndarray | None:
-    """Knots (K, n) rad of a reactionless gait to ``q_goal`` (n,) closed stage by stage, or None.
+                    spent=lambda: False, say=None) -> StagedGait:
+    """A reactionless gait to ``q_goal`` (n,) rad closed stage by stage: a :class:`StagedGait`.
 
     From the end of the approach of ``q_goal``, each stage draws :data:`STAGE_SITES` sites
     about it (each the end of an approach from it to a draw, as in
@@ -478,7 +497,7 @@ def steer_in_stages(path, rng: np.random.Generator, q_goal: np.ndarray, *, max_k
         if left < RESIDUAL_TOL:
             if say is not None:
                 say(f"capture loop gait in {stages} stages: found, {len(knots)} knots")
-            return np.array(knots)
+            return StagedGait(np.array(knots), stages, left)
         legs = [(q, [])] + [approach(path, q.copy(), _draw(path, rng, SITE_SPREAD))
                             for _ in range(STAGE_SITES)]
         legs = [(s, leg) for s, leg in legs if within(path, np.vstack([s[None], *leg]))]
@@ -511,7 +530,7 @@ def steer_in_stages(path, rng: np.random.Generator, q_goal: np.ndarray, *, max_k
     if say is not None:
         say(f"capture loop gait in stages: not found ({stages} stages, {len(knots)} knots, "
             f"{np.linalg.norm(q_goal - q):.2g} rad left)")
-    return None
+    return StagedGait(None, stages, float(np.linalg.norm(q_goal - q)))
 
 
 def within(path, knots: np.ndarray) -> bool:

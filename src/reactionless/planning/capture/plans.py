@@ -107,6 +107,9 @@ class CapturePlan:
         ``paths_evaluated``: :meth:`_Search.continued`).
     gait_knots : int or None
         The cheapest loop gait's estimated steps, where the search ranked gaits.
+    staged_left : float or None
+        Where the loop gait closed in stages stopped: the way left to its goal
+        configuration, rad (None where it was not tried).
     """
 
     plan: Plan
@@ -124,6 +127,7 @@ class CapturePlan:
     intercept_miss_m: float = 0.0
     continuation_evaluations: int = 0
     gait_knots: int | None = None
+    staged_left: float | None = None
 
     def reference(self, knot_dt: float) -> Reference:
         """The plan's reference in time, knots at most ``knot_dt`` s apart.
@@ -230,7 +234,7 @@ def _plan_to(model: FloatingBaseModel, initial: State, goal: np.ndarray,
     return CapturePlan(plan, knots, miss, found, T, searched.starts_tried, searched.evaluations,
                        law, profile, path_miss, goal,
                        continuation_evaluations=searched.continuation_evaluations,
-                       gait_knots=searched.gait_knots)
+                       gait_knots=searched.gait_knots, staged_left=searched.staged_left)
 
 
 def unit_time_torques(model: FloatingBaseModel, kin: ZeroMomentumKinematics,

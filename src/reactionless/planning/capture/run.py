@@ -376,6 +376,38 @@ def reactionless_reach(model: FloatingBaseModel, state: State) -> np.ndarray:
     return np.linalg.svd(JP, compute_uv=False)
 
 
+def _stalled_message(found: CapturePlan, info: dict, params: CaptureParams,
+                     reach: np.ndarray) -> str:
+    """The first part of a ``stalled`` run's message: how close the search came and why.
+
+    ``found``: the :class:`CapturePlan`; ``info``: the run's metrics so far; ``reach``:
+    ``J_g P``'s singular values at the start (m/rad, largest first).
+    """
+    message = (f"no reactionless path to the target found: the closest planned end point "
+               f"misses it by {found.miss_m:.3g} m")
+    if found.gait_knots is not None and found.gait_knots > GAIT_MAX_KNOTS:
+        message += (f"; reactionless loops to it would take about {found.gait_knots} "
+                    f"steps, beyond the {GAIT_MAX_KNOTS} of the longest gait at one site "
+                    "tried")
+    if found.staged_left:
+        message += (f"; loops closed in stages stopped {found.staged_left:.2g} rad short "
+                    "of a goal configuration")
+    if info["search_budget_spent"]:
+        message += (f"; the search stopped at its budget of {params.search_budget} "
+                    "configurations ([strategy] search_budget)")
+    ratio = info["reactionless_reach_ratio"]
+    if ratio < UNEVEN_REACH:
+        message += ("; at the start the reactionless joint motions "
+                    + ("do not move the end-effector in one direction at all"
+                       if ratio < NO_REACH else
+                       f"move the end-effector {1.0 / ratio:.3g} times less in one "
+                       "direction than in another")
+                    + " (J_g P's singular values "
+                    + ", ".join(f"{v:.2g}" for v in reach)
+                    + " m/rad): another start configuration, or gjm, is what to try")
+    return message
+
+
 @register("capture", CaptureParams,
           "reactionless capture: a searched reactionless path ending on the target")
 def run_capture(model, initial, params: CaptureParams, ctx: RunContext):
@@ -407,6 +439,7 @@ def run_capture(model, initial, params: CaptureParams, ctx: RunContext):
             "search_budget_spent": found.paths_evaluated >= params.search_budget,
             "continuation_evaluations": found.continuation_evaluations,
             "gait_knots_estimate": found.gait_knots,
+            "staged_gait_left_rad": found.staged_left,
             "reactionless_reach_m_per_rad": reach.tolist(),
             "reactionless_reach_ratio": float(reach[-1] / max(reach[0], 1e-300)),
             "max_joint_rate_rad_s": params.max_joint_rate,
@@ -439,24 +472,7 @@ def run_capture(model, initial, params: CaptureParams, ctx: RunContext):
     status = message = None
     if not found.found and result.status != "captured":
         status = "stalled"
-        message = (f"no reactionless path to the target found: the closest planned end point "
-                   f"misses it by {found.miss_m:.3g} m")
-        if found.gait_knots is not None and found.gait_knots > GAIT_MAX_KNOTS:
-            message += (f"; reactionless loops to it would take about {found.gait_knots} "
-                        f"steps, beyond the {GAIT_MAX_KNOTS} of the longest gait tried")
-        if info["search_budget_spent"]:
-            message += (f"; the search stopped at its budget of {params.search_budget} "
-                        "configurations ([strategy] search_budget)")
-        ratio = info["reactionless_reach_ratio"]
-        if ratio < UNEVEN_REACH:
-            message += ("; at the start the reactionless joint motions "
-                        + ("do not move the end-effector in one direction at all"
-                           if ratio < NO_REACH else
-                           f"move the end-effector {1.0 / ratio:.3g} times less in one "
-                           "direction than in another")
-                        + " (J_g P's singular values "
-                        + ", ".join(f"{v:.2g}" for v in reach)
-                        + " m/rad): another start configuration, or gjm, is what to try")
+        message = _stalled_message(found, info, params, reach)
         if result.status == "failed":
             message += (f" (its tracking in full dynamics stopped at t = {result.t[-1]:.2f} s: "
                         f"{result.message})")

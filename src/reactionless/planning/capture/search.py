@@ -148,6 +148,9 @@ class SearchOutcome:
     gait_knots : int or None
         The cheapest loop gait's estimated steps, where gaits were ranked (None: none was):
         beyond :data:`GAIT_MAX_KNOTS` none is solved.
+    staged_left : float or None
+        The way left to the goal configuration, rad, where the loop gait closed in stages
+        stopped (0 where it closed; None where it was not tried).
     """
 
     knots: np.ndarray
@@ -158,6 +161,7 @@ class SearchOutcome:
     evaluations: int
     continuation_evaluations: int
     gait_knots: int | None = None
+    staged_left: float | None = None
 
 
 def follow_up_params(params: CaptureParams) -> CaptureParams:
@@ -264,7 +268,8 @@ def search_path(path: Transcription, goal: np.ndarray, params: CaptureParams,
         law, miss, ref = search.profile(law)
     Q = law.spline(np.linspace(0.0, 1.0, len(law.spline.c)))  # a cleared path's knots
     return SearchOutcome(Q, law, miss, ref, search.tried, search.evaluated(),
-                         search.continuation_evaluations, search.gait_knots)
+                         search.continuation_evaluations, search.gait_knots,
+                         search.staged_left)
 
 
 def refinement(knots: int, gait: bool = False) -> int:
@@ -292,6 +297,7 @@ class _Search:
         self.enough = params.capture_tolerance / 10.0
         self.best, self.evaluations, self.tried = None, 0, 0
         self.gait_knots: int | None = None  # the cheapest loop gait's estimated knots
+        self.staged_left: float | None = None  # rad, where the gait in stages stopped
         self.found = False  # a solved path whose plan ends within `enough` is kept
         self.continuation_evaluations = 0  # the continuation's, apart from the budget's count
         path.spent = self.spent
@@ -641,8 +647,10 @@ class _Search:
         def spent() -> bool:
             return self.spent() or self.evaluated() - begun >= STAGED_BUDGET
 
-        knots = steer_in_stages(path, self.rng, q_goal, max_knots=STAGED_MAX_KNOTS,
-                                spent=spent, say=None if ctx is None else ctx.say)
+        staged = steer_in_stages(path, self.rng, q_goal, max_knots=STAGED_MAX_KNOTS,
+                                 spent=spent, say=None if ctx is None else ctx.say)
+        self.staged_left = staged.left
+        knots = staged.knots
         if knots is None:
             return
         self.tried += 1
