@@ -29,8 +29,8 @@ long; :func:`steer` gives up beyond ``max_knots``.
 Where the loops must move the joints far normal to the distribution, the effect per unit
 area changes along the way, and loops made at one site fall short of the first estimate
 by several times whatever their area. :func:`steer_in_stages` closes the gait stage by
-stage instead: from where each approach of the goal ends, it loops at the site nearby
-that closes the way left most cheaply (at most :data:`STAGE_LOOPS` loops), approaches the
+stage instead: from where each approach of the goal ends, it loops at the site reached
+from there that closes the way left most cheaply (at most :data:`STAGE_LOOPS` loops), approaches the
 goal again, and measures what is left.
 
 All angles are joint angles, rad; the base attitude and the system CoM are held (zero
@@ -62,7 +62,7 @@ CLEARANCE = 0.02  # rad, kept by a gait's knots inside the path's limits
 RESIDUAL_TOL = 1e-5  # rad, way left to the goal accepted
 AREA_BOUND = 1e6  # rad^2: a first estimate beyond is no gait (a near-singular effect)
 SCREENED_PAIRS = 4  # site-goal pairs walked per try at most (those leaving the limits skipped)
-STAGE_SITES = 16  # sites drawn about where each stage's approach ends (steer_in_stages)
+STAGE_SITES = 16  # sites a stage reaches from where its approach ended (steer_in_stages)
 STAGE_LOOPS = 10  # loops of a site's largest radius per stage at most
 STAGE_TRIES = 5  # the cheapest sites of a stage walked, until one shortens the way left
 STAGE_SHARES = (1.0, 0.5, 0.25)  # of each site's areas walked (a stage leaving the limits)
@@ -475,8 +475,8 @@ def steer_in_stages(path, rng: np.random.Generator, q_goal: np.ndarray, *, max_k
                     spent=lambda: False, say=None) -> StagedGait:
     """A reactionless gait to ``q_goal`` (n,) rad closed stage by stage: a :class:`StagedGait`.
 
-    From the end of the approach of ``q_goal``, each stage draws :data:`STAGE_SITES` sites
-    about it (each the end of an approach from it to a draw, as in
+    From the end of the approach of ``q_goal``, each stage reaches :data:`STAGE_SITES` sites
+    from it (each the end of an approach from it towards a random draw, as in
     :func:`gait_candidates`; the end itself is one), sizes each site's areas by
     :func:`loop_effects` for the way left normal there, at most :data:`STAGE_LOOPS` loops
     of the site's radius (the rest is a later stage's), and ranks the sites by the knots
