@@ -30,8 +30,8 @@ Where the loops must move the joints far normal to the distribution, the effect 
 area changes along the way, and loops made at one site fall short of the first estimate
 by several times whatever their area. :func:`steer_in_stages` closes the gait stage by
 stage instead: from where each approach of the goal ends, it loops at the site reached
-from there that closes the way left most cheaply (at most :data:`STAGE_LOOPS` loops), approaches the
-goal again, and measures what is left.
+from there that closes the way left most cheaply (at most :data:`STAGE_LOOPS` loops),
+approaches the goal again, and measures what is left.
 
 All angles are joint angles, rad; the base attitude and the system CoM are held (zero
 momentum), as in :class:`~reactionless.planning.kinematics.ZeroMomentumKinematics`.
