@@ -321,10 +321,8 @@ def gait_candidates(path, rng: np.random.Generator, solve_goal, *, sites: int, g
     (estimated from :func:`loop_effects`; pairs whose areas exceed :data:`AREA_BOUND` are
     left out). ``say(str)`` reports where there is no goal or no site.
     """
-    def draw(scale):
-        return _draw(path, rng, scale)
-
-    goal_configs = [g for g in (solve_goal(path.q0 if i == 0 else draw(1.0)) for i in range(goals))
+    goal_configs = [g for g in (solve_goal(path.q0 if i == 0 else _draw(path, rng, 1.0))
+                                for i in range(goals))
                     if g is not None]
     if not goal_configs:
         if say is not None:
@@ -332,7 +330,7 @@ def gait_candidates(path, rng: np.random.Generator, solve_goal, *, sites: int, g
         return []
     missing = [missing_motion(path, g) for g in goal_configs]
     # a site is where the approach to a drawn configuration ends: there the loops are made
-    legs = [approach(path, path.q0.copy(), draw(SITE_SPREAD)) for _ in range(sites)]
+    legs = [approach(path, path.q0.copy(), _draw(path, rng, SITE_SPREAD)) for _ in range(sites)]
     # the way there is every gait's first leg: it, too, must keep within the limits
     S = np.array([q for q, knots in legs if within(path, np.vstack([q[None], *knots]))])
     if len(S) == 0:

@@ -150,7 +150,8 @@ class SearchOutcome:
         beyond :data:`GAIT_MAX_KNOTS` none is solved.
     staged_left : float or None
         The way left to the goal configuration, rad, where the loop gait closed in stages
-        stopped (0 where it closed; None where it was not tried).
+        stopped (below :data:`~reactionless.planning.gaits.RESIDUAL_TOL` where it
+        closed; None where it was not tried).
     """
 
     knots: np.ndarray
