@@ -1263,3 +1263,32 @@ def test_a_stalled_message_says_where_the_gaits_stopped():
     for left in (None, 0.0):
         plain = SimpleNamespace(miss_m=0.25, gait_knots=None, staged_left=left)
         assert "stages" not in _stalled_message(plain, info, params, reach)
+
+
+def test_an_approach_within_half_the_tolerance_is_tracked_where_the_run_ended_farther_off():
+    """A 4.8 m target of a random 7-joint arm (benchmarks/capture_sets.py seed 801, case 0):
+    the plan, 2.3e-5 m off as planned, is tracked to 10.3 mm off, just past the 10 mm
+    tolerance; the reactionless approach from there is planned 2 mm off (not within a
+    tenth of the tolerance, but within half of it and closer): it is tracked, and captures
+    with the base still."""
+    import sys
+    from pathlib import Path
+
+    from reactionless.planning.capture.run import APPROACH_SHARE
+    bench = Path(__file__).resolve().parents[1] / "benchmarks"
+    sys.path.insert(0, str(bench))
+    try:
+        import arms
+        import capture_sets
+    finally:
+        sys.path.remove(str(bench))
+    arm = arms.arm("random7-s802")
+    case = capture_sets.cases(arm, seed=801, count=1)[0]
+    run = run_strategy(arm.model, arm.model.state(case.start_q), "capture",
+                       {"target": list(case.target)})
+    m = run.metrics
+    assert run.status == "captured" and m["approach_time_s"] is not None
+    assert m["approach_start_error_m"] > 0.01  # the plan as tracked missed
+    planned = m["approach_planned_miss_m"]
+    assert 0.001 < planned <= APPROACH_SHARE * 0.01
+    assert m["base_attitude_change_rad"] < 1e-12 and not m["joint_limits_violated"]

@@ -79,6 +79,10 @@ TRACK_STAGE_STEPS = 32
 # and, where the run does not capture, is tracked again with the feedback on every joint
 # (run_capture)
 TRACKING_DRIFT = 1e-3
+# an approach planned to end within this share of the capture tolerance is tracked too
+# where the tracked run ended farther off (a 4.8 m plan tracked to 10.3 mm, its approach
+# planned 2.0 mm off was not run: it is tracked only where it ends within a tenth)
+APPROACH_SHARE = 0.5
 # Re-plans from the tracked state at most, after the first plan (and its approach) ended
 # off the target; each is tracked only when it would end within REPLAN_PROGRESS of the
 # distance it starts from, and the next only when the last tracked one got that much closer
@@ -124,7 +128,8 @@ def _approach_stage(model: FloatingBaseModel, result: SimulationResult, target: 
 
     The approach is planned from the tracked state where the plan ended (the run's drift
     off its plan, and the plan's own miss, both taken out); it is tracked only when its
-    profile ends on the target (``found``), and planned only when the run ended within
+    profile ends on the target (``found``) or, where the run ended farther off, within
+    :data:`APPROACH_SHARE` of the capture tolerance; it is planned only when the run ended within
     :data:`APPROACH_RADIUS` (times the reach) of it. A moving target is intercepted as in
     :func:`plan_capture`: the approach aims at its position at the approach's end.
     Fills ``info``'s ``approach_*`` entries.
@@ -144,9 +149,10 @@ def _approach_stage(model: FloatingBaseModel, result: SimulationResult, target: 
         if moved <= tol:
             break
         aim, goal = intercept_aim(target, t1, approach.duration_s)
-    info["approach_planned_miss_m"] = approach.miss_m + moved
-    second = _tracked(model, result, approach, approach.found and moved <= tol, target, params,
-                      ctx, info, "approach",
+    info["approach_planned_miss_m"] = planned = approach.miss_m + moved
+    closer = planned <= APPROACH_SHARE * params.capture_tolerance and planned < error
+    second = _tracked(model, result, approach, (approach.found or closer) and moved <= tol,
+                      target, params, ctx, info, "approach",
                       f"no reactionless approach from there (it would end "
                       f"{info['approach_planned_miss_m']:.3g} m away)",
                       f"approaching it reactionlessly over {approach.duration_s:.2f} s")
