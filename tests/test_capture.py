@@ -1271,19 +1271,11 @@ def test_an_approach_within_half_the_tolerance_is_tracked_where_the_run_ended_fa
     tolerance; the reactionless approach from there is planned 2 mm off (not within a
     tenth of the tolerance, but within half of it and closer): it is tracked, and captures
     with the base still."""
-    import sys
-    from pathlib import Path
+    from oracles.sets import benchmark_case
 
     from reactionless.planning.capture.run import APPROACH_SHARE
-    bench = Path(__file__).resolve().parents[1] / "benchmarks"
-    sys.path.insert(0, str(bench))
-    try:
-        import arms
-        import capture_sets
-    finally:
-        sys.path.remove(str(bench))
-    arm = arms.arm("random7-s802")
-    case = capture_sets.cases(arm, seed=801, count=1)[0]
+
+    arm, case = benchmark_case("random7-s802", 801, 0)
     run = run_strategy(arm.model, arm.model.state(case.start_q), "capture",
                        {"target": list(case.target)})
     m = run.metrics

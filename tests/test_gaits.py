@@ -2,6 +2,7 @@
 
 import numpy as np
 import pytest
+from oracles.sets import benchmark_case
 
 from reactionless.dynamics.reactionless import null_space_projector
 from reactionless.model import builtin_model
@@ -227,17 +228,7 @@ def test_gaits_beyond_the_cap_are_ranked_not_solved(paper_path):
 def planar3_s41_case0():
     """A random planar arm's case whose goal configurations from random draws end on the
     bounds (benchmarks/capture_sets.py, seed 41, case 0)."""
-    import sys
-    from pathlib import Path
-    bench = Path(__file__).resolve().parents[1] / "benchmarks"
-    sys.path.insert(0, str(bench))
-    try:
-        import arms
-        import capture_sets
-    finally:
-        sys.path.remove(str(bench))
-    arm = arms.arm("planar3-s41")
-    case = capture_sets.cases(arm, seed=41, count=1)[0]
+    arm, case = benchmark_case("planar3-s41", 41, 0)
     path = transcription(arm.model, np.array(case.start_q))
     return path, np.array(case.target)
 
@@ -299,28 +290,14 @@ def test_an_area_split_into_more_loops_moves_the_joints_about_as_much(paper_path
     assert np.linalg.norm(left2 - left1) < 0.2 * moved
 
 
-def _benchmark_case(arm_name: str, seed: int, index: int):
-    """The transcription and target of case ``index`` of benchmarks/capture_sets.py's set."""
-    import sys
-    from pathlib import Path
-    bench = Path(__file__).resolve().parents[1] / "benchmarks"
-    sys.path.insert(0, str(bench))
-    try:
-        import arms
-        import capture_sets
-    finally:
-        sys.path.remove(str(bench))
-    case = capture_sets.cases(arms.arm(arm_name), seed=seed, count=index + 1)[index]
-    return transcription(arms.arm(arm_name).model, np.array(case.start_q)), np.array(case.target)
-
-
 def test_a_gait_closed_in_stages_gets_where_loops_at_one_site_fall_short():
     """A far target of a random planar arm (seed 307, case 1, 2.9 m away): the loops at the
     cheapest site close a small part of the way whatever their area (four times the first
     estimate leaves more than half of it); closed stage by stage, at sites drawn about
     where each approach ends, the gait gets there, within the limits, reactionless step by
     step, its last knot on the target."""
-    path, goal = _benchmark_case("planar3-s307", 307, 1)
+    arm, case = benchmark_case("planar3-s307", 307, 1)
+    path, goal = transcription(arm.model, np.array(case.start_q)), np.array(case.target)
     q_goal = gait_goal(path, goal, path.q0, 1e-5)
     candidates = gait_candidates(path, np.random.default_rng(0),
                                  lambda q: gait_goal(path, goal, q, 1e-5), sites=64, goals=2)
