@@ -481,15 +481,17 @@ def steer_in_stages(path, rng: np.random.Generator, q_goal: np.ndarray, *, max_k
     per unit of the way they would close (the way to the site and back counted). The
     :data:`STAGE_TRIES` cheapest are walked (to the site, the loops, the approach of
     ``q_goal``), each with its areas and then with shares of them (:data:`STAGE_SHARES`),
-    until one shortens the way left within the limits: that is the stage. Done when the way left is
-    below :data:`RESIDUAL_TOL`; given up after :data:`STAGE_FAILS` stages in a row that
+    until one shortens the way left within the limits: that is the stage. Done when the way
+    left is below :data:`RESIDUAL_TOL`; given up (the first approach leaving the limits
+    too) after :data:`STAGE_FAILS` stages in a row that
     shorten nothing, beyond ``max_knots`` knots, or once ``spent()`` is true. ``say(str)``
     reports the outcome.
     """
     q, knots = approach(path, path.q0.copy(), q_goal)
     lo, hi = path.bounds(CLEARANCE)
     fails, stages = 0, 0
-    while len(knots) <= max_knots and not spent() and within(path, np.array(knots + [q])):
+    first_within = within(path, np.array(knots + [q]))  # each stage's own knots are checked
+    while first_within and len(knots) <= max_knots and not spent():
         r = q_goal - q
         left = float(np.linalg.norm(r))
         if left < RESIDUAL_TOL:
