@@ -1284,3 +1284,40 @@ def test_an_approach_within_half_the_tolerance_is_tracked_where_the_run_ended_fa
     planned = m["approach_planned_miss_m"]
     assert 0.001 < planned <= APPROACH_SHARE * 0.01
     assert m["base_attitude_change_rad"] < 1e-12 and not m["joint_limits_violated"]
+
+
+def test_bound_held_counts_the_knots_near_a_bound():
+    """The share of knots with any joint within BOUND_HELD_RAD of its bounds."""
+    from reactionless.planning.capture.search import BOUND_HELD_RAD, bound_held
+
+    path = SimpleNamespace(lower=np.array([-1.0, -2.0]), upper=np.array([1.0, 2.0]))
+    Q = np.zeros((10, 2))
+    Q[2, 0] = 1.0 - 0.5 * BOUND_HELD_RAD  # near the upper bound
+    Q[5, 1] = -2.0 + 0.5 * BOUND_HELD_RAD  # near the lower bound
+    Q[7] = [1.0 - 2.0 * BOUND_HELD_RAD, -2.0 + 2.0 * BOUND_HELD_RAD]  # not near either
+    assert bound_held(path, Q) == pytest.approx(0.2)
+    assert bound_held(path, np.zeros((4, 2))) == 0.0
+
+
+def test_a_start_held_by_the_bounds_is_refined_after_the_carried_paths(monkeypatch):
+    """On an arm with self-motion a solved start whose path is held by the joint bounds is
+    not refined with the starts: here every start is taken as held (satellite-7dof, seed
+    11's far set, case 4, whose 48-step law misses by 0.2 m and whose 192-step one gets
+    there), the carried paths are off, and the search still captures, by the start refined
+    afterwards."""
+    from oracles.sets import benchmark_case
+
+    import reactionless.planning.capture.search as search
+    from reactionless.planning.capture.params import CaptureParams
+
+    monkeypatch.setattr(search, "bound_held", lambda path, Q: 1.0)
+    arm, case = benchmark_case("satellite-7dof", 11, 4)
+    params = CaptureParams(target=list(case.target), continuation_budget=0)
+    said = []
+    found = plan_capture(arm.model, arm.model.state(case.start_q), FixedTarget(case.target),
+                         params, ctx=RunContext(log=said.append))
+    held = [k for k, line in enumerate(said) if "held by the joint bounds on 100%" in line]
+    refined = [k for k, line in enumerate(said) if "a start held by the joint bounds, refined"
+               in line]
+    assert held and refined and max(held) < min(refined)
+    assert found.found and found.miss_m < params.capture_tolerance / 10

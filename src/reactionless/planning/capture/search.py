@@ -65,6 +65,15 @@ REFINE_FACTOR = 4  # a solved path whose law misses is solved again on this many
 POLISH_ITERATIONS = 400  # at most, polishing a path on finer steps (it stops when it stalls)
 RESCUE_FACTORS = (1, 2, 4)  # an unsolved start is polished again on these many times its steps
 MAX_KNOTS = 768  # steps of the finest transcription
+# A start's solved path that runs within BOUND_HELD_RAD of a joint's bounds on more than
+# BOUND_HELD_SHARE of its knots is held by the bounds, not by the reactionless flow: its law,
+# which does not see them, leaves it at once, and finer steps keep the contact. On an arm with
+# self-motion such a start is refined only after the homotopy and the continuation. Logged on
+# seeded far sets (benchmarks/PROFILES.md): on the Panda and the xArm 7 on a bus such starts
+# (0.33-0.73 of their knots held, 1-5 joints) were refined to 768 steps in 12-34 s each and
+# their laws stayed 0.4-0.74 m off, where the homotopy then captured; the refinements that
+# got there (satellite-7dof, random 7-joint arms) started from paths held on 0-0.27
+BOUND_HELD_RAD, BOUND_HELD_SHARE = 0.01, 0.3
 GAIT_MAX_KNOTS = 4096  # steps of the longest loop gait
 STAGED_MAX_KNOTS = 3 * GAIT_MAX_KNOTS  # steps of the longest gait closed in stages
 # configurations the stages evaluate at most: the planar arms' far gaits closed within 30 000
@@ -194,9 +203,10 @@ def search_path(path: Transcription, goal: np.ndarray, params: CaptureParams,
     line's residual homotopy and the resting path's continuation in the target
     (:meth:`_Search.continuation`, within ``continuation_budget``) give a path polished
     exact (on an arm with self-motion, :attr:`Transcription.self_motion`, these come
-    before the gaits). Where none of those gets there, a loop gait closed in stages
-    (:meth:`_Search.staged_gait`, up to :data:`STAGED_MAX_KNOTS` steps) is the last
-    resort. A law that ends off the goal, near it,
+    before the gaits, and a start whose path is held by the joint bounds, :func:`bound_held`,
+    is refined only after them: :meth:`_Search.refine_deferred`). Where none of those gets
+    there, a loop gait closed in stages (:meth:`_Search.staged_gait`, up to
+    :data:`STAGED_MAX_KNOTS` steps) is the last resort. A law that ends off the goal, near it,
     where the approach does not get there, is followed by a search from its end
     (:meth:`_Search.followed_up`, with ``follow_up``; once its refinements do not get
     there), whose miss is then the plan's: the
@@ -209,35 +219,7 @@ def search_path(path: Transcription, goal: np.ndarray, params: CaptureParams,
     for attempt in range(params.restarts + 1):
         if attempt > 0 and search.spent():
             break  # the first start always runs
-        search.tried += 1
-        Q, miss, coupling = path.solve(goal, initial_paths(path, goal, search.rng, attempt,
-                                                           search.tol),
-                                       tol=search.tol)
-        solved = miss < search.tol and coupling < COUPLING_TOL
-        current, rescued = path, ""
-        if not solved and not search.spent():
-            current, Q, miss, coupling = search.rescue(Q, miss, coupling)
-            solved = miss < search.tol and coupling < COUPLING_TOL
-            rescued = f" on {current.knots} steps" if solved else ""
-        # each start refines its path within its share of the budget, the unspent shares
-        # of those before it included (on the Panda a start refined to 768 steps spent
-        # the whole budget, and the start after it that solves on 48 was never tried)
-        Q, law, law_miss, ref, steps = search.settle(
-            current, Q, solved,
-            until=params.search_budget * (attempt + 1) / (params.restarts + 1))
-        if ctx is not None:
-            ctx.say(f"capture search start {attempt}: transcription "
-                    f"{'solved' + rescued if solved else 'not solved'} (coupling residual "
-                    f"{coupling:.1e} rad)"
-                    + (f", its plan ({steps} steps, the approach included) ends {law_miss:.2e} m "
-                       "from the target"
-                       if solved else f", {miss:.2e} m from the target")
-                    + (f"; it jumps {unrefined_jump(current, Q):.2f} rad in one step, "
-                       "not refined"
-                       if solved and law_miss >= search.enough and unrefined_jump(current, Q)
-                       else ""))
-            ctx.report(0.5 * (attempt + 1) / (params.restarts + 1), "searching a path")
-        if search.keep(Q, law, law_miss if solved else miss, ref, solved):
+        if search.start(attempt, ctx):
             break
 
     started = search.best  # the starts' closest, before a carried path can replace it
@@ -245,6 +227,12 @@ def search_path(path: Transcription, goal: np.ndarray, params: CaptureParams,
     def joint_path() -> None:
         if not search.found:
             search.fall_back(ctx, started)
+
+    def held_starts() -> None:
+        nonlocal started
+        refined = search.refine_deferred(ctx)
+        if refined is not None and (started is None or refined[0] < started[0]):
+            started = refined
 
     def gaits() -> None:
         if params.gaits > 0 and not search.found and not search.spent():
@@ -257,7 +245,7 @@ def search_path(path: Transcription, goal: np.ndarray, params: CaptureParams,
     # on arms with self-motion the homotopy and the continuation come first: there they
     # get where the gaits' Newton does not close, and where the joint path, which turns the
     # base, seldom gets there (benchmarks/PROFILES.md)
-    for route in ((carried, joint_path, gaits) if path.self_motion
+    for route in ((carried, held_starts, joint_path, gaits) if path.self_motion
                   else (joint_path, gaits, carried)):
         route()
     search.staged_gait(ctx)  # the last resort: long, but it closes where the others stall
@@ -271,6 +259,15 @@ def search_path(path: Transcription, goal: np.ndarray, params: CaptureParams,
     return SearchOutcome(Q, law, miss, ref, search.tried, search.evaluated(),
                          search.continuation_evaluations, search.gait_knots,
                          search.staged_left)
+
+
+def bound_held(path: Transcription, Q: np.ndarray) -> float:
+    """Share of the knots ``Q`` (K + 1, n) rad within :data:`BOUND_HELD_RAD` of ``path``'s bounds.
+
+    A knot counts where any joint is that close to its lower or upper bound.
+    """
+    gap = np.minimum(Q - path.lower, path.upper - Q)
+    return float((gap < BOUND_HELD_RAD).any(axis=1).mean())
 
 
 def refinement(knots: int, gait: bool = False) -> int:
@@ -299,6 +296,9 @@ class _Search:
         self.best, self.evaluations, self.tried = None, 0, 0
         self.gait_knots: int | None = None  # the cheapest loop gait's estimated knots
         self.staged_left: float | None = None  # rad, where the gait in stages stopped
+        # starts held by the joint bounds, refined after the carried paths: (transcription,
+        # knots, (law, miss, profile) of their unrefined path)
+        self.deferred: list[tuple] = []
         self.found = False  # a solved path whose plan ends within `enough` is kept
         self.continuation_evaluations = 0  # the continuation's, apart from the budget's count
         path.spent = self.spent
@@ -415,6 +415,48 @@ class _Search:
                     best = (variant, profile, miss)
         return best[0], best[1]
 
+    def start(self, attempt: int, ctx: RunContext | None) -> bool:
+        """Start ``attempt`` of :func:`initial_paths`: solved, rescued, settled and kept.
+
+        Each start refines its path within its share of the budget, the unspent shares of
+        those before it included (on the Panda a start refined to 768 steps spent the whole
+        budget, and the start after it that solves on 48 was never tried). On an arm with
+        self-motion a path held by the joint bounds (:func:`bound_held`) is refined only
+        after the carried paths (:attr:`deferred`). Returns whether its plan gets there.
+        """
+        path, goal, params = self.path, self.goal, self.params
+        self.tried += 1
+        Q, miss, coupling = path.solve(goal, initial_paths(path, goal, self.rng, attempt,
+                                                           self.tol),
+                                       tol=self.tol)
+        solved = miss < self.tol and coupling < COUPLING_TOL
+        current, rescued = path, ""
+        if not solved and not self.spent():
+            current, Q, miss, coupling = self.rescue(Q, miss, coupling)
+            solved = miss < self.tol and coupling < COUPLING_TOL
+            rescued = f" on {current.knots} steps" if solved else ""
+        held = bound_held(current, Q) if solved and path.self_motion else 0.0
+        Q, law, law_miss, ref, steps = self.settle(
+            current, Q, solved,
+            until=params.search_budget * (attempt + 1) / (params.restarts + 1),
+            refine=held <= BOUND_HELD_SHARE)
+        deferred = held > BOUND_HELD_SHARE and law_miss >= self.enough
+        if deferred:
+            self.deferred.append((current, Q, (law, law_miss, ref)))
+        if ctx is not None:
+            jump = unrefined_jump(current, Q) if solved and law_miss >= self.enough else 0.0
+            ctx.say(f"capture search start {attempt}: transcription "
+                    f"{'solved' + rescued if solved else 'not solved'} (coupling residual "
+                    f"{coupling:.1e} rad)"
+                    + (f", its plan ({steps} steps, the approach included) ends {law_miss:.2e} m "
+                       "from the target"
+                       if solved else f", {miss:.2e} m from the target")
+                    + (f"; it jumps {jump:.2f} rad in one step, not refined" if jump else "")
+                    + (f"; its path is held by the joint bounds on {held:.0%} of its knots: "
+                       "refined after the homotopy and the continuation" if deferred else ""))
+            ctx.report(0.5 * (attempt + 1) / (params.restarts + 1), "searching a path")
+        return self.keep(Q, law, law_miss if solved else miss, ref, solved)
+
     def rescue(self, Q: np.ndarray, miss: float, coupling: float
                ) -> tuple[Transcription, np.ndarray, float, float]:
         """A start that :meth:`Transcription.solve` left unsolved, solved again.
@@ -509,7 +551,8 @@ class _Search:
             self.evaluations += solved.evaluations
 
     def settle(self, current: Transcription, Q: np.ndarray, solved: bool, gait: bool = False,
-               continued: bool = False, until: float | None = None):
+               continued: bool = False, until: float | None = None, refine: bool = True,
+               first: tuple | None = None):
         """The law of knots ``Q`` of ``current``, refined while its law misses.
 
         The refinements are judged by the law's own plan; where the finest still misses,
@@ -523,15 +566,21 @@ class _Search:
         ``continued``, a path the homotopy or the continuation carried there, theirs: the
         refinements counted in ``continuation_evaluations``), nor on a path with an
         :func:`unrefined_jump`, nor once the search has evaluated ``until`` configurations
-        (a start's share of the budget: the starts after it get theirs).
+        (a start's share of the budget: the starts after it get theirs), nor without
+        ``refine`` (the follow-ups then wait too). ``first``: the unrefined path's
+        ``(law, miss, profile)``, where they are known already.
 
         Returns the knots, the law, its miss (m; inf if not solved), its profile (None if
         not solved) and the steps of the transcription it came from.
         """
         law, miss, ref = path_law(current, Q), np.inf, None
         spent = self.continuation_spent if continued else self.spent
-        if solved:
+        if first is not None:
+            law, miss, ref = first
+        elif solved:
             law, miss, ref = self.profile(law, solved=True, follow=False)
+        if not refine:
+            return Q, law, miss, ref, current.knots
         levels = [(current, Q, law, miss, ref)]
         while (solved and miss >= self.enough and refinement(current.knots, gait) > 1
                and not spent() and not unrefined_jump(current, Q)
@@ -561,6 +610,28 @@ class _Search:
                 if miss < self.enough:
                     break
         return Q, law, miss, ref, current.knots
+
+    def refine_deferred(self, ctx: RunContext | None) -> tuple | None:
+        """The starts held by the joint bounds (:data:`BOUND_HELD_SHARE`), settled now.
+
+        :meth:`settle` with its refinements and follow-ups, in turn while nothing got there
+        and the budget lasts, each kept as a start is. Returns the closest as an entry of
+        :attr:`best` (None where none was settled).
+        """
+        closest = None
+        for current, Q, first in self.deferred:
+            if self.found or self.spent():
+                break
+            Q, law, miss, ref, steps = self.settle(current, Q, True, first=first)
+            if ctx is not None:
+                ctx.say(f"capture search: a start held by the joint bounds, refined to {steps} "
+                        f"steps: its plan ends {miss:.2e} m from the target")
+            entry = ((False, miss), Q, law, miss, ref)
+            if closest is None or entry[0] < closest[0]:
+                closest = entry
+            self.keep(Q, law, miss, ref, True)
+        self.deferred = []
+        return closest
 
     def fall_back(self, ctx: RunContext | None, best: tuple | None = None) -> None:
         """Where no start's law gets there: the closest solved path, its joints run along it.
