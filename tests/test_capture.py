@@ -150,7 +150,7 @@ def test_the_banded_normal_solve_is_the_sparse_solve():
     import scipy.sparse as sp
     from scipy.sparse.linalg import spsolve
 
-    from reactionless.planning.capture.transcription import _Banded
+    from reactionless.planning.capture.transcription import _Banded, _BandForm
 
     paper = builtin_model("paper-planar3")
     model, start, path, lower, upper = _limited_paper_path(paper, 2.0, 12)
@@ -161,10 +161,12 @@ def test_the_banded_normal_solve_is_the_sparse_solve():
     M = sp.identity(A.shape[0], format="csc")
     b = rng.normal(size=A.shape[0])
     for mu in (1e-6, 1e-2, 10.0):
-        banded = _Banded(A, M)
-        assert banded.u == 2 * 3  # the bend penalty: a joint at knots two apart
-        np.testing.assert_allclose(banded.solver(mu)(b), spsolve((A + mu * M).tocsc(), b),
-                                   rtol=1e-8, atol=1e-10)
+        for damping in (M, _BandForm.of(M)):  # M's band form made here, or given (padded)
+            banded = _Banded(A, damping)
+            assert banded.u == 2 * 3  # the bend penalty: a joint at knots two apart
+            np.testing.assert_allclose(banded.solver(mu)(b),
+                                       spsolve((A + mu * M).tocsc(), b), rtol=1e-8,
+                                       atol=1e-10)
     indefinite = sp.diags(np.r_[1.0, -2.0, 3.0, 1.5]).tocsc()
     x = _Banded(indefinite, 0 * indefinite).solver(0.0)(np.ones(4))
     np.testing.assert_allclose(x, [1.0, -0.5, 1 / 3, 1 / 1.5])

@@ -329,6 +329,7 @@ class Transcription:
             M = ((D.T @ D) * K + 1e-3 * sp.identity(K * n)).tocsc()
         else:
             M = sp.identity(K * n, format="csc")
+        damping = _BandForm.of(M)  # the same at every iteration
         history = []
         for _ in range(iterations):
             if (np.abs(g[: K * m]).max() < coupling_tol
@@ -341,7 +342,7 @@ class Transcription:
                 break  # stalled: less than 10 % in the last iterations
             G = self.jacobian(z, smoothing)
             A, b = (G.T @ G).tocsc(), G.T @ g
-            banded = _Banded(A, M)
+            banded = _Banded(A, damping)
             while mu < 1e10:
                 solve = banded.solver(mu)
                 step = solve(-b)
@@ -365,31 +366,60 @@ class Transcription:
         return z
 
 
+@dataclass(frozen=True)
+class _BandForm:
+    """A symmetric sparse matrix (N, N) and its upper band form, as LAPACK stores it.
+
+    ``band[u + i - j, j] = matrix[i, j]`` for ``i <= j``, ``u`` the half-bandwidth. The
+    damping matrix of a descent is put in this form once (:meth:`Transcription.descend`),
+    the normal matrix at every iteration; a compressed matrix is made canonical in place
+    (sorted, duplicates summed: cheap in its own format, where the coordinate format sorts
+    its entries again on every call).
+    """
+
+    matrix: sp.spmatrix
+    u: int
+    band: np.ndarray
+
+    @classmethod
+    def of(cls, S: sp.spmatrix) -> _BandForm:
+        """The band form of ``S`` (its upper triangle read)."""
+        S = S.tocsc()
+        S.sum_duplicates()
+        C = S.tocoo()
+        upper = C.row <= C.col
+        u = int(np.max(C.col[upper] - C.row[upper], initial=0))
+        band = np.zeros((u + 1, S.shape[0]))
+        band[u + C.row[upper] - C.col[upper], C.col[upper]] = C.data[upper]
+        return cls(S, u, band)
+
+    def padded(self, u: int) -> np.ndarray:
+        """The band form with ``u`` (at least :attr:`u`) super-diagonals."""
+        if u == self.u:
+            return self.band
+        out = np.zeros((u + 1, self.band.shape[1]))
+        out[u - self.u:] = self.band
+        return out
+
+
 class _Banded:
     """Solves with ``A + mu M`` (symmetric positive definite, sparse) in LAPACK's band form.
 
     Levenberg-Marquardt's normal matrices are banded: eq. (3) at a step's midpoint couples
     two neighbouring knots, the bend penalty a joint's angles at knots two apart, so the
     half-bandwidth is at most ``2 n`` and a banded Cholesky factorisation (``O(K n^3)``)
-    replaces a general sparse LU. ``A`` and ``M`` are put in
-    band form once, each ``mu`` then costs one factorisation. Where the factorisation
+    replaces a general sparse LU. ``A`` is put in band form once (``M`` too, unless it
+    comes in that form already: :class:`_BandForm`), each ``mu`` then costs one
+    factorisation. Where the factorisation
     fails (``A + mu M`` not numerically positive definite: ``mu`` tiny against ``A``'s
     range), SuperLU's pivoted LU solves instead.
     """
 
-    def __init__(self, A: sp.spmatrix, M: sp.spmatrix):
-        self.A, self.M = A, M
-        Ac, Mc = A.tocoo(), M.tocoo()
-        self.u = int(max(np.max(Ac.col - Ac.row, initial=0), np.max(Mc.col - Mc.row, initial=0)))
-        self.Ab, self.Mb = self._band(Ac), self._band(Mc)
-
-    def _band(self, S: sp.coo_matrix) -> np.ndarray:
-        """Upper band form (u + 1, N) of a symmetric ``S``: ``ab[u + i - j, j] = S[i, j]``."""
-        S.sum_duplicates()
-        upper = S.row <= S.col
-        out = np.zeros((self.u + 1, S.shape[0]))
-        out[self.u + S.row[upper] - S.col[upper], S.col[upper]] = S.data[upper]
-        return out
+    def __init__(self, A: sp.spmatrix, M: sp.spmatrix | _BandForm):
+        forms = [_BandForm.of(A), M if isinstance(M, _BandForm) else _BandForm.of(M)]
+        self.u = max(form.u for form in forms)
+        (self.A, self.Ab), (self.M, self.Mb) = ((form.matrix, form.padded(self.u))
+                                                for form in forms)
 
     def solver(self, mu: float):
         """``x -> (A + mu M)^-1 x``."""
