@@ -416,10 +416,11 @@ class _Banded:
     """
 
     def __init__(self, A: sp.spmatrix, M: sp.spmatrix | _BandForm):
-        forms = [_BandForm.of(A), M if isinstance(M, _BandForm) else _BandForm.of(M)]
-        self.u = max(form.u for form in forms)
-        (self.A, self.Ab), (self.M, self.Mb) = ((form.matrix, form.padded(self.u))
-                                                for form in forms)
+        normal = _BandForm.of(A)
+        damping = M if isinstance(M, _BandForm) else _BandForm.of(M)
+        self.u = max(normal.u, damping.u)
+        self.A, self.Ab = normal.matrix, normal.padded(self.u)
+        self.M, self.Mb = damping.matrix, damping.padded(self.u)
 
     def solver(self, mu: float):
         """``x -> (A + mu M)^-1 x``."""
