@@ -9,6 +9,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.interpolate import BSpline
 
+from reactionless.dynamics.kinematics import end_effector_position
 from reactionless.dynamics.pipeline import kinematic_pass
 from reactionless.dynamics.reactionless import coupling_inertia, null_space_projector
 from reactionless.experiments import PAPER_SETUPS
@@ -831,6 +832,33 @@ def test_capture_plans_stay_within_the_limits(dq):
     lower, upper = model.joint_limits
     q = ref.y[:, 1:]
     assert (q >= lower - 1e-9).all() and (q <= upper + 1e-9).all()
+
+
+def test_joint_bounds_leave_half_of_a_short_range():
+    model = builtin_model("satellite-7dof")
+    limits = [[-3.0, 3.0]] * 6 + [[0.0, 0.04]]  # a range under four margins: a finger's
+    lower, upper = joint_bounds(model.with_limits(joint_limits=limits), 0.05)
+    assert np.allclose(lower, [-2.95] * 6 + [0.01]) and np.allclose(upper, [2.95] * 6 + [0.03])
+    lower, upper = joint_bounds(model, 0.05)  # no limits: none
+    assert np.all(np.isinf(lower)) and np.all(np.isinf(upper))
+
+
+@pytest.mark.parametrize("offset", [[0.1, 0.05, -0.05], [-0.08, 0.1, 0.05]])
+def test_a_capture_from_a_start_on_the_margin_of_a_short_range_stays_within_it(offset):
+    """satellite-7dof with its last joint's range 0.04 rad, the start 0.01 rad from its lower
+    limit (on the shrunk bound): the plan leaves that joint room for the law's strays and
+    captures within the limits, the base still."""
+    model = builtin_model("satellite-7dof")
+    q0 = np.array(PAPER_SETUPS["satellite-7dof"].start)
+    limits = [[q - 3.0, q + 3.0] for q in q0[:6]] + [[q0[6] - 0.01, q0[6] + 0.03]]
+    narrow = model.with_limits(joint_limits=limits)
+    start = narrow.state(q0)
+    goal = end_effector_position(narrow, start) + np.array(offset)
+    result = run_strategy(narrow, start, "capture", {"target": goal.tolist()})
+    assert result.status == "captured", result.message
+    lower, upper = narrow.joint_limits
+    assert (result.q >= lower).all() and (result.q <= upper).all()
+    assert result.metrics["base_attitude_change_rad"] < 1e-12
 
 
 @pytest.mark.parametrize("name", ["paper-planar3", "satellite-7dof"])

@@ -92,8 +92,9 @@ class CaptureParams(StrategyParams):
     seed : int
         Seed of the random starts (the search is deterministic for a seed).
     limit_margin : float
-        Distance kept from the joint position limits, rad: the plan stops there (the
-        searched path keeps :data:`PATH_CLEARANCE` more).
+        Distance kept from the joint position limits, rad (m on a prismatic joint), or a
+        quarter of a shorter joint's range: the plan stops there (the searched path keeps
+        :data:`PATH_CLEARANCE` more; see :func:`~reactionless.planning.capture.plans.joint_bounds`).
     gaits : int
         Loop gaits at one site solved at most when no start reaches the target, and, where
         nothing else gets there, one gait closed in stages (0: none of either); see

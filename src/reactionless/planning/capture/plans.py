@@ -154,10 +154,20 @@ class CapturePlan:
         return plan.reference(knot_dt=knot_dt)
 
 
+#: share of a joint's range that the margin takes from each side at most
+MARGIN_RANGE_SHARE = 0.25
+
+
 def joint_bounds(model: FloatingBaseModel, margin: float) -> tuple[np.ndarray, np.ndarray]:
-    """Joint position limits (n,) rad shrunk by ``margin``; +-inf where the model has none."""
+    """Joint position limits (n,) rad (m for a prismatic joint) shrunk by ``margin``.
+
+    A joint whose range is under four margins (a gripper's finger, a short slide) is
+    shrunk by :data:`MARGIN_RANGE_SHARE` of its range on each side instead, so that half
+    of it is left; +-inf where the model has none.
+    """
     lower, upper = model.joint_limits
-    return lower + margin, upper - margin
+    shrink = np.minimum(margin, MARGIN_RANGE_SHARE * (upper - lower))
+    return lower + shrink, upper - shrink
 
 
 def joint_rate_bounds(model: FloatingBaseModel, rate: float) -> np.ndarray:
