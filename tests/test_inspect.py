@@ -156,6 +156,16 @@ def test_cli_urdf_path(capsys, tmp_path):
     assert json.loads(out)["m"] == 1
 
 
+def test_cli_fixed_joints(capsys, tmp_path):
+    path = tmp_path / "chain.urdf"
+    path.write_text(planar_chain_urdf(3))
+    code, out, err = run_cli(capsys, "inspect", path, "--kind", "planar",
+                             "--fixed-joints", "joint2=0.3,joint3")
+    assert code == 0, err
+    assert "joints joint1\n" in out and "DOF n = 1" in out
+    assert "note: joint 'joint2' frozen at 0.3 (fixed_joints)" in out
+
+
 @pytest.mark.parametrize(
     "argv, fragment",
     [
@@ -166,6 +176,9 @@ def test_cli_urdf_path(capsys, tmp_path):
         (["paper-planar3", "--end-effector", "ee"], "--end-effector"),
         (["BROKEN_URDF"], "broken.urdf"),
         (["GOOD_URDF", "--end-effector", "nope"], "nope"),
+        (["GOOD_URDF", "--fixed-joints", "elbow"], "'elbow' is not a moving joint"),
+        (["GOOD_URDF", "--fixed-joints", "joint1=x"], "--fixed-joints"),
+        (["paper-planar3", "--fixed-joints", "joint1"], "--fixed-joints is for a URDF model"),
     ],
 )
 def test_cli_bad_input_is_one_line(capsys, tmp_path, argv, fragment):

@@ -423,3 +423,27 @@ def test_atomic_directory_for_nested_runs(tmp_path, short_run):
         write_run(result, s, tmp / "again")
         assert not (tmp_path / "experiment").exists()
     assert sorted(p.name for p in (tmp_path / "experiment").iterdir()) == ["again", "pd"]
+
+
+def test_fixed_joints_freeze_urdf_joints_and_are_resolved(tmp_path):
+    urdf_file(tmp_path)
+    data = base_dict(model=urdf_model(fixed_joints={"joint3": 0.5}),
+                     initial={"q": [0.1, 0.2]},
+                     strategy={"kind": "joint-trajectory", "q_final": [0.2, 0.3],
+                               "duration": 0.5})
+    s = Scenario.from_dict(data, base_dir=tmp_path)
+    assert s.model.joint_names == ("joint1", "joint2")
+    assert s.resolved()["model"]["fixed_joints"] == {"joint3": 0.5}
+    assert "joint 'joint3' frozen at 0.5 (fixed_joints)" in s.model.notes
+    again = Scenario.from_dict(tomllib.loads(s.to_toml()), base_dir=tmp_path)
+    assert again.resolved() == s.resolved()
+
+
+@pytest.mark.parametrize("model, fragment", [
+    ({"builtin": "paper-planar3", "fixed_joints": ["joint1"]},
+     "model.fixed_joints: only for a urdf model"),
+    (urdf_model(fixed_joints=["elbow"]), "'elbow' is not a moving joint of the URDF"),
+])
+def test_bad_fixed_joints_name_the_field(tmp_path, model, fragment):
+    urdf_file(tmp_path)
+    assert fragment in error_of(base_dict(model=model), base_dir=tmp_path)

@@ -179,6 +179,71 @@ def test_unsupported_joint_types_are_model_errors(joint, message):
         FloatingBaseModel.from_urdf(text)
 
 
+def _with_prismatic_b_joint2() -> str:
+    """branched_satellite.urdf with arm B's elbow a slide along a tilted axis."""
+    text = BRANCHED.read_text()
+    old = ('<joint name="b_joint2" type="revolute">\n'
+           '    <parent link="b_link1"/><child link="b_link2"/>\n'
+           '    <origin xyz="0 0 0.4" rpy="0 0 0"/>\n'
+           '    <axis xyz="0 1 0"/>\n'
+           '    <limit lower="-2.0" upper="2.0" effort="100" velocity="2"/>')
+    assert old in text
+    return text.replace(old, '<joint name="b_joint2" type="prismatic">\n'
+                        '    <parent link="b_link1"/><child link="b_link2"/>\n'
+                        '    <origin xyz="0 0 0.4" rpy="0.2 -0.1 0.3"/>\n'
+                        '    <axis xyz="0 0.6 0.8"/>\n'
+                        '    <limit lower="-0.2" upper="0.2" effort="100" velocity="0.5"/>')
+
+
+def test_frozen_joints_are_the_full_model_at_their_positions():
+    text = _with_prismatic_b_joint2()
+    full = FloatingBaseModel.from_urdf(text, base_link="satellite", end_effector="a_tool")
+    # a revolute joint behind a rotated origin, a tilted slide, a continuous joint at zero
+    frozen = {"a_joint1": 0.4, "b_joint2": 0.05, "c_antenna": 0.0}
+    part = FloatingBaseModel.from_urdf(text, base_link="satellite", end_effector="a_tool",
+                                       fixed_joints=frozen)
+    assert part.n == full.n - 3 and not set(frozen) & set(part.joint_names)
+    assert [note for note in part.notes if "frozen" in note] == [
+        f"joint '{name}' frozen at {v:g} (fixed_joints)" for name, v in frozen.items()]
+    rng = np.random.default_rng(3)
+    q_part = rng.uniform(-1.0, 1.0, part.n)
+    q_full = np.array([frozen.get(name, 0.0) for name in full.joint_names])
+    kept = [full.joint_names.index(name) for name in part.joint_names]
+    q_full[kept] = q_part
+    s_full, s_part = full.state(q_full), part.state(q_part)
+    np.testing.assert_allclose(end_effector_position(part, s_part),
+                               end_effector_position(full, s_full), atol=1e-12)
+    np.testing.assert_allclose(coupling_inertia(part, s_part),
+                               coupling_inertia(full, s_full)[:, kept], atol=1e-12)
+    M_full = equations_of_motion(full, s_full).mass_matrix
+    idx = list(range(6)) + [6 + k for k in kept]
+    np.testing.assert_allclose(equations_of_motion(part, s_part).mass_matrix,
+                               M_full[np.ix_(idx, idx)], atol=1e-12)
+
+
+def test_a_mimic_joint_is_refused_unless_frozen():
+    text = BRANCHED.read_text().replace(
+        '<parent link="b_link1"/><child link="b_link2"/>',
+        '<parent link="b_link1"/><child link="b_link2"/>\n'
+        '    <mimic joint="a_joint2" multiplier="1"/>')
+    assert "<mimic" in text
+    with pytest.raises(ModelError, match="'b_joint2' is a mimic joint .*fixed_joints"):
+        FloatingBaseModel.from_urdf(text, base_link="satellite")
+    model = FloatingBaseModel.from_urdf(text, base_link="satellite", fixed_joints=["b_joint2"])
+    assert "b_joint2" not in model.joint_names and model.n == 6
+
+
+@pytest.mark.parametrize("fixed, message", [
+    (["b_link2"], "'b_link2' is not a moving joint of the URDF; its moving joints are"),
+    (["panel_mount"], "'panel_mount' is not a moving joint"),
+    ({"a_joint1": float("nan")}, "'a_joint1' needs a finite position"),
+    ({"a_joint1": "x"}, "'a_joint1' needs a finite position, not 'x'"),
+])
+def test_bad_fixed_joints_are_model_errors(fixed, message):
+    with pytest.raises(ModelError, match=message):
+        FloatingBaseModel.from_urdf(BRANCHED, base_link="satellite", fixed_joints=fixed)
+
+
 def test_file_and_text_give_the_same_model(branched):
     from_text = FloatingBaseModel.from_urdf(BRANCHED.read_text(), base_link="satellite")
     s = branched.state(np.linspace(-0.5, 0.5, 7), qd=np.ones(7))

@@ -576,6 +576,19 @@ def _numbers(text: str) -> list[float]:
         raise argparse.ArgumentTypeError(message) from None
 
 
+def _fixed_joints(text: str) -> dict[str, float]:
+    """Parse ``"finger_1,finger_2=0.01"`` into joint positions (an argparse ``type``)."""
+    joints = {}
+    for part in filter(None, (p.strip() for p in text.split(","))):
+        name, _, value = part.partition("=")
+        try:
+            joints[name.strip()] = float(value) if value.strip() else 0.0
+        except ValueError:
+            message = f"expected NAME or NAME=POSITION separated by commas, got '{part}'"
+            raise argparse.ArgumentTypeError(message) from None
+    return joints
+
+
 @command(
     "inspect",
     "describe a robot model: masses, DOF n, constraints m, redundancy, HDC primitives, "
@@ -591,6 +604,9 @@ def _numbers(text: str) -> list[float]:
         help="URDF only: end-effector link or frame (default the last link of the longest chain)"),
     arg("--allow-massless", action="store_true",
         help="URDF only: accept a moving link without <inertial> (default: an error)"),
+    arg("--fixed-joints", metavar="NAME[=POS],...", type=_fixed_joints,
+        help="URDF only: joints to freeze (a gripper's fingers, mimic joints), at 0 or at "
+        "POS (rad, m for a prismatic joint), separated by commas"),
     arg("--json", action="store_true", help="print one JSON document instead of text"),
     loads=("reactionless.inspection",),
 )
@@ -599,7 +615,8 @@ def cmd_inspect(args: argparse.Namespace) -> int:
     from reactionless.inspection import inspect_model, resolve_model
 
     model = resolve_model(args.model, kind=args.kind, base_link=args.base_link,
-                          end_effector=args.end_effector, allow_massless=args.allow_massless)
+                          end_effector=args.end_effector, allow_massless=args.allow_massless,
+                          fixed_joints=args.fixed_joints)
     q = None if args.q is None else [x for group in args.q for x in group]
     summary = inspect_model(model, q)
     print(json.dumps(summary.to_dict(), indent=2) if args.json else summary.to_text())

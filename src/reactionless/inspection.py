@@ -11,6 +11,7 @@ built-in name or a URDF path into a model.
 
 from __future__ import annotations
 
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -55,6 +56,7 @@ def resolve_model(
     base_link: str | None = None,
     end_effector: str | None = None,
     allow_massless: bool = False,
+    fixed_joints: Sequence[str] | Mapping[str, float] | None = None,
 ) -> FloatingBaseModel:
     """Return the model a user names: a built-in model name or a URDF file path.
 
@@ -69,6 +71,8 @@ def resolve_model(
         URDF root, the last link of the longest chain).
     allow_massless : bool
         For a URDF: accept a moving link without mass (noted).
+    fixed_joints : sequence of str or mapping of str to float, optional
+        For a URDF: joints frozen (at 0, or at the mapped position, rad or m).
 
     Raises
     ------
@@ -79,7 +83,7 @@ def resolve_model(
     text = str(spec)
     if text in BUILTIN_MODELS:
         for option, value in (("kind", kind), ("base-link", base_link),
-                              ("end-effector", end_effector)):
+                              ("end-effector", end_effector), ("fixed-joints", fixed_joints)):
             if value is not None:
                 raise ModelError(
                     f"--{option} is for a URDF model; the built-in model '{text}' fixes it"
@@ -92,7 +96,7 @@ def resolve_model(
         raise ModelError(f"{text}: {what}; give a URDF file or one of: {names}")
     return FloatingBaseModel.from_urdf(
         path, kind=kind or "spatial", base_link=base_link, end_effector=end_effector,
-        allow_massless=allow_massless,
+        allow_massless=allow_massless, fixed_joints=fixed_joints,
     )
 
 

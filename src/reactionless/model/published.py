@@ -15,7 +15,7 @@ from importlib import metadata
 from pathlib import Path
 
 from reactionless.errors import ModelError
-from reactionless.model.urdf import _parse_robot
+from reactionless.model.urdf import _parse_robot, freeze_joint
 
 
 def published_urdf(relative: str) -> Path:
@@ -81,10 +81,7 @@ def mount_on_satellite(arm_urdf: str, *, root_link: str, mount_xyz, bus_mass: fl
             for child in joint.findall(tag):
                 joint.remove(child)
         if joint.get("type") == "prismatic":
-            joint.set("type", "fixed")
-            for tag in ("axis", "limit"):
-                for child in joint.findall(tag):
-                    joint.remove(child)
+            freeze_joint(joint, 0.0, source)
     for child in list(robot):
         if child.tag not in ("link", "joint"):  # transmissions, gazebo tags, materials
             robot.remove(child)

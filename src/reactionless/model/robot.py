@@ -19,6 +19,7 @@ Conventions (used across the whole API)
 
 from __future__ import annotations
 
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field, replace
 from functools import cached_property
 from pathlib import Path
@@ -122,7 +123,9 @@ class FloatingBaseModel:
     @classmethod
     def from_urdf(cls, path_or_text: str | Path, *, kind: str = SPATIAL,
                   base_link: str | None = None, end_effector: str | None = None,
-                  name: str | None = None, allow_massless: bool = False) -> FloatingBaseModel:
+                  name: str | None = None, allow_massless: bool = False,
+                  fixed_joints: Iterable[str] | Mapping[str, float] | None = None
+                  ) -> FloatingBaseModel:
         """Build a model from a URDF file (or URDF text) on a free-floating base.
 
         Parameters
@@ -140,6 +143,10 @@ class FloatingBaseModel:
             Model name used in results; defaults to the file name.
         allow_massless : bool
             Accept a moving link without ``<inertial>`` (noted in :attr:`notes`).
+        fixed_joints : iterable of str or mapping of str to float, optional
+            Joints frozen before the model is built (a gripper's fingers, mimic joints):
+            names, frozen at 0, or names with their positions (rad, m for a prismatic
+            joint); noted in :attr:`notes`. The model's joints are the others.
 
         Raises
         ------
@@ -153,7 +160,7 @@ class FloatingBaseModel:
         if kind not in (PLANAR, SPATIAL):
             raise ModelError(f"model kind must be 'planar' or 'spatial', not '{kind}'")
         prepared = prepare_urdf(text, base_link=base_link, source=source,
-                                allow_massless=allow_massless)
+                                allow_massless=allow_massless, fixed_joints=fixed_joints)
         if kind == PLANAR:
             root_joint = pin.JointModelComposite()
             root_joint.addJoint(pin.JointModelPX())

@@ -11,7 +11,10 @@ and a base link chosen by name, so the XML is prepared here:
   ``lower == upper``, both 0 when absent) is unbounded, as MuJoCo reads it (urdfdom rejects
   the first and fixes the second at that value); each such joint gets a note
   (:attr:`PreparedUrdf.notes`);
-* joint types other than revolute, continuous, prismatic and fixed are rejected;
+* joints named in ``fixed_joints`` (a gripper's fingers, a mimic joint) are frozen: each
+  becomes a fixed joint whose origin carries its motion at the given position;
+* joint types other than revolute, continuous, prismatic and fixed are rejected, and so is
+  a mimic joint that is not frozen;
 * every ``<inertial>`` is checked (a finite mass >= 0, an inertia tensor that is positive
   definite, or zero for a point mass, and whose principal moments satisfy the triangle
   inequality ``I1 + I2 >= I3``), and every moving body (the child link of a revolute or
@@ -22,6 +25,7 @@ from __future__ import annotations
 
 import math
 import xml.etree.ElementTree as ET
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 
 import numpy as np
@@ -63,7 +67,9 @@ class PreparedUrdf:
 
 
 def prepare_urdf(text: str, *, base_link: str | None = None, source: str = "URDF",
-                 allow_massless: bool = False) -> PreparedUrdf:
+                 allow_massless: bool = False,
+                 fixed_joints: Iterable[str] | Mapping[str, float] | None = None
+                 ) -> PreparedUrdf:
     """Parse and rewrite URDF ``text`` so that ``base_link`` is the root.
 
     Parameters
@@ -76,6 +82,9 @@ def prepare_urdf(text: str, *, base_link: str | None = None, source: str = "URDF
         Name used in error messages (the file name).
     allow_massless : bool
         Accept a moving body without mass (noted) instead of refusing it.
+    fixed_joints : iterable of str or mapping of str to float, optional
+        Joints to freeze: names (frozen at 0), or names with their position (rad for a
+        revolute or continuous joint, m for a prismatic one). Each is noted.
 
     Raises
     ------
@@ -83,12 +92,14 @@ def prepare_urdf(text: str, *, base_link: str | None = None, source: str = "URDF
         If the XML does not parse, is not a URDF, names an unknown base link, uses an
         unsupported joint type, has a bad ``<inertial>`` (negative or non-finite mass, an
         inertia that is not positive definite or violates the triangle inequality), or a
-        moving body without mass (unless ``allow_massless``); the message names the link.
+        moving body without mass (unless ``allow_massless``); the message names the link;
+        or if ``fixed_joints`` names a joint the URDF does not move.
     """
     root = _parse_robot(text, source)
     links = {el.get("name"): el for el in root.findall("link")}
     if not links:
         raise ModelError(f"{source}: the URDF has no <link>")
+    frozen = _freeze_joints(root.findall("joint"), fixed_joints, source)
     children, parents = _tree(links, root.findall("joint"), source)
     roots = [name for name in links if name not in parents]
     if len(roots) != 1:
@@ -101,7 +112,7 @@ def prepare_urdf(text: str, *, base_link: str | None = None, source: str = "URDF
 
     for name in kept_links:
         check_inertial(links[name], source)
-    notes = _massless_bodies(links, kept_joints, children, source, allow_massless)
+    notes = frozen + _massless_bodies(links, kept_joints, children, source, allow_massless)
     out = ET.Element("robot", {"name": root.get("name", "robot")})
     for name in kept_links:
         out.append(links[name])
@@ -187,7 +198,86 @@ def _check_joint(joint: ET.Element, source: str) -> None:
             f"are {sorted(_ALLOWED_JOINTS)}"
         )
     if joint.find("mimic") is not None:
-        raise ModelError(f"{source}: joint '{joint.get('name')}' is a mimic joint (unsupported)")
+        raise ModelError(f"{source}: joint '{joint.get('name')}' is a mimic joint (unsupported; "
+                         "freeze it with fixed_joints)")
+
+
+def _freeze_joints(joints: list[ET.Element],
+                   fixed_joints: Iterable[str] | Mapping[str, float] | None,
+                   source: str) -> list[str]:
+    """Freeze the joints named in ``fixed_joints`` (in place); a note for each.
+
+    Raises :class:`ModelError` for a name that is not a revolute, continuous or prismatic
+    joint of the URDF, or a position that is not a finite number.
+    """
+    if not fixed_joints:
+        return []
+    values = (dict(fixed_joints) if isinstance(fixed_joints, Mapping)
+              else dict.fromkeys(fixed_joints, 0.0))
+    moving = {j.get("name"): j for j in joints if j.get("type") in _MOVING}
+    notes = []
+    for name, value in values.items():
+        if name not in moving:
+            raise ModelError(f"{source}: fixed_joints: '{name}' is not a moving joint of the "
+                             f"URDF; its moving joints are {sorted(moving)}")
+        try:
+            value = float(value)
+        except (TypeError, ValueError):
+            value = math.nan
+        if not math.isfinite(value):
+            raise ModelError(f"{source}: fixed_joints: '{name}' needs a finite position, "
+                             f"not {values[name]!r}")
+        freeze_joint(moving[name], value, source)
+        notes.append(f"joint '{name}' frozen at {value:g} (fixed_joints)")
+    return notes
+
+
+def freeze_joint(joint: ET.Element, value: float = 0.0, source: str = "URDF") -> None:
+    """Make a revolute, continuous or prismatic ``joint`` fixed at position ``value`` (in place).
+
+    ``value``: rad for a revolute or continuous joint, m for a prismatic one. The joint's
+    ``<origin>`` then carries its motion at ``value`` (a turn about, or a slide along, its
+    axis in the joint frame), and its ``<axis>``, ``<limit>``, ``<mimic>``, ``<dynamics>``,
+    ``<safety_controller>`` and ``<calibration>`` go.
+    """
+    jtype = joint.get("type")
+    if value != 0.0:
+        from scipy.spatial.transform import Rotation  # here: the CLI starts without scipy
+
+        axis_el = joint.find("axis")
+        axis = _vector(axis_el, "xyz", "1 0 0", joint, source)
+        if not np.linalg.norm(axis) > 0.0:
+            raise ModelError(f"{source}: joint '{joint.get('name')}' has a zero axis")
+        axis = axis / np.linalg.norm(axis)
+        origin = joint.find("origin")
+        if origin is None:
+            origin = ET.SubElement(joint, "origin")
+        xyz = _vector(origin, "xyz", "0 0 0", joint, source)
+        turn = Rotation.from_euler("xyz", _vector(origin, "rpy", "0 0 0", joint, source))
+        if jtype == "prismatic":
+            xyz = xyz + turn.apply(value * axis)
+        else:
+            turn = turn * Rotation.from_rotvec(value * axis)
+        origin.set("xyz", " ".join(f"{v:.17g}" for v in xyz))
+        origin.set("rpy", " ".join(f"{v:.17g}" for v in turn.as_euler("xyz")))
+    joint.set("type", "fixed")
+    for tag in ("axis", "limit", "mimic", "dynamics", "safety_controller", "calibration"):
+        for child in joint.findall(tag):
+            joint.remove(child)
+
+
+def _vector(element: ET.Element | None, key: str, default: str, joint: ET.Element,
+            source: str) -> np.ndarray:
+    """Attribute ``key`` of ``element`` (3,) floats (``default`` where absent)."""
+    text = default if element is None else element.get(key, default)
+    try:
+        vector = np.array([float(v) for v in text.split()])
+    except ValueError:
+        vector = np.array([])
+    if vector.shape != (3,):
+        raise ModelError(f"{source}: joint '{joint.get('name')}': {key}='{text}' is not three "
+                         "numbers")
+    return vector
 
 
 def _unbounded(joint: ET.Element) -> bool:

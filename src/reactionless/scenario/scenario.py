@@ -353,7 +353,8 @@ def _load_arm(spec: ModelSection, source: str, base_dir: Path) -> tuple[Floating
         raise ScenarioError(f"{source}: model: give builtin = NAME ({names}) or urdf = PATH, "
                             f"{what}")
     if spec.builtin is not None:
-        for key in ("kind", "base_link", "end_effector", "allow_massless", "made_by"):
+        for key in ("kind", "base_link", "end_effector", "allow_massless", "made_by",
+                    "fixed_joints"):
             if getattr(spec, key) is not None:
                 raise ScenarioError(
                     f"{source}: model.{key}: only for a urdf model; the built-in model "
@@ -377,7 +378,8 @@ def _load_arm(spec: ModelSection, source: str, base_dir: Path) -> tuple[Floating
     def build(end_effector):
         return FloatingBaseModel.from_urdf(path, kind=kind, base_link=spec.base_link,
                                            end_effector=end_effector,
-                                           allow_massless=bool(spec.allow_massless))
+                                           allow_massless=bool(spec.allow_massless),
+                                           fixed_joints=spec.fixed_joints)
 
     try:
         model = build(spec.end_effector)
@@ -395,10 +397,9 @@ def _load_arm(spec: ModelSection, source: str, base_dir: Path) -> tuple[Floating
         raise ScenarioError(f"{source}: model.{field}: {exc}") from None
     table = {"urdf": str(path), "kind": kind, "base_link": model.base_link,
              "end_effector": model.ee_frame}
-    if spec.allow_massless:
-        table["allow_massless"] = True
-    if spec.made_by:
-        table["made_by"] = spec.made_by
+    for key in ("allow_massless", "made_by", "fixed_joints"):  # kept where given
+        if getattr(spec, key):
+            table[key] = getattr(spec, key)
     return model, table
 
 

@@ -86,6 +86,10 @@ class ModelSection(Section):
         A URDF model's moving links may lack ``<inertial>`` (default: an error).
     made_by : str, optional
         The command that writes a generated URDF (named in the error when it is missing).
+    fixed_joints : list of str or table of str to float, optional
+        URDF joints frozen before the model is built (a gripper's fingers, mimic joints):
+        names, frozen at 0, or ``{name = position}`` (rad, m for a prismatic joint). The
+        model's joints, and ``[initial] q``, are the others.
     """
 
     builtin: str | None = None
@@ -97,6 +101,7 @@ class ModelSection(Section):
     joint_rate_limits: list[float] | None = None
     allow_massless: bool | None = None
     made_by: str | None = None
+    fixed_joints: list[str] | dict[str, float] | None = None
 
 
 class InitialSection(Section):
