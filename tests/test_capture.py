@@ -834,6 +834,23 @@ def test_capture_plans_stay_within_the_limits(dq):
     assert (q >= lower - 1e-9).all() and (q <= upper + 1e-9).all()
 
 
+@pytest.mark.parametrize("dq", [[0.2, -0.2, 0.3], [-0.3, 0.2, 0.4]])
+def test_a_start_on_a_limit_is_planned_from_as_from_inside(paper, dq):
+    """The paper robot with its third joint's lower limit at the start: the first start's
+    plan, which moves that joint inwards, is judged as reaching the target (the start on its
+    stop to round-off) and captures, the joints within their limits."""
+    limits = [[q - 3.0, q + 3.0] for q in PAPER_START]
+    limits[2] = [PAPER_START[2], PAPER_START[2] + 3.0]
+    model = paper.with_limits(joint_limits=limits)
+    goal = reachable_target(paper, paper.state(PAPER_START), PAPER_START + np.array(dq))
+    result = run_strategy(model, model.state(PAPER_START), "capture",
+                          {"target": goal[:2].tolist()})
+    m = result.metrics
+    assert result.status == "captured" and m["search_starts"] == 1
+    assert not m["joint_limits_violated"] and result.q[:, 2].min() >= PAPER_START[2]
+    assert m["base_attitude_change_rad"] < 1e-12
+
+
 def test_joint_bounds_leave_half_of_a_short_range():
     model = builtin_model("satellite-7dof")
     limits = [[-3.0, 3.0]] * 6 + [[0.0, 0.04]]  # a range under four margins: a finger's
@@ -844,13 +861,14 @@ def test_joint_bounds_leave_half_of_a_short_range():
 
 
 @pytest.mark.parametrize("offset", [[0.1, 0.05, -0.05], [-0.08, 0.1, 0.05]])
-def test_a_capture_from_a_start_on_the_margin_of_a_short_range_stays_within_it(offset):
-    """satellite-7dof with its last joint's range 0.04 rad, the start 0.01 rad from its lower
-    limit (on the shrunk bound): the plan leaves that joint room for the law's strays and
-    captures within the limits, the base still."""
+@pytest.mark.parametrize("below", [0.01, 0.0])
+def test_a_capture_from_a_start_on_the_margin_of_a_short_range_stays_within_it(offset, below):
+    """satellite-7dof with its last joint's range 0.04 rad, the start ``below`` rad above its
+    lower limit (on the shrunk bound, or on the limit itself): the plan leaves that joint
+    room for the law's strays and captures within the limits, the base still."""
     model = builtin_model("satellite-7dof")
     q0 = np.array(PAPER_SETUPS["satellite-7dof"].start)
-    limits = [[q - 3.0, q + 3.0] for q in q0[:6]] + [[q0[6] - 0.01, q0[6] + 0.03]]
+    limits = [[q - 3.0, q + 3.0] for q in q0[:6]] + [[q0[6] - below, q0[6] + 0.04 - below]]
     narrow = model.with_limits(joint_limits=limits)
     start = narrow.state(q0)
     goal = end_effector_position(narrow, start) + np.array(offset)

@@ -22,6 +22,7 @@ from reactionless.planning.capture.transcription import (
     Transcription,
     unrefined_jump,
 )
+from reactionless.planning.common import LIMIT_SLACK
 from reactionless.planning.kinematics import KinematicTerms, ZeroMomentumKinematics
 from reactionless.planning.reference import Reference, integrate_reference, knot_times
 
@@ -473,7 +474,12 @@ def closest_sample(kin: ZeroMomentumKinematics, profile: Reference, goal: np.nda
     even the start is not within them.
     """
     q = profile.y[:, kin.na:]
-    inner = np.all((q >= lower + STOP_CLEARANCE) & (q <= upper - STOP_CLEARANCE), axis=1)
+    # a joint that starts nearer a bound than that (a start on its stop) keeps its start's
+    # distance instead
+    below = np.clip(np.minimum(STOP_CLEARANCE, q[0] - lower), 0.0, None)
+    above = np.clip(np.minimum(STOP_CLEARANCE, upper - q[0]), 0.0, None)
+    inner = np.all((q >= lower + below - LIMIT_SLACK) & (q <= upper - above + LIMIT_SLACK),
+                   axis=1)
     within = np.cumprod(inner).astype(bool)
     within[0] = True
     distance = np.linalg.norm((kin.terms(profile.y).ee - goal)[:, rows], axis=1)
@@ -506,6 +512,11 @@ def profile_turn(kin: ZeroMomentumKinematics, profile: Reference) -> float:
 
 def profile_followed(kin: ZeroMomentumKinematics, profile: Reference, lower: np.ndarray,
                      upper: np.ndarray) -> bool:
-    """Whether a law's profile ran to its end within the joint bounds (n,) rad."""
+    """Whether a law's profile ran to its end within the joint bounds (n,) rad.
+
+    Within them to :data:`~reactionless.planning.common.LIMIT_SLACK`, as a plan's stop is
+    (a start on a bound is on it to round-off).
+    """
     q = profile.y[:, kin.na:]
-    return profile.status != "failed" and not (q < lower).any() and not (q > upper).any()
+    return (profile.status != "failed" and not (q < lower - LIMIT_SLACK).any()
+            and not (q > upper + LIMIT_SLACK).any())

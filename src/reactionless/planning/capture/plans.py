@@ -36,7 +36,7 @@ from reactionless.planning.capture.params import (
 )
 from reactionless.planning.capture.search import search_path
 from reactionless.planning.capture.transcription import Transcription
-from reactionless.planning.common import independent_rows, joint_limit_event
+from reactionless.planning.common import LIMIT_SLACK, independent_rows, joint_limit_event
 from reactionless.planning.kinematics import ZeroMomentumKinematics
 from reactionless.planning.reference import Reference
 from reactionless.planning.targets import (
@@ -170,6 +170,19 @@ def joint_bounds(model: FloatingBaseModel, margin: float) -> tuple[np.ndarray, n
     return lower + shrink, upper - shrink
 
 
+def plan_stops(model: FloatingBaseModel, margin: float, q0: np.ndarray
+               ) -> tuple[np.ndarray, np.ndarray]:
+    """Where a plan from joint angles ``q0`` (n,) rad stops, (n,) each: :func:`joint_bounds`.
+
+    A joint that starts beyond them (within the margin, or on a limit itself) has its start
+    as its stop on that side: it may move inwards only (as
+    :func:`~reactionless.planning.common.joint_limit_event` stops the plan).
+    """
+    lower, upper = joint_bounds(model, margin)
+    q0 = np.asarray(q0, dtype=float)
+    return np.minimum(lower, q0), np.maximum(upper, q0)
+
+
 def joint_rate_bounds(model: FloatingBaseModel, rate: float) -> np.ndarray:
     """Per-joint rate bound (n,) rad/s: ``rate``, or the model's rate limit where lower."""
     return np.minimum(np.full(model.n, float(rate)), model.joint_rate_limits)
@@ -233,7 +246,7 @@ def _plan_to(model: FloatingBaseModel, initial: State, goal: np.ndarray,
     knots, law, miss, profile = searched.knots, searched.law, searched.miss, searched.profile
     if miss >= params.capture_tolerance / 10.0:  # none found: stop where the closest comes nearest
         cut, cut_profile = closest_law(kin, law, profile, goal, path.rows,
-                                       *joint_bounds(model, params.limit_margin))
+                                       *plan_stops(model, params.limit_margin, initial.q))
         if cut is not law:
             law, profile = cut, cut_profile
             miss = float(np.linalg.norm((kin.terms(profile.y[-1]).ee - goal)[path.rows]))
@@ -383,8 +396,8 @@ def plan_approach(model: FloatingBaseModel, state: State, goal: np.ndarray,
     law = approach_law(kin, y0, goal, rows, max(model.reach(), 0.1))
     profile = law.profile(kin, y0, params.samples)
     enough = params.capture_tolerance / 10.0
-    miss = profile_miss(kin, profile, goal, rows, *joint_bounds(model, params.limit_margin),
-                        enough)
+    miss = profile_miss(kin, profile, goal, rows,
+                        *plan_stops(model, params.limit_margin, state.q), enough)
     plan, T = timed_plan(model, kin, y0, law, profile, params, t0=t0,
                          torque_limits=run_torque_limits(model, ctx), at_least=at_least)
     return CapturePlan(plan, np.array([state.q, state.q]), miss, bool(miss < enough), T, 0, 0,
@@ -456,10 +469,10 @@ def plan_matching(model: FloatingBaseModel, state: State, target: Target,
     profile = law.profile(kin, y0, params.samples)
     # the run is captured where the end-effector first meets the grasp point: how close the
     # profile comes, within the stops, before its rates exceed the bounds
-    lower, upper = joint_bounds(model, params.limit_margin)
+    lower, upper = plan_stops(model, params.limit_margin, q)
     qs = profile.y[:, kin.na:]
     rates = np.abs(profile.yd[:, kin.na:]) / T
-    fine = np.cumprod(np.all((qs >= lower) & (qs <= upper), axis=1)
+    fine = np.cumprod(np.all((qs >= lower - LIMIT_SLACK) & (qs <= upper + LIMIT_SLACK), axis=1)
                       & np.all(rates <= RATE_MARGIN * joint_rate_bounds(
                           model, params.max_joint_rate), axis=1)).astype(bool)
     times = t0 + profile.t * T

@@ -46,6 +46,7 @@ from reactionless.planning.capture.plans import (
     plan_approach,
     plan_capture,
     plan_matching,
+    plan_stops,
     run_torque_limits,
     timed_plan,
 )
@@ -255,7 +256,7 @@ def _staged(model: FloatingBaseModel, initial: State, found: CapturePlan, target
         law = path_law(path, R)
         law = law if last else replace(law, end=TRACK_STAGE_STEPS / K)
         profile = law.profile(kin, y0, params.samples)
-        if not profile_followed(kin, profile, lower, upper):
+        if not profile_followed(kin, profile, *plan_stops(model, params.limit_margin, state.q)):
             return None
         plan, T = timed_plan(model, kin, y0, law, profile, params, t0=t, torque_limits=torques)
         ends = float(np.linalg.norm((kin.terms(profile.y[-1]).ee - goal)[rows]))
