@@ -19,6 +19,9 @@ function of (arm, seed, count): case ``i`` uses the generator of child ``i`` of
   when its target lies ``LO`` to ``HI`` m from the start end-effector (targets a user picks
   around an arm's reach, e.g. 0.1-0.4 m). Case ids then read
   ``{arm}-s{seed}-d{LO}-{HI}-{index:03d}``.
+* **Starts at the limits** (``--at-limits``): each random start has one or two of its
+  limited joints put on a limit or within :data:`AT_LIMIT_INSET` rad inside it (half of
+  them on it), where a stowed arm rests; case ids read ``{arm}-s{seed}-L...``.
 * **Around the documented target** (``--around LO,HI``, m): the issue-style sets of an arm
   with a documented start and target (:attr:`arms.Arm.target`: the paper robot,
   ``satellite-7dof``, the Panda). Every case starts from the first documented start; the
@@ -94,6 +97,8 @@ BUS_CLEARANCE = 0.05
 MIN_SIGMA = 0.02
 #: Range of the largest joint move, as a share of each range, of a near goal (log-uniform).
 NEAR_SPREAD = (0.005, 0.3)
+#: rad: a start at the limits has its chosen joints this far inside a limit at most.
+AT_LIMIT_INSET = 0.05
 #: Draws per case before giving up.
 MAX_DRAWS = 500
 #: Every third case starts from a documented start.
@@ -147,7 +152,7 @@ class Case:
     start_q : tuple of float (n,)
         Start joint angles, rad (at rest, base at the origin, identity attitude).
     start_kind : str
-        ``documented`` or ``random``.
+        ``documented``, ``random`` or ``at-limit``.
     goal_q : tuple of float (n,)
         The configuration the target was drawn from, rad (empty for a target drawn
         around the documented one).
@@ -196,11 +201,26 @@ def _near(rng: np.random.Generator, limits: np.ndarray, start_q: np.ndarray) -> 
     return np.clip(q, limits[:, 0] + LIMIT_MARGIN * span, limits[:, 1] - LIMIT_MARGIN * span)
 
 
+def _at_limits(rng: np.random.Generator, model, start_q: np.ndarray) -> np.ndarray:
+    """``start_q`` (n,) rad with one or two of its limited joints on or near a limit."""
+    lower, upper = model.joint_limits
+    limited = np.flatnonzero(np.isfinite(lower) & np.isfinite(upper))
+    q = np.array(start_q, dtype=float)
+    if not len(limited):
+        return q
+    for j in rng.choice(limited, size=min(len(limited), int(rng.integers(1, 3))),
+                        replace=False):
+        inset = 0.0 if rng.uniform() < 0.5 else rng.uniform(0.0, AT_LIMIT_INSET)
+        q[j] = lower[j] + inset if rng.uniform() < 0.5 else upper[j] - inset
+    return q
+
+
 def draw_case(a: Arm, seed: int, index: int, child: np.random.SeedSequence,
-              distance: tuple[float, float] | None = None) -> Case:
+              distance: tuple[float, float] | None = None, at_limits: bool = False) -> Case:
     """Case ``index`` of arm ``a`` from its generator ``child`` (see the module docstring).
 
-    ``distance``: ``(LO, HI)`` m, a case of near targets (the goal drawn around the start).
+    ``distance``: ``(LO, HI)`` m, a case of near targets (the goal drawn around the start);
+    ``at_limits``: random starts with joints on their limits (:func:`_at_limits`).
 
     Raises
     ------
@@ -212,6 +232,8 @@ def draw_case(a: Arm, seed: int, index: int, child: np.random.SeedSequence,
     for _ in range(MAX_DRAWS):
         if index % DOCUMENTED_EVERY == 0:
             start_q, kind = a.starts[(index // DOCUMENTED_EVERY) % len(a.starts)], "documented"
+        elif at_limits:
+            start_q, kind = _at_limits(rng, model, _draw(rng, limits)), "at-limit"
         else:
             start_q, kind = _draw(rng, limits), "random"
         goal_q = _draw(rng, limits) if distance is None else _near(rng, limits, start_q)
@@ -227,7 +249,8 @@ def draw_case(a: Arm, seed: int, index: int, child: np.random.SeedSequence,
         within = d >= MIN_DISTANCE if distance is None else distance[0] <= d <= distance[1]
         if (within and _outside_bus(a, kin, y)
                 and min(_position_sigma(a, t0), _position_sigma(a, t1)) >= MIN_SIGMA):
-            band = "" if distance is None else f"d{distance[0]:g}-{distance[1]:g}-"
+            band = ("L-" if at_limits else "") + (
+                "" if distance is None else f"d{distance[0]:g}-{distance[1]:g}-")
             return Case(a.name, f"{a.name}-s{seed}-{band}{index:03d}", int(seed), index,
                         tuple(float(x) for x in start_q), kind,
                         tuple(float(x) for x in goal_q), tuple(float(x) for x in target), d)
@@ -259,10 +282,11 @@ def _check_band(name: str, band: tuple[float, float] | None) -> None:
 
 def cases(arm_or_name: Arm | str, *, seed: int, count: int,
           distance: tuple[float, float] | None = None,
-          around: tuple[float, float] | None = None) -> list[Case]:
+          around: tuple[float, float] | None = None, at_limits: bool = False) -> list[Case]:
     """``count`` seeded capture cases of an arm (a pure function of arm, seed, count and
     ``distance``: ``(LO, HI)`` m for near targets, None for targets anywhere; or
-    ``around``: ``(LO, HI)`` m about the arm's documented target, :func:`draw_around`).
+    ``around``: ``(LO, HI)`` m about the arm's documented target, :func:`draw_around`;
+    ``at_limits``: random starts with joints on their limits).
 
     Raises
     ------
@@ -276,13 +300,16 @@ def cases(arm_or_name: Arm | str, *, seed: int, count: int,
     _check_band("around", around)
     if distance is not None and around is not None:
         raise ScenarioError("distance and around are two kinds of set: give one")
+    if at_limits and around is not None:
+        raise ScenarioError("around starts from the documented start: not with at_limits")
     a = arm(arm_or_name) if isinstance(arm_or_name, str) else arm_or_name
     if around is not None and a.target is None:
         raise ScenarioError(f"{a.name} has no documented target to draw targets around")
     children = np.random.SeedSequence(int(seed)).spawn(count)
     if around is not None:
         return [draw_around(a, seed, i, child, around) for i, child in enumerate(children)]
-    return [draw_case(a, seed, i, child, distance) for i, child in enumerate(children)]
+    return [draw_case(a, seed, i, child, distance, at_limits)
+            for i, child in enumerate(children)]
 
 
 # ---------------------------------------------------------------------- one run
@@ -488,7 +515,8 @@ def run_sets(arm_names, strategies, *, count: int, seed: int, workers: int,
              progress: bool = True, partial_csv: Path | None = None,
              distance: tuple[float, float] | None = None,
              around: tuple[float, float] | None = None,
-             scheduler: str | None = None) -> tuple[list[dict], list[str]]:
+             scheduler: str | None = None,
+             at_limits: bool = False) -> tuple[list[dict], list[str]]:
     """Every (case, strategy) of the arms on ``workers`` processes; (rows, skipped kinds).
 
     ``distance``: the near targets' band, m; ``around``: the band about the documented
@@ -504,7 +532,8 @@ def run_sets(arm_names, strategies, *, count: int, seed: int, workers: int,
         print(f"strategy '{s}' is not registered in this tree: skipped", file=sys.stderr)
     kinds = [s for s in strategies if s in STRATEGIES]
     tasks = [(c, s) for name in arm_names
-             for c in cases(name, seed=seed, count=count, distance=distance, around=around)
+             for c in cases(name, seed=seed, count=count, distance=distance, around=around,
+                            at_limits=at_limits)
              for s in kinds]
     rows = []
     from tqdm import tqdm
@@ -656,6 +685,9 @@ def main(argv=None) -> int:
     parser.add_argument("--around", type=_band, default=None, metavar="LO,HI",
                         help="targets LO to HI m around the arm's documented target, from "
                              "its documented start (paper-planar3, satellite-7dof, panda-bus)")
+    parser.add_argument("--at-limits", action="store_true",
+                        help="random starts with one or two joints on a limit or within "
+                             f"{AT_LIMIT_INSET} rad of it (not with --around)")
     parser.add_argument("--reuse", type=Path, default=None, metavar="DIR",
                         help="an earlier run's output directory: its rows of the other "
                              "strategies for these cases join the tables (e.g. gjm's, "
@@ -664,7 +696,8 @@ def main(argv=None) -> int:
     try:
         case_list = [c for name in args.arms
                      for c in cases(name, seed=args.seed, count=args.count,
-                                    distance=args.distance, around=args.around)]
+                                    distance=args.distance, around=args.around,
+                                    at_limits=args.at_limits)]
         reused = ([] if args.reuse is None
                   else reused_rows(args.reuse, case_list, args.strategies))
     except Exception as exc:  # an unknown arm, a missing package, a bad --reuse: one line
@@ -677,7 +710,7 @@ def main(argv=None) -> int:
                                  progress=not args.quiet,
                                  partial_csv=args.out / "cases.partial.csv",
                                  distance=args.distance, around=args.around,
-                                 scheduler=args.scheduler)
+                                 scheduler=args.scheduler, at_limits=args.at_limits)
     except ReactionlessError as exc:  # a cluster that cannot be reached: nothing written
         (args.out / "cases.partial.csv").unlink(missing_ok=True)
         print(f"error: {_one_line(exc)}", file=sys.stderr)
@@ -695,6 +728,7 @@ def main(argv=None) -> int:
                             "near_spread": list(NEAR_SPREAD),
                             "around_band_m": (None if args.around is None
                                               else list(args.around)),
+                            "at_limits": args.at_limits, "at_limit_inset_rad": AT_LIMIT_INSET,
                             "bus_clearance_m": BUS_CLEARANCE, "min_sigma_m": MIN_SIGMA,
                             "run_settings": "strategy defaults, the model's default gains",
                             "reused_from": None if args.reuse is None else str(args.reuse)},

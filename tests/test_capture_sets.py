@@ -118,6 +118,29 @@ def test_near_targets_lie_in_their_band_and_leave_the_far_sets_alone(name):
         cs.cases(name, seed=5, count=1, distance=(0.4, 0.1))
 
 
+@pytest.mark.parametrize("distance", [None, (0.1, 0.4)])
+def test_starts_at_the_limits_put_one_or_two_joints_on_or_near_a_limit(distance):
+    name = "random6-s1"
+    lower, upper = arms.arm(name).model.joint_limits
+    at = cs.cases(name, seed=5, count=6, distance=distance, at_limits=True)
+    assert at == cs.cases(name, seed=5, count=6, distance=distance, at_limits=True)
+    plain = cs.cases(name, seed=5, count=6, distance=distance)
+    for case, other in zip(at, plain, strict=True):
+        assert case.case_id.startswith(f"{name}-s5-L-")
+        if case.index % cs.DOCUMENTED_EVERY == 0:
+            assert case.start_kind == "documented" and case.start_q == other.start_q
+            continue
+        assert case.start_kind == "at-limit"
+        q = np.array(case.start_q)
+        inside = np.minimum(q - lower, upper - q)
+        assert (inside >= 0.0).all()
+        assert 1 <= np.count_nonzero(inside <= cs.AT_LIMIT_INSET) <= 2
+    from reactionless.errors import ScenarioError
+
+    with pytest.raises(ScenarioError, match="not with at_limits"):
+        cs.cases("paper-planar3", seed=5, count=1, around=(0.1, 0.2), at_limits=True)
+
+
 def _bodies(model):
     return list(model.pin_model.inertias)[1:]
 
