@@ -195,3 +195,24 @@ def test_cli_bad_input_is_one_line(capsys, tmp_path, argv, fragment):
     assert err.startswith("reactionless: error: ")
     assert err.count("\n") == 1
     assert fragment in err
+
+
+def test_prismatic_joints_are_named_with_their_units(capsys, tmp_path):
+    path = tmp_path / "slide.urdf"
+    text = planar_chain_urdf(3).replace(
+        '<joint name="joint3" type="revolute"><parent link="link2"/><child link="link3"/>'
+        '<origin xyz="1.0 0 0" rpy="0 0 0"/><axis xyz="0 0 1"/>'
+        '<limit lower="-1e10" upper="1e10" effort="1e10" velocity="1e10"/>',
+        '<joint name="joint3" type="prismatic"><parent link="link2"/><child link="link3"/>'
+        '<origin xyz="1.0 0 0" rpy="0 0 0"/><axis xyz="1 0 0"/>'
+        '<limit lower="0" upper="0.3" effort="100" velocity="0.2"/>')
+    assert 'type="prismatic"' in text
+    path.write_text(text)
+    model = resolve_model(path, kind="planar")
+    assert model.prismatic.tolist() == [False, False, True]
+    code, out, err = run_cli(capsys, "inspect", path, "--kind", "planar")
+    assert code == 0, err
+    assert "joint3  [0, 0.3]  rate 0.2  (prismatic: m, m/s)" in out
+    assert "joint1  [-inf, inf]  rate inf\n" in out
+    code, out, err = run_cli(capsys, "inspect", path, "--kind", "planar", "--json")
+    assert json.loads(out)["prismatic_joints"] == ["joint3"]

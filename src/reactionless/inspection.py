@@ -201,9 +201,10 @@ class ModelSummary:
     singularity_index : float
         ``S`` of eq. (18) (0 where ``J_g`` is singular).
     joint_limits : ndarray (n, 2)
-        Position limits ``[lower, upper]`` per joint, rad (``-inf`` / ``inf``: unbounded).
+        Position limits ``[lower, upper]`` per joint, rad, m for a prismatic joint
+        (``-inf`` / ``inf``: unbounded).
     joint_rate_limits : ndarray (n,)
-        Rate limits, rad/s (``inf``: none).
+        Rate limits, rad/s, m/s for a prismatic joint (``inf``: none).
     singularity_measure : float
         The scale-free singularity measure in [0, 1] (0 where ``S`` is 0).
     """
@@ -234,6 +235,7 @@ class ModelSummary:
     joint_rate_limits: np.ndarray = None
     singularity_measure: float = 0.0
     notes: tuple[str, ...] = ()
+    prismatic: tuple[bool, ...] = ()  # per joint: a slide (m, m/s)
 
     # ------------------------------------------------------------------ views
     def to_dict(self) -> dict:
@@ -257,6 +259,8 @@ class ModelSummary:
             "reach_m": self.reach,
             "joint_limits_rad": self.joint_limits,  # unbounded sides as None
             "joint_rate_limits_rad_s": self.joint_rate_limits,
+            "prismatic_joints": [n for n, p in zip(self.joint_names, self.prismatic,
+                                                   strict=False) if p],
             "notes": list(self.notes),
             "configuration": {
                 "q_rad": self.q, "base": "at rest at the origin",
@@ -279,7 +283,8 @@ class ModelSummary:
             f"reach {_num(self.reach)} m (segment lengths from the first joint to the "
             "end-effector)",
             f"total mass {_num(self.total_mass)} kg",
-            *_limit_lines(self.joint_names, self.joint_limits, self.joint_rate_limits),
+            *_limit_lines(self.joint_names, self.joint_limits, self.joint_rate_limits,
+                          self.prismatic),
             *(f"note: {note}" for note in self.notes),
             "",
             "bodies: mass kg, CoM m and inertia about the CoM kg m^2 (in the joint frame)",
@@ -383,7 +388,7 @@ def inspect_model(model: FloatingBaseModel, q=None) -> ModelSummary:
         null_space=reaction_null_space(model, at), Jg=Jg, Hbh=Hbh,
         singularity_index=float(S), joint_limits=np.stack(model.joint_limits, axis=1),
         joint_rate_limits=np.array(model.joint_rate_limits), singularity_measure=float(N),
-        notes=tuple(model.notes),
+        notes=tuple(model.notes), prismatic=tuple(bool(p) for p in model.prismatic),
     )
 
 
@@ -395,16 +400,18 @@ def arm_reach(model: FloatingBaseModel, state: State | None = None) -> float:
     return model.reach(state)
 
 
-def _limit_lines(names, limits, rates) -> list[str]:
+def _limit_lines(names, limits, rates, prismatic=()) -> list[str]:
     """The joint limits of :meth:`ModelSummary.to_text`, one line per joint."""
     if limits is None:
         return []
     if not np.isfinite(limits).any() and not np.isfinite(rates).any():
         return ["joint limits: none (every joint unbounded)"]
-    lines = ["joint limits: position rad [lower, upper], rate rad/s"]
+    lines = ["joint limits: position rad [lower, upper], rate rad/s (m, m/s: prismatic)"]
     width = max(len(name) for name in names)
-    for name, (lo, hi), rate in zip(names, limits, rates, strict=True):
-        lines.append(f"  {name:<{width}}  [{_num(lo)}, {_num(hi)}]  rate {_num(rate)}")
+    slides = set(np.flatnonzero(prismatic)) if len(prismatic) else set()
+    for i, (name, (lo, hi), rate) in enumerate(zip(names, limits, rates, strict=True)):
+        unit = "  (prismatic: m, m/s)" if i in slides else ""
+        lines.append(f"  {name:<{width}}  [{_num(lo)}, {_num(hi)}]  rate {_num(rate)}{unit}")
     return lines
 
 

@@ -236,6 +236,12 @@ class FloatingBaseModel:
         """Indices (m,) of the constrained angular-momentum components in a 6-vector."""
         return np.array([5]) if self.kind == PLANAR else np.array([3, 4, 5])
 
+    @cached_property
+    def prismatic(self) -> np.ndarray:
+        """Whether each arm joint (n,) bool slides (its angle, limits and rates in m, m/s)."""
+        joints = list(self.pin_model.joints)[2:]  # after the universe and the base joint
+        return np.array([j.shortname().startswith("JointModelP") for j in joints], dtype=bool)
+
     # ------------------------------------------------------------------ limits, size
     @cached_property
     def joint_limits(self) -> tuple[np.ndarray, np.ndarray]:
