@@ -203,6 +203,10 @@ def test_joint_limit_metrics_on_a_constructed_series(model):
     out = joint_limit_metrics(tight, np.vstack([q, [0.0, 0.0, -0.25]]))
     assert out["joint_limit_margin_rad"] == pytest.approx(-0.25)
     assert out["joint_limits_violated"] is True
+    # on a limit to round-off (an arm that starts there): not a violation
+    out = joint_limit_metrics(tight, np.vstack([q, [0.0, 0.0, -1e-12]]))
+    assert out["joint_limit_margin_rad"] == pytest.approx(-1e-12)
+    assert out["joint_limits_violated"] is False
 
 
 # ---------------------------------------------------------------------- where limits come from

@@ -141,12 +141,14 @@ def joint_limit_metrics(model: FloatingBaseModel, q_series: np.ndarray) -> dict:
 
     The margin is the smallest distance to a limit over the samples (negative when a
     joint went beyond one), None when the arm has no limits; ``joint_limits_violated`` is
-    whether it is negative.
+    whether it is below ``-LIMIT_SLACK`` (an arm that starts on a limit sits on it to
+    round-off, 1e-13 rad either side).
     """
     if not model.has_joint_limits or len(q_series) == 0:
         return {"joint_limit_margin_rad": None, "joint_limits_violated": False}
     margin = float(np.min(joint_limit_margins(model, np.atleast_2d(q_series))))
-    return {"joint_limit_margin_rad": margin, "joint_limits_violated": bool(margin < 0.0)}
+    return {"joint_limit_margin_rad": margin,
+            "joint_limits_violated": bool(margin < -LIMIT_SLACK)}
 
 
 def check_within_limits(model: FloatingBaseModel, q: np.ndarray, name: str,
