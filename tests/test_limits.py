@@ -249,6 +249,12 @@ def test_limits_from_the_urdf_and_from_the_scenario(tmp_path):
         assert "\n" not in str(info.value)
     with pytest.raises(ModelError, match="joint_rate_limits"):
         model.with_limits(joint_rate_limits=[1.0, 0.0])
+    # a start outside the limits is refused, naming the joint; on a limit it is fine
+    outside = {**data, "initial": {"q": [1.2, 0.0]}}
+    with pytest.raises(ScenarioError, match=r"^s\.toml: initial: q\[0\]: 1\.2 rad is outside "
+                       r"joint 1's limits \[-1, 1\]$"):
+        Scenario.from_dict(outside, source="s.toml")
+    Scenario.from_dict({**data, "initial": {"q": [1.0, 0.5]}}, source="s.toml")
 
 
 # ---------------------------------------------------------------------- never past a limit

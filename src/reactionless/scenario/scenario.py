@@ -33,6 +33,7 @@ from reactionless.model import (
     default_gains,
 )
 from reactionless.planning import STRATEGIES, RunContext, StrategyParams, parse_params, run_strategy
+from reactionless.planning.common import check_within_limits
 from reactionless.scenario.budget import check_budget
 from reactionless.scenario.schema import (
     ControlSection,
@@ -462,6 +463,7 @@ def _initial_state(model: FloatingBaseModel, spec: InitialSection, source: str):
                             "not both")
     try:
         state = model.state(q, qd=qd, base_yaw=spec.base_yaw, **base)
+        check_within_limits(model, state.q, "q")
     except ReactionlessError as exc:
         raise ScenarioError(f"{source}: initial: {exc}") from None
     table = {"q": q, "qd": qd if qd is not None else [0.0] * n,
