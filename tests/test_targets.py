@@ -22,6 +22,7 @@ from reactionless.planning.targets import (
     FixedTarget,
     MovingTarget,
     as_target,
+    check_reachable,
     moving_target,
 )
 
@@ -336,3 +337,28 @@ def test_the_matching_profile_meets_the_grasp_point_at_its_velocity():
     v_ee = terms.Jg[k, :3, :] @ prof.yd[k, kin.na:] / plan.duration_s
     np.testing.assert_allclose(v_ee, target.velocity(t[k]), atol=2e-5)  # 0.4 cm/s target
     assert np.abs(prof.yd[0, kin.na:]).max() / plan.duration_s < 1e-6  # it starts at rest
+
+
+def test_the_reach_bound_counts_a_slides_travel():
+    from reactionless import FloatingBaseModel
+    from reactionless.model import planar_chain_urdf
+
+    text = planar_chain_urdf(3).replace(  # the last joint a 0.5 m slide along its link
+        '<joint name="joint3" type="revolute"><parent link="link2"/><child link="link3"/>'
+        '<origin xyz="1.0 0 0" rpy="0 0 0"/><axis xyz="0 0 1"/>'
+        '<limit lower="-1e10" upper="1e10" effort="1e10" velocity="1e10"/>',
+        '<joint name="joint3" type="prismatic"><parent link="link2"/><child link="link3"/>'
+        '<origin xyz="1.0 0 0" rpy="0 0 0"/><axis xyz="1 0 0"/>'
+        '<limit lower="0" upper="0.5" effort="100" velocity="0.2"/>')
+    model = FloatingBaseModel.from_urdf(text, kind="planar")
+    mid = model.state([0.0, 0.0, 0.25])
+    # (a joint frame moves with its joint: the slide's is at its position, 2.75 m)
+    np.testing.assert_allclose(model.chain_points(mid)[:, 0], [0.5, 1.5, 2.75, 3.75])
+    assert model.reach(mid) == pytest.approx(3.25)
+    assert model.reach_bound(mid) == pytest.approx(3.5)  # stretched: 1 + 1 + 1.5
+    assert model.reach_bound() == pytest.approx(3.5)
+    check_reachable(model, mid, np.array([0.5 + 3.45, 0.0, 0.0]))  # within the slide's travel
+    with pytest.raises(PlanningError, match="beyond the arm's reach of 3.500 m"):
+        check_reachable(model, mid, np.array([0.5 + 3.55, 0.0, 0.0]))
+    unbounded = model.with_limits(joint_limits=[[-np.inf, np.inf]] * 3)
+    assert unbounded.reach_bound(mid) == np.inf

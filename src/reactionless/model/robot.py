@@ -355,13 +355,11 @@ class FloatingBaseModel:
                        notes=(*self.notes, f"a payload of {mass:g} kg welded to the "
                                            "end-effector"))
 
-    def reach(self, state: State | None = None) -> float:
-        """Sum of the segment lengths (m) from the first joint to the end-effector.
+    def chain_points(self, state: State | None = None) -> np.ndarray:
+        """Origins of the joints that carry the end-effector, then the end-effector (k + 1, 3).
 
-        The segments join consecutive joint origins along the chain that carries the
-        end-effector, then the last joint to the end-effector frame. For revolute joints
-        this does not depend on the configuration; with prismatic joints it is the reach
-        at ``state`` (default: the neutral state).
+        In m, inertial frame, at ``state`` (default: the neutral state), first joint first;
+        empty (0, 3) when no joint carries it.
         """
         state = state or self.neutral_state()
         pm, data = self.pin_model, self.create_data()
@@ -373,11 +371,34 @@ class FloatingBaseModel:
             chain.append(joint)
             joint = pm.parents[joint]
         if not chain:
-            return 0.0
+            return np.zeros((0, 3))
         points = [data.oMi[j].translation for j in reversed(chain)]
         points.append(data.oMf[self.ee_frame_id].translation)
-        return float(sum(np.linalg.norm(b - a)
-                         for a, b in zip(points[:-1], points[1:], strict=True)))
+        return np.array(points, dtype=float)
+
+    def reach(self, state: State | None = None) -> float:
+        """Sum of the segment lengths (m) from the first joint to the end-effector.
+
+        The segments join consecutive joint origins along the chain that carries the
+        end-effector (:meth:`chain_points`), then the last joint to the end-effector frame.
+        For revolute joints this does not depend on the configuration; with prismatic
+        joints it is the reach at ``state`` (default: the neutral state), and
+        :meth:`reach_bound` bounds it over every configuration.
+        """
+        points = self.chain_points(state)
+        return float(np.sum(np.linalg.norm(np.diff(points, axis=0), axis=1)))
+
+    def reach_bound(self, state: State | None = None) -> float:
+        """An upper bound (m) of :meth:`reach` over every configuration within the limits.
+
+        The reach at ``state`` plus, for each prismatic joint, its travel from there to the
+        farther of its limits (``inf`` for an unbounded slide).
+        """
+        state = state or self.neutral_state()
+        lower, upper = self.joint_limits
+        q = np.asarray(state.q, dtype=float)
+        travel = np.where(self.prismatic, np.maximum(upper - q, q - lower), 0.0)
+        return self.reach(state) + float(np.sum(travel))
 
     @cached_property
     def characteristic_length(self) -> float:

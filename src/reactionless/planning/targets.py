@@ -329,22 +329,15 @@ def target_vector(model: FloatingBaseModel, target, *, name: str = "strategy.tar
 def check_reachable(model: FloatingBaseModel, initial: State, target: np.ndarray) -> None:
     """Raise :class:`PlanningError` if ``target`` is beyond the arm's reach.
 
-    The reach is the sum of the distances between consecutive joint origins and the
-    end-effector along the chain from the first joint (an upper bound); the base is taken
-    where it starts.
+    The reach is :meth:`~reactionless.model.FloatingBaseModel.reach_bound` (the distances
+    between consecutive joint origins and the end-effector along the chain from the first
+    joint, and any prismatic joint's travel: an upper bound) from the first joint where
+    the arm starts.
     """
-    pm, data = model.pin_model, model.create_data()
-    qp, _ = model.to_pinocchio(initial)
-    pin.framesForwardKinematics(pm, data, qp)
-    chain, j = [], pm.frames[model.ee_frame_id].parentJoint
-    while j > 1:
-        chain.append(j)
-        j = pm.parents[j]
-    if not chain:
+    points = model.chain_points(initial)
+    if not len(points):
         return
-    points = [data.oMi[j].translation for j in reversed(chain)]
-    points.append(data.oMf[model.ee_frame_id].translation)
-    reach = sum(np.linalg.norm(b - a) for a, b in zip(points[:-1], points[1:], strict=True))
+    reach = model.reach_bound(initial)
     dist = float(np.linalg.norm(target - points[0]))
     if dist > reach + 1e-9:
         raise PlanningError(f"target {np.round(target, 4).tolist()} m is {dist:.3f} m from the "
