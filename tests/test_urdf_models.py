@@ -285,3 +285,18 @@ def test_planar_model_rejects_out_of_plane_states():
         planar.state(np.zeros(3), base_angular_velocity=[0.1, 0.0, 0.0])
     with pytest.raises(ModelError, match="yaw rotation"):
         planar.state(np.zeros(3), base_quaternion=[1.0, 0.0, 0.0, 0.0])
+
+
+@pytest.mark.parametrize("axis, message", [
+    ("0 0 0", r"axis \[0\.0, 0\.0, 0\.0\]: a joint axis must be a finite, non-zero vector"),
+    ("0 nan 1", "a joint axis must be a finite, non-zero vector"),
+    ("0 1", "xyz='0 1' is not three numbers"),
+])
+def test_a_bad_joint_axis_is_a_model_error(axis, message):
+    old = ('<limit lower="-3.1" upper="3.1" effort="100" velocity="2"/>\n  </joint>\n'
+           '  <link name="a_link1">')
+    text = BRANCHED.read_text()
+    assert text.count('<axis xyz="0 0 1"/>\n    ' + old) == 1
+    text = text.replace('<axis xyz="0 0 1"/>\n    ' + old, f'<axis xyz="{axis}"/>\n    ' + old)
+    with pytest.raises(ModelError, match=f"joint 'a_joint1'.*{message}"):
+        FloatingBaseModel.from_urdf(text, base_link="satellite")

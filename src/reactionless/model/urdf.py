@@ -190,7 +190,11 @@ def _subtree(base_link: str, children: dict[str, list[ET.Element]], source: str
 
 
 def _check_joint(joint: ET.Element, source: str) -> None:
-    """Raise :class:`ModelError` if ``joint`` has an unsupported type or is a mimic joint."""
+    """Raise :class:`ModelError` for an unsupported ``joint``.
+
+    An unsupported type, a mimic joint, or a moving joint whose axis is zero, not finite or
+    not three numbers.
+    """
     jtype = joint.get("type")
     if jtype not in _ALLOWED_JOINTS:
         raise ModelError(
@@ -200,6 +204,11 @@ def _check_joint(joint: ET.Element, source: str) -> None:
     if joint.find("mimic") is not None:
         raise ModelError(f"{source}: joint '{joint.get('name')}' is a mimic joint (unsupported; "
                          "freeze it with fixed_joints)")
+    if jtype in _MOVING:
+        axis = _vector(joint.find("axis"), "xyz", "1 0 0", joint, source)
+        if not np.all(np.isfinite(axis)) or not np.linalg.norm(axis) > 1e-9:
+            raise ModelError(f"{source}: joint '{joint.get('name')}' has axis "
+                             f"{axis.tolist()}: a joint axis must be a finite, non-zero vector")
 
 
 def _freeze_joints(joints: list[ET.Element],
@@ -244,9 +253,8 @@ def freeze_joint(joint: ET.Element, value: float = 0.0, source: str = "URDF") ->
     if value != 0.0:
         from scipy.spatial.transform import Rotation  # here: the CLI starts without scipy
 
-        axis_el = joint.find("axis")
-        axis = _vector(axis_el, "xyz", "1 0 0", joint, source)
-        if not np.linalg.norm(axis) > 0.0:
+        axis = _vector(joint.find("axis"), "xyz", "1 0 0", joint, source)
+        if not np.linalg.norm(axis) > 1e-9:
             raise ModelError(f"{source}: joint '{joint.get('name')}' has a zero axis")
         axis = axis / np.linalg.norm(axis)
         origin = joint.find("origin")
