@@ -443,6 +443,10 @@ def test_fixed_joints_freeze_urdf_joints_and_are_resolved(tmp_path):
     ({"builtin": "paper-planar3", "fixed_joints": ["joint1"]},
      "model.fixed_joints: only for a urdf model"),
     (urdf_model(fixed_joints=["elbow"]), "'elbow' is not a moving joint of the URDF"),
+    (urdf_model(fixed_joints="joint3"), "model.fixed_joints: input should be a list of joint "
+     "names or a table of joint name = position"),
+    (urdf_model(fixed_joints={"joint3": "x"}), "model.fixed_joints: joint3: the position "
+     "should be a finite number (rad, m for a prismatic joint), got 'x'"),
 ])
 def test_bad_fixed_joints_name_the_field(tmp_path, model, fragment):
     urdf_file(tmp_path)

@@ -101,7 +101,7 @@ class ModelSection(Section):
     joint_rate_limits: list[float] | None = None
     allow_massless: bool | None = None
     made_by: str | None = None
-    fixed_joints: list[str] | dict[str, float] | None = None
+    fixed_joints: FixedJointsField = None
 
 
 class InitialSection(Section):
@@ -170,6 +170,29 @@ def _gain(value):
 
 #: A PD gain in a scenario file: one number for every joint, or a list of n numbers.
 GainField = Annotated[float | list[float] | None, pydantic.BeforeValidator(_gain)]
+
+
+def _fixed_joints(value):
+    """Check ``[model] fixed_joints``: joint names, or a table of names to finite positions."""
+    if value is None:
+        return None
+    if isinstance(value, list) and all(isinstance(name, str) for name in value):
+        return value
+    if isinstance(value, dict):
+        for name, x in value.items():
+            if not (isinstance(x, int | float) and not isinstance(x, bool) and math.isfinite(x)):
+                raise PydanticCustomError(
+                    "fixed_joints", "{name}: the position should be a finite number (rad, m "
+                    "for a prismatic joint), got {x}", {"name": name, "x": repr(x)})
+        return {name: float(x) for name, x in value.items()}
+    raise PydanticCustomError(
+        "fixed_joints", "input should be a list of joint names or a table of joint name = "
+        "position")
+
+
+#: ``[model] fixed_joints``: a list of joint names (frozen at 0) or a table name -> position.
+FixedJointsField = Annotated[list[str] | dict[str, float] | None,
+                             pydantic.BeforeValidator(_fixed_joints)]
 
 
 class ControlSection(Section):
