@@ -204,9 +204,12 @@ def test_joint_limit_metrics_on_a_constructed_series(model):
     assert out["joint_limit_margin_rad"] == pytest.approx(-0.25)
     assert out["joint_limits_violated"] is True
     # on a limit to round-off (an arm that starts there): not a violation
-    out = joint_limit_metrics(tight, np.vstack([q, [0.0, 0.0, -1e-12]]))
-    assert out["joint_limit_margin_rad"] == pytest.approx(-1e-12)
-    assert out["joint_limits_violated"] is False
+    for past in (1e-12, 1.1e-9):  # round-off, and a plan's stop from a start on a limit
+        out = joint_limit_metrics(tight, np.vstack([q, [0.0, 0.0, -past]]))
+        assert out["joint_limit_margin_rad"] == pytest.approx(-past)
+        assert out["joint_limits_violated"] is False
+    out = joint_limit_metrics(tight, np.vstack([q, [0.0, 0.0, -1e-7]]))
+    assert out["joint_limits_violated"] is True
 
 
 # ---------------------------------------------------------------------- where limits come from

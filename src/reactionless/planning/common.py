@@ -49,6 +49,9 @@ DEFAULT_SINGULARITY_THRESHOLDS = {NORMALISED: 0.01, PAPER_S: 5.0}
 LIMIT_SLACK = 1e-9
 #: rad, inside the limit where a tracked arm's limit watch stops the run
 TRACKED_LIMIT_INSET = 1e-6
+#: rad (or m): how far beyond a limit a joint must go for ``joint_limits_violated``. A plan
+#: from a start on a limit stops LIMIT_SLACK beyond it, localised to round-off past that
+VIOLATION_TOLERANCE = 10 * LIMIT_SLACK
 
 
 def singularity_threshold(measure: str, threshold: float | None) -> float:
@@ -141,14 +144,14 @@ def joint_limit_metrics(model: FloatingBaseModel, q_series: np.ndarray) -> dict:
 
     The margin is the smallest distance to a limit over the samples (negative when a
     joint went beyond one), None when the arm has no limits; ``joint_limits_violated`` is
-    whether it is below ``-LIMIT_SLACK`` (an arm that starts on a limit sits on it to
-    round-off, 1e-13 rad either side).
+    whether it is below ``-VIOLATION_TOLERANCE`` (1e-8 rad: an arm that starts on a limit
+    sits on it to round-off, and a plan from there stops 1e-9 rad beyond it).
     """
     if not model.has_joint_limits or len(q_series) == 0:
         return {"joint_limit_margin_rad": None, "joint_limits_violated": False}
     margin = float(np.min(joint_limit_margins(model, np.atleast_2d(q_series))))
     return {"joint_limit_margin_rad": margin,
-            "joint_limits_violated": bool(margin < -LIMIT_SLACK)}
+            "joint_limits_violated": bool(margin < -VIOLATION_TOLERANCE)}
 
 
 def check_within_limits(model: FloatingBaseModel, q: np.ndarray, name: str,
