@@ -633,8 +633,9 @@ def test_the_reactionless_reach_is_the_null_space_basis_mapped_to_the_end_effect
     a 5-joint spatial arm (a two-dimensional null space, three end-effector rows) the
     smallest is zero, and at the UR10's documented zero pose it is uneven (its captures
     stall: benchmarks/README.md)."""
+    from reactionless.dynamics import reactionless_reach
     from reactionless.dynamics.reactionless import generalized_jacobian, reaction_null_space
-    from reactionless.planning.capture.run import NO_REACH, UNEVEN_REACH, reactionless_reach
+    from reactionless.planning.capture.run import NO_REACH, UNEVEN_REACH
     from reactionless.planning.common import independent_rows
 
     a = arms.arm(name)

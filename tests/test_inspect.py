@@ -216,3 +216,22 @@ def test_prismatic_joints_are_named_with_their_units(capsys, tmp_path):
     assert "joint1  [-inf, inf]  rate inf\n" in out
     code, out, err = run_cli(capsys, "inspect", path, "--kind", "planar", "--json")
     assert json.loads(out)["prismatic_joints"] == ["joint3"]
+
+
+def test_the_reactionless_reach_is_reported_and_read(capsys, paper, monkeypatch):
+    from reactionless.dynamics import generalized_jacobian, reaction_null_space
+
+    state = paper.state(PAPER_START)
+    summary = inspect_model(paper, PAPER_START)
+    expected = np.linalg.svd(generalized_jacobian(paper, state)[:2]
+                             @ reaction_null_space(paper, state), compute_uv=False)
+    np.testing.assert_allclose(summary.reactionless_reach, expected, rtol=1e-10)
+    code, out, err = run_cli(capsys, "inspect", "paper-planar3", "--json")
+    reach = json.loads(out)["configuration"]["reactionless_reach_m_per_rad"]
+    np.testing.assert_allclose(reach, expected, rtol=1e-10)
+    text = summary.to_text()
+    assert "reactionless reach (J_g P's singular values) = [0.9977, 0.3635] m/rad" in text
+    assert "barely move" not in text
+    monkeypatch.setattr("reactionless.inspection.UNEVEN_REACH", 1.0)
+    assert "reactionless joint motions barely move the end-effector in one direction" in (
+        summary.to_text())

@@ -19,6 +19,8 @@ import numpy as np
 import pinocchio as pin
 
 from reactionless.dynamics import (
+    NO_REACH,
+    UNEVEN_REACH,
     coupling_inertia,
     coupling_to_task,
     end_effector_position,
@@ -26,6 +28,7 @@ from reactionless.dynamics import (
     kinematic_pass,
     momentum_base_map,
     reaction_null_space,
+    reactionless_reach,
     task_normalised_singularity_index,
     task_singularity_index,
 )
@@ -207,6 +210,10 @@ class ModelSummary:
         Rate limits, rad/s, m/s for a prismatic joint (``inf``: none).
     singularity_measure : float
         The scale-free singularity measure in [0, 1] (0 where ``S`` is 0).
+    reactionless_reach : ndarray (rows,)
+        Singular values of ``J_g P`` at ``q``, m/rad, largest first
+        (:func:`~reactionless.dynamics.reactionless_reach`): how far the end-effector moves
+        per radian of reactionless joint motion, direction by direction.
     """
 
     name: str
@@ -236,6 +243,7 @@ class ModelSummary:
     singularity_measure: float = 0.0
     notes: tuple[str, ...] = ()
     prismatic: tuple[bool, ...] = ()  # per joint: a slide (m, m/s)
+    reactionless_reach: np.ndarray = None
 
     # ------------------------------------------------------------------ views
     def to_dict(self) -> dict:
@@ -268,6 +276,7 @@ class ModelSummary:
                 "Hbm": self.Hbm, "reaction_null_space": self.null_space, "Jg": self.Jg,
                 "Hbh": self.Hbh, "singularity_index": self.singularity_index,
                 "singularity_measure": self.singularity_measure,
+                "reactionless_reach_m_per_rad": self.reactionless_reach,
             },
         }
         return jsonable(out)
@@ -332,6 +341,7 @@ class ModelSummary:
         lines.append(f"  singularity index S = {_num(self.singularity_index)}, eq. (18)")
         lines.append(f"  normalised singularity measure = {_num(self.singularity_measure)} "
                      "(scale-free, in [0, 1])")
+        lines += _reach_lines(self.reactionless_reach)
         return "\n".join(lines)
 
 
@@ -389,6 +399,7 @@ def inspect_model(model: FloatingBaseModel, q=None) -> ModelSummary:
         singularity_index=float(S), joint_limits=np.stack(model.joint_limits, axis=1),
         joint_rate_limits=np.array(model.joint_rate_limits), singularity_measure=float(N),
         notes=tuple(model.notes), prismatic=tuple(bool(p) for p in model.prismatic),
+        reactionless_reach=reactionless_reach(model, at),
     )
 
 
@@ -398,6 +409,22 @@ def arm_reach(model: FloatingBaseModel, state: State | None = None) -> float:
     :meth:`~reactionless.model.FloatingBaseModel.reach`.
     """
     return model.reach(state)
+
+
+def _reach_lines(reach) -> list[str]:
+    """``J_g P``'s singular values for :meth:`ModelSummary.to_text`, and what they mean."""
+    if reach is None or not len(reach):
+        return []
+    ratio = reach[-1] / max(reach[0], 1e-300)
+    lines = [f"  reactionless reach (J_g P's singular values) = {_vec(reach)} m/rad, smallest "
+             f"over largest {ratio:.2g}"]
+    if ratio < NO_REACH:
+        lines.append("    no reactionless joint motion moves the end-effector in one direction: "
+                     "targets need loops of the joints (capture's gaits)")
+    elif ratio < UNEVEN_REACH:
+        lines.append("    reactionless joint motions barely move the end-effector in one "
+                     "direction: targets far off it need long loops of the joints, or stall")
+    return lines
 
 
 def _limit_lines(names, limits, rates, prismatic=()) -> list[str]:

@@ -21,6 +21,8 @@ from reactionless.dynamics.kinematics import (
 from reactionless.dynamics.momentum import centroidal_map, momentum
 from reactionless.dynamics.pipeline import KinematicPass, kinematic_pass
 from reactionless.dynamics.reactionless import (
+    NO_REACH,
+    UNEVEN_REACH,
     Partition,
     coupling_derivative,
     coupling_inertia,
@@ -33,6 +35,7 @@ from reactionless.dynamics.reactionless import (
     partitioned_rates,
     primitive_joint_rates,
     reaction_null_space,
+    reactionless_reach,
     singularity_index,
     task_coupling,
     task_normalised_singularity_index,
@@ -40,7 +43,8 @@ from reactionless.dynamics.reactionless import (
 )
 
 __all__ = [
-    "EquationsOfMotion", "GraspImpact", "KinematicPass", "Partition", "center_of_mass",
+    "NO_REACH", "UNEVEN_REACH", "EquationsOfMotion", "GraspImpact", "KinematicPass",
+    "Partition", "center_of_mass",
     "centroidal_map",
     "coupling_derivative", "coupling_inertia", "coupling_to_task", "dependent_rows",
     "end_effector_jacobian",
@@ -49,7 +53,7 @@ __all__ = [
     "free_base_inverse_dynamics", "generalized_forces", "generalized_jacobian", "independent_rows",
     "kinematic_pass", "momentum", "momentum_base_map", "normalised_singularity_index",
     "null_direction", "null_space_projector", "partitioned_rates", "primitive_joint_rates",
-    "reaction_null_space", "singularity_index", "task_coupling",
+    "reaction_null_space", "reactionless_reach", "singularity_index", "task_coupling",
     "task_normalised_singularity_index", "task_singularity_index", "task_rows", "WeldImpact",
     "weld_impact",
 ]

@@ -25,7 +25,7 @@ from functools import cache
 import numpy as np
 from scipy.linalg.lapack import dgesv as _gesv
 
-from reactionless.dynamics.kinematics import dependent_rows
+from reactionless.dynamics.kinematics import dependent_rows, independent_rows
 from reactionless.dynamics.pipeline import (
     KinematicPass,
     centroidal_joint_map,
@@ -161,6 +161,32 @@ def reaction_null_space(model: FloatingBaseModel, at, *, data=None) -> np.ndarra
     Hbm = coupling_inertia(model, at, data=data)
     Vt = np.linalg.svd(Hbm, full_matrices=True)[2]
     return np.swapaxes(Vt[..., Hbm.shape[-2] :, :], -1, -2)
+
+
+#: Below this ratio of ``J_g P``'s smallest to largest singular value at the start, a
+#: capture's ``stalled`` message and ``reactionless inspect`` name it. At the benchmark
+#: arms' documented starts: 0.17-0.36 on the paper robot, ``satellite-7dof`` and the
+#: Panda, 0.015 on the UR5, 0.0019 on the Z1, 2e-4 on the UR10, round-off on a 5-joint arm
+#: (``J_g P`` of rank 2)
+UNEVEN_REACH = 1e-2
+#: Below this ratio ``J_g P`` is rank-deficient: no reactionless motion in that direction
+NO_REACH = 1e-9
+
+
+def reactionless_reach(model: FloatingBaseModel, at, *, data=None) -> np.ndarray:
+    """Singular values (rows,) of ``J_g P``, largest first: m/rad (rad/rad).
+
+    ``J_g`` (eq. 4) restricted to the end-effector's position rows (2 planar, 3 spatial),
+    ``P`` eq. (13)'s projector onto the reaction null space: how far the end-effector
+    moves per radian of reactionless joint motion, direction by direction, at zero
+    momentum. A smallest value far below the largest (a light wrist taking up the null
+    space, a fold of the arm) means reactionless motions barely move the end-effector in
+    one direction: targets off it need loops. ``at``: a State or a KinematicPass.
+    """
+    p = _pass(model, at, data, jacobian=True)
+    JP = (generalized_jacobian(model, p)[independent_rows(model)]
+          @ null_space_projector(coupling_inertia(model, p)))
+    return np.linalg.svd(JP, compute_uv=False)
 
 
 def null_space_projector(Hbm: np.ndarray) -> np.ndarray:

@@ -16,7 +16,7 @@ import numpy as np
 from reactionless.control import PD
 from reactionless.dynamics.impact import grasp_impact, weld_impact
 from reactionless.dynamics.kinematics import end_effector_position
-from reactionless.dynamics.reactionless import null_space_projector
+from reactionless.dynamics.reactionless import NO_REACH, UNEVEN_REACH, reactionless_reach
 from reactionless.model.robot import FloatingBaseModel, State
 from reactionless.planning.absorption import (
     ABSORPTION_METRICS,
@@ -360,27 +360,6 @@ def capture_target(model: FloatingBaseModel, initial: State, params: CapturePara
                          spin=params.target_spin, inertia=params.target_inertia)
 
 
-#: Below this ratio of ``J_g P``'s smallest to largest singular value at the start, a
-#: ``stalled`` message names it. At the benchmark arms' documented starts: 0.17-0.36 on the
-#: paper robot, ``satellite-7dof`` and the Panda, 0.015 on the UR5, 0.0019 on the Z1, 2e-4
-#: on the UR10, round-off on a 5-joint arm (``J_g P`` of rank 2)
-UNEVEN_REACH = 1e-2
-#: Below this ratio ``J_g P`` is rank-deficient: no reactionless motion in that direction
-NO_REACH = 1e-9
-
-
-def reactionless_reach(model: FloatingBaseModel, state: State) -> np.ndarray:
-    """Singular values (rows,) of ``J_g P`` at ``state``, largest first: m/rad (rad/rad).
-
-    ``J_g`` (eq. 4) restricted to the end-effector rows a target constrains
-    (:func:`~reactionless.planning.common.independent_rows`), ``P`` eq. (13)'s projector
-    onto the reaction null space: how far the end-effector moves per radian of
-    reactionless joint motion, direction by direction. The base at rest, zero momentum.
-    """
-    kin = ZeroMomentumKinematics(model, state)
-    terms = kin.terms(kin.initial_vector(state))
-    JP = terms.Jg[independent_rows(model)] @ null_space_projector(terms.Hbm)
-    return np.linalg.svd(JP, compute_uv=False)
 
 
 def _stalled_message(found: CapturePlan, info: dict, params: CaptureParams,
