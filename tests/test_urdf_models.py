@@ -300,3 +300,10 @@ def test_a_bad_joint_axis_is_a_model_error(axis, message):
     text = text.replace('<axis xyz="0 0 1"/>\n    ' + old, f'<axis xyz="{axis}"/>\n    ' + old)
     with pytest.raises(ModelError, match=f"joint 'a_joint1'.*{message}"):
         FloatingBaseModel.from_urdf(text, base_link="satellite")
+
+
+@pytest.mark.parametrize("ee", ["satellite", "solar_panel"])
+def test_an_end_effector_no_joint_moves_is_a_model_error(ee):
+    with pytest.raises(ModelError, match=f"end-effector '{ee}' is fixed to the base link "
+                                         "'satellite': no joint moves it"):
+        FloatingBaseModel.from_urdf(BRANCHED, base_link="satellite", end_effector=ee)

@@ -153,8 +153,9 @@ class FloatingBaseModel:
         ModelError
             If the file is missing or malformed, a named link/frame does not exist, a
             link's inertial data is not physical or a moving link has no mass (see
-            :func:`~reactionless.model.urdf.prepare_urdf`), or a planar model has a joint
-            that does not move the arm in the base's x-y plane.
+            :func:`~reactionless.model.urdf.prepare_urdf`), the end-effector is fixed to
+            the base link, or a planar model has a joint that does not move the arm in the
+            base's x-y plane.
         """
         text, source = _read_urdf(path_or_text)
         if kind not in (PLANAR, SPATIAL):
@@ -182,6 +183,10 @@ class FloatingBaseModel:
                     notes=prepared.notes)
         if model.n == 0:
             raise ModelError(f"{source}: the arm has no movable joint")
+        if not len(model.chain_points()):
+            raise ModelError(f"{source}: end-effector '{ee}' is fixed to the base link "
+                             f"'{model.base_link}': no joint moves it; name a link or frame "
+                             "of the arm")
         if kind == PLANAR:
             _check_planar(model, source)
         return model
