@@ -49,6 +49,7 @@ from reactionless.planning.capture.run import (
     REPLANS,
     TRACK_STAGE_STEPS,
     TRACKING_DRIFT,
+    _outrun,
     _replan_stages,
     _staged,
     run_capture,
@@ -1369,3 +1370,24 @@ def test_a_start_held_by_the_bounds_is_refined_after_the_carried_paths(monkeypat
                in line]
     assert held and refined and max(held) < min(refined)
     assert found.found and found.miss_m < params.capture_tolerance / 10
+
+
+def test_a_target_that_outruns_the_intercepts_is_named_in_the_message(paper):
+    """A target drifting 0.1 m/s away from the paper robot: the one intercept plan it gets
+    ends 2.55 m behind it, beyond the arm's reach by then, and the message says so; where
+    the target stays within reach the message points at max_joint_rate instead."""
+    start = paper.state(PAPER_START)
+    result = run_strategy(paper, start, "capture",
+                          {"target": [2.8, -0.5], "target_velocity": [0.1, 0.0]})
+    m = result.metrics
+    assert result.status == "timeout" and m["intercept_miss_m"] > 2.0
+    assert (f"the target moves {m['intercept_miss_m']:.3g} m past the plan's goal while the "
+            "plan runs") in result.message
+    assert result.message.endswith("by then it is beyond the arm's reach")
+    params = parse_params("capture", {"target": [2.8, -0.5], "max_joint_rate": 0.3})
+    found = SimpleNamespace(intercept_plans=3, intercept_miss_m=0.2, duration_s=40.0,
+                            plan=SimpleNamespace(t0=0.0))
+    text = _outrun(paper, start, FixedTarget(np.array([2.8, -0.5, 0.0])), found, params)
+    assert text == ("; the target moves 0.2 m past the plan's goal while the plan runs (40 s, "
+                    "after 3 intercept plans): a higher max_joint_rate (now 0.3 rad/s) makes "
+                    "the plans shorter")

@@ -17,6 +17,7 @@ from reactionless.control import PD
 from reactionless.dynamics.impact import grasp_impact, weld_impact
 from reactionless.dynamics.kinematics import end_effector_position
 from reactionless.dynamics.reactionless import NO_REACH, UNEVEN_REACH, reactionless_reach
+from reactionless.errors import PlanningError
 from reactionless.model.robot import FloatingBaseModel, State
 from reactionless.planning.absorption import (
     ABSORPTION_METRICS,
@@ -478,6 +479,8 @@ def run_capture(model, initial, params: CaptureParams, ctx: RunContext):
                    + f"; the reactionless approach from where the tracked plan ended "
                    f"({info['approach_start_error_m']:.3g} m off) would end "
                    f"{info['approach_planned_miss_m']:.3g} m away, and was not run")
+    if result.status != "captured" and found.intercept_miss_m > tol:
+        message = (message or result.message) + _outrun(model, initial, target, found, params)
     ctx.report(1.0, "capture done")
     done = finish(result, target=target, tolerance=tol, info=info, status=status,
                   message=message)
@@ -487,6 +490,21 @@ def run_capture(model, initial, params: CaptureParams, ctx: RunContext):
     if params.absorb_duration is None:
         return done
     return absorption_stage(done, target, params, ctx)
+
+
+def _outrun(model: FloatingBaseModel, initial: State, target: Target, found: CapturePlan,
+            params: CaptureParams) -> str:
+    """What a run's message adds where a moving target outran the plans' intercepts."""
+    k = found.intercept_plans
+    text = (f"; the target moves {found.intercept_miss_m:.3g} m past the plan's goal while "
+            f"the plan runs ({found.duration_s:.3g} s, after {k} intercept "
+            f"plan{'' if k == 1 else 's'})")
+    try:
+        check_reachable(model, initial, target.position(found.plan.t0 + found.duration_s))
+    except PlanningError:
+        return text + ": by then it is beyond the arm's reach"
+    return (text + f": a higher max_joint_rate (now {params.max_joint_rate:g} rad/s) makes "
+            "the plans shorter")
 
 
 def target_body(target: Target, params: CaptureParams, t: float) -> dict:
