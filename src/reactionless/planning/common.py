@@ -158,14 +158,16 @@ def check_within_limits(model: FloatingBaseModel, q: np.ndarray, name: str,
                         joints: np.ndarray | None = None) -> None:
     """Raise :class:`ScenarioError` if joint angles ``q`` are outside the position limits.
 
-    ``q`` (rad) of ``joints`` (0-based, default all); the one-line message names ``name``.
+    ``q`` (rad, m for a prismatic joint) of ``joints`` (0-based, default all); the one-line
+    message names ``name``.
     """
     lower, upper = model.joint_limits
     idx = np.arange(model.n) if joints is None else np.asarray(joints)
     q = np.asarray(q, dtype=float)
     for k, j in enumerate(idx):
         if not lower[j] <= q[k] <= upper[j]:
-            raise ScenarioError(f"{name}[{k}]: {q[k]:.6g} rad is outside joint {j + 1}'s "
+            unit = "m" if model.prismatic[j] else "rad"
+            raise ScenarioError(f"{name}[{k}]: {q[k]:.6g} {unit} is outside joint {j + 1}'s "
                                 f"limits [{lower[j]:.6g}, {upper[j]:.6g}]")
 
 
