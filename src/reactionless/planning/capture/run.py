@@ -361,8 +361,6 @@ def capture_target(model: FloatingBaseModel, initial: State, params: CapturePara
                          spin=params.target_spin, inertia=params.target_inertia)
 
 
-
-
 def _stalled_message(found: CapturePlan, info: dict, params: CaptureParams,
                      reach: np.ndarray) -> str:
     """The first part of a ``stalled`` run's message: how close the search came and why.
