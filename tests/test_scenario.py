@@ -210,6 +210,17 @@ def test_urdf_example_runs_briefly():
     assert result.status == "completed"
 
 
+def test_the_gripper_arm_example_freezes_its_fingers_and_captures_with_the_base_still():
+    s = Scenario.from_toml(EXAMPLES / "capture_gripper_arm.toml")
+    assert s.model.n == 6 and "finger_1" not in s.model.joint_names
+    assert "joint 'finger_2' frozen at 0 (fixed_joints)" in s.model.notes
+    result = s.run()
+    m = result.metrics
+    assert result.status == "captured" and not m["joint_limits_violated"]
+    assert m["base_attitude_change_rad"] < 1e-12
+    assert result.settings["model_notes"] == list(s.model.notes)
+
+
 # ---------------------------------------------------------------------- bad input
 BAD = {
     "q too short": (dict(initial={"q": [0.1, 0.2]}), "initial.q: expected 3 numbers, got 2"),
