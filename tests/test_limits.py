@@ -258,6 +258,11 @@ def test_limits_from_the_urdf_and_from_the_scenario(tmp_path):
                        r"joint 1's limits \[-1, 1\]$"):
         Scenario.from_dict(outside, source="s.toml")
     Scenario.from_dict({**data, "initial": {"q": [1.0, 0.5]}}, source="s.toml")
+    # and from the API, for every strategy
+    limited = model.with_limits(joint_limits=[[-1.0, 1.0], [-np.inf, 0.5]])
+    for kind in ("gjm", "capture"):
+        with pytest.raises(ScenarioError, match=r"^initial\.q\[0\]: 1\.2 rad is outside"):
+            run_strategy(limited, limited.state([1.2, 0.0]), kind, {"target": [1.5, 0.5]})
 
 
 # ---------------------------------------------------------------------- never past a limit

@@ -36,6 +36,7 @@ from reactionless.control import (
 from reactionless.errors import ScenarioError, did_you_mean
 from reactionless.model import model_default_gains
 from reactionless.model.robot import FloatingBaseModel, State
+from reactionless.planning.common import check_within_limits
 from reactionless.simulation import DEFAULT_OUTPUT_DT, IntegratorSettings, SimulationResult
 
 #: Knot spacing of computed-torque references, s (see :attr:`RunContext.knot_dt`).
@@ -255,6 +256,12 @@ def run_strategy(model: FloatingBaseModel, initial: State, kind: str,
     ctx : RunContext, optional
         Gains, integrator, sampling, progress and log hooks (default:
         :meth:`RunContext.for_model`, the model's default gains).
+
+    Raises
+    ------
+    ScenarioError
+        For bad parameters or gains, or a start outside the model's joint limits (on a
+        limit is fine).
     """
     if isinstance(params, dict):
         params = parse_params(kind, params)
@@ -265,6 +272,7 @@ def run_strategy(model: FloatingBaseModel, initial: State, kind: str,
         problem = gain_size_error(getattr(ctx, name), model.n)
         if problem is not None:
             raise ScenarioError(f"control.{name}: {problem}")
+    check_within_limits(model, initial.q, "initial.q")
     limits = ctx.torque_limits(model)
     start = time.perf_counter()
     result = STRATEGIES[kind].run(model, initial, params, ctx)
