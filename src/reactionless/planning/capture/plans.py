@@ -174,13 +174,20 @@ def plan_stops(model: FloatingBaseModel, margin: float, q0: np.ndarray
                ) -> tuple[np.ndarray, np.ndarray]:
     """Where a plan from joint angles ``q0`` (n,) rad stops, (n,) each: :func:`joint_bounds`.
 
-    A joint that starts beyond them (within the margin, or on a limit itself) has its start
-    as its stop on that side: it may move inwards only (as
-    :func:`~reactionless.planning.common.joint_limit_event` stops the plan).
+    A joint that starts beyond them, or within :data:`PATH_CLEARANCE` of them (within the
+    margin, or on a limit itself), has its stop that clearance beyond its start, or at the
+    limit itself where that is nearer: its path may move inwards from the start
+    (:class:`~reactionless.planning.capture.transcription.Transcription` keeps the start as
+    its bound), and the law's strays of a few 1e-4 rad there do not stop the plan. The
+    search judges profiles against the same stops (``Transcription.bounds`` widened).
     """
     lower, upper = joint_bounds(model, margin)
     q0 = np.asarray(q0, dtype=float)
-    return np.minimum(lower, q0), np.maximum(upper, q0)
+    limits_lo, limits_hi = model.joint_limits
+    # room for the law's strays (a few 1e-4 rad) where the limit itself leaves it
+    below = np.clip(q0 - limits_lo, 0.0, PATH_CLEARANCE)
+    above = np.clip(limits_hi - q0, 0.0, PATH_CLEARANCE)
+    return np.minimum(lower, q0 - below), np.maximum(upper, q0 + above)
 
 
 def joint_rate_bounds(model: FloatingBaseModel, rate: float) -> np.ndarray:
@@ -333,7 +340,7 @@ def stopped_plan(model: FloatingBaseModel, kin: ZeroMomentumKinematics, y0: np.n
     the plan's rate, stays within the limits themselves; a tracked arm that drifts off the
     plan onto a limit stops there (``joint_limit``).
     """
-    lower, upper = joint_bounds(model, params.limit_margin)
+    lower, upper = plan_stops(model, params.limit_margin, y0[kin.na:])
     inner = model.has_joint_limits and bool(np.all(lower < upper))
     limit = joint_limit_event(model.with_limits(joint_limits=np.column_stack([lower, upper]))
                               if inner else model, y0[kin.na:], kin.na)

@@ -21,7 +21,7 @@ from scipy.linalg import LinAlgError, cho_solve_banded, cholesky_banded
 from scipy.optimize import least_squares
 from scipy.sparse.linalg import factorized
 
-from reactionless.planning.capture.params import DEFAULT_KNOTS, PATH_CLEARANCE
+from reactionless.planning.capture.params import DEFAULT_KNOTS
 from reactionless.planning.gaits import CLEARANCE as GAIT_CLEARANCE
 from reactionless.planning.kinematics import ZeroMomentumKinematics
 
@@ -108,12 +108,8 @@ class Transcription:
     def __post_init__(self):
         na = self.kin.na
         self.q0 = np.asarray(self.y0[na:], dtype=float)
-        # a start within the margin has its bound PATH_CLEARANCE inside it (at most half of
-        # the way to the other bound): the plan stops at the start, and the law, which
-        # strays from the path by a few 1e-4 rad, would meet that stop on a path held there
-        inset = np.minimum(PATH_CLEARANCE, 0.5 * np.abs(self.upper - self.lower))
-        lo = np.minimum(self.lower, self.q0 + inset)
-        hi = np.maximum(self.upper, self.q0 - inset)
+        # a start within the margin keeps its own value as the bound
+        lo, hi = np.minimum(self.lower, self.q0), np.maximum(self.upper, self.q0)
         self.limited = np.isfinite(lo) & np.isfinite(hi) & (hi > lo)
         lo, hi = np.where(self.limited, lo, -1.0), np.where(self.limited, hi, 1.0)
         self.centre = np.where(self.limited, 0.5 * (lo + hi), 0.0)
@@ -156,9 +152,18 @@ class Transcription:
         return self.kin.coupling_derivative(self._stack(Q), D)
 
     def bounds(self, clearance: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
-        """Joint limits (n,) rad, margin applied, less ``clearance`` (+-inf where none)."""
-        return (np.where(self.limited, self.centre - self.half + clearance, -np.inf),
-                np.where(self.limited, self.centre + self.half - clearance, np.inf))
+        """Joint limits (n,) rad, margin applied, less ``clearance`` (+-inf where none).
+
+        Widened (``clearance`` < 0), never past the model's limits themselves, or the start
+        where it is past them: a start on a limit has its stop there.
+        """
+        lo = np.where(self.limited, self.centre - self.half + clearance, -np.inf)
+        hi = np.where(self.limited, self.centre + self.half - clearance, np.inf)
+        if np.any(np.asarray(clearance) < 0.0):
+            lower, upper = self.kin.model.joint_limits
+            lo = np.maximum(lo, np.minimum(lower, self.q0))
+            hi = np.minimum(hi, np.maximum(upper, self.q0))
+        return lo, hi
 
     def refined(self, knots: int) -> Transcription:
         """The same problem on ``knots`` steps (its own count of evaluations)."""
