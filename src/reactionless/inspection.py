@@ -435,9 +435,8 @@ def _limit_lines(names, limits, rates, prismatic=()) -> list[str]:
         return ["joint limits: none (every joint unbounded)"]
     lines = ["joint limits: position rad [lower, upper], rate rad/s (m, m/s: prismatic)"]
     width = max(len(name) for name in names)
-    slides = set(np.flatnonzero(prismatic)) if len(prismatic) else set()
     for i, (name, (lo, hi), rate) in enumerate(zip(names, limits, rates, strict=True)):
-        unit = "  (prismatic: m, m/s)" if i in slides else ""
+        unit = "  (prismatic: m, m/s)" if i < len(prismatic) and prismatic[i] else ""
         lines.append(f"  {name:<{width}}  [{_num(lo)}, {_num(hi)}]  rate {_num(rate)}{unit}")
     return lines
 

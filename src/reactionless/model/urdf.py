@@ -205,10 +205,19 @@ def _check_joint(joint: ET.Element, source: str) -> None:
         raise ModelError(f"{source}: joint '{joint.get('name')}' is a mimic joint (unsupported; "
                          "freeze it with fixed_joints)")
     if jtype in _MOVING:
-        axis = _vector(joint.find("axis"), "xyz", "1 0 0", joint, source)
-        if not np.all(np.isfinite(axis)) or not np.linalg.norm(axis) > 1e-9:
-            raise ModelError(f"{source}: joint '{joint.get('name')}' has axis "
-                             f"{axis.tolist()}: a joint axis must be a finite, non-zero vector")
+        _unit_axis(joint, source)
+
+
+def _unit_axis(joint: ET.Element, source: str) -> np.ndarray:
+    """The unit axis (3,) of a moving ``joint`` (``1 0 0`` where absent).
+
+    :class:`ModelError` for an axis that is not three finite numbers or is zero.
+    """
+    axis = _vector(joint.find("axis"), "xyz", "1 0 0", joint, source)
+    if not np.all(np.isfinite(axis)) or not np.linalg.norm(axis) > 1e-9:
+        raise ModelError(f"{source}: joint '{joint.get('name')}' has axis "
+                         f"{axis.tolist()}: a joint axis must be a finite, non-zero vector")
+    return axis / np.linalg.norm(axis)
 
 
 def _freeze_joints(joints: list[ET.Element],
@@ -253,10 +262,7 @@ def freeze_joint(joint: ET.Element, value: float = 0.0, source: str = "URDF") ->
     if value != 0.0:
         from scipy.spatial.transform import Rotation  # here: the CLI starts without scipy
 
-        axis = _vector(joint.find("axis"), "xyz", "1 0 0", joint, source)
-        if not np.linalg.norm(axis) > 1e-9:
-            raise ModelError(f"{source}: joint '{joint.get('name')}' has a zero axis")
-        axis = axis / np.linalg.norm(axis)
+        axis = _unit_axis(joint, source)
         origin = joint.find("origin")
         if origin is None:
             origin = ET.SubElement(joint, "origin")

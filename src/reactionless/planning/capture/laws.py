@@ -478,8 +478,7 @@ def closest_sample(kin: ZeroMomentumKinematics, profile: Reference, goal: np.nda
     # distance instead
     below = np.clip(np.minimum(STOP_CLEARANCE, q[0] - lower), 0.0, None)
     above = np.clip(np.minimum(STOP_CLEARANCE, upper - q[0]), 0.0, None)
-    inner = np.all((q >= lower + below - LIMIT_SLACK) & (q <= upper - above + LIMIT_SLACK),
-                   axis=1)
+    inner = within_stops(q, lower + below, upper - above)
     within = np.cumprod(inner).astype(bool)
     within[0] = True
     distance = np.linalg.norm((kin.terms(profile.y).ee - goal)[:, rows], axis=1)
@@ -517,6 +516,14 @@ def profile_followed(kin: ZeroMomentumKinematics, profile: Reference, lower: np.
     Within them to :data:`~reactionless.planning.common.LIMIT_SLACK`, as a plan's stop is
     (a start on a bound is on it to round-off).
     """
-    q = profile.y[:, kin.na:]
-    return (profile.status != "failed" and not (q < lower - LIMIT_SLACK).any()
-            and not (q > upper + LIMIT_SLACK).any())
+    return profile.status != "failed" and bool(within_stops(profile.y[:, kin.na:], lower,
+                                                            upper).all())
+
+
+def within_stops(q: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> np.ndarray:
+    """Whether joint angles ``q`` (K, n) rad lie within ``lower``, ``upper`` (n,): (K,) bool.
+
+    To :data:`~reactionless.planning.common.LIMIT_SLACK`, as a plan's stop event is (a
+    start on a bound is on it to round-off).
+    """
+    return np.all((q >= lower - LIMIT_SLACK) & (q <= upper + LIMIT_SLACK), axis=-1)

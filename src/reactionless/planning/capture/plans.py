@@ -29,6 +29,7 @@ from reactionless.planning.capture.laws import (
     profile_miss,
     progress,
     smoothstep,
+    within_stops,
 )
 from reactionless.planning.capture.params import (
     PATH_CLEARANCE,
@@ -36,7 +37,7 @@ from reactionless.planning.capture.params import (
 )
 from reactionless.planning.capture.search import search_path
 from reactionless.planning.capture.transcription import Transcription
-from reactionless.planning.common import LIMIT_SLACK, independent_rows, joint_limit_event
+from reactionless.planning.common import independent_rows, joint_limit_event
 from reactionless.planning.kinematics import ZeroMomentumKinematics
 from reactionless.planning.reference import Reference
 from reactionless.planning.targets import (
@@ -479,7 +480,7 @@ def plan_matching(model: FloatingBaseModel, state: State, target: Target,
     lower, upper = plan_stops(model, params.limit_margin, q)
     qs = profile.y[:, kin.na:]
     rates = np.abs(profile.yd[:, kin.na:]) / T
-    fine = np.cumprod(np.all((qs >= lower - LIMIT_SLACK) & (qs <= upper + LIMIT_SLACK), axis=1)
+    fine = np.cumprod(within_stops(qs, lower, upper)
                       & np.all(rates <= RATE_MARGIN * joint_rate_bounds(
                           model, params.max_joint_rate), axis=1)).astype(bool)
     times = t0 + profile.t * T
