@@ -6,9 +6,14 @@ from oracles.sets import benchmark_case
 
 from reactionless.dynamics.reactionless import null_space_projector
 from reactionless.model import builtin_model
-from reactionless.planning.capture.laws import path_law
+from reactionless.planning.capture.laws import StagedLaw, path_law, profile_turn, within_stops
+from reactionless.planning.capture.params import (
+    DEFAULT_STAGED_GAIT_STEPS,
+    PATH_CLEARANCE,
+    CaptureParams,
+)
 from reactionless.planning.capture.plans import joint_bounds
-from reactionless.planning.capture.search import GAIT_MAX_KNOTS, STAGED_MAX_KNOTS
+from reactionless.planning.capture.search import GAIT_MAX_KNOTS, _Search
 from reactionless.planning.capture.transcription import (
     GAIT_GOAL_CLEARANCE,
     Transcription,
@@ -304,9 +309,10 @@ def test_a_gait_closed_in_stages_gets_where_loops_at_one_site_fall_short():
     gait = candidates[0][1]
     unlooped = np.linalg.norm(walk(path, gait, 0.0 * gait.areas)[1])
     assert np.linalg.norm(walk(path, gait, 4.0 * gait.areas)[1]) > 0.5 * unlooped
-    staged = steer_in_stages(path, np.random.default_rng(0), q_goal, max_knots=STAGED_MAX_KNOTS)
+    staged = steer_in_stages(path, np.random.default_rng(0), q_goal,
+                             max_knots=DEFAULT_STAGED_GAIT_STEPS)
     knots = staged.knots
-    assert knots is not None and len(knots) <= STAGED_MAX_KNOTS
+    assert knots is not None and len(knots) <= DEFAULT_STAGED_GAIT_STEPS
     assert staged.stages > 1 and staged.left < 1e-5
     assert within(path, knots)
     assert np.linalg.norm(knots[-1] - q_goal) < 1e-5
@@ -325,10 +331,39 @@ def test_a_gait_in_stages_stops_once_the_budget_is_spent(paper_path):
     path = paper_path
     q_goal = np.array([2.2, -0.6, 1.7])
     assert steer_in_stages(path, np.random.default_rng(0), q_goal,
-                           max_knots=STAGED_MAX_KNOTS).knots is not None
+                           max_knots=DEFAULT_STAGED_GAIT_STEPS).knots is not None
     before = path.evaluations
-    stopped = steer_in_stages(path, np.random.default_rng(0), q_goal, max_knots=STAGED_MAX_KNOTS,
+    stopped = steer_in_stages(path, np.random.default_rng(0), q_goal,
+                              max_knots=DEFAULT_STAGED_GAIT_STEPS,
                               spent=lambda: path.evaluations > before)
     assert stopped.knots is None and stopped.stages == 0
     end, _ = approach(path, path.q0.copy(), q_goal)  # where the first approach ended
     assert stopped.left == pytest.approx(np.linalg.norm(q_goal - end), rel=1e-12)
+
+
+def test_a_gait_in_stages_run_by_its_laws_ends_on_the_target_with_the_base_still(paper_path):
+    """The paper robot's off-leaf target closed stage by stage, each stage's law run from
+    where the last one's ended (the plan's own motion, not the knots' midpoint rule): the
+    stages' laws end to end keep the base still to round-off, rest where each stage ends,
+    stay within the plan's stops and end on the target, where the way left is measured."""
+    path = paper_path
+    q_goal = np.array([2.2, -0.6, 1.7])
+    y = path.y0.copy()
+    y[path.kin.na:] = q_goal
+    goal = path.kin.terms(y).ee
+    search = _Search(path, goal, CaptureParams(target=goal[:2].tolist()))
+    search.staged_gait(None)
+    _, _, law, miss, ref = search.best
+    assert isinstance(law, StagedLaw) and len(law.pieces) > 1
+    assert miss < 1e-5 and search.found
+    assert profile_turn(path.kin, ref) < 1e-12
+    assert np.all(np.diff(ref.t) > 0) and ref.t[0] == 0.0 and ref.t[-1] == 1.0
+    assert np.linalg.norm((path.kin.terms(ref.y[-1]).ee - goal)[path.rows]) < 1e-5
+    at_cuts = np.isin(ref.t, law.cuts)
+    assert at_cuts.sum() == len(law.cuts)
+    assert np.abs(ref.yd[at_cuts]).max() < 1e-9  # at rest between stages
+    assert within_stops(ref.y[:, path.kin.na:], *path.bounds(-PATH_CLEARANCE)).all()
+    # the law's own rates reproduce the stored profile's, stage by stage
+    terms = path.kin.terms(ref.y)
+    rates = law.rates(terms, ref.y[:, path.kin.na:], ref.t)
+    assert np.allclose(rates, ref.yd[:, path.kin.na:], atol=1e-9 * np.abs(ref.yd).max())

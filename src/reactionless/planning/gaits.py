@@ -31,7 +31,12 @@ area changes along the way, and loops made at one site fall short of the first e
 by several times whatever their area. :func:`steer_in_stages` closes the gait stage by
 stage instead: from where each approach of the goal ends, it loops at the site reached
 from there that closes the way left most cheaply (at most :data:`STAGE_LOOPS` loops),
-approaches the goal again, and measures what is left.
+approaches the goal again, and measures what is left. Given a ``realize`` (the plan's
+reactionless law along each stage's knots, from where the last stage's law ended), it
+measures what is left where the law ends instead: the steps' midpoint rule makes the
+loops' bracket motion to second order in the step only, and over the tens of thousands of
+knots of a 6-joint arm's far target those errors add up (a law along the whole gait ended
+0.18-0.38 m off), while each stage sized for where the arm really is closes them.
 
 All angles are joint angles, rad; the base attitude and the system CoM are held (zero
 momentum), as in :class:`~reactionless.planning.kinematics.ZeroMomentumKinematics`.
@@ -458,19 +463,24 @@ class StagedGait:
     ----------
     knots : ndarray (K, n) or None
         The gait's knots, rad, where it closed on the goal configuration (None otherwise).
+        With ``realize``, each stage's knots from where the last stage's law ended.
     stages : int
         Stages walked.
     left : float
         The way left to the goal configuration where the stages stopped, rad.
+    pieces : tuple
+        With ``realize``: what it returned for each stage, in order (the first approach
+        first), where the gait closed (empty otherwise).
     """
 
     knots: np.ndarray | None
     stages: int
     left: float
+    pieces: tuple = ()
 
 
 def steer_in_stages(path, rng: np.random.Generator, q_goal: np.ndarray, *, max_knots: int,
-                    spent=lambda: False, say=None) -> StagedGait:
+                    spent=lambda: False, say=None, realize=None) -> StagedGait:
     """A reactionless gait to ``q_goal`` (n,) rad closed stage by stage: a :class:`StagedGait`.
 
     From the end of the approach of ``q_goal``, each stage reaches :data:`STAGE_SITES` sites
@@ -486,18 +496,30 @@ def steer_in_stages(path, rng: np.random.Generator, q_goal: np.ndarray, *, max_k
     too) after :data:`STAGE_FAILS` stages in a row that
     shorten nothing, beyond ``max_knots`` knots, or once ``spent()`` is true. ``say(str)``
     reports the outcome.
+
+    ``realize(q, knots)``: ``knots`` (K + 1, n) rad a stage's, ``q`` = ``knots[0]`` where
+    the last stage's law ended; returns ``(end, piece)``, the configuration (n,) rad the
+    law along them ends at and what the gait keeps of it, or None where that law does not
+    follow them (it leaves the limits). A stage is then taken where its law's end shortens
+    the way left, and the next stage starts there.
     """
     q, knots = approach(path, path.q0.copy(), q_goal)
     lo, hi = path.bounds(CLEARANCE)
-    fails, stages = 0, 0
+    fails, stages, pieces = 0, 0, []
     first_within = within(path, np.array(knots + [q]))  # each stage's own knots are checked
+    if first_within and realize is not None and knots:
+        realized = realize(path.q0, np.vstack([path.q0[None], *knots]))
+        first_within = realized is not None
+        if first_within:
+            q = realized[0]
+            pieces.append(realized[1])
     while first_within and len(knots) <= max_knots and not spent():
         r = q_goal - q
         left = float(np.linalg.norm(r))
         if left < RESIDUAL_TOL:
             if say is not None:
                 say(f"capture loop gait in {stages} stages: found, {len(knots)} knots")
-            return StagedGait(np.array(knots), stages, left)
+            return StagedGait(np.array(knots), stages, left, tuple(pieces))
         legs = [(q, [])] + [approach(path, q.copy(), _draw(path, rng, SITE_SPREAD))
                             for _ in range(STAGE_SITES)]
         legs = [(s, leg) for s, leg in legs if within(path, np.vstack([s[None], *leg]))]
@@ -519,9 +541,16 @@ def steer_in_stages(path, rng: np.random.Generator, q_goal: np.ndarray, *, max_k
             end, looped = loop_at(path, gait.site, areas, gait.counts_for(areas))
             end, tail = approach(path, end, q_goal)
             stage = list(legs[i][1]) + looped + tail
-            if np.linalg.norm(q_goal - end) < left and within(path, np.array(stage)):
-                knots, q, fails = knots + stage, end, 0
-                break
+            if not (np.linalg.norm(q_goal - end) < left and within(path, np.array(stage))):
+                continue
+            if realize is not None:
+                realized = realize(q, np.vstack([q[None], *stage]))
+                if realized is None or not np.linalg.norm(q_goal - realized[0]) < left:
+                    continue
+                end = realized[0]
+                pieces.append(realized[1])
+            knots, q, fails = knots + stage, end, 0
+            break
         else:
             fails += 1
             if fails >= STAGE_FAILS:

@@ -323,20 +323,11 @@ def path_law(path: Transcription, knots: np.ndarray) -> PathLaw:
 
 
 @dataclass
-class AnchoredLaw(PathLaw):
-    """A path's law run in pieces, the rest of the path solved again where each piece ends.
+class PiecewiseLaw(PathLaw):
+    """A law made of pieces, each a :class:`PathLaw`, run one after the other in ``s``.
 
-    Following a long reactionless path is unstable: what the law leaves off the path in
-    the directions the reaction null space lacks cannot be corrected, and grows (on a
-    6-joint arm's 530-step path, e-fold every 3 steps; both :class:`PathLaw` variants
-    ended 0.6-0.7 m off). Here the law runs :data:`ANCHOR_STEPS` steps of the path at a
-    time; where a piece ends, the rest of the path is polished exact again from the
-    configuration the law got to (:func:`anchored_law`), and the next piece follows that.
-    Every piece is a :class:`PathLaw` on its own splines (``start`` its progress), so the
-    plan is reactionless throughout; the progress law ``sigma(s)`` is the whole path's.
-
-    ``spline`` and ``ee`` are those of the path as run (each piece's knots up to where the
-    next begins). Attributes besides :class:`PathLaw`'s:
+    Attributes besides :class:`PathLaw`'s (whose ``spline`` and ``ee`` are those of the
+    path as run, the pieces' knots end to end):
 
     pieces : tuple of PathLaw
         The laws of the pieces, in order.
@@ -356,19 +347,85 @@ class AnchoredLaw(PathLaw):
         which = np.clip(np.searchsorted(self.cuts, s, side="right") - 1, 0,
                         len(self.pieces) - 1)
         if which.min() == which.max():  # one piece (every right-hand side of the ODE)
-            return self.pieces[which[0]].rates(terms, q, s)
+            return self.piece_rates(which[0], terms, q, s)
         out = np.empty(q.shape)
         for k in np.unique(which):
             at = which == k
             part = KinematicTerms(Hbm=terms.Hbm[at], Jg=terms.Jg[at], B=terms.B[at],
                                   ee=terms.ee[at])
-            out[at] = self.pieces[k].rates(part, q[at], s[at])
+            out[at] = self.piece_rates(k, part, q[at], s[at])
         return out
+
+    def piece_rates(self, k: int, terms, q: np.ndarray, s: np.ndarray) -> np.ndarray:
+        """``dq/ds`` (L, n) of piece ``k`` at ``s`` (L,) (its splines in the whole path's ``s``)."""
+        return self.pieces[k].rates(terms, q, s)
 
     def profile(self, kin: ZeroMomentumKinematics, y0: np.ndarray, samples: int
                 ) -> Reference:
-        """The profile the pieces made (computed once, by :func:`anchored_law`)."""
+        """The profile the pieces made (computed once, when the law was made)."""
         return self.stored
+
+
+@dataclass
+class AnchoredLaw(PiecewiseLaw):
+    """A path's law run in pieces, the rest of the path solved again where each piece ends.
+
+    Following a long reactionless path is unstable: what the law leaves off the path in
+    the directions the reaction null space lacks cannot be corrected, and grows (on a
+    6-joint arm's 530-step path, e-fold every 3 steps; both :class:`PathLaw` variants
+    ended 0.6-0.7 m off). Here the law runs :data:`ANCHOR_STEPS` steps of the path at a
+    time; where a piece ends, the rest of the path is polished exact again from the
+    configuration the law got to (:func:`anchored_law`), and the next piece follows that.
+    Every piece is a :class:`PathLaw` on its own splines (``start`` its progress), so the
+    plan is reactionless throughout; the progress law ``sigma(s)`` is the whole path's.
+    """
+
+
+@dataclass
+class StagedLaw(PiecewiseLaw):
+    """A loop gait closed in stages, each stage's own law run end to end (:func:`staged_law`).
+
+    Piece ``k`` (a :class:`PathLaw` with ``hold_joints``, on the stage's knots from where the
+    last piece ended) runs over ``s`` in ``[cuts[k], cuts[k + 1]]`` (the last to 1) as over
+    its own ``[0, 1]``: the arm comes to rest where each stage ends, and every rate is
+    reactionless. Each stage's share of ``s`` is its share of the knots. ``spline`` and
+    ``ee`` are those of the stages' knots end to end.
+    """
+
+    def piece_rates(self, k: int, terms, q: np.ndarray, s: np.ndarray) -> np.ndarray:
+        """``dq/ds`` (L, n) of stage ``k`` at ``s`` (L,): its own law at its own progress."""
+        a = self.cuts[k]
+        width = (self.cuts[k + 1] if k + 1 < len(self.cuts) else 1.0) - a
+        return self.pieces[k].rates(terms, q, np.clip((s - a) / width, 0.0, 1.0)) / width
+
+    @property
+    def max_step(self) -> float:
+        """The profile's longest step in ``s``: the shortest of the stages' own, scaled."""
+        widths = np.diff(np.append(self.cuts, 1.0))
+        return float(min(piece.max_step * w for piece, w in zip(self.pieces, widths,
+                                                                    strict=True)))
+
+
+def staged_law(path: Transcription, stages) -> StagedLaw:
+    """The :class:`StagedLaw` of ``stages``: ``(law, profile)`` pairs, one a stage.
+
+    ``law`` a :class:`PathLaw` on the stage's knots, ``profile`` its own ``s``'s
+    :meth:`PathLaw.profile` from where the last stage's ended. The stored profile is theirs
+    end to end in the whole law's ``s`` (rates divided by each stage's share).
+    """
+    knots = [law.spline(np.linspace(0.0, 1.0, len(law.spline.c))) for law, _ in stages]
+    counts = np.array([len(k) - 1 for k in knots], dtype=float)
+    widths = counts / counts.sum()
+    cuts = np.concatenate([[0.0], np.cumsum(widths)[:-1]])
+    last = len(stages) - 1
+    parts = [(c + w * ref.t, ref.y, ref.yd / w) if k == last else
+             (c + w * ref.t[:-1], ref.y[:-1], ref.yd[:-1] / w)
+             for k, ((_, ref), c, w) in enumerate(zip(stages, cuts, widths, strict=True))]
+    profile = Reference(path.kin, *(np.concatenate([part[i] for part in parts])
+                                    for i in range(3)))
+    whole = path_law(path, np.vstack([knots[0]] + [k[1:] for k in knots[1:]]))
+    return StagedLaw(whole.spline, whole.ee, whole.reach, whole.ramp, hold_joints=True,
+                     pieces=tuple(law for law, _ in stages), cuts=cuts, stored=profile)
 
 
 def anchored_law(path: Transcription, law: PathLaw, goal: np.ndarray, samples: int,

@@ -29,6 +29,9 @@ PATH_CLEARANCE = 0.005
 DEFAULT_GAITS = 3  # loop gaits solved at most when no start reaches the target
 DEFAULT_SEARCH_BUDGET = 2_000_000  # configurations evaluated by the search at most
 DEFAULT_CONTINUATION_BUDGET = 30_000_000  # configurations the continuation evaluates at most
+# steps of the longest loop gait closed in stages: a 6-joint arm's far target took 76 399
+# (random6-s1601 seed 1601 case 0, 2.6 m; the gaits' estimate 28 088; 7.9 hours of motion)
+DEFAULT_STAGED_GAIT_STEPS = 131_072
 
 
 class CaptureParams(StrategyParams):
@@ -99,6 +102,11 @@ class CaptureParams(StrategyParams):
         Loop gaits at one site solved at most when no start reaches the target, and, where
         nothing else gets there, one gait closed in stages (0: none of either); see
         :mod:`reactionless.planning.gaits`.
+    staged_gait_steps : int
+        Steps (of at most 0.08 rad) of the longest loop gait closed in stages, the last
+        resort (not tried where the gaits' estimate is longer). Far targets of arms whose
+        loops move the joints little take tens of thousands: plans of hours, tracked in
+        minutes. Lower it for shorter plans and quicker stalls.
     continuation_budget : int
         Where no start or loop gait reaches the target, an exact path is carried to one
         that does in steps, each solved from the last (the joint-space line's residual
@@ -141,6 +149,7 @@ class CaptureParams(StrategyParams):
     seed: int = 0
     limit_margin: float = pydantic.Field(DEFAULT_LIMIT_MARGIN, ge=0)
     gaits: int = pydantic.Field(DEFAULT_GAITS, ge=0, le=100)
+    staged_gait_steps: int = pydantic.Field(DEFAULT_STAGED_GAIT_STEPS, ge=0)
     continuation_budget: int = pydantic.Field(DEFAULT_CONTINUATION_BUDGET, ge=0)
     search_budget: int = pydantic.Field(DEFAULT_SEARCH_BUDGET, ge=1)
     max_base_turn: float = pydantic.Field(DEFAULT_MAX_BASE_TURN, ge=0)

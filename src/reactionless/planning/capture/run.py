@@ -373,7 +373,9 @@ def _stalled_message(found: CapturePlan, info: dict, params: CaptureParams,
     if found.gait_knots is not None and found.gait_knots > GAIT_MAX_KNOTS:
         message += (f"; reactionless loops to it would take about {found.gait_knots} "
                     f"steps, beyond the {GAIT_MAX_KNOTS} of the longest gait at one site "
-                    "tried")
+                    "tried" + (f" and the {params.staged_gait_steps} of the longest closed "
+                               "in stages ([strategy] staged_gait_steps)"
+                               if found.gait_knots > params.staged_gait_steps else ""))
     if found.staged_left:
         message += (f"; loops closed in stages stopped {found.staged_left:.2g} rad short "
                     "of a goal configuration")
@@ -438,7 +440,8 @@ def run_capture(model, initial, params: CaptureParams, ctx: RunContext):
             "match_velocity": params.match_velocity, "match_start_error_m": None,
             "match_planned_miss_m": None, "match_time_s": None, "match_duration_s": None,
             "tracking_stages": result.info.get("tracking_stages", 1),
-            "tracking_feedback": "reactionless", "tracking_drift_rad": None}
+            "tracking_feedback": "reactionless" if found.plan.reactionless else "plain",
+            "tracking_drift_rad": None}
     first, base_info = result, dict(info)
     result = _finished(model, result, target, params, ctx, run_ctx, info, matching)
     if result.status != "captured" and _drifted(first, found.plan, ctx):

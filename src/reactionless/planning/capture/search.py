@@ -17,8 +17,8 @@ from scipy.interpolate import make_interp_spline
 
 from reactionless.planning.base import RunContext
 from reactionless.planning.capture.laws import (
-    AnchoredLaw,
     PathLaw,
+    PiecewiseLaw,
     anchored_law,
     approach_law,
     approach_radius,
@@ -27,6 +27,7 @@ from reactionless.planning.capture.laws import (
     profile_followed,
     profile_miss,
     profile_turn,
+    staged_law,
 )
 from reactionless.planning.capture.params import (
     PATH_CLEARANCE,
@@ -75,10 +76,9 @@ MAX_KNOTS = 768  # steps of the finest transcription
 # got there (satellite-7dof, random 7-joint arms) started from paths held on 0-0.27
 BOUND_HELD_RAD, BOUND_HELD_SHARE = 0.01, 0.3
 GAIT_MAX_KNOTS = 4096  # steps of the longest loop gait
-STAGED_MAX_KNOTS = 3 * GAIT_MAX_KNOTS  # steps of the longest gait closed in stages
-# configurations the stages evaluate at most: the planar arms' far gaits closed within 30 000
-# to 100 000; on 7-joint arms whose J_g P is near rank-deficient 40-50 stages got nowhere
-STAGED_BUDGET = 500_000
+# configurations the stages evaluate at most (their own budget): the planar arms' far gaits
+# closed within 30 000 to 100 000, that 6-joint gait within 1.4 million
+STAGED_BUDGET = 3_000_000
 # A law is run in pieces (anchored_law) on at most this many steps: each piece polishes the
 # whole rest of the path, so the cost grows as the steps squared (about 170 s on 6 860)
 MAX_ANCHORED_STEPS = GAIT_MAX_KNOTS
@@ -206,7 +206,7 @@ def search_path(path: Transcription, goal: np.ndarray, params: CaptureParams,
     before the gaits, and a start whose path is held by the joint bounds, :func:`bound_held`,
     is refined only after them: :meth:`_Search.refine_deferred`). Where none of those gets
     there, a loop gait closed in stages (:meth:`_Search.staged_gait`, up to
-    :data:`STAGED_MAX_KNOTS` steps) is the last resort. A law that ends off the goal, near it,
+    ``staged_gait_steps`` steps) is the last resort. A law that ends off the goal, near it,
     where the approach does not get there, is followed by a search from its end
     (:meth:`_Search.followed_up`, with ``follow_up``; once its refinements do not get
     there), whose miss is then the plan's: the
@@ -344,7 +344,7 @@ class _Search:
                 best = (variant, miss, ref)
             if miss < self.enough:
                 break
-        if (solved and best[1] >= self.enough and not isinstance(law, AnchoredLaw)
+        if (solved and best[1] >= self.enough and not isinstance(law, PiecewiseLaw)
                 and len(law.spline.c) - 1 <= MAX_ANCHORED_STEPS):
             anchored, evaluations = anchored_law(self.path, law, self.goal, self.params.samples,
                                                  self.tol)
@@ -699,15 +699,22 @@ class _Search:
         self.polished(path.refined(len(knots)), knots, ctx, "loop gait", gait=True)
 
     def staged_gait(self, ctx: RunContext | None) -> None:
-        """A loop gait closed in stages, polished exact and kept as a start is.
+        """A loop gait closed in stages, each stage's law run from where the last ended.
 
         :func:`~reactionless.planning.gaits.steer_in_stages` to the goal configuration
-        nearest the start, within :data:`STAGED_MAX_KNOTS` steps and :data:`STAGED_BUDGET`
-        configurations (counted in the search's); tried while nothing got there, the budget
-        lasts and ``gaits`` is not 0.
+        nearest the start, within ``staged_gait_steps`` steps and :data:`STAGED_BUDGET`
+        configurations (its own budget: it runs where the other routes spent theirs), each
+        stage realized by its law (:meth:`realized`); the stages' laws end to end
+        (:func:`staged_law`) are kept as a start's law is. Tried while nothing got there
+        and ``gaits`` is not 0, nor where the gaits' estimate (:attr:`gait_knots`) is longer.
         """
-        path = self.path
-        if self.params.gaits == 0 or self.found or self.spent():
+        path, most = self.path, self.params.staged_gait_steps
+        if self.params.gaits == 0 or self.found or most == 0:
+            return
+        if self.gait_knots is not None and self.gait_knots > most:
+            if ctx is not None:
+                ctx.say(f"capture loop gait in stages: not tried (the gaits' estimate, "
+                        f"{self.gait_knots} steps, is beyond staged_gait_steps = {most})")
             return
         q_goal = gait_goal(path, self.goal, path.q0, self.tol)
         if q_goal is None:
@@ -717,16 +724,41 @@ class _Search:
         begun = self.evaluated()
 
         def spent() -> bool:
-            return self.spent() or self.evaluated() - begun >= STAGED_BUDGET
+            return self.evaluated() - begun >= STAGED_BUDGET
 
-        staged = steer_in_stages(path, self.rng, q_goal, max_knots=STAGED_MAX_KNOTS,
-                                 spent=spent, say=None if ctx is None else ctx.say)
+        staged = steer_in_stages(path, self.rng, q_goal, max_knots=most,
+                                 spent=spent, say=None if ctx is None else ctx.say,
+                                 realize=self.realized)
         self.staged_left = staged.left
-        knots = staged.knots
-        if knots is None:
+        if staged.knots is None or not staged.pieces:
             return
         self.tried += 1
-        self.polished(path.refined(len(knots)), knots, ctx, "loop gait in stages", gait=True)
+        law = staged_law(path, staged.pieces)
+        miss = self.judged(law.stored)
+        if ctx is not None:
+            ctx.say(f"capture loop gait in {len(staged.pieces)} stages run by their laws: "
+                    f"its plan ends {miss:.2e} m from the target")
+        if miss < self.enough:
+            self.keep(law.spline(np.linspace(0.0, 1.0, len(law.spline.c))), law, miss,
+                      law.stored, True)
+
+    def realized(self, q: np.ndarray, knots: np.ndarray) -> tuple | None:
+        """A stage of a loop gait run by its law: ``(end, (law, profile))``, or None.
+
+        ``knots`` (K + 1, n) rad from ``q`` = ``knots[0]``, where the last stage's law
+        ended; the law holds the joints on them (:class:`PathLaw` ``hold_joints``), its
+        profile from ``q`` (the base attitude kept), ``end`` (n,) rad where it ends. None
+        where it ends early or leaves the plan's stops. Its configurations are counted in
+        the search's evaluations.
+        """
+        kin, na = self.path.kin, self.path.kin.na
+        law = replace(path_law(self.path, knots), hold_joints=True)
+        ref = law.profile(kin, np.concatenate([self.path.y0[:na], q]), self.params.samples)
+        self.evaluations += len(ref.t)
+        if ref.status != "completed" or not profile_followed(kin, ref, *self.path.bounds(
+                -PATH_CLEARANCE)):
+            return None
+        return ref.y[-1][na:], (law, ref)
 
     def polished(self, current: Transcription, knots: np.ndarray, ctx: RunContext | None,
                  what: str, *, iterations: int = DEFAULT_ITERATIONS, gait: bool = False,
