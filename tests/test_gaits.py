@@ -367,3 +367,23 @@ def test_a_gait_in_stages_run_by_its_laws_ends_on_the_target_with_the_base_still
     terms = path.kin.terms(ref.y)
     rates = law.rates(terms, ref.y[:, path.kin.na:], ref.t)
     assert np.allclose(rates, ref.yd[:, path.kin.na:], atol=1e-9 * np.abs(ref.yd).max())
+
+
+def test_a_gait_in_stages_keeps_within_staged_gait_steps(paper_path):
+    """``staged_gait_steps`` bounds the stages' knots (a gait that needs more is not kept,
+    and the way left is reported); where the gaits' estimate is beyond it, or it is 0, the
+    stages are not tried at all."""
+    path = paper_path
+    y = path.y0.copy()
+    y[path.kin.na:] = [2.2, -0.6, 1.7]
+    goal = path.kin.terms(y).ee
+    params = CaptureParams(target=goal[:2].tolist(), staged_gait_steps=20)
+    search = _Search(path, goal, params)
+    search.staged_gait(None)
+    assert search.best is None and not search.found and search.staged_left > 1e-3
+    for estimate, steps in ((21, 20), (None, 0)):
+        search = _Search(path, goal, CaptureParams(target=goal[:2].tolist(),
+                                                   staged_gait_steps=steps))
+        search.gait_knots = estimate
+        search.staged_gait(None)
+        assert search.best is None and search.staged_left is None

@@ -50,7 +50,13 @@ directly instead of growing it greedily (HDC) or along a straight line (task spa
   null-space inputs whose areas Newton's method sizes to make the motion the null space
   lacks, approach the goal configuration; the knots, reactionless step by step, are
   polished into an exact transcription (up to :data:`GAIT_MAX_KNOTS` steps). Such paths
-  are long: they trade duration for a base that stays still.
+  are long: they trade duration for a base that stays still. The last route is a gait
+  closed in stages (:func:`~reactionless.planning.gaits.steer_in_stages`, up to
+  ``staged_gait_steps``): each stage loops at the cheapest site reached from where the
+  last one ended, and is run by its law (the joints held on its knots, in the null space)
+  from where the last stage's law ended, so that what is left is measured where the arm
+  really is; the stages' laws end to end, at rest between stages, are the plan
+  (:class:`StagedLaw`).
 * **Continuation.** Where no start nor gait gets there, a path exact at every step is
   carried to an exact reactionless path to the target in steps, each solved from the one
   before, so that the loops a far target needs grow step by step instead of having to be
@@ -104,10 +110,11 @@ directly instead of growing it greedily (HDC) or along a straight line (task spa
   rate limits), at least ``min_duration``, and the feedforward torques within
   :data:`TORQUE_SHARE` of the run's torque limits (URDF efforts or ``[control]
   max_torque``; in space they scale as ``1/T^2``: :func:`unit_time_torques`).
-* **Stages.** A found plan whose law runs in pieces is tracked :data:`TRACK_STAGE_STEPS`
-  steps of its path at a time (:func:`_staged`): the tracking drifts off a long path as a
-  whole-path law does, so each stage is planned from the tracked state at rest, on the
-  rest of the path polished exact from there (metric ``tracking_stages``).
+* **Stages.** A found plan whose law runs in pieces (:class:`AnchoredLaw`) is tracked
+  :data:`TRACK_STAGE_STEPS` steps of its path at a time (:func:`_staged`): the tracking
+  drifts off a long path as a whole-path law does, so each stage is planned from the
+  tracked state at rest, on the rest of the path polished exact from there (metric
+  ``tracking_stages``).
 * **Reference and tracking.** The law is integrated in ``s`` with the project's DOP853
   (:meth:`PathLaw.profile`: the end point and the peak rates; a path whose law needs more
   than :data:`PROFILE_STEPS_PER_KNOT` steps per knot is one it cannot follow, and its

@@ -24,7 +24,6 @@ from reactionless.planning.capture.laws import (
     APPROACH_BAND,
     REFERENCE_KNOTS_PER_STEP,
     PathLaw,
-    StagedLaw,
     approach_law,
     closest_sample,
     profile_miss,
@@ -347,13 +346,9 @@ def stopped_plan(model: FloatingBaseModel, kin: ZeroMomentumKinematics, y0: np.n
     limit = joint_limit_event(model.with_limits(joint_limits=np.column_stack([lower, upper]))
                               if inner else model, y0[kin.na:], kin.na)
     # a joint path's reference turns the base a little: computed torque then tracks it
-    # plainly (keeping the base still would hold the joints off the path); so it tracks a
-    # gait closed in stages (hours of loops: the reactionless feedback cannot pull the arm
-    # back across the null space, and the drift adds up; on its reactionless reference the
-    # feedback on every joint turns the base by what the tracking error leaves)
+    # plainly (keeping the base still would hold the joints off the path)
     return Plan(kin, y0, law.law(t0, T), t0, end, () if limit is None else (limit,),
-                reactionless=not (law.exact or isinstance(law, StagedLaw)),
-                stop_at_limits=True, max_step=law.max_step * T)
+                reactionless=not law.exact, stop_at_limits=True, max_step=law.max_step * T)
 
 
 def law_name(law: PathLaw) -> str:
