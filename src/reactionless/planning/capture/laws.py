@@ -392,17 +392,20 @@ class StagedLaw(PiecewiseLaw):
     ``ee`` are those of the stages' knots end to end.
     """
 
+    def __post_init__(self):
+        super().__post_init__()
+        self.widths = np.diff(np.append(self.cuts, 1.0))  # each stage's share of s
+
     def piece_rates(self, k: int, terms, q: np.ndarray, s: np.ndarray) -> np.ndarray:
         """``dq/ds`` (L, n) of stage ``k`` at ``s`` (L,): its own law at its own progress."""
-        a = self.cuts[k]
-        width = (self.cuts[k + 1] if k + 1 < len(self.cuts) else 1.0) - a
-        return self.pieces[k].rates(terms, q, np.clip((s - a) / width, 0.0, 1.0)) / width
+        width = self.widths[k]
+        return self.pieces[k].rates(terms, q, np.clip((s - self.cuts[k]) / width, 0.0, 1.0)
+                                    ) / width
 
     @property
     def max_step(self) -> float:
         """The profile's longest step in ``s``: the shortest of the stages' own, scaled."""
-        widths = np.diff(np.append(self.cuts, 1.0))
-        return float(min(piece.max_step * w for piece, w in zip(self.pieces, widths,
+        return float(min(piece.max_step * w for piece, w in zip(self.pieces, self.widths,
                                                                     strict=True)))
 
 

@@ -748,8 +748,8 @@ class _Search:
         ``knots`` (K + 1, n) rad from ``q`` = ``knots[0]``, where the last stage's law
         ended; the law holds the joints on them (:class:`PathLaw` ``hold_joints``), its
         profile from ``q`` (the base attitude kept), ``end`` (n,) rad where it ends. None
-        where it ends early or leaves the plan's stops. Its configurations are counted in
-        the search's evaluations.
+        where it ends early or leaves the plan's stops. Its profile's samples are counted
+        in the search's evaluations.
         """
         kin, na = self.path.kin, self.path.kin.na
         law = replace(path_law(self.path, knots), hold_joints=True)
