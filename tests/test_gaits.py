@@ -387,3 +387,16 @@ def test_a_gait_in_stages_keeps_within_staged_gait_steps(paper_path):
         search.gait_knots = estimate
         search.staged_gait(None)
         assert search.best is None and search.staged_left is None
+
+
+def test_a_stage_of_one_step_has_a_law(paper_path):
+    """A loop gait's last stage can be one step long: its law (on the polyline taken on
+    three steps) runs from its start to its end, reactionless."""
+    path = paper_path
+    q = path.q0
+    step = reactionless_steps(path, q[None], np.array([[0.05, -0.02, 0.03]]))[0]
+    law = path_law(path, np.vstack([q, q + step]))
+    ref = law.profile(path.kin, path.y0, 50)
+    assert ref.status == "completed"
+    assert np.linalg.norm(ref.y[-1][path.kin.na:] - (q + step)) < 1e-3 * np.linalg.norm(step)
+    assert profile_turn(path.kin, ref) < 1e-12

@@ -312,8 +312,14 @@ def path_law(path: Transcription, knots: np.ndarray) -> PathLaw:
 
     Its progress ramps over :data:`RAMP_STEPS` steps of the path (the smoothstep on
     paths of up to twice that): a long path cruises, at about its mean rate, instead of
-    peaking at 1.875 times it, and its duration is shorter by up to 45 %.
+    peaking at 1.875 times it, and its duration is shorter by up to 45 %. A path of fewer
+    than three steps (a loop gait's last stage can be one) is taken on three, along its
+    polyline: a cubic needs four knots.
     """
+    if len(knots) < 4:
+        s = np.linspace(0.0, 1.0, len(knots))
+        knots = np.column_stack([np.interp(np.linspace(0.0, 1.0, 4), s, joint)
+                                 for joint in np.asarray(knots).T])
     s = np.linspace(0.0, 1.0, len(knots))
     spline = make_interp_spline(s, knots, k=3)
     fine = np.linspace(0.0, 1.0, 4 * (len(knots) - 1) + 1)
