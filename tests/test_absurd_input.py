@@ -130,3 +130,37 @@ def test_no_warning_reaches_the_terminal():
                           env=env, timeout=120)
     assert done.returncode == 0, done.stderr
     assert done.stderr == ""
+
+
+def test_max_samples_sets_the_sample_bound_and_is_checked():
+    data = _scenario(simulation={"output_dt": 0.01, "max_samples": 50})
+    assert "past the limit of 5e+01 (simulation.max_samples)" in _error(data)
+    fine = Scenario.from_dict(_scenario(simulation={"output_dt": 0.05, "max_samples": 50}))
+    assert fine.context().max_samples == 50
+    assert fine.resolved()["simulation"]["max_samples"] == 50
+    assert "max_samples = 50" in fine.to_toml()
+    for bad in (1, 2.5, "many", True):
+        assert "simulation.max_samples" in _error(_scenario(simulation={"max_samples": bad}))
+
+
+def test_a_reference_longer_than_max_samples_is_sampled_coarser_not_changed():
+    # a planned duration the budget check cannot see beforehand is sampled at
+    # duration / max_samples; the integrator's steps (and so the motion) are the same
+    from reactionless.model import builtin_model
+    from reactionless.planning import RunContext, run_strategy
+    model = builtin_model("paper-planar3")
+    start = model.state([0.3803, -0.6198, 1.2867])
+    params = {"q_final": [0.1, -0.2], "duration": 8.0}
+    fine = run_strategy(model, start, "joint-space", params, RunContext(output_dt=0.01))
+    coarse = run_strategy(model, start, "joint-space", params,
+                          RunContext(output_dt=0.01, max_samples=40))
+    assert len(fine.t) == 801 and fine.settings["output_dt_s"] == 0.01
+    assert len(coarse.t) == 41
+    assert coarse.settings["output_dt_s"] == pytest.approx(0.2)
+    assert coarse.settings["max_samples"] == 40
+    assert coarse.t[-1] == fine.t[-1] == pytest.approx(8.0)
+    for name in ("q", "qd"):
+        a, b = getattr(coarse, name), getattr(fine, name)[::20]
+        assert a.shape == b.shape and abs(a - b).max() < 1e-12
+    with pytest.raises(ScenarioError, match="simulation.max_samples"):
+        RunContext(max_samples=1)

@@ -9,6 +9,7 @@ where ``params`` is an instance of its schema and ``ctx`` a :class:`RunContext`.
 
 from __future__ import annotations
 
+import numbers
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -37,7 +38,12 @@ from reactionless.errors import ScenarioError, did_you_mean
 from reactionless.model import model_default_gains
 from reactionless.model.robot import FloatingBaseModel, State
 from reactionless.planning.common import check_within_limits
-from reactionless.simulation import DEFAULT_OUTPUT_DT, IntegratorSettings, SimulationResult
+from reactionless.simulation import (
+    DEFAULT_MAX_SAMPLES,
+    DEFAULT_OUTPUT_DT,
+    IntegratorSettings,
+    SimulationResult,
+)
 
 #: Knot spacing of computed-torque references, s (see :attr:`RunContext.knot_dt`).
 CT_KNOT_DT = 0.2
@@ -84,6 +90,11 @@ class RunContext:
         Simulated time limit, s (None: the strategy's own).
     output_dt : float
         Sampling interval of the recorded series, s.
+    max_samples : int
+        Most samples one tracked reference records: a reference whose duration (known
+        only once planned, as a capture's) would take more at ``output_dt`` is sampled
+        every ``duration / max_samples`` s instead (:meth:`sample_interval`); the run's
+        ``settings["output_dt_s"]`` is the interval used.
     integrator : IntegratorSettings
     progress : callable or None
         ``progress(done_fraction, message)`` for long runs.
@@ -100,6 +111,7 @@ class RunContext:
     k_w: float = DEFAULT_BASE_RATE_GAIN
     duration: float | None = None
     output_dt: float = DEFAULT_OUTPUT_DT
+    max_samples: int = DEFAULT_MAX_SAMPLES
     integrator: IntegratorSettings = field(default_factory=IntegratorSettings)
     progress: Callable[[float, str], None] | None = None
     log: Callable[[str], None] | None = None
@@ -113,6 +125,10 @@ class RunContext:
         if self.tracking not in TRACKING_LAWS:
             raise ScenarioError(f"control.tracking: unknown law '{self.tracking}'; known: "
                                 f"{', '.join(TRACKING_LAWS)}")
+        if isinstance(self.max_samples, bool) or not (
+                isinstance(self.max_samples, numbers.Integral) and self.max_samples >= 2):
+            raise ScenarioError(f"simulation.max_samples: must be an integer of at least 2, "
+                                f"got {self.max_samples!r}")
         if self.max_torque is not None and not isinstance(self.max_torque, float | int):
             object.__setattr__(self, "max_torque", tuple(float(x) for x in self.max_torque))
 
@@ -142,6 +158,15 @@ class RunContext:
         :func:`~reactionless.control.torque_limits` of ``max_torque``.
         """
         return torque_limits(model, self.max_torque)
+
+    def sample_interval(self, duration: float) -> float:
+        """The sampling interval (s) of a tracked span of ``duration`` s.
+
+        :attr:`output_dt`, or ``duration / max_samples`` where that is longer: a plan of
+        hours (a far target's loop gait) sampled every 0.01 s would record millions of
+        samples (gigabytes of memory and CSV).
+        """
+        return max(self.output_dt, float(duration) / self.max_samples)
 
     @property
     def knot_dt(self) -> float:
@@ -184,7 +209,8 @@ class RunContext:
     def describe(self, model: FloatingBaseModel | None = None) -> dict:
         """Provenance of the shared settings (``control``: :meth:`describe_control`)."""
         return {"control": self.describe_control(model),
-                "integrator": self.integrator.describe(), "output_dt_s": self.output_dt}
+                "integrator": self.integrator.describe(), "output_dt_s": self.output_dt,
+                "max_samples": self.max_samples}
 
 
 RunFunction = Callable[[FloatingBaseModel, State, StrategyParams, RunContext], SimulationResult]

@@ -162,7 +162,9 @@ def track(model: FloatingBaseModel, initial: State, ref: Reference, *, t0: float
     The tracking law is the context's (:meth:`RunContext.controller`: computed torque or
     PD (14)); ``reactionless`` says whether ``ref`` is (computed torque keeps the base
     still only then); with ``stop_at_limits`` the run stops (``joint_limit``) where a joint
-    reaches its position limit.
+    reaches its position limit. The run is sampled every
+    :meth:`RunContext.sample_interval` of its duration (``output_dt``, coarser for a
+    reference longer than ``max_samples`` of it).
 
     A reference that ends at ``t0`` gives the one-sample run of the start. With a
     ``target``, a start within ``tolerance`` is captured there: the stop condition only
@@ -179,10 +181,15 @@ def track(model: FloatingBaseModel, initial: State, ref: Reference, *, t0: float
     t_end = ref.t_end if ctx.duration is None else min(ref.t_end, ctx.duration)
     duration = t_end - t0
     at_start = inside or duration <= 0
+    output_dt = ctx.output_dt if at_start else ctx.sample_interval(duration)
+    if output_dt > ctx.output_dt:
+        ctx.say(f"a reference of {duration:.6g} s: sampled every {output_dt:.4g} s, not "
+                f"{ctx.output_dt:g} s ({ctx.max_samples} samples at most, "
+                "simulation.max_samples)")
     result = simulate(model, initial, duration=ctx.output_dt if at_start else duration, t0=t0,
                       controller=ctx.controller(model, ref.joint, ref.joint_state,
                                                 reactionless=reactionless),
-                      integrator=ctx.integrator, output_dt=ctx.output_dt,
+                      integrator=ctx.integrator, output_dt=output_dt,
                       stop_conditions=stops, stop_statuses=statuses,
                       breakpoints=tracking_breakpoints(ctx, ref, breakpoints))
     if at_start:

@@ -3,7 +3,8 @@
 A scenario may be valid field by field and still ask for a run that cannot end in
 reasonable time or memory. Three estimates, each compared with a documented bound:
 
-* samples: ``duration / output_dt`` recorded samples, at most :data:`MAX_SAMPLES`;
+* samples: ``duration / output_dt`` recorded samples, at most ``simulation.max_samples``
+  (:data:`MAX_SAMPLES` by default);
 * fixed steps: ``duration / step`` (``rk4``) or ``duration / max_step`` (adaptive, when
   ``max_step`` is finite), at most :data:`MAX_STEPS`;
 * fast starts: :data:`STEPS_PER_RADIAN` times the largest start rate (joint or base,
@@ -14,9 +15,11 @@ reasonable time or memory. Three estimates, each compared with a documented boun
   ``1 / lambda_max``, so this is the order of the step count.
 
 The duration is ``simulation.duration`` if set, else the strategy's planned duration
-(:meth:`~reactionless.planning.StrategyParams.planned_duration`); a strategy that knows its
-duration only after planning (``capture``) is checked on its samples and steps after the
-plan, not here.
+(:meth:`~reactionless.planning.StrategyParams.planned_duration`). A strategy that knows its
+duration only after planning (``capture``) is not checked here: its tracking is sampled
+coarser where its plan is longer than ``max_samples`` samples
+(:meth:`~reactionless.planning.RunContext.sample_interval`), and its steps are bounded
+where no path was found.
 """
 
 from __future__ import annotations
@@ -27,11 +30,11 @@ from reactionless.dynamics import equations_of_motion
 from reactionless.dynamics.eom import free_floating_joint_inertia
 from reactionless.errors import ScenarioError
 from reactionless.model import FloatingBaseModel, State
+from reactionless.simulation import DEFAULT_MAX_SAMPLES
 
-#: Largest number of recorded samples (``duration / output_dt``) a scenario may ask for.
-#: Recording, metrics and CSV cost about 0.4 ms and 5 kB a sample on the paper's arm
-#: (10^5 samples: 40 s and 0.5 GB; 10^7 ran out of memory).
-MAX_SAMPLES = 2 * 10**5
+#: Default of the largest number of recorded samples (``duration / output_dt``) a scenario
+#: may ask for (``simulation.max_samples``; see the constant's note).
+MAX_SAMPLES = DEFAULT_MAX_SAMPLES
 
 #: Largest estimated number of integration steps: fixed steps (``rk4``, a finite
 #: ``max_step``) or the PD loop's fastest mode times the duration (DOP853 takes about 12
@@ -65,7 +68,7 @@ def pd_loop_fastest_mode(model: FloatingBaseModel, state: State, kp, kd) -> floa
 
 def check_budget(model: FloatingBaseModel, initial: State, *, duration: float | None,
                  output_dt: float, method: str, step: float, max_step: float,
-                 law: str, kp, kd) -> None:
+                 law: str, kp, kd, max_samples: int = MAX_SAMPLES) -> None:
     """Raise :class:`ScenarioError` (one line, naming the fields) past a bound above.
 
     Parameters
@@ -74,6 +77,8 @@ def check_budget(model: FloatingBaseModel, initial: State, *, duration: float | 
         Simulated time, s (None: unknown before planning; nothing is checked).
     output_dt : float
         Sampling interval, s.
+    max_samples : int
+        The most samples the run may record.
     method : str
         The integrator (``rk4`` has fixed steps of ``step`` s).
     step, max_step : float
@@ -87,11 +92,11 @@ def check_budget(model: FloatingBaseModel, initial: State, *, duration: float | 
     if duration is None:
         return
     samples = duration / output_dt
-    if not samples <= MAX_SAMPLES:
+    if not samples <= max_samples:
         raise ScenarioError(
             f"simulation.duration, output_dt: {duration:g} s sampled every {output_dt:g} s is "
-            f"{samples:.3g} samples, past the limit of {MAX_SAMPLES:.0e}; sample less often "
-            "or simulate less")
+            f"{samples:.3g} samples, past the limit of {max_samples:.0e} (simulation."
+            "max_samples); sample less often or simulate less")
     fixed = step if method == "rk4" else max_step
     name = "step" if method == "rk4" else "max_step"
     if np.isfinite(fixed) and not duration / fixed <= MAX_STEPS:

@@ -260,7 +260,8 @@ class Scenario:
         return RunContext(  # a list of gains becomes a per-joint array
             kp=self.control.kp, kd=self.control.kd, tracking=self.control.tracking,
             max_torque=self.control.max_torque, duration=self.simulation.duration,
-            output_dt=self.simulation.output_dt, integrator=_integrator(self.simulation),
+            output_dt=self.simulation.output_dt, max_samples=self.simulation.max_samples,
+            integrator=_integrator(self.simulation),
             progress=progress, log=log)
 
     # ------------------------------------------------------------------ running
@@ -484,8 +485,8 @@ def _check_budget(model: FloatingBaseModel, initial: State, params: StrategyPara
     law = getattr(params, "tracking", None) or control.tracking
     try:
         check_budget(model, initial, duration=duration, output_dt=sim.output_dt,
-                     method=sim.integrator, step=sim.step, max_step=sim.max_step, law=law,
-                     kp=control.kp, kd=control.kd)
+                     max_samples=sim.max_samples, method=sim.integrator, step=sim.step,
+                     max_step=sim.max_step, law=law, kp=control.kp, kd=control.kd)
     except ScenarioError as exc:
         raise ScenarioError(f"{source}: {exc}") from None
 

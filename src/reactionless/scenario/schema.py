@@ -32,6 +32,7 @@ from reactionless.errors import ScenarioError, did_you_mean
 from reactionless.simulation import (
     DEFAULT_ATOL,
     DEFAULT_INTEGRATOR,
+    DEFAULT_MAX_SAMPLES,
     DEFAULT_OUTPUT_DT,
     DEFAULT_RTOL,
     INTEGRATORS,
@@ -234,6 +235,11 @@ class SimulationSection(Section):
         Simulated time, s; absent means the strategy's own duration.
     output_dt : float
         Sampling interval of ``trajectory.csv``, s.
+    max_samples : int
+        Most samples a run records: a run whose duration is set beforehand (here or by the
+        strategy) and would record more at ``output_dt`` is refused before it starts; a
+        plan whose duration comes out longer (``capture``'s) is sampled every
+        ``duration / max_samples`` s instead.
     integrator : {"dop853", "rk45", "rk4"}
     rtol, atol : float
         Tolerances of the adaptive integrators (``rtol`` at least 1e-13, about 500 times
@@ -246,6 +252,7 @@ class SimulationSection(Section):
 
     duration: Positive | None = None
     output_dt: Positive = DEFAULT_OUTPUT_DT
+    max_samples: Annotated[int, pydantic.Field(ge=2, strict=True)] = DEFAULT_MAX_SAMPLES
     integrator: Literal[INTEGRATORS] = DEFAULT_INTEGRATOR  # type: ignore[valid-type]
     rtol: Annotated[float, pydantic.Field(ge=1e-13, allow_inf_nan=False)] = DEFAULT_RTOL
     atol: Positive = DEFAULT_ATOL

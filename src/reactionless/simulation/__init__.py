@@ -18,7 +18,12 @@ from reactionless.simulation.result import (
     SimulationResult,
     provenance,
 )
-from reactionless.simulation.simulate import DEFAULT_OUTPUT_DT, output_times, simulate
+from reactionless.simulation.simulate import (
+    DEFAULT_MAX_SAMPLES,
+    DEFAULT_OUTPUT_DT,
+    output_times,
+    simulate,
+)
 from reactionless.simulation.system import ForwardSystem, PrescribedSystem
 
 __all__ = [
@@ -30,6 +35,7 @@ __all__ = [
     "TARGET_PATH",
     "DEFAULT_ATOL",
     "DEFAULT_INTEGRATOR",
+    "DEFAULT_MAX_SAMPLES",
     "DEFAULT_OUTPUT_DT",
     "DEFAULT_RTOL",
     "INTEGRATORS",

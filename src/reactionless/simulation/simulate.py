@@ -19,6 +19,10 @@ JointMotion = Callable[[float], tuple[np.ndarray, np.ndarray, np.ndarray]]
 StopCondition = Callable[[float, State], float]
 
 DEFAULT_OUTPUT_DT = 0.01
+#: Most samples a run records by default (``[simulation] max_samples``): recording, metrics
+#: and CSV cost about 0.4 ms and 5 kB a sample on the paper's arm (10^5 samples: 40 s and
+#: 0.5 GB; 10^7 ran out of memory).
+DEFAULT_MAX_SAMPLES = 2 * 10**5
 
 
 def output_times(t0: float, duration: float, output_dt: float) -> np.ndarray:
