@@ -12,7 +12,7 @@ from __future__ import annotations
 import numbers
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import pydantic
 
@@ -146,6 +146,20 @@ class RunContext:
         """Forward progress, if anyone listens."""
         if self.progress is not None:
             self.progress(min(max(fraction, 0.0), 1.0), message)
+
+    def within(self, lo: float, hi: float) -> RunContext:
+        """The context with its progress reports mapped from [0, 1] onto [lo, hi].
+
+        For a part of a run (a stage's tracking) that reports its own share done.
+        """
+        if self.progress is None:
+            return self
+        outer = self.progress
+
+        def progress(fraction: float, message: str = "") -> None:
+            outer(lo + (hi - lo) * min(max(fraction, 0.0), 1.0), message)
+
+        return replace(self, progress=progress)
 
     def say(self, message: str) -> None:
         """Forward a planner decision, if anyone listens."""

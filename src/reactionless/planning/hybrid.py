@@ -126,7 +126,7 @@ def run_hybrid(model, initial, params: HybridParams, ctx: RunContext):
     else:
         ctx.say(f"t = {t_switch:.2f} s: switching to task-space control ({stage1.status})")
         stage2, info2 = task_space_stage(model, state, target, stage2_settings, t0=t_switch,
-                                         tolerance=tol, ctx=ctx)
+                                         tolerance=tol, ctx=ctx.within(0.8, 1.0))
         info.update(info2)
         stage2 = stage2.with_(series={**stage2.series, PRIMITIVE: np.zeros(len(stage2.t))})
         parts.append(stage2)

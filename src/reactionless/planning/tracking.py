@@ -164,7 +164,9 @@ def track(model: FloatingBaseModel, initial: State, ref: Reference, *, t0: float
     still only then); with ``stop_at_limits`` the run stops (``joint_limit``) where a joint
     reaches its position limit. The run is sampled every
     :meth:`RunContext.sample_interval` of its duration (``output_dt``, coarser for a
-    reference longer than ``max_samples`` of it).
+    reference longer than ``max_samples`` of it). The share of the reference's span
+    tracked so far goes to ``ctx.report`` (at the knots, where the law restarts the
+    integrator).
 
     A reference that ends at ``t0`` gives the one-sample run of the start. With a
     ``target``, a start within ``tolerance`` is captured there: the stop condition only
@@ -186,12 +188,18 @@ def track(model: FloatingBaseModel, initial: State, ref: Reference, *, t0: float
         ctx.say(f"a reference of {duration:.6g} s: sampled every {output_dt:.4g} s, not "
                 f"{ctx.output_dt:g} s ({ctx.max_samples} samples at most, "
                 "simulation.max_samples)")
+
+    def progress(fraction: float) -> None:
+        ctx.report(fraction, f"tracking in full dynamics: t = {t0 + fraction * duration:.0f} "
+                             f"of {t_end:.0f} s")
+
     result = simulate(model, initial, duration=ctx.output_dt if at_start else duration, t0=t0,
                       controller=ctx.controller(model, ref.joint, ref.joint_state,
                                                 reactionless=reactionless),
                       integrator=ctx.integrator, output_dt=output_dt,
                       stop_conditions=stops, stop_statuses=statuses,
-                      breakpoints=tracking_breakpoints(ctx, ref, breakpoints))
+                      breakpoints=tracking_breakpoints(ctx, ref, breakpoints),
+                      progress=None if at_start or ctx.progress is None else progress)
     if at_start:
         result = result.head(0)
         if inside:

@@ -24,6 +24,8 @@ from reactionless.simulation import dop853
 #: :mod:`~reactionless.simulation.dop853`, scipy's RK45).
 INTEGRATORS = ("dop853", "rk45", "rk4")
 DEFAULT_INTEGRATOR = "dop853"
+#: Share of a run's span between two progress reports of :func:`integrate`, at least.
+PROGRESS_STEP = 0.005
 DEFAULT_RTOL = 1e-10
 DEFAULT_ATOL = 1e-10
 DEFAULT_RK4_STEP = 1e-3
@@ -161,6 +163,7 @@ def integrate(
     events: Sequence[Event] = (),
     project: Callable[[np.ndarray], np.ndarray] | None = None,
     breakpoints: Sequence[float] = (),
+    progress: Callable[[float], None] | None = None,
 ) -> Trajectory:
     """Integrate ``y' = rhs(t, y)`` from ``t_out[0]`` and sample at ``t_out`` (s).
 
@@ -186,6 +189,10 @@ def integrate(
         next (the right-hand side is smooth again after the breakpoint; a step too long is
         rejected and shrunk as any other), not with a fresh initial-step estimate, which
         starts orders of magnitude smaller and grows tenfold a step at most.
+    progress : callable, optional
+        ``progress(fraction)``, the share (0 to 1) of ``[t_out[0], t_out[-1]]``
+        integrated so far: called at the breakpoints (each time the share has grown by
+        :data:`PROGRESS_STEP` at least) and at the end.
 
     Returns
     -------
@@ -218,10 +225,16 @@ def integrate(
     cuts = sorted(b for b in breakpoints if t_out[0] < b < t_out[-1])
     if not cuts:
         t, y, status, message, event_index = piece(y0, t_out)
+        if progress is not None:
+            progress(1.0)
         return Trajectory.single(t, y, status, message, counter[0], event_index)
     ts, ys, y_start = [], [], y0
     edges = [t_out[0], *cuts, t_out[-1]]
+    span, reported = float(t_out[-1] - t_out[0]), 0.0
     for a, b in zip(edges[:-1], edges[1:], strict=True):
+        if progress is not None and (a - t_out[0]) / span >= reported + PROGRESS_STEP:
+            reported = float(a - t_out[0]) / span
+            progress(reported)
         # the output times in [a, b]: a slice of the sorted t_out (a piece's own length of
         # work, not t_out's: a long run has thousands of pieces)
         here = t_out[np.searchsorted(t_out, a, "left"):np.searchsorted(t_out, b, "right")]
@@ -235,6 +248,8 @@ def integrate(
         if status != "completed":
             break
         y_start = y[-1]
+    if progress is not None:
+        progress(1.0)
     return Trajectory.single(np.concatenate(ts), np.concatenate(ys), status, message,
                              counter[0], event_index)
 

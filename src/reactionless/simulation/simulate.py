@@ -54,6 +54,7 @@ def simulate(
     stop_statuses: Sequence[str] = (),
     breakpoints: Sequence[float] = (),
     settings: dict | None = None,
+    progress: Callable[[float], None] | None = None,
 ) -> SimulationResult:
     """Simulate the floating-base robot from ``initial`` for ``duration`` seconds.
 
@@ -92,6 +93,9 @@ def simulate(
         ends); the integrator restarts there for accuracy.
     settings : dict, optional
         Provenance merged into ``result.settings``.
+    progress : callable, optional
+        ``progress(fraction)``: the share of ``duration`` simulated so far, reported at
+        the breakpoints (:func:`~reactionless.simulation.integrators.integrate`).
 
     Returns
     -------
@@ -108,7 +112,7 @@ def simulate(
         case = _PrescribedCase(model, initial, prescribed, stop_conditions, t0=t0)
     start_clock = time.perf_counter()
     traj = integrate(case.system, case.y0, t_out, integrator, events=case.events,
-                     project=case.system.project, breakpoints=breakpoints)
+                     project=case.system.project, breakpoints=breakpoints, progress=progress)
     wall = time.perf_counter() - start_clock
     Q, V, taus = case.samples(traj.t, traj.y)
     status = traj.status

@@ -75,6 +75,8 @@ DEFAULT_TARGET_GYRATION_SQ = 0.4 * 0.5**2
 # plan, tracked whole, drifted 1.27 m off; in stages of 32 steps each ended within
 # 1e-8 .. 3e-6 rad of its plan, and the 24th captured (t = 165 s)
 TRACK_STAGE_STEPS = 32
+# share of a run's progress bar where the tracking of its plan starts (the search before)
+TRACKING_PROGRESS = 0.7
 # rad, any joint at any sample: a tracked run whose joints leave their reference by more
 # has drifted off it (the reactionless feedback tracks to ~1e-6 rad where it holds; on
 # random6-s72 seed 71 case 0 a 768-step plan's run drifted 0.26 rad past a joint limit),
@@ -408,7 +410,7 @@ def run_capture(model, initial, params: CaptureParams, ctx: RunContext):
     reach = reactionless_reach(model, initial)
     tol = params.capture_tolerance
     reference = found.reference(ctx.knot_dt)
-    run_ctx = _bounded(ctx, found.found, len(reference.t))
+    run_ctx = _bounded(ctx.within(TRACKING_PROGRESS, 1.0), found.found, len(reference.t))
     result = None
     if found.found and isinstance(found.law, AnchoredLaw) and not moves(target):
         result = _staged(model, initial, found, target, params, run_ctx)

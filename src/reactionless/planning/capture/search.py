@@ -726,9 +726,19 @@ class _Search:
         def spent() -> bool:
             return self.evaluated() - begun >= STAGED_BUDGET
 
+        realized = []
+
+        def realize(q: np.ndarray, knots: np.ndarray) -> tuple | None:
+            out = self.realized(q, knots)
+            if out is not None and ctx is not None:
+                realized.append(len(knots) - 1)
+                ctx.report(0.65, f"closing a loop gait in stages: {len(realized)} run, "
+                                 f"{sum(realized)} steps")
+            return out
+
         staged = steer_in_stages(path, self.rng, q_goal, max_knots=most,
                                  spent=spent, say=None if ctx is None else ctx.say,
-                                 realize=self.realized)
+                                 realize=realize)
         self.staged_left = staged.left
         if staged.knots is None or not staged.pieces:
             return
