@@ -1304,13 +1304,20 @@ def test_a_stalled_message_says_where_the_gaits_stopped():
     params = CaptureParams(target=[1.0, 0.0])
     info = {"search_budget_spent": False, "reactionless_reach_ratio": 0.5}
     reach = np.array([0.4, 0.2])
-    stopped = SimpleNamespace(miss_m=0.25, gait_knots=GAIT_MAX_KNOTS + 1000, staged_left=0.17)
+    stopped = SimpleNamespace(miss_m=0.25, gait_knots=GAIT_MAX_KNOTS + 1000, staged_left=0.17,
+                              staged_budget_spent=False)
     message = _stalled_message(stopped, info, params, reach)
     assert "misses it by 0.25 m" in message
     assert f"about {GAIT_MAX_KNOTS + 1000} steps" in message
-    assert "loops closed in stages stopped 0.17 rad short" in message
+    assert message.endswith("loops closed in stages stopped 0.17 rad short of a goal configuration")
+    assert "staged_gait_budget" not in message
+    starved = SimpleNamespace(**{**vars(stopped), "staged_budget_spent": True})
+    assert ("stopped 0.17 rad short of a goal configuration at their budget of 3000000 "
+            "configurations ([strategy] staged_gait_budget)"
+            in _stalled_message(starved, info, params, reach))
     for left in (None, 0.0):
-        plain = SimpleNamespace(miss_m=0.25, gait_knots=None, staged_left=left)
+        plain = SimpleNamespace(miss_m=0.25, gait_knots=None, staged_left=left,
+                                staged_budget_spent=False)
         assert "stages" not in _stalled_message(plain, info, params, reach)
 
 

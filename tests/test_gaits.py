@@ -389,6 +389,29 @@ def test_a_gait_in_stages_keeps_within_staged_gait_steps(paper_path):
         assert search.best is None and search.staged_left is None
 
 
+def test_a_gait_in_stages_keeps_within_staged_gait_budget(paper_path):
+    """``staged_gait_budget`` bounds the stages' evaluations: a small one stops them short
+    (and says so), 0 does not try them."""
+    path = paper_path
+    y = path.y0.copy()
+    y[path.kin.na:] = [2.2, -0.6, 1.7]
+    goal = path.kin.terms(y).ee
+
+    def staged(**params):  # the search and the configurations it evaluated
+        search = _Search(path, goal, CaptureParams(target=goal[:2].tolist(), **params))
+        begun = search.evaluated()  # the fixture's path counts every search's
+        search.staged_gait(None)
+        return search, search.evaluated() - begun
+
+    whole, used = staged()
+    assert whole.found and not whole.staged_budget_spent
+    short, spent = staged(staged_gait_budget=used // 4)
+    assert not short.found and short.staged_budget_spent and short.staged_left > 1e-3
+    assert used // 4 <= spent < used
+    none, nothing = staged(staged_gait_budget=0)
+    assert none.best is None and none.staged_left is None and nothing == 0
+
+
 def test_a_stage_of_one_step_has_a_law(paper_path):
     """A loop gait's last stage can be one step long: its law (on the polyline taken on
     three steps) runs from its start to its end, reactionless."""

@@ -32,6 +32,10 @@ DEFAULT_CONTINUATION_BUDGET = 30_000_000  # configurations the continuation eval
 # steps of the longest loop gait closed in stages: a 6-joint arm's far target took 76 399
 # (random6-s1601 seed 1601 case 0, 2.6 m; the gaits' estimate 28 088; 7.9 hours of motion)
 DEFAULT_STAGED_GAIT_STEPS = 131_072
+# configurations the gait closed in stages evaluates at most, apart from the search's: the
+# Kinova's seed 0 far case 1 closes on 5.8 million (105 stages, 42 115 steps, 9.7 hours of
+# motion), where the other 6-joint far stalls spend the whole of it first
+DEFAULT_STAGED_GAIT_BUDGET = 3_000_000
 
 
 class CaptureParams(StrategyParams):
@@ -107,6 +111,12 @@ class CaptureParams(StrategyParams):
         resort (not tried where the gaits' estimate is longer). Far targets of arms whose
         loops move the joints little take tens of thousands: plans of hours, tracked in
         minutes. Lower it for shorter plans and quicker stalls.
+    staged_gait_budget : int
+        Configurations the gait closed in stages evaluates at most (its stages' walks and
+        their laws' samples), counted apart from ``search_budget``: it runs where the
+        other routes spent theirs. A stage of a 6-joint arm's far target costs 30-60
+        thousand; raise it where the stages stop short for want of it (the stall message
+        says so), lower it for quicker stalls.
     continuation_budget : int
         Where no start or loop gait reaches the target, an exact path is carried to one
         that does in steps, each solved from the last (the joint-space line's residual
@@ -150,6 +160,7 @@ class CaptureParams(StrategyParams):
     limit_margin: float = pydantic.Field(DEFAULT_LIMIT_MARGIN, ge=0)
     gaits: int = pydantic.Field(DEFAULT_GAITS, ge=0, le=100)
     staged_gait_steps: int = pydantic.Field(DEFAULT_STAGED_GAIT_STEPS, ge=0)
+    staged_gait_budget: int = pydantic.Field(DEFAULT_STAGED_GAIT_BUDGET, ge=0)
     continuation_budget: int = pydantic.Field(DEFAULT_CONTINUATION_BUDGET, ge=0)
     search_budget: int = pydantic.Field(DEFAULT_SEARCH_BUDGET, ge=1)
     max_base_turn: float = pydantic.Field(DEFAULT_MAX_BASE_TURN, ge=0)

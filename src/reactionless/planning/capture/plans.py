@@ -111,6 +111,8 @@ class CapturePlan:
     staged_left : float or None
         Where the loop gait closed in stages stopped: the way left to its goal
         configuration, rad (None where it was not tried).
+    staged_budget_spent : bool
+        Whether the gait in stages stopped for want of ``staged_gait_budget``.
     """
 
     plan: Plan
@@ -129,6 +131,7 @@ class CapturePlan:
     continuation_evaluations: int = 0
     gait_knots: int | None = None
     staged_left: float | None = None
+    staged_budget_spent: bool = False
 
     def reference(self, knot_dt: float) -> Reference:
         """The plan's reference in time, knots at most ``knot_dt`` s apart.
@@ -265,7 +268,8 @@ def _plan_to(model: FloatingBaseModel, initial: State, goal: np.ndarray,
     return CapturePlan(plan, knots, miss, found, T, searched.starts_tried, searched.evaluations,
                        law, profile, path_miss, goal,
                        continuation_evaluations=searched.continuation_evaluations,
-                       gait_knots=searched.gait_knots, staged_left=searched.staged_left)
+                       gait_knots=searched.gait_knots, staged_left=searched.staged_left,
+                       staged_budget_spent=searched.staged_budget_spent)
 
 
 def unit_time_torques(model: FloatingBaseModel, kin: ZeroMomentumKinematics,

@@ -380,7 +380,9 @@ def _stalled_message(found: CapturePlan, info: dict, params: CaptureParams,
                                if found.gait_knots > params.staged_gait_steps else ""))
     if found.staged_left:
         message += (f"; loops closed in stages stopped {found.staged_left:.2g} rad short "
-                    "of a goal configuration")
+                    "of a goal configuration"
+                    + (f" at their budget of {params.staged_gait_budget} configurations "
+                       "([strategy] staged_gait_budget)" if found.staged_budget_spent else ""))
     if info["search_budget_spent"]:
         message += (f"; the search stopped at its budget of {params.search_budget} "
                     "configurations ([strategy] search_budget)")
@@ -429,6 +431,7 @@ def run_capture(model, initial, params: CaptureParams, ctx: RunContext):
             "continuation_evaluations": found.continuation_evaluations,
             "gait_knots_estimate": found.gait_knots,
             "staged_gait_left_rad": found.staged_left,
+            "staged_gait_budget_spent": found.staged_budget_spent,
             "reactionless_reach_m_per_rad": reach.tolist(),
             "reactionless_reach_ratio": float(reach[-1] / max(reach[0], 1e-300)),
             "max_joint_rate_rad_s": params.max_joint_rate,

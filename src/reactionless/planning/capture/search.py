@@ -76,9 +76,6 @@ MAX_KNOTS = 768  # steps of the finest transcription
 # got there (satellite-7dof, random 7-joint arms) started from paths held on 0-0.27
 BOUND_HELD_RAD, BOUND_HELD_SHARE = 0.01, 0.3
 GAIT_MAX_KNOTS = 4096  # steps of the longest loop gait
-# configurations the stages evaluate at most (their own budget): the planar arms' far gaits
-# closed within 30 000 to 100 000, that 6-joint gait within 1.4 million
-STAGED_BUDGET = 3_000_000
 # A law is run in pieces (anchored_law) on at most this many steps: each piece polishes the
 # whole rest of the path, so the cost grows as the steps squared (about 170 s on 6 860)
 MAX_ANCHORED_STEPS = GAIT_MAX_KNOTS
@@ -161,6 +158,9 @@ class SearchOutcome:
         The way left to the goal configuration, rad, where the loop gait closed in stages
         stopped (below :data:`~reactionless.planning.gaits.RESIDUAL_TOL` where it
         closed; None where it was not tried).
+    staged_budget_spent : bool
+        Whether the loop gait closed in stages stopped short for want of
+        ``staged_gait_budget``.
     """
 
     knots: np.ndarray
@@ -172,6 +172,7 @@ class SearchOutcome:
     continuation_evaluations: int
     gait_knots: int | None = None
     staged_left: float | None = None
+    staged_budget_spent: bool = False
 
 
 def follow_up_params(params: CaptureParams) -> CaptureParams:
@@ -258,7 +259,7 @@ def search_path(path: Transcription, goal: np.ndarray, params: CaptureParams,
     Q = law.spline(np.linspace(0.0, 1.0, len(law.spline.c)))  # a cleared path's knots
     return SearchOutcome(Q, law, miss, ref, search.tried, search.evaluated(),
                          search.continuation_evaluations, search.gait_knots,
-                         search.staged_left)
+                         search.staged_left, search.staged_budget_spent)
 
 
 def bound_held(path: Transcription, Q: np.ndarray) -> float:
@@ -296,6 +297,7 @@ class _Search:
         self.best, self.evaluations, self.tried = None, 0, 0
         self.gait_knots: int | None = None  # the cheapest loop gait's estimated knots
         self.staged_left: float | None = None  # rad, where the gait in stages stopped
+        self.staged_budget_spent = False  # it stopped for want of staged_gait_budget
         # starts held by the joint bounds, refined after the carried paths: (transcription,
         # knots, (law, miss, profile) of their unrefined path)
         self.deferred: list[tuple] = []
@@ -702,14 +704,17 @@ class _Search:
         """A loop gait closed in stages, each stage's law run from where the last ended.
 
         :func:`~reactionless.planning.gaits.steer_in_stages` to the goal configuration
-        nearest the start, within ``staged_gait_steps`` steps and :data:`STAGED_BUDGET`
-        configurations (its own budget: it runs where the other routes spent theirs), each
+        nearest the start, within ``staged_gait_steps`` steps and ``staged_gait_budget``
+        configurations (its own budget: it runs where the other routes spent theirs; the
+        planar arms' far gaits closed within 30 000 to 100 000, the 6-joint far gait of
+        ``random6-s1601`` within 1.4 million), each
         stage realized by its law (:meth:`realized`); the stages' laws end to end
         (:func:`staged_law`) are kept as a start's law is. Tried while nothing got there
         and ``gaits`` is not 0, nor where the gaits' estimate (:attr:`gait_knots`) is longer.
         """
-        path, most = self.path, self.params.staged_gait_steps
-        if self.params.gaits == 0 or self.found or most == 0:
+        path, most, budget = (self.path, self.params.staged_gait_steps,
+                              self.params.staged_gait_budget)
+        if self.params.gaits == 0 or self.found or most == 0 or budget == 0:
             return
         if self.gait_knots is not None and self.gait_knots > most:
             if ctx is not None:
@@ -724,7 +729,7 @@ class _Search:
         begun = self.evaluated()
 
         def spent() -> bool:
-            return self.evaluated() - begun >= STAGED_BUDGET
+            return self.evaluated() - begun >= budget
 
         realized = []
 
@@ -740,6 +745,7 @@ class _Search:
                                  spent=spent, say=None if ctx is None else ctx.say,
                                  realize=realize)
         self.staged_left = staged.left
+        self.staged_budget_spent = staged.knots is None and spent()
         if staged.knots is None or not staged.pieces:
             return
         self.tried += 1
