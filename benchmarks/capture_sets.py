@@ -67,6 +67,7 @@ import json
 import subprocess
 import sys
 import time
+import tomllib
 from contextlib import contextmanager
 from dataclasses import asdict, dataclass
 from functools import partial
@@ -83,7 +84,7 @@ from reactionless.errors import ReactionlessError, ScenarioError  # noqa: E402
 from reactionless.experiments.parallel import TaskQueue, drain, executor  # noqa: E402
 from reactionless.experiments.sweep import dask_cluster  # noqa: E402
 from reactionless.model import PLANAR  # noqa: E402
-from reactionless.planning import STRATEGIES, run_strategy  # noqa: E402
+from reactionless.planning import STRATEGIES, parse_params, run_strategy  # noqa: E402
 from reactionless.planning.kinematics import ZeroMomentumKinematics  # noqa: E402
 from reactionless.simulation import provenance  # noqa: E402
 
@@ -511,12 +512,26 @@ def git_commit() -> str:
 
 
 # ---------------------------------------------------------------------- runner
+def _param(text: str) -> tuple[str, str, object]:
+    """``STRATEGY.KEY=VALUE`` (the value in TOML): ``(strategy, key, value)``."""
+    name, sep, value = text.partition("=")
+    kind, dot, key = name.strip().partition(".")
+    if not (sep and dot and kind and key):
+        raise argparse.ArgumentTypeError(f"{text!r}: expected STRATEGY.KEY=VALUE")
+    try:
+        parsed = tomllib.loads(f"v = {value.strip()}")["v"]
+    except tomllib.TOMLDecodeError:
+        parsed = value.strip()  # a bare word: a string
+    return kind, key.strip(), parsed
+
+
 def run_sets(arm_names, strategies, *, count: int, seed: int, workers: int,
              progress: bool = True, partial_csv: Path | None = None,
              distance: tuple[float, float] | None = None,
              around: tuple[float, float] | None = None,
              scheduler: str | None = None,
-             at_limits: bool = False) -> tuple[list[dict], list[str]]:
+             at_limits: bool = False,
+             params: dict[str, dict] | None = None) -> tuple[list[dict], list[str]]:
     """Every (case, strategy) of the arms on ``workers`` processes; (rows, skipped kinds).
 
     ``distance``: the near targets' band, m; ``around``: the band about the documented
@@ -525,7 +540,8 @@ def run_sets(arm_names, strategies, *, count: int, seed: int, workers: int,
     running scheduler, one task per thread of its workers).
 
     With ``partial_csv``, each row is appended to that CSV file as its run finishes (so a
-    long set stopped part-way keeps what it ran).
+    long set stopped part-way keeps what it ran). ``params``: per strategy, parameters
+    that replace its defaults (``{"capture": {"staged_gait_budget": 9000000}}``).
     """
     skipped = [s for s in strategies if s not in STRATEGIES]
     for s in skipped:
@@ -540,7 +556,8 @@ def run_sets(arm_names, strategies, *, count: int, seed: int, workers: int,
 
     queue = TaskQueue()
     for task in tasks:  # in order: rank and cost alike
-        queue.add((task, partial(run_case, *task)), rank=0, cost=0.0)
+        queue.add((task, partial(run_case, *task, (params or {}).get(task[1]))), rank=0,
+                  cost=0.0)
     sink = writer = None
     if partial_csv is not None:
         partial_csv.parent.mkdir(parents=True, exist_ok=True)
@@ -688,12 +705,22 @@ def main(argv=None) -> int:
     parser.add_argument("--at-limits", action="store_true",
                         help="random starts with one or two joints on a limit or within "
                              f"{AT_LIMIT_INSET} rad of it (not with --around)")
+    parser.add_argument("--param", type=_param, action="append", default=[],
+                        metavar="STRATEGY.KEY=VALUE",
+                        help="a strategy parameter instead of its default, the value in "
+                             "TOML (e.g. capture.staged_gait_budget=9000000); repeatable")
     parser.add_argument("--reuse", type=Path, default=None, metavar="DIR",
                         help="an earlier run's output directory: its rows of the other "
                              "strategies for these cases join the tables (e.g. gjm's, "
                              "when only capture is run again)")
     args = parser.parse_args(argv)
+    params: dict[str, dict] = {}
+    for kind, key, value in args.param:
+        params.setdefault(kind, {})[key] = value
     try:
+        for kind, table in params.items():  # a misspelt key: one line before any run
+            if kind in STRATEGIES:
+                parse_params(kind, {"target": [0.0, 0.0], **table})
         case_list = [c for name in args.arms
                      for c in cases(name, seed=args.seed, count=args.count,
                                     distance=args.distance, around=args.around,
@@ -710,7 +737,8 @@ def main(argv=None) -> int:
                                  progress=not args.quiet,
                                  partial_csv=args.out / "cases.partial.csv",
                                  distance=args.distance, around=args.around,
-                                 scheduler=args.scheduler, at_limits=args.at_limits)
+                                 scheduler=args.scheduler, at_limits=args.at_limits,
+                                 params=params)
     except ReactionlessError as exc:  # a cluster that cannot be reached: nothing written
         (args.out / "cases.partial.csv").unlink(missing_ok=True)
         print(f"error: {_one_line(exc)}", file=sys.stderr)
@@ -730,7 +758,9 @@ def main(argv=None) -> int:
                                               else list(args.around)),
                             "at_limits": args.at_limits, "at_limit_inset_rad": AT_LIMIT_INSET,
                             "bus_clearance_m": BUS_CLEARANCE, "min_sigma_m": MIN_SIGMA,
-                            "run_settings": "strategy defaults, the model's default gains",
+                            "run_settings": ("strategy defaults but for params, the model's "
+                                             "default gains"),
+                            "params": params,
                             "reused_from": None if args.reuse is None else str(args.reuse)},
                "skipped": skipped, "goals": GOALS,
                "wall_time_s": time.perf_counter() - started,

@@ -4,6 +4,7 @@ The targets are checked with Pinocchio directly (base placed so that the system 
 it starts, attitude unchanged), not with the ZeroMomentumKinematics the generator uses.
 """
 
+import argparse
 import sys
 from importlib import metadata
 from pathlib import Path
@@ -280,7 +281,7 @@ def test_rows_reach_the_partial_file_as_each_run_ends_on_one_worker(tmp_path, mo
     partial = tmp_path / "cases.partial.csv"
     seen = []
 
-    def fake(case, strategy):  # what the partial file holds when each run starts
+    def fake(case, strategy, params=None):  # what the partial file holds when each run starts
         seen.append(len(partial.read_text().splitlines()))
         return {"arm": case.arm, "case_id": case.case_id, "strategy": strategy,
                 "status": "timeout", "captured": False}
@@ -290,6 +291,33 @@ def test_rows_reach_the_partial_file_as_each_run_ends_on_one_worker(tmp_path, mo
                           progress=False, partial_csv=partial)
     assert seen == [1, 2, 3, 4]  # the header, then one row per run already ended
     assert len(rows) == 4 and len(partial.read_text().splitlines()) == 5
+
+
+def test_param_sets_one_strategys_parameters_and_a_bad_one_is_one_line(monkeypatch, capsys,
+                                                                       tmp_path):
+    assert cs._param("capture.staged_gait_budget=9000000") == (
+        "capture", "staged_gait_budget", 9000000)
+    assert cs._param("gjm.duration = 5.5") == ("gjm", "duration", 5.5)
+    assert cs._param("capture.target_velocity=[0.0, 0.01]")[2] == [0.0, 0.01]
+    with pytest.raises(argparse.ArgumentTypeError, match="STRATEGY.KEY=VALUE"):
+        cs._param("staged_gait_budget=9")
+    seen = []
+
+    def fake(case, strategy, params=None):
+        seen.append((strategy, params))
+        return {"arm": case.arm, "case_id": case.case_id, "strategy": strategy,
+                "status": "timeout", "captured": False}
+
+    monkeypatch.setattr(cs, "run_case", fake)
+    cs.run_sets(["paper-planar3"], ["gjm", "capture"], count=1, seed=0, workers=1,
+                progress=False, params={"capture": {"knots": 24}})
+    assert sorted(seen, key=str) == [("capture", {"knots": 24}), ("gjm", None)]
+    out = tmp_path / "out"
+    code = cs.main(["--arms", "paper-planar3", "--strategies", "capture", "--count", "1",
+                    "--workers", "1", "--quiet", "--param", "capture.knotz=24",
+                    "--out", str(out)])
+    err = capsys.readouterr().err
+    assert code == 2 and err.count("\n") == 1 and "knotz" in err and not out.exists()
 
 
 def test_a_set_on_a_dask_cluster_gives_the_process_pools_rows():
