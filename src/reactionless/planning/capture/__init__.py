@@ -52,11 +52,11 @@ directly instead of growing it greedily (HDC) or along a straight line (task spa
   polished into an exact transcription (up to :data:`GAIT_MAX_KNOTS` steps). Such paths
   are long: they trade duration for a base that stays still. The last route is a gait
   closed in stages (:func:`~reactionless.planning.gaits.steer_in_stages`, up to
-  ``staged_gait_steps`` steps and ``staged_gait_budget`` configurations): each stage loops at the cheapest site reached from where the
-  last one ended, and is run by its law (the joints held on its knots, in the null space)
-  from where the last stage's law ended, so that what is left is measured where the arm
-  really is; the stages' laws end to end, at rest between stages, are the plan
-  (:class:`StagedLaw`).
+  ``staged_gait_steps`` steps and ``staged_gait_budget`` configurations): each stage
+  loops at the cheapest site reached from where the last one ended, and is run by its
+  law (the joints held on its knots, in the null space) from where the last stage's law
+  ended, so that what is left is measured where the arm really is; the stages' laws end
+  to end, at rest between stages, are the plan (:class:`StagedLaw`).
 * **Continuation.** Where no start nor gait gets there, a path exact at every step is
   carried to an exact reactionless path to the target in steps, each solved from the one
   before, so that the loops a far target needs grow step by step instead of having to be

@@ -33,8 +33,8 @@ DEFAULT_CONTINUATION_BUDGET = 30_000_000  # configurations the continuation eval
 # (random6-s1601 seed 1601 case 0, 2.6 m; the gaits' estimate 28 088; 7.9 hours of motion)
 DEFAULT_STAGED_GAIT_STEPS = 131_072
 # configurations the gait closed in stages evaluates at most, apart from the search's: the
-# Kinova's seed 0 far case 1 closes on 5.8 million (105 stages, 42 115 steps, 9.7 hours of
-# motion), where the other 6-joint far stalls spend the whole of it first
+# Kinova's seed 0 far case 1 closes within 9 million (105 stages, 42 115 steps, 9.5 hours
+# of motion), where the other 6-joint far stalls spend the whole of it first
 DEFAULT_STAGED_GAIT_BUDGET = 3_000_000
 
 
