@@ -1305,19 +1305,24 @@ def test_a_stalled_message_says_where_the_gaits_stopped():
     info = {"search_budget_spent": False, "reactionless_reach_ratio": 0.5}
     reach = np.array([0.4, 0.2])
     stopped = SimpleNamespace(miss_m=0.25, gait_knots=GAIT_MAX_KNOTS + 1000, staged_left=0.17,
-                              staged_budget_spent=False)
+                              staged_budget_spent=False, staged_projection=None)
     message = _stalled_message(stopped, info, params, reach)
     assert "misses it by 0.25 m" in message
     assert f"about {GAIT_MAX_KNOTS + 1000} steps" in message
     assert message.endswith("loops closed in stages stopped 0.17 rad short of a goal configuration")
     assert "staged_gait_budget" not in message
     starved = SimpleNamespace(**{**vars(stopped), "staged_budget_spent": True})
-    assert ("stopped 0.17 rad short of a goal configuration at their budget of 3000000 "
-            "configurations ([strategy] staged_gait_budget)"
+    assert (f"stopped 0.17 rad short of a goal configuration at their budget of "
+            f"{params.staged_gait_budget} configurations ([strategy] staged_gait_budget)"
             in _stalled_message(starved, info, params, reach))
+    foreseen = SimpleNamespace(**{**vars(starved), "staged_projection": 2.6e7})
+    assert (f"stopped 0.17 rad short of a goal configuration: at the rate they closed it the "
+            f"whole way would take about 2.6e+07 configurations, beyond their budget of "
+            f"{params.staged_gait_budget} configurations"
+            in _stalled_message(foreseen, info, params, reach))
     for left in (None, 0.0):
         plain = SimpleNamespace(miss_m=0.25, gait_knots=None, staged_left=left,
-                                staged_budget_spent=False)
+                                staged_budget_spent=False, staged_projection=None)
         assert "stages" not in _stalled_message(plain, info, params, reach)
 
 

@@ -13,7 +13,7 @@ from reactionless.planning.capture.params import (
     CaptureParams,
 )
 from reactionless.planning.capture.plans import joint_bounds
-from reactionless.planning.capture.search import GAIT_MAX_KNOTS, _Search
+from reactionless.planning.capture.search import GAIT_MAX_KNOTS, _Search, staged_projection
 from reactionless.planning.capture.transcription import (
     GAIT_GOAL_CLEARANCE,
     Transcription,
@@ -410,6 +410,18 @@ def test_a_gait_in_stages_keeps_within_staged_gait_budget(paper_path):
     assert used // 4 <= spent < used
     none, nothing = staged(staged_gait_budget=0)
     assert none.best is None and none.staged_left is None and nothing == 0
+    # past a third of a budget the whole way projects beyond, the stages are given up
+    small = int(0.3 * used)
+    foreseen, _ = staged(staged_gait_budget=small)
+    assert not foreseen.found and foreseen.staged_budget_spent
+    assert foreseen.staged_projection is not None and foreseen.staged_projection > small
+    assert short.staged_projection is None  # that one spent its budget
+
+
+def test_the_stages_projection_is_the_whole_way_at_the_rate_so_far():
+    assert staged_projection(1e6, 2.0, 1.5) == pytest.approx(4e6)
+    assert staged_projection(1e6, 2.0, 0.0) == pytest.approx(1e6)
+    assert staged_projection(1e6, 2.0, 2.0) == float("inf")
 
 
 def test_a_stage_of_one_step_has_a_law(paper_path):

@@ -33,9 +33,10 @@ DEFAULT_CONTINUATION_BUDGET = 30_000_000  # configurations the continuation eval
 # (random6-s1601 seed 1601 case 0, 2.6 m; the gaits' estimate 28 088; 7.9 hours of motion)
 DEFAULT_STAGED_GAIT_STEPS = 131_072
 # configurations the gait closed in stages evaluates at most, apart from the search's: the
-# Kinova's seed 0 far case 1 closes within 9 million (105 stages, 42 115 steps, 9.5 hours
-# of motion), where the other 6-joint far stalls spend the whole of it first
-DEFAULT_STAGED_GAIT_BUDGET = 3_000_000
+# Kinova's seed 0 far cases 1 and 2 close within 9 million (case 1: 105 stages, 42 115
+# steps, 9.5 hours of motion), not within 3 million; stages that close the way too slowly
+# to get there within it are given up past a third of it (search.STAGED_PROJECTION_SHARE)
+DEFAULT_STAGED_GAIT_BUDGET = 9_000_000
 
 
 class CaptureParams(StrategyParams):
@@ -115,8 +116,9 @@ class CaptureParams(StrategyParams):
         Configurations the gait closed in stages evaluates at most (its stages' walks and
         their laws' samples), counted apart from ``search_budget``: it runs where the
         other routes spent theirs. A stage of a 6-joint arm's far target costs 30-60
-        thousand; raise it where the stages stop short for want of it (the stall message
-        says so), lower it for quicker stalls.
+        thousand. Past a third of it the stages are given up where the way they have
+        closed so far projects beyond it. Raise it where the stages stop short for want
+        of it (the stall message says so), lower it for quicker stalls.
     continuation_budget : int
         Where no start or loop gait reaches the target, an exact path is carried to one
         that does in steps, each solved from the last (the joint-space line's residual

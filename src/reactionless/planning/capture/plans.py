@@ -113,6 +113,8 @@ class CapturePlan:
         configuration, rad (None where it was not tried).
     staged_budget_spent : bool
         Whether the gait in stages stopped for want of ``staged_gait_budget``.
+    staged_projection : float or None
+        Where foreseen: the configurations the gait in stages would have taken in all.
     """
 
     plan: Plan
@@ -132,6 +134,7 @@ class CapturePlan:
     gait_knots: int | None = None
     staged_left: float | None = None
     staged_budget_spent: bool = False
+    staged_projection: float | None = None
 
     def reference(self, knot_dt: float) -> Reference:
         """The plan's reference in time, knots at most ``knot_dt`` s apart.
@@ -269,7 +272,8 @@ def _plan_to(model: FloatingBaseModel, initial: State, goal: np.ndarray,
                        law, profile, path_miss, goal,
                        continuation_evaluations=searched.continuation_evaluations,
                        gait_knots=searched.gait_knots, staged_left=searched.staged_left,
-                       staged_budget_spent=searched.staged_budget_spent)
+                       staged_budget_spent=searched.staged_budget_spent,
+                       staged_projection=searched.staged_projection)
 
 
 def unit_time_torques(model: FloatingBaseModel, kin: ZeroMomentumKinematics,

@@ -380,9 +380,7 @@ def _stalled_message(found: CapturePlan, info: dict, params: CaptureParams,
                                if found.gait_knots > params.staged_gait_steps else ""))
     if found.staged_left:
         message += (f"; loops closed in stages stopped {found.staged_left:.2g} rad short "
-                    "of a goal configuration"
-                    + (f" at their budget of {params.staged_gait_budget} configurations "
-                       "([strategy] staged_gait_budget)" if found.staged_budget_spent else ""))
+                    "of a goal configuration" + _staged_budget_words(found, params))
     if info["search_budget_spent"]:
         message += (f"; the search stopped at its budget of {params.search_budget} "
                     "configurations ([strategy] search_budget)")
@@ -397,6 +395,18 @@ def _stalled_message(found: CapturePlan, info: dict, params: CaptureParams,
                     + ", ".join(f"{v:.2g}" for v in reach)
                     + " m/rad): another start configuration, or gjm, is what to try")
     return message
+
+
+def _staged_budget_words(found: CapturePlan, params: CaptureParams) -> str:
+    """Why the gait in stages stopped where its budget did: spent, or foreseen spent."""
+    if not found.staged_budget_spent:
+        return ""
+    budget = f"their budget of {params.staged_gait_budget} configurations"
+    if found.staged_projection is None:
+        return f" at {budget} ([strategy] staged_gait_budget)"
+    return (f": at the rate they closed it the whole way would take about "
+            f"{found.staged_projection:.2g} configurations, beyond {budget} "
+            "([strategy] staged_gait_budget)")
 
 
 @register("capture", CaptureParams,
@@ -432,6 +442,7 @@ def run_capture(model, initial, params: CaptureParams, ctx: RunContext):
             "gait_knots_estimate": found.gait_knots,
             "staged_gait_left_rad": found.staged_left,
             "staged_gait_budget_spent": found.staged_budget_spent,
+            "staged_gait_projection": found.staged_projection,
             "reactionless_reach_m_per_rad": reach.tolist(),
             "reactionless_reach_ratio": float(reach[-1] / max(reach[0], 1e-300)),
             "max_joint_rate_rad_s": params.max_joint_rate,

@@ -76,6 +76,12 @@ MAX_KNOTS = 768  # steps of the finest transcription
 # got there (satellite-7dof, random 7-joint arms) started from paths held on 0-0.27
 BOUND_HELD_RAD, BOUND_HELD_SHARE = 0.01, 0.3
 GAIT_MAX_KNOTS = 4096  # steps of the longest loop gait
+# share of staged_gait_budget after which the stages are given up where the way they closed
+# so far projects beyond it: every gait that closed did so within a third of it (the
+# 6-joint far gait of random6-s1601 within 1.4 million), and on the stages that stall
+# slowest (anthro6-850kg's seed 0 far case 3: 22 % of the way in 3.6 million) it saves
+# the rest
+STAGED_PROJECTION_SHARE = 1 / 3
 # A law is run in pieces (anchored_law) on at most this many steps: each piece polishes the
 # whole rest of the path, so the cost grows as the steps squared (about 170 s on 6 860)
 MAX_ANCHORED_STEPS = GAIT_MAX_KNOTS
@@ -161,6 +167,9 @@ class SearchOutcome:
     staged_budget_spent : bool
         Whether the loop gait closed in stages stopped short for want of
         ``staged_gait_budget``.
+    staged_projection : float or None
+        Where that was foreseen (:func:`staged_projection`): the configurations the whole
+        way would have taken at the rate the stages closed it.
     """
 
     knots: np.ndarray
@@ -173,6 +182,7 @@ class SearchOutcome:
     gait_knots: int | None = None
     staged_left: float | None = None
     staged_budget_spent: bool = False
+    staged_projection: float | None = None
 
 
 def follow_up_params(params: CaptureParams) -> CaptureParams:
@@ -259,7 +269,19 @@ def search_path(path: Transcription, goal: np.ndarray, params: CaptureParams,
     Q = law.spline(np.linspace(0.0, 1.0, len(law.spline.c)))  # a cleared path's knots
     return SearchOutcome(Q, law, miss, ref, search.tried, search.evaluated(),
                          search.continuation_evaluations, search.gait_knots,
-                         search.staged_left, search.staged_budget_spent)
+                         search.staged_left, search.staged_budget_spent,
+                         search.staged_projection)
+
+
+def staged_projection(used: float, first: float, left: float) -> float:
+    """Configurations a gait in stages would take in all at the rate it has closed the way.
+
+    ``used`` configurations so far closed the way left from ``first`` (rad, where the
+    first approach ended) to ``left``: the whole way at that rate is ``used * first /
+    (first - left)`` (inf where it closed nothing).
+    """
+    closed = first - left
+    return used * first / closed if closed > 0 else float("inf")
 
 
 def bound_held(path: Transcription, Q: np.ndarray) -> float:
@@ -298,6 +320,9 @@ class _Search:
         self.gait_knots: int | None = None  # the cheapest loop gait's estimated knots
         self.staged_left: float | None = None  # rad, where the gait in stages stopped
         self.staged_budget_spent = False  # it stopped for want of staged_gait_budget
+        # configurations the stages would have taken at the rate they closed the way, where
+        # that projection (beyond the budget) stopped them
+        self.staged_projection: float | None = None
         # starts held by the joint bounds, refined after the carried paths: (transcription,
         # knots, (law, miss, profile) of their unrefined path)
         self.deferred: list[tuple] = []
@@ -707,7 +732,9 @@ class _Search:
         nearest the start, within ``staged_gait_steps`` steps and ``staged_gait_budget``
         configurations (its own budget: it runs where the other routes spent theirs; the
         planar arms' far gaits closed within 30 000 to 100 000, the 6-joint far gait of
-        ``random6-s1601`` within 1.4 million), each
+        ``random6-s1601`` within 1.4 million, the Kinova's far gaits within 9 million);
+        past :data:`STAGED_PROJECTION_SHARE` of it, given up once the way they have closed
+        so far projects beyond it (:func:`staged_projection`); each
         stage realized by its law (:meth:`realized`); the stages' laws end to end
         (:func:`staged_law`) are kept as a start's law is. Tried while nothing got there
         and ``gaits`` is not 0, nor where the gaits' estimate (:attr:`gait_knots`) is longer.
@@ -727,18 +754,28 @@ class _Search:
         if ctx is not None:
             ctx.report(0.65, "closing a loop gait in stages")
         begun = self.evaluated()
+        realized, way = [], []  # steps of each stage run; the way left where each law ended
 
         def spent() -> bool:
-            return self.evaluated() - begun >= budget
-
-        realized = []
+            used = self.evaluated() - begun
+            if used >= budget:
+                return True
+            if used < STAGED_PROJECTION_SHARE * budget or len(way) < 2:
+                return False
+            projection = staged_projection(used, way[0], min(way))
+            if projection <= budget:
+                return False
+            self.staged_projection = projection  # what stops the stages
+            return True
 
         def realize(q: np.ndarray, knots: np.ndarray) -> tuple | None:
             out = self.realized(q, knots)
-            if out is not None and ctx is not None:
+            if out is not None:
                 realized.append(len(knots) - 1)
-                ctx.report(0.65, f"closing a loop gait in stages: {len(realized)} run, "
-                                 f"{sum(realized)} steps")
+                way.append(float(np.linalg.norm(q_goal - out[0])))
+                if ctx is not None:
+                    ctx.report(0.65, f"closing a loop gait in stages: {len(realized)} run, "
+                                     f"{sum(realized)} steps")
             return out
 
         staged = steer_in_stages(path, self.rng, q_goal, max_knots=most,
@@ -746,8 +783,12 @@ class _Search:
                                  realize=realize)
         self.staged_left = staged.left
         self.staged_budget_spent = staged.knots is None and spent()
-        if staged.knots is None or not staged.pieces:
-            return
+        if staged.knots is not None and staged.pieces:
+            self.keep_staged(staged, ctx)
+
+    def keep_staged(self, staged, ctx: RunContext | None) -> None:
+        """The stages' laws end to end (:func:`staged_law`), kept as a start's law is."""
+        path = self.path
         self.tried += 1
         law = staged_law(path, staged.pieces)
         miss = self.judged(law.stored)
