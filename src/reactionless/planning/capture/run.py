@@ -405,7 +405,7 @@ def _staged_budget_words(found: CapturePlan, params: CaptureParams) -> str:
     if found.staged_projection is None:
         return f" at {budget} ([strategy] staged_gait_budget)"
     return (f": at the rate they closed it the whole way would take about "
-            f"{found.staged_projection:.2g} configurations, beyond {budget} "
+            f"{found.staged_projection:.3g} configurations, beyond {budget} "
             "([strategy] staged_gait_budget)")
 
 
