@@ -759,13 +759,14 @@ class _Search:
         def spent() -> bool:
             used = self.evaluated() - begun
             if used >= budget:
+                self.staged_budget_spent = True  # what stops the stages
                 return True
             if used < STAGED_PROJECTION_SHARE * budget or len(way) < 2:
                 return False
             projection = staged_projection(used, way[0], min(way))
             if projection <= budget:
                 return False
-            self.staged_projection = projection  # what stops the stages
+            self.staged_budget_spent, self.staged_projection = True, projection
             return True
 
         def realize(q: np.ndarray, knots: np.ndarray) -> tuple | None:
@@ -782,7 +783,6 @@ class _Search:
                                  spent=spent, say=None if ctx is None else ctx.say,
                                  realize=realize)
         self.staged_left = staged.left
-        self.staged_budget_spent = staged.knots is None and spent()
         if staged.knots is not None and staged.pieces:
             self.keep_staged(staged, ctx)
 
