@@ -77,10 +77,10 @@ MAX_KNOTS = 768  # steps of the finest transcription
 BOUND_HELD_RAD, BOUND_HELD_SHARE = 0.01, 0.3
 GAIT_MAX_KNOTS = 4096  # steps of the longest loop gait
 # share of staged_gait_budget after which the stages are given up where the way they closed
-# so far projects beyond it: every gait that closed did so within a third of it (the
-# 6-joint far gait of random6-s1601 within 1.4 million), and on the stages that stall
-# slowest (anthro6-850kg's seed 0 far case 3: 22 % of the way in 3.6 million) it saves
-# the rest
+# so far projects beyond it: every gait that closed with the 3 million of before still
+# closes before the rule applies (the 6-joint far gait of random6-s1601 within 1.4
+# million), the Kinova's seed 0 far gaits close within 9 million past it, and stalls whose
+# way projects beyond (anthro6-850kg's seed 0 far case 3: 1.4e7) stop at 3 million
 STAGED_PROJECTION_SHARE = 1 / 3
 # A law is run in pieces (anchored_law) on at most this many steps: each piece polishes the
 # whole rest of the path, so the cost grows as the steps squared (about 170 s on 6 860)
